@@ -1,0 +1,305 @@
+"""Shape classification from CHOP representations and three baselines (thesis Section 3.5, Chapter 6).
+
+Protocol (Tables 3.4-3.5): repeated seeded splits, mean and standard deviation of the accuracy. Here each
+repeat fits on a stratified fraction of the dataset's train split and scores a stratified fraction of its
+test split, so the CHOP vocabulary (learned, without labels, on the train split) never saw a test image.
+Every method sees exactly the same split in the same repeat:
+
+- `chop`: eigenvalue descriptors of each layer's image graph (Eq. 3.6, `pipeline.retrieval`) and a
+  bag-of-parts histogram per layer, standardised, into a scikit-learn classifier (Section 3.5 used a loss inside
+  inference [158]; that extension is out of the thesis's scope and not reproduced).
+- `pixels_knn`: raw-pixel k-nearest neighbours (Euclidean), the flat baseline.
+- `hog_svm`: OpenCV HOG (every constructor argument passed: chop-notes.md) and a linear SVM.
+- `cnn`: a small PyTorch CNN trained on CPU from scratch, the "deep network" side of Chapter 6's comparison.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+METHODS = ("chop", "pixels_knn", "hog_svm", "cnn")
+
+RESULTS_SCHEMA = pa.schema(
+    [
+        ("dataset", pa.string()),
+        ("method", pa.string()),
+        ("repeat", pa.int32()),
+        ("accuracy", pa.float64()),
+        ("n_train", pa.int32()),
+        ("n_test", pa.int32()),
+        ("n_features", pa.int32()),
+        ("fit_s", pa.float64()),
+        ("predict_s", pa.float64()),
+    ]
+)
+
+SUMMARY_SCHEMA = pa.schema(
+    [
+        ("dataset", pa.string()),
+        ("method", pa.string()),
+        ("accuracy_mean", pa.float64()),
+        ("accuracy_std", pa.float64()),
+        ("repeats", pa.int32()),
+        ("n_train", pa.int32()),
+        ("n_test", pa.int32()),
+    ]
+)
+
+
+# ----------------------------------------------------------------------------------------------
+# Splits
+# ----------------------------------------------------------------------------------------------
+def _stratified_subset(idx: np.ndarray, labels: np.ndarray, fraction: float, rng: np.random.Generator) -> np.ndarray:
+    """A stratified random `fraction` of `idx` (at least one per class present), sorted."""
+    if fraction >= 1.0:
+        return np.sort(idx)
+    keep = []
+    for c in np.unique(labels[idx]):
+        members = idx[labels[idx] == c]
+        n = max(1, int(round(fraction * len(members))))
+        keep.append(rng.choice(members, size=n, replace=False))
+    return np.sort(np.concatenate(keep))
+
+
+def seeded_splits(
+    split: Sequence[str],
+    labels: Sequence[int],
+    repeats: int,
+    train_fraction: float,
+    test_fraction: float,
+    seed: int,
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """`repeats` (train, test) row-index pairs: stratified draws inside the given train / test splits.
+
+    Repeat r draws from `np.random.default_rng([seed, r])`, so a repeat does not depend on how many others run.
+    """
+    split = np.asarray(split)
+    labels = np.asarray(labels)
+    tr, te = np.flatnonzero(split == "train"), np.flatnonzero(split == "test")
+    if len(tr) == 0 or len(te) == 0:
+        raise ValueError("classification needs images in both the train and the test split")
+    out = []
+    for r in range(repeats):
+        rng = np.random.default_rng([int(seed), r])
+        out.append((_stratified_subset(tr, labels, train_fraction, rng), _stratified_subset(te, labels, test_fraction, rng)))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Feature maps and classifiers
+# ----------------------------------------------------------------------------------------------
+def hog_descriptor(params: Mapping[str, Any]):
+    """A cv2.HOGDescriptor with every constructor argument given explicitly.
+
+    The short constructor's defaults (gammaCorrection in particular) differ between OpenCV 4.14 and 5.x
+    (../shared/spec/chop-notes.md), so nothing is left to them.
+    """
+    import cv2
+
+    w, b, s, c = (int(params[k]) for k in ("win_size", "block_size", "block_stride", "cell_size"))
+    return cv2.HOGDescriptor(
+        _winSize=(w, w),
+        _blockSize=(b, b),
+        _blockStride=(s, s),
+        _cellSize=(c, c),
+        _nbins=int(params["nbins"]),
+        _derivAperture=int(params["deriv_aperture"]),
+        _winSigma=float(params["win_sigma"]),
+        _histogramNormType=int(params["histogram_norm_type"]),
+        _L2HysThreshold=float(params["l2_hys_threshold"]),
+        _gammaCorrection=bool(params["gamma_correction"]),
+        _nlevels=int(params["nlevels"]),
+        _signedGradient=bool(params["signed_gradient"]),
+    )
+
+
+def hog_features(images: np.ndarray, params: Mapping[str, Any]) -> np.ndarray:
+    """HOG of each uint8 image (N x H x W), resized to the window when their sizes differ."""
+    import cv2
+
+    hog = hog_descriptor(params)
+    w = int(params["win_size"])
+    feats = []
+    for img in np.asarray(images, dtype=np.uint8):
+        if img.shape != (w, w):
+            img = cv2.resize(img, (w, w), interpolation=cv2.INTER_AREA)
+        feats.append(hog.compute(np.ascontiguousarray(img)).ravel())
+    return np.asarray(feats, dtype=np.float32)
+
+
+def pixel_features(images: np.ndarray) -> np.ndarray:
+    return np.asarray(images, dtype=np.float32).reshape(len(images), -1) / 255.0
+
+
+def make_classifier(kind: str, C: float, seed: int):
+    """A standardised scikit-learn classifier; `linear_svm` is the HOG baseline's own classifier."""
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import SVC, LinearSVC
+
+    if kind == "linear_svm":
+        clf = LinearSVC(C=C, dual="auto", max_iter=20000, random_state=seed)
+    elif kind == "logreg":
+        clf = LogisticRegression(C=C, max_iter=5000, random_state=seed)
+    elif kind == "rbf_svm":
+        clf = SVC(C=C, kernel="rbf", gamma="scale", random_state=seed)
+    else:
+        raise ValueError(f"unknown classifier {kind!r}")
+    return make_pipeline(StandardScaler(), clf)
+
+
+def knn_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, k: int) -> np.ndarray:
+    """k-nearest-neighbour vote in Euclidean distance (scikit-learn, brute force)."""
+    from sklearn.neighbors import KNeighborsClassifier
+
+    model = KNeighborsClassifier(n_neighbors=min(k, len(x_train)), algorithm="brute")
+    return model.fit(x_train, y_train).predict(x_test)
+
+
+# ----------------------------------------------------------------------------------------------
+# The small CNN
+# ----------------------------------------------------------------------------------------------
+def _cnn(n_classes: int, channels: Sequence[int], hidden: int):
+    import torch.nn as nn
+
+    layers: list[nn.Module] = []
+    c_in = 1
+    for c in channels:
+        layers += [nn.Conv2d(c_in, c, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2)]
+        c_in = c
+    # adaptive pooling so any image size works; 28x28 after two 2x pools is already 7x7
+    layers += [nn.AdaptiveAvgPool2d(7), nn.Flatten(), nn.Linear(c_in * 49, hidden), nn.ReLU(), nn.Linear(hidden, n_classes)]
+    return nn.Sequential(*layers)
+
+
+def cnn_fit_predict(
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1
+) -> np.ndarray:
+    """Train the small CNN on CPU (seeded; Adam, cross-entropy) and predict the test images' labels."""
+    import torch
+
+    torch.set_num_threads(max(1, int(threads)))
+    torch.manual_seed(int(seed) % 2**63)
+    classes, y_idx = np.unique(y_train, return_inverse=True)
+    net = _cnn(len(classes), params["channels"], int(params["hidden"]))
+    opt = torch.optim.Adam(net.parameters(), lr=float(params["lr"]), weight_decay=float(params["weight_decay"]))
+    xt = torch.from_numpy(np.asarray(x_train, dtype=np.float32)[:, None] / 255.0)
+    yt = torch.from_numpy(y_idx.astype(np.int64))
+    gen = torch.Generator().manual_seed(int(seed) % 2**63)
+    bs = int(params["batch_size"])
+    net.train()
+    for _ in range(int(params["epochs"])):
+        perm = torch.randperm(len(xt), generator=gen)
+        for i in range(0, len(xt), bs):
+            sel = perm[i : i + bs]
+            opt.zero_grad()
+            loss = torch.nn.functional.cross_entropy(net(xt[sel]), yt[sel])
+            loss.backward()
+            opt.step()
+    net.eval()
+    with torch.no_grad():
+        xe = torch.from_numpy(np.asarray(x_test, dtype=np.float32)[:, None] / 255.0)
+        pred = torch.cat([net(xe[i : i + 1024]).argmax(1) for i in range(0, len(xe), 1024)]).numpy()
+    return classes[pred]
+
+
+# ----------------------------------------------------------------------------------------------
+# One comparison
+# ----------------------------------------------------------------------------------------------
+@dataclass
+class Inputs:
+    """What the methods need for one dataset: images, labels, train/test split and the CHOP features."""
+
+    images: np.ndarray  # N x H x W uint8
+    labels: np.ndarray  # N
+    split: np.ndarray  # N of "train"/"test"
+    chop_features: np.ndarray | None = None  # N x F (rows aligned with images)
+
+
+def compare(
+    dataset: str,
+    data: Inputs,
+    params: Mapping[str, Any],
+    seed: int,
+    threads: int = 1,
+    log: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
+    """Every method of `params["methods"]` on the same seeded splits; one row per (method, repeat).
+
+    `params` is the `chop_eval.classify` config section.
+    """
+    methods = list(params["methods"])
+    if "chop" in methods and data.chop_features is None:
+        raise ValueError("chop requested but no CHOP features given")
+    splits = seeded_splits(
+        data.split, data.labels, int(params["repeats"]), float(params["train_fraction"]), float(params["test_fraction"]), seed
+    )
+    cache: dict[str, np.ndarray] = {}
+
+    def features(method: str) -> np.ndarray:
+        if method not in cache:
+            if method == "chop":
+                cache[method] = np.asarray(data.chop_features, dtype=np.float64)
+            elif method == "hog_svm":
+                cache[method] = hog_features(data.images, params["hog"])
+            else:
+                cache[method] = pixel_features(data.images)
+        return cache[method]
+
+    rows = []
+    y = np.asarray(data.labels)
+    for r, (tr, te) in enumerate(splits):
+        for method in methods:
+            t0 = time.perf_counter()
+            if method == "cnn":
+                pred = cnn_fit_predict(data.images[tr], y[tr], data.images[te], params["cnn"], seed + r, threads)
+                t1 = t2 = time.perf_counter()
+                n_feat = int(np.prod(data.images.shape[1:]))
+            else:
+                x = features(method)
+                n_feat = x.shape[1]
+                if method == "pixels_knn":
+                    t1 = time.perf_counter()
+                    pred = knn_predict(x[tr], y[tr], x[te], int(params["knn_k"]))
+                else:
+                    kind = params["classifier"] if method == "chop" else "linear_svm"
+                    model = make_classifier(kind, float(params["C"]), seed + r).fit(x[tr], y[tr])
+                    t1 = time.perf_counter()
+                    pred = model.predict(x[te])
+                t2 = time.perf_counter()
+            acc = float(np.mean(pred == y[te]))
+            rows.append((dataset, method, r, acc, len(tr), len(te), n_feat, t1 - t0, t2 - t1))
+            if log:
+                log(f"{dataset} repeat {r} {method}: accuracy {acc:.4f} ({len(tr)} train, {len(te)} test)")
+    return pd.DataFrame(rows, columns=RESULTS_SCHEMA.names)
+
+
+def summarise(results: pd.DataFrame) -> pd.DataFrame:
+    """Mean and standard deviation (ddof=1, as over trials) of the accuracy per (dataset, method)."""
+    g = results.groupby(["dataset", "method"], sort=False)
+    out = g.agg(
+        accuracy_mean=("accuracy", "mean"),
+        accuracy_std=("accuracy", lambda a: float(np.std(a, ddof=1)) if len(a) > 1 else 0.0),
+        repeats=("repeat", "nunique"),
+        n_train=("n_train", "first"),
+        n_test=("n_test", "first"),
+    ).reset_index()
+    return out
+
+
+def table_view(summary: pd.DataFrame) -> pd.DataFrame:
+    """Tables 3.3-3.5 layout: one row per method, one column per dataset, 'mean +- std' in percent."""
+    cell = summary.assign(
+        cell=[f"{100 * m:.2f} ± {100 * s:.2f}" for m, s in zip(summary.accuracy_mean, summary.accuracy_std)]
+    )
+    wide = cell.pivot(index="method", columns="dataset", values="cell")
+    order = [m for m in METHODS if m in wide.index] + [m for m in wide.index if m not in METHODS]
+    return wide.loc[order].reset_index().rename_axis(columns=None)

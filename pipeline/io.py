@@ -1,0 +1,373 @@
+"""Artifacts, seeds and logs: the few conventions every stage shares.
+
+- Parquet is written atomically (temp file in the same folder, then `os.replace`) with an explicit
+  pyarrow schema and key-value metadata: pipeline version, config hash, seed (DESIGN.md section 6).
+- Seeds derive from (global seed, stage, shard...) through `numpy.random.SeedSequence`, never from
+  worker order, so results do not depend on `--cores` or the executor (DESIGN.md section 2).
+- MCAP logs use JSON-schema channels, which Foxglove and the `mcap` CLI read as they are.
+- Each rule logs to its own `log:` file; `progress` reports long loops there at a bounded rate.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import logging
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Iterable, Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from pipeline import __version__
+
+META_PREFIX = "pipeline."
+
+
+# ----------------------------------------------------------------------------------------------
+# Hashes and seeds
+# ----------------------------------------------------------------------------------------------
+def config_hash(config: Mapping[str, Any] | None) -> str:
+    """Stable 16-hex-digit hash of a (JSON-serialisable) config: key order does not matter."""
+    if config is None:
+        return ""
+    blob = json.dumps(config, sort_keys=True, default=str, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _key_words(key: Any) -> list[int]:
+    """A key (str, int, ...) as 32-bit words for SeedSequence; strings are hashed, not Python-hash()ed."""
+    if isinstance(key, (int, np.integer)) and not isinstance(key, bool) and key >= 0:
+        return [int(key) & 0xFFFFFFFF, int(key) >> 32 & 0xFFFFFFFF]
+    digest = hashlib.sha256(str(key).encode()).digest()
+    return [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
+
+
+def derive_seed(global_seed: int, stage: str, *shard: Any) -> int:
+    """Seed for (global seed, stage, shard...): same inputs, same seed, on any machine or worker.
+
+    >>> derive_seed(0, "prepare_shapes", "mnist") == derive_seed(0, "prepare_shapes", "mnist")
+    True
+    """
+    words = [int(global_seed) & 0xFFFFFFFF]
+    for key in (stage, *shard):
+        words += _key_words(key)
+    return int(np.random.SeedSequence(words).generate_state(2, np.uint32).view(np.uint64)[0] >> 1)
+
+
+def rng_for(global_seed: int, stage: str, *shard: Any) -> np.random.Generator:
+    """A numpy Generator seeded by `derive_seed`."""
+    return np.random.default_rng(derive_seed(global_seed, stage, *shard))
+
+
+# ----------------------------------------------------------------------------------------------
+# Atomic files
+# ----------------------------------------------------------------------------------------------
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[Path]:
+    """Yield a temporary path beside `path`; on success it replaces `path`, on error it is removed.
+
+    A job killed midway therefore leaves either the old file or none, never a partial one.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix or ".tmp", dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        with open(tmp_path, "rb") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp_path, path)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+
+
+def _to_table(data: pd.DataFrame | pa.Table | Mapping[str, Any], schema: pa.Schema | None) -> pa.Table:
+    if isinstance(data, pa.Table):
+        return data.cast(schema) if schema is not None else data
+    if isinstance(data, pd.DataFrame):
+        return pa.Table.from_pandas(data, schema=schema, preserve_index=False)
+    return pa.Table.from_pydict(dict(data), schema=schema)
+
+
+def write_parquet(
+    data: pd.DataFrame | pa.Table | Mapping[str, Any],
+    path: str | os.PathLike,
+    schema: pa.Schema | None = None,
+    *,
+    config: Mapping[str, Any] | None = None,
+    seed: int | None = None,
+    metadata: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write a table atomically with an explicit schema and provenance metadata.
+
+    `schema` fixes column types (pass it: inferred types drift with the data, e.g. an all-null column).
+    Metadata keys are `pipeline.version`, `pipeline.config_hash`, `pipeline.seed` and, for each entry of
+    `metadata`, `pipeline.<key>` holding its JSON encoding.
+    """
+    table = _to_table(data, schema)
+    meta = dict(table.schema.metadata or {})
+    meta.pop(b"pandas", None)  # pandas' own index metadata; the schema is the contract
+    extra = {
+        "version": __version__,
+        "config_hash": config_hash(config),
+        "seed": "" if seed is None else str(int(seed)),
+        "created_unix": "",  # deliberately empty: byte-identical reruns matter more than a timestamp
+    }
+    for key, value in (metadata or {}).items():
+        extra[key] = json.dumps(value, sort_keys=True, default=str)
+    for key, value in extra.items():
+        meta[(META_PREFIX + key).encode()] = str(value).encode()
+    table = table.replace_schema_metadata(meta)
+    with atomic_path(path, suffix=".parquet") as tmp:
+        pq.write_table(table, tmp, compression="zstd")
+    return Path(path)
+
+
+def read_parquet(path: str | os.PathLike, columns: list[str] | None = None) -> pd.DataFrame:
+    """Read a table into pandas."""
+    return pq.read_table(path, columns=columns).to_pandas()
+
+
+def read_metadata(path: str | os.PathLike) -> dict[str, str]:
+    """The `pipeline.*` metadata of a Parquet file, prefix stripped."""
+    meta = pq.read_schema(path).metadata or {}
+    return {
+        k.decode()[len(META_PREFIX) :]: v.decode() for k, v in meta.items() if k.decode().startswith(META_PREFIX)
+    }
+
+
+def write_json(obj: Any, path: str | os.PathLike) -> Path:
+    with atomic_path(path, suffix=".json") as tmp:
+        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+    return Path(path)
+
+
+def save_figure(fig: Any, path: str | os.PathLike, **kwargs: Any) -> Path:
+    """Save a matplotlib figure atomically and close it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip(".") or "png", **{"dpi": 120, "bbox_inches": "tight", **kwargs})
+    plt.close(fig)
+    return path
+
+
+# ----------------------------------------------------------------------------------------------
+# MCAP
+# ----------------------------------------------------------------------------------------------
+class McapLog:
+    """Write JSON messages to an MCAP file, atomically. Use as a context manager.
+
+    >>> with McapLog("out.mcap") as log:                                       # doctest: +SKIP
+    ...     log.channel("/wrist", "foxglove.PoseInFrame", POSE_IN_FRAME_SCHEMA)
+    ...     log.write("/wrist", t_ns, {...})
+    """
+
+    def __init__(self, path: str | os.PathLike, metadata: Mapping[str, str] | None = None):
+        self.path = Path(path)
+        self.metadata = {k: str(v) for k, v in (metadata or {}).items()}
+        self._channels: dict[str, int] = {}
+        self._schemas: dict[str, int] = {}
+        self.count = 0
+
+    def __enter__(self) -> McapLog:
+        from mcap.writer import Writer
+
+        self._ctx = atomic_path(self.path, suffix=".mcap")
+        tmp = self._ctx.__enter__()
+        self._fh = open(tmp, "wb")
+        self._writer = Writer(self._fh)
+        self._writer.start(profile="", library=f"pipeline {__version__}")
+        if self.metadata:
+            self._writer.add_metadata("pipeline", {"version": __version__, **self.metadata})
+        return self
+
+    def channel(self, topic: str, schema_name: str, json_schema: Mapping[str, Any]) -> int:
+        if topic in self._channels:
+            return self._channels[topic]
+        if schema_name not in self._schemas:
+            self._schemas[schema_name] = self._writer.register_schema(
+                name=schema_name, encoding="jsonschema", data=json.dumps(json_schema).encode()
+            )
+        self._channels[topic] = self._writer.register_channel(
+            topic=topic, message_encoding="json", schema_id=self._schemas[schema_name]
+        )
+        return self._channels[topic]
+
+    def write(self, topic: str, log_time_ns: int, message: Mapping[str, Any]) -> None:
+        self._writer.add_message(
+            channel_id=self._channels[topic],
+            log_time=int(log_time_ns),
+            publish_time=int(log_time_ns),
+            data=json.dumps(message, default=_json_default).encode(),
+        )
+        self.count += 1
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self._writer.finish()
+        self._fh.close()
+        self._ctx.__exit__(exc_type, exc, tb)
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    raise TypeError(f"not JSON serialisable: {type(obj)}")
+
+
+def read_mcap(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, dict]]:
+    """Yield (topic, log_time_ns, message) from an MCAP file written by `McapLog`."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        for _schema, channel, message in reader.iter_messages(topics=list(topics) if topics else None):
+            yield channel.topic, message.log_time, json.loads(message.data)
+
+
+def mcap_summary(path: str | os.PathLike) -> dict[str, int]:
+    """Messages per topic, from the file's summary section."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    if summary is None or summary.statistics is None:
+        return {}
+    return {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
+
+
+TIME_SCHEMA = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
+VECTOR3_SCHEMA = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
+QUATERNION_SCHEMA = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
+#: Foxglove's `foxglove.FrameTransform`: a viewer draws these in its 3D panel.
+FRAME_TRANSFORM_SCHEMA = {
+    "title": "foxglove.FrameTransform",
+    "type": "object",
+    "properties": {
+        "timestamp": TIME_SCHEMA,
+        "parent_frame_id": {"type": "string"},
+        "child_frame_id": {"type": "string"},
+        "translation": VECTOR3_SCHEMA,
+        "rotation": QUATERNION_SCHEMA,
+    },
+}
+#: Foxglove's `foxglove.RawImage` (data base64-encoded, as JSON requires).
+RAW_IMAGE_SCHEMA = {
+    "title": "foxglove.RawImage",
+    "type": "object",
+    "properties": {
+        "timestamp": TIME_SCHEMA,
+        "frame_id": {"type": "string"},
+        "width": {"type": "integer"},
+        "height": {"type": "integer"},
+        "encoding": {"type": "string"},
+        "step": {"type": "integer"},
+        "data": {"type": "string", "contentEncoding": "base64"},
+    },
+}
+
+
+def foxglove_time(t_ns: int) -> dict[str, int]:
+    return {"sec": int(t_ns // 1_000_000_000), "nsec": int(t_ns % 1_000_000_000)}
+
+
+def frame_transform(t_ns: int, parent: str, child: str, pos: Any, quat_wxyz: Any) -> dict[str, Any]:
+    """A FrameTransform message; MuJoCo quaternions are (w, x, y, z), Foxglove's are (x, y, z, w)."""
+    p = np.asarray(pos, dtype=float)
+    q = np.asarray(quat_wxyz, dtype=float)
+    return {
+        "timestamp": foxglove_time(t_ns),
+        "parent_frame_id": parent,
+        "child_frame_id": child,
+        "translation": {"x": p[0], "y": p[1], "z": p[2]},
+        "rotation": {"x": q[1], "y": q[2], "z": q[3], "w": q[0]},
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# Logging
+# ----------------------------------------------------------------------------------------------
+def stage_logger(log_path: str | os.PathLike | None, name: str = "pipeline") -> logging.Logger:
+    """A logger writing to the rule's `log:` file (and stderr), one timestamped line per record."""
+    logger = logging.getLogger(name)
+    logger.setLevel(logging.INFO)
+    logger.handlers.clear()
+    logger.propagate = False
+    fmt = logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s", "%H:%M:%S")
+    handlers: list[logging.Handler] = [logging.StreamHandler(sys.stderr)]
+    if log_path:
+        Path(log_path).parent.mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(log_path, mode="w"))
+    for handler in handlers:
+        handler.setFormatter(fmt)
+        logger.addHandler(handler)
+    return logger
+
+
+def progress(
+    items: Iterable[Any], logger: logging.Logger, desc: str, total: int | None = None, every_s: float = 5.0
+) -> Iterator[Any]:
+    """Yield from `items`, logging `desc: i/total (rate/s, eta)` at most every `every_s` seconds."""
+    if total is None and hasattr(items, "__len__"):
+        total = len(items)  # type: ignore[arg-type]
+    start = last = time.monotonic()
+    i = 0
+    for i, item in enumerate(items, 1):
+        yield item
+        now = time.monotonic()
+        if now - last >= every_s:
+            last = now
+            rate = i / max(now - start, 1e-9)
+            eta = f", eta {(total - i) / rate:.0f}s" if total else ""
+            logger.info("%s: %d/%s (%.1f/s%s)", desc, i, total if total else "?", rate, eta)
+    logger.info("%s: done, %d in %.1fs", desc, i, time.monotonic() - start)
+
+
+# ----------------------------------------------------------------------------------------------
+# The bridge from a Snakemake script to the pipeline
+# ----------------------------------------------------------------------------------------------
+class Stage:
+    """What a `workflow/scripts/*.py` adapter needs from its `snakemake` object, in one place.
+
+    stage = Stage(snakemake, "prepare_shapes", snakemake.wildcards.dataset)
+    stage.log.info(...); rng = stage.rng(); stage.write_parquet(df, path, schema)
+    """
+
+    def __init__(self, smk: Any, name: str, *shard: Any):
+        self.smk = smk
+        self.name = name
+        self.shard = shard
+        self.config: dict[str, Any] = dict(smk.config)
+        self.seed = derive_seed(int(self.config.get("seed", 0)), name, *shard)
+        log_files = list(getattr(smk, "log", []) or [])
+        self.log = stage_logger(log_files[0] if log_files else None, name)
+        threads = int(getattr(smk, "threads", 1) or 1)
+        self.threads = threads
+        os.environ.setdefault("OMP_NUM_THREADS", str(threads))
+        self.log.info("stage %s %s: seed %d, %d thread(s)", name, "/".join(map(str, shard)), self.seed, threads)
+        sys.excepthook = self._log_uncaught  # a failing script leaves its traceback in the rule's log
+
+    def _log_uncaught(self, exc_type, exc, tb) -> None:
+        self.log.error("%s failed", self.name, exc_info=(exc_type, exc, tb))
+
+    def rng(self, *sub: Any) -> np.random.Generator:
+        return rng_for(int(self.config.get("seed", 0)), self.name, *self.shard, *sub)
+
+    def write_parquet(self, data: Any, path: str | os.PathLike, schema: pa.Schema | None = None, **meta: Any) -> Path:
+        out = write_parquet(data, path, schema, config=self.config, seed=self.seed, metadata=meta or None)
+        self.log.info("wrote %s", path)
+        return out

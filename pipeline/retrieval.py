@@ -1,0 +1,142 @@
+"""Shape retrieval with spectral descriptors of CHOP image graphs (thesis Section 3.4.5, Eq. 3.6).
+
+Descriptor of one image at layer l: the weighted adjacency matrix W of its image graph, where an edge a -> b
+weighs pi_k, the cluster (mode) index of the edge from MCEC (Eq. 3.2), counted from 1 so that the first mode is not
+confused with "no edge" (Eq. 3.6 sets absent edges to 0).
+
+Symmetrisation: the image graph is directed (star edges leave each receptive-field centre, Eq. 3.1) and both
+a -> b and b -> a usually exist with different mode indices, because modes are learned per ordered part pair.
+We use W_sym = (W + W^T) / 2, so the spectrum is real and does not depend on edge direction; a one-way edge
+contributes half its weight to both entries. The descriptor is the `k` eigenvalues of W_sym of largest magnitude
+(sign kept), ordered by decreasing magnitude and zero-padded when the graph has fewer than `k` nodes. Zero-padding
+is consistent: padding W with empty rows only adds zero eigenvalues.
+
+Layers: one descriptor per layer, concatenated over the layers asked for (all by default; config
+`chop_eval.descriptor.layers`). Retrieval ranks by Euclidean distance between descriptors.
+
+Metrics: Top-k counts as in Table 3.1 (for the j-th nearest neighbour, j = 1..k, the number of queries whose j-th
+neighbour has the query's class: "37/40"), and the bullseye score as the thesis defines it for Table 3.2 (each
+query retrieves its 5 nearest among the others; correct hits over all retrieved, in percent).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+RETRIEVAL_SCHEMA = pa.schema(
+    [
+        ("dataset", pa.string()),
+        ("layers", pa.string()),
+        ("n_queries", pa.int32()),
+        ("top_k", pa.int32()),
+        ("correct", pa.int32()),
+        ("rate", pa.float64()),
+        ("bullseye_k", pa.int32()),
+        ("bullseye", pa.float64()),
+    ]
+)
+
+
+def eigen_descriptors(
+    n_nodes: np.ndarray, graph: np.ndarray, src: np.ndarray, dst: np.ndarray, weight: np.ndarray, k: int
+) -> np.ndarray:
+    """Spectral descriptors of many image graphs at once (Eq. 3.6), one row per graph.
+
+    n_nodes[g]: node count of graph g; edges (graph[e], src[e] -> dst[e]) with local node indices in
+    [0, n_nodes[graph[e]]) and weight[e] = mode index + 1. Returns (G, k) float64.
+    Graphs are processed in buckets of similar size so a few large graphs do not pad every small one.
+    """
+    n_nodes = np.asarray(n_nodes, dtype=np.int64)
+    graph, src, dst = (np.asarray(a, dtype=np.int64) for a in (graph, src, dst))
+    weight = np.asarray(weight, dtype=np.float64)
+    n_graphs = len(n_nodes)
+    out = np.zeros((n_graphs, k), dtype=np.float64)
+    if n_graphs == 0:
+        return out
+    order = np.argsort(graph, kind="stable")
+    graph, src, dst, weight = graph[order], src[order], dst[order], weight[order]
+    starts = np.searchsorted(graph, np.arange(n_graphs + 1))
+    # buckets by the next power of two of the node count
+    bucket = np.ceil(np.log2(np.maximum(n_nodes, 1))).astype(int)
+    for b in np.unique(bucket):
+        members = np.flatnonzero(bucket == b)
+        members = members[n_nodes[members] > 0]
+        if len(members) == 0:
+            continue
+        size = int(n_nodes[members].max())
+        mats = np.zeros((len(members), size, size))
+        # edges of these graphs, scattered into the stacked matrices
+        counts = starts[members + 1] - starts[members]
+        idx = np.concatenate([np.arange(starts[g], starts[g + 1]) for g in members]) if counts.sum() else np.zeros(0, int)
+        slot = np.repeat(np.arange(len(members)), counts)
+        np.add.at(mats, (slot, src[idx], dst[idx]), weight[idx])
+        mats = 0.5 * (mats + mats.transpose(0, 2, 1))
+        vals = np.linalg.eigvalsh(mats)  # ascending, real (symmetric)
+        rank = np.argsort(-np.abs(vals), axis=1, kind="stable")[:, :k]
+        top = np.take_along_axis(vals, rank, axis=1)
+        out[members, : top.shape[1]] = top
+    return out
+
+
+def distances(desc: np.ndarray) -> np.ndarray:
+    """Pairwise Euclidean distances between descriptor rows."""
+    desc = np.asarray(desc, dtype=np.float64)
+    sq = np.sum(desc**2, axis=1)
+    d2 = sq[:, None] + sq[None, :] - 2.0 * desc @ desc.T
+    return np.sqrt(np.maximum(d2, 0.0))
+
+
+def _neighbours(dist: np.ndarray, k: int) -> np.ndarray:
+    """Indices of each query's k nearest others (itself excluded), nearest first; ties by index."""
+    d = np.array(dist, dtype=np.float64, copy=True)
+    np.fill_diagonal(d, np.inf)
+    return np.argsort(d, axis=1, kind="stable")[:, :k]
+
+
+def top_k_counts(dist: np.ndarray, labels: Sequence, k: int = 4) -> np.ndarray:
+    """Table 3.1: for j = 1..k, how many queries have a j-th nearest neighbour of their own class."""
+    labels = np.asarray(labels)
+    k = min(k, len(labels) - 1)
+    nn = _neighbours(dist, k)
+    return (labels[nn] == labels[:, None]).sum(axis=0)
+
+
+def bullseye(dist: np.ndarray, labels: Sequence, k: int = 5) -> float:
+    """Table 3.2 as the thesis defines it: correct among each query's k nearest others, over all retrieved (%)."""
+    labels = np.asarray(labels)
+    k = min(k, len(labels) - 1)
+    nn = _neighbours(dist, k)
+    return float(100.0 * np.mean(labels[nn] == labels[:, None]))
+
+
+def retrieval_table(dataset: str, layers: str, dist: np.ndarray, labels: Sequence, top_k: int, bullseye_k: int) -> pd.DataFrame:
+    """One row per j = 1..top_k (counts and rate), each carrying the bullseye score."""
+    counts = top_k_counts(dist, labels, top_k)
+    n = len(labels)
+    score = bullseye(dist, labels, bullseye_k)
+    return pd.DataFrame(
+        {
+            "dataset": dataset,
+            "layers": layers,
+            "n_queries": n,
+            "top_k": np.arange(1, len(counts) + 1),
+            "correct": counts,
+            "rate": counts / n,
+            "bullseye_k": bullseye_k,
+            "bullseye": score,
+        }
+    )
+
+
+def table_views(table: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Table 3.1 layout (one row per dataset, 'Top j' = 'correct/n') and Table 3.2 layout (bullseye %)."""
+    t31 = table.assign(cell=[f"{c}/{n}" for c, n in zip(table.correct, table.n_queries)]).pivot(
+        index=["dataset", "layers"], columns="top_k", values="cell"
+    )
+    t31.columns = [f"Top {j}" for j in t31.columns]
+    t32 = table.groupby(["dataset", "layers"], sort=False).agg(bullseye=("bullseye", "first"), k=("bullseye_k", "first"))
+    return t31.reset_index(), t32.reset_index()

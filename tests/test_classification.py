@@ -1,0 +1,103 @@
+"""Tests for the classification protocol and the three baselines (Section 3.5, Chapter 6)."""
+
+import numpy as np
+import pytest
+
+from pipeline.classification import (
+    Inputs,
+    compare,
+    hog_descriptor,
+    hog_features,
+    seeded_splits,
+    summarise,
+    table_view,
+)
+
+HOG = dict(
+    win_size=28, block_size=14, block_stride=7, cell_size=7, nbins=9, deriv_aperture=1, win_sigma=-1.0,
+    histogram_norm_type=0, l2_hys_threshold=0.2, gamma_correction=False, nlevels=64, signed_gradient=False,
+)
+CNN = dict(channels=[8, 16], hidden=32, epochs=3, batch_size=32, lr=0.003, weight_decay=0.0)
+
+
+def bars(n_per_class: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Two classes anyone can separate: a horizontal vs a vertical bar, jittered in position."""
+    rng = np.random.default_rng(seed)
+    imgs, labels = [], []
+    for c in (0, 1):
+        for _ in range(n_per_class):
+            img = np.zeros((28, 28), np.uint8)
+            a, b = rng.integers(6, 20, size=2)
+            if c == 0:
+                img[a : a + 3, 4:24] = 255
+            else:
+                img[4:24, b : b + 3] = 255
+            imgs.append(img)
+            labels.append(c)
+    return np.stack(imgs), np.array(labels)
+
+
+def test_splits_are_stratified_disjoint_and_seeded():
+    split = np.array(["train"] * 40 + ["test"] * 20)
+    labels = np.tile([0, 1, 2, 3], 15)
+    s1 = seeded_splits(split, labels, 3, 0.5, 0.5, seed=7)
+    s2 = seeded_splits(split, labels, 3, 0.5, 0.5, seed=7)
+    for (a, b), (c, d) in zip(s1, s2):
+        np.testing.assert_array_equal(a, c)
+        np.testing.assert_array_equal(b, d)
+        assert set(a) <= set(range(40)) and set(b) <= set(range(40, 60))
+        assert np.all(np.bincount(labels[a]) == 5)
+    assert not np.array_equal(s1[0][0], s1[1][0])
+    # a repeat does not depend on how many others run
+    np.testing.assert_array_equal(seeded_splits(split, labels, 1, 0.5, 0.5, seed=7)[0][0], s1[0][0])
+
+
+def test_hog_passes_every_argument_and_matches_cell_layout():
+    hog = hog_descriptor(HOG)
+    # 3 x 3 blocks of 2 x 2 cells x 9 bins
+    assert hog.getDescriptorSize() == 3 * 3 * 4 * 9
+    assert hog.gammaCorrection is False and hog.signedGradient is False
+    imgs, _ = bars(2)
+    f = hog_features(imgs, HOG)
+    assert f.shape == (4, 324) and np.isfinite(f).all()
+    # resizing path: a 56 x 56 image gives the same length
+    assert hog_features(np.zeros((1, 56, 56), np.uint8), HOG).shape == (1, 324)
+
+
+@pytest.mark.parametrize("methods", [["pixels_knn", "hog_svm", "cnn", "chop"]])
+def test_every_method_separates_bars(methods):
+    imgs, labels = bars(30)
+    split = np.where(np.arange(60) % 3 == 0, "test", "train")
+    # a "CHOP" feature stand-in: row and column ink profiles
+    feats = np.concatenate([imgs.mean(axis=1), imgs.mean(axis=2)], axis=1)
+    params = dict(methods=methods, repeats=2, train_fraction=0.8, test_fraction=1.0, classifier="linear_svm",
+                  C=1.0, knn_k=1, hog=HOG, cnn=CNN)
+    res = compare("bars", Inputs(imgs, labels, split, feats), params, seed=3)
+    assert len(res) == 2 * len(methods)
+    assert (res.groupby("method").n_test.first() == 20).all()
+    acc = res.groupby("method").accuracy.mean()
+    assert (acc >= 0.9).all(), acc
+    summary = summarise(res)
+    assert set(summary.method) == set(methods) and (summary.repeats == 2).all()
+    view = table_view(summary)
+    assert list(view.method) == ["chop", "pixels_knn", "hog_svm", "cnn"]
+    assert "±" in view["bars"].iloc[0]
+
+
+def test_cnn_is_deterministic_for_a_seed():
+    imgs, labels = bars(10)
+    split = np.where(np.arange(20) % 2 == 0, "test", "train")
+    params = dict(methods=["cnn"], repeats=1, train_fraction=1.0, test_fraction=1.0, classifier="linear_svm",
+                  C=1.0, knn_k=1, hog=HOG, cnn=CNN)
+    a = compare("bars", Inputs(imgs, labels, split), params, seed=11)
+    b = compare("bars", Inputs(imgs, labels, split), params, seed=11)
+    assert a.accuracy.tolist() == b.accuracy.tolist()
+
+
+def test_chop_requires_features():
+    imgs, labels = bars(4)
+    split = np.array(["train", "test"] * 4)
+    params = dict(methods=["chop"], repeats=1, train_fraction=1.0, test_fraction=1.0, classifier="logreg",
+                  C=1.0, knn_k=1, hog=HOG, cnn=CNN)
+    with pytest.raises(ValueError, match="CHOP features"):
+        compare("bars", Inputs(imgs, labels, split), params, seed=0)

@@ -1,0 +1,64 @@
+"""Config validation: defaults fill in, wrong keys and types fail naming the key, before any job runs."""
+
+import copy
+
+import pytest
+import yaml
+
+from pipeline.config import ConfigError, get, validate_config
+from tests.conftest import ROOT, run_snakemake
+
+PROFILES = [None, "profiles/smoke.yaml", "profiles/thesis.yaml"]
+
+
+def default_config():
+    return yaml.safe_load((ROOT / "config.yaml").read_text())
+
+
+def test_default_config_validates_and_fills_defaults():
+    cfg = validate_config({})
+    assert cfg["seed"] == 20190101
+    assert cfg["shapes"]["image_size"] == 28
+    assert cfg["shapes"]["sizes"]["mnist_rot"] == {"train": 1200, "test": 2000}
+    assert get(validate_config(default_config()), "shapes.image_size") == 28
+
+
+@pytest.mark.parametrize("profile", PROFILES[1:])
+def test_profiles_validate(profile):
+    from snakemake.utils import update_config
+
+    cfg = default_config()
+    update_config(cfg, yaml.safe_load((ROOT / profile).read_text()))
+    validate_config(cfg)
+
+
+def test_unknown_key_is_named():
+    cfg = default_config()
+    cfg["shapes"]["imagesize"] = 28
+    with pytest.raises(ConfigError, match=r"unknown key shapes\.imagesize"):
+        validate_config(cfg)
+
+
+def test_wrong_type_is_named():
+    cfg = copy.deepcopy(default_config())
+    cfg["shapes"]["image_size"] = "big"
+    with pytest.raises(ConfigError, match=r"shapes\.image_size: 'big' is not of type 'integer'"):
+        validate_config(cfg)
+
+
+def test_get_names_missing_key():
+    with pytest.raises(KeyError, match="a.b"):
+        get({"a": {}}, "a.b")
+
+
+@pytest.mark.dag
+def test_cli_rejects_bad_key_before_any_job(tmp_path):
+    proc = run_snakemake("-n", "--cores", "1", "--config", "seed=notanumber", cwd=tmp_path, check=False)
+    assert proc.returncode != 0
+    assert "seed: 'notanumber' is not of type 'integer'" in proc.stdout + proc.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("shapes:\n  sizes:\n    mnist: {train: 10, tset: 5}\n")
+    proc = run_snakemake("-n", "--cores", "1", "--configfile", str(bad), cwd=tmp_path, check=False)
+    assert proc.returncode != 0
+    assert "unknown key shapes.sizes.mnist.tset" in proc.stdout + proc.stderr
+    assert not (tmp_path / "results").exists()

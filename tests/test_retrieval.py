@@ -1,0 +1,66 @@
+"""Known-answer tests for the spectral descriptor (Eq. 3.6) and the retrieval metrics (Tables 3.1-3.2)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pipeline.retrieval import bullseye, distances, eigen_descriptors, retrieval_table, table_views, top_k_counts
+
+
+def test_descriptor_of_a_weighted_pair_and_triangle():
+    # graph 0: one symmetric edge of weight 2 -> eigenvalues +-2
+    # graph 1: a directed triangle, each way weight 1 -> symmetrised all-ones off-diagonal: eigenvalues 2, -1, -1
+    # graph 2: a single one-way edge of weight 4 -> W_sym has 2 off-diagonal -> +-2
+    # graph 3: no nodes -> zeros
+    n_nodes = np.array([2, 3, 2, 0])
+    graph = np.array([0, 0, 1, 1, 1, 1, 1, 1, 2])
+    src = np.array([0, 1, 0, 1, 0, 2, 1, 2, 0])
+    dst = np.array([1, 0, 1, 0, 2, 0, 2, 1, 1])
+    weight = np.array([2, 2, 1, 1, 1, 1, 1, 1, 4.0])
+    d = eigen_descriptors(n_nodes, graph, src, dst, weight, k=4)
+    assert d.shape == (4, 4)
+    np.testing.assert_allclose(np.abs(d[0]), [2, 2, 0, 0], atol=1e-12)
+    assert sorted(d[0][:2]) == pytest.approx([-2, 2])
+    np.testing.assert_allclose(d[1], [2, -1, -1, 0], atol=1e-12)
+    np.testing.assert_allclose(sorted(d[2][:2]), [-2, 2], atol=1e-12)
+    np.testing.assert_allclose(d[3], 0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_descriptor_invariant_to_node_order_and_matches_dense(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 12))
+    w = rng.integers(0, 4, size=(n, n)).astype(float)
+    np.fill_diagonal(w, 0)
+    s, t = np.nonzero(w)
+    d = eigen_descriptors(np.array([n]), np.zeros(len(s), int), s, t, w[s, t], k=5)[0]
+    perm = rng.permutation(n)
+    inv = np.argsort(perm)
+    d2 = eigen_descriptors(np.array([n]), np.zeros(len(s), int), inv[s], inv[t], w[s, t], k=5)[0]
+    np.testing.assert_allclose(np.sort(d), np.sort(d2), atol=1e-9)
+    dense = np.linalg.eigvalsh(0.5 * (w + w.T))
+    expect = dense[np.argsort(-np.abs(dense), kind="stable")][:5]
+    np.testing.assert_allclose(np.sort(d[: len(expect)]), np.sort(expect), atol=1e-9)
+
+
+def test_top_k_and_bullseye_known_answer():
+    # points on a line: classes a a b b at 0, 1, 10, 12; query order of nearest others:
+    # 0 -> 1, 10, 12 ; 1 -> 0, 10, 12 ; 10 -> 12, 1, 0 ; 12 -> 10, 1, 0
+    x = np.array([[0.0], [1.0], [10.0], [12.0]])
+    labels = np.array(["a", "a", "b", "b"])
+    dist = distances(x)
+    np.testing.assert_array_equal(top_k_counts(dist, labels, 3), [4, 0, 0])
+    assert bullseye(dist, labels, 2) == pytest.approx(50.0)
+    assert bullseye(dist, labels, 1) == pytest.approx(100.0)
+    tab = retrieval_table("toy", "1", dist, labels, top_k=3, bullseye_k=2)
+    t31, t32 = table_views(tab)
+    assert list(t31.iloc[0][["Top 1", "Top 2", "Top 3"]]) == ["4/4", "0/4", "0/4"]
+    assert t32.bullseye.iloc[0] == pytest.approx(50.0)
+
+
+def test_distances_are_euclidean():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(7, 3))
+    np.testing.assert_allclose(distances(x), np.linalg.norm(x[:, None] - x[None], axis=2), atol=1e-9)
