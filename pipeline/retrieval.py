@@ -87,6 +87,7 @@ def distances(desc: np.ndarray) -> np.ndarray:
     desc = np.asarray(desc, dtype=np.float64)
     sq = np.sum(desc**2, axis=1)
     d2 = sq[:, None] + sq[None, :] - 2.0 * desc @ desc.T
+    np.fill_diagonal(d2, 0.0)  # exact zero on the diagonal, whatever the rounding
     return np.sqrt(np.maximum(d2, 0.0))
 
 

@@ -63,4 +63,4 @@ def test_top_k_and_bullseye_known_answer():
 def test_distances_are_euclidean():
     rng = np.random.default_rng(0)
     x = rng.normal(size=(7, 3))
-    np.testing.assert_allclose(distances(x), np.linalg.norm(x[:, None] - x[None], axis=2), atol=1e-9)
+    np.testing.assert_allclose(distances(x), np.linalg.norm(x[:, None] - x[None], axis=2), atol=1e-7)

@@ -1,9 +1,12 @@
-# Shared by every rule file: config validation (before any job runs), paths and helpers.
+# Shared by every rule file: config validation (before any job runs), paths, the software env.
+# Helper functions live in pipeline/dag.py so rule files hold only rules (snakemake --lint).
 import sys
+from functools import partial
 from pathlib import Path
 
 sys.path.insert(0, workflow.basedir)  # `pipeline` importable without installing it
 
+from pipeline import dag
 from pipeline.config import ConfigError, get, validate_config
 
 try:
@@ -14,14 +17,11 @@ except ConfigError as err:
 RESULTS = "results"
 LOGS = "logs"
 BENCH = "benchmarks/results"
+ENV = "../envs/pipeline.yaml"  # relative to the rule files
 # Vendored data: a relative path is relative to the repository, so `-d elsewhere` still finds it.
 RESOURCES = str(Path(workflow.basedir) / config["resources_dir"])
-
-# Built-in shape datasets come from pipeline.shapes; `objects` from the object set; the rest are custom.
 BUILTIN_DATASETS = ["animals", "mnist", "mnist_rot", "mnist_rbi", "convex"]
 DATASETS = list(config["shapes"]["datasets"])
 
-
-def cfg(dotted):
-    """One config value by dotted key, for `params:` (the config is validated, so it exists)."""
-    return get(config, dotted)
+# cfg("chop.rad"): one validated config value, for `params:`
+cfg = partial(get, config)
