@@ -303,3 +303,23 @@ def table_view(summary: pd.DataFrame) -> pd.DataFrame:
     wide = cell.pivot(index="method", columns="dataset", values="cell")
     order = [m for m in METHODS if m in wide.index] + [m for m in wide.index if m not in METHODS]
     return wide.loc[order].reset_index().rename_axis(columns=None)
+
+
+def bag_of_parts(realisations: pd.DataFrame, image_ids: Sequence[int], parts_per_layer: Mapping[int, int]) -> np.ndarray:
+    """Per layer, each image's histogram of part indices (L1-normalised), then its log(1 + count) of realisations.
+
+    Rows follow `image_ids`; columns: for each layer in `parts_per_layer` order, n_parts bins and one count.
+    An image with nothing at a layer gets zeros there (Section 3.5's "bag of parts" representation).
+    """
+    image_ids = np.asarray(image_ids, dtype=np.int64)
+    row_of = pd.Series(np.arange(len(image_ids)), index=image_ids)
+    blocks = []
+    for layer, n_parts in parts_per_layer.items():
+        r = realisations[(realisations.layer == layer) & realisations.image.isin(image_ids)]
+        hist = np.zeros((len(image_ids), n_parts + 1))
+        np.add.at(hist, (row_of[r.image.to_numpy()].to_numpy(), r.part.to_numpy()), 1.0)
+        total = hist[:, :n_parts].sum(axis=1)
+        hist[:, :n_parts] /= np.maximum(total, 1.0)[:, None]
+        hist[:, n_parts] = np.log1p(total)
+        blocks.append(hist)
+    return np.concatenate(blocks, axis=1) if blocks else np.zeros((len(image_ids), 0))

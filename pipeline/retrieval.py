@@ -141,3 +141,39 @@ def table_views(table: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     t31.columns = [f"Top {j}" for j in t31.columns]
     t32 = table.groupby(["dataset", "layers"], sort=False).agg(bullseye=("bullseye", "first"), k=("bullseye_k", "first"))
     return t31.reset_index(), t32.reset_index()
+
+
+def image_descriptors(
+    realisations: pd.DataFrame, edges: pd.DataFrame, image_ids: Sequence[int], layers: Sequence[int], k: int
+) -> np.ndarray:
+    """Eq. 3.6 descriptors of each image (rows in `image_ids` order), layers concatenated (len(layers) * k).
+
+    `realisations` (layer, rid, image) and `edges` (layer, image, src, dst as rids, edge_label) are what
+    `pipeline.inference.infer(..., return_edges=True)` returns; weight = edge_label + 1 (mode index from 1).
+    An image with no realisations at a layer gets zeros there.
+    """
+    image_ids = np.asarray(image_ids, dtype=np.int64)
+    row_of = pd.Series(np.arange(len(image_ids)), index=image_ids)
+    blocks = []
+    for layer in layers:
+        r = realisations[realisations.layer == layer]
+        e = edges[(edges.layer == layer) & (edges.edge_label >= 0)]
+        r = r[r.image.isin(image_ids)]
+        e = e[e.image.isin(image_ids)]
+        # local node index = rank of the realisation among its image's realisations at this layer
+        order = r.sort_values(["image", "rid"])
+        local = order.groupby("image").cumcount().to_numpy()
+        local_of = pd.Series(local, index=order.rid.to_numpy())
+        n_nodes = np.zeros(len(image_ids), dtype=np.int64)
+        counts = order.groupby("image").size()
+        n_nodes[row_of[counts.index].to_numpy()] = counts.to_numpy()
+        desc = eigen_descriptors(
+            n_nodes,
+            row_of[e.image.to_numpy()].to_numpy(),
+            local_of[e.src.to_numpy()].to_numpy(),
+            local_of[e.dst.to_numpy()].to_numpy(),
+            e.edge_label.to_numpy(dtype=np.float64) + 1.0,
+            k,
+        )
+        blocks.append(desc)
+    return np.concatenate(blocks, axis=1) if blocks else np.zeros((len(image_ids), 0))

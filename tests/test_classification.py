@@ -101,3 +101,17 @@ def test_chop_requires_features():
                   C=1.0, knn_k=1, hog=HOG, cnn=CNN)
     with pytest.raises(ValueError, match="CHOP features"):
         compare("bars", Inputs(imgs, labels, split), params, seed=0)
+
+
+def test_bag_of_parts():
+    import pandas as pd
+
+    from pipeline.classification import bag_of_parts
+
+    real = pd.DataFrame({"layer": [1, 1, 1, 2], "image": [5, 5, 6, 5], "part": [0, 2, 2, 1]})
+    h = bag_of_parts(real, [6, 5, 4], {1: 3, 2: 2})
+    assert h.shape == (3, 4 + 3)
+    np.testing.assert_allclose(h[0, :4], [0, 0, 1, np.log(2)])
+    np.testing.assert_allclose(h[1, :4], [0.5, 0, 0.5, np.log(3)])
+    np.testing.assert_allclose(h[1, 4:], [0, 1, np.log(2)])
+    np.testing.assert_allclose(h[2], 0)

@@ -64,3 +64,20 @@ def test_distances_are_euclidean():
     rng = np.random.default_rng(0)
     x = rng.normal(size=(7, 3))
     np.testing.assert_allclose(distances(x), np.linalg.norm(x[:, None] - x[None], axis=2), atol=1e-7)
+
+
+def test_image_descriptors_from_inference_tables():
+    import pandas as pd
+
+    from pipeline.retrieval import image_descriptors
+
+    # image 7: two layer-1 nodes (rids 10, 11) joined both ways, modes 0 and 2 -> weights 1 and 3 -> W_sym = 2
+    # image 9: one node, no edges; image 8: absent from the tables
+    real = pd.DataFrame({"layer": [1, 1, 1, 2], "rid": [10, 11, 12, 0], "image": [7, 7, 9, 7]})
+    edges = pd.DataFrame({"layer": [1, 1], "image": [7, 7], "src": [10, 11], "dst": [11, 10], "edge_label": [0, 2]})
+    d = image_descriptors(real, edges, [9, 7, 8], layers=[1, 2], k=2)
+    assert d.shape == (3, 4)
+    np.testing.assert_allclose(np.sort(d[1, :2]), [-2, 2])
+    np.testing.assert_allclose(d[0], 0)
+    np.testing.assert_allclose(d[2], 0)
+    np.testing.assert_allclose(d[1, 2:], 0)  # one node, no edges at layer 2

@@ -1,0 +1,215 @@
+"""Vocabulary growth experiments (thesis Sections 3.4.1-3.4.3, Figures 3.10-3.12).
+
+For a growing number of units (classes, objects of one class, views of one object) a vocabulary is learned
+from the unit's training shapes, and three things are recorded: the number of parts per layer (Figure 3.x.a),
+the mean MDL value (Eq. 3.4, lower is better) of the `top_parts` best parts (3.x.b), and the mean inference time
+per test image, layer-1 extraction included (3.x.c). Each is drawn against the thesis's linear baseline: "the
+1-unit data point ... linearly scaling (multiplying) it up to 30 units" (Section 3.4.1), i.e.
+baseline(n) = value(n0) * n / n0 with n0 the smallest unit measured (n0 = 1 by default).
+
+Data (thesis -> here):
+- classes (3.4.1: 30 MPEG-7 classes, 5 shapes each): the 10 animal classes, then the 20 object-silhouette classes
+  when those are used (up to 30), `images_per_class` training shapes per class.
+- objects (3.4.2: up to 30 apple logos): n distinct objects of `object_class` (one canonical view each) from the
+  object silhouettes; without them, n distinct training images of `animal_class` (each animal picture is a
+  different object of its class).
+- views (3.4.3: views of one mug): n views of the first `object_class` object, spread evenly over its views;
+  without object silhouettes, a stand-in: one `animal_class` image under n in-plane rotations 360/30 degrees apart,
+  labelled `animals-rotations (stand-in)` in every output.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+EXPERIMENTS = ("classes", "objects", "views")
+STAND_IN_VIEWS = "animals-rotations (stand-in)"
+MAX_UNITS = 30  # the thesis's x-axis runs to 30 units
+
+GROWTH_SCHEMA = pa.schema(
+    [
+        ("experiment", pa.string()),
+        ("source", pa.string()),
+        ("unit", pa.int32()),
+        ("metric", pa.string()),  # vocabulary_size | mdl_top | inference_ms
+        ("layer", pa.int32()),  # vocabulary layer for vocabulary_size; 0 = all layers / not per layer
+        ("value", pa.float64()),
+        ("baseline", pa.float64()),
+        ("n_train", pa.int32()),
+        ("n_test", pa.int32()),
+    ]
+)
+
+
+@dataclass
+class Unit:
+    """One point of a growth curve: the training and test images of n units."""
+
+    n: int
+    train: np.ndarray  # N x H x W uint8
+    test: np.ndarray
+    names: list[str] = field(default_factory=list)
+
+
+def rotate(image: np.ndarray, degrees: float) -> np.ndarray:
+    """In-plane rotation about the image centre (nearest neighbour keeps the silhouette binary)."""
+    import cv2
+
+    h, w = image.shape
+    m = cv2.getRotationMatrix2D((w / 2 - 0.5, h / 2 - 0.5), float(degrees), 1.0)
+    return cv2.warpAffine(image, m, (w, h), flags=cv2.INTER_NEAREST, borderValue=0)
+
+
+def _pick(rng: np.random.Generator, idx: np.ndarray, n: int) -> np.ndarray:
+    return np.sort(rng.choice(idx, size=min(n, len(idx)), replace=False))
+
+
+def class_units(
+    meta: pd.DataFrame, images: np.ndarray, units: Sequence[int], per_class: int, n_test: int, rng: np.random.Generator
+) -> list[Unit]:
+    """Section 3.4.1: the first n classes (in `meta`'s class order of first appearance, animals first)."""
+    order = list(dict.fromkeys(meta["class_name"]))
+    train_pick = {c: _pick(rng, np.flatnonzero((meta.class_name == c) & (meta.split == "train")), per_class) for c in order}
+    out = []
+    for n in sorted({min(u, len(order)) for u in units}):
+        names = order[:n]
+        tr = np.concatenate([train_pick[c] for c in names])
+        pool = np.flatnonzero(meta.class_name.isin(names) & (meta.split == "test"))
+        out.append(Unit(n, images[tr], images[_pick(rng, pool, n_test)], names))
+    return out
+
+
+def object_units(
+    meta: pd.DataFrame, images: np.ndarray, units: Sequence[int], cls: str, n_test: int, rng: np.random.Generator
+) -> list[Unit]:
+    """Section 3.4.2: n distinct objects of one class. With `object_id`, one view per object (its first train
+    row); without, each training image of the class is its own object."""
+    rows = meta[(meta.class_name == cls) & (meta.split == "train")]
+    if rows.empty:
+        raise ValueError(f"no training images of class {cls!r}")
+    if "object_id" in rows:
+        rows = rows.groupby("object_id", sort=True).head(1)
+    idx = rng.permutation(rows.index.to_numpy())
+    pool = np.flatnonzero((meta.class_name == cls) & (meta.split == "test"))
+    if len(pool) == 0:
+        raise ValueError(f"no test images of class {cls!r}")
+    test = images[_pick(rng, pool, n_test)]
+    return [Unit(n, images[np.sort(idx[:n])], test) for n in sorted({min(u, len(idx)) for u in units})]
+
+
+def view_units(
+    meta: pd.DataFrame, images: np.ndarray, units: Sequence[int], cls: str, n_test: int, rng: np.random.Generator
+) -> list[Unit]:
+    """Section 3.4.3: n views of one object, spread evenly over its training views; test = its other views."""
+    rows = meta[meta.class_name == cls]
+    if rows.empty or "object_id" not in rows:
+        raise ValueError(f"views need object silhouettes of class {cls!r} with an object_id column")
+    obj = sorted(rows.object_id.unique())[0]
+    mine = rows[rows.object_id == obj].sort_values(["view_azimuth", "view_elevation"])
+    tr = mine[mine.split == "train"].index.to_numpy()
+    te = mine[mine.split == "test"].index.to_numpy()
+    if len(te) == 0:  # every view was a training view: hold out every other one
+        tr, te = tr[::2], tr[1::2]
+    test = images[_pick(rng, te, n_test)]
+    out = []
+    for n in sorted({min(u, len(tr)) for u in units}):
+        pick = tr[np.unique(np.linspace(0, len(tr) - 1, n).round().astype(int))]
+        out.append(Unit(n, images[pick], test))
+    return out
+
+
+def rotation_units(
+    meta: pd.DataFrame, images: np.ndarray, units: Sequence[int], cls: str, n_test: int, rng: np.random.Generator
+) -> list[Unit]:
+    """The views stand-in without object silhouettes: one image of `cls`, n in-plane rotations 12 degrees apart
+    (30 views = a full turn); test = the same image at random angles."""
+    idx = np.flatnonzero((meta.class_name == cls) & (meta.split == "train"))
+    if len(idx) == 0:
+        raise ValueError(f"no training images of class {cls!r}")
+    base = images[idx[0]]
+    step = 360.0 / MAX_UNITS
+    test = np.stack([rotate(base, a) for a in rng.uniform(0, 360, size=n_test)])
+    return [
+        Unit(n, np.stack([rotate(base, step * i) for i in range(n)]), test) for n in sorted({min(u, MAX_UNITS) for u in units})
+    ]
+
+
+def linear_baseline(units: Sequence[int], values: Sequence[float]) -> np.ndarray:
+    """Section 3.4.1: the smallest unit's value scaled linearly, value(n0) * n / n0."""
+    units = np.asarray(units, dtype=float)
+    values = np.asarray(values, dtype=float)
+    i0 = int(np.argmin(units))
+    return values[i0] * units / units[i0]
+
+
+def run(
+    experiment: str,
+    source: str,
+    units: list[Unit],
+    learn: Callable[[np.ndarray], tuple[pd.DataFrame, object]],
+    infer_time: Callable[[object, np.ndarray], float],
+    top_parts: int,
+    log: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
+    """Learn a vocabulary per unit and measure it; returns rows of GROWTH_SCHEMA with baselines filled.
+
+    `learn(train_images)` returns (parts table with columns layer, value; and an opaque vocabulary);
+    `infer_time(vocabulary, test_images)` returns seconds for the whole batch of test images.
+    """
+    rows = []
+    for u in units:
+        t0 = time.perf_counter()
+        parts, vocab = learn(u.train)
+        learn_s = time.perf_counter() - t0
+        sizes = parts.groupby("layer").size()
+        values = parts.loc[parts.layer > 1, "value"].dropna().sort_values()
+        mdl = float(values.head(top_parts).mean()) if len(values) else np.nan
+        ms = 1000.0 * infer_time(vocab, u.test) / max(len(u.test), 1)
+        base = dict(experiment=experiment, source=source, unit=u.n, n_train=len(u.train), n_test=len(u.test))
+        for layer, count in sizes.items():
+            rows.append({**base, "metric": "vocabulary_size", "layer": int(layer), "value": float(count)})
+        rows.append({**base, "metric": "vocabulary_size", "layer": 0, "value": float(sizes.sum())})
+        rows.append({**base, "metric": "mdl_top", "layer": 0, "value": mdl})
+        rows.append({**base, "metric": "inference_ms", "layer": 0, "value": ms})
+        if log:
+            log(f"{experiment} n={u.n}: parts/layer {dict(sizes)}, MDL(top {top_parts}) {mdl:.4f}, "
+                f"{ms:.2f} ms/image, learned in {learn_s:.1f}s")
+    df = pd.DataFrame(rows)
+    df["baseline"] = np.nan
+    for _, g in df.groupby(["metric", "layer"]):
+        df.loc[g.index, "baseline"] = linear_baseline(g.unit, g.value)
+    return df[GROWTH_SCHEMA.names]
+
+
+def plot(df: pd.DataFrame, title: str):
+    """Figures 3.10-3.12: (a) parts per layer, (b) mean MDL of the top parts, (c) inference time; dashed = linear."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    sizes = df[df.metric == "vocabulary_size"]
+    for layer, g in sizes.groupby("layer"):
+        name = "all layers" if layer == 0 else f"layer {layer}"
+        (line,) = axes[0].plot(g.unit, g.value, marker="o", label=name)
+        axes[0].plot(g.unit, g.baseline, ls="--", color=line.get_color(), alpha=0.6)
+    axes[0].set(title="(a) vocabulary size", ylabel="parts", yscale="log")
+    for ax, metric, label in ((axes[1], "mdl_top", "(b) mean MDL value of top parts"), (axes[2], "inference_ms", "(c) inference time (ms/image)")):
+        g = df[df.metric == metric]
+        ax.plot(g.unit, g.value, marker="o", label="CHOP")
+        ax.plot(g.unit, g.baseline, ls="--", label="linear baseline")
+        ax.set(title=label)
+        ax.legend(fontsize=8)
+    axes[0].legend(fontsize=7, ncol=2)
+    for ax in axes:
+        ax.set_xlabel(f"number of {df.experiment.iloc[0]}" if len(df) else "units")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig

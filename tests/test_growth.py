@@ -1,0 +1,80 @@
+"""Growth plumbing (Sections 3.4.1-3.4.3): unit selection, the linear baseline, the table and the figure."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline import growth
+
+
+def toy(classes=("a", "b", "c"), per_split=4, objects=False):
+    rows, imgs = [], []
+    for c_i, c in enumerate(classes):
+        for split in ("train", "test"):
+            for k in range(per_split):
+                row = dict(class_name=c, split=split, label=c_i)
+                if objects:
+                    row.update(object_id=f"{c}{k % 2}", view_azimuth=float(k), view_elevation=30.0)
+                rows.append(row)
+                img = np.zeros((28, 28), np.uint8)
+                img[5 + c_i : 20, 8 + k : 12 + k] = 255
+                imgs.append(img)
+    return pd.DataFrame(rows), np.stack(imgs)
+
+
+def test_linear_baseline_scales_the_first_point():
+    np.testing.assert_allclose(growth.linear_baseline([1, 2, 5], [3.0, 4.0, 9.0]), [3, 6, 15])
+    np.testing.assert_allclose(growth.linear_baseline([2, 4], [3.0, 4.0]), [3, 6])
+
+
+def test_class_units_grow_by_class_and_cap():
+    meta, imgs = toy()
+    units = growth.class_units(meta, imgs, [1, 2, 5], per_class=2, n_test=3, rng=np.random.default_rng(0))
+    assert [u.n for u in units] == [1, 2, 3]
+    assert [len(u.train) for u in units] == [2, 4, 6]
+    assert units[0].names == ["a"] and units[2].names == ["a", "b", "c"]
+    # nested: the 2-class training set contains the 1-class one
+    assert any(np.array_equal(units[1].train[i], units[0].train[0]) for i in range(4))
+
+
+def test_object_and_view_units():
+    meta, imgs = toy(objects=True)
+    objs = growth.object_units(meta, imgs, [1, 2, 3], "a", n_test=2, rng=np.random.default_rng(0))
+    assert [u.n for u in objs] == [1, 2]  # class a has two objects
+    views = growth.view_units(meta, imgs, [1, 2, 9], "a", n_test=2, rng=np.random.default_rng(0))
+    assert [len(u.train) for u in views] == [1, 2]
+    with pytest.raises(ValueError, match="object_id"):
+        growth.view_units(*toy(), [1], "a", 2, np.random.default_rng(0))
+
+
+def test_rotation_stand_in_views():
+    meta, imgs = toy()
+    units = growth.rotation_units(meta, imgs, [1, 3], "b", n_test=4, rng=np.random.default_rng(0))
+    assert [len(u.train) for u in units] == [1, 3] and len(units[0].test) == 4
+    np.testing.assert_array_equal(units[1].train[0], imgs[np.flatnonzero((meta.class_name == "b") & (meta.split == "train"))[0]])
+    assert growth.rotate(units[1].train[0], 90).sum() > 0
+
+
+def test_run_table_and_plot(tmp_path):
+    meta, imgs = toy()
+    units = growth.class_units(meta, imgs, [1, 2, 3], 2, 2, np.random.default_rng(0))
+
+    def learn(train):  # a fake vocabulary: 6 layer-1 parts, len(train) layer-2 parts
+        n = len(train)
+        parts = pd.DataFrame({"layer": [1] * 6 + [2] * n, "value": [np.nan] * 6 + list(np.linspace(0.5, 0.9, n))})
+        return parts, n
+
+    df = growth.run("classes", "toy", units, learn, lambda vocab, test: 0.001 * len(test), top_parts=2)
+    assert list(df.columns) == growth.GROWTH_SCHEMA.names
+    l2 = df[(df.metric == "vocabulary_size") & (df.layer == 2)]
+    np.testing.assert_allclose(l2.value, [2, 4, 6])
+    np.testing.assert_allclose(l2.baseline, [2, 4, 6])
+    ms = df[df.metric == "inference_ms"]
+    np.testing.assert_allclose(ms.value, 1.0)
+    np.testing.assert_allclose(ms.baseline, [1, 2, 3])
+    mdl = df[df.metric == "mdl_top"].value.to_numpy()
+    assert mdl[0] == pytest.approx(0.7)  # mean of the two best of (0.5, 0.9)
+    from pipeline.io import save_figure
+
+    save_figure(growth.plot(df, "toy"), tmp_path / "g.png")
+    assert (tmp_path / "g.png").stat().st_size > 1000
