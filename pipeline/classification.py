@@ -323,3 +323,38 @@ def bag_of_parts(realisations: pd.DataFrame, image_ids: Sequence[int], parts_per
         hist[:, n_parts] = np.log1p(total)
         blocks.append(hist)
     return np.concatenate(blocks, axis=1) if blocks else np.zeros((len(image_ids), 0))
+
+
+def top_node_scores(
+    train_real: pd.DataFrame, train_labels: Mapping[int, int], test_real: pd.DataFrame, test_ids: Sequence[int], n_classes: int
+) -> np.ndarray:
+    """Section 3.4.4's classifier: an image takes the class of its top-level nodes.
+
+    Each (layer, part) gets P(class | part) from the training images it was realised in (Laplace-smoothed); a test
+    image's class scores are the summed P(class | part) of its realisations at the highest layer it reaches (an image
+    that reaches no layer above 1 scores with layer 1), plus the class prior as a tie-break. Returns
+    (len(test_ids), n_classes); rank columns for top-k.
+    """
+    tr = train_real.assign(cls=train_real.image.map(train_labels))
+    tr = tr.dropna(subset=["cls"])
+    counts = tr.groupby(["layer", "part", "cls"]).size().unstack("cls", fill_value=0)
+    counts = counts.reindex(columns=range(n_classes), fill_value=0)
+    p = (counts + 1.0).div(counts.sum(axis=1) + n_classes, axis=0)
+    prior = np.bincount(np.fromiter(train_labels.values(), int), minlength=n_classes) / max(len(train_labels), 1)
+    test_ids = np.asarray(test_ids, dtype=np.int64)
+    row_of = pd.Series(np.arange(len(test_ids)), index=test_ids)
+    te = test_real[test_real.image.isin(test_ids)]
+    top = te.groupby("image").layer.transform("max")
+    te = te[te.layer == top]
+    keys = pd.MultiIndex.from_arrays([te.layer, te.part])
+    probs = p.reindex(keys).fillna(1.0 / n_classes).to_numpy()
+    scores = np.zeros((len(test_ids), n_classes))
+    np.add.at(scores, row_of[te.image.to_numpy()].to_numpy(), probs)
+    return scores + 1e-6 * prior
+
+
+def top_k_accuracy(scores: np.ndarray, labels: Sequence[int], k: int) -> float:
+    """Share of rows whose true label is among the k highest scores."""
+    labels = np.asarray(labels)
+    top = np.argsort(-scores, axis=1, kind="stable")[:, :k]
+    return float(np.mean((top == labels[:, None]).any(axis=1)))

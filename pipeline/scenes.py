@@ -184,10 +184,9 @@ def primitive_object_xml(kind: str, size: tuple[float, ...], mass: float = 0.3, 
         geom = f'<geom name="object_part_000" type="sphere" size="{r}" pos="0 0 {r}" mass="{mass}"/>'
     else:
         raise ValueError(f"unknown primitive {kind!r}")
+    geom = geom.replace("/>", ' condim="4" friction="0.75 0.005 0.0001"/>')
     return (f'<mujoco model="{name}"><worldbody><body name="object"><freejoint name="object_free"/>'
-            f'<geom type="sphere" size="0.001" contype="0" conaffinity="0" group="5" mass="0"/>'
-            f'{geom.replace("/>", " condim=\"4\" friction=\"0.75 0.005 0.0001\"/>")}'
-            f'</body></worldbody></mujoco>')
+            f'{geom}</body></worldbody></mujoco>')
 
 
 def load_object_spec(source: str | Path) -> mujoco.MjSpec:
@@ -253,7 +252,7 @@ def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, wit
     spec.visual.map.zfar = 50.0
     spec.stat.extent = 1.0
     spec.stat.center = [0, 0, 0]
-    spec.worldbody.add_light(name="top", pos=[0, 0, 3], dir=[0, 0, -1], directional=True,
+    spec.worldbody.add_light(name="top", pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
                              diffuse=[0.7, 0.7, 0.7], ambient=[0.3, 0.3, 0.3])
     table = spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_HALF),
                                     pos=[0, 0, -TABLE_HALF[2]], rgba=[0.6, 0.5, 0.4, 1],
@@ -267,6 +266,10 @@ def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, wit
     frame = spec.worldbody.add_frame(pos=[float(row["pos_x"]), float(row["pos_y"]), base_z],
                                      quat=list(np.asarray(row.get("quat", [1, 0, 0, 0]), float)))
     frame.attach_body(obj_spec.body("object"), "obj/", "")
+    if with_hand:
+        from pipeline.rollout import add_sensors
+
+        add_sensors(spec)
     model = spec.compile()
     obj = model.body("obj/object").id
     geoms = np.flatnonzero(model.geom_bodyid == obj)

@@ -115,3 +115,20 @@ def test_bag_of_parts():
     np.testing.assert_allclose(h[1, :4], [0.5, 0, 0.5, np.log(3)])
     np.testing.assert_allclose(h[1, 4:], [0, 1, np.log(2)])
     np.testing.assert_allclose(h[2], 0)
+
+
+def test_top_node_scores_and_top_k():
+    import pandas as pd
+
+    from pipeline.classification import top_k_accuracy, top_node_scores
+
+    # part 0 at layer 2 only in class-0 images, part 1 only in class-1 images
+    train = pd.DataFrame({"image": [1, 2, 3, 1, 2, 3], "layer": [2, 2, 2, 1, 1, 1], "part": [0, 0, 1, 5, 5, 5]})
+    labels = {1: 0, 2: 0, 3: 1}
+    test = pd.DataFrame({"image": [10, 11, 11, 12], "layer": [2, 2, 1, 1], "part": [1, 0, 5, 5]})
+    s = top_node_scores(train, labels, test, [10, 11, 12], n_classes=3)
+    assert s.shape == (3, 3)
+    assert s[0].argmax() == 1 and s[1].argmax() == 0
+    assert s[2].argmax() == 0  # only layer 1 reached: part 5 seen twice in class 0, once in class 1
+    assert top_k_accuracy(s, [1, 0, 1], 1) == pytest.approx(2 / 3)
+    assert top_k_accuracy(s, [1, 0, 1], 3) == 1.0

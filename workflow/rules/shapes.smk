@@ -4,29 +4,31 @@
 
 
 rule prepare_shapes:
-    message:
-        "shapes: preparing the {wildcards.dataset} dataset"
     input:
         data=lambda wc: dag.shape_inputs(config, RESOURCES, wc.dataset),
         sums=f"{RESOURCES}/SHA256SUMS",
     output:
         table=f"{RESULTS}/shapes/{{dataset}}/images.parquet",
         sheet=f"{RESULTS}/shapes/{{dataset}}/contact_sheet.png",
-    wildcard_constraints:
-        dataset="(?!objects$)[a-z][a-z0-9_]*",
-    params:
-        resources=lambda wc, input: str(Path(input.sums).parent),
-        size=lambda wc: config["shapes"]["custom"].get(wc.dataset, {}).get("size", cfg("shapes.image_size")),
-        sizes=lambda wc: config["shapes"]["sizes"].get(wc.dataset),
-        custom=lambda wc: config["shapes"]["custom"].get(wc.dataset),
-        sheet_n=cfg("shapes.contact_sheet"),
     log:
         f"{LOGS}/shapes/{{dataset}}.log",
+    wildcard_constraints:
+        dataset="(?!objects$)[a-z][a-z0-9_]*",
+    conda:
+        ENV
     threads: 1
     resources:
         mem_mb=2000,
         runtime=10,
-    conda:
-        ENV
+    params:
+        resources=lambda wc, input: str(Path(input.sums).parent),
+        size=lambda wc: config["shapes"]["custom"]
+        .get(wc.dataset, {})
+        .get("size", cfg("shapes.image_size")),
+        sizes=lambda wc: config["shapes"]["sizes"].get(wc.dataset),
+        custom=lambda wc: config["shapes"]["custom"].get(wc.dataset),
+        sheet_n=cfg("shapes.contact_sheet"),
+    message:
+        "shapes: preparing the {wildcards.dataset} dataset"
     script:
         "../scripts/prepare_shapes.py"

@@ -1,0 +1,62 @@
+"""Greedy MDL part selection over layer-1 supports (thesis Section 3.3.4, Algorithm 4).
+
+The support of a realisation is the set of layer-1 realisations under it (a sparse boolean row). Starting from the
+whole data graph, the candidate with the best Eq. 3.4 value on the current (pruned) graph joins P^{l+1}; its
+support counts as covered; realisations whose support is fully covered are pruned from the graph (they no longer
+count in V and E, and an instance counts only while it still touches uncovered support); repeat until the covered
+fraction of layer-1 realisations reaches `coverage`, or no remaining candidate compresses (value >= 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+
+from pipeline import mdl
+from pipeline.mining import GraphIndex, _n_labels_star
+
+
+def instance_supports(inst_nodes: list[np.ndarray], support: sparse.csr_matrix) -> sparse.csr_matrix:
+    """Supports of all instances of all candidates, stacked: (total instances, layer-1 realisations)."""
+    rows = np.concatenate([np.repeat(np.arange(len(a)), a.shape[1]) + off
+                           for a, off in zip(inst_nodes, np.cumsum([0] + [len(a) for a in inst_nodes])[:-1])])
+    cols = np.concatenate([a.ravel() for a in inst_nodes])
+    n = sum(len(a) for a in inst_nodes)
+    a = sparse.csr_matrix((np.ones(len(cols), np.float32), (rows, cols)), shape=(n, support.shape[0]))
+    s = (a @ support).tocsr()
+    s.data[:] = 1.0
+    return s
+
+
+def select_parts(g: GraphIndex, candidates, inst_nodes: list[np.ndarray], support: sparse.csr_matrix,
+                 coverage: float = 0.95):
+    """Algorithm 4. Returns (chosen candidate indices in selection order, their Eq. 3.4 values at selection,
+    covered fraction of layer-1 realisations)."""
+    if not candidates:
+        return [], [], 0.0
+    isup = instance_supports(inst_nodes, support)
+    owner = np.repeat(np.arange(len(candidates)), [len(a) for a in inst_nodes])
+    n_nodes = np.array([c.n_nodes for c in candidates])
+    n_ls = np.array([_n_labels_star(c.centre, c.pairs, g.n_edge) for c in candidates])
+    ldata, b = g.n_labels(), g.max_out_degree()
+    covered = np.zeros(support.shape[1], bool)
+    chosen, values = [], []
+    n1 = support.shape[1]
+    while True:
+        unc = (~covered).astype(np.float32)
+        alive = (support @ unc) > 0
+        v_u = int(alive.sum())
+        e_u = int((alive[g.src] & alive[g.dst]).sum())
+        m_u = np.bincount(owner, weights=(isup @ unc) > 0, minlength=len(candidates))
+        vals = mdl.value(m_u, n_nodes, n_ls, v_u, e_u, ldata, b)
+        vals[chosen] = np.inf
+        vals[m_u == 0] = np.inf
+        j = int(np.argmin(vals))
+        if not np.isfinite(vals[j]) or vals[j] >= 1.0:
+            break
+        chosen.append(j)
+        values.append(float(vals[j]))
+        covered[isup[owner == j].indices] = True
+        if covered.sum() >= coverage * n1:
+            break
+    return chosen, values, float(covered.mean())
