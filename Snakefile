@@ -1,6 +1,7 @@
 # The thesis as a Snakemake DAG (DESIGN.md). Rules are plumbing; the science is in pipeline/.
 #   snakemake --cores 2 all                                   # default profile (config.yaml)
 #   snakemake --cores 2 all --configfile profiles/smoke.yaml  # minutes, used by the tests
+# Each rule file adds what `all` builds to TARGETS[<family>]; report.smk, included last, collects them.
 import os
 
 from snakemake.utils import min_version
@@ -13,10 +14,11 @@ configfile: os.path.join(workflow.basedir, "config.yaml")
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/shapes.smk"
+include: "workflow/rules/report.smk"
 
 
 rule all:
     default_target: True
     input:
-        shapes=expand(rules.prepare_shapes.output.table, dataset=DATASETS),
-        sheets=expand(rules.prepare_shapes.output.sheet, dataset=DATASETS),
+        targets=lambda wc: [f for files in TARGETS.values() for f in files],
+        report=rules.report.output.html,

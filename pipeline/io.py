@@ -30,6 +30,8 @@ import pyarrow.parquet as pq
 from pipeline import __version__
 
 META_PREFIX = "pipeline."
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -86,6 +88,7 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
         yield tmp_path
         with open(tmp_path, "rb") as fh:
             os.fsync(fh.fileno())
+        os.chmod(tmp_path, 0o666 & ~_UMASK)  # mkstemp makes 0600; artifacts are for everyone to read
         os.replace(tmp_path, path)
     finally:
         if tmp_path.exists():

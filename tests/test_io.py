@@ -118,3 +118,9 @@ def test_logger_and_progress(tmp_path):
     assert list(progress(range(5), log, "loop", every_s=0.0)) == list(range(5))
     text = log_file.read_text()
     assert "loop: 1/5" in text and "loop: done, 5" in text
+
+
+def test_atomic_files_are_world_readable(tmp_path):
+    with atomic_path(tmp_path / "a.txt") as tmp:
+        tmp.write_text("x")
+    assert (tmp_path / "a.txt").stat().st_mode & 0o044 == 0o044

@@ -23,5 +23,8 @@ RESOURCES = str(Path(workflow.basedir) / config["resources_dir"])
 BUILTIN_DATASETS = ["animals", "mnist", "mnist_rot", "mnist_rbi", "convex"]
 DATASETS = list(config["shapes"]["datasets"])
 
+# What `all` builds, by stage family: each rule file adds its own entry after its rules.
+TARGETS = {}
+
 # cfg("chop.rad"): one validated config value, for `params:`
 cfg = partial(get, config)

@@ -32,3 +32,8 @@ rule prepare_shapes:
         "shapes: preparing the {wildcards.dataset} dataset"
     script:
         "../scripts/prepare_shapes.py"
+
+
+TARGETS["shapes"] = expand(
+    rules.prepare_shapes.output.table, dataset=DATASETS
+) + expand(rules.prepare_shapes.output.sheet, dataset=DATASETS)
