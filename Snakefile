@@ -14,6 +14,10 @@ configfile: os.path.join(workflow.basedir, "config.yaml")
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/shapes.smk"
+include: "workflow/rules/chop.smk"
+include: "workflow/rules/chop_eval.smk"
+include: "workflow/rules/objects.smk"
+include: "workflow/rules/sim.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -15,7 +15,8 @@ shapes:
     mnist_rbi: {train: 1200, test: 2000}
     convex: {train: 800, test: 2000}      # 3.5.1 uses 8,000 / 50,000
 
-chop: {}
+chop:                          # issue 3: CHOP learning (defaults: Section 3.4; keys in the schema)
+  datasets: [animals, mnist, mnist_rot, mnist_rbi, convex]
 
 chop_eval:                     # issue 4: Algorithm 2, retrieval (3.4.5), classification (3.5), growth (3.4.1-3.4.3)
   infer_datasets: [animals, mnist_rot, mnist_rbi, convex]
@@ -24,6 +25,15 @@ chop_eval:                     # issue 4: Algorithm 2, retrieval (3.4.5), classi
   classify: {repeats: 5}       # the thesis used 10 (profiles/thesis.yaml)
   growth: {units: [1, 2, 3, 5, 8, 10]}
 
-objects: {}
+objects:                              # issue 5; every key in workflow/schemas/config.schema.yaml (docs/objects.md)
+  # 108 objects (89 train over 20 classes, 19 test over 19), about a third of Section 5.4's 294
+  counts: {bottle: 9, bowl: 7, can: 7, box: 8, cup: 6, mug: 10, pan: 5, shaker: 5, plate: 6, fork: 5, spoon: 6,
+           spatula: 4, knife: 5, teapot: 4, teacup: 5, ball: 4, dustpan: 1, scissors: 3, funnel: 3, jug: 5}
+  coacd: {threshold: 0.08, mcts_iterations: 60, mcts_max_depth: 2, mcts_nodes: 12, resolution: 1000}
 
-sim: {}
+sim:                                  # issue 6; every key in workflow/schemas/config.schema.yaml
+  shards: {train: 4, test: 2}         # 240 scenes, 2,400 rollouts: about half an hour on 2 cores
+  scenes_per_shard: 40
+  views_per_scene: 20                 # 5.3.3 step 4
+  candidates_per_scene: 10
+  candidate_source: random            # until the generative model exists

@@ -56,7 +56,7 @@ SUMMARY_SCHEMA = pa.schema(
 # ----------------------------------------------------------------------------------------------
 # Splits
 # ----------------------------------------------------------------------------------------------
-def _stratified_subset(idx: np.ndarray, labels: np.ndarray, fraction: float, rng: np.random.Generator) -> np.ndarray:
+def stratified_subset(idx: np.ndarray, labels: np.ndarray, fraction: float, rng: np.random.Generator) -> np.ndarray:
     """A stratified random `fraction` of `idx` (at least one per class present), sorted."""
     if fraction >= 1.0:
         return np.sort(idx)
@@ -88,7 +88,7 @@ def seeded_splits(
     out = []
     for r in range(repeats):
         rng = np.random.default_rng([int(seed), r])
-        out.append((_stratified_subset(tr, labels, train_fraction, rng), _stratified_subset(te, labels, test_fraction, rng)))
+        out.append((stratified_subset(tr, labels, train_fraction, rng), stratified_subset(te, labels, test_fraction, rng)))
     return out
 
 
@@ -183,7 +183,10 @@ def _cnn(n_classes: int, channels: Sequence[int], hidden: int):
 def cnn_fit_predict(
     x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1
 ) -> np.ndarray:
-    """Train the small CNN on CPU (seeded; Adam, cross-entropy) and predict the test images' labels."""
+    """Train the small CNN on CPU (seeded; Adam, cross-entropy) and predict the test images' labels.
+
+    `threads` is fixed by the caller, not by the scheduler: float reductions differ with the thread count, and
+    the result must not depend on `--cores`."""
     import torch
 
     torch.set_num_threads(max(1, int(threads)))
@@ -271,7 +274,7 @@ def compare(
                     pred = knn_predict(x[tr], y[tr], x[te], int(params["knn_k"]))
                 else:
                     kind = params["classifier"] if method == "chop" else "linear_svm"
-                    model = make_classifier(kind, float(params["C"]), seed + r).fit(x[tr], y[tr])
+                    model = make_classifier(kind, float(params["C"]), (seed + r) % 2**32).fit(x[tr], y[tr])
                     t1 = time.perf_counter()
                     pred = model.predict(x[te])
                 t2 = time.perf_counter()

@@ -60,6 +60,12 @@ def responses(images: np.ndarray, theta: int = 6, filter_size: int = 7, filter_s
     return out
 
 
+def _jitter(h: int, w: int) -> np.ndarray:
+    """A fixed pseudo-random pattern in [0, 1e-6) that only breaks exact ties, so a flat ridge yields peaks
+    spaced about the suppression radius apart (a monotone ramp would leave only the ridge's end)."""
+    return np.random.default_rng(12345).random((h, w)) * 1e-6
+
+
 def disk(radius: float) -> np.ndarray:
     r = int(np.floor(radius))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
@@ -80,7 +86,7 @@ def extract(
 
     Returns one row per realisation: image (id), x, y (int32 pixel), part (orientation bin), response.
     A pixel keeps its strongest orientation; it survives if it is the maximum of its disk of radius
-    `nms_radius` (ties broken by a fixed tiny ramp so a flat ridge gives isolated peaks, not a plateau) and
+    `nms_radius` (exact ties broken by a fixed tiny pseudo-random pattern, so a flat ridge gives spaced peaks) and
     its response exceeds T = threshold * (the image's maximum response). A blank image yields no rows.
     """
     images = np.asarray(images)
@@ -93,8 +99,7 @@ def extract(
         r = responses(images[b : b + _BATCH], theta, filter_size, filter_sigma)
         best = r.max(axis=1)
         part = r.argmax(axis=1)
-        ramp = (np.arange(h * w, dtype=np.float32).reshape(h, w) / (h * w)) * 1e-6
-        score = best + ramp * best.max(axis=(1, 2), keepdims=True)
+        score = best.astype(np.float64) + _jitter(h, w) * best.max(axis=(1, 2), keepdims=True)
         peak = ndimage.maximum_filter(score, footprint=disk(nms_radius)[None], mode="constant", cval=0.0)
         t = threshold * best.max(axis=(1, 2), keepdims=True)
         keep = (score >= peak) & (best > t) & (best > 1e-6)

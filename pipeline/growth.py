@@ -37,10 +37,13 @@ GROWTH_SCHEMA = pa.schema(
         ("experiment", pa.string()),
         ("source", pa.string()),
         ("unit", pa.int32()),
-        ("metric", pa.string()),  # vocabulary_size | mdl_top | inference_ms
-        ("layer", pa.int32()),  # vocabulary layer for vocabulary_size; 0 = all layers / not per layer
-        ("value", pa.float64()),
-        ("baseline", pa.float64()),
+        ("layer", pa.int32()),  # vocabulary layer of n_parts; 0 = all layers together
+        ("n_parts", pa.float64()),  # (a) vocabulary size
+        ("n_parts_baseline", pa.float64()),
+        ("mdl_top", pa.float64()),  # (b) mean Eq. 3.4 value of the best `top_parts` parts (per unit, repeated)
+        ("mdl_top_baseline", pa.float64()),
+        ("inference_ms", pa.float64()),  # (c) mean inference time per test image (per unit, repeated)
+        ("inference_baseline_ms", pa.float64()),
         ("n_train", pa.int32()),
         ("n_test", pa.int32()),
     ]
@@ -160,6 +163,7 @@ def run(
     """Learn a vocabulary per unit and measure it; returns rows of GROWTH_SCHEMA with baselines filled.
 
     `learn(train_images)` returns (parts table with columns layer, value; and an opaque vocabulary);
+    rows: one per (unit, layer) with the unit's MDL and timing repeated, layer 0 = the whole vocabulary.
     `infer_time(vocabulary, test_images)` returns seconds for the whole batch of test images.
     """
     rows = []
@@ -171,19 +175,20 @@ def run(
         values = parts.loc[parts.layer > 1, "value"].dropna().sort_values()
         mdl = float(values.head(top_parts).mean()) if len(values) else np.nan
         ms = 1000.0 * infer_time(vocab, u.test) / max(len(u.test), 1)
-        base = dict(experiment=experiment, source=source, unit=u.n, n_train=len(u.train), n_test=len(u.test))
-        for layer, count in sizes.items():
-            rows.append({**base, "metric": "vocabulary_size", "layer": int(layer), "value": float(count)})
-        rows.append({**base, "metric": "vocabulary_size", "layer": 0, "value": float(sizes.sum())})
-        rows.append({**base, "metric": "mdl_top", "layer": 0, "value": mdl})
-        rows.append({**base, "metric": "inference_ms", "layer": 0, "value": ms})
+        base = dict(experiment=experiment, source=source, unit=u.n, mdl_top=mdl, inference_ms=ms,
+                    n_train=len(u.train), n_test=len(u.test))
+        rows.append({**base, "layer": 0, "n_parts": float(sizes.sum())})
+        rows += [{**base, "layer": int(layer), "n_parts": float(count)} for layer, count in sizes.items()]
         if log:
-            log(f"{experiment} n={u.n}: parts/layer {dict(sizes)}, MDL(top {top_parts}) {mdl:.4f}, "
+            log(f"{experiment} n={u.n}: parts/layer {sizes.to_dict()}, MDL(top {top_parts}) {mdl:.4f}, "
                 f"{ms:.2f} ms/image, learned in {learn_s:.1f}s")
     df = pd.DataFrame(rows)
-    df["baseline"] = np.nan
-    for _, g in df.groupby(["metric", "layer"]):
-        df.loc[g.index, "baseline"] = linear_baseline(g.unit, g.value)
+    df["n_parts_baseline"] = np.nan
+    for _, g in df.groupby("layer"):
+        df.loc[g.index, "n_parts_baseline"] = linear_baseline(g.unit, g.n_parts)
+    per_unit = df[df.layer == 0]
+    for col, out in (("mdl_top", "mdl_top_baseline"), ("inference_ms", "inference_baseline_ms")):
+        df[out] = df.unit.map(dict(zip(per_unit.unit, linear_baseline(per_unit.unit, per_unit[col]))))
     return df[GROWTH_SCHEMA.names]
 
 
@@ -195,16 +200,17 @@ def plot(df: pd.DataFrame, title: str):
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    sizes = df[df.metric == "vocabulary_size"]
-    for layer, g in sizes.groupby("layer"):
+    for layer, g in df.groupby("layer"):
         name = "all layers" if layer == 0 else f"layer {layer}"
-        (line,) = axes[0].plot(g.unit, g.value, marker="o", label=name)
-        axes[0].plot(g.unit, g.baseline, ls="--", color=line.get_color(), alpha=0.6)
-    axes[0].set(title="(a) vocabulary size", ylabel="parts", yscale="log")
-    for ax, metric, label in ((axes[1], "mdl_top", "(b) mean MDL value of top parts"), (axes[2], "inference_ms", "(c) inference time (ms/image)")):
-        g = df[df.metric == metric]
-        ax.plot(g.unit, g.value, marker="o", label="CHOP")
-        ax.plot(g.unit, g.baseline, ls="--", label="linear baseline")
+        (line,) = axes[0].plot(g.unit, g.n_parts, marker="o", label=name)
+        axes[0].plot(g.unit, g.n_parts_baseline, ls="--", color=line.get_color(), alpha=0.6)
+    axes[0].set(title="(a) vocabulary size (dashed: linear)", ylabel="parts", yscale="log")
+    per_unit = df[df.layer == 0]
+    panels = ((axes[1], "mdl_top", "mdl_top_baseline", "(b) mean MDL value of top parts"),
+              (axes[2], "inference_ms", "inference_baseline_ms", "(c) inference time (ms/image)"))
+    for ax, col, base, label in panels:
+        ax.plot(per_unit.unit, per_unit[col], marker="o", label="CHOP")
+        ax.plot(per_unit.unit, per_unit[base], ls="--", label="linear baseline")
         ax.set(title=label)
         ax.legend(fontsize=8)
     axes[0].legend(fontsize=7, ncol=2)

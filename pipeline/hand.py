@@ -30,7 +30,10 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
+# A headless GL default before mujoco loads (the renderer picks its backend then); MUJOCO_GL=osmesa overrides.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
 import numpy as np
 
 ROOT_BODY = "robot0:hand mount"
@@ -67,8 +70,9 @@ def _preshape(**targets: float) -> np.ndarray:
     return out
 
 
-#: Open preshape: fingers straight, thumb turned into opposition in front of the palm.
-OPEN = _preshape(THJ4=0.3, THJ3=0.6, THJ2=0.0, THJ1=0.0, THJ0=-0.2)
+#: Open preshape: fingers straight, thumb abducted in the palm's plane (so it does not stick out in front of the
+#: palm and push the object away on the approach, spec/simulation-notes.md).
+OPEN = _preshape()
 #: Closed (power) preshape: proximal and middle flexion near their limits, thumb wrapped (targets past contact
 #: so the position servos squeeze with their capped force).
 CLOSED = _preshape(
@@ -76,11 +80,9 @@ CLOSED = _preshape(
     THJ4=1.0, THJ3=1.2, THJ2=0.2, THJ1=0.5, THJ0=-0.6,
 )
 #: Pinch preshape (thumb against index and middle fingertips), for the small-object grasps of Figure 5.11.
-PINCH_OPEN = _preshape(FFJ2=0.2, MFJ2=0.2, RFJ2=1.4, RFJ1=1.4, LFJ2=1.4, LFJ1=1.4, THJ4=0.9, THJ3=1.1, THJ0=-0.1)
-PINCH_CLOSED = _preshape(
-    FFJ2=1.0, FFJ1=0.8, MFJ2=1.0, MFJ1=0.8, RFJ2=1.4, RFJ1=1.4, LFJ2=1.4, LFJ1=1.4,
-    THJ4=1.0, THJ3=1.2, THJ2=0.2, THJ1=0.5, THJ0=-0.5,
-)
+#: Ring and little fingers stay straight (in the palm's plane) so they do not strike the object's top.
+PINCH_OPEN = _preshape(FFJ2=0.2, MFJ2=0.2, THJ4=0.9, THJ3=1.1, THJ0=-0.1)
+PINCH_CLOSED = _preshape(FFJ2=1.0, FFJ1=0.8, MFJ2=1.0, MFJ1=0.8, THJ4=1.0, THJ3=1.2, THJ2=0.2, THJ1=0.5, THJ0=-0.5)
 PRESHAPES = {"power": (OPEN, CLOSED), "pinch": (PINCH_OPEN, PINCH_CLOSED)}
 
 
@@ -166,7 +168,7 @@ class _quiet_cwd:
         os.chdir(self.old)
 
 
-def set_physics(spec: mujoco.MjSpec, timestep: float = 0.002, impratio: float = 10.0,
+def set_physics(spec: mujoco.MjSpec, timestep: float = 0.004, impratio: float = 10.0,
                 noslip_iterations: int = 0, iterations: int = 50) -> None:
     """Solver settings that made grasps hold (spec/simulation-notes.md): implicitfast, elliptic cones, Newton,
     impratio 10 (without it a held can creeps out of the hand within 1.5-3 s)."""
@@ -312,6 +314,13 @@ class HandFK:
         for col, j in enumerate(self.joint_ids):
             b = self._local[int(m.jnt_bodyid[j])]
             self.body_joints[b].append((col, m.jnt_pos[j].copy(), m.jnt_axis[j].copy()))
+        self._hinges = []
+        for joints_b in self.body_joints:
+            row = []
+            for col, anchor, axis in joints_b:
+                k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+                row.append((col, anchor if np.any(anchor) else None, k, k @ k))
+            self._hinges.append(row)
         geoms = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in self._local and m.geom_contype[g]]
         self.geom_ids = np.array(geoms, dtype=int)
         self.geoms = [m.geom(int(g)).name for g in self.geom_ids]
@@ -339,18 +348,23 @@ class HandFK:
         xpos = np.empty((n, len(self.body_ids), 3))
         xmat = np.empty((n, len(self.body_ids), 3, 3))
         root_rot = quat_to_mat(np.atleast_2d(root_quat))
+        eye = np.eye(3)
         for b in range(len(self.body_ids)):
             p = self.parent[b]
             if p < 0:  # the free-joint root: its pose is the given root pose
                 pb = np.broadcast_to(root_pos, (n, 3))
                 rb = np.broadcast_to(root_rot, (n, 3, 3))
             else:
-                pb = xpos[:, p] + np.einsum("nij,j->ni", xmat[:, p], self.pos[b])
-                rb = xmat[:, p] @ self.rot[b]
-            for col, anchor, axis in self.body_joints[b]:
-                # Hinge about `axis` through `anchor` (body frame): x' = x + R a - R' a, R' = R Rot(axis, q).
-                rq = rb @ axis_angle_mat(axis, joints[:, col])
-                pb = pb + np.einsum("nij,j->ni", rb, anchor) - np.einsum("nij,j->ni", rq, anchor)
+                rp = xmat[:, p]
+                pb = xpos[:, p] + rp @ self.pos[b]
+                rb = rp @ self.rot[b]
+            for col, anchor, k1, k2 in self._hinges[b]:
+                # Hinge about the axis through `anchor` (body frame): x' = x + R a - R' a, R' = R Rot(axis, q),
+                # Rot = I + sin q K + (1 - cos q) K^2 (Rodrigues, K the axis's cross-product matrix).
+                q = joints[:, col][:, None, None]
+                rq = rb @ (eye + np.sin(q) * k1 + (1 - np.cos(q)) * k2)
+                if anchor is not None:
+                    pb = pb + rb @ anchor - rq @ anchor
                 rb = rq
             xpos[:, b] = pb
             xmat[:, b] = rb

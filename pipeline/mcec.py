@@ -98,7 +98,7 @@ def mcec(w: np.ndarray, rad: int, c0: int = 10, alpha: float = 1.0, bandwidth: f
 
     def parzen(lab):
         oh = (lab[..., None] == np.arange(c0)) * w[..., None]  # (P, cells, c0)
-        nb = np.einsum("xy,pyk->pxk", kern, oh)
+        nb = np.matmul(kern, oh)  # (cells, cells) @ (P, cells, c0): BLAS, all pairs at once
         return nb / np.maximum(nb.sum(-1, keepdims=True), 1e-300)
 
     def cond_entropy(post):

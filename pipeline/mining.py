@@ -8,7 +8,8 @@ realisations per pair id q = node * n_edge_labels + edge; a candidate's instance
 bitsets, counted with popcount, and a child's bitset is its parent's AND one more row, so a whole beam step is a
 handful of array operations per parent (no loop over nodes or edges).
 
-Instances: one per matching centre (its support); the peripheral node chosen for a pair is the nearest neighbour
+Instances: one per matching centre (its support; for Eq. 3.4 the count is capped by `disjoint_bound`, since
+SUBDUE compresses with vertex-disjoint instances); the peripheral node chosen for a pair is the nearest neighbour
 carrying it (ties by index). `count_embeddings` gives the number of ordered mappings (product of multiplicities),
 which is what a general subgraph isomorphism counter (igraph VF2) reports; the tests compare both.
 """
@@ -153,6 +154,16 @@ def _n_labels_star(c: int, pairs: tuple, n_edge: int) -> int:
     return len({c, *[q // n_edge for q in pairs]}) + len({q % n_edge for q in pairs})
 
 
+def disjoint_bound(c: int, pairs: tuple, n_edge: int, label_counts) -> int:
+    """An upper bound on the number of vertex-disjoint instances (SUBDUE compresses with non-overlapping
+    instances): for every label in the star, the realisations carrying it divided by its multiplicity.
+    `label_counts`: realisations per label (a list: this runs for every evaluated child)."""
+    mult: dict[int, int] = {}
+    for lab in (c, *[q // n_edge for q in pairs]):
+        mult[lab] = mult.get(lab, 0) + 1
+    return min(label_counts[lab] // k for lab, k in mult.items())
+
+
 def beam_search(g: GraphIndex, beam: int = 100, max_size: int = 10, num_best: int = 100,
                 min_support: int = 2) -> list[Candidate]:
     """Algorithm 3: grow star candidates one (edge, node) pair at a time from single nodes, evaluate each child
@@ -161,6 +172,7 @@ def beam_search(g: GraphIndex, beam: int = 100, max_size: int = 10, num_best: in
     if g.n_edges == 0:
         return []
     v, e, ldata, b = g.n_nodes, g.n_edges, g.n_labels(), g.max_out_degree()
+    label_counts = np.bincount(g.labels).tolist()
     parents = [(c, (), _all_bits(len(nodes))) for c, (nodes, _, _) in g.by_label.items()]
     part_list: dict[tuple, Candidate] = {}
     for _ in range(max_size - 1):
@@ -184,7 +196,8 @@ def beam_search(g: GraphIndex, beam: int = 100, max_size: int = 10, num_best: in
             break
         n_nodes = np.array([1 + len(k[1]) for k in keys])
         n_ls = np.array([_n_labels_star(k[0], k[1], g.n_edge) for k in keys])
-        vals = mdl.value(np.array(counts), n_nodes, n_ls, v, e, ldata, b)
+        m_eff = np.minimum(counts, [disjoint_bound(k[0], k[1], g.n_edge, label_counts) for k in keys])
+        vals = mdl.value(m_eff, n_nodes, n_ls, v, e, ldata, b)
         for k, cnt_k, val in zip(keys, counts, vals):
             part_list[k] = Candidate(k[0], k[1], cnt_k, float(val))
         top = np.argsort(vals, kind="stable")[:beam]

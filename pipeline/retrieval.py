@@ -135,12 +135,13 @@ def retrieval_table(dataset: str, layers: str, dist: np.ndarray, labels: Sequenc
 
 def table_views(table: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Table 3.1 layout (one row per dataset, 'Top j' = 'correct/n') and Table 3.2 layout (bullseye %)."""
+    keys = ["dataset", "layers"]
     t31 = table.assign(cell=[f"{c}/{n}" for c, n in zip(table.correct, table.n_queries)]).pivot(
-        index=["dataset", "layers"], columns="top_k", values="cell"
+        index=keys, columns="top_k", values="cell"
     )
     t31.columns = [f"Top {j}" for j in t31.columns]
-    t32 = table.groupby(["dataset", "layers"], sort=False).agg(bullseye=("bullseye", "first"), k=("bullseye_k", "first"))
-    return t31.reset_index(), t32.reset_index()
+    t32 = table.groupby(keys, sort=False).agg(bullseye=("bullseye", "first"), k=("bullseye_k", "first"))
+    return t31.reindex(t32.index).reset_index(), t32.reset_index()  # rows in the table's own order
 
 
 def image_descriptors(

@@ -15,11 +15,16 @@ approach or closing (such grasps are flagged and left out later, as in Section 5
 
 from __future__ import annotations
 
+import os
+
 import math
 from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
-import mujoco
+# A headless GL default before mujoco loads (the renderer picks its backend then); MUJOCO_GL=osmesa overrides.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
 import mujoco.rollout
 import numpy as np
 import pandas as pd
@@ -300,12 +305,12 @@ def log_trajectories(log, scene: Scene, result: RolloutResult, t0_ns: int = 0, r
                                 "outcome": str(row["outcome"])})
         for i in range(0, len(st), step):
             ts = t + int(i * result.timestep * 1e9)
-            s = np.nan_to_num(st[i])
+            s, sv = np.nan_to_num(st[i]), np.nan_to_num(se[i])
             log.write("/tf", ts, frame_transform(ts, "world", "wrist", s[hq:hq + 3], s[hq + 3:hq + 7]))
             log.write("/tf", ts, frame_transform(ts, "world", "object", s[oq:oq + 3], s[oq + 3:oq + 7]))
             log.write("/joints", ts, {"timestamp": foxglove_time(ts), "name": H.JOINTS, "position": s[jq]})
-            log.write("/contacts", ts, {"timestamp": foxglove_time(ts), "hand_table": int(se[0]),
-                                        "hand_object": int(se[1]), "net_force": se[2:5], "object_table": int(se[5])})
+            log.write("/contacts", ts, {"timestamp": foxglove_time(ts), "hand_table": int(sv[0]),
+                                        "hand_object": int(sv[1]), "net_force": sv[2:5], "object_table": int(sv[5])})
         t += int((len(st) * result.timestep + gap_s) * 1e9)
     return t
 

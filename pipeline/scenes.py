@@ -15,12 +15,17 @@ hand (`pipeline.hand`).  World frame: origin at the centre of the table top, z u
 
 from __future__ import annotations
 
+import os
+
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-import mujoco
+# A headless GL default before mujoco loads (the renderer picks its backend then); MUJOCO_GL=osmesa overrides.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import mujoco  # noqa: E402
 import numpy as np
 import pandas as pd
 import pyarrow as pa
@@ -215,7 +220,7 @@ def _scale_object(spec: mujoco.MjSpec, s: float) -> None:
         mesh.scale = np.asarray(mesh.scale) * s
     for geom in spec.geoms:
         geom.pos = np.asarray(geom.pos) * s
-        if geom.type != mujoco.mjtGeom.mjGEOM_MESH:
+        if int(geom.type) != int(mujoco.mjtGeom.mjGEOM_MESH):
             geom.size = np.asarray(geom.size) * s
     for body in spec.bodies:
         if body.name != "object":
@@ -240,7 +245,7 @@ class Scene:
 
 def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, with_hand: bool = True,
                 physics: Mapping[str, Any] | None = None, hand_settings: H.HandSettings = H.HandSettings(),
-                offscreen: tuple[int, int] = (640, 480)) -> Scene:
+                offscreen: tuple[int, int] = (640, 480), camera_fovy: float = 45.0) -> Scene:
     """Compose table + (cup) + object (+ hand) for a scene row; mass and friction set per scene (Section 5.4)."""
     physics = dict(physics or {})
     spec = H.hand_spec(hand_settings) if with_hand else mujoco.MjSpec()
@@ -258,6 +263,7 @@ def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, wit
                                     pos=[0, 0, -TABLE_HALF[2]], rgba=[0.6, 0.5, 0.4, 1],
                                     friction=[0.5, 0.005, 0.0001])
     del table
+    spec.worldbody.add_camera(name="depth_camera", pos=[0, 0, 1], fovy=camera_fovy)  # moved per view (camera.py)
     obj_spec = load_object_spec(source if source is not None else row["model_path"])
     _scale_object(obj_spec, float(row.get("scale", 1.0)))
     base_z = 0.0
@@ -324,21 +330,22 @@ def _rest_on_support(sc: Scene, base_z: float) -> None:
 
 def _geom_lowest_z(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
     pos, mat = d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3)
-    t = m.geom_type[g]
+    t = int(m.geom_type[g])
+    G = mujoco.mjtGeom
     size = m.geom_size[g]
-    if t == mujoco.mjtGeom.mjGEOM_MESH:
+    if t == int(G.mjGEOM_MESH):
         mid = m.geom_dataid[g]
         a, n = m.mesh_vertadr[mid], m.mesh_vertnum[mid]
         verts = m.mesh_vert[a:a + n] @ mat.T + pos
         return float(verts[:, 2].min())
-    if t == mujoco.mjtGeom.mjGEOM_SPHERE:
+    if t == int(G.mjGEOM_SPHERE):
         return float(pos[2] - size[0])
-    if t == mujoco.mjtGeom.mjGEOM_BOX:
+    if t == int(G.mjGEOM_BOX):
         return float(pos[2] - np.abs(mat[2]) @ size)
-    if t in (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE):
+    if t in (int(G.mjGEOM_CYLINDER), int(G.mjGEOM_CAPSULE)):
         axis = mat[:, 2]
         radial = size[0] * math.sqrt(max(0.0, 1 - axis[2] ** 2))
-        cap = size[0] * abs(axis[2]) if t == mujoco.mjtGeom.mjGEOM_CAPSULE else 0.0
+        cap = size[0] * abs(axis[2]) if t == int(G.mjGEOM_CAPSULE) else 0.0
         return float(pos[2] - abs(axis[2]) * size[1] - radial - cap)
     return float(pos[2] - m.geom_rbound[g])
 

@@ -13,7 +13,7 @@ import numpy as np
 from scipy import sparse
 
 from pipeline import mdl
-from pipeline.mining import GraphIndex, _n_labels_star
+from pipeline.mining import GraphIndex, _n_labels_star, disjoint_bound
 
 
 def instance_supports(inst_nodes: list[np.ndarray], support: sparse.csr_matrix) -> sparse.csr_matrix:
@@ -48,6 +48,8 @@ def select_parts(g: GraphIndex, candidates, inst_nodes: list[np.ndarray], suppor
         v_u = int(alive.sum())
         e_u = int((alive[g.src] & alive[g.dst]).sum())
         m_u = np.bincount(owner, weights=(isup @ unc) > 0, minlength=len(candidates))
+        counts_u = np.bincount(g.labels[alive], minlength=len(np.bincount(g.labels))).tolist()
+        m_u = np.minimum(m_u, [disjoint_bound(c.centre, c.pairs, g.n_edge, counts_u) for c in candidates])
         vals = mdl.value(m_u, n_nodes, n_ls, v_u, e_u, ldata, b)
         vals[chosen] = np.inf
         vals[m_u == 0] = np.inf

@@ -9,6 +9,8 @@ shapes:
     mnist_rbi: {train: 60, test: 40}
     convex: {train: 60, test: 40}
   contact_sheet: 36
+chop:
+  max_layers: 3               # layers 1-3 only: a few jobs per dataset
 chop_eval:
   infer_datasets: [animals, mnist_rot]
   retrieve_datasets: [animals]
@@ -17,3 +19,15 @@ chop_eval:
   growth: {units: [1, 2], images_per_class: 3, test_images: 5}
   or_ablation: {train_images: 40, test_images: 40}
   inspect: {images: 2}
+sim:
+  shards: {train: 1, test: 1}
+  scenes_per_shard: 1
+  views_per_scene: 3
+  candidates_per_scene: 4
+  mcap: {grasps_per_shard: 2}
+objects:                              # a handful of objects, coarse CoACD: well under a minute
+  counts: {bottle: 2, bowl: 0, can: 1, box: 1, cup: 0, mug: 1, pan: 0, shaker: 0, plate: 0, fork: 1, spoon: 0,
+           spatula: 0, knife: 0, teapot: 1, teacup: 0, ball: 0, dustpan: 0, scissors: 0, funnel: 0, jug: 0}
+  coacd: {threshold: 0.3, mcts_iterations: 20, mcts_max_depth: 2, mcts_nodes: 8, resolution: 500}
+  silhouettes: {n_azimuth: 8, elevations: [30], large_size: 48}
+  gallery_decompositions: 4

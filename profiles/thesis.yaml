@@ -9,9 +9,23 @@ shapes:
     mnist_rbi: {train: 12000, test: 50000}
     convex: {train: 8000, test: 50000}
 chop_eval:
-  infer_datasets: [animals, mnist_rot, mnist_rbi, convex]
+  infer_datasets: [animals, mnist, mnist_rot, mnist_rbi, convex]
   retrieve_datasets: [animals, mnist]
   classify_datasets: [animals, mnist_rot, mnist_rbi, convex]
   classify: {repeats: 10}      # Tables 3.4-3.5: 10 trials
+  timing_images: 500
   growth: {units: [1, 2, 3, 4, 5, 10, 15, 20, 25, 30], test_images: 200}
   or_ablation: {train_images: 20000, test_images: 2000}
+sim:
+  shards: {train: 400, test: 80}      # 5.3.3: 20,025 training scenes, ~1.08 M grasps in all
+  scenes_per_shard: 50
+  views_per_scene: 20
+  candidates_per_scene: 100
+  threads: 8
+objects:                              # Section 5.4: 294 objects, 250 train over 20 classes, 44 test over 19
+  counts: {bottle: 25, bowl: 20, can: 20, box: 22, cup: 18, mug: 22, pan: 14, shaker: 14, plate: 16, fork: 14,
+           spoon: 16, spatula: 12, knife: 14, teapot: 12, teacup: 14, ball: 10, dustpan: 1, scissors: 8, funnel: 8,
+           jug: 14}
+  coacd: {threshold: 0.05, mcts_iterations: 150, mcts_max_depth: 3, mcts_nodes: 20, resolution: 2000}  # CoACD defaults
+  silhouettes: {large_size: 128, n_azimuth: 24, elevations: [0, 20, 40, 60]}
+  gallery_decompositions: 20

@@ -17,7 +17,7 @@ HOG = dict(
     win_size=28, block_size=14, block_stride=7, cell_size=7, nbins=9, deriv_aperture=1, win_sigma=-1.0,
     histogram_norm_type=0, l2_hys_threshold=0.2, gamma_correction=False, nlevels=64, signed_gradient=False,
 )
-CNN = dict(channels=[8, 16], hidden=32, epochs=10, batch_size=32, lr=0.003, weight_decay=0.0)
+CNN = dict(channels=[4, 8], hidden=16, epochs=6, batch_size=16, lr=0.01, weight_decay=0.0)
 
 
 def bars(n_per_class: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

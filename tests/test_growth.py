@@ -66,14 +66,16 @@ def test_run_table_and_plot(tmp_path):
 
     df = growth.run("classes", "toy", units, learn, lambda vocab, test: 0.001 * len(test), top_parts=2)
     assert list(df.columns) == growth.GROWTH_SCHEMA.names
-    l2 = df[(df.metric == "vocabulary_size") & (df.layer == 2)]
-    np.testing.assert_allclose(l2.value, [2, 4, 6])
-    np.testing.assert_allclose(l2.baseline, [2, 4, 6])
-    ms = df[df.metric == "inference_ms"]
-    np.testing.assert_allclose(ms.value, 1.0)
-    np.testing.assert_allclose(ms.baseline, [1, 2, 3])
-    mdl = df[df.metric == "mdl_top"].value.to_numpy()
-    assert mdl[0] == pytest.approx(0.7)  # mean of the two best of (0.5, 0.9)
+    l2 = df[df.layer == 2]
+    np.testing.assert_allclose(l2.n_parts, [2, 4, 6])
+    np.testing.assert_allclose(l2.n_parts_baseline, [2, 4, 6])
+    np.testing.assert_allclose(df[df.layer == 0].n_parts, [8, 10, 12])
+    np.testing.assert_allclose(df[df.layer == 0].n_parts_baseline, [8, 16, 24])
+    per_unit = df[df.layer == 0]
+    np.testing.assert_allclose(per_unit.inference_ms, 1.0)
+    np.testing.assert_allclose(per_unit.inference_baseline_ms, [1, 2, 3])
+    assert per_unit.mdl_top.iloc[0] == pytest.approx(0.7)  # mean of the two best of (0.5, 0.9)
+    np.testing.assert_allclose(per_unit.mdl_top_baseline, 0.7 * np.arange(1, 4))
     from pipeline.io import save_figure
 
     save_figure(growth.plot(df, "toy"), tmp_path / "g.png")

@@ -69,8 +69,33 @@ properties:
   # ------------------------------------------------------------------ Part I: CHOP (issues 3, 4)
   chop:
     type: object
+    additionalProperties: false
     default: {}
-    properties: {}
+    description: CHOP vocabulary learning (issue 3; thesis Sections 3.1-3.3, defaults from Section 3.4)
+    properties:
+      datasets:
+        type: array
+        items: {type: string, pattern: "^[a-z][a-z0-9_]*$"}
+        default: [animals, mnist, mnist_rot, mnist_rbi, convex]
+        description: shape datasets whose vocabulary `all` learns (only those also in shapes.datasets)
+      theta: {type: integer, minimum: 1, maximum: 36, default: 6, description: "polarised filter pairs (3.3.1)"}
+      filter_size: {type: integer, minimum: 3, default: 7, description: side of the derivative-of-Gaussian filters}
+      filter_sigma: {type: number, exclusiveMinimum: 0, default: 1.0, description: their Gaussian sigma (pixels)}
+      nms_radius: {type: number, minimum: 0, default: 2.0, description: "non-maxima suppression disk radius (pixels)"}
+      threshold: {type: number, minimum: 0, maximum: 1, default: 0.15, description: "T as a fraction of the image's strongest response"}
+      rad: {type: integer, minimum: 1, maximum: 30, default: 7, description: "receptive field radius (3.1), fixed per layer"}
+      downsampling: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "position scale per layer (3.3.6)"}
+      c0: {type: integer, minimum: 1, maximum: 16, default: 10, description: "maximum modes per part pair (3.3.2)"}
+      alpha: {type: number, exclusiveMinimum: 0, default: 1.0, description: "MCEC entropy order (1 = Shannon, Eq. 3.2; the public code used 2)"}
+      bandwidth: {type: number, exclusiveMinimum: 0, default: 1.0, description: MCEC Parzen window sigma (offset cells)}
+      beam: {type: integer, minimum: 1, default: 100, description: "beam width of Algorithm 3"}
+      max_size: {type: integer, minimum: 2, maximum: 16, default: 10, description: "maxSize: most nodes in a part"}
+      num_best: {type: integer, minimum: 1, default: 100, description: "numBest: candidates passed to selection"}
+      min_support: {type: integer, minimum: 1, default: 2, description: fewest instances of a candidate}
+      coverage: {type: number, minimum: 0, maximum: 1, default: 0.95, description: "Algorithm 4 stops at this covered fraction of layer-1 realisations"}
+      or_grouping: {type: boolean, default: false, description: "OR-node grouping (3.3.5); off as in 3.4"}
+      or_threshold: {type: number, exclusiveMinimum: 0, default: 0.15, description: shape-context distance cutting the agglomerative tree}
+      max_layers: {type: integer, minimum: 2, default: 10, description: safety cap on layers (the data normally stops earlier)}
 
   # ------------------------------------------------------------------ Part I: CHOP evaluation (issue 4)
   chop_eval:
@@ -94,6 +119,11 @@ properties:
         items: {type: string, pattern: "^[a-z][a-z0-9_]*$"}
         default: [animals, mnist_rot, mnist_rbi, convex]
         description: datasets for the classification experiments of Section 3.5 (subset of infer_datasets)
+      timing_images:
+        type: integer
+        minimum: 0
+        default: 50
+        description: test images inferred one at a time (layer-1 extraction included) for the per-image timing
       use_objects:
         type: [boolean, "null"]
         default: null
@@ -274,14 +304,224 @@ properties:
   # ------------------------------------------------------------------ Part II: objects (issue 5)
   objects:
     type: object
+    additionalProperties: false
     default: {}
-    properties: {}
+    description: the 20-class object set of Section 5.4 and its convex decomposition (docs/objects.md)
+    properties:
+      counts:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: >-
+          procedural objects per class (Section 5.4: 1 to 25 per class, 294 in all for the thesis profile; the
+          default profile keeps the proportions at about a third); 0 leaves a class out
+        properties:
+          bottle: {type: integer, minimum: 0, default: 9}
+          bowl: {type: integer, minimum: 0, default: 7}
+          can: {type: integer, minimum: 0, default: 7}
+          box: {type: integer, minimum: 0, default: 8}
+          cup: {type: integer, minimum: 0, default: 6}
+          mug: {type: integer, minimum: 0, default: 10}
+          pan: {type: integer, minimum: 0, default: 5}
+          shaker: {type: integer, minimum: 0, default: 5}
+          plate: {type: integer, minimum: 0, default: 6}
+          fork: {type: integer, minimum: 0, default: 5}
+          spoon: {type: integer, minimum: 0, default: 6}
+          spatula: {type: integer, minimum: 0, default: 4}
+          knife: {type: integer, minimum: 0, default: 5}
+          teapot: {type: integer, minimum: 0, default: 4}
+          teacup: {type: integer, minimum: 0, default: 5}
+          ball: {type: integer, minimum: 0, default: 4}
+          dustpan: {type: integer, minimum: 0, default: 1}
+          scissors: {type: integer, minimum: 0, default: 3}
+          funnel: {type: integer, minimum: 0, default: 3}
+          jug: {type: integer, minimum: 0, default: 5}
+      test_fraction:
+        type: number
+        minimum: 0
+        maximum: 0.5
+        default: 0.14966
+        description: >-
+          share of the objects held out for testing (44/294 in Section 5.4), apportioned over the classes that
+          have at least 2 objects, each keeping at least one for training
+      max_extent:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.225
+        description: largest extent of an object at reference size, m (x 1.1 scene scale stays within 0.25 m)
+      external:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: user meshes imported through the same stages (a folder of OBJ/STL and a CSV file,class,split)
+        properties:
+          folder: {type: [string, "null"], default: null, description: folder of the mesh files}
+          csv: {type: [string, "null"], default: null, description: "CSV with columns file, class, split (optional scale)"}
+      coacd:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: CoACD parameters (coacd.run_coacd); the thesis profile uses CoACD's own defaults
+        properties:
+          threshold: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.08, description: concavity threshold (CoACD default 0.05)}
+          max_convex_hull: {type: integer, minimum: -1, default: 120, description: "most parts per object (-1: no limit; the thesis saw 2-120)"}
+          preprocess_mode: {type: string, enum: [auto, "on", "off"], default: "off", description: "manifold pre-processing (off: every mesh here is checked watertight; auto crashed CoACD on a funnel)"}
+          preprocess_resolution: {type: integer, minimum: 10, default: 50, description: voxel resolution of the pre-processing}
+          resolution: {type: integer, minimum: 100, default: 1000, description: surface samples for the concavity (CoACD default 2000)}
+          mcts_nodes: {type: integer, minimum: 1, default: 12, description: MCTS child nodes (CoACD default 20)}
+          mcts_iterations: {type: integer, minimum: 1, default: 60, description: MCTS iterations (CoACD default 150)}
+          mcts_max_depth: {type: integer, minimum: 1, default: 2, description: MCTS search depth (CoACD default 3)}
+          merge: {type: boolean, default: true, description: merge parts where the concavity allows (fewer parts)}
+          seed: {type: integer, minimum: 0, default: 0, description: CoACD's random seed}
+      silhouettes:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the `objects` shape dataset of Part I (silhouettes from many views, Sections 3.4.3-3.4.4)
+        properties:
+          size: {type: integer, minimum: 8, maximum: 512, default: 28, description: side of images.parquet}
+          large_size: {type: integer, minimum: 8, maximum: 1024, default: 64, description: side of images_large.parquet}
+          n_azimuth: {type: integer, minimum: 1, default: 12, description: evenly spaced turns about the vertical axis}
+          elevations:
+            type: array
+            items: {type: number, minimum: -90, maximum: 90}
+            default: [0, 30, 60]
+            description: camera elevations, degrees; every object is seen at n_azimuth x len(elevations) views
+      gallery_decompositions:
+        type: integer
+        minimum: 1
+        default: 10
+        description: objects shown in the decomposition gallery (Figure 5.10)
 
   # ------------------------------------------------------------------ Part II: simulation (issue 6)
   sim:
     type: object
     default: {}
-    properties: {}
+    additionalProperties: false
+    description: scenes, simulated depth views, candidate grasps and their rollouts (thesis 5.3.3, 5.4; issue 6)
+    properties:
+      shards:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: shards per split (each a Snakemake job of every per-scene stage)
+        properties:
+          train: {type: integer, minimum: 1, default: 4, description: training-split shards}
+          test: {type: integer, minimum: 1, default: 2, description: test-split shards}
+      scenes_per_shard: {type: integer, minimum: 1, default: 40, description: scenes in each shard}
+      views_per_scene: {type: integer, minimum: 1, maximum: 100, default: 20, description: "camera views per scene (5.3.3 step 4: 20), one of them the reference view"}
+      candidates_per_scene: {type: integer, minimum: 1, default: 10, description: "candidate grasps executed per scene (5.3.3: 10 per grasp type, up to 100)"}
+      candidate_source:
+        type: string
+        enum: [random]
+        default: random
+        description: where generate_grasps gets candidates; `random` = approach directions around the reference cloud (the random baseline)
+      threads: {type: integer, minimum: 1, default: 2, description: threads of the rollout and render jobs (mujoco.rollout thread pool)}
+      robot_view: {type: boolean, default: false, description: "render_views also renders the fixed robot camera (view -1)"}
+      scenes:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the sampling ranges of 5.3.3 and 5.4
+        properties:
+          square: {type: number, exclusiveMinimum: 0, default: 0.10, description: "side of the centre square for object and look-at point, m (10 cm)"}
+          scale: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 2, default: [0.9, 1.1], description: object scale factor range}
+          friction: {type: array, items: {type: number, minimum: 0}, minItems: 2, maxItems: 2, default: [0.5, 1.0], description: object sliding friction range}
+          elevation_deg: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [30.0, 57.0], description: camera elevation range, degrees}
+          distance: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 2, default: [0.45, 0.75], description: camera distance from the table centre, m}
+      robot_camera:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the fixed camera of the real robot (red point of Figure 5.8), for the paired trial
+        properties:
+          azimuth: {type: number, default: 3.14159265, description: rad}
+          elevation_deg: {type: number, default: 50.0, description: degrees}
+          distance: {type: number, exclusiveMinimum: 0, default: 0.9, description: m from the table centre}
+      camera:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the Carmine 1.09-like depth camera and the colourised image (5.3)
+        properties:
+          width: {type: integer, minimum: 16, default: 640, description: pixels}
+          height: {type: integer, minimum: 16, default: 480, description: pixels}
+          fovy_deg: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 180, default: 45.0, description: vertical field of view, degrees}
+          backend: {type: string, enum: [auto, gl, ray], default: auto, description: "depth path: MuJoCo renderer (gl; MUJOCO_GL=egl or osmesa), mj_multiRay (ray), or gl when a GL backend loads (auto)"}
+          gl: {type: string, enum: [egl, osmesa], default: egl, description: MUJOCO_GL for the gl path}
+          image_size: {type: integer, minimum: 8, default: 224, description: side of the colourised image (5.3 224)}
+          crop: {type: integer, minimum: 8, default: 460, description: side of the middle crop before resizing (5.3 460)}
+          depth_range: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [0.3, 1.2], description: depth mapped to the image's first channel, m}
+          normal_neighbours: {type: integer, minimum: 3, default: 16, description: neighbours of the PCA normals of the object cloud}
+          clouds: {type: string, enum: [reference, all], default: reference, description: which views keep their object point cloud in views.parquet}
+      noise:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: Kinect-style noise model and calibration shift (5.4, Figure 5.9); see pipeline/camera.py
+        properties:
+          enabled: {type: boolean, default: true, description: false = ideal sensor}
+          baseline: {type: number, minimum: 0, default: 0.075, description: projector offset, m}
+          disparity_step: {type: number, exclusiveMinimum: 0, default: 0.125, description: disparity quantum, pixels}
+          sigma_base: {type: number, minimum: 0, default: 0.0012, description: "axial noise sigma(z) = base + quad (z - 0.4)^2, m"}
+          sigma_quad: {type: number, minimum: 0, default: 0.0019, description: "axial noise quadratic term, 1/m"}
+          grazing_start_deg: {type: number, default: 70.0, description: dropout probability starts rising at this incidence angle}
+          grazing_full_deg: {type: number, default: 85.0, description: every pixel drops out beyond this angle}
+          shadow: {type: boolean, default: true, description: projector shadow by a second ray cast}
+          min_range: {type: number, minimum: 0, default: 0.35, description: nearest valid depth, m}
+          max_range: {type: number, exclusiveMinimum: 0, default: 3.5, description: farthest valid depth, m}
+          calibration_sigma: {type: number, minimum: 0, default: 0.004, description: "sigma of the per-cloud calibration shift, m (Figure 5.9: 0.4 cm)"}
+      physics:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: MuJoCo settings that made grasps hold (spec/simulation-notes.md)
+        properties:
+          timestep: {type: number, exclusiveMinimum: 0, default: 0.004, description: "s (4 ms: stable with these settings and twice as fast as 2 ms, spec/simulation-notes.md)"}
+          impratio: {type: number, exclusiveMinimum: 0, default: 10.0, description: frictional-to-normal impedance ratio (10 stops soft-contact creep)}
+          noslip_iterations: {type: integer, minimum: 0, default: 0, description: noslip solver iterations (0 = off)}
+          iterations: {type: integer, minimum: 1, default: 50, description: main solver iterations}
+          gain_scale: {type: number, exclusiveMinimum: 0, default: 5.0, description: actuator kp multiplier over the package's}
+          hand_friction: {type: number, minimum: 0, default: 0.5, description: hand geoms' friction (contact takes the max, so the object's sample decides)}
+      executor:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: phases of a grasp and the success criterion (5.3.3)
+        properties:
+          approach_s: {type: number, exclusiveMinimum: 0, default: 1.5, description: time to follow the 10 waypoints, s}
+          close_s: {type: number, exclusiveMinimum: 0, default: 0.5, description: closing time, s}
+          lift_s: {type: number, exclusiveMinimum: 0, default: 2.0, description: lifting time, s}
+          hold_s: {type: number, exclusiveMinimum: 0, default: 2.0, description: "holding time, s (5.3.3: 2 s)"}
+          lift_height: {type: number, exclusiveMinimum: 0, default: 1.0, description: "lift, m (5.3.3: 1 m)"}
+          success_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: success when the object gained this fraction of the lift at the start and the end of the hold}
+          settle_s: {type: number, minimum: 0, default: 0.3, description: the object settles on the table before the grasps, s}
+          chunk: {type: integer, minimum: 1, default: 16, description: candidates per mujoco.rollout call}
+      random:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: the random candidate source (pipeline/candidates.py)
+        properties:
+          approach_distance: {type: number, exclusiveMinimum: 0, default: 0.15, description: length of the approach, m}
+          direction_noise: {type: number, minimum: 0, default: 0.3, description: noise added to the surface normal before it becomes the approach direction}
+          standoff: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [0.0, 0.03], description: palm distance from the surface at the grip (power), m}
+          grasp_types: {type: array, items: {type: string, enum: [power, pinch]}, minItems: 1, default: [power, pinch], description: preshapes drawn from}
+      mcap:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: trajectories written to rollouts/{split}/{shard}.mcap
+        properties:
+          grasps_per_shard: {type: integer, minimum: 0, default: 10, description: trajectories kept per shard (the first candidates of the first scenes)}
+          rate_hz: {type: number, exclusiveMinimum: 0, default: 20.0, description: logging rate, Hz}
+      figures:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: pictures of render_views
+        properties:
+          examples: {type: integer, minimum: 1, default: 4, description: colourised images in the Figure 5.4-style picture}
 
 $defs:
   split_sizes:

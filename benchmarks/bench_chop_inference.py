@@ -1,0 +1,82 @@
+"""Benchmark: mean CHOP inference time per 28x28 test image (Algorithm 2, Section 3.2.2), on one core.
+
+The thesis reports 0.5-3 s per image (Matlab, Section 3.4.1); the goal here is <= 10 ms. The vocabulary is the
+default profile's (`results/chop/{dataset}/vocabulary/`) when it exists, otherwise one learned here, in memory,
+from the dataset's training images with the default parameters (`chop.Params()`, Section 3.4). Two figures:
+
+- batched: every test image through `infer` in one call (what the `infer` stage does), time / image count;
+- one at a time: each image alone (layer-1 extraction + infer), the latency a single query sees.
+
+    .venv/bin/python benchmarks/bench_chop_inference.py [--dataset animals] [--images 500] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"  # one core, before numpy loads
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dataset", default="animals")
+    ap.add_argument("--images", type=int, default=500, help="test images timed")
+    ap.add_argument("--single", type=int, default=100, help="of those, images timed one at a time")
+    ap.add_argument("--repeats", type=int, default=3, help="batched runs (the best is reported)")
+    ap.add_argument("--results", default=str(ROOT / "results"))
+    args = ap.parse_args()
+
+    import cv2
+
+    cv2.setNumThreads(1)
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+
+    from pipeline import chop, chop_infer, inference
+    from pipeline.shapes import load_images
+
+    table = Path(args.results) / "shapes" / args.dataset / "images.parquet"
+    if not table.exists():
+        sys.exit(f"{table} is missing: run `snakemake --cores 2 {table.relative_to(ROOT)}` first")
+    meta, images = load_images(table)
+    folder = Path(args.results) / "chop" / args.dataset / "vocabulary"
+    if (folder / "parts.parquet").exists():
+        vocab, source = inference.load_vocabulary(folder), str(folder)
+    else:
+        train = np.flatnonzero(meta.split == "train")
+        t0 = time.perf_counter()
+        _, vocab, _ = chop_infer.learn_vocabulary(images[train], chop.Params())
+        source = f"learned here from {len(train)} training images in {time.perf_counter() - t0:.1f} s"
+    test = np.flatnonzero(meta.split == "test")[: args.images]
+    imgs, ids = images[test], meta.id.to_numpy()[test]
+    assert imgs.shape[1:] == (28, 28), imgs.shape
+
+    best = np.inf
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        l1 = chop_infer.extract(imgs, ids, vocab.params)
+        real = inference.infer(l1, vocab)
+        best = min(best, time.perf_counter() - t0)
+    single = chop_infer.timed(imgs[: args.single], ids[: args.single], ["test"] * min(args.single, len(ids)), vocab)
+
+    print(f"dataset {args.dataset}: {len(ids)} test images 28x28, vocabulary {vocab.n_layers} layers, "
+          f"{len(vocab.parts)} parts ({source}); 1 core")
+    print(f"realisations per layer: {real.groupby('layer').size().to_dict()}")
+    print(f"batched inference: {1e3 * best / len(ids):.3f} ms per image (best of {args.repeats}; goal <= 10 ms)")
+    print(f"one image at a time: mean {single.total_ms.mean():.2f} ms, median {single.total_ms.median():.2f} ms "
+          f"(layer-1 extraction {single.extract_ms.mean():.2f} ms) over {len(single)} images")
+
+
+if __name__ == "__main__":
+    main()

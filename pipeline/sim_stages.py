@@ -1,0 +1,327 @@
+"""The simulation stages' bodies (issue 6): sample_scenes, render_views, generate_grasps, rollout.
+
+Each function takes plain inputs (tables, the `sim` config section, a numpy Generator) and returns tables, so the
+`workflow/scripts/*.py` adapters stay recipes and the stages are testable without Snakemake.  Artifact schemas:
+`scenes.SCENE_SCHEMA`, `VIEW_SCHEMA`, `candidates.CANDIDATE_SCHEMA`, `rollout.OUTCOME_SCHEMA` (+ scene columns).
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import os
+import time
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+from pipeline import camera as C
+from pipeline import candidates as K
+from pipeline import hand as H
+from pipeline import rollout as R
+from pipeline import scenes as S
+
+LOG = logging.getLogger("pipeline.sim")
+
+VIEW_SCHEMA = pa.schema([
+    ("scene_id", pa.string()),
+    ("view", pa.int32()),                 # 0..V-1; -1 = the fixed robot camera
+    ("reference", pa.bool_()),
+    ("eye", pa.list_(pa.float64(), 3)),   # camera position, world, m
+    ("quat", pa.list_(pa.float64(), 4)),  # camera-to-world rotation (w, x, y, z); camera looks along -z, y up
+    ("target", pa.list_(pa.float64(), 3)),
+    ("azimuth", pa.float64()),
+    ("elevation", pa.float64()),
+    ("distance", pa.float64()),
+    ("fx", pa.float64()), ("fy", pa.float64()), ("cx", pa.float64()), ("cy", pa.float64()),
+    ("width", pa.int32()), ("height", pa.int32()),
+    ("backend", pa.string()),
+    ("valid_fraction", pa.float64()),     # pixels with a reading after the noise model
+    ("n_object_pixels", pa.int32()),
+    ("shift", pa.list_(pa.float64(), 3)),  # Figure 5.9 calibration shift of this cloud, m
+    ("n_points", pa.int32()),             # object cloud stored (0 when not kept)
+    ("points", pa.binary()),              # float32 (n_points, 3), world frame, shift applied
+    ("normals", pa.binary()),             # float32 (n_points, 3), towards the sensor
+    ("image_size", pa.int32()),
+    ("image", pa.binary()),               # uint8 (S, S, 3): depth, mean curvature, Gaussian curvature (5.3)
+])
+
+
+def decode_cloud(row: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    n = int(row["n_points"])
+    return (np.frombuffer(row["points"], np.float32).reshape(n, 3),
+            np.frombuffer(row["normals"], np.float32).reshape(n, 3))
+
+
+def decode_image(row: Mapping[str, Any]) -> np.ndarray:
+    s = int(row["image_size"])
+    return np.frombuffer(row["image"], np.uint8).reshape(s, s, 3)
+
+
+def physics_kwargs(sim: Mapping[str, Any]) -> dict[str, Any]:
+    p = sim["physics"]
+    return {k: p[k] for k in ("timestep", "impratio", "noslip_iterations", "iterations")}
+
+
+def hand_settings(sim: Mapping[str, Any]) -> H.HandSettings:
+    p = sim["physics"]
+    return H.HandSettings(gain_scale=float(p["gain_scale"]), friction=float(p["hand_friction"]))
+
+
+def object_source(row: Mapping[str, Any], root: str | Path = ".") -> str:
+    path = Path(str(row["model_path"]))
+    return str(path if path.is_absolute() else Path(root) / path)
+
+
+# ----------------------------------------------------------------------------------------------
+# Primitive object set: lets the DAG run before (or without) the objects stage
+# ----------------------------------------------------------------------------------------------
+PRIMITIVES = {  # object_id: (class, kind, size, split)
+    "can_prim_00": ("can", "can", (0.033, 0.06), "train"),
+    "box_prim_00": ("box", "box", (0.03, 0.04, 0.06), "train"),
+    "ball_prim_00": ("ball", "sphere", (0.033,), "train"),
+    "can_prim_01": ("can", "can", (0.037, 0.055), "test"),
+    "box_prim_01": ("box", "box", (0.025, 0.05, 0.04), "test"),
+}
+
+
+def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
+    """model.xml files of a few primitives under `folder` and their catalogue (the objects stage's columns)."""
+    from pipeline.io import atomic_path
+
+    folder = Path(folder)
+    rows = []
+    for oid, (cls, kind, size, split) in PRIMITIVES.items():
+        path = folder / oid / "model.xml"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        lo, hi = S.THESIS_WEIGHTS_G[cls]
+        with atomic_path(path) as tmp:
+            tmp.write_text(S.primitive_object_xml(kind, size, mass=(lo + hi) / 2000, name=oid))
+        rows.append({"object_id": oid, "class_name": cls, "split": split, "placement": "upright_turn",
+                     "weight_min_g": float(lo), "weight_max_g": float(hi), "model_path": str(path)})
+    return pd.DataFrame(rows)
+
+
+def load_catalog(path: str | Path) -> pd.DataFrame:
+    """The object catalogue: the objects stage's checked loader, or (primitive stand-ins) a plain read that needs
+    object_id, class_name, model_path."""
+    from pipeline.io import read_parquet
+
+    try:
+        from pipeline.objects import load_catalog as objects_catalog
+
+        return objects_catalog(path)
+    except (ImportError, AttributeError, ValueError):
+        table = read_parquet(path)
+        missing = {"object_id", "class_name", "model_path"} - set(table.columns)
+        if missing:
+            raise ValueError(f"{path}: not an object catalogue, missing {sorted(missing)}") from None
+        return table
+
+
+# ----------------------------------------------------------------------------------------------
+# Stages
+# ----------------------------------------------------------------------------------------------
+def sample_scenes(catalog: pd.DataFrame, sim: Mapping[str, Any], split: str, shard: int,
+                  rng: np.random.Generator, seed: int = 0) -> pd.DataFrame:
+    ranges = S.SceneRanges.from_config({**sim["scenes"], "views": sim["views_per_scene"]})
+    return S.sample_scenes(catalog, int(sim["scenes_per_shard"]), rng, split=split, shard=shard, ranges=ranges,
+                           seed=seed)
+
+
+def resolve_backend(name: str, gl: str = "egl") -> str:
+    """`auto` -> gl when a MuJoCo GL context can be made (MUJOCO_GL set before mujoco's renderer loads), else ray."""
+    if name == "ray":
+        return "ray"
+    os.environ.setdefault("MUJOCO_GL", gl)
+    if name == "gl":
+        return "gl"
+    return "gl" if _gl_works() else "ray"
+
+
+@functools.lru_cache(maxsize=1)
+def _gl_works() -> bool:
+    """Probe once per process (creating and dropping GL contexts repeatedly is what some drivers dislike)."""
+    try:
+        import mujoco
+
+        m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='1'/></worldbody></mujoco>")
+        mujoco.Renderer(m, 8, 8).close()
+        return True
+    except Exception as err:  # no EGL/OSMesa here: the ray path needs no OpenGL
+        LOG.warning("no OpenGL backend (%s); depth by ray casting", err)
+        return False
+
+
+def render_scene_views(row: Mapping[str, Any], sim: Mapping[str, Any], rng: np.random.Generator,
+                       backend: str = "ray", root: str | Path = ".", robot_view: bool = False) -> list[dict]:
+    """All views of one scene: noisy depth -> object cloud (+ normals) and colourised image."""
+    cam_cfg, noise = sim["camera"], C.NoiseModel.from_config(sim["noise"])
+    intr = C.Intrinsics(int(cam_cfg["width"]), int(cam_cfg["height"]), float(cam_cfg["fovy_deg"]))
+    scene = S.build_scene(row, object_source(row, root), with_hand=False, physics=physics_kwargs(sim),
+                          offscreen=(intr.width, intr.height), camera_fovy=intr.fovy_deg)
+    eyes, targets = C.view_poses(row)
+    az, el, dist = (list(row[k]) for k in ("cam_azimuth", "cam_elevation", "cam_distance"))
+    views = list(range(len(eyes)))
+    if robot_view:
+        rc = S.robot_camera(**{k: sim["robot_camera"][k] for k in ("azimuth", "elevation_deg", "distance")})
+        eyes = np.vstack([eyes, S.camera_eye(rc["azimuth"], rc["elevation"], rc["distance"])])
+        targets = np.vstack([targets, rc["target"]])
+        az, el, dist = az + [float(rc["azimuth"][0])], el + [float(rc["elevation"][0])], dist + [float(rc["distance"][0])]
+        views.append(-1)
+    ref = int(row["reference_view"])
+    out = []
+    with C.DepthCamera(scene, intr, backend) as cam:
+        qpos = scene.model.qpos0.copy()
+        cam.set_state(qpos)
+        for i, v in enumerate(views):
+            frame = cam.frame(eyes[i], targets[i])
+            depth = cam.noisy(frame, rng, noise)
+            keep = cam_cfg["clouds"] == "all" or v == ref
+            if keep:  # clouds (and their PCA normals) only where they are stored
+                cloud = C.object_cloud(cam, frame, depth, rng, noise, int(cam_cfg["normal_neighbours"]))
+            else:
+                empty = np.zeros((0, 3), np.float32)
+                cloud = {"points": empty, "normals": empty, "mask": C.object_mask(cam, frame, depth),
+                         "shift": C.calibration_shift(rng, noise.calibration_sigma) if noise.enabled else np.zeros(3)}
+            img = C.colourise(depth, cloud["mask"], intr.f, int(cam_cfg["image_size"]), int(cam_cfg["crop"]),
+                              tuple(cam_cfg["depth_range"]))
+            pts, nrm = cloud["points"], cloud["normals"]
+            out.append({
+                "scene_id": row["scene_id"], "view": v, "reference": v == ref,
+                "eye": list(map(float, eyes[i])), "quat": list(map(float, H.mat_to_quat(frame.rot))),
+                "target": list(map(float, targets[i])), "azimuth": float(az[i]), "elevation": float(el[i]),
+                "distance": float(dist[i]), "fx": intr.f, "fy": intr.f, "cx": intr.cx, "cy": intr.cy,
+                "width": intr.width, "height": intr.height, "backend": backend,
+                "valid_fraction": float((depth > 0).mean()), "n_object_pixels": int(cloud["mask"].sum()),
+                "shift": list(map(float, cloud["shift"])), "n_points": len(pts),
+                "points": np.ascontiguousarray(pts, np.float32).tobytes(),
+                "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
+                "image_size": int(img.shape[0]), "image": img.tobytes(),
+            })
+    return out
+
+
+def generate_random(scenes: pd.DataFrame, views: pd.DataFrame, sim: Mapping[str, Any],
+                    rng: np.random.Generator) -> pd.DataFrame:
+    """The `random` candidate source over every scene's reference cloud."""
+    rnd = sim["random"]
+    refs = views[views["reference"]].set_index("scene_id")
+    tables = []
+    for _, row in scenes.iterrows():
+        pts, nrm = decode_cloud(refs.loc[row["scene_id"]])
+        if len(pts) == 0:  # the object is out of the reference view: approach the placement point instead
+            pts = np.array([[row["pos_x"], row["pos_y"], 0.05]], np.float32)
+            nrm = np.array([[0, 0, 1.0]], np.float32)
+        cand = K.random_candidates(pts, nrm, rng, int(sim["candidates_per_scene"]),
+                                   n_views=int(sim["views_per_scene"]),
+                                   approach_distance=float(rnd["approach_distance"]),
+                                   direction_noise=float(rnd["direction_noise"]), standoff=tuple(rnd["standoff"]),
+                                   grasp_types=tuple(rnd["grasp_types"]))
+        tables.append(K.candidates_table(str(row["scene_id"]), cand, "random"))
+    return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=K.CANDIDATE_SCHEMA.names)
+
+
+ROLLOUT_SCHEMA = pa.schema(list(R.OUTCOME_SCHEMA) + [
+    pa.field("object_id", pa.string()), pa.field("class_name", pa.string()), pa.field("grasp_type", pa.string()),
+    pa.field("source", pa.string()), pa.field("view", pa.int32()), pa.field("wall_s", pa.float64()),
+])
+
+
+def run_rollouts(scenes: pd.DataFrame, cands: pd.DataFrame, sim: Mapping[str, Any], mcap_path: str | Path,
+                 root: str | Path = ".", log: logging.Logger = LOG, metadata: Mapping[str, str] | None = None
+                 ) -> pd.DataFrame:
+    """Execute every candidate in its scene; outcomes table; the first trajectories to MCAP."""
+    from pipeline.io import McapLog, progress
+
+    timing = R.Timing.from_config(sim["executor"])
+    keep_left = int(sim["mcap"]["grasps_per_shard"])
+    tables = []
+    t_ns = 0
+    with R.Executor(int(sim["threads"]), int(sim["executor"]["chunk"])) as ex, \
+            McapLog(mcap_path, metadata=metadata) as mcap:
+        for _, row in progress(list(scenes.iterrows()), log, "rollout scenes"):
+            sub = cands[cands["scene_id"] == row["scene_id"]]
+            if sub.empty:
+                continue
+            t0 = time.perf_counter()
+            scene = S.build_scene(row.to_dict(), object_source(row, root), physics=physics_kwargs(sim),
+                                  hand_settings=hand_settings(sim))
+            w, c = K.unpack(sub)
+            res = ex.run(scene, w, c, timing, keep=keep_left)
+            wall = time.perf_counter() - t0
+            if res.state is not None and keep_left > 0:
+                t_ns = R.log_trajectories(mcap, scene, res, t_ns, float(sim["mcap"]["rate_hz"]))
+                keep_left -= len(res.state)
+            out = res.outcomes
+            out["candidate_id"] = sub["candidate_id"].to_numpy(np.int32)
+            out["object_id"], out["class_name"] = str(row["object_id"]), str(row["class_name"])
+            out["grasp_type"] = sub["grasp_type"].to_numpy()
+            out["source"] = sub["source"].to_numpy()
+            out["view"] = sub["view"].to_numpy(np.int32)
+            out["wall_s"] = wall / len(sub)
+            tables.append(out)
+            n_unstable = int((out["outcome"] == "unstable").sum())
+            if n_unstable:
+                log.warning("scene %s: %d unstable rollouts (recorded, not fatal)", row["scene_id"], n_unstable)
+    if not tables:
+        return pd.DataFrame({f.name: pd.Series(dtype=object) for f in ROLLOUT_SCHEMA})
+    return pd.concat(tables, ignore_index=True)
+
+
+# ----------------------------------------------------------------------------------------------
+# Figures
+# ----------------------------------------------------------------------------------------------
+def figure_colourised(views: pd.DataFrame, n: int = 4):
+    """Figure 5.4 style: colourised images (depth, mean and Gaussian curvature as RGB) of a few scenes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    refs = views[views["reference"]].head(n)
+    k = max(len(refs), 1)
+    fig, axes = plt.subplots(1, k, figsize=(3 * k, 3.2), squeeze=False)
+    for ax, (_, row) in zip(axes[0], refs.iterrows()):
+        ax.imshow(decode_image(row))
+        ax.set_title(str(row["scene_id"]), fontsize=8)
+    for ax in axes[0]:
+        ax.axis("off")
+    fig.suptitle("Colourised depth images (R depth, G mean curvature, B Gaussian curvature)", fontsize=9)
+    return fig
+
+
+def figure_cameras(scene: Mapping[str, Any], robot: Mapping[str, Any] | None = None):
+    """Figure 5.8 style: sampled camera positions (green), gaze (purple), reference view (blue), robot (red)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    eyes, targets = C.view_poses(scene)
+    fig = plt.figure(figsize=(6, 5))
+    ax = fig.add_subplot(projection="3d")
+    ref = int(scene["reference_view"])
+    gaze = targets - eyes
+    gaze = gaze / np.linalg.norm(gaze, axis=1, keepdims=True) * 0.12
+    ax.quiver(eyes[:, 0], eyes[:, 1], eyes[:, 2], gaze[:, 0], gaze[:, 1], gaze[:, 2], color="purple", lw=1)
+    others = np.arange(len(eyes)) != ref
+    ax.scatter(*eyes[others].T, color="green", s=20, label="sampled views")
+    ax.scatter(*eyes[ref], color="blue", s=60, label="reference view")
+    if robot is not None:
+        reye = S.camera_eye(robot["azimuth"], math.radians(robot["elevation_deg"]), robot["distance"])
+        ax.scatter(*reye, color="red", s=120, label="robot camera")
+    sq = 0.05
+    ax.plot([-sq, sq, sq, -sq, -sq], [-sq, -sq, sq, sq, -sq], [0] * 5, color="k", lw=0.8)
+    ax.scatter([scene["pos_x"]], [scene["pos_y"]], [0], color="orange", s=40, marker="s", label="object")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_box_aspect((1, 1, 0.6))
+    ax.legend(fontsize=7, loc="upper left")
+    ax.set_title(f"Camera poses of scene {scene['scene_id']} ({scene['class_name']})", fontsize=9)
+    return fig

@@ -1,0 +1,60 @@
+"""The simulation stages in the DAG (smoke profile): a rollout job killed midway leaves no partial table, and the
+rerun redoes only the missing shard."""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import ROOT, run_snakemake
+
+from pipeline.io import mcap_summary, read_metadata, read_parquet
+
+SMOKE = ["--configfile", str(ROOT / "profiles" / "smoke.yaml")]
+TRAIN = "results/grasping/rollouts/train/0.parquet"
+TEST = "results/grasping/rollouts/test/0.parquet"
+
+
+def planned(cwd, *targets):
+    out = run_snakemake("-n", "--cores", "2", *targets, *SMOKE, cwd=cwd).stdout
+    stats = out.split("Job stats:")[1] if "Job stats:" in out else ""
+    return {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", stats, re.M)}, out
+
+
+@pytest.mark.slow
+def test_killed_rollout_leaves_no_table_and_rerun_redoes_only_it(tmp_path):
+    run_snakemake("--cores", "2", TRAIN, *SMOKE, cwd=tmp_path)
+    table = read_parquet(tmp_path / TRAIN)
+    assert len(table) == 4 and set(table.outcome) <= {"success", "failure", "unstable"}
+    assert read_metadata(tmp_path / TRAIN)["seed"]
+    assert sum(mcap_summary(tmp_path / TRAIN.replace(".parquet", ".mcap")).values()) > 0
+
+    # Start the test shard and kill it while its rollout runs.
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "--cores", "2",
+           TEST, *SMOKE]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    log = tmp_path / "logs" / "rollout" / "test_0.log"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (log.exists() and "seed" in log.read_text()):
+        time.sleep(0.2)
+    assert log.exists(), "the test shard's rollout never started"
+    time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (tmp_path / TEST).exists()
+    assert not (tmp_path / TEST.replace(".parquet", ".mcap")).exists()
+
+    jobs, out = planned(tmp_path, "--rerun-incomplete", TRAIN, TEST)
+    assert jobs.get("rollout") == 1, out
+    assert "rollouts/train/0" not in out.split("Job stats:")[1], out
+    run_snakemake("--unlock", *SMOKE, cwd=tmp_path)  # the killed run's lock, as after any crash
+    run_snakemake("--cores", "2", "--rerun-incomplete", TRAIN, TEST, *SMOKE, cwd=tmp_path)
+    assert len(read_parquet(tmp_path / TEST)) == 4
+    jobs, _ = planned(tmp_path, TRAIN, TEST)
+    assert not jobs.get("rollout")

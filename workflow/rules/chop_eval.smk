@@ -1,0 +1,195 @@
+# Part I evaluation (issue 4): CHOP inference (Algorithm 2, Section 3.2.2), shape retrieval (3.4.5),
+# classification against three baselines (3.5, Chapter 6), vocabulary growth (3.4.1-3.4.3), OR ablation (3.4.4)
+# and an inspection picture. Reads the learning stages' artifacts (workflow/rules/chop.smk, included before).
+# Helpers: pipeline/chop_eval_dag.py. Config: the `chop_eval` section.
+from pipeline import chop_eval_dag
+
+CHOP_OUT = f"{RESULTS}/chop/{{dataset}}"
+
+
+rule infer:
+    input:
+        images=rules.prepare_shapes.output.table,
+        layer1=rules.extract_features.output.table,
+        parts=rules.vocabulary.output.parts,
+        modes=rules.vocabulary.output.modes,
+        learned=rules.vocabulary.output.realisations,
+    output:
+        table=f"{CHOP_OUT}/inference.parquet",
+        edges=f"{CHOP_OUT}/inference_edges.parquet",
+        timing=f"{CHOP_OUT}/inference_timing.parquet",
+        summary=f"{CHOP_OUT}/inference.md",
+    log:
+        f"{LOGS}/infer/{{dataset}}.log",
+    benchmark:
+        f"{BENCH}/infer/{{dataset}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    params:
+        timing_images=cfg("chop_eval.timing_images"),
+    message:
+        "chop_eval: Algorithm 2 on the {wildcards.dataset} images"
+    script:
+        "../scripts/infer.py"
+
+
+rule retrieve:
+    input:
+        images=rules.prepare_shapes.output.table,
+        table=rules.infer.output.table,
+        edges=rules.infer.output.edges,
+    output:
+        table=f"{CHOP_OUT}/retrieval.parquet",
+        view=f"{CHOP_OUT}/retrieval.md",
+    log:
+        f"{LOGS}/retrieve/{{dataset}}.log",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=10,
+    params:
+        descriptor=cfg("chop_eval.descriptor"),
+        retrieve=cfg("chop_eval.retrieve"),
+    message:
+        "chop_eval: shape retrieval (Tables 3.1-3.2) on {wildcards.dataset}"
+    script:
+        "../scripts/retrieve.py"
+
+
+rule classify:
+    input:
+        images=rules.prepare_shapes.output.table,
+        table=rules.infer.output.table,
+        edges=rules.infer.output.edges,
+        parts=rules.infer.input.parts,
+    output:
+        table=f"{CHOP_OUT}/classification.parquet",
+        summary=f"{CHOP_OUT}/classification_summary.parquet",
+        view=f"{CHOP_OUT}/classification.md",
+    log:
+        f"{LOGS}/classify/{{dataset}}.log",
+    benchmark:
+        f"{BENCH}/classify/{{dataset}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    params:
+        descriptor=cfg("chop_eval.descriptor"),
+        classify=cfg("chop_eval.classify"),
+    message:
+        "chop_eval: CHOP vs pixel kNN, HOG+SVM and a CNN on {wildcards.dataset}"
+    script:
+        "../scripts/classify.py"
+
+
+rule classification_tables:
+    input:
+        summaries=expand(rules.classify.output.summary, dataset=chop_eval_dag.datasets(config, "classify_datasets")),
+    output:
+        table=f"{RESULTS}/chop/classification_summary.parquet",
+        view=f"{RESULTS}/chop/classification_summary.md",
+    log:
+        f"{LOGS}/classification_tables.log",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    message:
+        "chop_eval: the classification comparison across datasets (Tables 3.3-3.5)"
+    script:
+        "../scripts/classification_tables.py"
+
+
+rule growth:
+    input:
+        unpack(lambda wc: chop_eval_dag.growth_inputs(config, RESULTS)),
+    output:
+        table=f"{RESULTS}/chop/growth/{{experiment}}.parquet",
+        figure=f"{RESULTS}/chop/growth/{{experiment}}.png",
+        view=f"{RESULTS}/chop/growth/{{experiment}}.md",
+    log:
+        f"{LOGS}/growth/{{experiment}}.log",
+    benchmark:
+        f"{BENCH}/growth/{{experiment}}.tsv"
+    wildcard_constraints:
+        experiment="classes|objects|views",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    params:
+        growth=cfg("chop_eval.growth"),
+        chop=cfg("chop"),
+        use_objects=chop_eval_dag.use_objects(config),
+    message:
+        "chop_eval: vocabulary growth with the number of {wildcards.experiment} (Figures 3.10-3.12)"
+    script:
+        "../scripts/growth.py"
+
+
+rule or_ablation:
+    input:
+        unpack(lambda wc: chop_eval_dag.growth_inputs(config, RESULTS)),
+    output:
+        table=f"{RESULTS}/chop/or_ablation.parquet",
+        view=f"{RESULTS}/chop/or_ablation.md",
+    log:
+        f"{LOGS}/or_ablation.log",
+    benchmark:
+        f"{BENCH}/or_ablation.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    params:
+        ablation=cfg("chop_eval.or_ablation"),
+        chop=cfg("chop"),
+        use_objects=chop_eval_dag.use_objects(config),
+    message:
+        "chop_eval: top-1/top-5 with and without OR grouping (Section 3.4.4)"
+    script:
+        "../scripts/or_ablation.py"
+
+
+rule inspect_realisations:
+    input:
+        images=rules.prepare_shapes.output.table,
+        table=rules.infer.output.table,
+        parts=rules.infer.input.parts,
+    output:
+        figure=f"{CHOP_OUT}/inspection.png",
+    log:
+        f"{LOGS}/inspect/{{dataset}}.log",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=5,
+    params:
+        n=cfg("chop_eval.inspect.images"),
+    message:
+        "chop_eval: top-layer realisations of {wildcards.dataset} test images, projected to layer 1"
+    script:
+        "../scripts/inspect_realisations.py"
+
+
+TARGETS["chop_eval"] = chop_eval_dag.targets(config, {
+    "infer": rules.infer.output, "retrieve": rules.retrieve.output, "classify": rules.classify.output,
+    "classification_tables": rules.classification_tables.output, "growth": rules.growth.output,
+    "or_ablation": rules.or_ablation.output, "inspect": rules.inspect_realisations.output})

@@ -1,0 +1,144 @@
+# Part II simulation (issue 6): scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
+# sample_scenes -> render_views -> generate_grasps -> rollout, each per (split, shard); seeds from
+# pipeline.io.derive_seed(seed, stage, split, shard). Science: pipeline/{hand,scenes,camera,candidates,rollout}.py,
+# stage bodies: pipeline/sim_stages.py. Config: the `sim` section. Docs: docs/simulation.md.
+from pipeline import sim_dag
+
+SIM = f"{RESULTS}/grasping"
+SIM_SHARD = "{split}/{shard}"
+SIM_OBJECTS = sim_dag.object_inputs(rules, RESULTS)
+
+
+if not SIM_OBJECTS:
+
+    # The objects stage (issue 5) is not in this workflow: a few primitives stand in so the DAG runs.
+    rule sim_primitive_objects:
+        output:
+            catalog=f"{SIM}/primitives/objects.parquet",
+        log:
+            f"{LOGS}/sim_primitive_objects.log",
+        conda:
+            ENV
+        threads: 1
+        resources:
+            mem_mb=500,
+            runtime=2,
+        params:
+            folder=f"{SIM}/primitives",
+        message:
+            "sim: primitive stand-in objects (the objects stage is not included)"
+        script:
+            "../scripts/sim_primitive_objects.py"
+
+    SIM_OBJECTS = {"catalog": rules.sim_primitive_objects.output.catalog}
+
+
+rule sample_scenes:
+    input:
+        **SIM_OBJECTS,
+    output:
+        table=f"{SIM}/scenes/{SIM_SHARD}.parquet",
+    log:
+        f"{LOGS}/sample_scenes/{{split}}_{{shard}}.log",
+    wildcard_constraints:
+        split="train|test",
+        shard=r"\d+",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        sim=cfg("sim"),
+    message:
+        "sim: sampling scenes of {wildcards.split} shard {wildcards.shard} (5.3.3, 5.4)"
+    script:
+        "../scripts/sample_scenes.py"
+
+
+rule render_views:
+    input:
+        **SIM_OBJECTS,
+        scenes=rules.sample_scenes.output.table,
+    output:
+        table=f"{SIM}/views/{SIM_SHARD}.parquet",
+        colourised=f"{SIM}/views/{SIM_SHARD}_colourised.png",
+        cameras=f"{SIM}/views/{SIM_SHARD}_cameras.png",
+    log:
+        f"{LOGS}/render_views/{{split}}_{{shard}}.log",
+    benchmark:
+        f"{BENCH}/render_views/{{split}}_{{shard}}.tsv"
+    wildcard_constraints:
+        split="train|test",
+        shard=r"\d+",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=60,
+    params:
+        sim=cfg("sim"),
+    message:
+        "sim: rendering depth views of {wildcards.split} shard {wildcards.shard} (5.3, Figures 5.4, 5.8, 5.9)"
+    script:
+        "../scripts/render_views.py"
+
+
+rule generate_grasps:
+    input:
+        scenes=rules.sample_scenes.output.table,
+        views=rules.render_views.output.table,
+    output:
+        table=f"{SIM}/candidates/{SIM_SHARD}.parquet",
+    log:
+        f"{LOGS}/generate_grasps/{{split}}_{{shard}}.log",
+    wildcard_constraints:
+        split="train|test",
+        shard=r"\d+",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    params:
+        sim=cfg("sim"),
+        source=cfg("sim.candidate_source"),
+    message:
+        "sim: {params.source} candidate grasps of {wildcards.split} shard {wildcards.shard}"
+    script:
+        "../scripts/generate_grasps.py"
+
+
+rule rollout:
+    input:
+        **SIM_OBJECTS,
+        scenes=rules.sample_scenes.output.table,
+        candidates=rules.generate_grasps.output.table,
+    output:
+        table=f"{SIM}/rollouts/{SIM_SHARD}.parquet",
+        mcap=f"{SIM}/rollouts/{SIM_SHARD}.mcap",
+    log:
+        f"{LOGS}/rollout/{{split}}_{{shard}}.log",
+    benchmark:
+        f"{BENCH}/rollout/{{split}}_{{shard}}.tsv"
+    wildcard_constraints:
+        split="train|test",
+        shard=r"\d+",
+    conda:
+        ENV
+    threads: cfg("sim.threads")
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    params:
+        sim=cfg("sim"),
+    message:
+        "sim: executing the candidate grasps of {wildcards.split} shard {wildcards.shard} (5.3.3)"
+    script:
+        "../scripts/rollout.py"
+
+
+TARGETS["sim"] = sim_dag.targets(config, rules)

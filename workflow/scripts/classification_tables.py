@@ -1,0 +1,15 @@
+"""classification_tables: every dataset's comparison in one table (Tables 3.3-3.5 layout)."""
+
+import pandas as pd
+
+from pipeline import classification as cl
+from pipeline.io import Stage, read_parquet
+from pipeline.tables import to_markdown, write_markdown
+
+smk = snakemake  # noqa: F821 (injected by Snakemake)
+stage = Stage(smk, "classification_tables")
+summary = pd.concat([read_parquet(f) for f in smk.input.summaries], ignore_index=True)
+stage.write_parquet(summary, smk.output.table, cl.SUMMARY_SCHEMA)
+notes = ["chop: CHOP eigenvalue descriptors + bag of parts; pixels_knn: raw-pixel kNN; hog_svm: OpenCV HOG + linear "
+         "SVM; cnn: small PyTorch CNN (CPU). Same seeded splits for every method."]
+write_markdown(to_markdown(cl.table_view(summary), "Classification accuracy % (mean ± std)", notes=notes), smk.output.view)

@@ -1,0 +1,15 @@
+"""draw_vocabulary_layer[dataset, layer]: one layer's parts with the Gabor visualisation filters (Figure 3.1)."""
+
+from pipeline import vocabulary
+from pipeline.inference import load_vocabulary
+from pipeline.io import Stage, save_figure
+
+smk = snakemake  # noqa: F821 (injected by Snakemake)
+dataset, layer = smk.wildcards.dataset, int(smk.wildcards.layer)
+stage = Stage(smk, "draw_vocabulary_layer", dataset, layer)
+vocab = load_vocabulary(smk.input.parts.rsplit("/", 1)[0])
+p = vocab.params
+proj = vocabulary.all_projections(vocab.parts, vocab.modes, p.theta, p.c0, p.downsampling)
+fig = vocabulary.draw_layer(proj.get(layer, []), p.theta, layer, dataset)
+save_figure(fig, smk.output.figure)
+stage.log.info("layer %d: %d parts drawn", layer, len(proj.get(layer, [])))

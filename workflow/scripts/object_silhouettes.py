@@ -1,0 +1,16 @@
+# object_silhouettes: the `objects` shape dataset (Part I): binary silhouettes of every object from many views.
+from pipeline.io import Stage, save_figure
+from pipeline.objects import load_catalog, load_mesh, silhouette_dataset, silhouette_views
+from pipeline.shapes import contact_sheet, to_table
+
+stage = Stage(snakemake, "prepare_shapes", "objects")
+s = snakemake.params.silhouettes
+catalog = load_catalog(snakemake.input.catalog)
+meshes = {r.object_id: load_mesh(r.mesh_path) for r in catalog.itertuples()}
+views = silhouette_views(s["n_azimuth"], s["elevations"])
+stage.log.info("%d objects x %d views at %d and %d px", len(catalog), len(views), s["size"], s["large_size"])
+small, large = silhouette_dataset(catalog, meshes, views, [s["size"], s["large_size"]])
+classes = sorted(set(catalog.class_name))
+stage.write_parquet(to_table(small), snakemake.output.table, classes=classes, views=len(views))
+stage.write_parquet(to_table(large), snakemake.output.large, classes=classes, views=len(views))
+save_figure(contact_sheet(small, snakemake.params.sheet_n, "objects"), snakemake.output.sheet)

@@ -1,0 +1,14 @@
+"""vocabulary_pictures[dataset]: an index page of the per-layer pictures and the vocabulary summary."""
+
+from pathlib import Path
+
+from pipeline.io import Stage, atomic_path
+
+smk = snakemake  # noqa: F821 (injected by Snakemake)
+stage = Stage(smk, "vocabulary_pictures", smk.wildcards.dataset)
+out = Path(smk.output.index)
+lines = [Path(smk.input.summary).read_text(), ""]
+lines += [f"![layer {i + 1}]({Path(f).name})" for i, f in enumerate(smk.input.figures)]
+with atomic_path(out) as tmp:
+    tmp.write_text("\n".join(lines) + "\n")
+stage.log.info("%d layer pictures", len(smk.input.figures))
