@@ -229,7 +229,7 @@ class DepthCamera:
         if frame.normals is not None:
             cos = np.abs(np.einsum("hwi,hwi->hw", frame.normals, rays.astype(float) @ frame.rot.T))
         else:
-            cos = np.abs(np.einsum("hwi,hwi->hw", np.nan_to_num(image_normals(pc)), rays))
+            cos = incidence_cos(pc, rays)
         ang = np.degrees(np.arccos(np.clip(cos, 0, 1)))
         p_drop = np.clip((ang - noise.grazing_start_deg) / (noise.grazing_full_deg - noise.grazing_start_deg), 0, 1)
         drop = p_drop > 0
@@ -332,6 +332,23 @@ class DepthCamera:
 def _bounding_sphere(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, float]:
     c = centres.mean(axis=0)
     return c, float(np.max(np.linalg.norm(centres - c, axis=1) + radii))
+
+
+def incidence_cos(pc: np.ndarray, rays: np.ndarray) -> np.ndarray:
+    """|cos| of the angle between viewing rays (H, W, 3) and the surface normals of the camera-frame point map
+    `pc` (central differences, written out per component: the hot loop of the noise model).  0 at borders and
+    next to holes (NaN points), which therefore drop out, as edge pixels of a structured-light sensor do."""
+    dx = pc[1:-1, 2:] - pc[1:-1, :-2]
+    dy = pc[2:, 1:-1] - pc[:-2, 1:-1]
+    nx = dx[..., 1] * dy[..., 2] - dx[..., 2] * dy[..., 1]
+    ny = dx[..., 2] * dy[..., 0] - dx[..., 0] * dy[..., 2]
+    nz = dx[..., 0] * dy[..., 1] - dx[..., 1] * dy[..., 0]
+    r = rays[1:-1, 1:-1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.abs(nx * r[..., 0] + ny * r[..., 1] + nz * r[..., 2]) / np.sqrt(nx * nx + ny * ny + nz * nz)
+    out = np.zeros(pc.shape[:2], np.float32)
+    out[1:-1, 1:-1] = np.nan_to_num(c, nan=0.0)
+    return out
 
 
 def image_normals(pts: np.ndarray) -> np.ndarray:

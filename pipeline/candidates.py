@@ -89,7 +89,7 @@ class Clearance:
 
 def random_candidates(points: np.ndarray, normals: np.ndarray, rng: np.random.Generator, n: int, *,
                       n_views: int = 1, approach_distance: float = 0.15, direction_noise: float = 0.3,
-                      standoff: tuple[float, float] = (0.0, 0.03), min_height: float = 0.015,
+                      standoff: tuple[float, float] = (0.0, 0.015), min_height: float = 0.015,
                       grasp_types: tuple[str, ...] = ("power", "pinch"), max_tries: int = 50,
                       min_clearance: float = 0.002, wrap_offset: float = 0.03) -> dict[str, np.ndarray]:
     """The `random` candidate source: n grasps from approach directions around a point cloud (world frame).
@@ -102,10 +102,12 @@ def random_candidates(points: np.ndarray, normals: np.ndarray, rng: np.random.Ge
     Pinch: the pinch point of the preshape 1.5 cm inside the surface.  Open targets on the approach, closed
     targets to squeeze.  Draws whose palm path dips below `min_height`, or whose hand at the grip (open or closed)
     reaches below `min_clearance` above the table (forward kinematics), are redrawn (`max_tries`, then the last
-    draw is kept).  `normals` orient nothing here; they are kept in the signature for sources that use them.
+    draw is kept).  A single view has no back: approaching the unseen side, the palm stops where the seen half
+    mirrored about the aim line would be (normals, towards the sensor, tell the sides apart).
     """
     clearance = Clearance()
     points = np.asarray(points, float)
+    normals = np.asarray(normals, float)
     if len(points) == 0:
         raise ValueError("random candidates need a non-empty point cloud")
     centre = points.mean(axis=0)
@@ -113,6 +115,7 @@ def random_candidates(points: np.ndarray, normals: np.ndarray, rng: np.random.Ge
     close = np.empty((n, H.NCTRL))
     types = np.empty(n, dtype=object)
     for i in range(n):
+        kind = grasp_types[int(rng.integers(len(grasp_types)))]  # drawn once, so rejections keep the type mix
         for _ in range(max_tries):
             az = rng.uniform(0, 2 * np.pi)
             el = np.deg2rad(rng.uniform(-10, 90))
@@ -129,8 +132,10 @@ def random_candidates(points: np.ndarray, normals: np.ndarray, rng: np.random.Ge
             tube = radial < 0.015
             if not tube.any():
                 continue
-            surface = aim + d * along[tube].min()  # first cloud point met along the approach
-            kind = grasp_types[int(rng.integers(len(grasp_types)))]
+            if normals[tube].mean(axis=0) @ d < 0:  # the seen surface faces the hand: stop at it
+                surface = aim + d * along[tube].min()
+            else:  # coming from the unseen back: assume the object mirrors its seen half about the aim line
+                surface = aim - d * np.abs(along[tube]).max()
             ref = np.array([0, 0, 1.0]) if abs(d[2]) < 0.9 else np.array([1.0, 0, 0])
             x = np.cross(d, ref)
             x /= np.linalg.norm(x)

@@ -151,7 +151,10 @@ def next_layer(r: Realisations, g: mining.GraphIndex, parts: list[tuple[int, tup
     params.downsampling to integer cells, then max pooling per (image, label, cell)."""
     cols = {k: [] for k in ("image", "x", "y", "xi", "yi", "part", "ch", "cx", "cy", "cl")}
     width = params.max_size
+    present = {c: set(q.tolist()) for c, (_, q, _) in g.by_label.items()} if g is not None else {}
     for i, (c, pairs) in enumerate(parts):  # loop over parts
+        if not present.get(c, set()).issuperset(pairs):
+            continue  # a pair the graph lacks: no instance (cheap test first, it matters for one-image inference)
         inst = mining.instances(g, c, pairs)
         if len(inst) == 0:
             continue
@@ -216,7 +219,7 @@ def learn_layer(r: Realisations, layer: int, params: Params, prev_proj: dict[int
     compresses (value >= 1)."""
     say = log.info if log else (lambda *a: None)
     t0 = time.perf_counter()
-    status = {"layer": layer, "n_realisations": len(r), "continue": False}
+    status = {"layer": layer, "n_realisations": len(r), "n_layer1": int(r.support.shape[1]), "continue": False}
     src, dst = image_graph(r, params.rad)
     status["n_edges"] = int(len(src))
     if len(src) == 0:

@@ -19,13 +19,14 @@ def layer_dir(results: str, dataset: str, layer: int) -> str:
 
 
 def mine_inputs(results: str, wildcards) -> dict[str, str]:
-    """Inputs of mining layer l: layer-1 features for l = 1, else the previous step's realisations and
-    label projections."""
+    """Inputs of mining layer l: layer-1 features for l = 1, else the previous step's realisations, label
+    projections and status (which records |R^1|, the width of the supports)."""
     layer = int(wildcards.layer)
     if layer == 1:
         return {"layer1": f"{results}/chop/{wildcards.dataset}/layer1.parquet"}
     prev = layer_dir(results, wildcards.dataset, layer - 1)
-    return {"realisations": f"{prev}/realisations.parquet", "projections": f"{prev}/projections.parquet"}
+    return {"realisations": f"{prev}/realisations.parquet", "projections": f"{prev}/projections.parquet",
+            "status": f"{prev}/status.json"}
 
 
 def mined_layers(checkpoints: Any, dataset: str) -> list[Any]:

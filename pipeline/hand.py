@@ -286,6 +286,16 @@ def axis_angle_mat(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------------------
 # Batched forward kinematics
 # ----------------------------------------------------------------------------------------------
+def _mm(a: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) @ constant (3, 3) as one matrix product."""
+    return (np.ascontiguousarray(a).reshape(-1, 3) @ c).reshape(a.shape)
+
+
+def _mv(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) @ constant (3,)."""
+    return (np.ascontiguousarray(a).reshape(-1, 3) @ v).reshape(a.shape[:-1])
+
+
 class HandFK:
     """Forward kinematics of every hand body (and collision geom) for N configurations at once.
 
@@ -348,23 +358,23 @@ class HandFK:
         xpos = np.empty((n, len(self.body_ids), 3))
         xmat = np.empty((n, len(self.body_ids), 3, 3))
         root_rot = quat_to_mat(np.atleast_2d(root_quat))
-        eye = np.eye(3)
         for b in range(len(self.body_ids)):
             p = self.parent[b]
             if p < 0:  # the free-joint root: its pose is the given root pose
                 pb = np.broadcast_to(root_pos, (n, 3))
-                rb = np.broadcast_to(root_rot, (n, 3, 3))
+                rb = np.ascontiguousarray(np.broadcast_to(root_rot, (n, 3, 3)))
             else:
                 rp = xmat[:, p]
-                pb = xpos[:, p] + rp @ self.pos[b]
-                rb = rp @ self.rot[b]
+                pb = xpos[:, p] + _mv(rp, self.pos[b])
+                rb = _mm(rp, self.rot[b])
             for col, anchor, k1, k2 in self._hinges[b]:
                 # Hinge about the axis through `anchor` (body frame): x' = x + R a - R' a, R' = R Rot(axis, q),
-                # Rot = I + sin q K + (1 - cos q) K^2 (Rodrigues, K the axis's cross-product matrix).
+                # R Rot = R + sin q (R K) + (1 - cos q) (R K^2) (Rodrigues; K the axis's cross-product matrix),
+                # so every product is a constant-matrix one (one BLAS call over all N).
                 q = joints[:, col][:, None, None]
-                rq = rb @ (eye + np.sin(q) * k1 + (1 - np.cos(q)) * k2)
+                rq = rb + np.sin(q) * _mm(rb, k1) + (1 - np.cos(q)) * _mm(rb, k2)
                 if anchor is not None:
-                    pb = pb + rb @ anchor - rq @ anchor
+                    pb = pb + _mv(rb, anchor) - _mv(rq, anchor)
                 rb = rq
             xpos[:, b] = pb
             xmat[:, b] = rb

@@ -15,6 +15,7 @@ import hashlib
 import json
 import logging
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -363,6 +364,8 @@ class Stage:
         os.environ.setdefault("OMP_NUM_THREADS", str(threads))
         self.log.info("stage %s %s: seed %d, %d thread(s)", name, "/".join(map(str, shard)), self.seed, threads)
         sys.excepthook = self._log_uncaught  # a failing script leaves its traceback in the rule's log
+        # Snakemake stops jobs with SIGTERM: exit through Python so `atomic_path` removes its temp files.
+        signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
 
     def _log_uncaught(self, exc_type, exc, tb) -> None:
         self.log.error("%s failed", self.name, exc_info=(exc_type, exc, tb))

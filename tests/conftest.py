@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+
+# Before anything imports mujoco: headless EGL, or MuJoCo picks GLFW and GL tests skip.
+os.environ.setdefault("MUJOCO_GL", "egl")
 import subprocess
 import sys
 from pathlib import Path

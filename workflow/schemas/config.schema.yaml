@@ -505,7 +505,7 @@ properties:
         properties:
           approach_distance: {type: number, exclusiveMinimum: 0, default: 0.15, description: length of the approach, m}
           direction_noise: {type: number, minimum: 0, default: 0.3, description: noise added to the surface normal before it becomes the approach direction}
-          standoff: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [0.0, 0.03], description: palm distance from the surface at the grip (power), m}
+          standoff: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [0.0, 0.015], description: palm distance from the surface at the grip (power), m}
           grasp_types: {type: array, items: {type: string, enum: [power, pinch]}, minItems: 1, default: [power, pinch], description: preshapes drawn from}
       mcap:
         type: object

@@ -19,7 +19,8 @@ if layer == 1:
     if len(r) == 0:
         stage.log.warning("%s: no layer-1 features in any training image (blank images?)", dataset)
 else:
-    r = chop.realisations_from_table(read_parquet(smk.input.realisations), p.max_size)
+    n1 = json.loads(open(smk.input.status).read())["n_layer1"]
+    r = chop.realisations_from_table(read_parquet(smk.input.realisations), p.max_size, n1)
     proj = vocabulary.projections_from_frame(read_parquet(smk.input.projections))
 
 res = chop.learn_layer(r, layer, p, proj, np.random.default_rng([p.seed, layer]), stage.log)
