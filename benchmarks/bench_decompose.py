@@ -4,8 +4,9 @@
 
 Decomposes `--per-class` objects of every class present in the profile (at the profile's CoACD settings, or
 CoACD's own defaults), prints a table of seconds and parts by class and projects the total for the profile's whole
-set: sum over classes of (mean seconds x objects of that class). The figure of merit is that projected total in
-core-seconds (a job per object, so wall time on n cores is about total / n). Reference measured before the project
+set: sum over classes of (mean seconds x objects of that class), as wall time and as CPU time of the CoACD process
+(the CPU time does not depend on what else loads the machine; a job per object, so on n idle cores the wall time is
+about the CPU total / n). Reference measured before the project
 started, at CoACD's default threshold: ~0.6 s for a bottle, 6-8 s for a mug. Note the load average printed: the
 machine is shared, so seconds inflate with contention.
 """
@@ -61,18 +62,22 @@ def main() -> None:
             mesh, variant = generate(c, s.index, s.seed, o["max_extent"])
             dec = convex_decomposition(mesh, params)
             rows.append({"class": c, "object": s.object_id, "variant": variant, "faces": len(mesh.faces),
-                         "seconds": dec.seconds, "parts": len(dec.parts)})  # fmt: skip
-            print(f"  {s.object_id:12s} {variant:14s} {len(mesh.faces):6d} faces  {dec.seconds:7.2f} s"
-                  f"  {len(dec.parts):3d} parts", flush=True)  # fmt: skip
+                         "seconds": dec.seconds, "cpu_s": dec.cpu_seconds, "parts": len(dec.parts)})  # fmt: skip
+            print(f"  {s.object_id:12s} {variant:14s} {len(mesh.faces):6d} faces  {dec.seconds:7.2f} s wall"
+                  f"  {dec.cpu_seconds:7.2f} s cpu  {len(dec.parts):3d} parts", flush=True)  # fmt: skip
     df = pd.DataFrame(rows)
-    by = df.groupby("class").agg(seconds=("seconds", "mean"), parts=("parts", "mean"), n=("seconds", "size"))
+    by = df.groupby("class").agg(seconds=("seconds", "mean"), cpu_s=("cpu_s", "mean"), parts=("parts", "mean"),
+                                 n=("seconds", "size"))  # fmt: skip
     by["objects_in_set"] = counts.reindex(by.index)
     by["projected_s"] = by.seconds * by.objects_in_set
+    by["projected_cpu_s"] = by.cpu_s * by.objects_in_set
     print(by.round(2).to_string())
     total = float(by.projected_s.sum())
+    cpu_total = float(by.projected_cpu_s.sum())
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
     print(f"projected decomposition total for the {args.profile} set ({int(counts[classes].sum())} objects): "
-          f"{total:.0f} core-seconds = {total / 60:.1f} min on 1 core, ~{total / 120:.1f} min on 2 cores")  # fmt: skip
+          f"{total:.0f} s wall one after another (~{total / 120:.1f} min on 2 cores at this load); "
+          f"{cpu_total:.0f} CPU-seconds (~{cpu_total / 120:.1f} min on 2 idle cores)")  # fmt: skip
 
 
 if __name__ == "__main__":

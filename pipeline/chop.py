@@ -36,7 +36,7 @@ class Params:
     downsampling: float = 0.5
     c0: int = 10
     alpha: float = 1.0
-    bandwidth: float = 1.0
+    bandwidth: float = 1.5  # MCEC Parzen sigma in offset cells (not fixed by the thesis)
     beam: int = 100
     max_size: int = 10
     num_best: int = 100

@@ -305,7 +305,8 @@ def table_view(summary: pd.DataFrame) -> pd.DataFrame:
     )
     wide = cell.pivot(index="method", columns="dataset", values="cell")
     order = [m for m in METHODS if m in wide.index] + [m for m in wide.index if m not in METHODS]
-    return wide.loc[order].reset_index().rename_axis(columns=None)
+    columns = list(dict.fromkeys(summary.dataset))  # datasets in the order the config lists them
+    return wide.loc[order, columns].reset_index().rename_axis(columns=None)
 
 
 def bag_of_parts(realisations: pd.DataFrame, image_ids: Sequence[int], parts_per_layer: Mapping[int, int]) -> np.ndarray:

@@ -44,8 +44,9 @@ MIN_PART_VOLUME = 1e-9  # m^3 (1 mm^3): slivers below this give MuJoCo degenerat
 @dataclass
 class Decomposition:
     parts: list[trimesh.Trimesh]
-    seconds: float
+    seconds: float  # wall clock
     params: dict[str, Any]
+    cpu_seconds: float = float("nan")  # CPU time of the CoACD child: independent of other jobs on the machine
 
 
 def _run_coacd(vertices: np.ndarray, faces: np.ndarray, kw: Mapping[str, Any]) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -58,7 +59,7 @@ def _run_coacd(vertices: np.ndarray, faces: np.ndarray, kw: Mapping[str, Any]) -
 def _coacd_in_child(vertices: np.ndarray, faces: np.ndarray, kw: Mapping[str, Any]):
     """Run CoACD in a forked child: a C++ abort inside it (seen with preprocess_mode="auto" on some watertight
     meshes: "std::logic_error: unexpected code path") then fails one attempt instead of the whole job.
-    Parts come back through an .npz file (no pickle). None when the child died."""
+    Parts come back through an .npz file (no pickle). Returns (parts or None when the child died, CPU seconds)."""
     import multiprocessing as mp
     import tempfile
 
@@ -70,13 +71,18 @@ def _coacd_in_child(vertices: np.ndarray, faces: np.ndarray, kw: Mapping[str, An
             arrays = {f"v{k}": v for k, (v, _) in enumerate(parts)} | {f"f{k}": f for k, (_, f) in enumerate(parts)}
             np.savez(out, n=np.array(len(parts)), **arrays)
 
+        import resource
+
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         proc = mp.get_context("fork").Process(target=child)
         proc.start()
         proc.join()
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         if proc.exitcode != 0 or not out.exists():
-            return None
+            return None, cpu
         with np.load(out, allow_pickle=False) as z:
-            return [(z[f"v{k}"], z[f"f{k}"]) for k in range(int(z["n"]))]
+            return [(z[f"v{k}"], z[f"f{k}"]) for k in range(int(z["n"]))], cpu
 
 
 def convex_decomposition(mesh: trimesh.Trimesh, params: Mapping[str, Any] | None = None,
@@ -89,15 +95,19 @@ def convex_decomposition(mesh: trimesh.Trimesh, params: Mapping[str, Any] | None
     kw = {**COACD_DEFAULTS, **(params or {})}
     vertices, faces = np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
     start = time.perf_counter()
+    cpu = 0.0
     if not isolate:
+        t_cpu = time.process_time()
         raw = _run_coacd(vertices, faces, kw)
+        cpu = time.process_time() - t_cpu
     else:
         flip = {"auto": "off", "off": "on", "on": "off"}
         tries = [kw, {**kw, "preprocess_mode": flip[kw["preprocess_mode"]], "seed": kw["seed"] + 1},
                  {**kw, "preprocess_mode": "off", "seed": kw["seed"] + 2}]  # fmt: skip
         raw = None
         for attempt, trial in enumerate(tries):
-            raw = _coacd_in_child(vertices, faces, trial)
+            raw, used = _coacd_in_child(vertices, faces, trial)
+            cpu += used
             if raw is not None:
                 kw = {**trial, "attempt": attempt}
                 break
@@ -114,7 +124,7 @@ def convex_decomposition(mesh: trimesh.Trimesh, params: Mapping[str, Any] | None
                 parts.append(part)
     if not parts:  # everything was a sliver: the hull of the whole mesh is the safe fallback
         parts = [mesh.convex_hull]
-    return Decomposition(parts, seconds, kw)
+    return Decomposition(parts, seconds, kw, cpu)
 
 
 def reference_mass_kg(class_name: str) -> float:
@@ -191,6 +201,7 @@ def write_asset(object_id: str, class_name: str, dec: Decomposition, out_dir: st
         "class_name": class_name,
         "n_parts": len(keep),
         "seconds": round(dec.seconds, 4),
+        "cpu_seconds": round(dec.cpu_seconds, 4),
         "parts_volume": float(sum(vols[k] for k in keep)),
         "reference_mass_kg": mass,
         "body_mass_kg": float(model.body_mass[1]),
@@ -259,6 +270,7 @@ DECOMPOSITION_SCHEMA = pa.schema(
         ("class_name", "string"),
         ("n_parts", "int32"),
         ("seconds", "float64"),
+        ("cpu_seconds", "float64"),
         ("parts_volume", "float64"),
         ("reference_mass_kg", "float64"),
         ("drop_final_speed", "float64"),
@@ -276,6 +288,7 @@ def stats_row(stats: Mapping[str, Any]) -> dict[str, Any]:
         "class_name": stats["class_name"],
         "n_parts": int(stats["n_parts"]),
         "seconds": float(stats["seconds"]),
+        "cpu_seconds": float(stats.get("cpu_seconds", float("nan"))),
         "parts_volume": float(stats["parts_volume"]),
         "reference_mass_kg": float(stats["reference_mass_kg"]),
         "drop_final_speed": float(drop.get("final_speed", float("nan"))),

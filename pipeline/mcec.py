@@ -80,7 +80,7 @@ def kmeans_init(w: np.ndarray, xy: np.ndarray, c0: int, rng: np.random.Generator
     return labels
 
 
-def mcec(w: np.ndarray, rad: int, c0: int = 10, alpha: float = 1.0, bandwidth: float = 1.0,
+def mcec(w: np.ndarray, rad: int, c0: int = 10, alpha: float = 1.0, bandwidth: float = 1.5,
          rng: np.random.Generator | None = None, max_iter: int = 50) -> np.ndarray:
     """Minimum Conditional Entropy Clustering (Eq. 3.2) of every pair's histogram at once.
 
@@ -199,7 +199,7 @@ class ModeTable:
 
 
 def learn_modes(centre, node, dx, dy, rad: int, layer: int, c0: int = 10, alpha: float = 1.0,
-                bandwidth: float = 1.0, rng: np.random.Generator | None = None) -> pd.DataFrame:
+                bandwidth: float = 1.5, rng: np.random.Generator | None = None) -> pd.DataFrame:
     """Section 3.3.2 end to end: histograms of X_ij for all pairs, MCEC, one Gaussian per cluster."""
     if c0 > 16:
         raise ValueError("c0 must be <= 16")

@@ -2,7 +2,10 @@
 # Regenerate the rule graph in README.md (a Mermaid flowchart GitHub renders) from the live DAG.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-graph=$(.venv/bin/snakemake --rulegraph mermaid-js --quiet all 2>/dev/null | sed -n '/^flowchart/,$p')
+# From an empty folder: the graph of a fresh run, not of whatever checkpoints this checkout has finished.
+empty=$(mktemp -d)
+graph=$(.venv/bin/snakemake -s "$PWD/Snakefile" -d "$empty" --rulegraph mermaid-js --quiet all 2>/dev/null | sed -n '/^flowchart/,$p')
+rm -rf "$empty"
 .venv/bin/python - "$graph" <<'PY'
 import re, sys
 from pathlib import Path

@@ -87,7 +87,7 @@ properties:
       downsampling: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "position scale per layer (3.3.6)"}
       c0: {type: integer, minimum: 1, maximum: 16, default: 10, description: "maximum modes per part pair (3.3.2)"}
       alpha: {type: number, exclusiveMinimum: 0, default: 1.0, description: "MCEC entropy order (1 = Shannon, Eq. 3.2; the public code used 2)"}
-      bandwidth: {type: number, exclusiveMinimum: 0, default: 1.0, description: MCEC Parzen window sigma (offset cells)}
+      bandwidth: {type: number, exclusiveMinimum: 0, default: 1.5, description: "MCEC Parzen window sigma (offset cells); 1.5 merges k-means clusters to about 5 modes per pair at layer 1 (1.0: about 9.6 of c0 = 10)"}
       beam: {type: integer, minimum: 1, default: 100, description: "beam width of Algorithm 3"}
       max_size: {type: integer, minimum: 2, maximum: 16, default: 10, description: "maxSize: most nodes in a part"}
       num_best: {type: integer, minimum: 1, default: 100, description: "numBest: candidates passed to selection"}
