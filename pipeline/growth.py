@@ -5,7 +5,8 @@ from the unit's training shapes, and three things are recorded: the number of pa
 the mean MDL value (Eq. 3.4, lower is better) of the `top_parts` best parts (3.x.b), and the mean inference time
 per test image, layer-1 extraction included (3.x.c). Each is drawn against the thesis's linear baseline: "the
 1-unit data point ... linearly scaling (multiplying) it up to 30 units" (Section 3.4.1), i.e.
-baseline(n) = value(n0) * n / n0 with n0 the smallest unit measured (n0 = 1 by default).
+baseline(n) = value(n0) * n / n0 with n0 the smallest unit measured (n0 = 1 by default); for a layer's part
+count, n0 is the first unit at which that layer exists.
 
 Data (thesis -> here):
 - classes (3.4.1: 30 MPEG-7 classes, 5 shapes each): the 10 animal classes, then the 20 object-silhouette classes

@@ -1083,7 +1083,7 @@ def silhouettes(mesh: trimesh.Trimesh, azimuth: float, elevation: float, sizes, 
     Projecting the triangles that face the camera and filling each one (OpenCV fillConvexPoly) is exact for a
     closed mesh and needs no GL; one polygon per call, since a multi-polygon fill is even-odd and overlapping
     triangles would cancel. Rendered once at `supersample` x the largest size, then area-averaged to each size and
-    thresholded.
+    thresholded at a quarter coverage.
     """
     import cv2
 
@@ -1103,7 +1103,12 @@ def silhouettes(mesh: trimesh.Trimesh, azimuth: float, elevation: float, sizes, 
     out = []
     for size in sizes:
         small = cv2.resize(img, (size, size), interpolation=cv2.INTER_AREA) if size != big else img
-        out.append(np.where(small >= 128, 255, 0).astype(np.uint8))
+        # a pixel is shape when a quarter of it is covered, so a utensil seen edge-on (3-5 mm thick at ~8 mm
+        # pixels) stays a line; an image that would still come out empty keeps every covered pixel
+        mask = small >= 64
+        if not mask.any():
+            mask = small > 0
+        out.append(np.where(mask, 255, 0).astype(np.uint8))
     return out
 
 

@@ -26,6 +26,6 @@ objects:                              # Section 5.4: 294 objects, 250 train over
   counts: {bottle: 25, bowl: 20, can: 20, box: 22, cup: 18, mug: 22, pan: 14, shaker: 14, plate: 16, fork: 14,
            spoon: 16, spatula: 12, knife: 14, teapot: 12, teacup: 14, ball: 10, dustpan: 1, scissors: 8, funnel: 8,
            jug: 14}
-  coacd: {threshold: 0.05, mcts_iterations: 150, mcts_max_depth: 3, mcts_nodes: 20, resolution: 2000}  # CoACD defaults
+  coacd: {threshold: 0.05, mcts_iterations: 150, mcts_max_depth: 3, mcts_nodes: 20, resolution: 2000}  # CoACD defaults (pre-processing off)
   silhouettes: {large_size: 128, n_azimuth: 24, elevations: [0, 20, 40, 60]}
   gallery_decompositions: 20
