@@ -6,7 +6,7 @@ seed: 20190101
 profile: default
 
 shapes:
-  datasets: [animals, mnist, mnist_rot, mnist_rbi, convex]
+  datasets: [animals, mnist, mnist_rot, mnist_rbi, convex, objects]  # objects: silhouettes of the 3D object set (issue 5)
   image_size: 28
   sizes:
     animals: {train: 500, test: 500}      # 3.5.3: 50 per class for training, the rest for testing

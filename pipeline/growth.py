@@ -102,7 +102,14 @@ def object_units(
     idx = rng.permutation(rows.index.to_numpy())
     pool = np.flatnonzero((meta.class_name == cls) & (meta.split == "test"))
     if len(pool) == 0:
-        raise ValueError(f"no test images of class {cls!r}")
+        # a class whose every object is a training object (small profiles): time inference on the views of
+        # the objects no unit learns from, else on all of them (the test images only time inference)
+        unused = ~meta.index.isin(idx[: max(units)]) if "object_id" not in rows else ~meta.object_id.isin(
+            meta.loc[idx[: max(units)], "object_id"]
+        )
+        pool = np.flatnonzero((meta.class_name == cls) & unused)
+        if len(pool) == 0:
+            pool = np.flatnonzero(meta.class_name == cls)
     test = images[_pick(rng, pool, n_test)]
     return [Unit(n, images[np.sort(idx[:n])], test) for n in sorted({min(u, len(idx)) for u in units})]
 

@@ -80,3 +80,12 @@ def test_run_table_and_plot(tmp_path):
 
     save_figure(growth.plot(df, "toy"), tmp_path / "g.png")
     assert (tmp_path / "g.png").stat().st_size > 1000
+
+
+def test_object_units_without_test_objects_time_on_unused_objects():
+    meta, imgs = toy(objects=True)
+    meta.loc[meta.class_name == "a", "split"] = "train"  # a small profile: every object of class a trains
+    objs = growth.object_units(meta, imgs, [1], "a", n_test=2, rng=np.random.default_rng(0))
+    learned = {meta.loc[i, "object_id"] for i in np.flatnonzero((meta.class_name == "a").to_numpy())
+               if any(np.array_equal(imgs[i], t) for t in objs[0].train)}  # fmt: skip
+    assert len(objs[0].test) == 2 and len(learned) >= 1

@@ -29,7 +29,7 @@ properties:
       datasets:
         type: array
         items: {type: string, pattern: "^[a-z][a-z0-9_]*$"}
-        default: [animals, mnist, mnist_rot, mnist_rbi, convex]
+        default: [animals, mnist, mnist_rot, mnist_rbi, convex, objects]
         description: shape datasets that `all` prepares (built-in kinds or names under `custom`)
       image_size:
         type: integer
