@@ -175,11 +175,12 @@ class DepthCamera:
         shape = (self.intr.height, self.intr.width)
         return Frame(z.reshape(shape), geom.reshape(shape), eye, rot, normal.reshape(shape + (3,)))
 
-    def _frame_gl(self, eye: np.ndarray, rot: np.ndarray) -> Frame:
+    def _gl_depth(self, eye: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """Place the camera at (eye, rot), update the scene and render its depth buffer (metres)."""
         m, d, r = self.model, self.data, self._renderer
         m.cam_pos[self.cam] = eye
         q = np.empty(4)
-        mujoco.mju_mat2Quat(q, rot.reshape(9).copy())
+        mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot, dtype=float).reshape(9))
         m.cam_quat[self.cam] = q
         mujoco.mj_kinematics(m, d)
         mujoco.mj_camlight(m, d)
@@ -187,6 +188,11 @@ class DepthCamera:
         r.enable_depth_rendering()
         depth = r.render().astype(float)
         r.disable_depth_rendering()
+        return depth
+
+    def _frame_gl(self, eye: np.ndarray, rot: np.ndarray) -> Frame:
+        r = self._renderer
+        depth = self._gl_depth(eye, rot)
         r.enable_segmentation_rendering()
         seg = r.render()
         r.disable_segmentation_rendering()
@@ -272,17 +278,7 @@ class DepthCamera:
                      baseline: float) -> np.ndarray:
         """Projector shadow by shadow mapping (GL path): render depth from the projector's pose and mark points
         farther from it than what it sees there (tolerance grows with depth for grazing surfaces)."""
-        m, d, r = self.model, self.data, self._renderer
-        m.cam_pos[self.cam] = proj
-        q = np.empty(4)
-        mujoco.mju_mat2Quat(q, np.ascontiguousarray(rot).reshape(9))
-        m.cam_quat[self.cam] = q
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_camlight(m, d)
-        r.update_scene(d, camera=self.cam, scene_option=self._opt)
-        r.enable_depth_rendering()
-        seen = r.render().astype(float)
-        r.disable_depth_rendering()
+        seen = self._gl_depth(proj, rot)
         idx = np.flatnonzero(valid.reshape(-1))
         pc = pc.reshape(-1, 3)[idx].astype(float) - np.array([baseline, 0.0, 0.0])  # projector frame
         zp = -pc[:, 2]
