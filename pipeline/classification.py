@@ -138,22 +138,32 @@ def pixel_features(images: np.ndarray) -> np.ndarray:
     return np.asarray(images, dtype=np.float32).reshape(len(images), -1) / 255.0
 
 
-def make_classifier(kind: str, C: float, seed: int):
-    """A standardised scikit-learn classifier; `linear_svm` is the HOG baseline's own classifier."""
+def make_classifier(kind: str, C: float | Sequence[float], seed: int):
+    """A standardised scikit-learn classifier; `linear_svm` is the HOG baseline's own classifier.
+
+    With several values of `C` the regularisation is chosen by 3-fold cross-validation on the training split
+    alone (never on the test split), the same way for CHOP and for the HOG baseline.
+    """
     from sklearn.linear_model import LogisticRegression
-    from sklearn.pipeline import make_pipeline
+    from sklearn.model_selection import GridSearchCV, StratifiedKFold
+    from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
     from sklearn.svm import SVC, LinearSVC
 
+    grid = [float(c) for c in np.atleast_1d(C)]
     if kind == "linear_svm":
-        clf = LinearSVC(C=C, dual="auto", max_iter=20000, random_state=seed)
+        clf = LinearSVC(C=grid[0], dual="auto", max_iter=20000, random_state=seed)
     elif kind == "logreg":
-        clf = LogisticRegression(C=C, max_iter=5000, random_state=seed)
+        clf = LogisticRegression(C=grid[0], max_iter=5000, random_state=seed)
     elif kind == "rbf_svm":
-        clf = SVC(C=C, kernel="rbf", gamma="scale", random_state=seed)
+        clf = SVC(C=grid[0], kernel="rbf", gamma="scale", random_state=seed)
     else:
         raise ValueError(f"unknown classifier {kind!r}")
-    return make_pipeline(StandardScaler(), clf)
+    model = Pipeline([("scale", StandardScaler()), ("clf", clf)])
+    if len(grid) == 1:
+        return model
+    folds = StratifiedKFold(n_splits=3, shuffle=True, random_state=seed)
+    return GridSearchCV(model, {"clf__C": grid}, cv=folds, n_jobs=1)
 
 
 def knn_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, k: int) -> np.ndarray:
@@ -274,7 +284,7 @@ def compare(
                     pred = knn_predict(x[tr], y[tr], x[te], int(params["knn_k"]))
                 else:
                     kind = params["classifier"] if method == "chop" else "linear_svm"
-                    model = make_classifier(kind, float(params["C"]), (seed + r) % 2**32).fit(x[tr], y[tr])
+                    model = make_classifier(kind, params["C"], (seed + r) % 2**32).fit(x[tr], y[tr])
                     t1 = time.perf_counter()
                     pred = model.predict(x[te])
                 t2 = time.perf_counter()
@@ -309,23 +319,41 @@ def table_view(summary: pd.DataFrame) -> pd.DataFrame:
     return wide.loc[order, columns].reset_index().rename_axis(columns=None)
 
 
-def bag_of_parts(realisations: pd.DataFrame, image_ids: Sequence[int], parts_per_layer: Mapping[int, int]) -> np.ndarray:
-    """Per layer, each image's histogram of part indices (L1-normalised), then its log(1 + count) of realisations.
+def bag_of_parts(
+    realisations: pd.DataFrame,
+    image_ids: Sequence[int],
+    parts_per_layer: Mapping[int, int],
+    grid: Sequence[int] = (1,),
+    image_size: tuple[int, int] | None = None,
+) -> np.ndarray:
+    """Per layer, each image's histogram of part indices, then its log(1 + count) of realisations.
 
-    Rows follow `image_ids`; columns: for each layer in `parts_per_layer` order, n_parts bins and one count.
+    `grid` adds a spatial pyramid: for g in `grid`, the image (`image_size` = (height, width), positions from the
+    realisations' `x_img`, `y_img`) is cut into g x g cells and each cell gets its own histogram; g = 1 is the
+    plain bag. Every histogram is divided by the image's number of realisations at that layer.
+    Rows follow `image_ids`; columns: per layer, per g, g*g*n_parts bins, then one count.
     An image with nothing at a layer gets zeros there (Section 3.5's "bag of parts" representation).
     """
     image_ids = np.asarray(image_ids, dtype=np.int64)
     row_of = pd.Series(np.arange(len(image_ids)), index=image_ids)
+    if any(g > 1 for g in grid) and image_size is None:
+        raise ValueError("a spatial grid needs image_size")
     blocks = []
     for layer, n_parts in parts_per_layer.items():
         r = realisations[(realisations.layer == layer) & realisations.image.isin(image_ids)]
-        hist = np.zeros((len(image_ids), n_parts + 1))
-        np.add.at(hist, (row_of[r.image.to_numpy()].to_numpy(), r.part.to_numpy()), 1.0)
-        total = hist[:, :n_parts].sum(axis=1)
-        hist[:, :n_parts] /= np.maximum(total, 1.0)[:, None]
-        hist[:, n_parts] = np.log1p(total)
-        blocks.append(hist)
+        rows = row_of[r.image.to_numpy()].to_numpy()
+        total = np.bincount(rows, minlength=len(image_ids)).astype(float)
+        for g in grid:
+            cell = np.zeros(len(r), np.int64)
+            if g > 1:
+                h, w = image_size
+                cx = np.clip((r.x_img.to_numpy() * g / w).astype(np.int64), 0, g - 1)
+                cy = np.clip((r.y_img.to_numpy() * g / h).astype(np.int64), 0, g - 1)
+                cell = cy * g + cx
+            hist = np.zeros((len(image_ids), g * g * n_parts))
+            np.add.at(hist, (rows, cell * n_parts + r.part.to_numpy()), 1.0)
+            blocks.append(hist / np.maximum(total, 1.0)[:, None])
+        blocks.append(np.log1p(total)[:, None])
     return np.concatenate(blocks, axis=1) if blocks else np.zeros((len(image_ids), 0))
 
 

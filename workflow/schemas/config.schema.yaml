@@ -196,10 +196,19 @@ properties:
             default: linear_svm
             description: scikit-learn classifier on CHOP features (linear_svm = the HOG baseline's classifier)
           C:
-            type: number
-            exclusiveMinimum: 0
-            default: 1.0
-            description: regularisation of the CHOP classifier and of the HOG linear SVM
+            oneOf:
+              - {type: number, exclusiveMinimum: 0}
+              - {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
+            default: [0.01, 0.1, 1.0]
+            description: >-
+              regularisation of the CHOP classifier and of the HOG linear SVM; a list is searched by 3-fold
+              cross-validation on each training split (never on the test split), for both alike
+          grid:
+            type: array
+            items: {type: integer, minimum: 1, maximum: 8}
+            minItems: 1
+            default: [1, 2]
+            description: spatial pyramid of the CHOP bag of parts (1 = the plain per-layer histogram; 2 adds 2x2 cells)
           methods:
             type: array
             items: {type: string, enum: [chop, pixels_knn, hog_svm, cnn]}

@@ -20,7 +20,7 @@ ids = meta.id.to_numpy()
 parts_per_layer = parts.groupby("layer").size().to_dict()
 layers = desc_p["layers"] or sorted(parts_per_layer)
 feats = np.concatenate([retrieval.image_descriptors(real, edges, ids, layers, desc_p["eigenvalues"]),
-                        cl.bag_of_parts(real, ids, parts_per_layer)], axis=1)
+                        cl.bag_of_parts(real, ids, parts_per_layer, p["grid"], images.shape[1:])], axis=1)
 stage.log.info("CHOP features: %d per image (layers %s, parts per layer %s)", feats.shape[1], layers, parts_per_layer)
 
 data = cl.Inputs(images, meta.label.to_numpy(), meta.split.to_numpy(), feats)
