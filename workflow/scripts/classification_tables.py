@@ -10,6 +10,6 @@ smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "classification_tables")
 summary = pd.concat([read_parquet(f) for f in smk.input.summaries], ignore_index=True)
 stage.write_parquet(summary, smk.output.table, cl.SUMMARY_SCHEMA)
-notes = ["chop: CHOP eigenvalue descriptors + bag of parts; pixels_knn: raw-pixel kNN; hog_svm: OpenCV HOG + linear "
+notes = ["chop: CHOP eigenvalue descriptors + bag of parts (spatial pyramid); pixels_knn: raw-pixel kNN; hog_svm: OpenCV HOG + linear "
          "SVM; cnn: small PyTorch CNN (CPU). Same seeded splits for every method."]
 write_markdown(to_markdown(cl.table_view(summary), "Classification accuracy % (mean ± std)", notes=notes), smk.output.view)
