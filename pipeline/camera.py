@@ -25,10 +25,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-# A headless GL default before mujoco loads (the renderer picks its backend then); MUJOCO_GL=osmesa overrides.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import mujoco  # noqa: E402
+import mujoco
 import numpy as np
 
 from pipeline.scenes import Scene, camera_eye, look_at

@@ -65,9 +65,9 @@ def rotate(image: np.ndarray, degrees: float) -> np.ndarray:
     """In-plane rotation about the image centre (nearest neighbour keeps the silhouette binary)."""
     import cv2
 
-    h, w = image.shape
-    m = cv2.getRotationMatrix2D((w / 2 - 0.5, h / 2 - 0.5), float(degrees), 1.0)
-    return cv2.warpAffine(image, m, (w, h), flags=cv2.INTER_NEAREST, borderValue=0)
+    from pipeline.shapes import rotate as rotate_images
+
+    return rotate_images(image[None], np.radians([float(degrees)]), cv2.INTER_NEAREST)[0]
 
 
 def _pick(rng: np.random.Generator, idx: np.ndarray, n: int) -> np.ndarray:

@@ -30,10 +30,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-# A headless GL default before mujoco loads (the renderer picks its backend then); MUJOCO_GL=osmesa overrides.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import mujoco  # noqa: E402
+import mujoco
 import numpy as np
 
 ROOT_BODY = "robot0:hand mount"

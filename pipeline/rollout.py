@@ -15,16 +15,12 @@ approach or closing (such grasps are flagged and left out later, as in Section 5
 
 from __future__ import annotations
 
-import os
 
 import math
 from dataclasses import asdict, dataclass
 from typing import Any, Mapping
 
-# A headless GL default before mujoco loads (the renderer picks its backend then); MUJOCO_GL=osmesa overrides.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import mujoco  # noqa: E402
+import mujoco
 import mujoco.rollout
 import numpy as np
 import pandas as pd

@@ -15,17 +15,13 @@ hand (`pipeline.hand`).  World frame: origin at the centre of the table top, z u
 
 from __future__ import annotations
 
-import os
 
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-# A headless GL default before mujoco loads (the renderer picks its backend then); MUJOCO_GL=osmesa overrides.
-os.environ.setdefault("MUJOCO_GL", "egl")
-
-import mujoco  # noqa: E402
+import mujoco
 import numpy as np
 import pandas as pd
 import pyarrow as pa

@@ -169,13 +169,13 @@ def mnist(resources: str | Path, n_train: int, n_test: int, rng: np.random.Gener
     return Shapes(_rows(split, labels, DIGITS), _resize(images, size))
 
 
-def rotate(images: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Rotate each image about its centre by `angles` (radians, counter-clockwise), bilinear."""
+def rotate(images: np.ndarray, angles: np.ndarray, interpolation: int = cv2.INTER_LINEAR) -> np.ndarray:
+    """Rotate each image about its centre by `angles` (radians, counter-clockwise), bilinear by default."""
     h, w = images.shape[1:]
     out = np.empty_like(images)
     for i, (im, a) in enumerate(zip(images, angles)):
         mat = cv2.getRotationMatrix2D(((w - 1) / 2, (h - 1) / 2), np.degrees(a), 1.0)
-        out[i] = cv2.warpAffine(im, mat, (w, h), flags=cv2.INTER_LINEAR, borderValue=0)
+        out[i] = cv2.warpAffine(im, mat, (w, h), flags=interpolation, borderValue=0)
     return out
 
 

@@ -110,12 +110,11 @@ def load_catalog(path: str | Path) -> pd.DataFrame:
     """The object catalogue: the objects stage's checked loader, or (primitive stand-ins) a plain read that needs
     object_id, class_name, model_path."""
     from pipeline.io import read_parquet
+    from pipeline.objects import load_catalog as objects_catalog
 
     try:
-        from pipeline.objects import load_catalog as objects_catalog
-
         return objects_catalog(path)
-    except (ImportError, AttributeError, ValueError):
+    except ValueError:
         table = read_parquet(path)
         missing = {"object_id", "class_name", "model_path"} - set(table.columns)
         if missing:
