@@ -17,8 +17,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
-from pipeline import camera as C  # noqa: E402
-from pipeline import scenes as S  # noqa: E402
+from pipeline.sim import camera as C  # noqa: E402
+from pipeline.sim import scenes as S  # noqa: E402
 
 
 def rate(fn, n: int) -> float:

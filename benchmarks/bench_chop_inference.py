@@ -43,8 +43,8 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 
-    from pipeline import chop, chop_infer, inference
-    from pipeline.shapes import load_images
+    from pipeline.chop import layers as chop, testing as chop_infer, inference
+    from pipeline.shapes.datasets import load_images
 
     table = Path(args.results) / "shapes" / args.dataset / "images.parquet"
     if not table.exists():

@@ -27,7 +27,9 @@ CASES = {"mnist1k": ("mnist", 1000, 60.0), "mnist_rot12k": ("mnist_rot", 12000, 
 def run_case(name: str) -> dict:
     import numpy as np
 
-    from pipeline import chop, features, shapes
+    from pipeline.chop import layers as chop, features
+
+    from pipeline.shapes import datasets as shapes
 
     kind, n, goal = CASES[name]
     rng = np.random.default_rng(0)

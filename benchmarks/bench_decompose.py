@@ -27,7 +27,7 @@ def profile_config(name: str) -> dict:
     import yaml
     from snakemake.utils import update_config
 
-    from pipeline.config import validate_config
+    from pipeline.core.config import validate_config
 
     config = yaml.safe_load(open(ROOT / "config.yaml"))
     if name != "default":
@@ -45,8 +45,8 @@ def main() -> None:
 
     import pandas as pd
 
-    from pipeline.decompose import COACD_DEFAULTS, convex_decomposition
-    from pipeline.objects import CLASSES, generate, plan
+    from pipeline.objects.decompose import COACD_DEFAULTS, convex_decomposition
+    from pipeline.objects.objectset import CLASSES, generate, plan
 
     config = profile_config(args.profile)
     o = config["objects"]

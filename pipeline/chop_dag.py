@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pipeline.config import get
+from pipeline.core.config import get
 
 
 def layer_dir(results: str, dataset: str, layer: int) -> str:

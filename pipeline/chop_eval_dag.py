@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from pipeline.config import get
+from pipeline.core.config import get
 
 OBJECTS_TABLE = "shapes/objects/images.parquet"  # under results/; written by the objects stages (issue 5)
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from pipeline.config import get
+from pipeline.core.config import get
 
 
 def shape_inputs(config: Mapping[str, Any], resources: str, dataset: str) -> list[str]:
     """The real files a shape dataset reads, so a changed file reruns `prepare_shapes`."""
-    from pipeline.shapes import DATASET_FILES
+    from pipeline.shapes.datasets import DATASET_FILES
 
     if dataset in DATASET_FILES:
         return [f"{resources}/{rel}" for rel in DATASET_FILES[dataset]]

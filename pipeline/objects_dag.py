@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from pipeline.config import get
+from pipeline.core.config import get
 
 
 def external_inputs(config: Mapping[str, Any]) -> list[str]:
@@ -20,7 +20,7 @@ def external_inputs(config: Mapping[str, Any]) -> list[str]:
 
 def object_ids(checkpoints: Any) -> list[str]:
     """Every object id of the catalogue (raises Snakemake's IncompleteCheckpointException before it exists)."""
-    from pipeline.objects import load_catalog
+    from pipeline.objects.objectset import load_catalog
 
     return load_catalog(checkpoints.make_objects.get().output.table)["object_id"].tolist()
 

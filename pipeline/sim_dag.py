@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from pipeline.config import get
+from pipeline.core.config import get
 
 SPLITS = ("train", "test")
 

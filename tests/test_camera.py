@@ -8,8 +8,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from pipeline import camera as C  # noqa: E402
-from pipeline import scenes as S  # noqa: E402
+from pipeline.sim import camera as C  # noqa: E402
+from pipeline.sim import scenes as S  # noqa: E402
 
 
 def box_scene(size=(0.04, 0.03, 0.05), yaw=0.0):
@@ -19,7 +19,7 @@ def box_scene(size=(0.04, 0.03, 0.05), yaw=0.0):
 
 
 def _try_gl() -> bool:
-    from pipeline.sim_stages import resolve_backend
+    from pipeline.sim.stages import resolve_backend
 
     return resolve_backend("auto") == "gl"
 

@@ -1,4 +1,4 @@
-"""Layer-wise learning, next layer and inference (pipeline/chop.py, pipeline/inference.py; Algorithms 1-2,
+"""Layer-wise learning, next layer and inference (pipeline/chop/layers.py, pipeline/chop/inference.py; Algorithms 1-2,
 Sections 3.3.4-3.3.6)."""
 
 import cv2
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline import chop, features, inference, vocabulary
+from pipeline.chop import layers as chop, features, inference, vocabulary
 
 
 def composite() -> np.ndarray:
@@ -36,7 +36,7 @@ def tiled(n=60, seed=0):
 
 @pytest.fixture(scope="module")
 def mnist_small():
-    from pipeline import shapes
+    from pipeline.shapes import datasets as shapes
 
     imgs = shapes.load_mnist("resources")["train_images"][:80]
     imgs = imgs.copy()
@@ -103,7 +103,7 @@ def test_inference_on_training_images_reproduces_learning(mnist_small, tmp_path)
 def test_vocabulary_round_trip_through_parquet(mnist_small, tmp_path):
     from dataclasses import asdict
 
-    from pipeline.io import write_parquet
+    from pipeline.core.io import write_parquet
 
     params = chop.Params(seed=3)
     layers, parts, modes, _ = chop.learn(mnist_small, params)
@@ -141,7 +141,7 @@ def test_or_grouping_shares_labels(mnist_small):
 def test_config_keys_are_learning_parameters():
     import yaml
 
-    from pipeline.config import SCHEMA_PATH
+    from pipeline.core.config import SCHEMA_PATH
 
     schema = yaml.safe_load(SCHEMA_PATH.read_text())["properties"]["chop"]["properties"]
     defaults = {k: v["default"] for k, v in schema.items() if k != "datasets"}

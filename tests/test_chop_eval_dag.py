@@ -5,7 +5,7 @@ import copy
 import yaml
 
 from pipeline import chop_eval_dag
-from pipeline.config import validate_config
+from pipeline.core.config import validate_config
 from tests.conftest import ROOT
 
 

@@ -5,7 +5,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import chop, chop_infer, inference, retrieval
+from pipeline.chop import layers as chop, testing as chop_infer, inference
+
+from pipeline.experiments import retrieval
 
 
 def shapes(n: int, seed: int = 0) -> np.ndarray:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pipeline.classification import (
+from pipeline.experiments.classification import (
     Inputs,
     compare,
     hog_descriptor,
@@ -106,7 +106,7 @@ def test_chop_requires_features():
 def test_bag_of_parts():
     import pandas as pd
 
-    from pipeline.classification import bag_of_parts
+    from pipeline.experiments.classification import bag_of_parts
 
     real = pd.DataFrame({"layer": [1, 1, 1, 2], "image": [5, 5, 6, 5], "part": [0, 2, 2, 1]})
     h = bag_of_parts(real, [6, 5, 4], {1: 3, 2: 2})
@@ -120,7 +120,7 @@ def test_bag_of_parts():
 def test_top_node_scores_and_top_k():
     import pandas as pd
 
-    from pipeline.classification import top_k_accuracy, top_node_scores
+    from pipeline.experiments.classification import top_k_accuracy, top_node_scores
 
     # part 0 at layer 2 only in class-0 images, part 1 only in class-1 images
     train = pd.DataFrame({"image": [1, 2, 3, 1, 2, 3], "layer": [2, 2, 2, 1, 1, 1], "part": [0, 0, 1, 5, 5, 5]})
@@ -137,7 +137,7 @@ def test_top_node_scores_and_top_k():
 def test_bag_of_parts_spatial_pyramid():
     import pandas as pd
 
-    from pipeline.classification import bag_of_parts
+    from pipeline.experiments.classification import bag_of_parts
 
     # image 7: part 0 top-left, part 1 twice bottom-right (an 8 x 8 image, 2 x 2 cells)
     real = pd.DataFrame({"layer": [1, 1, 1], "image": [7, 7, 7], "part": [0, 1, 1],
@@ -155,7 +155,7 @@ def test_bag_of_parts_spatial_pyramid():
 def test_regularisation_is_chosen_on_the_training_split_only():
     from sklearn.model_selection import GridSearchCV
 
-    from pipeline.classification import make_classifier
+    from pipeline.experiments.classification import make_classifier
 
     rng = np.random.default_rng(0)
     x = rng.normal(size=(60, 5))

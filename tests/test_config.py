@@ -5,7 +5,7 @@ import copy
 import pytest
 import yaml
 
-from pipeline.config import ConfigError, get, validate_config
+from pipeline.core.config import ConfigError, get, validate_config
 from tests.conftest import ROOT, run_snakemake
 
 PROFILES = [None, "profiles/smoke.yaml", "profiles/thesis.yaml"]

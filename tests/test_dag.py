@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from pipeline.io import read_metadata
+from pipeline.core.io import read_metadata
 from tests.conftest import ROOT, run_snakemake
 
 pytestmark = pytest.mark.dag

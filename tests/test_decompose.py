@@ -1,4 +1,4 @@
-"""Convex decomposition and the MuJoCo model contract (pipeline/decompose.py, docs/objects.md)."""
+"""Convex decomposition and the MuJoCo model contract (pipeline/objects/decompose.py, docs/objects.md)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import pytest
 import trimesh
 import yaml
 
-from pipeline import decompose as pd_
-from pipeline import objects as po
+from pipeline.objects import decompose as pd_
+from pipeline.objects import objectset as po
 
 COARSE = {"threshold": 0.3, "mcts_iterations": 20, "mcts_max_depth": 2, "mcts_nodes": 8, "resolution": 500}
 
@@ -17,7 +17,7 @@ COARSE = {"threshold": 0.3, "mcts_iterations": 20, "mcts_max_depth": 2, "mcts_no
 def _smoke_objects(root):
     from snakemake.utils import update_config
 
-    from pipeline.config import validate_config
+    from pipeline.core.config import validate_config
 
     config = yaml.safe_load(open(root / "config.yaml"))
     update_config(config, yaml.safe_load(open(root / "profiles" / "smoke.yaml")))

@@ -1,8 +1,8 @@
-"""Layer-1 features (pipeline/features.py, Section 3.3.1) and image graphs (pipeline/graphs.py, Eq. 3.1)."""
+"""Layer-1 features (pipeline/chop/features.py, Section 3.3.1) and image graphs (pipeline/chop/graphs.py, Eq. 3.1)."""
 
 import numpy as np
 
-from pipeline import features, graphs
+from pipeline.chop import features, graphs
 
 
 def test_filter_pairs_and_gabors():

@@ -9,7 +9,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from pipeline import hand as H  # noqa: E402
+from pipeline.sim import hand as H  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 import numpy as np
 import pandas as pd
 
-from pipeline.inspection import figure, project_to_layer1, render
+from pipeline.experiments.inspection import figure, project_to_layer1, render
 
 
 def tables():
@@ -27,8 +27,8 @@ def test_projection_follows_children_down():
 
 
 def test_render_colours_the_support(tmp_path):
-    from pipeline.features import gabor_filters
-    from pipeline.io import save_figure
+    from pipeline.chop.features import gabor_filters
+    from pipeline.core.io import save_figure
 
     img = np.zeros((28, 28), np.uint8)
     sup = project_to_layer1(tables(), 3, [0])

@@ -1,4 +1,4 @@
-"""pipeline.io: atomic Parquet with schema and metadata, seeds, MCAP round trips, logging."""
+"""pipeline.core.io: atomic Parquet with schema and metadata, seeds, MCAP round trips, logging."""
 
 import os
 
@@ -8,7 +8,7 @@ import pyarrow as pa
 import pytest
 
 from pipeline import __version__
-from pipeline.io import (
+from pipeline.core.io import (
     FRAME_TRANSFORM_SCHEMA,
     McapLog,
     atomic_path,
@@ -86,7 +86,7 @@ def test_seed_does_not_depend_on_python_hash_seed(tmp_path):
     import subprocess
     import sys
 
-    code = "from pipeline.io import derive_seed; print(derive_seed(9, 'stage', 'shard', 2))"
+    code = "from pipeline.core.io import derive_seed; print(derive_seed(9, 'stage', 'shard', 2))"
     outs = {
         subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": h},
                        capture_output=True, text=True, check=True).stdout  # fmt: skip

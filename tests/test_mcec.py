@@ -1,9 +1,9 @@
-"""MCEC and modes (pipeline/mcec.py, Section 3.3.2, Eq. 3.2)."""
+"""MCEC and modes (pipeline/chop/mcec.py, Section 3.3.2, Eq. 3.2)."""
 
 import numpy as np
 import pytest
 
-from pipeline import mcec
+from pipeline.chop import mcec
 
 
 def blobs(rng, centres, n=150, sd=0.6):

@@ -1,9 +1,9 @@
-"""Known-answer tests for SUBDUE's description length and Eq. 3.4 (pipeline/mdl.py, Section 3.3.3)."""
+"""Known-answer tests for SUBDUE's description length and Eq. 3.4 (pipeline/chop/mdl.py, Section 3.3.3)."""
 
 import numpy as np
 import pytest
 
-from pipeline import mdl
+from pipeline.chop import mdl
 
 
 def test_single_vertex_is_free():

@@ -1,4 +1,4 @@
-"""The vectorised star matcher against igraph's VF2, and the beam search (pipeline/mining.py, Section 3.3.3)."""
+"""The vectorised star matcher against igraph's VF2, and the beam search (pipeline/chop/mining.py, Section 3.3.3)."""
 
 import igraph as ig
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline import mining
+from pipeline.chop import mining
 
 N_EDGE = 3
 
@@ -98,7 +98,7 @@ def _all_candidates(g):
         for j, q in enumerate(qids):
             m = int(np.bitwise_count(bits[j]).sum())
             if m >= 2:
-                from pipeline import mdl
+                from pipeline.chop import mdl
 
                 out.append(saved(c, (int(q),), m, float(mdl.value(m, 2, 3, g.n_nodes, g.n_edges, g.n_labels(),
                                                                    g.max_out_degree()))))

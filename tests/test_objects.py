@@ -1,4 +1,4 @@
-"""The procedural object set (Section 5.4), external mesh import and silhouettes (pipeline/objects.py)."""
+"""The procedural object set (Section 5.4), external mesh import and silhouettes (pipeline/objects/objectset.py)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline import objects as po
-from pipeline.io import write_parquet
+from pipeline.objects import objectset as po
+from pipeline.core.io import write_parquet
 
 N_VARIANTS = 5  # the most templates any class cycles through
 
@@ -61,7 +61,7 @@ def test_hollow_vessels_hold_less_than_their_hull():
 def _load_profile(name):
     from snakemake.utils import update_config
 
-    from pipeline.config import validate_config
+    from pipeline.core.config import validate_config
 
     config = yaml.safe_load(open("config.yaml"))
     if name:
@@ -240,7 +240,7 @@ def test_silhouette_dataset_table(tmp_path):
     objs = po.make_objects({"mug": 1, "fork": 1}, 0.0, 2)
     views = po.silhouette_views(4, [0, 30])
     small, large = po.silhouette_dataset(objs.catalog, objs.meshes, views, [28, 48])
-    from pipeline.shapes import load_images, to_table
+    from pipeline.shapes.datasets import load_images, to_table
 
     path = write_parquet(to_table(small), tmp_path / "images.parquet")
     rows, images = load_images(path)

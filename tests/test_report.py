@@ -3,8 +3,8 @@
 import pandas as pd
 import pyarrow as pa
 
-from pipeline.io import write_parquet
-from pipeline.report import build_report
+from pipeline.core.io import write_parquet
+from pipeline.core.report import build_report
 
 
 def test_report_lists_figures_and_tables(tmp_path):

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.retrieval import bullseye, distances, eigen_descriptors, retrieval_table, table_views, top_k_counts
+from pipeline.experiments.retrieval import bullseye, distances, eigen_descriptors, retrieval_table, table_views, top_k_counts
 
 
 def test_descriptor_of_a_weighted_pair_and_triangle():
@@ -69,7 +69,7 @@ def test_distances_are_euclidean():
 def test_image_descriptors_from_inference_tables():
     import pandas as pd
 
-    from pipeline.retrieval import image_descriptors
+    from pipeline.experiments.retrieval import image_descriptors
 
     # image 7: two layer-1 nodes (rids 10, 11) joined both ways, modes 0 and 2 -> weights 1 and 3 -> W_sym = 2
     # image 9: one node, no edges; image 8: absent from the tables

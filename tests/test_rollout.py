@@ -10,11 +10,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco loads: its renderer p
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from pipeline import candidates as K  # noqa: E402
-from pipeline import hand as H  # noqa: E402
-from pipeline import rollout as R  # noqa: E402
-from pipeline import scenes as S  # noqa: E402
-from pipeline.io import McapLog, mcap_summary, read_mcap  # noqa: E402
+from pipeline.grasping import candidates as K  # noqa: E402
+from pipeline.sim import hand as H  # noqa: E402
+from pipeline.sim import rollout as R  # noqa: E402
+from pipeline.sim import scenes as S  # noqa: E402
+from pipeline.core.io import McapLog, mcap_summary, read_mcap  # noqa: E402
 
 CAN = (0.033, 0.06)
 

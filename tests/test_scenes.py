@@ -13,7 +13,7 @@ import pandas as pd  # noqa: E402
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from pipeline import scenes as S  # noqa: E402
+from pipeline.sim import scenes as S  # noqa: E402
 
 CATALOG = pd.DataFrame({
     "object_id": ["can_a", "mug_a", "fork_a", "box_b"],

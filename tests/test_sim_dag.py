@@ -12,7 +12,7 @@ import pytest
 
 from conftest import ROOT, run_snakemake
 
-from pipeline.io import mcap_summary, read_metadata, read_parquet
+from pipeline.core.io import mcap_summary, read_metadata, read_parquet
 
 SMOKE = ["--configfile", str(ROOT / "profiles" / "smoke.yaml")]
 TRAIN = "results/grasping/rollouts/train/0.parquet"

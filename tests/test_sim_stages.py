@@ -8,16 +8,16 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import yaml  # noqa: E402
 
-from pipeline import candidates as K  # noqa: E402
-from pipeline import scenes as S  # noqa: E402
-from pipeline import sim_stages as SS  # noqa: E402
-from pipeline.config import validate_config  # noqa: E402
-from pipeline.io import read_parquet, write_parquet  # noqa: E402
+from pipeline.grasping import candidates as K  # noqa: E402
+from pipeline.sim import scenes as S  # noqa: E402
+from pipeline.sim import stages as SS  # noqa: E402
+from pipeline.core.config import validate_config  # noqa: E402
+from pipeline.core.io import read_parquet, write_parquet  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def sim():
-    cfg = validate_config(yaml.safe_load(open(SS.__file__.replace("pipeline/sim_stages.py", "config.yaml"))))
+    cfg = validate_config(yaml.safe_load(open(SS.__file__.replace("pipeline/sim/stages.py", "config.yaml"))))
     s = cfg["sim"]
     s.update(scenes_per_shard=2, views_per_scene=3, candidates_per_scene=3)
     return s

@@ -1,7 +1,7 @@
 import numpy as np
 import pandas as pd
 
-from pipeline.tables import to_markdown, write_markdown
+from pipeline.core.tables import to_markdown, write_markdown
 
 
 def test_markdown_table(tmp_path):

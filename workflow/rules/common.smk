@@ -7,7 +7,7 @@ from pathlib import Path
 sys.path.insert(0, workflow.basedir)  # `pipeline` importable without installing it
 
 from pipeline import dag
-from pipeline.config import ConfigError, get, validate_config
+from pipeline.core.config import ConfigError, get, validate_config
 
 try:
     validate_config(config)

@@ -1,7 +1,7 @@
 # Part II objects (issue 5): the 20-class object set of thesis Section 5.4 and its convex decomposition.
 # make_objects (checkpoint) -> decompose_mesh[object_id] (parallel jobs) -> collect_decompositions;
-# galleries (Figures 5.7, 5.10) and the `objects` silhouette dataset of Part I. Science: pipeline/objects.py,
-# pipeline/decompose.py; helpers: pipeline/objects_dag.py. Config: the `objects` section. Docs: docs/objects.md.
+# galleries (Figures 5.7, 5.10) and the `objects` silhouette dataset of Part I. Science: pipeline/objects/objectset.py,
+# pipeline/objects/decompose.py; helpers: pipeline/objects_dag.py. Config: the `objects` section. Docs: docs/objects.md.
 from pipeline import objects_dag
 
 OBJ = f"{RESULTS}/objects"

@@ -1,7 +1,7 @@
 # Part II simulation (issue 6): scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
 # sample_scenes -> render_views -> generate_grasps -> rollout, each per (split, shard); seeds from
-# pipeline.io.derive_seed(seed, stage, split, shard). Science: pipeline/{hand,scenes,camera,candidates,rollout}.py,
-# stage bodies: pipeline/sim_stages.py. Config: the `sim` section. Docs: docs/simulation.md.
+# pipeline.core.io.derive_seed(seed, stage, split, shard). Science: pipeline/{hand,scenes,camera,candidates,rollout}.py,
+# stage bodies: pipeline/sim/stages.py. Config: the `sim` section. Docs: docs/simulation.md.
 from pipeline import sim_dag
 
 SIM = f"{RESULTS}/grasping"

@@ -1,5 +1,5 @@
 # JSON schema (YAML) for the pipeline config, with defaults. Validated at parse time by
-# pipeline.config.validate_config: an unknown key or a wrong type fails before any job runs.
+# pipeline.core.config.validate_config: an unknown key or a wrong type fails before any job runs.
 # Each top-level section belongs to one stage family (see DESIGN.md section 2).
 $schema: "https://json-schema.org/draft/2020-12/schema"
 description: config of the thesis pipeline
@@ -467,7 +467,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: Kinect-style noise model and calibration shift (5.4, Figure 5.9); see pipeline/camera.py
+        description: Kinect-style noise model and calibration shift (5.4, Figure 5.9); see pipeline/sim/camera.py
         properties:
           enabled: {type: boolean, default: true, description: false = ideal sensor}
           baseline: {type: number, minimum: 0, default: 0.075, description: projector offset, m}
@@ -510,7 +510,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: the random candidate source (pipeline/candidates.py)
+        description: the random candidate source (pipeline/grasping/candidates.py)
         properties:
           approach_distance: {type: number, exclusiveMinimum: 0, default: 0.15, description: length of the approach, m}
           direction_noise: {type: number, minimum: 0, default: 0.3, description: noise added to the surface normal before it becomes the approach direction}

@@ -2,9 +2,9 @@
 
 import pandas as pd
 
-from pipeline import classification as cl
-from pipeline.io import Stage, read_parquet
-from pipeline.tables import to_markdown, write_markdown
+from pipeline.experiments import classification as cl
+from pipeline.core.io import Stage, read_parquet
+from pipeline.core.tables import to_markdown, write_markdown
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "classification_tables")

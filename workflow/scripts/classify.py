@@ -3,11 +3,11 @@
 
 import numpy as np
 
-from pipeline import classification as cl
-from pipeline import retrieval
-from pipeline.io import Stage, read_parquet
-from pipeline.shapes import load_images
-from pipeline.tables import to_markdown, write_markdown
+from pipeline.experiments import classification as cl
+from pipeline.experiments import retrieval
+from pipeline.core.io import Stage, read_parquet
+from pipeline.shapes.datasets import load_images
+from pipeline.core.tables import to_markdown, write_markdown
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset = smk.wildcards.dataset

@@ -2,9 +2,9 @@
 import json
 from pathlib import Path
 
-from pipeline.decompose import convex_decomposition, drop_test, write_asset
-from pipeline.io import Stage, write_json
-from pipeline.objects import load_mesh
+from pipeline.objects.decompose import convex_decomposition, drop_test, write_asset
+from pipeline.core.io import Stage, write_json
+from pipeline.objects.objectset import load_mesh
 
 oid = snakemake.wildcards.object_id
 stage = Stage(snakemake, "decompose_mesh", oid)

@@ -1,8 +1,8 @@
 """draw_vocabulary_layer[dataset, layer]: one layer's parts with the Gabor visualisation filters (Figure 3.1)."""
 
-from pipeline import vocabulary
-from pipeline.inference import load_vocabulary
-from pipeline.io import Stage, save_figure
+from pipeline.chop import vocabulary
+from pipeline.chop.inference import load_vocabulary
+from pipeline.core.io import Stage, save_figure
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset, layer = smk.wildcards.dataset, int(smk.wildcards.layer)

@@ -5,10 +5,10 @@ from dataclasses import asdict
 import numpy as np
 import pandas as pd
 
-from pipeline import features, vocabulary
-from pipeline.chop import Params
-from pipeline.io import Stage
-from pipeline.shapes import load_images
+from pipeline.chop import features, vocabulary
+from pipeline.chop.layers import Params
+from pipeline.core.io import Stage
+from pipeline.shapes.datasets import load_images
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "extract_features", smk.wildcards.dataset)

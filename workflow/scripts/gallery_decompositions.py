@@ -1,8 +1,8 @@
 # gallery_decompositions: convex parts of some objects, one colour per part (Figure 5.10 style).
 from pathlib import Path
 
-from pipeline.io import Stage, read_parquet, save_figure
-from pipeline.objects import gallery, load_catalog, load_mesh
+from pipeline.core.io import Stage, read_parquet, save_figure
+from pipeline.objects.objectset import gallery, load_catalog, load_mesh
 
 stage = Stage(snakemake, "gallery_decompositions")
 catalog = load_catalog(snakemake.input.catalog)

@@ -1,6 +1,6 @@
 # gallery_objects: one training object of every class, shaded (Figure 5.7 style).
-from pipeline.io import Stage, save_figure
-from pipeline.objects import gallery, load_catalog, load_mesh
+from pipeline.core.io import Stage, save_figure
+from pipeline.objects.objectset import gallery, load_catalog, load_mesh
 
 stage = Stage(snakemake, "gallery_objects")
 catalog = load_catalog(snakemake.input.catalog)

@@ -1,7 +1,9 @@
 """generate_grasps[split, shard]: candidate grasps per scene (the `random` source until the GM exists, 5.2)."""
 
-from pipeline import candidates, sim_stages
-from pipeline.io import Stage, read_parquet
+from pipeline.grasping import candidates
+
+from pipeline.sim import stages as sim_stages
+from pipeline.core.io import Stage, read_parquet
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)

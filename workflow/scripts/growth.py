@@ -1,10 +1,12 @@
 """growth[experiment]: vocabulary size, MDL of the top parts and inference time as classes / objects / views
 grow, against the linear baseline (Sections 3.4.1-3.4.3, Figures 3.10-3.12)."""
 
-from pipeline import chop, chop_infer, growth
-from pipeline.io import Stage, save_figure
-from pipeline.shapes import load_images
-from pipeline.tables import to_markdown, write_markdown
+from pipeline.chop import layers as chop, testing as chop_infer
+
+from pipeline.experiments import growth
+from pipeline.core.io import Stage, save_figure
+from pipeline.shapes.datasets import load_images
+from pipeline.core.tables import to_markdown, write_markdown
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 exp = smk.wildcards.experiment

@@ -3,10 +3,10 @@
 import pandas as pd
 import pyarrow as pa
 
-from pipeline import chop_infer, inference
-from pipeline.io import Stage, read_parquet
-from pipeline.shapes import load_images
-from pipeline.tables import to_markdown, write_markdown
+from pipeline.chop import testing as chop_infer, inference
+from pipeline.core.io import Stage, read_parquet
+from pipeline.shapes.datasets import load_images
+from pipeline.core.tables import to_markdown, write_markdown
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset = smk.wildcards.dataset

@@ -1,8 +1,8 @@
 # make_objects (checkpoint): the procedural 20-class set (Section 5.4) plus external meshes; meshes and catalogue.
 from pathlib import Path
 
-from pipeline.io import Stage
-from pipeline.objects import CATALOG_SCHEMA, REJECTED_SCHEMA, make_objects, write_mesh, write_object_info
+from pipeline.core.io import Stage
+from pipeline.objects.objectset import CATALOG_SCHEMA, REJECTED_SCHEMA, make_objects, write_mesh, write_object_info
 
 stage = Stage(snakemake, "make_objects")
 p = snakemake.params

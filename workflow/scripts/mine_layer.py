@@ -4,8 +4,8 @@ import json
 
 import numpy as np
 
-from pipeline import chop, grouping, vocabulary
-from pipeline.io import Stage, atomic_path, read_parquet
+from pipeline.chop import layers as chop, grouping, vocabulary
+from pipeline.core.io import Stage, atomic_path, read_parquet
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset, layer = smk.wildcards.dataset, int(smk.wildcards.layer)

@@ -6,11 +6,11 @@ import dataclasses
 import numpy as np
 import pandas as pd
 
-from pipeline import chop, chop_infer, inference
-from pipeline import classification as cl
-from pipeline.io import Stage
-from pipeline.shapes import load_images
-from pipeline.tables import to_markdown, write_markdown
+from pipeline.chop import layers as chop, testing as chop_infer, inference
+from pipeline.experiments import classification as cl
+from pipeline.core.io import Stage
+from pipeline.shapes.datasets import load_images
+from pipeline.core.tables import to_markdown, write_markdown
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "or_ablation")

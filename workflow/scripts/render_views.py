@@ -7,8 +7,8 @@ os.environ.setdefault("MUJOCO_GL", smk.params.sim["camera"]["gl"])  # before muj
 
 import pandas as pd  # noqa: E402
 
-from pipeline import sim_stages  # noqa: E402
-from pipeline.io import Stage, progress, read_parquet, save_figure  # noqa: E402
+from pipeline.sim import stages as sim_stages  # noqa: E402
+from pipeline.core.io import Stage, progress, read_parquet, save_figure  # noqa: E402
 
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)
 stage = Stage(smk, "render_views", split, shard)

@@ -1,7 +1,7 @@
 """report: the HTML page of the whole run (results/report/index.html)."""
 
-from pipeline.io import Stage
-from pipeline.report import build_report
+from pipeline.core.io import Stage
+from pipeline.core.report import build_report
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "report")

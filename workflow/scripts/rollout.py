@@ -1,7 +1,7 @@
 """rollout[split, shard]: every candidate executed open-loop with mujoco.rollout (5.3.3); outcomes + MCAP."""
 
-from pipeline import sim_stages
-from pipeline.io import Stage, read_parquet
+from pipeline.sim import stages as sim_stages
+from pipeline.core.io import Stage, read_parquet
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)

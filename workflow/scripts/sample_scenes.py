@@ -1,7 +1,7 @@
 """sample_scenes[split, shard]: randomised scenes (thesis 5.3.3 steps 1-2 and 4, 5.4, Table 5.1)."""
 
-from pipeline import scenes, sim_stages
-from pipeline.io import Stage
+from pipeline.sim import scenes, stages as sim_stages
+from pipeline.core.io import Stage
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)

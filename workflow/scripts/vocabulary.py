@@ -7,8 +7,8 @@ from pathlib import Path
 import pandas as pd
 import pyarrow as pa
 
-from pipeline import chop, vocabulary
-from pipeline.io import Stage, atomic_path, derive_seed, read_parquet
+from pipeline.chop import layers as chop, vocabulary
+from pipeline.core.io import Stage, atomic_path, derive_seed, read_parquet
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset = smk.wildcards.dataset

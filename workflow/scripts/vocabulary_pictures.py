@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from pipeline.io import Stage, atomic_path
+from pipeline.core.io import Stage, atomic_path
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "vocabulary_pictures", smk.wildcards.dataset)

@@ -2,7 +2,7 @@
 
 Until the generative model (Section 5.2) exists, `generate_grasps` draws candidates from `random_candidates`:
 approach directions around the object's reference-view point cloud (Section 5.3.3 step 3 uses GM instead), with
-the hand's preshapes of pipeline.hand.  A candidate is 10 waypoints (Section 5.3.3: "typically n = 10") of 27
+the hand's preshapes of pipeline.sim.hand.  A candidate is 10 waypoints (Section 5.3.3: "typically n = 10") of 27
 numbers each plus the closing actuator targets, and one randomly associated camera view (5.3.3 step 4).
 
 `side_power_grasp` and `top_pinch_grasp` are scripted grasps with known outcomes, used by tests and benchmarks.
@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline import hand as H
+from pipeline.sim import hand as H
 
 SOURCES = ("random",)
 NWAYPOINTS = 10
@@ -71,7 +71,7 @@ class Clearance:
     def __init__(self):
         import mujoco
 
-        from pipeline.scenes import _geom_lowest_z
+        from pipeline.sim.scenes import _geom_lowest_z
 
         self._lowest = _geom_lowest_z
         self.model = H.hand_model()

@@ -19,11 +19,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline import camera as C
-from pipeline import candidates as K
-from pipeline import hand as H
-from pipeline import rollout as R
-from pipeline import scenes as S
+from pipeline.sim import camera as C
+from pipeline.grasping import candidates as K
+from pipeline.sim import hand as H
+from pipeline.sim import rollout as R
+from pipeline.sim import scenes as S
 
 LOG = logging.getLogger("pipeline.sim")
 
@@ -91,7 +91,7 @@ PRIMITIVES = {  # object_id: (class, kind, size, split)
 
 def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
     """model.xml files of a few primitives under `folder` and their catalogue (the objects stage's columns)."""
-    from pipeline.io import atomic_path
+    from pipeline.core.io import atomic_path
 
     folder = Path(folder)
     rows = []
@@ -109,8 +109,8 @@ def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
 def load_catalog(path: str | Path) -> pd.DataFrame:
     """The object catalogue: the objects stage's checked loader, or (primitive stand-ins) a plain read that needs
     object_id, class_name, model_path."""
-    from pipeline.io import read_parquet
-    from pipeline.objects import load_catalog as objects_catalog
+    from pipeline.core.io import read_parquet
+    from pipeline.objects.objectset import load_catalog as objects_catalog
 
     try:
         return objects_catalog(path)
@@ -235,7 +235,7 @@ def run_rollouts(scenes: pd.DataFrame, cands: pd.DataFrame, sim: Mapping[str, An
                  root: str | Path = ".", log: logging.Logger = LOG, metadata: Mapping[str, str] | None = None
                  ) -> pd.DataFrame:
     """Execute every candidate in its scene; outcomes table; the first trajectories to MCAP."""
-    from pipeline.io import McapLog, progress
+    from pipeline.core.io import McapLog, progress
 
     timing = R.Timing.from_config(sim["executor"])
     keep_left = int(sim["mcap"]["grasps_per_shard"])

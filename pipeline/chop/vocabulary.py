@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline import features, grouping
+from pipeline.chop import features, grouping
 
 LAYER1_SCHEMA = pa.schema([("image", pa.int64()), ("split", pa.string()), ("x", pa.int32()), ("y", pa.int32()),
                            ("part", pa.int32()), ("response", pa.float32())])

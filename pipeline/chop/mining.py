@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline import mdl
+from pipeline.chop import mdl
 
 
 @dataclass

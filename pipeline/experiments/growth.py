@@ -65,7 +65,7 @@ def rotate(image: np.ndarray, degrees: float) -> np.ndarray:
     """In-plane rotation about the image centre (nearest neighbour keeps the silhouette binary)."""
     import cv2
 
-    from pipeline.shapes import rotate as rotate_images
+    from pipeline.shapes.datasets import rotate as rotate_images
 
     return rotate_images(image[None], np.radians([float(degrees)]), cv2.INTER_NEAREST)[0]
 

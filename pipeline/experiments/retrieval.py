@@ -150,7 +150,7 @@ def image_descriptors(
     """Eq. 3.6 descriptors of each image (rows in `image_ids` order), layers concatenated (len(layers) * k).
 
     `realisations` (layer, rid, image) and `edges` (layer, image, src, dst as rids, edge_label) are what
-    `pipeline.inference.infer(..., return_edges=True)` returns; weight = edge_label + 1 (mode index from 1).
+    `pipeline.chop.inference.infer(..., return_edges=True)` returns; weight = edge_label + 1 (mode index from 1).
     An image with no realisations at a layer gets zeros there.
     """
     image_ids = np.asarray(image_ids, dtype=np.int64)

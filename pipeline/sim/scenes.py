@@ -10,7 +10,7 @@ looking at a random point of the square), one of them the reference view that fe
 
 `build_scene` composes the MuJoCo model with MjSpec: table, optional cup, the object's own spec attached (its
 standalone `model.xml` from the objects stage, or a primitive of `primitive_object_xml` in tests) and optionally the
-hand (`pipeline.hand`).  World frame: origin at the centre of the table top, z up.
+hand (`pipeline.sim.hand`).  World frame: origin at the centre of the table top, z up.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline import hand as H
+from pipeline.sim import hand as H
 
 #: Table 5.1: weight range of each class, grams (used when a catalogue lacks weight_min_g / weight_max_g).
 THESIS_WEIGHTS_G = {
@@ -197,7 +197,7 @@ def load_object_spec(source: str | Path) -> mujoco.MjSpec:
         return mujoco.MjSpec.from_string(text)
     path = Path(text).resolve()
     try:  # the objects stage's own loader, when present
-        from pipeline.decompose import object_spec  # type: ignore
+        from pipeline.objects.decompose import object_spec  # type: ignore
 
         return object_spec(str(path))
     except ImportError:
@@ -240,11 +240,11 @@ class Scene:
 
 
 def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, with_hand: bool = True,
-                physics: Mapping[str, Any] | None = None, hand_settings: H.HandSettings = H.HandSettings(),
+                physics: Mapping[str, Any] | None = None, hand_settings: H.HandSettings | None = None,
                 offscreen: tuple[int, int] = (640, 480), camera_fovy: float = 45.0) -> Scene:
     """Compose table + (cup) + object (+ hand) for a scene row; mass and friction set per scene (Section 5.4)."""
     physics = dict(physics or {})
-    spec = H.hand_spec(hand_settings) if with_hand else mujoco.MjSpec()
+    spec = H.hand_spec(hand_settings or H.HandSettings()) if with_hand else mujoco.MjSpec()
     H.set_physics(spec, **{k: physics[k] for k in ("timestep", "impratio", "noslip_iterations", "iterations")
                            if k in physics})
     spec.visual.global_.offwidth = max(offscreen[0], 640)
@@ -269,7 +269,7 @@ def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, wit
                                      quat=list(np.asarray(row.get("quat", [1, 0, 0, 0]), float)))
     frame.attach_body(obj_spec.body("object"), "obj/", "")
     if with_hand:
-        from pipeline.rollout import add_sensors
+        from pipeline.sim.rollout import add_sensors
 
         add_sensors(spec)
     model = spec.compile()

@@ -1,6 +1,6 @@
 """The open-loop grasp executor (thesis Section 5.3.3 step 5 and its success criterion; Section 5.5 on collisions).
 
-A candidate grasp is 10 waypoints of 27 numbers (pipeline.hand: actuator targets | wrist position | wrist
+A candidate grasp is 10 waypoints of 27 numbers (pipeline.sim.hand: actuator targets | wrist position | wrist
 quaternion, MuJoCo's `CTRL | MOCAP_POS | MOCAP_QUAT` control spec) plus the closing actuator targets.  It runs in the
 scene's initial state: the hand starts at waypoint 0, follows the waypoints (approach), closes the fingers, lifts by
 `lift_height` and holds for `hold_s` (2 s).  Because nothing depends on feedback, the whole control sequence is
@@ -26,8 +26,8 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline import hand as H
-from pipeline.scenes import Scene
+from pipeline.sim import hand as H
+from pipeline.sim.scenes import Scene
 
 OUTCOMES = ("success", "failure", "unstable")
 NWAYPOINTS = 10
@@ -195,7 +195,7 @@ class Executor:
 
 
 def settled_state(scene: Scene, timing: Timing = Timing()) -> np.ndarray:
-    from pipeline.scenes import initial_state
+    from pipeline.sim.scenes import initial_state
 
     return initial_state(scene, settle_s=timing.settle_s)
 
@@ -276,10 +276,10 @@ GRASP_SCHEMA = {"title": "pipeline.Grasp", "type": "object", "properties": {
 
 def log_trajectories(log, scene: Scene, result: RolloutResult, t0_ns: int = 0, rate_hz: float = 20.0,
                      gap_s: float = 1.0) -> int:
-    """Append the kept trajectories of `result` to an open `pipeline.io.McapLog`, one grasp after another on the
+    """Append the kept trajectories of `result` to an open `pipeline.core.io.McapLog`, one grasp after another on the
     timeline; returns the log time after the last one.  Topics: /tf (Foxglove FrameTransform: world->wrist,
     world->object, world->wrist_target), /joints, /contacts, /grasp."""
-    from pipeline.io import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
+    from pipeline.core.io import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
 
     if result.state is None:
         return t0_ns

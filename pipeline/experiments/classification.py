@@ -5,7 +5,7 @@ repeat fits on a stratified fraction of the dataset's train split and scores a s
 test split, so the CHOP vocabulary (learned, without labels, on the train split) never saw a test image.
 Every method sees exactly the same split in the same repeat:
 
-- `chop`: eigenvalue descriptors of each layer's image graph (Eq. 3.6, `pipeline.retrieval`) and a
+- `chop`: eigenvalue descriptors of each layer's image graph (Eq. 3.6, `pipeline.experiments.retrieval`) and a
   bag-of-parts histogram per layer, standardised, into a scikit-learn classifier (Section 3.5 used a loss inside
   inference [158]; that extension is out of the thesis's scope and not reproduced).
 - `pixels_knn`: raw-pixel k-nearest neighbours (Euclidean), the flat baseline.

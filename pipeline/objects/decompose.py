@@ -22,8 +22,8 @@ import numpy as np
 import pyarrow as pa
 import trimesh
 
-from pipeline.io import atomic_path, write_json
-from pipeline.objects import WEIGHT_RANGES_G, write_mesh
+from pipeline.core.io import atomic_path, write_json
+from pipeline.objects.objectset import WEIGHT_RANGES_G, write_mesh
 
 #: CoACD's own defaults (coacd.run_coacd) except where the config overrides them.
 COACD_DEFAULTS = {

@@ -12,8 +12,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import sparse
 
-from pipeline import mdl
-from pipeline.mining import GraphIndex, _n_labels_star, disjoint_bound
+from pipeline.chop import mdl
+from pipeline.chop.mining import GraphIndex, _n_labels_star, disjoint_bound
 
 
 def instance_supports(inst_nodes: list[np.ndarray], support: sparse.csr_matrix) -> sparse.csr_matrix:

@@ -18,8 +18,8 @@ import pandas as pd
 import pyarrow as pa
 from scipy import sparse
 
-from pipeline import grouping, mcec, mining, selection
-from pipeline.graphs import build_edges
+from pipeline.chop import grouping, mcec, mining, selection
+from pipeline.chop.graphs import build_edges
 
 
 @dataclass

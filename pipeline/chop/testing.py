@@ -1,6 +1,6 @@
 """Test inference with a learned vocabulary, timed (thesis Section 3.2.2, Algorithm 2; Section 3.4.1's timing).
 
-The core of Algorithm 2 is `pipeline.inference.infer` (issue 3: same graph, edge-labelling, matching and pooling
+The core of Algorithm 2 is `pipeline.chop.inference.infer` (issue 3: same graph, edge-labelling, matching and pooling
 code as learning). This module runs it over a dataset's images, times it one image at a time the way the
 thesis reports it ("the average time of full inference on a test image", layer-1 extraction included), and
 summarises realisations per layer.
@@ -65,14 +65,14 @@ def layer1_kwargs(params: Any) -> dict[str, Any]:
 
 
 def extract(images: np.ndarray, ids: Sequence[int], params: Any) -> pd.DataFrame:
-    from pipeline import features
+    from pipeline.chop import features
 
     return features.extract(np.asarray(images, dtype=np.uint8), np.asarray(ids, dtype=np.int64), **layer1_kwargs(params))
 
 
 def timed(images: np.ndarray, ids: Sequence[int], split: Sequence[str], vocab: Any) -> pd.DataFrame:
     """Algorithm 2 on each image alone (extraction + inference), wall-clock per image, as TIMING_SCHEMA rows."""
-    from pipeline import inference
+    from pipeline.chop import inference
 
     rows = []
     for img, i, s in zip(images, ids, split):
@@ -107,9 +107,9 @@ def summary(real: pd.DataFrame, image_split: pd.Series) -> pd.DataFrame:
 def learn_vocabulary(images: np.ndarray, params: Any, log=None):
     """Algorithm 1 in memory on `images` (ids 0..N-1), for the growth and OR experiments (3.4.1-3.4.4).
 
-    Returns (parts table, Vocabulary usable by `pipeline.inference.infer`, per-layer status dicts).
+    Returns (parts table, Vocabulary usable by `pipeline.chop.inference.infer`, per-layer status dicts).
     """
-    from pipeline import chop, inference
+    from pipeline.chop import layers as chop, inference
 
     l1 = extract(images, np.arange(len(images)), params)
     _layers, parts, modes, statuses = chop.learn(l1, params, log)
@@ -143,7 +143,7 @@ def top_layer_edges(real: pd.DataFrame, edges: pd.DataFrame, vocab: Any) -> pd.D
     edges get labels from the learned M^L like every other layer's; the spectral descriptors (Eq. 3.6) of the top
     layer need them. Empty when the layer already has edges or no modes. Columns as `infer`'s edges.
     """
-    from pipeline import graphs, mcec
+    from pipeline.chop import graphs, mcec
 
     cols = {"layer": np.int32, "image": np.int64, "src": np.int64, "dst": np.int64, "edge_label": np.int32}
     empty = pd.DataFrame({k: np.array([], t) for k, t in cols.items()})

@@ -4,7 +4,7 @@ Layer by layer: build the image graphs of R^l (Eq. 3.1), label their edges with 
 mode by Mahalanobis distance, Section 3.3.2), find the instances of every part of P^{l+1} by the same star matcher
 as learning (Section 3.3.3), place them at the mean of their nodes, downsample and max-pool with the same seeded
 draw (Section 3.3.6), and go on until a layer has no parts or no realisations. All images of a batch go through
-together. Since learning builds R^{l+1} with the same functions (`pipeline.chop.next_layer`), inference on the
+together. Since learning builds R^{l+1} with the same functions (`pipeline.chop.layers.next_layer`), inference on the
 training images reproduces learning's realisations exactly.
 """
 
@@ -19,7 +19,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pipeline import chop, mcec, mining
+from pipeline.chop import layers as chop, mcec, mining
 
 
 @dataclass
@@ -66,7 +66,7 @@ def load_vocabulary(folder: str | Path) -> Vocabulary:
     """Read `results/chop/{dataset}/vocabulary/` (parts.parquet carries the learning parameters as metadata)."""
     folder = Path(folder)
     meta = pq.read_schema(folder / "parts.parquet").metadata or {}
-    raw = json.loads(meta.get(b"pipeline.chop_params", b"{}"))  # written by pipeline.io.write_parquet
+    raw = json.loads(meta.get(b"pipeline.chop_params", b"{}"))  # written by pipeline.core.io.write_parquet
     params = chop.Params.from_dict(json.loads(raw) if isinstance(raw, str) else raw)
     parts = pq.read_table(folder / "parts.parquet").to_pandas()
     modes = pq.read_table(folder / "modes.parquet").to_pandas()

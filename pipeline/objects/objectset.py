@@ -31,7 +31,7 @@ import pyarrow as pa
 import trimesh
 from scipy.interpolate import PchipInterpolator
 
-from pipeline.io import derive_seed, read_parquet
+from pipeline.core.io import derive_seed, read_parquet
 
 #: The 20 classes of Section 5.4, in the order of its list; the index is the class label.
 CLASSES = [
@@ -901,7 +901,7 @@ def catalog_row(spec_id: str, class_name: str, split: str, source: str, variant:
 def write_if_changed(text: str, path: str | Path) -> bool:
     """Write `text` atomically unless the file already holds exactly it (keeps its mtime: no needless reruns
     of the per-object jobs downstream when the set grows or one object changes). True when written."""
-    from pipeline.io import atomic_path
+    from pipeline.core.io import atomic_path
 
     path = Path(path)
     if path.exists() and path.read_text() == text:
@@ -1123,12 +1123,12 @@ def silhouette_views(n_azimuth: int, elevations_deg) -> list[tuple[float, float]
 
 
 def silhouette_dataset(catalog: pd.DataFrame, meshes: Mapping[str, trimesh.Trimesh], views, sizes) -> list:
-    """The `objects` shape dataset at each of `sizes`: a list of `pipeline.shapes.Shapes` (table + N x s x s).
+    """The `objects` shape dataset at each of `sizes`: a list of `pipeline.shapes.datasets.Shapes` (table + N x s x s).
 
     Split follows the object's split (test objects are unseen objects); label = class index; extra columns
     object_id, view_azimuth, view_elevation (radians).
     """
-    from pipeline.shapes import Shapes
+    from pipeline.shapes.datasets import Shapes
 
     rows, images = [], [[] for _ in sizes]
     for obj in catalog.itertuples():

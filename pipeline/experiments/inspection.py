@@ -16,7 +16,7 @@ def project_to_layer1(realisations: pd.DataFrame, layer: int, rids) -> pd.DataFr
     """Layer-1 support of the given layer-`layer` realisations: columns root (the rid asked for), x, y, part.
 
     `realisations` has columns layer, rid, x, y, part, children (list of rids of layer-1 below), as
-    `pipeline.inference.infer` returns. Shared children are listed once per root.
+    `pipeline.chop.inference.infer` returns. Shared children are listed once per root.
     """
     front = pd.DataFrame({"root": np.asarray(rids, dtype=np.int64), "rid": np.asarray(rids, dtype=np.int64)})
     for l in range(layer, 1, -1):

@@ -28,7 +28,7 @@ from typing import Any, Mapping
 import mujoco
 import numpy as np
 
-from pipeline.scenes import Scene, camera_eye, look_at
+from pipeline.sim.scenes import Scene, camera_eye, look_at
 
 CAMERA_NAME = "depth_camera"
 
