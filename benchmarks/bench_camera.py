@@ -34,15 +34,25 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=20)
     ap.add_argument("--object", default=None)
     args = ap.parse_args()
-    row = dict(scene_id="bench", placement="upright_turn", scale=1.0, mass_kg=0.3, friction=0.8, pos_x=0.0,
-               pos_y=0.0, quat=[1, 0, 0, 0])
+    row = dict(
+        scene_id="bench",
+        placement="upright_turn",
+        scale=1.0,
+        mass_kg=0.3,
+        friction=0.8,
+        pos_x=0.0,
+        pos_y=0.0,
+        quat=[1, 0, 0, 0],
+    )
     source = args.object or S.primitive_object_xml("can", (0.033, 0.06))
     scene = S.build_scene(row, source, with_hand=False)
     eye, tgt = S.camera_eye(0.7, np.deg2rad(40), 0.6), np.array([0.01, 0.0, 0.0])
     rng = np.random.default_rng(0)
     n = args.frames
-    print(f"object: {'primitive can' if args.object is None else args.object} ({scene.model.ngeom} geoms); "
-          f"640x480; MUJOCO_GL={os.environ.get('MUJOCO_GL')}; load average {os.getloadavg()[0]:.1f}")
+    print(
+        f"object: {'primitive can' if args.object is None else args.object} ({scene.model.ngeom} geoms); "
+        f"640x480; MUJOCO_GL={os.environ.get('MUJOCO_GL')}; load average {os.getloadavg()[0]:.1f}"
+    )
     results = {}
     try:
         cam = C.DepthCamera(scene, backend="gl")
@@ -59,8 +69,8 @@ def main() -> None:
         results["gl frame (depth + segmentation)"] = rate(lambda: cam.frame(eye, tgt), n)
         results["gl frame + noise (shadow map)"] = rate(lambda: cam.noisy(cam.frame(eye, tgt), rng), n)
         results["gl full view (+ colourised image)"] = rate(
-            lambda: C.colourise(cam.noisy(f := cam.frame(eye, tgt), rng), C.object_mask(cam, f, f.depth), cam.intr.f),
-            n)
+            lambda: C.colourise(cam.noisy(f := cam.frame(eye, tgt), rng), C.object_mask(cam, f, f.depth), cam.intr.f), n
+        )
         cam.close()
     except Exception as err:  # no GL here
         print(f"GL path unavailable: {err}")

@@ -43,7 +43,9 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 
-    from pipeline.chop import layers as chop, testing as chop_infer, inference
+    from pipeline.chop import inference
+    from pipeline.chop import layers as chop
+    from pipeline.chop import testing as chop_infer
     from pipeline.shapes.datasets import load_images
 
     table = Path(args.results) / "shapes" / args.dataset / "images.parquet"
@@ -70,12 +72,16 @@ def main() -> None:
         best = min(best, time.perf_counter() - t0)
     single = chop_infer.timed(imgs[: args.single], ids[: args.single], ["test"] * min(args.single, len(ids)), vocab)
 
-    print(f"dataset {args.dataset}: {len(ids)} test images 28x28, vocabulary {vocab.n_layers} layers, "
-          f"{len(vocab.parts)} parts ({source}); 1 core")
+    print(
+        f"dataset {args.dataset}: {len(ids)} test images 28x28, vocabulary {vocab.n_layers} layers, "
+        f"{len(vocab.parts)} parts ({source}); 1 core"
+    )
     print(f"realisations per layer: {real.groupby('layer').size().to_dict()}")
     print(f"batched inference: {1e3 * best / len(ids):.3f} ms per image (best of {args.repeats}; goal <= 10 ms)")
-    print(f"one image at a time: mean {single.total_ms.mean():.2f} ms, median {single.total_ms.median():.2f} ms "
-          f"(layer-1 extraction {single.extract_ms.mean():.2f} ms) over {len(single)} images")
+    print(
+        f"one image at a time: mean {single.total_ms.mean():.2f} ms, median {single.total_ms.median():.2f} ms "
+        f"(layer-1 extraction {single.extract_ms.mean():.2f} ms) over {len(single)} images"
+    )
 
 
 if __name__ == "__main__":

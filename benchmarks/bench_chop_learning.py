@@ -27,8 +27,8 @@ CASES = {"mnist1k": ("mnist", 1000, 60.0), "mnist_rot12k": ("mnist_rot", 12000, 
 def run_case(name: str) -> dict:
     import numpy as np
 
-    from pipeline.chop import layers as chop, features
-
+    from pipeline.chop import features
+    from pipeline.chop import layers as chop
     from pipeline.shapes import datasets as shapes
 
     kind, n, goal = CASES[name]
@@ -41,11 +41,23 @@ def run_case(name: str) -> dict:
     layers, parts, modes, status = chop.learn(l1, chop.Params(seed=1))
     t2 = time.perf_counter()
     return {
-        "case": name, "images": int(len(train)), "goal_s": goal, "extract_s": t1 - t0, "learn_s": t2 - t1,
-        "total_s": t2 - t0, "layers": len(layers),
-        "per_layer": [{"layer": s["layer"], "realisations": s["n_realisations"], "edges": s["n_edges"],
-                       "parts_next": s.get("n_parts", 0), "seconds": sum(s.get("seconds", {}).values())}
-                      for s in status],
+        "case": name,
+        "images": int(len(train)),
+        "goal_s": goal,
+        "extract_s": t1 - t0,
+        "learn_s": t2 - t1,
+        "total_s": t2 - t0,
+        "layers": len(layers),
+        "per_layer": [
+            {
+                "layer": s["layer"],
+                "realisations": s["n_realisations"],
+                "edges": s["n_edges"],
+                "parts_next": s.get("n_parts", 0),
+                "seconds": sum(s.get("seconds", {}).values()),
+            }
+            for s in status
+        ],
         "parts": parts.groupby("layer").size().tolist(),
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
@@ -60,16 +72,21 @@ def main() -> None:
         print(json.dumps(run_case(args.case)))
         return
     for name in [args.case] if args.case else list(CASES):
-        out = subprocess.run([sys.executable, __file__, "--case", name, "--json"], capture_output=True, text=True,
-                             check=True)
+        out = subprocess.run(
+            [sys.executable, __file__, "--case", name, "--json"], capture_output=True, text=True, check=True
+        )
         r = json.loads(out.stdout.strip().splitlines()[-1])
         ok = "OK" if r["total_s"] < r["goal_s"] else "OVER GOAL"
-        print(f"{name}: {r['images']} images, {r['layers']} layers, parts per layer {r['parts']}; "
-              f"total {r['total_s']:.1f} s (extraction {r['extract_s']:.1f} s), goal {r['goal_s']:.0f} s: {ok}; "
-              f"peak memory {r['peak_rss_mb']:.0f} MB")
+        print(
+            f"{name}: {r['images']} images, {r['layers']} layers, parts per layer {r['parts']}; "
+            f"total {r['total_s']:.1f} s (extraction {r['extract_s']:.1f} s), goal {r['goal_s']:.0f} s: {ok}; "
+            f"peak memory {r['peak_rss_mb']:.0f} MB"
+        )
         for pl in r["per_layer"]:
-            print(f"  layer {pl['layer']:2d} -> {pl['layer'] + 1}: {pl['realisations']:7d} realisations, "
-                  f"{pl['edges']:8d} edges, {pl['parts_next']:3d} parts found, {pl['seconds']:6.2f} s")
+            print(
+                f"  layer {pl['layer']:2d} -> {pl['layer'] + 1}: {pl['realisations']:7d} realisations, "
+                f"{pl['edges']:8d} edges, {pl['parts_next']:3d} parts found, {pl['seconds']:6.2f} s"
+            )
 
 
 if __name__ == "__main__":

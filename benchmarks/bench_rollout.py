@@ -39,13 +39,22 @@ def main() -> None:
         cfg = validate_config(yaml.safe_load((Path(__file__).resolve().parent.parent / "config.yaml").read_text()))
         args.timestep = float(cfg["sim"]["physics"]["timestep"])
 
-    row = dict(scene_id="bench", placement="upright_turn", scale=1.0, mass_kg=0.3, friction=0.8, pos_x=0.0,
-               pos_y=0.0, quat=[1, 0, 0, 0])
+    row = dict(
+        scene_id="bench",
+        placement="upright_turn",
+        scale=1.0,
+        mass_kg=0.3,
+        friction=0.8,
+        pos_x=0.0,
+        pos_y=0.0,
+        quat=[1, 0, 0, 0],
+    )
     source = args.object or S.primitive_object_xml("can", (0.033, 0.06))
     scene = S.build_scene(row, source, physics={"timestep": args.timestep})
     rng = np.random.default_rng(0)
-    w = np.stack([K.side_power_grasp((rng.normal(0, 0.005), rng.normal(0, 0.005)), 0.033, 0.095)[0]
-                  for _ in range(args.grasps)])
+    w = np.stack(
+        [K.side_power_grasp((rng.normal(0, 0.005), rng.normal(0, 0.005)), 0.033, 0.095)[0] for _ in range(args.grasps)]
+    )
     c = np.broadcast_to(H.CLOSED, (args.grasps, H.NCTRL))
     timing = R.Timing()
     base = R.settled_state(scene, timing)
@@ -65,8 +74,10 @@ def main() -> None:
     raw, full = args.grasps / min(raw_t), args.grasps / min(full_t)
     sim_s = nstep * scene.model.opt.timestep
     load = os.getloadavg()[0]
-    print(f"object: {'primitive can' if args.object is None else args.object}; timestep {args.timestep} s; "
-          f"{nstep} steps = {sim_s:.1f} s simulated per grasp; {args.threads} threads; load average {load:.1f}")
+    print(
+        f"object: {'primitive can' if args.object is None else args.object}; timestep {args.timestep} s; "
+        f"{nstep} steps = {sim_s:.1f} s simulated per grasp; {args.threads} threads; load average {load:.1f}"
+    )
     print(f"raw mujoco.rollout : {raw:6.2f} grasps/s  ({raw * sim_s:6.1f} simulated s per wall s)")
     print(f"executor           : {full:6.2f} grasps/s  ({full * sim_s:6.1f} simulated s per wall s)")
     print(f"executor / raw     : {100 * full / raw:5.1f} %   (best of {args.repeats})")

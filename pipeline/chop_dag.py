@@ -25,8 +25,11 @@ def mine_inputs(results: str, wildcards) -> dict[str, str]:
     if layer == 1:
         return {"layer1": f"{results}/chop/{wildcards.dataset}/layer1.parquet"}
     prev = layer_dir(results, wildcards.dataset, layer - 1)
-    return {"realisations": f"{prev}/realisations.parquet", "projections": f"{prev}/projections.parquet",
-            "status": f"{prev}/status.json"}
+    return {
+        "realisations": f"{prev}/realisations.parquet",
+        "projections": f"{prev}/projections.parquet",
+        "status": f"{prev}/status.json",
+    }
 
 
 def mined_layers(checkpoints: Any, dataset: str) -> list[Any]:
@@ -51,8 +54,10 @@ def layer_files(checkpoints: Any, key: str, wildcards) -> list[str]:
 
 
 def picture_files(checkpoints: Any, pattern: str, wildcards) -> list[str]:
-    return [pattern.format(dataset=wildcards.dataset, layer=l)
-            for l in range(1, n_layers(checkpoints, wildcards.dataset) + 1)]
+    return [
+        pattern.format(dataset=wildcards.dataset, layer=l)
+        for l in range(1, n_layers(checkpoints, wildcards.dataset) + 1)
+    ]
 
 
 def datasets(config: Mapping[str, Any]) -> list[str]:

@@ -37,7 +37,11 @@ def targets(config: Mapping[str, Any], outputs: Mapping[str, Any]) -> list[str]:
     from snakemake.io import expand
 
     out: list[str] = []
-    for stage, key in (("infer", "infer_datasets"), ("retrieve", "retrieve_datasets"), ("classify", "classify_datasets")):
+    for stage, key in (
+        ("infer", "infer_datasets"),
+        ("retrieve", "retrieve_datasets"),
+        ("classify", "classify_datasets"),
+    ):
         for f in outputs[stage]:
             out += expand(f, dataset=datasets(config, key))
     if datasets(config, "classify_datasets"):

@@ -13,8 +13,16 @@ from pipeline.sim import scenes as S  # noqa: E402
 
 
 def box_scene(size=(0.04, 0.03, 0.05), yaw=0.0):
-    row = dict(scene_id="t", placement="upright_turn", scale=1.0, mass_kg=0.3, friction=0.8, pos_x=0.0, pos_y=0.0,
-               quat=S.yaw_quat(yaw).tolist())
+    row = dict(
+        scene_id="t",
+        placement="upright_turn",
+        scale=1.0,
+        mass_kg=0.3,
+        friction=0.8,
+        pos_x=0.0,
+        pos_y=0.0,
+        quat=S.yaw_quat(yaw).tolist(),
+    )
     return S.build_scene(row, S.primitive_object_xml("box", size), with_hand=False)
 
 
@@ -60,7 +68,7 @@ def test_box_at_known_distance_reads_back_within_noise_bounds():
     h, w = z.shape
     face = np.isin(frame.geom, sc.object_geoms)
     centre = np.zeros_like(face)
-    centre[h // 2 - 20:h // 2 + 20, w // 2 - 20:w // 2 + 20] = True
+    centre[h // 2 - 20 : h // 2 + 20, w // 2 - 20 : w // 2 + 20] = True
     assert np.allclose(frame.depth[centre], d, atol=1e-6)  # ideal path: exact
     vals = z[centre & face & (z > 0)]
     assert len(vals) > 0.95 * (centre & face).sum()  # a face seen head-on hardly drops out

@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.chop import layers as chop, features, inference, vocabulary
+from pipeline.chop import features, inference, vocabulary
+from pipeline.chop import layers as chop
 
 
 def composite() -> np.ndarray:
@@ -30,7 +31,7 @@ def tiled(n=60, seed=0):
         for a in range(2):
             for b in range(2):
                 if rng.random() < 0.65:
-                    out[i, 32 * a + 4: 32 * a + 28, 32 * b + 4: 32 * b + 28] = composite()
+                    out[i, 32 * a + 4 : 32 * a + 28, 32 * b + 4 : 32 * b + 28] = composite()
     return out
 
 
@@ -45,8 +46,12 @@ def mnist_small():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 2), st.integers(0, 4), st.integers(0, 4)),
-                min_size=0, max_size=60), st.integers(0, 2**32))
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 3), st.integers(0, 2), st.integers(0, 4), st.integers(0, 4)), min_size=0, max_size=60
+    ),
+    st.integers(0, 2**32),
+)
 def test_max_pooling_is_idempotent(rows, seed):
     a = np.array(rows, np.int64).reshape(-1, 4)
     pri = chop.pool_priority(seed, 2, a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 1])
@@ -107,8 +112,11 @@ def test_vocabulary_round_trip_through_parquet(mnist_small, tmp_path):
 
     params = chop.Params(seed=3)
     layers, parts, modes, _ = chop.learn(mnist_small, params)
-    write_parquet(vocabulary.table(parts, vocabulary.PARTS_SCHEMA), tmp_path / "parts.parquet",
-                  metadata={"chop_params": asdict(params)})
+    write_parquet(
+        vocabulary.table(parts, vocabulary.PARTS_SCHEMA),
+        tmp_path / "parts.parquet",
+        metadata={"chop_params": asdict(params)},
+    )
     write_parquet(vocabulary.table(modes, vocabulary.MODES_SCHEMA), tmp_path / "modes.parquet")
     vocab = inference.load_vocabulary(tmp_path)
     assert vocab.params == params

@@ -5,8 +5,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.chop import layers as chop, testing as chop_infer, inference
-
+from pipeline.chop import inference
+from pipeline.chop import layers as chop
+from pipeline.chop import testing as chop_infer
 from pipeline.experiments import retrieval
 
 

@@ -14,8 +14,18 @@ from pipeline.experiments.classification import (
 )
 
 HOG = dict(
-    win_size=28, block_size=14, block_stride=7, cell_size=7, nbins=9, deriv_aperture=1, win_sigma=-1.0,
-    histogram_norm_type=0, l2_hys_threshold=0.2, gamma_correction=False, nlevels=64, signed_gradient=False,
+    win_size=28,
+    block_size=14,
+    block_stride=7,
+    cell_size=7,
+    nbins=9,
+    deriv_aperture=1,
+    win_sigma=-1.0,
+    histogram_norm_type=0,
+    l2_hys_threshold=0.2,
+    gamma_correction=False,
+    nlevels=64,
+    signed_gradient=False,
 )
 CNN = dict(channels=[4, 8], hidden=16, epochs=6, batch_size=16, lr=0.01, weight_decay=0.0)
 
@@ -70,8 +80,17 @@ def test_every_method_separates_bars(methods):
     split = np.where(np.arange(60) % 3 == 0, "test", "train")
     # a "CHOP" feature stand-in: row and column ink profiles
     feats = np.concatenate([imgs.mean(axis=1), imgs.mean(axis=2)], axis=1)
-    params = dict(methods=methods, repeats=2, train_fraction=0.8, test_fraction=1.0, classifier="linear_svm",
-                  C=1.0, knn_k=1, hog=HOG, cnn=CNN)
+    params = dict(
+        methods=methods,
+        repeats=2,
+        train_fraction=0.8,
+        test_fraction=1.0,
+        classifier="linear_svm",
+        C=1.0,
+        knn_k=1,
+        hog=HOG,
+        cnn=CNN,
+    )
     res = compare("bars", Inputs(imgs, labels, split, feats), params, seed=3)
     assert len(res) == 2 * len(methods)
     assert (res.groupby("method").n_test.first() == 20).all()
@@ -87,8 +106,17 @@ def test_every_method_separates_bars(methods):
 def test_cnn_is_deterministic_for_a_seed():
     imgs, labels = bars(10)
     split = np.where(np.arange(20) % 2 == 0, "test", "train")
-    params = dict(methods=["cnn"], repeats=1, train_fraction=1.0, test_fraction=1.0, classifier="linear_svm",
-                  C=1.0, knn_k=1, hog=HOG, cnn=CNN)
+    params = dict(
+        methods=["cnn"],
+        repeats=1,
+        train_fraction=1.0,
+        test_fraction=1.0,
+        classifier="linear_svm",
+        C=1.0,
+        knn_k=1,
+        hog=HOG,
+        cnn=CNN,
+    )
     a = compare("bars", Inputs(imgs, labels, split), params, seed=11)
     b = compare("bars", Inputs(imgs, labels, split), params, seed=11)
     assert a.accuracy.tolist() == b.accuracy.tolist()
@@ -97,8 +125,17 @@ def test_cnn_is_deterministic_for_a_seed():
 def test_chop_requires_features():
     imgs, labels = bars(4)
     split = np.array(["train", "test"] * 4)
-    params = dict(methods=["chop"], repeats=1, train_fraction=1.0, test_fraction=1.0, classifier="logreg",
-                  C=1.0, knn_k=1, hog=HOG, cnn=CNN)
+    params = dict(
+        methods=["chop"],
+        repeats=1,
+        train_fraction=1.0,
+        test_fraction=1.0,
+        classifier="logreg",
+        C=1.0,
+        knn_k=1,
+        hog=HOG,
+        cnn=CNN,
+    )
     with pytest.raises(ValueError, match="CHOP features"):
         compare("bars", Inputs(imgs, labels, split), params, seed=0)
 

@@ -79,7 +79,9 @@ def test_tables_do_not_depend_on_cores(smoke_runs):
 
 def _edges(mermaid: str) -> set[tuple[str, str]]:
     names = dict(re.findall(r"(id\d+)\[(\w+)\]", mermaid))
-    return {(names[a], names[b]) for a, b in re.findall(r"(id\d+) --> (id\d+)", mermaid)} | {(n, n) for n in names.values()}
+    return {(names[a], names[b]) for a, b in re.findall(r"(id\d+) --> (id\d+)", mermaid)} | {
+        (n, n) for n in names.values()
+    }
 
 
 def test_readme_rule_graph_is_current(tmp_path):

@@ -51,7 +51,9 @@ def test_rotation_stand_in_views():
     meta, imgs = toy()
     units = growth.rotation_units(meta, imgs, [1, 3], "b", n_test=4, rng=np.random.default_rng(0))
     assert [len(u.train) for u in units] == [1, 3] and len(units[0].test) == 4
-    np.testing.assert_array_equal(units[1].train[0], imgs[np.flatnonzero((meta.class_name == "b") & (meta.split == "train"))[0]])
+    np.testing.assert_array_equal(
+        units[1].train[0], imgs[np.flatnonzero((meta.class_name == "b") & (meta.split == "train"))[0]]
+    )
     assert growth.rotate(units[1].train[0], 90).sum() > 0
 
 

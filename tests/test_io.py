@@ -88,8 +88,13 @@ def test_seed_does_not_depend_on_python_hash_seed(tmp_path):
 
     code = "from pipeline.core.io import derive_seed; print(derive_seed(9, 'stage', 'shard', 2))"
     outs = {
-        subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONHASHSEED": h},
-                       capture_output=True, text=True, check=True).stdout  # fmt: skip
+        subprocess.run(
+            [sys.executable, "-c", code],
+            env={**os.environ, "PYTHONHASHSEED": h},
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout  # fmt: skip
         for h in ("1", "2")
     }
     assert len(outs) == 1

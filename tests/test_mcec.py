@@ -11,8 +11,9 @@ def blobs(rng, centres, n=150, sd=0.6):
     return np.clip(pts, -7, 7)
 
 
-@pytest.mark.parametrize("centres", [[(-5, -5), (5, 5)], [(-5, -5), (5, 4), (-4, 5)],
-                                     [(-5, -5), (5, 5), (-5, 5), (5, -5)]])
+@pytest.mark.parametrize(
+    "centres", [[(-5, -5), (5, 5)], [(-5, -5), (5, 4), (-4, 5)], [(-5, -5), (5, 5), (-5, 5), (5, -5)]]
+)
 @pytest.mark.parametrize("alpha", [1.0, 2.0])
 def test_mcec_finds_the_number_of_separated_blobs(centres, alpha):
     p = blobs(np.random.default_rng(0), centres)

@@ -2,7 +2,6 @@
 
 import igraph as ig
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -28,8 +27,9 @@ def vf2_count(labels, src, dst, e, centre, pairs):
     pat = ig.Graph(n=k + 1, edges=[(0, i + 1) for i in range(k)], directed=True)
     pat_labels = [centre] + [q // N_EDGE for q in pairs]
     pat_edges = [q % N_EDGE for q in pairs]
-    return data.count_subisomorphisms_vf2(pat, color1=labels.tolist(), color2=pat_labels,
-                                          edge_color1=e.tolist(), edge_color2=pat_edges)
+    return data.count_subisomorphisms_vf2(
+        pat, color1=labels.tolist(), color2=pat_labels, edge_color1=e.tolist(), edge_color2=pat_edges
+    )
 
 
 @settings(max_examples=25, deadline=None)
@@ -94,19 +94,26 @@ def test_planted_motif_compresses_noise_does_not():
 def _all_candidates(g):
     saved = mining.Candidate
     out = []
-    for c, (nodes, qids, bits) in g.by_label.items():
+    for c, (_nodes, qids, bits) in g.by_label.items():
         for j, q in enumerate(qids):
             m = int(np.bitwise_count(bits[j]).sum())
             if m >= 2:
                 from pipeline.chop import mdl
 
-                out.append(saved(c, (int(q),), m, float(mdl.value(m, 2, 3, g.n_nodes, g.n_edges, g.n_labels(),
-                                                                   g.max_out_degree()))))
+                out.append(
+                    saved(
+                        c,
+                        (int(q),),
+                        m,
+                        float(mdl.value(m, 2, 3, g.n_nodes, g.n_edges, g.n_labels(), g.max_out_degree())),
+                    )
+                )
     return out
 
 
 def test_empty_graph_has_no_candidates():
-    g = mining.build_index(np.array([0, 1]), np.zeros(2), np.zeros(2), np.array([], int), np.array([], int),
-                           np.array([], int), N_EDGE)
+    g = mining.build_index(
+        np.array([0, 1]), np.zeros(2), np.zeros(2), np.array([], int), np.array([], int), np.array([], int), N_EDGE
+    )
     assert mining.beam_search(g) == []
     assert len(mining.instances(g, 0, (3,))) == 0

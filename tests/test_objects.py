@@ -10,8 +10,8 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.objects import objectset as po
 from pipeline.core.io import write_parquet
+from pipeline.objects import objectset as po
 
 N_VARIANTS = 5  # the most templates any class cycles through
 

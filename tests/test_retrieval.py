@@ -5,7 +5,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.experiments.retrieval import bullseye, distances, eigen_descriptors, retrieval_table, table_views, top_k_counts
+from pipeline.experiments.retrieval import (
+    bullseye,
+    distances,
+    eigen_descriptors,
+    retrieval_table,
+    table_views,
+    top_k_counts,
+)
 
 
 def test_descriptor_of_a_weighted_pair_and_triangle():

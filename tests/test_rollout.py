@@ -10,18 +10,26 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco loads: its renderer p
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from pipeline.core.io import McapLog, mcap_summary, read_mcap  # noqa: E402
 from pipeline.grasping import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
-from pipeline.core.io import McapLog, mcap_summary, read_mcap  # noqa: E402
 
 CAN = (0.033, 0.06)
 
 
 def scene(kind="can", size=CAN, mass=0.3, friction=0.8):
-    row = dict(scene_id="t", placement="upright_turn", scale=1.0, mass_kg=mass, friction=friction, pos_x=0.0,
-               pos_y=0.0, quat=[1, 0, 0, 0])
+    row = dict(
+        scene_id="t",
+        placement="upright_turn",
+        scale=1.0,
+        mass_kg=mass,
+        friction=friction,
+        pos_x=0.0,
+        pos_y=0.0,
+        quat=[1, 0, 0, 0],
+    )
     return S.build_scene(row, S.primitive_object_xml(kind, size))
 
 
@@ -37,11 +45,11 @@ def test_control_sequence_phases():
     seq = R.control_sequence(w[None], c, 0.002, t)
     assert seq.shape == (1, 3000, 27)
     n_app = 750
-    assert np.allclose(seq[0, n_app - 1], w[-1])                      # approach ends on the last waypoint
-    assert np.allclose(seq[0, n_app + 249, H.CTRL], c)                 # closed after close_s
+    assert np.allclose(seq[0, n_app - 1], w[-1])  # approach ends on the last waypoint
+    assert np.allclose(seq[0, n_app + 249, H.CTRL], c)  # closed after close_s
     assert seq[0, -1, 22] == pytest.approx(w[-1, 22] + t.lift_height)  # lifted
     assert np.allclose(np.linalg.norm(seq[0, :, H.QUAT], axis=1), 1)
-    assert np.all(np.diff(seq[0, :n_app, 20]) <= 1e-12)                # monotone approach along -x
+    assert np.all(np.diff(seq[0, :n_app, 20]) <= 1e-12)  # monotone approach along -x
 
 
 def test_power_grasp_lifts_a_can_and_fails_20cm_away(executor):
@@ -63,8 +71,12 @@ def test_heavy_slippery_object_slips_more_under_the_same_pinch(executor):
     for label, mass, friction in (("light_grippy", 0.05, 1.0), ("heavy_slippery", 1.2, 0.5)):
         sc = scene("box", (0.015, 0.02, 0.04), mass, friction)
         rng = np.random.default_rng(1)
-        w = np.stack([K.top_pinch_grasp((rng.normal(0, 0.004), rng.normal(0, 0.004), 0.06),
-                                        yaw=rng.normal(0, 0.1))[0] for _ in range(10)])
+        w = np.stack(
+            [
+                K.top_pinch_grasp((rng.normal(0, 0.004), rng.normal(0, 0.004), 0.06), yaw=rng.normal(0, 0.1))[0]
+                for _ in range(10)
+            ]
+        )
         o = executor.run(sc, w, H.PINCH_CLOSED).outcomes
         slips[label] = int(((~o.success) | (o.hold_trans_m > 0.003)).sum())
     assert slips["heavy_slippery"] > slips["light_grippy"] + 2, slips

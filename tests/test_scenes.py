@@ -15,15 +15,17 @@ from hypothesis import strategies as st  # noqa: E402
 
 from pipeline.sim import scenes as S  # noqa: E402
 
-CATALOG = pd.DataFrame({
-    "object_id": ["can_a", "mug_a", "fork_a", "box_b"],
-    "class_name": ["can", "mug", "fork", "box"],
-    "split": ["train", "train", "train", "test"],
-    "placement": ["upright_turn", "random", "in_water_cup", "upright_turn"],
-    "weight_min_g": [200.0, 250.0, 40.0, 50.0],
-    "weight_max_g": [400.0, 350.0, 80.0, 500.0],
-    "model_path": ["a", "b", "c", "d"],
-})
+CATALOG = pd.DataFrame(
+    {
+        "object_id": ["can_a", "mug_a", "fork_a", "box_b"],
+        "class_name": ["can", "mug", "fork", "box"],
+        "split": ["train", "train", "train", "test"],
+        "placement": ["upright_turn", "random", "in_water_cup", "upright_turn"],
+        "weight_min_g": [200.0, 250.0, 40.0, 50.0],
+        "weight_max_g": [400.0, 350.0, 80.0, 500.0],
+        "model_path": ["a", "b", "c", "d"],
+    }
+)
 
 
 @settings(max_examples=25, deadline=None)
@@ -72,8 +74,16 @@ def test_look_at_points_the_camera():
 
 
 def test_build_scene_mass_friction_scale_and_rest():
-    row = dict(scene_id="s", placement="upright_turn", scale=1.1, mass_kg=0.25, friction=0.6, pos_x=0.02,
-               pos_y=-0.01, quat=S.yaw_quat(0.3).tolist())
+    row = dict(
+        scene_id="s",
+        placement="upright_turn",
+        scale=1.1,
+        mass_kg=0.25,
+        friction=0.6,
+        pos_x=0.02,
+        pos_y=-0.01,
+        quat=S.yaw_quat(0.3).tolist(),
+    )
     sc = S.build_scene(row, S.primitive_object_xml("can", (0.03, 0.05)), with_hand=True)
     m = sc.model
     assert m.body_mass[sc.object_body] == np.float64(0.25) or abs(m.body_mass[sc.object_body] - 0.25) < 1e-12
@@ -88,8 +98,16 @@ def test_build_scene_mass_friction_scale_and_rest():
 
 
 def test_in_water_cup_placement():
-    row = dict(scene_id="s", placement="in_water_cup", scale=1.0, mass_kg=0.06, friction=0.8, pos_x=0.0, pos_y=0.0,
-               quat=[1, 0, 0, 0])
+    row = dict(
+        scene_id="s",
+        placement="in_water_cup",
+        scale=1.0,
+        mass_kg=0.06,
+        friction=0.8,
+        pos_x=0.0,
+        pos_y=0.0,
+        quat=[1, 0, 0, 0],
+    )
     sc = S.build_scene(row, S.primitive_object_xml("box", (0.01, 0.005, 0.09)), with_hand=False)
     d = mujoco.MjData(sc.model)
     mujoco.mj_kinematics(sc.model, d)

@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.shapes import datasets as shapes
 from pipeline.core.io import rng_for
+from pipeline.shapes import datasets as shapes
 from tests.conftest import ROOT
 
 RES = ROOT / "resources"

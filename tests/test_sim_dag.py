@@ -9,7 +9,6 @@ import sys
 import time
 
 import pytest
-
 from conftest import ROOT, run_snakemake
 
 from pipeline.core.io import mcap_summary, read_metadata, read_parquet
@@ -35,10 +34,22 @@ def test_killed_rollout_leaves_no_table_and_rerun_redoes_only_it(tmp_path):
 
     # Start the test shard and kill it while its rollout runs.
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(tmp_path), "--cores", "2",
-           TEST, *SMOKE]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "-s",
+        str(ROOT / "Snakefile"),
+        "-d",
+        str(tmp_path),
+        "--cores",
+        "2",
+        TEST,
+        *SMOKE,
+    ]
+    proc = subprocess.Popen(
+        cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     log = tmp_path / "logs" / "rollout" / "test_0.log"
     deadline = time.time() + 300
     while time.time() < deadline and not (log.exists() and "seed" in log.read_text()):

@@ -8,11 +8,11 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import yaml  # noqa: E402
 
+from pipeline.core.config import validate_config  # noqa: E402
+from pipeline.core.io import read_parquet, write_parquet  # noqa: E402
 from pipeline.grasping import candidates as K  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
-from pipeline.core.config import validate_config  # noqa: E402
-from pipeline.core.io import read_parquet, write_parquet  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +52,9 @@ def test_stages_end_to_end(tmp_path, sim):
     assert w.shape == (6, 10, 27) and c.shape == (6, 20)
     assert np.allclose(np.linalg.norm(w[..., 23:27], axis=-1), 1)
     assert (cands.view.between(0, 2)).all()
-    out = SS.run_rollouts(scenes, cands.head(2), {**sim, "mcap": {"grasps_per_shard": 1, "rate_hz": 5.0}},
-                          tmp_path / "r.mcap")
+    out = SS.run_rollouts(
+        scenes, cands.head(2), {**sim, "mcap": {"grasps_per_shard": 1, "rate_hz": 5.0}}, tmp_path / "r.mcap"
+    )
     write_parquet(out, tmp_path / "r.parquet", SS.ROLLOUT_SCHEMA)
     assert len(read_parquet(tmp_path / "r.parquet")) == 2
 
@@ -64,7 +65,16 @@ def test_figures(sim):
     matplotlib.use("Agg")
     import pandas as pd
 
-    scene = S.sample_scenes(pd.DataFrame({"object_id": ["a"], "class_name": ["can"], "model_path": ["x"]}), 1,
-                            np.random.default_rng(0), split="train", shard=0).iloc[0].to_dict()
+    scene = (
+        S.sample_scenes(
+            pd.DataFrame({"object_id": ["a"], "class_name": ["can"], "model_path": ["x"]}),
+            1,
+            np.random.default_rng(0),
+            split="train",
+            shard=0,
+        )
+        .iloc[0]
+        .to_dict()
+    )
     fig = SS.figure_cameras(scene, sim["robot_camera"])
     assert len(fig.axes) == 1

@@ -110,5 +110,7 @@ def extract(
         cols["part"].append(part[k, yy, xx].astype(np.int32))
         cols["response"].append(best[k, yy, xx].astype(np.float32))
     if n == 0:
-        return pd.DataFrame({c: np.array([], dt) for c, dt in zip(cols, [np.int64, np.int32, np.int32, np.int32, np.float32])})
+        return pd.DataFrame(
+            {c: np.array([], dt) for c, dt in zip(cols, [np.int64, np.int32, np.int32, np.int32, np.float32])}
+        )
     return pd.DataFrame({c: np.concatenate(v) for c, v in cols.items()})

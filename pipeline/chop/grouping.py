@@ -21,12 +21,12 @@ def layer1_projections(theta: int) -> dict[int, np.ndarray]:
     return {i: np.array([[0.0, 0.0, i]]) for i in range(theta)}
 
 
-def project_parts(parts: list[tuple[int, tuple]], prev: dict[int, np.ndarray], modes: pd.DataFrame,
-                  n_edge: int, scale: float) -> list[np.ndarray]:
+def project_parts(
+    parts: list[tuple[int, tuple]], prev: dict[int, np.ndarray], modes: pd.DataFrame, n_edge: int, scale: float
+) -> list[np.ndarray]:
     """Mean-shape projections of new parts (centre label, pair ids q = node * n_edge + edge), given the previous
     layer's label projections `prev` and its modes; `scale` = pixels per previous-layer unit."""
-    mu = {(int(r.centre), int(r.node), int(r.mode)): (r.mu_x, r.mu_y)
-          for r in modes.itertuples(index=False)}
+    mu = {(int(r.centre), int(r.node), int(r.mode)): (r.mu_x, r.mu_y) for r in modes.itertuples(index=False)}
     out = []
     for c, pairs in parts:  # loop over parts (tens to hundreds), not realisations
         pts = [prev[c]]

@@ -19,7 +19,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pipeline.chop import layers as chop, mcec, mining
+from pipeline.chop import layers as chop
+from pipeline.chop import mcec, mining
 
 
 @dataclass
@@ -57,8 +58,10 @@ class Vocabulary:
     def _layer_parts(self, layer: int):
         p = self.parts[self.parts["layer"] == layer].sort_values("part")
         c0 = self.params.c0
-        parts = [(int(c), tuple(sorted(int(n) * c0 + int(e) for n, e in zip(nl, el))))
-                 for c, nl, el in zip(p["centre"], p["node_labels"], p["edge_labels"])]
+        parts = [
+            (int(c), tuple(sorted(int(n) * c0 + int(e) for n, e in zip(nl, el))))
+            for c, nl, el in zip(p["centre"], p["node_labels"], p["edge_labels"])
+        ]
         return parts, p["label"].to_numpy(np.int64)
 
 
@@ -94,8 +97,17 @@ def infer(layer1: pd.DataFrame, vocab: Vocabulary, *, image_ids=None, return_edg
             break
         src, dst, e = chop.label_graph(r, vocab.mode_table(layer), params.rad)
         if return_edges:
-            edges.append(pd.DataFrame({"layer": np.full(len(src), layer, np.int32), "image": r.image[src],
-                                       "src": src, "dst": dst, "edge_label": e}))
+            edges.append(
+                pd.DataFrame(
+                    {
+                        "layer": np.full(len(src), layer, np.int32),
+                        "image": r.image[src],
+                        "src": src,
+                        "dst": dst,
+                        "edge_label": e,
+                    }
+                )
+            )
         g = mining.build_index(r.label, r.x, r.y, src, dst, e, params.c0)
         r = chop.next_layer(r, g, parts, labels, params, layer)
         if log:
@@ -106,6 +118,10 @@ def infer(layer1: pd.DataFrame, vocab: Vocabulary, *, image_ids=None, return_edg
     out = pa.concat_tables(tables).to_pandas()
     if return_edges:
         cols = {"layer": np.int32, "image": np.int64, "src": np.int64, "dst": np.int64, "edge_label": np.int32}
-        ed = pd.concat(edges, ignore_index=True) if edges else pd.DataFrame({k: np.array([], t) for k, t in cols.items()})
+        ed = (
+            pd.concat(edges, ignore_index=True)
+            if edges
+            else pd.DataFrame({k: np.array([], t) for k, t in cols.items()})
+        )
         return out, ed
     return out

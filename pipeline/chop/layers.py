@@ -74,8 +74,17 @@ class Realisations:
         return len(self.image)
 
     def take(self, idx: np.ndarray) -> Realisations:
-        return Realisations(self.image[idx], self.x[idx], self.y[idx], self.x_img[idx], self.y_img[idx],
-                            self.part[idx], self.label[idx], self.children[idx], self.support[idx])
+        return Realisations(
+            self.image[idx],
+            self.x[idx],
+            self.y[idx],
+            self.x_img[idx],
+            self.y_img[idx],
+            self.part[idx],
+            self.label[idx],
+            self.children[idx],
+            self.support[idx],
+        )
 
 
 def layer1_realisations(layer1: pd.DataFrame) -> Realisations:
@@ -85,8 +94,17 @@ def layer1_realisations(layer1: pd.DataFrame) -> Realisations:
     x = df["x"].to_numpy(np.int64)
     y = df["y"].to_numpy(np.int64)
     part = df["part"].to_numpy(np.int64)
-    return Realisations(df["image"].to_numpy(np.int64), x, y, x.astype(np.float64), y.astype(np.float64),
-                        part, part.copy(), np.zeros((n, 0), np.int64), sparse.identity(n, np.float32, format="csr"))
+    return Realisations(
+        df["image"].to_numpy(np.int64),
+        x,
+        y,
+        x.astype(np.float64),
+        y.astype(np.float64),
+        part,
+        part.copy(),
+        np.zeros((n, 0), np.int64),
+        sparse.identity(n, np.float32, format="csr"),
+    )
 
 
 def _splitmix(z: np.ndarray) -> np.ndarray:
@@ -131,8 +149,8 @@ def image_graph(r: Realisations, rad: int, chunk: int = 500_000):
     keep = np.empty(len(src), bool)
     sup = r.support.tocsr()
     for a in range(0, len(src), chunk):  # chunks of edges bound the memory of the row products
-        ov = sup[src[a:a + chunk]].multiply(sup[dst[a:a + chunk]]).sum(1)
-        keep[a:a + chunk] = np.asarray(ov).ravel() == 0
+        ov = sup[src[a : a + chunk]].multiply(sup[dst[a : a + chunk]]).sum(1)
+        keep[a : a + chunk] = np.asarray(ov).ravel() == 0
     return src[keep], dst[keep]
 
 
@@ -145,8 +163,14 @@ def label_graph(r: Realisations, modes: pd.DataFrame | mcec.ModeTable, rad: int)
     return src, dst, e
 
 
-def next_layer(r: Realisations, g: mining.GraphIndex, parts: list[tuple[int, tuple]], labels: np.ndarray,
-               params: Params, layer: int) -> Realisations:
+def next_layer(
+    r: Realisations,
+    g: mining.GraphIndex,
+    parts: list[tuple[int, tuple]],
+    labels: np.ndarray,
+    params: Params,
+    layer: int,
+) -> Realisations:
     """R^{l+1} from the instances of the parts (Section 3.3.6): position = mean of the nodes, downsampled by
     params.downsampling to integer cells, then max pooling per (image, label, cell)."""
     cols = {k: [] for k in ("image", "x", "y", "xi", "yi", "part", "ch", "cx", "cy", "cl")}
@@ -172,8 +196,11 @@ def next_layer(r: Realisations, g: mining.GraphIndex, parts: list[tuple[int, tup
         cols["cl"].append(r.label[inst[:, 0]])
     n1 = r.support.shape[1]
     if not cols["image"]:
-        return Realisations(*(np.zeros(0, np.int64) for _ in range(7)), np.zeros((0, width), np.int64),
-                            sparse.csr_matrix((0, n1), dtype=np.float32))
+        return Realisations(
+            *(np.zeros(0, np.int64) for _ in range(7)),
+            np.zeros((0, width), np.int64),
+            sparse.csr_matrix((0, n1), dtype=np.float32),
+        )
     a = {k: np.concatenate(v) for k, v in cols.items()}
     lab = np.asarray(labels, np.int64)[a["part"]]
     pri = pool_priority(params.seed, layer + 1, a["image"], lab, a["cx"], a["cy"], a["cl"])
@@ -183,8 +210,9 @@ def next_layer(r: Realisations, g: mining.GraphIndex, parts: list[tuple[int, tup
     ind = sparse.csr_matrix((np.ones(len(rows), np.float32), (rows, ch[ch >= 0])), shape=(len(keep), len(r)))
     sup = (ind @ r.support).tocsr()
     sup.data[:] = 1.0
-    return Realisations(a["image"][keep], a["x"][keep], a["y"][keep], a["xi"][keep], a["yi"][keep],
-                        a["part"][keep], lab[keep], ch, sup)
+    return Realisations(
+        a["image"][keep], a["x"][keep], a["y"][keep], a["xi"][keep], a["yi"][keep], a["part"][keep], lab[keep], ch, sup
+    )
 
 
 @dataclass
@@ -197,24 +225,27 @@ class LayerResult:
 
 
 def part_rows(layer: int, parts: list[tuple[int, tuple]], labels, n_edge: int, freq, n_real, values, sel_values):
-    return pd.DataFrame({
-        "layer": np.full(len(parts), layer, np.int32),
-        "part": np.arange(len(parts), dtype=np.int32),
-        "label": np.asarray(labels, np.int32),
-        "centre": np.array([c for c, _ in parts], np.int32),
-        "node_labels": [[int(q) // n_edge for q in p] for _, p in parts],
-        "edge_labels": [[int(q) % n_edge for q in p] for _, p in parts],
-        "n_nodes": np.array([1 + len(p) for _, p in parts], np.int32),
-        "frequency": np.asarray(freq, np.int64),
-        "n_realisations": np.asarray(n_real, np.int64),
-        "value": np.asarray(values, np.float64),
-        "selection_value": np.asarray(sel_values, np.float64),
-        "descriptor": [[] for _ in parts],
-    })
+    return pd.DataFrame(
+        {
+            "layer": np.full(len(parts), layer, np.int32),
+            "part": np.arange(len(parts), dtype=np.int32),
+            "label": np.asarray(labels, np.int32),
+            "centre": np.array([c for c, _ in parts], np.int32),
+            "node_labels": [[int(q) // n_edge for q in p] for _, p in parts],
+            "edge_labels": [[int(q) % n_edge for q in p] for _, p in parts],
+            "n_nodes": np.array([1 + len(p) for _, p in parts], np.int32),
+            "frequency": np.asarray(freq, np.int64),
+            "n_realisations": np.asarray(n_real, np.int64),
+            "value": np.asarray(values, np.float64),
+            "selection_value": np.asarray(sel_values, np.float64),
+            "descriptor": [[] for _ in parts],
+        }
+    )
 
 
-def learn_layer(r: Realisations, layer: int, params: Params, prev_proj: dict[int, np.ndarray],
-                rng: np.random.Generator, log=None) -> LayerResult:
+def learn_layer(
+    r: Realisations, layer: int, params: Params, prev_proj: dict[int, np.ndarray], rng: np.random.Generator, log=None
+) -> LayerResult:
     """One step Psi_{l,l+1} of Algorithm 1 on R^l; stops (next = None) when no edges remain or no candidate
     compresses (value >= 1)."""
     say = log.info if log else (lambda *a: None)
@@ -225,11 +256,25 @@ def learn_layer(r: Realisations, layer: int, params: Params, prev_proj: dict[int
     if len(src) == 0:
         status["reason"] = f"no edges in the layer-{layer} image graphs: learning stops at layer {layer}"
         (log.warning if log and layer == 1 else say)(status["reason"])  # a dataset without any edges
-        return LayerResult(mcec.fit_modes(np.zeros((0, 2), np.int64), np.zeros((0, 1)), np.zeros((0, 1), int),
-                                          params.rad, layer), part_rows(layer + 1, [], [], params.c0, [], [], [], []),
-                           None, {}, status)
-    modes = mcec.learn_modes(r.label[src], r.label[dst], r.x[dst] - r.x[src], r.y[dst] - r.y[src],
-                             params.rad, layer, c0=params.c0, alpha=params.alpha, bandwidth=params.bandwidth, rng=rng)
+        return LayerResult(
+            mcec.fit_modes(np.zeros((0, 2), np.int64), np.zeros((0, 1)), np.zeros((0, 1), int), params.rad, layer),
+            part_rows(layer + 1, [], [], params.c0, [], [], [], []),
+            None,
+            {},
+            status,
+        )
+    modes = mcec.learn_modes(
+        r.label[src],
+        r.label[dst],
+        r.x[dst] - r.x[src],
+        r.y[dst] - r.y[src],
+        params.rad,
+        layer,
+        c0=params.c0,
+        alpha=params.alpha,
+        bandwidth=params.bandwidth,
+        rng=rng,
+    )
     t1 = time.perf_counter()
     table = mcec.ModeTable.from_modes(modes, params.rad)
     e = table.label(r.label[src], r.label[dst], r.x[dst] - r.x[src], r.y[dst] - r.y[src])
@@ -252,18 +297,44 @@ def learn_layer(r: Realisations, layer: int, params: Params, prev_proj: dict[int
     nxt = next_layer(r, g, parts, labels, params, layer)
     t4 = time.perf_counter()
     n_real = np.bincount(nxt.part, minlength=len(parts))
-    pdf = part_rows(layer + 1, parts, labels, params.c0, [cands[j].support for j in chosen], n_real,
-                    [cands[j].value for j in chosen], sel_vals)
+    pdf = part_rows(
+        layer + 1,
+        parts,
+        labels,
+        params.c0,
+        [cands[j].support for j in chosen],
+        n_real,
+        [cands[j].value for j in chosen],
+        sel_vals,
+    )
     pdf["descriptor"] = [d.astype(np.float32).tolist() for d in desc]
     label_proj = {}
     for lab, p in zip(labels, proj):
         label_proj.setdefault(int(lab), p)  # a group is drawn by its best part
-    status.update({"continue": len(nxt) > 0, "n_parts": len(parts), "coverage": covered,
-                   "n_next": int(len(nxt)), "reason": "ok" if len(nxt) else "no realisations",
-                   "seconds": {"modes": t1 - t0, "mining": t2 - t1, "selection": t3 - t2, "next_layer": t4 - t3}})
-    say("layer %d -> %d: %d realisations, %d edges, %d modes, %d candidates, %d parts (coverage %.3f), "
-        "%d next realisations; %.2fs", layer, layer + 1, len(r), len(src), len(modes), len(cands), len(parts),
-        covered, len(nxt), t4 - t0)
+    status.update(
+        {
+            "continue": len(nxt) > 0,
+            "n_parts": len(parts),
+            "coverage": covered,
+            "n_next": int(len(nxt)),
+            "reason": "ok" if len(nxt) else "no realisations",
+            "seconds": {"modes": t1 - t0, "mining": t2 - t1, "selection": t3 - t2, "next_layer": t4 - t3},
+        }
+    )
+    say(
+        "layer %d -> %d: %d realisations, %d edges, %d modes, %d candidates, %d parts (coverage %.3f), "
+        "%d next realisations; %.2fs",
+        layer,
+        layer + 1,
+        len(r),
+        len(src),
+        len(modes),
+        len(cands),
+        len(parts),
+        covered,
+        len(nxt),
+        t4 - t0,
+    )
     return LayerResult(modes, pdf, nxt, label_proj, status)
 
 
@@ -274,8 +345,18 @@ def learn(layer1: pd.DataFrame, params: Params, log=None):
     r = layer1_realisations(layer1)
     layers = [r]
     counts = np.bincount(r.part, minlength=params.theta)
-    parts = [part_rows(1, [(-1, ())] * params.theta, np.arange(params.theta), params.c0, counts, counts,
-                       np.full(params.theta, np.nan), np.full(params.theta, np.nan))]
+    parts = [
+        part_rows(
+            1,
+            [(-1, ())] * params.theta,
+            np.arange(params.theta),
+            params.c0,
+            counts,
+            counts,
+            np.full(params.theta, np.nan),
+            np.full(params.theta, np.nan),
+        )
+    ]
     parts[0]["centre"] = -1
     parts[0]["n_nodes"] = 1
     parts[0]["node_labels"] = [[] for _ in range(params.theta)]
@@ -293,8 +374,11 @@ def learn(layer1: pd.DataFrame, params: Params, log=None):
         parts.append(res.parts)
         r, proj = res.next, res.projections
         layers.append(r)
-    modes_df = pd.concat(modes, ignore_index=True) if modes else mcec.fit_modes(
-        np.zeros((0, 2), np.int64), np.zeros((0, 1)), np.zeros((0, 1), int), params.rad, 1)
+    modes_df = (
+        pd.concat(modes, ignore_index=True)
+        if modes
+        else mcec.fit_modes(np.zeros((0, 2), np.int64), np.zeros((0, 1)), np.zeros((0, 1), int), params.rad, 1)
+    )
     return layers, pd.concat(parts, ignore_index=True), modes_df, statuses
 
 
@@ -347,5 +431,14 @@ def realisations_from_table(t: pa.Table | pd.DataFrame, max_size: int, n1: int |
         sup = sparse.csr_matrix((np.ones(len(sv), np.float32), sv, so), shape=(n, width))
     else:
         sup = sparse.identity(n, np.float32, format="csr")
-    return Realisations(col("image", np.int64), col("x", np.int64), col("y", np.int64), col("x_img", np.float64),
-                        col("y_img", np.float64), col("part", np.int64), col("label", np.int64), ch, sup)
+    return Realisations(
+        col("image", np.int64),
+        col("x", np.int64),
+        col("y", np.int64),
+        col("x_img", np.float64),
+        col("y_img", np.float64),
+        col("part", np.int64),
+        col("label", np.int64),
+        ch,
+        sup,
+    )

@@ -80,8 +80,15 @@ def kmeans_init(w: np.ndarray, xy: np.ndarray, c0: int, rng: np.random.Generator
     return labels
 
 
-def mcec(w: np.ndarray, rad: int, c0: int = 10, alpha: float = 1.0, bandwidth: float = 1.5,
-         rng: np.random.Generator | None = None, max_iter: int = 50) -> np.ndarray:
+def mcec(
+    w: np.ndarray,
+    rad: int,
+    c0: int = 10,
+    alpha: float = 1.0,
+    bandwidth: float = 1.5,
+    rng: np.random.Generator | None = None,
+    max_iter: int = 50,
+) -> np.ndarray:
     """Minimum Conditional Entropy Clustering (Eq. 3.2) of every pair's histogram at once.
 
     w: (P, cells) weights. Returns labels (P, cells) compacted to 0..c-1 per pair (-1 on empty cells),
@@ -146,14 +153,20 @@ def fit_modes(pairs: np.ndarray, w: np.ndarray, labels: np.ndarray, rad: int, la
     cyy = np.bincount(inv, wt * ddy * ddy) / m + _QUANT_VAR
     cxy = np.bincount(inv, wt * ddx * ddy) / m
     pid = ukey // 64
-    return pd.DataFrame({
-        "layer": np.full(len(ukey), layer, np.int32),
-        "centre": pairs[pid, 0].astype(np.int32),
-        "node": pairs[pid, 1].astype(np.int32),
-        "mode": (ukey % 64).astype(np.int32),
-        "mu_x": mx, "mu_y": my, "cov_xx": cxx, "cov_xy": cxy, "cov_yy": cyy,
-        "weight": m.round().astype(np.int64),
-    })
+    return pd.DataFrame(
+        {
+            "layer": np.full(len(ukey), layer, np.int32),
+            "centre": pairs[pid, 0].astype(np.int32),
+            "node": pairs[pid, 1].astype(np.int32),
+            "mode": (ukey % 64).astype(np.int32),
+            "mu_x": mx,
+            "mu_y": my,
+            "cov_xx": cxx,
+            "cov_xy": cxy,
+            "cov_yy": cyy,
+            "weight": m.round().astype(np.int64),
+        }
+    )
 
 
 @dataclass
@@ -198,8 +211,18 @@ class ModeTable:
         return np.where(found & inside, out, -1)
 
 
-def learn_modes(centre, node, dx, dy, rad: int, layer: int, c0: int = 10, alpha: float = 1.0,
-                bandwidth: float = 1.5, rng: np.random.Generator | None = None) -> pd.DataFrame:
+def learn_modes(
+    centre,
+    node,
+    dx,
+    dy,
+    rad: int,
+    layer: int,
+    c0: int = 10,
+    alpha: float = 1.0,
+    bandwidth: float = 1.5,
+    rng: np.random.Generator | None = None,
+) -> pd.DataFrame:
     """Section 3.3.2 end to end: histograms of X_ij for all pairs, MCEC, one Gaussian per cluster."""
     if c0 > 16:
         raise ValueError("c0 must be <= 16")

@@ -164,8 +164,9 @@ def disjoint_bound(c: int, pairs: tuple, n_edge: int, label_counts) -> int:
     return min(label_counts[lab] // k for lab, k in mult.items())
 
 
-def beam_search(g: GraphIndex, beam: int = 100, max_size: int = 10, num_best: int = 100,
-                min_support: int = 2) -> list[Candidate]:
+def beam_search(
+    g: GraphIndex, beam: int = 100, max_size: int = 10, num_best: int = 100, min_support: int = 2
+) -> list[Candidate]:
     """Algorithm 3: grow star candidates one (edge, node) pair at a time from single nodes, evaluate each child
     with Eq. 3.4, keep the `beam` best children as next parents, stop at `max_size` nodes or an empty beam;
     return the `num_best` best candidates found (only those that compress, value < 1), best first."""

@@ -18,8 +18,12 @@ from pipeline.chop.mining import GraphIndex, _n_labels_star, disjoint_bound
 
 def instance_supports(inst_nodes: list[np.ndarray], support: sparse.csr_matrix) -> sparse.csr_matrix:
     """Supports of all instances of all candidates, stacked: (total instances, layer-1 realisations)."""
-    rows = np.concatenate([np.repeat(np.arange(len(a)), a.shape[1]) + off
-                           for a, off in zip(inst_nodes, np.cumsum([0] + [len(a) for a in inst_nodes])[:-1])])
+    rows = np.concatenate(
+        [
+            np.repeat(np.arange(len(a)), a.shape[1]) + off
+            for a, off in zip(inst_nodes, np.cumsum([0] + [len(a) for a in inst_nodes])[:-1])
+        ]
+    )
     cols = np.concatenate([a.ravel() for a in inst_nodes])
     n = sum(len(a) for a in inst_nodes)
     a = sparse.csr_matrix((np.ones(len(cols), np.float32), (rows, cols)), shape=(n, support.shape[0]))
@@ -28,8 +32,9 @@ def instance_supports(inst_nodes: list[np.ndarray], support: sparse.csr_matrix) 
     return s
 
 
-def select_parts(g: GraphIndex, candidates, inst_nodes: list[np.ndarray], support: sparse.csr_matrix,
-                 coverage: float = 0.95):
+def select_parts(
+    g: GraphIndex, candidates, inst_nodes: list[np.ndarray], support: sparse.csr_matrix, coverage: float = 0.95
+):
     """Algorithm 4. Returns (chosen candidate indices in selection order, their Eq. 3.4 values at selection,
     covered fraction of layer-1 realisations)."""
     if not candidates:

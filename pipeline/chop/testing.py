@@ -67,7 +67,9 @@ def layer1_kwargs(params: Any) -> dict[str, Any]:
 def extract(images: np.ndarray, ids: Sequence[int], params: Any) -> pd.DataFrame:
     from pipeline.chop import features
 
-    return features.extract(np.asarray(images, dtype=np.uint8), np.asarray(ids, dtype=np.int64), **layer1_kwargs(params))
+    return features.extract(
+        np.asarray(images, dtype=np.uint8), np.asarray(ids, dtype=np.int64), **layer1_kwargs(params)
+    )
 
 
 def timed(images: np.ndarray, ids: Sequence[int], split: Sequence[str], vocab: Any) -> pd.DataFrame:
@@ -82,8 +84,18 @@ def timed(images: np.ndarray, ids: Sequence[int], split: Sequence[str], vocab: A
         real = inference.infer(l1, vocab, image_ids=[int(i)])
         t2 = time.perf_counter()
         top = int(real.layer.max()) if len(real) else 1
-        rows.append((int(i), s, len(l1), top, int((real.layer == top).sum()) if len(real) else 0,
-                     1e3 * (t1 - t0), 1e3 * (t2 - t1), 1e3 * (t2 - t0)))
+        rows.append(
+            (
+                int(i),
+                s,
+                len(l1),
+                top,
+                int((real.layer == top).sum()) if len(real) else 0,
+                1e3 * (t1 - t0),
+                1e3 * (t2 - t1),
+                1e3 * (t2 - t0),
+            )
+        )
     return pd.DataFrame(rows, columns=TIMING_SCHEMA.names)
 
 
@@ -109,7 +121,8 @@ def learn_vocabulary(images: np.ndarray, params: Any, log=None):
 
     Returns (parts table, Vocabulary usable by `pipeline.chop.inference.infer`, per-layer status dicts).
     """
-    from pipeline.chop import layers as chop, inference
+    from pipeline.chop import inference
+    from pipeline.chop import layers as chop
 
     l1 = extract(images, np.arange(len(images)), params)
     _layers, parts, modes, statuses = chop.learn(l1, params, log)
@@ -158,8 +171,15 @@ def top_layer_edges(real: pd.DataFrame, edges: pd.DataFrame, vocab: Any) -> pd.D
     src, dst = graphs.build_edges(img, x, y, vocab.params.rad)
     e = mcec.edge_labels(modes, lab[src], lab[dst], x[dst] - x[src], y[dst] - y[src], vocab.params.rad)
     rid = r.rid.to_numpy(np.int64)
-    out = pd.DataFrame({"layer": np.full(len(src), top, np.int32), "image": img[src], "src": rid[src], "dst": rid[dst],
-                        "edge_label": e.astype(np.int32)})
+    out = pd.DataFrame(
+        {
+            "layer": np.full(len(src), top, np.int32),
+            "image": img[src],
+            "src": rid[src],
+            "dst": rid[dst],
+            "edge_label": e.astype(np.int32),
+        }
+    )
     return out[out.edge_label >= 0].reset_index(drop=True)
 
 
@@ -169,7 +189,16 @@ def agreement(inferred: pd.DataFrame, learned: pd.DataFrame) -> pd.DataFrame:
     key = ["layer", "image", "x", "y", "part", "label"]
     train = inferred[inferred.image.isin(learned.image.unique())]
     both = learned[key].merge(train[key].drop_duplicates(), on=key, how="inner")
-    out = pd.DataFrame({"learned": learned.groupby("layer").size(), "inferred": train.groupby("layer").size(),
-                        "matched": both.groupby("layer").size()}).fillna(0).astype(np.int64)
+    out = (
+        pd.DataFrame(
+            {
+                "learned": learned.groupby("layer").size(),
+                "inferred": train.groupby("layer").size(),
+                "matched": both.groupby("layer").size(),
+            }
+        )
+        .fillna(0)
+        .astype(np.int64)
+    )
     out["reproduced"] = (out.learned == out.inferred) & (out.learned == out.matched)
     return out.rename_axis("layer").reset_index()

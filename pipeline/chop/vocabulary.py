@@ -14,30 +14,75 @@ import pyarrow as pa
 
 from pipeline.chop import features, grouping
 
-LAYER1_SCHEMA = pa.schema([("image", pa.int64()), ("split", pa.string()), ("x", pa.int32()), ("y", pa.int32()),
-                           ("part", pa.int32()), ("response", pa.float32())])
-IMAGES_SCHEMA = pa.schema([("image", pa.int64()), ("split", pa.string()), ("label", pa.int32()),
-                           ("height", pa.int32()), ("width", pa.int32()), ("n_features", pa.int32())])
-PARTS_SCHEMA = pa.schema([
-    ("layer", pa.int32()), ("part", pa.int32()), ("label", pa.int32()), ("centre", pa.int32()),
-    ("node_labels", pa.list_(pa.int32())), ("edge_labels", pa.list_(pa.int32())), ("n_nodes", pa.int32()),
-    ("frequency", pa.int64()), ("n_realisations", pa.int64()), ("value", pa.float64()),
-    ("selection_value", pa.float64()),
-])
+LAYER1_SCHEMA = pa.schema(
+    [
+        ("image", pa.int64()),
+        ("split", pa.string()),
+        ("x", pa.int32()),
+        ("y", pa.int32()),
+        ("part", pa.int32()),
+        ("response", pa.float32()),
+    ]
+)
+IMAGES_SCHEMA = pa.schema(
+    [
+        ("image", pa.int64()),
+        ("split", pa.string()),
+        ("label", pa.int32()),
+        ("height", pa.int32()),
+        ("width", pa.int32()),
+        ("n_features", pa.int32()),
+    ]
+)
+PARTS_SCHEMA = pa.schema(
+    [
+        ("layer", pa.int32()),
+        ("part", pa.int32()),
+        ("label", pa.int32()),
+        ("centre", pa.int32()),
+        ("node_labels", pa.list_(pa.int32())),
+        ("edge_labels", pa.list_(pa.int32())),
+        ("n_nodes", pa.int32()),
+        ("frequency", pa.int64()),
+        ("n_realisations", pa.int64()),
+        ("value", pa.float64()),
+        ("selection_value", pa.float64()),
+    ]
+)
 LAYER_PARTS_SCHEMA = PARTS_SCHEMA.append(pa.field("descriptor", pa.list_(pa.float32())))
-MODES_SCHEMA = pa.schema([("layer", pa.int32()), ("centre", pa.int32()), ("node", pa.int32()), ("mode", pa.int32()),
-                          ("mu_x", pa.float64()), ("mu_y", pa.float64()), ("cov_xx", pa.float64()),
-                          ("cov_xy", pa.float64()), ("cov_yy", pa.float64()), ("weight", pa.int64())])
-REALISATIONS_SCHEMA = pa.schema([
-    ("layer", pa.int32()), ("rid", pa.int64()), ("image", pa.int64()), ("x", pa.int32()), ("y", pa.int32()),
-    ("x_img", pa.float32()), ("y_img", pa.float32()), ("part", pa.int32()), ("label", pa.int32()),
-    ("children", pa.list_(pa.int64())),
-])
+MODES_SCHEMA = pa.schema(
+    [
+        ("layer", pa.int32()),
+        ("centre", pa.int32()),
+        ("node", pa.int32()),
+        ("mode", pa.int32()),
+        ("mu_x", pa.float64()),
+        ("mu_y", pa.float64()),
+        ("cov_xx", pa.float64()),
+        ("cov_xy", pa.float64()),
+        ("cov_yy", pa.float64()),
+        ("weight", pa.int64()),
+    ]
+)
+REALISATIONS_SCHEMA = pa.schema(
+    [
+        ("layer", pa.int32()),
+        ("rid", pa.int64()),
+        ("image", pa.int64()),
+        ("x", pa.int32()),
+        ("y", pa.int32()),
+        ("x_img", pa.float32()),
+        ("y_img", pa.float32()),
+        ("part", pa.int32()),
+        ("label", pa.int32()),
+        ("children", pa.list_(pa.int64())),
+    ]
+)
 LAYER_REALISATIONS_SCHEMA = REALISATIONS_SCHEMA.append(pa.field("support", pa.list_(pa.int64())))
-OR_GROUPS_SCHEMA = pa.schema([("layer", pa.int32()), ("part", pa.int32()), ("label", pa.int32()),
-                              ("descriptor", pa.list_(pa.float32()))])
-PROJECTIONS_SCHEMA = pa.schema([("label", pa.int32()), ("x", pa.float64()), ("y", pa.float64()),
-                                ("part", pa.int32())])
+OR_GROUPS_SCHEMA = pa.schema(
+    [("layer", pa.int32()), ("part", pa.int32()), ("label", pa.int32()), ("descriptor", pa.list_(pa.float32()))]
+)
+PROJECTIONS_SCHEMA = pa.schema([("label", pa.int32()), ("x", pa.float64()), ("y", pa.float64()), ("part", pa.int32())])
 
 
 def table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
@@ -50,26 +95,37 @@ def table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
 def layer1_parts(realisation_parts: np.ndarray, theta: int) -> pd.DataFrame:
     """The theta layer-1 parts (Section 3.1: empty graph descriptions)."""
     counts = np.bincount(np.asarray(realisation_parts, np.int64), minlength=theta)[:theta]
-    return pd.DataFrame({
-        "layer": np.ones(theta, np.int32), "part": np.arange(theta, dtype=np.int32),
-        "label": np.arange(theta, dtype=np.int32), "centre": np.full(theta, -1, np.int32),
-        "node_labels": [[] for _ in range(theta)], "edge_labels": [[] for _ in range(theta)],
-        "n_nodes": np.ones(theta, np.int32), "frequency": counts.astype(np.int64),
-        "n_realisations": counts.astype(np.int64), "value": np.full(theta, np.nan),
-        "selection_value": np.full(theta, np.nan),
-    })
+    return pd.DataFrame(
+        {
+            "layer": np.ones(theta, np.int32),
+            "part": np.arange(theta, dtype=np.int32),
+            "label": np.arange(theta, dtype=np.int32),
+            "centre": np.full(theta, -1, np.int32),
+            "node_labels": [[] for _ in range(theta)],
+            "edge_labels": [[] for _ in range(theta)],
+            "n_nodes": np.ones(theta, np.int32),
+            "frequency": counts.astype(np.int64),
+            "n_realisations": counts.astype(np.int64),
+            "value": np.full(theta, np.nan),
+            "selection_value": np.full(theta, np.nan),
+        }
+    )
 
 
 def projections_frame(proj: dict[int, np.ndarray]) -> pd.DataFrame:
     rows = [(lab, p) for lab, p in sorted(proj.items())]
     if not rows:
-        return pd.DataFrame({"label": np.array([], np.int32), "x": np.array([]), "y": np.array([]),
-                             "part": np.array([], np.int32)})
-    return pd.DataFrame({
-        "label": np.concatenate([np.full(len(p), lab, np.int32) for lab, p in rows]),
-        "x": np.concatenate([p[:, 0] for _, p in rows]), "y": np.concatenate([p[:, 1] for _, p in rows]),
-        "part": np.concatenate([p[:, 2] for _, p in rows]).astype(np.int32),
-    })
+        return pd.DataFrame(
+            {"label": np.array([], np.int32), "x": np.array([]), "y": np.array([]), "part": np.array([], np.int32)}
+        )
+    return pd.DataFrame(
+        {
+            "label": np.concatenate([np.full(len(p), lab, np.int32) for lab, p in rows]),
+            "x": np.concatenate([p[:, 0] for _, p in rows]),
+            "y": np.concatenate([p[:, 1] for _, p in rows]),
+            "part": np.concatenate([p[:, 2] for _, p in rows]).astype(np.int32),
+        }
+    )
 
 
 def projections_from_frame(df: pd.DataFrame) -> dict[int, np.ndarray]:
@@ -85,10 +141,13 @@ def all_projections(parts: pd.DataFrame, modes: pd.DataFrame, theta: int, c0: in
     out = {1: [by_label[i] for i in range(theta)]}
     for layer in range(2, int(parts["layer"].max()) + 1 if len(parts) else 1):
         p = parts[parts["layer"] == layer].sort_values("part")
-        spec = [(int(c), tuple(int(n) * c0 + int(e) for n, e in zip(nl, el)))
-                for c, nl, el in zip(p["centre"], p["node_labels"], p["edge_labels"])]
-        proj = grouping.project_parts(spec, by_label, modes[modes["layer"] == layer - 1], c0,
-                                      (1.0 / downsampling) ** (layer - 2))
+        spec = [
+            (int(c), tuple(int(n) * c0 + int(e) for n, e in zip(nl, el)))
+            for c, nl, el in zip(p["centre"], p["node_labels"], p["edge_labels"])
+        ]
+        proj = grouping.project_parts(
+            spec, by_label, modes[modes["layer"] == layer - 1], c0, (1.0 / downsampling) ** (layer - 2)
+        )
         out[layer] = proj
         nxt = {}
         for lab, pts in zip(p["label"], proj):

@@ -146,9 +146,7 @@ def read_parquet(path: str | os.PathLike, columns: list[str] | None = None) -> p
 def read_metadata(path: str | os.PathLike) -> dict[str, str]:
     """The `pipeline.*` metadata of a Parquet file, prefix stripped."""
     meta = pq.read_schema(path).metadata or {}
-    return {
-        k.decode()[len(META_PREFIX) :]: v.decode() for k, v in meta.items() if k.decode().startswith(META_PREFIX)
-    }
+    return {k.decode()[len(META_PREFIX) :]: v.decode() for k, v in meta.items() if k.decode().startswith(META_PREFIX)}
 
 
 def write_json(obj: Any, path: str | os.PathLike) -> Path:

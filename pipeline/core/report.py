@@ -64,10 +64,14 @@ def build_report(results: str | Path, out: str | Path, title: str, rows: int = 8
             parts.append("</div>")
         for p in files:
             if p.suffix == ".md":
-                parts.append(f"<h3>{html.escape(str(p.relative_to(results)))}</h3><pre>{html.escape(p.read_text())}</pre>")
+                parts.append(
+                    f"<h3>{html.escape(str(p.relative_to(results)))}</h3><pre>{html.escape(p.read_text())}</pre>"
+                )
             elif p.suffix == ".parquet" and not p.with_suffix(".md").exists():
                 parts.append(_table_html(p, rows))
-    page = f"<!doctype html><meta charset=utf-8><title>{html.escape(title)}</title><style>{STYLE}</style>" + "\n".join(parts)
+    page = f"<!doctype html><meta charset=utf-8><title>{html.escape(title)}</title><style>{STYLE}</style>" + "\n".join(
+        parts
+    )
     with atomic_path(out, suffix=".html") as tmp:
         tmp.write_text(page)
     return out

@@ -88,7 +88,9 @@ def seeded_splits(
     out = []
     for r in range(repeats):
         rng = np.random.default_rng([int(seed), r])
-        out.append((stratified_subset(tr, labels, train_fraction, rng), stratified_subset(te, labels, test_fraction, rng)))
+        out.append(
+            (stratified_subset(tr, labels, train_fraction, rng), stratified_subset(te, labels, test_fraction, rng))
+        )
     return out
 
 
@@ -186,7 +188,13 @@ def _cnn(n_classes: int, channels: Sequence[int], hidden: int):
         layers += [nn.Conv2d(c_in, c, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2)]
         c_in = c
     # adaptive pooling so any image size works; 28x28 after two 2x pools is already 7x7
-    layers += [nn.AdaptiveAvgPool2d(7), nn.Flatten(), nn.Linear(c_in * 49, hidden), nn.ReLU(), nn.Linear(hidden, n_classes)]
+    layers += [
+        nn.AdaptiveAvgPool2d(7),
+        nn.Flatten(),
+        nn.Linear(c_in * 49, hidden),
+        nn.ReLU(),
+        nn.Linear(hidden, n_classes),
+    ]
     return nn.Sequential(*layers)
 
 
@@ -253,7 +261,12 @@ def compare(
     if "chop" in methods and data.chop_features is None:
         raise ValueError("chop requested but no CHOP features given")
     splits = seeded_splits(
-        data.split, data.labels, int(params["repeats"]), float(params["train_fraction"]), float(params["test_fraction"]), seed
+        data.split,
+        data.labels,
+        int(params["repeats"]),
+        float(params["train_fraction"]),
+        float(params["test_fraction"]),
+        seed,
     )
     cache: dict[str, np.ndarray] = {}
 
@@ -358,7 +371,11 @@ def bag_of_parts(
 
 
 def top_node_scores(
-    train_real: pd.DataFrame, train_labels: Mapping[int, int], test_real: pd.DataFrame, test_ids: Sequence[int], n_classes: int
+    train_real: pd.DataFrame,
+    train_labels: Mapping[int, int],
+    test_real: pd.DataFrame,
+    test_ids: Sequence[int],
+    n_classes: int,
 ) -> np.ndarray:
     """Section 3.4.4's classifier: an image takes the class of its top-level nodes.
 

@@ -79,7 +79,9 @@ def class_units(
 ) -> list[Unit]:
     """Section 3.4.1: the first n classes (in `meta`'s class order of first appearance, animals first)."""
     order = list(dict.fromkeys(meta["class_name"]))
-    train_pick = {c: _pick(rng, np.flatnonzero((meta.class_name == c) & (meta.split == "train")), per_class) for c in order}
+    train_pick = {
+        c: _pick(rng, np.flatnonzero((meta.class_name == c) & (meta.split == "train")), per_class) for c in order
+    }
     out = []
     for n in sorted({min(u, len(order)) for u in units}):
         names = order[:n]
@@ -104,8 +106,10 @@ def object_units(
     if len(pool) == 0:
         # a class whose every object is a training object (small profiles): time inference on the views of
         # the objects no unit learns from, else on all of them (the test images only time inference)
-        unused = ~meta.index.isin(idx[: max(units)]) if "object_id" not in rows else ~meta.object_id.isin(
-            meta.loc[idx[: max(units)], "object_id"]
+        unused = (
+            ~meta.index.isin(idx[: max(units)])
+            if "object_id" not in rows
+            else ~meta.object_id.isin(meta.loc[idx[: max(units)], "object_id"])
         )
         pool = np.flatnonzero((meta.class_name == cls) & unused)
         if len(pool) == 0:
@@ -147,7 +151,8 @@ def rotation_units(
     step = 360.0 / MAX_UNITS
     test = np.stack([rotate(base, a) for a in rng.uniform(0, 360, size=n_test)])
     return [
-        Unit(n, np.stack([rotate(base, step * i) for i in range(n)]), test) for n in sorted({min(u, MAX_UNITS) for u in units})
+        Unit(n, np.stack([rotate(base, step * i) for i in range(n)]), test)
+        for n in sorted({min(u, MAX_UNITS) for u in units})
     ]
 
 
@@ -183,13 +188,22 @@ def run(
         values = parts.loc[parts.layer > 1, "value"].dropna().sort_values()
         mdl = float(values.head(top_parts).mean()) if len(values) else np.nan
         ms = 1000.0 * infer_time(vocab, u.test) / max(len(u.test), 1)
-        base = dict(experiment=experiment, source=source, unit=u.n, mdl_top=mdl, inference_ms=ms,
-                    n_train=len(u.train), n_test=len(u.test))
+        base = dict(
+            experiment=experiment,
+            source=source,
+            unit=u.n,
+            mdl_top=mdl,
+            inference_ms=ms,
+            n_train=len(u.train),
+            n_test=len(u.test),
+        )
         rows.append({**base, "layer": 0, "n_parts": float(sizes.sum())})
         rows += [{**base, "layer": int(layer), "n_parts": float(count)} for layer, count in sizes.items()]
         if log:
-            log(f"{experiment} n={u.n}: parts/layer {sizes.to_dict()}, MDL(top {top_parts}) {mdl:.4f}, "
-                f"{ms:.2f} ms/image, learned in {learn_s:.1f}s")
+            log(
+                f"{experiment} n={u.n}: parts/layer {sizes.to_dict()}, MDL(top {top_parts}) {mdl:.4f}, "
+                f"{ms:.2f} ms/image, learned in {learn_s:.1f}s"
+            )
     df = pd.DataFrame(rows)
     df["n_parts_baseline"] = np.nan
     for _, g in df.groupby("layer"):
@@ -214,8 +228,10 @@ def plot(df: pd.DataFrame, title: str):
         axes[0].plot(g.unit, g.n_parts_baseline, ls="--", color=line.get_color(), alpha=0.6)
     axes[0].set(title="(a) vocabulary size (dashed: linear)", ylabel="parts", yscale="log")
     per_unit = df[df.layer == 0]
-    panels = ((axes[1], "mdl_top", "mdl_top_baseline", "(b) mean MDL value of top parts"),
-              (axes[2], "inference_ms", "inference_baseline_ms", "(c) inference time (ms/image)"))
+    panels = (
+        (axes[1], "mdl_top", "mdl_top_baseline", "(b) mean MDL value of top parts"),
+        (axes[2], "inference_ms", "inference_baseline_ms", "(c) inference time (ms/image)"),
+    )
     for ax, col, base, label in panels:
         ax.plot(per_unit.unit, per_unit[col], marker="o", label="CHOP")
         ax.plot(per_unit.unit, per_unit[base], ls="--", label="linear baseline")

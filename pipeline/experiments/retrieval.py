@@ -71,7 +71,9 @@ def eigen_descriptors(
         mats = np.zeros((len(members), size, size))
         # edges of these graphs, scattered into the stacked matrices
         counts = starts[members + 1] - starts[members]
-        idx = np.concatenate([np.arange(starts[g], starts[g + 1]) for g in members]) if counts.sum() else np.zeros(0, int)
+        idx = (
+            np.concatenate([np.arange(starts[g], starts[g + 1]) for g in members]) if counts.sum() else np.zeros(0, int)
+        )
         slot = np.repeat(np.arange(len(members)), counts)
         np.add.at(mats, (slot, src[idx], dst[idx]), weight[idx])
         mats = 0.5 * (mats + mats.transpose(0, 2, 1))
@@ -114,7 +116,9 @@ def bullseye(dist: np.ndarray, labels: Sequence, k: int = 5) -> float:
     return float(100.0 * np.mean(labels[nn] == labels[:, None]))
 
 
-def retrieval_table(dataset: str, layers: str, dist: np.ndarray, labels: Sequence, top_k: int, bullseye_k: int) -> pd.DataFrame:
+def retrieval_table(
+    dataset: str, layers: str, dist: np.ndarray, labels: Sequence, top_k: int, bullseye_k: int
+) -> pd.DataFrame:
     """One row per j = 1..top_k (counts and rate), each carrying the bullseye score."""
     counts = top_k_counts(dist, labels, top_k)
     n = len(labels)

@@ -19,20 +19,23 @@ from pipeline.sim import hand as H
 SOURCES = ("random",)
 NWAYPOINTS = 10
 
-CANDIDATE_SCHEMA = pa.schema([
-    ("scene_id", pa.string()),
-    ("candidate_id", pa.int32()),
-    ("source", pa.string()),
-    ("grasp_type", pa.string()),
-    ("view", pa.int32()),                            # the associated camera view (5.3.3 step 4)
-    ("waypoints", pa.list_(pa.float64(), NWAYPOINTS * H.NWAYPOINT)),  # 10 x 27, MuJoCo control order
-    ("close_ctrl", pa.list_(pa.float64(), H.NCTRL)),
-    ("log_likelihood", pa.float64()),                # NaN for the random source
-])
+CANDIDATE_SCHEMA = pa.schema(
+    [
+        ("scene_id", pa.string()),
+        ("candidate_id", pa.int32()),
+        ("source", pa.string()),
+        ("grasp_type", pa.string()),
+        ("view", pa.int32()),  # the associated camera view (5.3.3 step 4)
+        ("waypoints", pa.list_(pa.float64(), NWAYPOINTS * H.NWAYPOINT)),  # 10 x 27, MuJoCo control order
+        ("close_ctrl", pa.list_(pa.float64(), H.NCTRL)),
+        ("log_likelihood", pa.float64()),  # NaN for the random source
+    ]
+)
 
 
-def _approach(grip_pos: np.ndarray, rot: np.ndarray, direction: np.ndarray, distance: float,
-              ctrl: np.ndarray) -> np.ndarray:
+def _approach(
+    grip_pos: np.ndarray, rot: np.ndarray, direction: np.ndarray, distance: float, ctrl: np.ndarray
+) -> np.ndarray:
     """10 waypoints moving the grasp frame along `direction` (unit, towards the object) onto the grip pose."""
     a = np.linspace(0.0, 1.0, NWAYPOINTS)[:, None]
     palm = grip_pos[None] - direction[None] * distance * (1 - a)
@@ -40,8 +43,9 @@ def _approach(grip_pos: np.ndarray, rot: np.ndarray, direction: np.ndarray, dist
     return H.waypoint(pos, quat, np.repeat(np.asarray(ctrl)[None], NWAYPOINTS, 0))
 
 
-def side_power_grasp(centre_xy, radius: float, height: float, gap: float = 0.005, back: float = 0.15,
-                     along: float = -0.03) -> tuple[np.ndarray, np.ndarray]:
+def side_power_grasp(
+    centre_xy, radius: float, height: float, gap: float = 0.005, back: float = 0.15, along: float = -0.03
+) -> tuple[np.ndarray, np.ndarray]:
     """Scripted power grasp of an upright cylinder from the +x side: palm facing -x at `height` above the table,
     fingers horizontal along +y (shifted by `along` so they wrap the far side), little finger down, thumb up.
     Returns (10 x 27 waypoints, closing targets)."""
@@ -52,8 +56,9 @@ def side_power_grasp(centre_xy, radius: float, height: float, gap: float = 0.005
     return _approach(grip, rot, zg, back, H.OPEN), H.CLOSED.copy()
 
 
-def top_pinch_grasp(point, yaw: float = 0.0, back: float = 0.12, offset=(0.095, -0.011, 0.03)
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def top_pinch_grasp(
+    point, yaw: float = 0.0, back: float = 0.12, offset=(0.095, -0.011, 0.03)
+) -> tuple[np.ndarray, np.ndarray]:
     """Scripted top-down pinch (thumb against index and middle fingertips) of a small object whose pinch point is
     `point`: palm facing down, fingers along yaw.  Returns (waypoints, closing targets)."""
     xg = np.array([np.cos(yaw), np.sin(yaw), 0.0])
@@ -87,11 +92,22 @@ class Clearance:
         return min(self._lowest(self.model, d, int(g)) for g in self.geoms)
 
 
-def random_candidates(points: np.ndarray, normals: np.ndarray, rng: np.random.Generator, n: int, *,
-                      n_views: int = 1, approach_distance: float = 0.15, direction_noise: float = 0.3,
-                      standoff: tuple[float, float] = (0.0, 0.015), min_height: float = 0.015,
-                      grasp_types: tuple[str, ...] = ("power", "pinch"), max_tries: int = 50,
-                      min_clearance: float = 0.002, wrap_offset: float = 0.03) -> dict[str, np.ndarray]:
+def random_candidates(
+    points: np.ndarray,
+    normals: np.ndarray,
+    rng: np.random.Generator,
+    n: int,
+    *,
+    n_views: int = 1,
+    approach_distance: float = 0.15,
+    direction_noise: float = 0.3,
+    standoff: tuple[float, float] = (0.0, 0.015),
+    min_height: float = 0.015,
+    grasp_types: tuple[str, ...] = ("power", "pinch"),
+    max_tries: int = 50,
+    min_clearance: float = 0.002,
+    wrap_offset: float = 0.03,
+) -> dict[str, np.ndarray]:
     """The `random` candidate source: n grasps from approach directions around a point cloud (world frame).
 
     Each: an approach direction aimed at the cloud's centroid from a uniform azimuth and an elevation uniform in
@@ -161,23 +177,36 @@ def random_candidates(points: np.ndarray, normals: np.ndarray, rng: np.random.Ge
                 continue  # the hand would hit the table at the grip, open or closed
             break
         wps[i], close[i], types[i] = w, closed, kind
-    return {"waypoints": wps, "close_ctrl": close, "grasp_type": types.astype(str),
-            "view": rng.integers(0, max(n_views, 1), size=n).astype(np.int32)}
+    return {
+        "waypoints": wps,
+        "close_ctrl": close,
+        "grasp_type": types.astype(str),
+        "view": rng.integers(0, max(n_views, 1), size=n).astype(np.int32),
+    }
 
 
 def candidates_table(scene_id: str, cand: dict[str, np.ndarray], source: str = "random") -> pd.DataFrame:
     n = len(cand["waypoints"])
-    return pd.DataFrame({
-        "scene_id": scene_id, "candidate_id": np.arange(n, dtype=np.int32), "source": source,
-        "grasp_type": cand["grasp_type"], "view": cand["view"],
-        "waypoints": list(cand["waypoints"].reshape(n, -1)), "close_ctrl": list(cand["close_ctrl"]),
-        "log_likelihood": cand.get("log_likelihood", np.full(n, np.nan)),
-    })
+    return pd.DataFrame(
+        {
+            "scene_id": scene_id,
+            "candidate_id": np.arange(n, dtype=np.int32),
+            "source": source,
+            "grasp_type": cand["grasp_type"],
+            "view": cand["view"],
+            "waypoints": list(cand["waypoints"].reshape(n, -1)),
+            "close_ctrl": list(cand["close_ctrl"]),
+            "log_likelihood": cand.get("log_likelihood", np.full(n, np.nan)),
+        }
+    )
 
 
 def unpack(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     """(K, 10, 27) waypoints and (K, 20) closing targets from a candidates table."""
-    w = np.stack(df["waypoints"].to_numpy()).reshape(len(df), NWAYPOINTS, H.NWAYPOINT) if len(df) else np.zeros(
-        (0, NWAYPOINTS, H.NWAYPOINT))
+    w = (
+        np.stack(df["waypoints"].to_numpy()).reshape(len(df), NWAYPOINTS, H.NWAYPOINT)
+        if len(df)
+        else np.zeros((0, NWAYPOINTS, H.NWAYPOINT))
+    )
     c = np.stack(df["close_ctrl"].to_numpy()) if len(df) else np.zeros((0, H.NCTRL))
     return w, c

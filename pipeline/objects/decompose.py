@@ -53,7 +53,9 @@ def _run_coacd(vertices: np.ndarray, faces: np.ndarray, kw: Mapping[str, Any]) -
     import coacd
 
     coacd.set_log_level("error")
-    return [(np.asarray(v, float), np.asarray(f, np.int64)) for v, f in coacd.run_coacd(coacd.Mesh(vertices, faces), **kw)]
+    return [
+        (np.asarray(v, float), np.asarray(f, np.int64)) for v, f in coacd.run_coacd(coacd.Mesh(vertices, faces), **kw)
+    ]
 
 
 def _coacd_in_child(vertices: np.ndarray, faces: np.ndarray, kw: Mapping[str, Any]):

@@ -363,7 +363,9 @@ def contact_sheet(shapes: Shapes, n: int, title: str):
     t = shapes.table.reset_index(drop=True)
     # round-robin over classes so every class shows up
     order = (
-        t.assign(rank=t.groupby("label").cumcount()).sort_values(["split", "rank", "label"], ascending=[False, True, True])
+        t.assign(rank=t.groupby("label").cumcount()).sort_values(
+            ["split", "rank", "label"], ascending=[False, True, True]
+        )
     ).index.to_numpy()[:n]
     cols = int(np.ceil(np.sqrt(len(order)))) or 1
     rows = int(np.ceil(len(order) / cols)) or 1
@@ -373,8 +375,14 @@ def contact_sheet(shapes: Shapes, n: int, title: str):
     for k, i in enumerate(order):
         r, c = divmod(k, cols)
         grid[r * (h + 2) + 1 : r * (h + 2) + 1 + h, c * (w + 2) + 1 : c * (w + 2) + 1 + w] = shapes.images[i]
-        ax.text(c * (w + 2) + 2, r * (h + 2) + 5, t.loc[i, "class_name"][:8], color="yellow", fontsize=5,
-                bbox={"facecolor": "black", "alpha": 0.5, "pad": 0.5, "linewidth": 0})
+        ax.text(
+            c * (w + 2) + 2,
+            r * (h + 2) + 5,
+            t.loc[i, "class_name"][:8],
+            color="yellow",
+            fontsize=5,
+            bbox={"facecolor": "black", "alpha": 0.5, "pad": 0.5, "linewidth": 0},
+        )
     ax.imshow(grid, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
     ax.set_axis_off()
     counts = t.groupby("split").size().to_dict()

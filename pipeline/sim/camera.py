@@ -22,8 +22,9 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -165,8 +166,9 @@ class DepthCamera:
         geom = np.empty(n, np.int32)
         dist = np.empty(n)
         normal = np.empty((n, 3))
-        mujoco.mj_multiRay(self.model, self.data, eye, vec.reshape(-1), self.geomgroup, 1, -1, geom,
-                           dist, normal.reshape(-1), n, 100.0)
+        mujoco.mj_multiRay(
+            self.model, self.data, eye, vec.reshape(-1), self.geomgroup, 1, -1, geom, dist, normal.reshape(-1), n, 100.0
+        )
         hit = geom >= 0
         z = np.where(hit, dist * -self.rays[:, 2], 0.0)  # Euclidean distance -> z-depth
         shape = (self.intr.height, self.intr.width)
@@ -268,11 +270,12 @@ class DepthCamera:
             return win
         rows, cols = np.nonzero(occ)
         reach = int(np.ceil(self.intr.f * noise.baseline / max(noise.min_range, 0.05))) + 2
-        win[max(rows.min() - 1, 0):rows.max() + 2, max(cols.min() - reach, 0):cols.max() + reach + 1] = True
+        win[max(rows.min() - 1, 0) : rows.max() + 2, max(cols.min() - reach, 0) : cols.max() + reach + 1] = True
         return win
 
-    def _shadowed_gl(self, pc: np.ndarray, valid: np.ndarray, proj: np.ndarray, rot: np.ndarray,
-                     baseline: float) -> np.ndarray:
+    def _shadowed_gl(
+        self, pc: np.ndarray, valid: np.ndarray, proj: np.ndarray, rot: np.ndarray, baseline: float
+    ) -> np.ndarray:
         """Projector shadow by shadow mapping (GL path): render depth from the projector's pose and mark points
         farther from it than what it sees there (tolerance grows with depth for grazing surfaces)."""
         seen = self._gl_depth(proj, rot)
@@ -289,8 +292,9 @@ class DepthCamera:
         out.reshape(-1)[idx[blocked]] = True
         return out
 
-    def _shadowed(self, pts: np.ndarray, valid: np.ndarray, proj: np.ndarray, rot: np.ndarray | None = None
-                  ) -> np.ndarray:
+    def _shadowed(
+        self, pts: np.ndarray, valid: np.ndarray, proj: np.ndarray, rot: np.ndarray | None = None
+    ) -> np.ndarray:
         """Pixels whose point the projector cannot see.  Only rays passing near a non-table geom can be blocked
         (the table is the lowest surface), so only those are cast."""
         m, d = self.model, self.data
@@ -315,8 +319,9 @@ class DepthCamera:
             return out
         geom = np.empty(len(sel), np.int32)
         dist = np.empty(len(sel))
-        mujoco.mj_multiRay(m, d, proj, u[near].reshape(-1).copy(), self.geomgroup, 1, -1, geom, dist, None,
-                           len(sel), 100.0)
+        mujoco.mj_multiRay(
+            m, d, proj, u[near].reshape(-1).copy(), self.geomgroup, 1, -1, geom, dist, None, len(sel), 100.0
+        )
         blocked = (geom >= 0) & (dist < length[near] - 2e-3)
         out.reshape(-1)[sel[blocked]] = True
         return out
@@ -384,8 +389,14 @@ def object_mask(cam: DepthCamera, frame: Frame, depth: np.ndarray) -> np.ndarray
     return (depth > 0) & np.isin(frame.geom, cam.scene.object_geoms)
 
 
-def object_cloud(cam: DepthCamera, frame: Frame, depth: np.ndarray, rng: np.random.Generator,
-                 noise: NoiseModel = NoiseModel(), k: int = 16) -> dict[str, np.ndarray]:
+def object_cloud(
+    cam: DepthCamera,
+    frame: Frame,
+    depth: np.ndarray,
+    rng: np.random.Generator,
+    noise: NoiseModel = NoiseModel(),
+    k: int = 16,
+) -> dict[str, np.ndarray]:
     """Segmented object cloud (world frame) with normals, after the calibration shift of Figure 5.9."""
     pts = cam.points(frame, depth)
     mask = object_mask(cam, frame, depth)
@@ -424,9 +435,17 @@ def curvatures(depth: np.ndarray, f: float, smooth_px: float = 2.0) -> tuple[np.
     return k_mean, k_gauss
 
 
-def colourise(depth: np.ndarray, mask: np.ndarray | None, f: float, size: int = 224, crop: int = 460,
-              depth_range: tuple[float, float] = (0.3, 1.2), mean_scale: float = 30.0,
-              gauss_scale: float = 900.0, smooth_px: float = 1.0) -> np.ndarray:
+def colourise(
+    depth: np.ndarray,
+    mask: np.ndarray | None,
+    f: float,
+    size: int = 224,
+    crop: int = 460,
+    depth_range: tuple[float, float] = (0.3, 1.2),
+    mean_scale: float = 30.0,
+    gauss_scale: float = 900.0,
+    smooth_px: float = 1.0,
+) -> np.ndarray:
     """Section 5.3's 3-channel image: crop the middle `crop` x `crop` of the depth image and downsample it to
     `size` x `size` (holes and background excluded from the averaging), then add mean and Gaussian curvature of
     the object's surface computed on that image.  Channels mapped to uint8: depth (near = bright, over
@@ -437,8 +456,8 @@ def colourise(depth: np.ndarray, mask: np.ndarray | None, f: float, size: int = 
     h, w = depth.shape
     top, left = (h - crop) // 2, (w - crop) // 2
     keep = (depth > 0) if mask is None else (mask & (depth > 0))
-    d = np.where(keep, depth, 0.0)[top:top + crop, left:left + crop].astype(np.float32)
-    k = keep[top:top + crop, left:left + crop].astype(np.float32)
+    d = np.where(keep, depth, 0.0)[top : top + crop, left : left + crop].astype(np.float32)
+    k = keep[top : top + crop, left : left + crop].astype(np.float32)
     d_small = cv2.resize(d, (size, size), interpolation=cv2.INTER_AREA)
     k_small = cv2.resize(k, (size, size), interpolation=cv2.INTER_AREA)
     inside = k_small > 0.5

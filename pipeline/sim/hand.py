@@ -44,7 +44,9 @@ CTRL = slice(0, 20)
 POS = slice(20, 23)
 QUAT = slice(23, 27)
 CONTROL_SPEC = (
-    mujoco.mjtState.mjSTATE_CTRL.value | mujoco.mjtState.mjSTATE_MOCAP_POS.value | mujoco.mjtState.mjSTATE_MOCAP_QUAT.value
+    mujoco.mjtState.mjSTATE_CTRL.value
+    | mujoco.mjtState.mjSTATE_MOCAP_POS.value
+    | mujoco.mjtState.mjSTATE_MOCAP_QUAT.value
 )
 
 #: The 20 actuators in the model's order (actuator i drives joint `robot0:<name>`).
@@ -73,8 +75,19 @@ OPEN = _preshape()
 #: Closed (power) preshape: proximal and middle flexion near their limits, thumb wrapped (targets past contact
 #: so the position servos squeeze with their capped force).
 CLOSED = _preshape(
-    FFJ2=1.4, FFJ1=1.2, MFJ2=1.4, MFJ1=1.2, RFJ2=1.4, RFJ1=1.2, LFJ2=1.4, LFJ1=1.2,
-    THJ4=1.0, THJ3=1.2, THJ2=0.2, THJ1=0.5, THJ0=-0.6,
+    FFJ2=1.4,
+    FFJ1=1.2,
+    MFJ2=1.4,
+    MFJ1=1.2,
+    RFJ2=1.4,
+    RFJ1=1.2,
+    LFJ2=1.4,
+    LFJ1=1.2,
+    THJ4=1.0,
+    THJ3=1.2,
+    THJ2=0.2,
+    THJ1=0.5,
+    THJ0=-0.6,
 )
 #: Pinch preshape (thumb against index and middle fingertips), for the small-object grasps of Figure 5.11.
 #: Ring and little fingers stay straight (in the palm's plane) so they do not strike the object's top.
@@ -127,10 +140,16 @@ def hand_spec(settings: HandSettings = HandSettings()) -> mujoco.MjSpec:
     root.alt.euler = [0, 0, 0]
     root.add_freejoint(name=ROOT_JOINT)
     target = spec.worldbody.add_body(name=MOCAP_BODY, mocap=True)
-    target.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01, 0, 0], contype=0, conaffinity=0, group=5,
-                    rgba=[1, 0, 0, 0.3])
-    eq = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name="wrist_weld", name1=MOCAP_BODY, name2=ROOT_BODY,
-                           objtype=mujoco.mjtObj.mjOBJ_BODY)
+    target.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.01, 0, 0], contype=0, conaffinity=0, group=5, rgba=[1, 0, 0, 0.3]
+    )
+    eq = spec.add_equality(
+        type=mujoco.mjtEq.mjEQ_WELD,
+        name="wrist_weld",
+        name1=MOCAP_BODY,
+        name2=ROOT_BODY,
+        objtype=mujoco.mjtObj.mjOBJ_BODY,
+    )
     eq.data = np.array([0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0], dtype=float)  # anchor, relpose identity, torquescale
     eq.solref = list(settings.weld_solref)
 
@@ -165,8 +184,13 @@ class _quiet_cwd:
         os.chdir(self.old)
 
 
-def set_physics(spec: mujoco.MjSpec, timestep: float = 0.004, impratio: float = 10.0,
-                noslip_iterations: int = 0, iterations: int = 50) -> None:
+def set_physics(
+    spec: mujoco.MjSpec,
+    timestep: float = 0.004,
+    impratio: float = 10.0,
+    noslip_iterations: int = 0,
+    iterations: int = 50,
+) -> None:
     """Solver settings that made grasps hold (spec/simulation-notes.md): implicitfast, elliptic cones, Newton,
     impratio 10 (without it a held can creeps out of the hand within 1.5-3 s)."""
     opt = spec.option
@@ -236,11 +260,14 @@ def quat_to_mat(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 def mat_to_quat(m: np.ndarray) -> np.ndarray:
@@ -259,12 +286,15 @@ def mat_to_quat(m: np.ndarray) -> np.ndarray:
 def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     aw, ax, ay, az = np.moveaxis(np.asarray(a, float), -1, 0)
     bw, bx, by, bz = np.moveaxis(np.asarray(b, float), -1, 0)
-    return np.stack([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ], -1)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        -1,
+    )
 
 
 def quat_conj(q: np.ndarray) -> np.ndarray:
@@ -348,7 +378,9 @@ class HandFK:
         name = body if body in self.bodies else PREFIX + body
         return self.bodies.index(name)
 
-    def __call__(self, root_pos: np.ndarray, root_quat: np.ndarray, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(
+        self, root_pos: np.ndarray, root_quat: np.ndarray, joints: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         root_pos = np.atleast_2d(np.asarray(root_pos, float))
         joints = np.atleast_2d(np.asarray(joints, float))
         n = max(len(root_pos), len(joints))

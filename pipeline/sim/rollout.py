@@ -15,10 +15,9 @@ approach or closing (such grasps are flagged and left out later, as in Section 5
 
 from __future__ import annotations
 
-
-import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import mujoco
 import mujoco.rollout
@@ -61,8 +60,9 @@ def _nlerp(q0: np.ndarray, q1: np.ndarray, a: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
-def control_sequence(waypoints: np.ndarray, close_ctrl: np.ndarray, timestep: float, timing: Timing = Timing()
-                     ) -> np.ndarray:
+def control_sequence(
+    waypoints: np.ndarray, close_ctrl: np.ndarray, timestep: float, timing: Timing = Timing()
+) -> np.ndarray:
     """(K, 10, 27) waypoints + (K, 20) closing targets -> (K, nstep, 27) controls, one row per physics step.
 
     Approach: piecewise-linear through the waypoints (nlerp for the wrist quaternion), equal time per segment.
@@ -91,14 +91,14 @@ def control_sequence(waypoints: np.ndarray, close_ctrl: np.ndarray, timestep: fl
     last = w[:, -1]
     # close
     a = ((np.arange(n_close) + 1) / n_close)[None, :, None]
-    cl = out[:, n_app:n_app + n_close]
+    cl = out[:, n_app : n_app + n_close]
     cl[..., H.CTRL] = (1 - a) * last[:, None, H.CTRL] + a * close_ctrl[:, None]
     cl[..., H.POS] = last[:, None, H.POS]
     cl[..., H.QUAT] = last[:, None, H.QUAT]
     # lift and hold
     x = (np.arange(n_lift) + 1) / n_lift
     rise = np.concatenate([x * x * (3 - 2 * x), np.ones(n_hold)]) * timing.lift_height
-    lh = out[:, n_app + n_close:]
+    lh = out[:, n_app + n_close :]
     lh[..., H.CTRL] = close_ctrl[:, None]
     lh[..., H.POS] = last[:, None, H.POS]
     lh[..., 22] += rise[None]
@@ -112,26 +112,43 @@ def add_sensors(spec: mujoco.MjSpec, table: str = "table", obj: str = "obj/objec
     found, force = 1, 2
     xbody, body, geom = mujoco.mjtObj.mjOBJ_XBODY, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM
     sens = mujoco.mjtSensor.mjSENS_CONTACT
-    spec.add_sensor(name="hand_table", type=sens, objtype=xbody, objname=H.ROOT_BODY, reftype=geom, refname=table,
-                    intprm=[found, 0, 1])
-    spec.add_sensor(name="hand_object", type=sens, objtype=xbody, objname=H.ROOT_BODY, reftype=body, refname=obj,
-                    intprm=[found | force, 3, 1])  # reduce 3 = net force
-    spec.add_sensor(name="object_table", type=sens, objtype=body, objname=obj, reftype=geom, refname=table,
-                    intprm=[found, 0, 1])
+    spec.add_sensor(
+        name="hand_table",
+        type=sens,
+        objtype=xbody,
+        objname=H.ROOT_BODY,
+        reftype=geom,
+        refname=table,
+        intprm=[found, 0, 1],
+    )
+    spec.add_sensor(
+        name="hand_object",
+        type=sens,
+        objtype=xbody,
+        objname=H.ROOT_BODY,
+        reftype=body,
+        refname=obj,
+        intprm=[found | force, 3, 1],
+    )  # reduce 3 = net force
+    spec.add_sensor(
+        name="object_table", type=sens, objtype=body, objname=obj, reftype=geom, refname=table, intprm=[found, 0, 1]
+    )
 
 
-OUTCOME_SCHEMA = pa.schema([
-    ("scene_id", pa.string()),
-    ("candidate_id", pa.int32()),
-    ("outcome", pa.string()),
-    ("success", pa.bool_()),
-    ("table_collision", pa.bool_()),
-    ("lift_gain_m", pa.float64()),       # object height gain at the end of the hold
-    ("hold_trans_m", pa.float64()),      # object translation relative to the hand during the hold
-    ("hold_rot_rad", pa.float64()),      # object rotation relative to the hand during the hold
-    ("contacts_end", pa.int32()),        # hand-object contacts at the end
-    ("sim_s", pa.float64()),
-])
+OUTCOME_SCHEMA = pa.schema(
+    [
+        ("scene_id", pa.string()),
+        ("candidate_id", pa.int32()),
+        ("outcome", pa.string()),
+        ("success", pa.bool_()),
+        ("table_collision", pa.bool_()),
+        ("lift_gain_m", pa.float64()),  # object height gain at the end of the hold
+        ("hold_trans_m", pa.float64()),  # object translation relative to the hand during the hold
+        ("hold_rot_rad", pa.float64()),  # object rotation relative to the hand during the hold
+        ("contacts_end", pa.int32()),  # hand-object contacts at the end
+        ("sim_s", pa.float64()),
+    ]
+)
 
 
 @dataclass
@@ -170,8 +187,15 @@ class Executor:
         """Bare `mujoco.rollout` call (what the benchmark compares against)."""
         return self._pool.rollout(model, self.datas(model), init, control, control_spec=H.CONTROL_SPEC)
 
-    def run(self, scene: Scene, waypoints: np.ndarray, close_ctrl: np.ndarray, timing: Timing = Timing(),
-            keep: int = 0, base_state: np.ndarray | None = None) -> RolloutResult:
+    def run(
+        self,
+        scene: Scene,
+        waypoints: np.ndarray,
+        close_ctrl: np.ndarray,
+        timing: Timing = Timing(),
+        keep: int = 0,
+        base_state: np.ndarray | None = None,
+    ) -> RolloutResult:
         """Execute K candidates; keep the full trajectories of the first `keep` (for MCAP)."""
         m = scene.model
         waypoints = np.asarray(waypoints, float).reshape(-1, NWAYPOINTS, H.NWAYPOINT)
@@ -190,8 +214,12 @@ class Executor:
         out = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=OUTCOME_SCHEMA.names)
         out.insert(0, "candidate_id", np.arange(len(out), dtype=np.int32))
         out.insert(0, "scene_id", str(scene.row.get("scene_id", "")))
-        return RolloutResult(out, np.concatenate(kept_state) if kept_state else None,
-                             np.concatenate(kept_sens) if kept_sens else None, m.opt.timestep)
+        return RolloutResult(
+            out,
+            np.concatenate(kept_state) if kept_state else None,
+            np.concatenate(kept_sens) if kept_sens else None,
+            m.opt.timestep,
+        )
 
 
 def settled_state(scene: Scene, timing: Timing = Timing()) -> np.ndarray:
@@ -213,9 +241,9 @@ def initial_states(scene: Scene, base: np.ndarray, first_waypoints: np.ndarray) 
     jadr = np.array([m.jnt_qposadr[m.joint(H.PREFIX + j).id] for j in H.JOINTS]) + lay["qpos"].start
     init = np.repeat(base[None], len(first_waypoints), axis=0)
     q0 = lay["qpos"].start + adr
-    init[:, q0:q0 + 3] = first_waypoints[:, H.POS]
+    init[:, q0 : q0 + 3] = first_waypoints[:, H.POS]
     quat = first_waypoints[:, H.QUAT]
-    init[:, q0 + 3:q0 + 7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    init[:, q0 + 3 : q0 + 7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
     init[:, jadr] = H.ctrl_to_joints(first_waypoints[:, H.CTRL])
     init[:, lay["qvel"]] = 0.0
     return init
@@ -244,8 +272,8 @@ def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray
         # Object pose in the hand frame at the start and the end of the hold.
         rel = []
         for i in (i_hold, nstep - 1):
-            hp, hqt = state[:, i, hq:hq + 3], state[:, i, hq + 3:hq + 7]
-            op, oqt = state[:, i, oq:oq + 3], state[:, i, oq + 3:oq + 7]
+            hp, hqt = state[:, i, hq : hq + 3], state[:, i, hq + 3 : hq + 7]
+            op, oqt = state[:, i, oq : oq + 3], state[:, i, oq + 3 : oq + 7]
             rh = H.quat_to_mat(np.nan_to_num(hqt, nan=1.0))
             rel.append((np.einsum("kji,kj->ki", rh, op - hp), H.quat_mul(H.quat_conj(hqt), oqt)))
         trans = np.linalg.norm(rel[1][0] - rel[0][0], axis=1)
@@ -253,29 +281,53 @@ def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray
         rot = 2 * np.arccos(np.clip(np.abs(dq[:, 0]) / np.maximum(np.linalg.norm(dq, axis=1), 1e-12), 0, 1))
     table = (sens[:, :n_pre, 0] > 0).any(axis=1)
     outcome = np.where(unstable, "unstable", np.where(success, "success", "failure"))
-    return pd.DataFrame({
-        "outcome": outcome, "success": success, "table_collision": table,
-        "lift_gain_m": np.where(unstable, np.nan, z_end - z0),
-        "hold_trans_m": np.where(unstable, np.nan, trans), "hold_rot_rad": np.where(unstable, np.nan, rot),
-        "contacts_end": sens[:, -1, 1].astype(np.int32), "sim_s": np.full(k, nstep * dt),
-    })
+    return pd.DataFrame(
+        {
+            "outcome": outcome,
+            "success": success,
+            "table_collision": table,
+            "lift_gain_m": np.where(unstable, np.nan, z_end - z0),
+            "hold_trans_m": np.where(unstable, np.nan, trans),
+            "hold_rot_rad": np.where(unstable, np.nan, rot),
+            "contacts_end": sens[:, -1, 1].astype(np.int32),
+            "sim_s": np.full(k, nstep * dt),
+        }
+    )
 
 
 # ----------------------------------------------------------------------------------------------
 # MCAP trajectories
 # ----------------------------------------------------------------------------------------------
-JOINTS_SCHEMA = {"title": "pipeline.JointState", "type": "object", "properties": {
-    "timestamp": {"type": "object"}, "name": {"type": "array", "items": {"type": "string"}},
-    "position": {"type": "array", "items": {"type": "number"}}}}
-CONTACTS_SCHEMA = {"title": "pipeline.Contacts", "type": "object", "properties": {
-    "timestamp": {"type": "object"}, "hand_object": {"type": "integer"}, "hand_table": {"type": "integer"},
-    "object_table": {"type": "integer"}, "net_force": {"type": "array", "items": {"type": "number"}}}}
-GRASP_SCHEMA = {"title": "pipeline.Grasp", "type": "object", "properties": {
-    "scene_id": {"type": "string"}, "candidate_id": {"type": "integer"}, "outcome": {"type": "string"}}}
+JOINTS_SCHEMA = {
+    "title": "pipeline.JointState",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "object"},
+        "name": {"type": "array", "items": {"type": "string"}},
+        "position": {"type": "array", "items": {"type": "number"}},
+    },
+}
+CONTACTS_SCHEMA = {
+    "title": "pipeline.Contacts",
+    "type": "object",
+    "properties": {
+        "timestamp": {"type": "object"},
+        "hand_object": {"type": "integer"},
+        "hand_table": {"type": "integer"},
+        "object_table": {"type": "integer"},
+        "net_force": {"type": "array", "items": {"type": "number"}},
+    },
+}
+GRASP_SCHEMA = {
+    "title": "pipeline.Grasp",
+    "type": "object",
+    "properties": {"scene_id": {"type": "string"}, "candidate_id": {"type": "integer"}, "outcome": {"type": "string"}},
+}
 
 
-def log_trajectories(log, scene: Scene, result: RolloutResult, t0_ns: int = 0, rate_hz: float = 20.0,
-                     gap_s: float = 1.0) -> int:
+def log_trajectories(
+    log, scene: Scene, result: RolloutResult, t0_ns: int = 0, rate_hz: float = 20.0, gap_s: float = 1.0
+) -> int:
     """Append the kept trajectories of `result` to an open `pipeline.core.io.McapLog`, one grasp after another on the
     timeline; returns the log time after the last one.  Topics: /tf (Foxglove FrameTransform: world->wrist,
     world->object, world->wrist_target), /joints, /contacts, /grasp."""
@@ -297,16 +349,32 @@ def log_trajectories(log, scene: Scene, result: RolloutResult, t0_ns: int = 0, r
     for k in range(len(result.state)):
         st, se = result.state[k], result.sensordata[k]
         row = result.outcomes.iloc[k]
-        log.write("/grasp", t, {"scene_id": str(row["scene_id"]), "candidate_id": int(row["candidate_id"]),
-                                "outcome": str(row["outcome"])})
+        log.write(
+            "/grasp",
+            t,
+            {
+                "scene_id": str(row["scene_id"]),
+                "candidate_id": int(row["candidate_id"]),
+                "outcome": str(row["outcome"]),
+            },
+        )
         for i in range(0, len(st), step):
             ts = t + int(i * result.timestep * 1e9)
             s, sv = np.nan_to_num(st[i]), np.nan_to_num(se[i])
-            log.write("/tf", ts, frame_transform(ts, "world", "wrist", s[hq:hq + 3], s[hq + 3:hq + 7]))
-            log.write("/tf", ts, frame_transform(ts, "world", "object", s[oq:oq + 3], s[oq + 3:oq + 7]))
+            log.write("/tf", ts, frame_transform(ts, "world", "wrist", s[hq : hq + 3], s[hq + 3 : hq + 7]))
+            log.write("/tf", ts, frame_transform(ts, "world", "object", s[oq : oq + 3], s[oq + 3 : oq + 7]))
             log.write("/joints", ts, {"timestamp": foxglove_time(ts), "name": H.JOINTS, "position": s[jq]})
-            log.write("/contacts", ts, {"timestamp": foxglove_time(ts), "hand_table": int(sv[0]),
-                                        "hand_object": int(sv[1]), "net_force": sv[2:5], "object_table": int(sv[5])})
+            log.write(
+                "/contacts",
+                ts,
+                {
+                    "timestamp": foxglove_time(ts),
+                    "hand_table": int(sv[0]),
+                    "hand_object": int(sv[1]),
+                    "net_force": sv[2:5],
+                    "object_table": int(sv[5]),
+                },
+            )
         t += int((len(st) * result.timestep + gap_s) * 1e9)
     return t
 

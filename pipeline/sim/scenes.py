@@ -15,11 +15,11 @@ hand (`pipeline.sim.hand`).  World frame: origin at the centre of the table top,
 
 from __future__ import annotations
 
-
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -30,10 +30,26 @@ from pipeline.sim import hand as H
 
 #: Table 5.1: weight range of each class, grams (used when a catalogue lacks weight_min_g / weight_max_g).
 THESIS_WEIGHTS_G = {
-    "bottle": (30, 70), "bowl": (50, 400), "box": (50, 500), "can": (200, 400), "cup": (30, 330),
-    "fork": (40, 80), "pan": (150, 450), "plate": (40, 80), "scissors": (50, 150), "shaker": (100, 160),
-    "spatula": (40, 80), "spoon": (40, 80), "teacup": (150, 250), "teapot": (500, 800), "jug": (80, 200),
-    "knife": (50, 150), "mug": (250, 350), "funnel": (40, 80), "ball": (50, 70), "dustpan": (100, 150),
+    "bottle": (30, 70),
+    "bowl": (50, 400),
+    "box": (50, 500),
+    "can": (200, 400),
+    "cup": (30, 330),
+    "fork": (40, 80),
+    "pan": (150, 450),
+    "plate": (40, 80),
+    "scissors": (50, 150),
+    "shaker": (100, 160),
+    "spatula": (40, 80),
+    "spoon": (40, 80),
+    "teacup": (150, 250),
+    "teapot": (500, 800),
+    "jug": (80, 200),
+    "knife": (50, 150),
+    "mug": (250, 350),
+    "funnel": (40, 80),
+    "ball": (50, 70),
+    "dustpan": (100, 150),
 }
 PLACEMENTS = ("upright_turn", "random", "in_water_cup")
 TABLE_HALF = (0.5, 0.5, 0.025)
@@ -61,35 +77,43 @@ class SceneRanges:
         return cls(**kw)
 
 
-SCENE_SCHEMA = pa.schema([
-    ("scene_id", pa.string()),
-    ("split", pa.string()),
-    ("shard", pa.int32()),
-    ("index", pa.int32()),
-    ("object_id", pa.string()),
-    ("class_name", pa.string()),
-    ("model_path", pa.string()),
-    ("placement", pa.string()),
-    ("scale", pa.float64()),
-    ("mass_kg", pa.float64()),
-    ("friction", pa.float64()),
-    ("pos_x", pa.float64()),
-    ("pos_y", pa.float64()),
-    ("quat", pa.list_(pa.float64(), 4)),   # object orientation (w, x, y, z) before settling
-    ("cam_azimuth", pa.list_(pa.float64())),  # rad, one per view
-    ("cam_elevation", pa.list_(pa.float64())),  # rad
-    ("cam_distance", pa.list_(pa.float64())),  # m from the table centre
-    ("cam_target", pa.list_(pa.list_(pa.float64(), 3))),  # the look-at point, m
-    ("reference_view", pa.int32()),
-    ("seed", pa.int64()),
-])
+SCENE_SCHEMA = pa.schema(
+    [
+        ("scene_id", pa.string()),
+        ("split", pa.string()),
+        ("shard", pa.int32()),
+        ("index", pa.int32()),
+        ("object_id", pa.string()),
+        ("class_name", pa.string()),
+        ("model_path", pa.string()),
+        ("placement", pa.string()),
+        ("scale", pa.float64()),
+        ("mass_kg", pa.float64()),
+        ("friction", pa.float64()),
+        ("pos_x", pa.float64()),
+        ("pos_y", pa.float64()),
+        ("quat", pa.list_(pa.float64(), 4)),  # object orientation (w, x, y, z) before settling
+        ("cam_azimuth", pa.list_(pa.float64())),  # rad, one per view
+        ("cam_elevation", pa.list_(pa.float64())),  # rad
+        ("cam_distance", pa.list_(pa.float64())),  # m from the table centre
+        ("cam_target", pa.list_(pa.list_(pa.float64(), 3))),  # the look-at point, m
+        ("reference_view", pa.int32()),
+        ("seed", pa.int64()),
+    ]
+)
 
 
 def random_quat(rng: np.random.Generator) -> np.ndarray:
     """Uniform random rotation (Shoemake)."""
     u1, u2, u3 = rng.random(3)
-    q = np.array([math.sqrt(1 - u1) * math.sin(2 * math.pi * u2), math.sqrt(1 - u1) * math.cos(2 * math.pi * u2),
-                  math.sqrt(u1) * math.sin(2 * math.pi * u3), math.sqrt(u1) * math.cos(2 * math.pi * u3)])
+    q = np.array(
+        [
+            math.sqrt(1 - u1) * math.sin(2 * math.pi * u2),
+            math.sqrt(1 - u1) * math.cos(2 * math.pi * u2),
+            math.sqrt(u1) * math.sin(2 * math.pi * u3),
+            math.sqrt(u1) * math.cos(2 * math.pi * u3),
+        ]
+    )
     return q if q[0] >= 0 else -q
 
 
@@ -127,8 +151,12 @@ def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 def robot_camera(azimuth: float = math.pi, elevation_deg: float = 50.0, distance: float = 0.9) -> dict[str, np.ndarray]:
     """The fixed camera of the real robot (Boris; the red point of Figure 5.8), looking at the table centre."""
-    return {"azimuth": np.array([azimuth]), "elevation": np.deg2rad([elevation_deg]),
-            "distance": np.array([distance]), "target": np.zeros((1, 3))}
+    return {
+        "azimuth": np.array([azimuth]),
+        "elevation": np.deg2rad([elevation_deg]),
+        "distance": np.array([distance]),
+        "target": np.zeros((1, 3)),
+    }
 
 
 def weight_range_g(row: Mapping[str, Any]) -> tuple[float, float]:
@@ -138,8 +166,16 @@ def weight_range_g(row: Mapping[str, Any]) -> tuple[float, float]:
     return float(lo), float(hi)
 
 
-def sample_scenes(catalog: pd.DataFrame, n: int, rng: np.random.Generator, *, split: str, shard: int,
-                  ranges: SceneRanges = SceneRanges(), seed: int = 0) -> pd.DataFrame:
+def sample_scenes(
+    catalog: pd.DataFrame,
+    n: int,
+    rng: np.random.Generator,
+    *,
+    split: str,
+    shard: int,
+    ranges: SceneRanges = SceneRanges(),
+    seed: int = 0,
+) -> pd.DataFrame:
     """n scenes over the catalogue's objects of `split` (each object equally likely), as a SCENE_SCHEMA table."""
     objs = catalog[catalog["split"] == split] if "split" in catalog else catalog
     if objs.empty:
@@ -154,17 +190,30 @@ def sample_scenes(catalog: pd.DataFrame, n: int, rng: np.random.Generator, *, sp
         quat = random_quat(rng) if placement == "random" else yaw_quat(rng.uniform(0, 2 * math.pi))
         lo, hi = weight_range_g(obj)
         cams = sample_cameras(rng, ranges.views, ranges)
-        rows.append({
-            "scene_id": f"{split}-{shard:03d}-{i:04d}", "split": split, "shard": shard, "index": i,
-            "object_id": str(obj["object_id"]), "class_name": str(obj["class_name"]),
-            "model_path": str(obj.get("model_path", "")), "placement": placement,
-            "scale": rng.uniform(*ranges.scale), "mass_kg": rng.uniform(lo, hi) / 1000.0,
-            "friction": rng.uniform(*ranges.friction),
-            "pos_x": rng.uniform(-half, half), "pos_y": rng.uniform(-half, half), "quat": quat.tolist(),
-            "cam_azimuth": cams["azimuth"].tolist(), "cam_elevation": cams["elevation"].tolist(),
-            "cam_distance": cams["distance"].tolist(), "cam_target": cams["target"].tolist(),
-            "reference_view": int(rng.integers(ranges.views)), "seed": int(seed),
-        })
+        rows.append(
+            {
+                "scene_id": f"{split}-{shard:03d}-{i:04d}",
+                "split": split,
+                "shard": shard,
+                "index": i,
+                "object_id": str(obj["object_id"]),
+                "class_name": str(obj["class_name"]),
+                "model_path": str(obj.get("model_path", "")),
+                "placement": placement,
+                "scale": rng.uniform(*ranges.scale),
+                "mass_kg": rng.uniform(lo, hi) / 1000.0,
+                "friction": rng.uniform(*ranges.friction),
+                "pos_x": rng.uniform(-half, half),
+                "pos_y": rng.uniform(-half, half),
+                "quat": quat.tolist(),
+                "cam_azimuth": cams["azimuth"].tolist(),
+                "cam_elevation": cams["elevation"].tolist(),
+                "cam_distance": cams["distance"].tolist(),
+                "cam_target": cams["target"].tolist(),
+                "reference_view": int(rng.integers(ranges.views)),
+                "seed": int(seed),
+            }
+        )
     return pd.DataFrame(rows, columns=SCENE_SCHEMA.names)
 
 
@@ -186,8 +235,10 @@ def primitive_object_xml(kind: str, size: tuple[float, ...], mass: float = 0.3, 
     else:
         raise ValueError(f"unknown primitive {kind!r}")
     geom = geom.replace("/>", ' condim="4" friction="0.75 0.005 0.0001"/>')
-    return (f'<mujoco model="{name}"><worldbody><body name="object"><freejoint name="object_free"/>'
-            f'{geom}</body></worldbody></mujoco>')
+    return (
+        f'<mujoco model="{name}"><worldbody><body name="object"><freejoint name="object_free"/>'
+        f"{geom}</body></worldbody></mujoco>"
+    )
 
 
 def load_object_spec(source: str | Path) -> mujoco.MjSpec:
@@ -239,25 +290,44 @@ class Scene:
     hand_geoms: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
 
-def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, with_hand: bool = True,
-                physics: Mapping[str, Any] | None = None, hand_settings: H.HandSettings | None = None,
-                offscreen: tuple[int, int] = (640, 480), camera_fovy: float = 45.0) -> Scene:
+def build_scene(
+    row: Mapping[str, Any],
+    source: str | Path | None = None,
+    *,
+    with_hand: bool = True,
+    physics: Mapping[str, Any] | None = None,
+    hand_settings: H.HandSettings | None = None,
+    offscreen: tuple[int, int] = (640, 480),
+    camera_fovy: float = 45.0,
+) -> Scene:
     """Compose table + (cup) + object (+ hand) for a scene row; mass and friction set per scene (Section 5.4)."""
     physics = dict(physics or {})
     spec = H.hand_spec(hand_settings or H.HandSettings()) if with_hand else mujoco.MjSpec()
-    H.set_physics(spec, **{k: physics[k] for k in ("timestep", "impratio", "noslip_iterations", "iterations")
-                           if k in physics})
+    H.set_physics(
+        spec, **{k: physics[k] for k in ("timestep", "impratio", "noslip_iterations", "iterations") if k in physics}
+    )
     spec.visual.global_.offwidth = max(offscreen[0], 640)
     spec.visual.global_.offheight = max(offscreen[1], 480)
     spec.visual.map.znear = 0.01
     spec.visual.map.zfar = 50.0
     spec.stat.extent = 1.0
     spec.stat.center = [0, 0, 0]
-    spec.worldbody.add_light(name="top", pos=[0, 0, 3], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
-                             diffuse=[0.7, 0.7, 0.7], ambient=[0.3, 0.3, 0.3])
-    table = spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(TABLE_HALF),
-                                    pos=[0, 0, -TABLE_HALF[2]], rgba=[0.6, 0.5, 0.4, 1],
-                                    friction=[0.5, 0.005, 0.0001])
+    spec.worldbody.add_light(
+        name="top",
+        pos=[0, 0, 3],
+        dir=[0, 0, -1],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.7, 0.7, 0.7],
+        ambient=[0.3, 0.3, 0.3],
+    )
+    table = spec.worldbody.add_geom(
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=list(TABLE_HALF),
+        pos=[0, 0, -TABLE_HALF[2]],
+        rgba=[0.6, 0.5, 0.4, 1],
+        friction=[0.5, 0.005, 0.0001],
+    )
     del table
     spec.worldbody.add_camera(name="depth_camera", pos=[0, 0, 1], fovy=camera_fovy)  # moved per view (camera.py)
     obj_spec = load_object_spec(source if source is not None else row["model_path"])
@@ -265,8 +335,10 @@ def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, wit
     base_z = 0.0
     if row.get("placement") == "in_water_cup":
         base_z = _add_cup(spec, float(row["pos_x"]), float(row["pos_y"]))
-    frame = spec.worldbody.add_frame(pos=[float(row["pos_x"]), float(row["pos_y"]), base_z],
-                                     quat=list(np.asarray(row.get("quat", [1, 0, 0, 0]), float)))
+    frame = spec.worldbody.add_frame(
+        pos=[float(row["pos_x"]), float(row["pos_y"]), base_z],
+        quat=list(np.asarray(row.get("quat", [1, 0, 0, 0]), float)),
+    )
     frame.attach_body(obj_spec.body("object"), "obj/", "")
     if with_hand:
         from pipeline.sim.rollout import add_sensors
@@ -291,8 +363,16 @@ def build_scene(row: Mapping[str, Any], source: str | Path | None = None, *, wit
         hand_geoms = np.flatnonzero(np.isin(model.geom_bodyid, hand_bodies) & (model.geom_contype > 0))
     data = mujoco.MjData(model)
     mujoco.mj_setConst(model, data)
-    sc = Scene(model=model, object_body=obj, object_qpos=int(model.jnt_qposadr[jnt]), object_geoms=geoms,
-               table_geom=model.geom("table").id, hand=with_hand, row=dict(row), hand_geoms=hand_geoms)
+    sc = Scene(
+        model=model,
+        object_body=obj,
+        object_qpos=int(model.jnt_qposadr[jnt]),
+        object_geoms=geoms,
+        table_geom=model.geom("table").id,
+        hand=with_hand,
+        row=dict(row),
+        hand_geoms=hand_geoms,
+    )
     _rest_on_support(sc, base_z)
     return sc
 
@@ -301,15 +381,25 @@ def _add_cup(spec: mujoco.MjSpec, x: float, y: float, n: int = 16) -> float:
     """A static cup (Section 5.4: utensils stand in a cup of water) at (x, y); returns the height of its bottom."""
     cup = spec.worldbody.add_body(name="cup", pos=[x, y, 0])
     bottom = 0.006
-    cup.add_geom(name="cup_bottom", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                 size=[CUP_INNER_RADIUS + CUP_WALL, bottom / 2, 0], pos=[0, 0, bottom / 2], rgba=[0.8, 0.8, 0.9, 1])
+    cup.add_geom(
+        name="cup_bottom",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[CUP_INNER_RADIUS + CUP_WALL, bottom / 2, 0],
+        pos=[0, 0, bottom / 2],
+        rgba=[0.8, 0.8, 0.9, 1],
+    )
     r = CUP_INNER_RADIUS + CUP_WALL / 2
     half_w = r * math.tan(math.pi / n) * 1.05
     for k in range(n):
         a = 2 * math.pi * k / n
-        cup.add_geom(name=f"cup_wall_{k:02d}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                     size=[CUP_WALL / 2, half_w, CUP_HEIGHT / 2], pos=[r * math.cos(a), r * math.sin(a), CUP_HEIGHT / 2],
-                     quat=list(yaw_quat(a)), rgba=[0.8, 0.8, 0.9, 1])
+        cup.add_geom(
+            name=f"cup_wall_{k:02d}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[CUP_WALL / 2, half_w, CUP_HEIGHT / 2],
+            pos=[r * math.cos(a), r * math.sin(a), CUP_HEIGHT / 2],
+            quat=list(yaw_quat(a)),
+            rgba=[0.8, 0.8, 0.9, 1],
+        )
     return bottom
 
 
@@ -332,7 +422,7 @@ def _geom_lowest_z(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
     if t == int(G.mjGEOM_MESH):
         mid = m.geom_dataid[g]
         a, n = m.mesh_vertadr[mid], m.mesh_vertnum[mid]
-        verts = m.mesh_vert[a:a + n] @ mat.T + pos
+        verts = m.mesh_vert[a : a + n] @ mat.T + pos
         return float(verts[:, 2].min())
     if t == int(G.mjGEOM_SPHERE):
         return float(pos[2] - size[0])
@@ -346,8 +436,12 @@ def _geom_lowest_z(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
     return float(pos[2] - m.geom_rbound[g])
 
 
-def initial_state(sc: Scene, settle_s: float = 0.3, hand_pose: tuple[np.ndarray, np.ndarray] | None = None,
-                  ctrl: np.ndarray | None = None) -> np.ndarray:
+def initial_state(
+    sc: Scene,
+    settle_s: float = 0.3,
+    hand_pose: tuple[np.ndarray, np.ndarray] | None = None,
+    ctrl: np.ndarray | None = None,
+) -> np.ndarray:
     """The scene's initial state (mjSTATE_FULLPHYSICS): the object settled on its support under gravity
     (with the hand parked out of reach), then the hand put at `hand_pose` with the mocap on it."""
     m = sc.model
@@ -371,8 +465,8 @@ def initial_state(sc: Scene, settle_s: float = 0.3, hand_pose: tuple[np.ndarray,
 
 def _place_hand(m: mujoco.MjModel, d: mujoco.MjData, pos, quat, ctrl=None) -> None:
     adr = int(m.jnt_qposadr[m.joint(H.ROOT_JOINT).id])
-    d.qpos[adr:adr + 3] = pos
-    d.qpos[adr + 3:adr + 7] = quat
+    d.qpos[adr : adr + 3] = pos
+    d.qpos[adr + 3 : adr + 7] = quat
     joints = H.ctrl_to_joints(H.OPEN if ctrl is None else ctrl)
     for i, j in enumerate(H.JOINTS):
         d.qpos[m.jnt_qposadr[m.joint(H.PREFIX + j).id]] = joints[i]

@@ -12,49 +12,58 @@ import logging
 import math
 import os
 import time
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline.sim import camera as C
 from pipeline.grasping import candidates as K
+from pipeline.sim import camera as C
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
 
 LOG = logging.getLogger("pipeline.sim")
 
-VIEW_SCHEMA = pa.schema([
-    ("scene_id", pa.string()),
-    ("view", pa.int32()),                 # 0..V-1; -1 = the fixed robot camera
-    ("reference", pa.bool_()),
-    ("eye", pa.list_(pa.float64(), 3)),   # camera position, world, m
-    ("quat", pa.list_(pa.float64(), 4)),  # camera-to-world rotation (w, x, y, z); camera looks along -z, y up
-    ("target", pa.list_(pa.float64(), 3)),
-    ("azimuth", pa.float64()),
-    ("elevation", pa.float64()),
-    ("distance", pa.float64()),
-    ("fx", pa.float64()), ("fy", pa.float64()), ("cx", pa.float64()), ("cy", pa.float64()),
-    ("width", pa.int32()), ("height", pa.int32()),
-    ("backend", pa.string()),
-    ("valid_fraction", pa.float64()),     # pixels with a reading after the noise model
-    ("n_object_pixels", pa.int32()),
-    ("shift", pa.list_(pa.float64(), 3)),  # Figure 5.9 calibration shift of this cloud, m
-    ("n_points", pa.int32()),             # object cloud stored (0 when not kept)
-    ("points", pa.binary()),              # float32 (n_points, 3), world frame, shift applied
-    ("normals", pa.binary()),             # float32 (n_points, 3), towards the sensor
-    ("image_size", pa.int32()),
-    ("image", pa.binary()),               # uint8 (S, S, 3): depth, mean curvature, Gaussian curvature (5.3)
-])
+VIEW_SCHEMA = pa.schema(
+    [
+        ("scene_id", pa.string()),
+        ("view", pa.int32()),  # 0..V-1; -1 = the fixed robot camera
+        ("reference", pa.bool_()),
+        ("eye", pa.list_(pa.float64(), 3)),  # camera position, world, m
+        ("quat", pa.list_(pa.float64(), 4)),  # camera-to-world rotation (w, x, y, z); camera looks along -z, y up
+        ("target", pa.list_(pa.float64(), 3)),
+        ("azimuth", pa.float64()),
+        ("elevation", pa.float64()),
+        ("distance", pa.float64()),
+        ("fx", pa.float64()),
+        ("fy", pa.float64()),
+        ("cx", pa.float64()),
+        ("cy", pa.float64()),
+        ("width", pa.int32()),
+        ("height", pa.int32()),
+        ("backend", pa.string()),
+        ("valid_fraction", pa.float64()),  # pixels with a reading after the noise model
+        ("n_object_pixels", pa.int32()),
+        ("shift", pa.list_(pa.float64(), 3)),  # Figure 5.9 calibration shift of this cloud, m
+        ("n_points", pa.int32()),  # object cloud stored (0 when not kept)
+        ("points", pa.binary()),  # float32 (n_points, 3), world frame, shift applied
+        ("normals", pa.binary()),  # float32 (n_points, 3), towards the sensor
+        ("image_size", pa.int32()),
+        ("image", pa.binary()),  # uint8 (S, S, 3): depth, mean curvature, Gaussian curvature (5.3)
+    ]
+)
 
 
 def decode_cloud(row: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     n = int(row["n_points"])
-    return (np.frombuffer(row["points"], np.float32).reshape(n, 3),
-            np.frombuffer(row["normals"], np.float32).reshape(n, 3))
+    return (
+        np.frombuffer(row["points"], np.float32).reshape(n, 3),
+        np.frombuffer(row["normals"], np.float32).reshape(n, 3),
+    )
 
 
 def decode_image(row: Mapping[str, Any]) -> np.ndarray:
@@ -101,8 +110,17 @@ def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
         lo, hi = S.THESIS_WEIGHTS_G[cls]
         with atomic_path(path) as tmp:
             tmp.write_text(S.primitive_object_xml(kind, size, mass=(lo + hi) / 2000, name=oid))
-        rows.append({"object_id": oid, "class_name": cls, "split": split, "placement": "upright_turn",
-                     "weight_min_g": float(lo), "weight_max_g": float(hi), "model_path": str(path)})
+        rows.append(
+            {
+                "object_id": oid,
+                "class_name": cls,
+                "split": split,
+                "placement": "upright_turn",
+                "weight_min_g": float(lo),
+                "weight_max_g": float(hi),
+                "model_path": str(path),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -125,11 +143,13 @@ def load_catalog(path: str | Path) -> pd.DataFrame:
 # ----------------------------------------------------------------------------------------------
 # Stages
 # ----------------------------------------------------------------------------------------------
-def sample_scenes(catalog: pd.DataFrame, sim: Mapping[str, Any], split: str, shard: int,
-                  rng: np.random.Generator, seed: int = 0) -> pd.DataFrame:
+def sample_scenes(
+    catalog: pd.DataFrame, sim: Mapping[str, Any], split: str, shard: int, rng: np.random.Generator, seed: int = 0
+) -> pd.DataFrame:
     ranges = S.SceneRanges.from_config({**sim["scenes"], "views": sim["views_per_scene"]})
-    return S.sample_scenes(catalog, int(sim["scenes_per_shard"]), rng, split=split, shard=shard, ranges=ranges,
-                           seed=seed)
+    return S.sample_scenes(
+        catalog, int(sim["scenes_per_shard"]), rng, split=split, shard=shard, ranges=ranges, seed=seed
+    )
 
 
 def resolve_backend(name: str, gl: str = "egl") -> str:
@@ -156,13 +176,25 @@ def _gl_works() -> bool:
         return False
 
 
-def render_scene_views(row: Mapping[str, Any], sim: Mapping[str, Any], rng: np.random.Generator,
-                       backend: str = "ray", root: str | Path = ".", robot_view: bool = False) -> list[dict]:
+def render_scene_views(
+    row: Mapping[str, Any],
+    sim: Mapping[str, Any],
+    rng: np.random.Generator,
+    backend: str = "ray",
+    root: str | Path = ".",
+    robot_view: bool = False,
+) -> list[dict]:
     """All views of one scene: noisy depth -> object cloud (+ normals) and colourised image."""
     cam_cfg, noise = sim["camera"], C.NoiseModel.from_config(sim["noise"])
     intr = C.Intrinsics(int(cam_cfg["width"]), int(cam_cfg["height"]), float(cam_cfg["fovy_deg"]))
-    scene = S.build_scene(row, object_source(row, root), with_hand=False, physics=physics_kwargs(sim),
-                          offscreen=(intr.width, intr.height), camera_fovy=intr.fovy_deg)
+    scene = S.build_scene(
+        row,
+        object_source(row, root),
+        with_hand=False,
+        physics=physics_kwargs(sim),
+        offscreen=(intr.width, intr.height),
+        camera_fovy=intr.fovy_deg,
+    )
     eyes, targets = C.view_poses(row)
     az, el, dist = (list(row[k]) for k in ("cam_azimuth", "cam_elevation", "cam_distance"))
     views = list(range(len(eyes)))
@@ -170,7 +202,11 @@ def render_scene_views(row: Mapping[str, Any], sim: Mapping[str, Any], rng: np.r
         rc = S.robot_camera(**{k: sim["robot_camera"][k] for k in ("azimuth", "elevation_deg", "distance")})
         eyes = np.vstack([eyes, S.camera_eye(rc["azimuth"], rc["elevation"], rc["distance"])])
         targets = np.vstack([targets, rc["target"]])
-        az, el, dist = az + [float(rc["azimuth"][0])], el + [float(rc["elevation"][0])], dist + [float(rc["distance"][0])]
+        az, el, dist = (
+            az + [float(rc["azimuth"][0])],
+            el + [float(rc["elevation"][0])],
+            dist + [float(rc["distance"][0])],
+        )
         views.append(-1)
     ref = int(row["reference_view"])
     out = []
@@ -185,28 +221,55 @@ def render_scene_views(row: Mapping[str, Any], sim: Mapping[str, Any], rng: np.r
                 cloud = C.object_cloud(cam, frame, depth, rng, noise, int(cam_cfg["normal_neighbours"]))
             else:
                 empty = np.zeros((0, 3), np.float32)
-                cloud = {"points": empty, "normals": empty, "mask": C.object_mask(cam, frame, depth),
-                         "shift": C.calibration_shift(rng, noise.calibration_sigma) if noise.enabled else np.zeros(3)}
-            img = C.colourise(depth, cloud["mask"], intr.f, int(cam_cfg["image_size"]), int(cam_cfg["crop"]),
-                              tuple(cam_cfg["depth_range"]))
+                cloud = {
+                    "points": empty,
+                    "normals": empty,
+                    "mask": C.object_mask(cam, frame, depth),
+                    "shift": C.calibration_shift(rng, noise.calibration_sigma) if noise.enabled else np.zeros(3),
+                }
+            img = C.colourise(
+                depth,
+                cloud["mask"],
+                intr.f,
+                int(cam_cfg["image_size"]),
+                int(cam_cfg["crop"]),
+                tuple(cam_cfg["depth_range"]),
+            )
             pts, nrm = cloud["points"], cloud["normals"]
-            out.append({
-                "scene_id": row["scene_id"], "view": v, "reference": v == ref,
-                "eye": list(map(float, eyes[i])), "quat": list(map(float, H.mat_to_quat(frame.rot))),
-                "target": list(map(float, targets[i])), "azimuth": float(az[i]), "elevation": float(el[i]),
-                "distance": float(dist[i]), "fx": intr.f, "fy": intr.f, "cx": intr.cx, "cy": intr.cy,
-                "width": intr.width, "height": intr.height, "backend": backend,
-                "valid_fraction": float((depth > 0).mean()), "n_object_pixels": int(cloud["mask"].sum()),
-                "shift": list(map(float, cloud["shift"])), "n_points": len(pts),
-                "points": np.ascontiguousarray(pts, np.float32).tobytes(),
-                "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
-                "image_size": int(img.shape[0]), "image": img.tobytes(),
-            })
+            out.append(
+                {
+                    "scene_id": row["scene_id"],
+                    "view": v,
+                    "reference": v == ref,
+                    "eye": list(map(float, eyes[i])),
+                    "quat": list(map(float, H.mat_to_quat(frame.rot))),
+                    "target": list(map(float, targets[i])),
+                    "azimuth": float(az[i]),
+                    "elevation": float(el[i]),
+                    "distance": float(dist[i]),
+                    "fx": intr.f,
+                    "fy": intr.f,
+                    "cx": intr.cx,
+                    "cy": intr.cy,
+                    "width": intr.width,
+                    "height": intr.height,
+                    "backend": backend,
+                    "valid_fraction": float((depth > 0).mean()),
+                    "n_object_pixels": int(cloud["mask"].sum()),
+                    "shift": list(map(float, cloud["shift"])),
+                    "n_points": len(pts),
+                    "points": np.ascontiguousarray(pts, np.float32).tobytes(),
+                    "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
+                    "image_size": int(img.shape[0]),
+                    "image": img.tobytes(),
+                }
+            )
     return out
 
 
-def generate_random(scenes: pd.DataFrame, views: pd.DataFrame, sim: Mapping[str, Any],
-                    rng: np.random.Generator) -> pd.DataFrame:
+def generate_random(
+    scenes: pd.DataFrame, views: pd.DataFrame, sim: Mapping[str, Any], rng: np.random.Generator
+) -> pd.DataFrame:
     """The `random` candidate source over every scene's reference cloud."""
     rnd = sim["random"]
     refs = views[views["reference"]].set_index("scene_id")
@@ -216,24 +279,43 @@ def generate_random(scenes: pd.DataFrame, views: pd.DataFrame, sim: Mapping[str,
         if len(pts) == 0:  # the object is out of the reference view: approach the placement point instead
             pts = np.array([[row["pos_x"], row["pos_y"], 0.05]], np.float32)
             nrm = np.array([[0, 0, 1.0]], np.float32)
-        cand = K.random_candidates(pts, nrm, rng, int(sim["candidates_per_scene"]),
-                                   n_views=int(sim["views_per_scene"]),
-                                   approach_distance=float(rnd["approach_distance"]),
-                                   direction_noise=float(rnd["direction_noise"]), standoff=tuple(rnd["standoff"]),
-                                   grasp_types=tuple(rnd["grasp_types"]))
+        cand = K.random_candidates(
+            pts,
+            nrm,
+            rng,
+            int(sim["candidates_per_scene"]),
+            n_views=int(sim["views_per_scene"]),
+            approach_distance=float(rnd["approach_distance"]),
+            direction_noise=float(rnd["direction_noise"]),
+            standoff=tuple(rnd["standoff"]),
+            grasp_types=tuple(rnd["grasp_types"]),
+        )
         tables.append(K.candidates_table(str(row["scene_id"]), cand, "random"))
     return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=K.CANDIDATE_SCHEMA.names)
 
 
-ROLLOUT_SCHEMA = pa.schema(list(R.OUTCOME_SCHEMA) + [
-    pa.field("object_id", pa.string()), pa.field("class_name", pa.string()), pa.field("grasp_type", pa.string()),
-    pa.field("source", pa.string()), pa.field("view", pa.int32()), pa.field("wall_s", pa.float64()),
-])
+ROLLOUT_SCHEMA = pa.schema(
+    list(R.OUTCOME_SCHEMA)
+    + [
+        pa.field("object_id", pa.string()),
+        pa.field("class_name", pa.string()),
+        pa.field("grasp_type", pa.string()),
+        pa.field("source", pa.string()),
+        pa.field("view", pa.int32()),
+        pa.field("wall_s", pa.float64()),
+    ]
+)
 
 
-def run_rollouts(scenes: pd.DataFrame, cands: pd.DataFrame, sim: Mapping[str, Any], mcap_path: str | Path,
-                 root: str | Path = ".", log: logging.Logger = LOG, metadata: Mapping[str, str] | None = None
-                 ) -> pd.DataFrame:
+def run_rollouts(
+    scenes: pd.DataFrame,
+    cands: pd.DataFrame,
+    sim: Mapping[str, Any],
+    mcap_path: str | Path,
+    root: str | Path = ".",
+    log: logging.Logger = LOG,
+    metadata: Mapping[str, str] | None = None,
+) -> pd.DataFrame:
     """Execute every candidate in its scene; outcomes table; the first trajectories to MCAP."""
     from pipeline.core.io import McapLog, progress
 
@@ -241,15 +323,18 @@ def run_rollouts(scenes: pd.DataFrame, cands: pd.DataFrame, sim: Mapping[str, An
     keep_left = int(sim["mcap"]["grasps_per_shard"])
     tables = []
     t_ns = 0
-    with R.Executor(int(sim["threads"]), int(sim["executor"]["chunk"])) as ex, \
-            McapLog(mcap_path, metadata=metadata) as mcap:
+    with (
+        R.Executor(int(sim["threads"]), int(sim["executor"]["chunk"])) as ex,
+        McapLog(mcap_path, metadata=metadata) as mcap,
+    ):
         for _, row in progress(list(scenes.iterrows()), log, "rollout scenes"):
             sub = cands[cands["scene_id"] == row["scene_id"]]
             if sub.empty:
                 continue
             t0 = time.perf_counter()
-            scene = S.build_scene(row.to_dict(), object_source(row, root), physics=physics_kwargs(sim),
-                                  hand_settings=hand_settings(sim))
+            scene = S.build_scene(
+                row.to_dict(), object_source(row, root), physics=physics_kwargs(sim), hand_settings=hand_settings(sim)
+            )
             w, c = K.unpack(sub)
             res = ex.run(scene, w, c, timing, keep=keep_left)
             wall = time.perf_counter() - t0

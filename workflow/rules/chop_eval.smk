@@ -93,7 +93,10 @@ rule classify:
 
 rule classification_tables:
     input:
-        summaries=expand(rules.classify.output.summary, dataset=chop_eval_dag.datasets(config, "classify_datasets")),
+        summaries=expand(
+            rules.classify.output.summary,
+            dataset=chop_eval_dag.datasets(config, "classify_datasets"),
+        ),
     output:
         table=f"{RESULTS}/chop/classification_summary.parquet",
         view=f"{RESULTS}/chop/classification_summary.md",
@@ -189,7 +192,15 @@ rule inspect_realisations:
         "../scripts/inspect_realisations.py"
 
 
-TARGETS["chop_eval"] = chop_eval_dag.targets(config, {
-    "infer": rules.infer.output, "retrieve": rules.retrieve.output, "classify": rules.classify.output,
-    "classification_tables": rules.classification_tables.output, "growth": rules.growth.output,
-    "or_ablation": rules.or_ablation.output, "inspect": rules.inspect_realisations.output})
+TARGETS["chop_eval"] = chop_eval_dag.targets(
+    config,
+    {
+        "infer": rules.infer.output,
+        "retrieve": rules.retrieve.output,
+        "classify": rules.classify.output,
+        "classification_tables": rules.classification_tables.output,
+        "growth": rules.growth.output,
+        "or_ablation": rules.or_ablation.output,
+        "inspect": rules.inspect_realisations.output,
+    },
+)

@@ -2,14 +2,18 @@
 
 import pandas as pd
 
-from pipeline.experiments import classification as cl
 from pipeline.core.io import Stage, read_parquet
 from pipeline.core.tables import to_markdown, write_markdown
+from pipeline.experiments import classification as cl
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "classification_tables")
 summary = pd.concat([read_parquet(f) for f in smk.input.summaries], ignore_index=True)
 stage.write_parquet(summary, smk.output.table, cl.SUMMARY_SCHEMA)
-notes = ["chop: CHOP eigenvalue descriptors + bag of parts (spatial pyramid); pixels_knn: raw-pixel kNN; hog_svm: OpenCV HOG + linear "
-         "SVM; cnn: small PyTorch CNN (CPU). Same seeded splits for every method."]
-write_markdown(to_markdown(cl.table_view(summary), "Classification accuracy % (mean ± std)", notes=notes), smk.output.view)
+notes = [
+    "chop: CHOP eigenvalue descriptors + bag of parts (spatial pyramid); pixels_knn: raw-pixel kNN; hog_svm: OpenCV HOG + linear "
+    "SVM; cnn: small PyTorch CNN (CPU). Same seeded splits for every method."
+]
+write_markdown(
+    to_markdown(cl.table_view(summary), "Classification accuracy % (mean ± std)", notes=notes), smk.output.view
+)

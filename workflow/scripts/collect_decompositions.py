@@ -3,8 +3,8 @@ import json
 
 import pandas as pd
 
-from pipeline.objects.decompose import DECOMPOSITION_SCHEMA, stats_row
 from pipeline.core.io import Stage
+from pipeline.objects.decompose import DECOMPOSITION_SCHEMA, stats_row
 
 stage = Stage(snakemake, "collect_decompositions")
 rows = [stats_row(json.loads(open(path).read())) for path in snakemake.input.stats]

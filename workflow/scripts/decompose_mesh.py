@@ -2,8 +2,8 @@
 import json
 from pathlib import Path
 
-from pipeline.objects.decompose import convex_decomposition, drop_test, write_asset
 from pipeline.core.io import Stage, write_json
+from pipeline.objects.decompose import convex_decomposition, drop_test, write_asset
 from pipeline.objects.objectset import load_mesh
 
 oid = snakemake.wildcards.object_id

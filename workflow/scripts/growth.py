@@ -1,12 +1,12 @@
 """growth[experiment]: vocabulary size, MDL of the top parts and inference time as classes / objects / views
 grow, against the linear baseline (Sections 3.4.1-3.4.3, Figures 3.10-3.12)."""
 
-from pipeline.chop import layers as chop, testing as chop_infer
-
-from pipeline.experiments import growth
+from pipeline.chop import layers as chop
+from pipeline.chop import testing as chop_infer
 from pipeline.core.io import Stage, save_figure
-from pipeline.shapes.datasets import load_images
 from pipeline.core.tables import to_markdown, write_markdown
+from pipeline.experiments import growth
+from pipeline.shapes.datasets import load_images
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 exp = smk.wildcards.experiment
@@ -28,8 +28,11 @@ elif exp == "objects":
     units = growth.object_units(meta, images, g["units"], g["animal_class"], g["test_images"], rng)
 else:
     source = f"{growth.STAND_IN_VIEWS}: {g['animal_class']}"
-    stage.log.warning("views: object silhouettes are not used (chop_eval.use_objects / shapes.datasets); "
-                      "running the stand-in: in-plane rotations of one %s silhouette", g["animal_class"])
+    stage.log.warning(
+        "views: object silhouettes are not used (chop_eval.use_objects / shapes.datasets); "
+        "running the stand-in: in-plane rotations of one %s silhouette",
+        g["animal_class"],
+    )
     units = growth.rotation_units(meta, images, g["units"], g["animal_class"], g["test_images"], rng)
 
 learn = lambda train: chop_infer.learn_vocabulary(train, params)[:2]  # noqa: E731
@@ -39,5 +42,7 @@ save_figure(growth.plot(df, f"growth with the number of {exp} ({source})"), smk.
 view = df.pivot_table(index="unit", columns="layer", values="n_parts")
 view.columns = ["parts (all)" if l == 0 else f"parts L{l}" for l in view.columns]
 per_unit = df[df.layer == 0].set_index("unit")
-view = per_unit[["n_train", "mdl_top", "inference_ms"]].join(view).join(per_unit.n_parts_baseline.rename("linear (all)"))
+view = (
+    per_unit[["n_train", "mdl_top", "inference_ms"]].join(view).join(per_unit.n_parts_baseline.rename("linear (all)"))
+)
 write_markdown(to_markdown(view.reset_index(), f"Growth with the number of {exp}: {source}", 3), smk.output.view)

@@ -3,10 +3,11 @@
 import pandas as pd
 import pyarrow as pa
 
-from pipeline.chop import testing as chop_infer, inference
+from pipeline.chop import inference
+from pipeline.chop import testing as chop_infer
 from pipeline.core.io import Stage, read_parquet
-from pipeline.shapes.datasets import load_images
 from pipeline.core.tables import to_markdown, write_markdown
+from pipeline.shapes.datasets import load_images
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset = smk.wildcards.dataset
@@ -30,9 +31,20 @@ test = meta.index[meta.split == "test"][: smk.params.timing_images]
 timing = chop_infer.timed(images[test], meta.id[test], meta.split[test], vocab)
 stage.write_parquet(timing, smk.output.timing, chop_infer.TIMING_SCHEMA)
 per_layer = chop_infer.summary(real, meta.set_index("id").split)
-notes = [f"Per-image inference ({len(timing)} test images, one at a time, 1 thread): "
-         f"mean {timing.total_ms.mean():.2f} ms (extraction {timing.extract_ms.mean():.2f} ms, "
-         f"layers 2+ {timing.infer_ms.mean():.2f} ms), median {timing.total_ms.median():.2f} ms."] if len(timing) else []
-write_markdown([to_markdown(per_layer, f"Inference on {dataset}: realisations per layer", 2, notes),
-                to_markdown(check, "Training images: learning's realisations found again by inference")], smk.output.summary)
+notes = (
+    [
+        f"Per-image inference ({len(timing)} test images, one at a time, 1 thread): "
+        f"mean {timing.total_ms.mean():.2f} ms (extraction {timing.extract_ms.mean():.2f} ms, "
+        f"layers 2+ {timing.infer_ms.mean():.2f} ms), median {timing.total_ms.median():.2f} ms."
+    ]
+    if len(timing)
+    else []
+)
+write_markdown(
+    [
+        to_markdown(per_layer, f"Inference on {dataset}: realisations per layer", 2, notes),
+        to_markdown(check, "Training images: learning's realisations found again by inference"),
+    ],
+    smk.output.summary,
+)
 stage.log.info("\n%s", "\n".join(notes))

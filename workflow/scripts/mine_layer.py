@@ -4,7 +4,8 @@ import json
 
 import numpy as np
 
-from pipeline.chop import layers as chop, grouping, vocabulary
+from pipeline.chop import grouping, vocabulary
+from pipeline.chop import layers as chop
 from pipeline.core.io import Stage, atomic_path, read_parquet
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
@@ -30,10 +31,12 @@ if status["continue"] and layer + 1 >= p.max_layers:
 nxt = res.next if res.next is not None else chop.next_layer(r, None, [], [], p, layer)
 stage.write_parquet(vocabulary.table(res.modes, vocabulary.MODES_SCHEMA), smk.output.modes)
 stage.write_parquet(vocabulary.table(res.parts, vocabulary.LAYER_PARTS_SCHEMA), smk.output.parts)
-stage.write_parquet(chop.realisations_table(nxt, layer + 1, True), smk.output.realisations,
-                    vocabulary.LAYER_REALISATIONS_SCHEMA)
-stage.write_parquet(vocabulary.projections_frame(res.projections), smk.output.projections,
-                    vocabulary.PROJECTIONS_SCHEMA)
+stage.write_parquet(
+    chop.realisations_table(nxt, layer + 1, True), smk.output.realisations, vocabulary.LAYER_REALISATIONS_SCHEMA
+)
+stage.write_parquet(
+    vocabulary.projections_frame(res.projections), smk.output.projections, vocabulary.PROJECTIONS_SCHEMA
+)
 with atomic_path(smk.output.status) as tmp:
     tmp.write_text(json.dumps(status, indent=1, default=float))
 stage.log.info("status: %s", status.get("reason"))

@@ -7,8 +7,8 @@ os.environ.setdefault("MUJOCO_GL", smk.params.sim["camera"]["gl"])  # before muj
 
 import pandas as pd  # noqa: E402
 
-from pipeline.sim import stages as sim_stages  # noqa: E402
 from pipeline.core.io import Stage, progress, read_parquet, save_figure  # noqa: E402
+from pipeline.sim import stages as sim_stages  # noqa: E402
 
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)
 stage = Stage(smk, "render_views", split, shard)
@@ -18,8 +18,9 @@ stage.log.info("depth backend: %s (MUJOCO_GL=%s)", backend, os.environ.get("MUJO
 scenes = read_parquet(smk.input.scenes)
 rows = []
 for _, row in progress(list(scenes.iterrows()), stage.log, "render scenes"):
-    rows += sim_stages.render_scene_views(row.to_dict(), sim, stage.rng(row["scene_id"]), backend,
-                                          robot_view=bool(sim["robot_view"]))
+    rows += sim_stages.render_scene_views(
+        row.to_dict(), sim, stage.rng(row["scene_id"]), backend, robot_view=bool(sim["robot_view"])
+    )
 views = pd.DataFrame(rows, columns=sim_stages.VIEW_SCHEMA.names)
 stage.log.info("%d views; object pixels per view: median %d", len(views), int(views.n_object_pixels.median()))
 stage.write_parquet(views, smk.output.table, sim_stages.VIEW_SCHEMA, backend=backend)

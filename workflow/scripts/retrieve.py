@@ -2,10 +2,10 @@
 
 import pandas as pd
 
-from pipeline.experiments import retrieval
 from pipeline.core.io import Stage, read_parquet
-from pipeline.shapes.datasets import load_images
 from pipeline.core.tables import to_markdown, write_markdown
+from pipeline.experiments import retrieval
+from pipeline.shapes.datasets import load_images
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset = smk.wildcards.dataset
@@ -24,10 +24,19 @@ k = desc_p["eigenvalues"]
 tables = []
 for name, ls in [(str(l), [l]) for l in layers] + [("+".join(map(str, chosen)), chosen)]:
     d = retrieval.image_descriptors(real, edges, test.id.to_numpy(), ls, k)
-    tables.append(retrieval.retrieval_table(dataset, name, retrieval.distances(d), test.label.to_numpy(), p["top_k"], p["bullseye_k"]))
+    tables.append(
+        retrieval.retrieval_table(
+            dataset, name, retrieval.distances(d), test.label.to_numpy(), p["top_k"], p["bullseye_k"]
+        )
+    )
     stage.log.info("layers %s: top-k %s, bullseye %.2f", name, tables[-1].correct.tolist(), tables[-1].bullseye.iloc[0])
 table = pd.concat(tables, ignore_index=True)
 stage.write_parquet(table, smk.output.table, retrieval.RETRIEVAL_SCHEMA)
 t31, t32 = retrieval.table_views(table)
-write_markdown([to_markdown(t31, f"{dataset}: Top-k retrieval counts (Table 3.1 layout)"),
-                to_markdown(t32, f"{dataset}: bullseye score, % (Table 3.2 layout)", 2)], smk.output.view)
+write_markdown(
+    [
+        to_markdown(t31, f"{dataset}: Top-k retrieval counts (Table 3.1 layout)"),
+        to_markdown(t32, f"{dataset}: bullseye score, % (Table 3.2 layout)", 2),
+    ],
+    smk.output.view,
+)

@@ -1,13 +1,18 @@
 """sample_scenes[split, shard]: randomised scenes (thesis 5.3.3 steps 1-2 and 4, 5.4, Table 5.1)."""
 
-from pipeline.sim import scenes, stages as sim_stages
 from pipeline.core.io import Stage
+from pipeline.sim import scenes
+from pipeline.sim import stages as sim_stages
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)
 stage = Stage(smk, "sample_scenes", split, shard)
 catalog = sim_stages.load_catalog(smk.input.catalog)
 table = sim_stages.sample_scenes(catalog, smk.params.sim, split, shard, stage.rng(), stage.seed)
-stage.log.info("%d scenes over %d objects; classes %s", len(table), table.object_id.nunique(),
-               table.class_name.value_counts().to_dict())
+stage.log.info(
+    "%d scenes over %d objects; classes %s",
+    len(table),
+    table.object_id.nunique(),
+    table.class_name.value_counts().to_dict(),
+)
 stage.write_parquet(table, smk.output.table, scenes.SCENE_SCHEMA)

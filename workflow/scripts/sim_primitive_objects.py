@@ -1,7 +1,7 @@
 """sim_primitive_objects: a few primitive stand-in objects, used only when the objects stage is not included."""
 
-from pipeline.sim import stages as sim_stages
 from pipeline.core.io import Stage
+from pipeline.sim import stages as sim_stages
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "sim_primitive_objects")
