@@ -26,6 +26,8 @@ def planned(cwd, *targets):
 
 @pytest.mark.slow
 def test_killed_rollout_leaves_no_table_and_rerun_redoes_only_it(tmp_path):
+    from pipeline.core.io import partial_files
+
     run_snakemake("--cores", "2", TRAIN, *SMOKE, cwd=tmp_path)
     table = read_parquet(tmp_path / TRAIN)
     assert len(table) == 4 and set(table.outcome) <= {"success", "failure", "unstable"}
@@ -50,16 +52,18 @@ def test_killed_rollout_leaves_no_table_and_rerun_redoes_only_it(tmp_path):
     proc = subprocess.Popen(
         cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
-    log = tmp_path / "logs" / "rollout" / "test_0.log"
+    # Kill it (SIGKILL: no Python cleanup runs) once the rollout's MCAP temp file exists, i.e. mid-write.
+    folder = tmp_path / TEST.rsplit("/", 1)[0]
+    final = {"0.parquet", "0.mcap"}
     deadline = time.time() + 300
-    while time.time() < deadline and not (log.exists() and "seed" in log.read_text()):
-        time.sleep(0.2)
-    assert log.exists(), "the test shard's rollout never started"
-    time.sleep(0.5)
+    while time.time() < deadline and proc.poll() is None and not partial_files(folder / "0.mcap"):
+        time.sleep(0.02)
+    assert partial_files(folder / "0.mcap"), "the test shard's rollout never started writing (or ended first)"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert not (tmp_path / TEST).exists()
-    assert not (tmp_path / TEST.replace(".parquet", ".mcap")).exists()
+    left = {p.name for p in folder.iterdir()}
+    assert not left & final, f"a killed job leaves no final name: {left}"
+    assert left and all(".partial-" in name for name in left), left
 
     jobs, out = planned(tmp_path, "--rerun-incomplete", TRAIN, TEST)
     assert jobs.get("rollout") == 1, out
@@ -67,5 +71,7 @@ def test_killed_rollout_leaves_no_table_and_rerun_redoes_only_it(tmp_path):
     run_snakemake("--unlock", *SMOKE, cwd=tmp_path)  # the killed run's lock, as after any crash
     run_snakemake("--cores", "2", "--rerun-incomplete", TRAIN, TEST, *SMOKE, cwd=tmp_path)
     assert len(read_parquet(tmp_path / TEST)) == 4
+    assert {p.name for p in folder.iterdir()} == final, "the rerun removed the killed job's temp files"
+    assert not [p for p in (tmp_path / "results").rglob("*") if ".partial-" in p.name]
     jobs, _ = planned(tmp_path, TRAIN, TEST)
     assert not jobs.get("rollout")

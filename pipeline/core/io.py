@@ -1,9 +1,11 @@
 """Artifacts, seeds and logs: the few conventions every stage shares.
 
 - Parquet is written atomically (temp file in the same folder, then `os.replace`) with an explicit
-  pyarrow schema and key-value metadata: pipeline version, config hash, seed (DESIGN.md section 6).
+  pyarrow schema and key-value metadata: pipeline version, config hash, seed (docs/architecture.md
+  section 7). A job killed by SIGKILL leaves its hidden temp file `.<name>.partial-<random><suffix>`;
+  the next write of the same path, or the next `Stage` whose outputs include it, removes it.
 - Seeds derive from (global seed, stage, shard...) through `numpy.random.SeedSequence`, never from
-  worker order, so results do not depend on `--cores` or the executor (DESIGN.md section 2).
+  worker order, so results do not depend on `--cores` or the executor (docs/architecture.md section 3).
 - MCAP logs use JSON-schema channels, which Foxglove and the `mcap` CLI read as they are.
 - Each rule logs to its own `log:` file; `progress` reports long loops there at a bounded rate.
 """
@@ -11,6 +13,7 @@
 from __future__ import annotations
 
 import contextlib
+import glob
 import hashlib
 import json
 import logging
@@ -74,15 +77,45 @@ def rng_for(global_seed: int, stage: str, *shard: Any) -> np.random.Generator:
 # ----------------------------------------------------------------------------------------------
 # Atomic files
 # ----------------------------------------------------------------------------------------------
+PARTIAL_MARK = ".partial-"
+
+
+def partial_files(path: str | os.PathLike) -> list[Path]:
+    """The temp files `atomic_path` made for `path` that are still there (a writer was killed, or is writing)."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        return []
+    return sorted(path.parent.glob(f".{glob.escape(path.name)}{PARTIAL_MARK}*"))
+
+
+def remove_partials(path: str | os.PathLike) -> list[Path]:
+    """Remove what killed writes of `path` left (`partial_files`); returns the removed paths.
+
+    Safe because a path has one writer at a time: Snakemake runs one job per output and locks its outputs,
+    and within a job the writes of one path follow each other. Temp files of other paths are never touched.
+    """
+    removed = []
+    for stale in partial_files(path):
+        with contextlib.suppress(FileNotFoundError):
+            stale.unlink()
+            removed.append(stale)
+    return removed
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside `path`; on success it replaces `path`, on error it is removed.
 
-    A job killed midway therefore leaves either the old file or none, never a partial one.
+    A job killed midway therefore leaves either the old file or none, never a partial one. SIGKILL gives no
+    chance to remove the temp file (`.<name>.partial-<random><suffix>`, hidden, never a declared output):
+    the next write of the same path removes it first, so a rerun leaves only final names.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix or ".tmp", dir=path.parent)
+    remove_partials(path)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}{PARTIAL_MARK}", suffix=suffix or path.suffix or ".tmp", dir=path.parent
+    )
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -187,13 +220,17 @@ class McapLog:
     def __enter__(self) -> McapLog:
         from mcap.writer import Writer
 
-        self._ctx = atomic_path(self.path, suffix=".mcap")
-        tmp = self._ctx.__enter__()
-        self._fh = open(tmp, "wb")
-        self._writer = Writer(self._fh)
-        self._writer.start(profile="", library=f"pipeline {__version__}")
-        if self.metadata:
-            self._writer.add_metadata("pipeline", {"version": __version__, **self.metadata})
+        self._stack = contextlib.ExitStack()
+        try:
+            tmp = self._stack.enter_context(atomic_path(self.path, suffix=".mcap"))
+            self._fh = self._stack.enter_context(open(tmp, "wb"))
+            self._writer = Writer(self._fh)
+            self._writer.start(profile="", library=f"pipeline {__version__}")
+            if self.metadata:
+                self._writer.add_metadata("pipeline", {"version": __version__, **self.metadata})
+        except BaseException:
+            self._stack.__exit__(*sys.exc_info())  # the temp file goes with it
+            raise
         return self
 
     def channel(self, topic: str, schema_name: str, json_schema: Mapping[str, Any]) -> int:
@@ -218,9 +255,11 @@ class McapLog:
         self.count += 1
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        self._writer.finish()
-        self._fh.close()
-        self._ctx.__exit__(exc_type, exc, tb)
+        if exc_type is not None:  # close the file and remove the temp file; the exception propagates
+            self._stack.__exit__(exc_type, exc, tb)
+            return
+        with self._stack:  # summary and footer, then close and move into place (or remove, if finish raises)
+            self._writer.finish()
 
 
 def _json_default(obj: Any) -> Any:
@@ -355,6 +394,8 @@ class Stage:
         self.shard = shard
         self.config: dict[str, Any] = dict(smk.config)
         self.seed = derive_seed(int(self.config.get("seed", 0)), name, *shard)
+        for out in list(getattr(smk, "output", []) or []):
+            remove_partials(out)  # what a killed earlier run of this job left beside its outputs
         log_files = list(getattr(smk, "log", []) or [])
         self.log = stage_logger(log_files[0] if log_files else None, name)
         threads = int(getattr(smk, "threads", 1) or 1)
