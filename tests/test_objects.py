@@ -251,14 +251,20 @@ def test_silhouette_dataset_table(tmp_path):
 
 
 def test_dag_helpers_read_the_checkpoint(tmp_path):
+    import importlib
+    import sys
     from types import SimpleNamespace
 
-    from pipeline import objects_dag
+    from tests.conftest import ROOT
+
+    if str(ROOT / "workflow" / "rules") not in sys.path:
+        sys.path.insert(0, str(ROOT / "workflow" / "rules"))
+    dag = importlib.import_module("dag")  # workflow/rules/dag.py
 
     objs = po.make_objects({"can": 2}, 0.5, 1)
     path = write_parquet(objs.catalog, tmp_path / "objects.parquet", po.CATALOG_SCHEMA)
     checkpoints = SimpleNamespace(make_objects=SimpleNamespace(get=lambda: SimpleNamespace(
         output=SimpleNamespace(table=str(path)))))  # fmt: skip
-    fn = objects_dag.per_object(checkpoints, "results/objects/{object_id}/model.xml")
+    fn = dag.per_object(checkpoints, "results/objects/{object_id}/model.xml")
     assert fn(None) == ["results/objects/can_00/model.xml", "results/objects/can_01/model.xml"]
-    assert objects_dag.external_inputs({"objects": {"external": {"csv": None}}}) == []
+    assert dag.external_inputs({"objects": {"external": {"csv": None}}}) == []

@@ -1,7 +1,6 @@
-# Part I learning (issue 3): CHOP vocabulary learning, Algorithm 1 (thesis Sections 3.1-3.3).
+# Part I learning: CHOP vocabulary learning, Algorithm 1 (thesis Sections 3.1-3.3).
 # extract_features -> mine_layer (a checkpoint per layer: the data decides how many) -> vocabulary -> pictures.
-# Helpers: pipeline/chop_dag.py. Config: the `chop` section. Formats: docs/chop-format.md.
-from pipeline import chop_dag
+# Helpers: workflow/rules/dag.py. Config: the `chop` section. Formats: docs/chop-format.md.
 
 CHOP = f"{RESULTS}/chop/{{dataset}}"
 CHOP_LAYER = f"{CHOP}/layers/layer{{layer}}"
@@ -33,7 +32,7 @@ rule extract_features:
 
 checkpoint mine_layer:
     input:
-        unpack(partial(chop_dag.mine_inputs, RESULTS)),
+        unpack(partial(dag.mine_inputs, rules)),
     output:
         modes=f"{CHOP_LAYER}/modes.parquet",
         parts=f"{CHOP_LAYER}/parts.parquet",
@@ -63,10 +62,10 @@ checkpoint mine_layer:
 rule vocabulary:
     input:
         layer1=rules.extract_features.output.table,
-        modes=partial(chop_dag.layer_files, checkpoints, "modes"),
-        parts=partial(chop_dag.layer_files, checkpoints, "parts"),
-        realisations=partial(chop_dag.layer_files, checkpoints, "realisations"),
-        status=partial(chop_dag.layer_files, checkpoints, "status"),
+        modes=partial(dag.layer_files, checkpoints, "modes"),
+        parts=partial(dag.layer_files, checkpoints, "parts"),
+        realisations=partial(dag.layer_files, checkpoints, "realisations"),
+        status=partial(dag.layer_files, checkpoints, "status"),
     output:
         parts=f"{CHOP}/vocabulary/parts.parquet",
         modes=f"{CHOP}/vocabulary/modes.parquet",
@@ -113,11 +112,7 @@ rule draw_vocabulary_layer:
 
 rule vocabulary_pictures:
     input:
-        figures=partial(
-            chop_dag.picture_files,
-            checkpoints,
-            rules.draw_vocabulary_layer.output.figure,
-        ),
+        figures=partial(dag.vocabulary_figures, checkpoints, rules),
         summary=rules.vocabulary.output.summary,
     output:
         index=f"{CHOP}/vocabulary/pictures.md",
@@ -135,7 +130,4 @@ rule vocabulary_pictures:
         "../scripts/vocabulary_pictures.py"
 
 
-TARGETS["chop"] = expand(
-    [rules.vocabulary.output.parts, rules.vocabulary_pictures.output.index],
-    dataset=chop_dag.datasets(config),
-)
+TARGETS["chop"] = dag.chop_targets(config, rules)

@@ -1,8 +1,7 @@
-# Part I evaluation (issue 4): CHOP inference (Algorithm 2, Section 3.2.2), shape retrieval (3.4.5),
+# Part I evaluation: CHOP inference (Algorithm 2, Section 3.2.2), shape retrieval (3.4.5),
 # classification against three baselines (3.5, Chapter 6), vocabulary growth (3.4.1-3.4.3), OR ablation (3.4.4)
 # and an inspection picture. Reads the learning stages' artifacts (workflow/rules/chop.smk, included before).
-# Helpers: pipeline/chop_eval_dag.py. Config: the `chop_eval` section.
-from pipeline import chop_eval_dag
+# Helpers: workflow/rules/dag.py. Config: the `chop_eval` section.
 
 CHOP_OUT = f"{RESULTS}/chop/{{dataset}}"
 
@@ -95,7 +94,7 @@ rule classification_tables:
     input:
         summaries=expand(
             rules.classify.output.summary,
-            dataset=chop_eval_dag.datasets(config, "classify_datasets"),
+            dataset=dag.chop_eval_datasets(config, "classify_datasets"),
         ),
     output:
         table=f"{RESULTS}/chop/classification_summary.parquet",
@@ -116,7 +115,7 @@ rule classification_tables:
 
 rule growth:
     input:
-        unpack(lambda wc: chop_eval_dag.growth_inputs(config, RESULTS)),
+        unpack(lambda wc: dag.growth_inputs(config, rules)),
     output:
         table=f"{RESULTS}/chop/growth/{{experiment}}.parquet",
         figure=f"{RESULTS}/chop/growth/{{experiment}}.png",
@@ -136,7 +135,7 @@ rule growth:
     params:
         growth=cfg("chop_eval.growth"),
         chop=cfg("chop"),
-        use_objects=chop_eval_dag.use_objects(config),
+        use_objects=dag.use_objects(config),
     message:
         "chop_eval: vocabulary growth with the number of {wildcards.experiment} (Figures 3.10-3.12)"
     script:
@@ -145,7 +144,7 @@ rule growth:
 
 rule or_ablation:
     input:
-        unpack(lambda wc: chop_eval_dag.growth_inputs(config, RESULTS)),
+        unpack(lambda wc: dag.growth_inputs(config, rules)),
     output:
         table=f"{RESULTS}/chop/or_ablation.parquet",
         view=f"{RESULTS}/chop/or_ablation.md",
@@ -162,7 +161,7 @@ rule or_ablation:
     params:
         ablation=cfg("chop_eval.or_ablation"),
         chop=cfg("chop"),
-        use_objects=chop_eval_dag.use_objects(config),
+        use_objects=dag.use_objects(config),
     message:
         "chop_eval: top-1/top-5 with and without OR grouping (Section 3.4.4)"
     script:
@@ -192,15 +191,4 @@ rule inspect_realisations:
         "../scripts/inspect_realisations.py"
 
 
-TARGETS["chop_eval"] = chop_eval_dag.targets(
-    config,
-    {
-        "infer": rules.infer.output,
-        "retrieve": rules.retrieve.output,
-        "classify": rules.classify.output,
-        "classification_tables": rules.classification_tables.output,
-        "growth": rules.growth.output,
-        "or_ablation": rules.or_ablation.output,
-        "inspect": rules.inspect_realisations.output,
-    },
-)
+TARGETS["chop_eval"] = dag.chop_eval_targets(config, rules)

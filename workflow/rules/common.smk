@@ -1,12 +1,15 @@
 # Shared by every rule file: config validation (before any job runs), paths, the software env.
-# Helper functions live in pipeline/dag.py so rule files hold only rules (snakemake --lint).
+# The functions the rules call (input functions, the targets of `all`) live in the plain module
+# workflow/rules/dag.py, imported below as `dag`: `snakemake --lint` objects only to a file that mixes rules and
+# functions, and `pipeline/` holds the science, which never imports Snakemake.
 import sys
 from functools import partial
 from pathlib import Path
 
 sys.path.insert(0, workflow.basedir)  # `pipeline` importable without installing it
+sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "rules"))  # dag.py
 
-from pipeline import dag
+import dag
 from pipeline.core.config import ConfigError, get, validate_config
 
 try:
@@ -20,10 +23,10 @@ BENCH = "benchmarks/results"
 ENV = "../envs/pipeline.yaml"  # relative to the rule files
 # Vendored data: a relative path is relative to the repository, so `-d elsewhere` still finds it.
 RESOURCES = str(Path(workflow.basedir) / config["resources_dir"])
-BUILTIN_DATASETS = ["animals", "mnist", "mnist_rot", "mnist_rbi", "convex"]
-DATASETS = list(config["shapes"]["datasets"])
 
-# What `all` builds, by stage family: each rule file adds its own entry after its rules.
+
+# What `all` builds, by stage family: each rule file adds its own entry after its rules,
+# TARGETS["<family>"] = dag.<family>_targets(config, rules).
 TARGETS = {}
 
 # cfg("chop.rad"): one validated config value, for `params:`

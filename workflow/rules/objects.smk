@@ -1,15 +1,14 @@
-# Part II objects (issue 5): the 20-class object set of thesis Section 5.4 and its convex decomposition.
+# Part II objects: the 20-class object set of thesis Section 5.4 and its convex decomposition.
 # make_objects (checkpoint) -> decompose_mesh[object_id] (parallel jobs) -> collect_decompositions;
 # galleries (Figures 5.7, 5.10) and the `objects` silhouette dataset of Part I. Science: pipeline/objects/objectset.py,
-# pipeline/objects/decompose.py; helpers: pipeline/objects_dag.py. Config: the `objects` section. Docs: docs/objects.md.
-from pipeline import objects_dag
+# pipeline/objects/decompose.py; helpers: workflow/rules/dag.py. Config: the `objects` section. Docs: docs/objects.md.
 
 OBJ = f"{RESULTS}/objects"
 
 
 checkpoint make_objects:
     input:
-        external=objects_dag.external_inputs(config),
+        external=dag.external_inputs(config),
     output:
         table=f"{OBJ}/objects.parquet",
         rejected=f"{OBJ}/rejected.parquet",
@@ -65,8 +64,8 @@ rule decompose_mesh:
 rule collect_decompositions:
     input:
         catalog=rules.make_objects.output.table,
-        stats=objects_dag.per_object(checkpoints, rules.decompose_mesh.output.stats),
-        models=objects_dag.per_object(checkpoints, rules.decompose_mesh.output.model),
+        stats=dag.per_object(checkpoints, rules.decompose_mesh.output.stats),
+        models=dag.per_object(checkpoints, rules.decompose_mesh.output.model),
     output:
         table=f"{OBJ}/decomposition.parquet",
     log:
@@ -152,10 +151,10 @@ rule object_silhouettes:
 
 rule objects_all:
     input:
-        objects_dag.targets(rules),
+        dag.objects_targets(config, rules),
     localrule: True
     message:
         "objects: all object-set artifacts"
 
 
-TARGETS["objects"] = objects_dag.targets(rules)
+TARGETS["objects"] = dag.objects_targets(config, rules)

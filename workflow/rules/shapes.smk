@@ -34,6 +34,4 @@ rule prepare_shapes:
         "../scripts/prepare_shapes.py"
 
 
-TARGETS["shapes"] = expand(
-    rules.prepare_shapes.output.table, dataset=DATASETS
-) + expand(rules.prepare_shapes.output.sheet, dataset=DATASETS)
+TARGETS["shapes"] = dag.shapes_targets(config, rules)

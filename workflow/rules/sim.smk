@@ -1,17 +1,17 @@
-# Part II simulation (issue 6): scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
+# Part II simulation: scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
 # sample_scenes -> render_views -> generate_grasps -> rollout, each per (split, shard); seeds from
-# pipeline.core.io.derive_seed(seed, stage, split, shard). Science: pipeline/{hand,scenes,camera,candidates,rollout}.py,
-# stage bodies: pipeline/sim/stages.py. Config: the `sim` section. Docs: docs/simulation.md.
-from pipeline import sim_dag
+# pipeline.core.io.derive_seed(seed, stage, split, shard). Science: pipeline/sim/{hand,scenes,camera,rollout}.py,
+# pipeline/grasping/candidates.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py.
+# Config: the `sim` section. Docs: docs/simulation.md.
 
 SIM = f"{RESULTS}/grasping"
 SIM_SHARD = "{split}/{shard}"
-SIM_OBJECTS = sim_dag.object_inputs(rules, RESULTS)
+SIM_OBJECTS = dag.sim_object_inputs(rules)
 
 
 if not SIM_OBJECTS:
 
-    # The objects stage (issue 5) is not in this workflow: a few primitives stand in so the DAG runs.
+    # The objects stage (objects.smk) is not in this workflow: a few primitives stand in so the DAG runs.
     rule sim_primitive_objects:
         output:
             catalog=f"{SIM}/primitives/objects.parquet",
@@ -141,4 +141,4 @@ rule rollout:
         "../scripts/rollout.py"
 
 
-TARGETS["sim"] = sim_dag.targets(config, rules)
+TARGETS["sim"] = dag.sim_targets(config, rules)

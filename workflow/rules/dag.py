@@ -1,0 +1,225 @@
+"""What the rule files compute while Snakemake builds the DAG: input functions and the targets of `all`.
+
+This is workflow code, not science: it knows rule names, checkpoints and the config's layout, so it lives beside the
+rules rather than in `pipeline/` (which never imports Snakemake). It is a plain module, not a `.smk` file, because
+`snakemake --lint` objects to a file that mixes rules and functions; `common.smk` puts this folder on `sys.path`
+and imports it as `dag`.
+
+Conventions:
+- every stage family has `<family>_targets(config, rules) -> list[str]`, called at the end of its rule file as
+  `TARGETS["<family>"] = dag.<family>_targets(config, rules)`;
+- paths come from `rules.<name>.output.<key>` (wildcards filled with `.format` or `expand`), never from strings
+  repeated here.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from snakemake.io import expand
+
+from pipeline.core.config import get
+
+
+# ------------------------------------------------------------------ shapes (Part I datasets)
+def shape_inputs(config: Mapping[str, Any], resources: str, dataset: str) -> list[str]:
+    """The real files a shape dataset reads, so a changed file reruns `prepare_shapes`."""
+    from pipeline.shapes.datasets import DATASET_FILES
+
+    if dataset in DATASET_FILES:
+        return [f"{resources}/{rel}" for rel in DATASET_FILES[dataset]]
+    custom = get(config, "shapes.custom").get(dataset)
+    if custom is None:
+        raise ValueError(
+            f"shape dataset {dataset!r} is neither built in ({', '.join(DATASET_FILES)}, objects) "
+            "nor defined under shapes.custom"
+        )
+    return [custom["csv"]]
+
+
+def shapes_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
+    """Every dataset of `shapes.datasets`: its images table and contact sheet (`objects` comes from the object
+    stages, at the same paths)."""
+    datasets = list(get(config, "shapes.datasets"))
+    return expand(rules.prepare_shapes.output.table, dataset=datasets) + expand(
+        rules.prepare_shapes.output.sheet, dataset=datasets
+    )
+
+
+# ------------------------------------------------------------------ CHOP learning (Sections 3.1-3.3, Algorithm 1)
+# The number of layers is decided by the data: `mine_layer[dataset, layer]` is a checkpoint whose status.json says
+# whether a next layer was found; the functions below walk the checkpoints from layer 1 upward.
+
+
+def chop_datasets(config: Mapping[str, Any]) -> list[str]:
+    """`chop.datasets` that are also prepared (order kept)."""
+    prepared = set(get(config, "shapes.datasets"))
+    return [d for d in get(config, "chop.datasets") if d in prepared]
+
+
+def mine_inputs(rules: Any, wildcards: Any) -> dict[str, str]:
+    """Inputs of mining layer l: layer-1 features for l = 1, else the previous step's realisations, label
+    projections and status (which records |R^1|, the width of the supports)."""
+    layer = int(wildcards.layer)
+    if layer == 1:
+        return {"layer1": rules.extract_features.output.table.format(dataset=wildcards.dataset)}
+    prev = rules.mine_layer.output
+    return {
+        key: getattr(prev, key).format(dataset=wildcards.dataset, layer=layer - 1)
+        for key in ("realisations", "projections", "status")
+    }
+
+
+def mined_layers(checkpoints: Any, dataset: str) -> list[Any]:
+    """The outputs of every mining step that ran (layer 1, 2, ...), resolving the checkpoints in order."""
+    outs, layer = [], 1
+    while True:
+        out = checkpoints.mine_layer.get(dataset=dataset, layer=str(layer)).output
+        outs.append(out)
+        if not json.loads(Path(out.status).read_text()).get("continue", False):
+            return outs
+        layer += 1
+
+
+def n_layers(checkpoints: Any, dataset: str) -> int:
+    """L: layer 1 plus one layer per mining step that found parts."""
+    steps = mined_layers(checkpoints, dataset)
+    return 1 + sum(json.loads(Path(o.status).read_text()).get("n_parts", 0) > 0 for o in steps)
+
+
+def layer_files(checkpoints: Any, key: str, wildcards: Any) -> list[str]:
+    """Output `key` of every mining step of the dataset (an input function of `vocabulary`)."""
+    return [str(getattr(o, key)) for o in mined_layers(checkpoints, wildcards.dataset)]
+
+
+def vocabulary_figures(checkpoints: Any, rules: Any, wildcards: Any) -> list[str]:
+    """One `draw_vocabulary_layer` figure per layer of the dataset's vocabulary (Figure 3.1)."""
+    figure = rules.draw_vocabulary_layer.output.figure
+    return [
+        figure.format(dataset=wildcards.dataset, layer=layer)
+        for layer in range(1, n_layers(checkpoints, wildcards.dataset) + 1)
+    ]
+
+
+def chop_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
+    """Every learned vocabulary: its parts table and the index of its pictures."""
+    return expand(
+        [rules.vocabulary.output.parts, rules.vocabulary_pictures.output.index],
+        dataset=chop_datasets(config),
+    )
+
+
+# ------------------------------------------------------------------ CHOP evaluation (Sections 3.2.2, 3.4, 3.5)
+def use_objects(config: Mapping[str, Any]) -> bool:
+    """`chop_eval.use_objects`, where null means: is `objects` among the prepared shape datasets?"""
+    flag = get(config, "chop_eval.use_objects")
+    return ("objects" in get(config, "shapes.datasets")) if flag is None else bool(flag)
+
+
+def chop_eval_datasets(config: Mapping[str, Any], key: str) -> list[str]:
+    """`chop_eval.<key>` datasets that are also inferred and have a learned vocabulary (order kept)."""
+    inferred = set(get(config, "chop_eval.infer_datasets")) & set(chop_datasets(config))
+    return [d for d in get(config, f"chop_eval.{key}") if d in inferred]
+
+
+def growth_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, str]:
+    """The shape tables a growth / OR experiment reads: animals always, object silhouettes when used."""
+    out = {"animals": rules.prepare_shapes.output.table.format(dataset="animals")}
+    if use_objects(config):
+        out["objects"] = rules.object_silhouettes.output.table
+    return out
+
+
+def chop_eval_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
+    """Inference, retrieval and classification per configured dataset, the cross-dataset classification tables,
+    the inspection picture, and the growth and OR experiments (which learn their own vocabularies from animals)."""
+    out: list[str] = []
+    for rule, key in (
+        (rules.infer, "infer_datasets"),
+        (rules.retrieve, "retrieve_datasets"),
+        (rules.classify, "classify_datasets"),
+    ):
+        for f in rule.output:
+            out += expand(f, dataset=chop_eval_datasets(config, key))
+    if chop_eval_datasets(config, "classify_datasets"):
+        out += list(rules.classification_tables.output)
+    ds = get(config, "chop_eval.inspect.dataset")
+    if ds in chop_eval_datasets(config, "infer_datasets"):
+        out += expand(rules.inspect_realisations.output.figure, dataset=ds)
+    if "animals" in get(config, "shapes.datasets"):
+        for f in rules.growth.output:
+            out += expand(f, experiment=get(config, "chop_eval.growth.experiments"))
+        out += list(rules.or_ablation.output)
+    return out
+
+
+# ------------------------------------------------------------------ objects (Section 5.4)
+# `make_objects` is a checkpoint: which objects exist (external meshes may be rejected) is known once it ran, so the
+# per-object decomposition jobs are requested through input functions that read its catalogue.
+
+
+def external_inputs(config: Mapping[str, Any]) -> list[str]:
+    """The external mesh CSV when one is configured (a changed CSV reruns `make_objects`)."""
+    csv = get(config, "objects.external.csv")
+    return [csv] if csv else []
+
+
+def object_ids(checkpoints: Any) -> list[str]:
+    """Every object id of the catalogue (raises Snakemake's IncompleteCheckpointException before it exists)."""
+    from pipeline.objects.objectset import load_catalog
+
+    return load_catalog(checkpoints.make_objects.get().output.table)["object_id"].tolist()
+
+
+def per_object(checkpoints: Any, pattern: str) -> Callable[[Any], list[str]]:
+    """An input function: `pattern` (with {object_id}) for every object of the catalogue."""
+
+    def inputs(wildcards: Any) -> list[str]:
+        return [pattern.format(object_id=oid) for oid in object_ids(checkpoints)]
+
+    return inputs
+
+
+def objects_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
+    """The catalogue, the decompositions, both galleries and the `objects` silhouette dataset."""
+    return [
+        rules.make_objects.output.table,
+        rules.collect_decompositions.output.table,
+        rules.gallery_objects.output.png,
+        rules.gallery_decompositions.output.png,
+        rules.object_silhouettes.output.table,
+        rules.object_silhouettes.output.large,
+        rules.object_silhouettes.output.sheet,
+    ]
+
+
+# ------------------------------------------------------------------ simulation (Sections 5.3, 5.4)
+SIM_SPLITS = ("train", "test")
+
+
+def sim_object_inputs(rules: Any) -> dict[str, str]:
+    """The object set's files a scene needs: the catalogue and, as an 'every model.xml exists' token, the
+    objects stage's aggregate decomposition table (docs/objects.md). Empty when the objects rules are absent."""
+    if not (rules.has("make_objects") and rules.has("collect_decompositions")):
+        return {}
+    return {"catalog": rules.make_objects.output.table, "models": rules.collect_decompositions.output.table}
+
+
+def sim_shards(config: Mapping[str, Any]) -> list[tuple[str, int]]:
+    """(split, shard) pairs of the active profile."""
+    counts = get(config, "sim.shards")
+    return [(split, i) for split in SIM_SPLITS for i in range(int(counts[split]))]
+
+
+def sim_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
+    """Rollouts (+ MCAP) of every shard and the view pictures of shard 0 of each split."""
+    out: list[str] = []
+    for split, shard in sim_shards(config):
+        wc = {"split": split, "shard": shard}
+        out += [rules.rollout.output.table.format(**wc), rules.rollout.output.mcap.format(**wc)]
+        if shard == 0:
+            out += [rules.render_views.output.colourised.format(**wc), rules.render_views.output.cameras.format(**wc)]
+    return out
