@@ -43,8 +43,6 @@ checkpoint mine_layer:
         f"{LOGS}/mine_layer/{{dataset}}_layer{{layer}}.log",
     benchmark:
         f"{BENCH}/mine_layer/{{dataset}}_layer{{layer}}.tsv"
-    wildcard_constraints:
-        layer=r"[1-9][0-9]*",
     conda:
         ENV
     threads: 1
@@ -96,8 +94,6 @@ rule draw_vocabulary_layer:
         figure=f"{CHOP}/vocabulary/layer{{layer}}.png",
     log:
         f"{LOGS}/draw_vocabulary_layer/{{dataset}}_layer{{layer}}.log",
-    wildcard_constraints:
-        layer=r"[1-9][0-9]*",
     conda:
         ENV
     threads: 1

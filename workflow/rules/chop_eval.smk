@@ -124,8 +124,6 @@ rule growth:
         f"{LOGS}/growth/{{experiment}}.log",
     benchmark:
         f"{BENCH}/growth/{{experiment}}.tsv"
-    wildcard_constraints:
-        experiment="classes|objects|views",
     conda:
         ENV
     threads: 1

@@ -1,4 +1,4 @@
-# Shared by every rule file: config validation (before any job runs), paths, the software env.
+# Shared by every rule file: config validation (before any job runs), paths, the software env, wildcard constraints.
 # The functions the rules call (input functions, the targets of `all`) live in the plain module
 # workflow/rules/dag.py, imported below as `dag`: `snakemake --lint` objects only to a file that mixes rules and
 # functions, and `pipeline/` holds the science, which never imports Snakemake.
@@ -23,6 +23,17 @@ BENCH = "benchmarks/results"
 ENV = "../envs/pipeline.yaml"  # relative to the rule files
 # Vendored data: a relative path is relative to the repository, so `-d elsewhere` still finds it.
 RESOURCES = str(Path(workflow.basedir) / config["resources_dir"])
+
+
+# Every wildcard of every rule file, once. A rule may narrow one further (prepare_shapes leaves `objects` to the
+# object stages).
+wildcard_constraints:
+    dataset=r"[a-z][a-z0-9_]*",  # the schema's pattern for shapes.datasets
+    layer=r"[1-9][0-9]*",
+    experiment="classes|objects|views",  # the schema's chop_eval.growth.experiments
+    object_id=r"[a-z][a-z0-9_]*",
+    split="train|test",
+    shard=r"\d+",
 
 
 # What `all` builds, by stage family: each rule file adds its own entry after its rules,

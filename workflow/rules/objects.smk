@@ -45,8 +45,6 @@ rule decompose_mesh:
         f"{LOGS}/objects/decompose/{{object_id}}.log",
     benchmark:
         f"{BENCH}/objects/decompose/{{object_id}}.tsv"
-    wildcard_constraints:
-        object_id="[a-z][a-z0-9_]*",
     conda:
         ENV
     threads: 1

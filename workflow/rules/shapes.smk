@@ -13,7 +13,7 @@ rule prepare_shapes:
     log:
         f"{LOGS}/shapes/{{dataset}}.log",
     wildcard_constraints:
-        dataset=r"(?!objects\b)[a-z][a-z0-9_]*",
+        dataset=r"(?!objects\b)[a-z][a-z0-9_]*",  # `objects` comes from object_silhouettes
     conda:
         ENV
     threads: 1

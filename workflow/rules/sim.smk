@@ -40,9 +40,6 @@ rule sample_scenes:
         table=f"{SIM}/scenes/{SIM_SHARD}.parquet",
     log:
         f"{LOGS}/sample_scenes/{{split}}_{{shard}}.log",
-    wildcard_constraints:
-        split="train|test",
-        shard=r"\d+",
     conda:
         ENV
     threads: 1
@@ -69,9 +66,6 @@ rule render_views:
         f"{LOGS}/render_views/{{split}}_{{shard}}.log",
     benchmark:
         f"{BENCH}/render_views/{{split}}_{{shard}}.tsv"
-    wildcard_constraints:
-        split="train|test",
-        shard=r"\d+",
     conda:
         ENV
     threads: 1
@@ -94,9 +88,6 @@ rule generate_grasps:
         table=f"{SIM}/candidates/{SIM_SHARD}.parquet",
     log:
         f"{LOGS}/generate_grasps/{{split}}_{{shard}}.log",
-    wildcard_constraints:
-        split="train|test",
-        shard=r"\d+",
     conda:
         ENV
     threads: 1
@@ -124,9 +115,6 @@ rule rollout:
         f"{LOGS}/rollout/{{split}}_{{shard}}.log",
     benchmark:
         f"{BENCH}/rollout/{{split}}_{{shard}}.tsv"
-    wildcard_constraints:
-        split="train|test",
-        shard=r"\d+",
     conda:
         ENV
     threads: cfg("sim.threads")
