@@ -1,13 +1,16 @@
 """workflow/rules/dag.py, the functions the rule files call while Snakemake builds the DAG: which datasets, which
-inputs, what `all` builds per family."""
+inputs, what `all` builds per family, and the config slice each rule's `params:` passes."""
 
 import copy
+import dataclasses
 import importlib
 import sys
 from types import SimpleNamespace
 
+import pytest
 import yaml
 
+from pipeline.chop.layers import Params
 from pipeline.core.config import validate_config
 from tests.conftest import ROOT
 
@@ -131,3 +134,42 @@ def test_sim_objects_come_from_the_objects_rules_when_present():
         "models": "r/objects/decomposition.parquet",
     }
     assert dag.sim_object_inputs(Rules(rollout=RULES.rollout)) == {}
+
+
+def test_pick_keeps_only_the_named_keys():
+    c = config()
+    assert dag.pick(c, "sim", ["threads", "physics.timestep"]) == {
+        "threads": c["sim"]["threads"],
+        "physics": {"timestep": c["sim"]["physics"]["timestep"]},
+    }
+    with pytest.raises(KeyError, match="sim.nope"):
+        dag.pick(c, "sim", ["nope"])
+
+
+def test_chop_params_are_exactly_what_params_reads():
+    c = config()
+    assert set(dag.chop_params(c)) == {f.name for f in dataclasses.fields(Params)} - {"seed"}
+    c2 = copy.deepcopy(c)
+    c2["chop"]["datasets"] = ["animals"]
+    assert dag.chop_params(c2) == dag.chop_params(c)  # a new dataset does not rerun the others' learning
+
+
+def test_growth_params_leave_out_the_choice_of_experiments():
+    c = config()
+    assert set(dag.growth_params(c)) == set(c["chop_eval"]["growth"]) - {"experiments"}
+
+
+def test_sim_params_take_only_what_each_script_reads():
+    c = config()
+    for name in dag.SIM_KEYS:
+        dag.sim_params(c, name)  # every listed key exists in the validated config
+    # every key of `sim` reaches a rule, or decides which jobs exist (shards) or their resources (threads)
+    used = {k.split(".")[0] for keys in dag.SIM_KEYS.values() for k in keys}
+    assert set(c["sim"]) - used == {"shards", "candidate_source"}
+    c2 = copy.deepcopy(c)
+    c2["sim"]["camera"]["width"] += 1  # a camera setting changes the views, not the scenes or the rollouts
+    changed = {name for name in dag.SIM_KEYS if dag.sim_params(c2, name) != dag.sim_params(c, name)}
+    assert changed == {"render_views"}
+    c2 = copy.deepcopy(c)
+    c2["sim"]["physics"]["gain_scale"] += 1  # the hand's gains: no hand in the rendered scenes
+    assert {name for name in dag.SIM_KEYS if dag.sim_params(c2, name) != dag.sim_params(c, name)} == {"rollout"}

@@ -23,7 +23,7 @@ rule extract_features:
         mem_mb=4000,
         runtime=10,
     params:
-        chop=cfg("chop"),
+        chop=dag.chop_params(config),
     message:
         "chop: layer-1 features of {wildcards.dataset} (Section 3.3.1)"
     script:
@@ -50,7 +50,7 @@ checkpoint mine_layer:
         mem_mb=8000,
         runtime=30,
     params:
-        chop=cfg("chop"),
+        chop=dag.chop_params(config),
     message:
         "chop: mining layer {wildcards.layer} of {wildcards.dataset} (Sections 3.3.2-3.3.6)"
     script:
@@ -79,7 +79,7 @@ rule vocabulary:
         mem_mb=4000,
         runtime=10,
     params:
-        chop=cfg("chop"),
+        chop=dag.chop_params(config),
     message:
         "chop: the {wildcards.dataset} vocabulary as tables"
     script:

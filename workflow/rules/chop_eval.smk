@@ -131,8 +131,8 @@ rule growth:
         mem_mb=4000,
         runtime=60,
     params:
-        growth=cfg("chop_eval.growth"),
-        chop=cfg("chop"),
+        growth=dag.growth_params(config),
+        chop=dag.chop_params(config),
         use_objects=dag.use_objects(config),
     message:
         "chop_eval: vocabulary growth with the number of {wildcards.experiment} (Figures 3.10-3.12)"
@@ -158,7 +158,7 @@ rule or_ablation:
         runtime=60,
     params:
         ablation=cfg("chop_eval.or_ablation"),
-        chop=cfg("chop"),
+        chop=dag.chop_params(config),
         use_objects=dag.use_objects(config),
     message:
         "chop_eval: top-1/top-5 with and without OR grouping (Section 3.4.4)"

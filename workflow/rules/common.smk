@@ -1,5 +1,5 @@
 # Shared by every rule file: config validation (before any job runs), paths, the software env, wildcard constraints.
-# The functions the rules call (input functions, the targets of `all`) live in the plain module
+# The functions the rules call (input functions, targets, config slices for `params:`) live in the plain module
 # workflow/rules/dag.py, imported below as `dag`: `snakemake --lint` objects only to a file that mixes rules and
 # functions, and `pipeline/` holds the science, which never imports Snakemake.
 import sys

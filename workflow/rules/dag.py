@@ -1,4 +1,5 @@
-"""What the rule files compute while Snakemake builds the DAG: input functions and the targets of `all`.
+"""What the rule files compute while Snakemake builds the DAG: input functions, the targets of `all`, and the slice
+of the config that each rule passes in `params:`.
 
 This is workflow code, not science: it knows rule names, checkpoints and the config's layout, so it lives beside the
 rules rather than in `pipeline/` (which never imports Snakemake). It is a plain module, not a `.smk` file, because
@@ -9,19 +10,35 @@ Conventions:
 - every stage family has `<family>_targets(config, rules) -> list[str]`, called at the end of its rule file as
   `TARGETS["<family>"] = dag.<family>_targets(config, rules)`;
 - paths come from `rules.<name>.output.<key>` (wildcards filled with `.format` or `expand`), never from strings
-  repeated here.
+  repeated here;
+- `params:` get only the config keys their script reads (see `pick`): Snakemake reruns a job when its params change,
+  so a whole section would rerun it whenever any key of that section changed.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from snakemake.io import expand
 
 from pipeline.core.config import get
+
+
+def pick(config: Mapping[str, Any], section: str, keys: Iterable[str]) -> dict[str, Any]:
+    """The given keys of the config section `section`, as a nested dict; a dotted key ("physics.timestep") keeps
+    one entry of a subsection. `pick(config, "sim", ["threads", "physics.timestep"])` ->
+    `{"threads": 2, "physics": {"timestep": 0.004}}`."""
+    out: dict[str, Any] = {}
+    for key in keys:
+        *parents, leaf = key.split(".")
+        node = out
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = get(config, f"{section}.{key}")
+    return out
 
 
 # ------------------------------------------------------------------ shapes (Part I datasets)
@@ -52,6 +69,14 @@ def shapes_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
 # ------------------------------------------------------------------ CHOP learning (Sections 3.1-3.3, Algorithm 1)
 # The number of layers is decided by the data: `mine_layer[dataset, layer]` is a checkpoint whose status.json says
 # whether a next layer was found; the functions below walk the checkpoints from layer 1 upward.
+
+CHOP_DAG_KEYS = ("datasets",)  # keys of `chop` that decide which jobs exist, not what a job computes
+
+
+def chop_params(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The `chop` keys the learning scripts read: they build `pipeline.chop.layers.Params.from_dict`, which takes
+    every learning parameter, so everything but `datasets` (adding a dataset must not rerun the others)."""
+    return {k: v for k, v in get(config, "chop").items() if k not in CHOP_DAG_KEYS}
 
 
 def chop_datasets(config: Mapping[str, Any]) -> list[str]:
@@ -113,6 +138,14 @@ def chop_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
 
 
 # ------------------------------------------------------------------ CHOP evaluation (Sections 3.2.2, 3.4, 3.5)
+GROWTH_KEYS = ("units", "images_per_class", "test_images", "top_parts", "object_class", "animal_class")
+
+
+def growth_params(config: Mapping[str, Any]) -> dict[str, Any]:
+    """The `chop_eval.growth` keys the growth script reads: all but `experiments`, which decides which jobs exist."""
+    return pick(config, "chop_eval.growth", GROWTH_KEYS)
+
+
 def use_objects(config: Mapping[str, Any]) -> bool:
     """`chop_eval.use_objects`, where null means: is `objects` among the prepared shape datasets?"""
     flag = get(config, "chop_eval.use_objects")
@@ -198,6 +231,35 @@ def objects_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
 
 # ------------------------------------------------------------------ simulation (Sections 5.3, 5.4)
 SIM_SPLITS = ("train", "test")
+
+# The `sim` keys each script reads, through the pipeline.sim.stages function it calls.
+SIM_KEYS = {
+    # stages.sample_scenes: SceneRanges.from_config(scenes + views), the number of scenes
+    "sample_scenes": ("scenes", "scenes_per_shard", "views_per_scene"),
+    # the script (camera.gl/backend, robot_view, figures, robot_camera) and stages.render_scene_views (camera,
+    # NoiseModel.from_config(noise), physics_kwargs: the four solver keys; no hand is built)
+    "render_views": (
+        "camera",
+        "noise",
+        "physics.timestep",
+        "physics.impratio",
+        "physics.noslip_iterations",
+        "physics.iterations",
+        "robot_view",
+        "robot_camera",
+        "figures",
+    ),
+    # stages.generate_random
+    "generate_grasps": ("random", "candidates_per_scene", "views_per_scene"),
+    # stages.run_rollouts: Timing.from_config(executor) + executor.chunk, mcap, the executor's threads,
+    # physics_kwargs and hand_settings (every physics key)
+    "rollout": ("executor", "mcap", "threads", "physics"),
+}
+
+
+def sim_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
+    """The `sim` keys of SIM_KEYS[rule], passed as the rule's `sim` param."""
+    return pick(config, "sim", SIM_KEYS[rule])
 
 
 def sim_object_inputs(rules: Any) -> dict[str, str]:

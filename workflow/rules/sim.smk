@@ -47,7 +47,7 @@ rule sample_scenes:
         mem_mb=1000,
         runtime=5,
     params:
-        sim=cfg("sim"),
+        sim=dag.sim_params(config, "sample_scenes"),
     message:
         "sim: sampling scenes of {wildcards.split} shard {wildcards.shard} (5.3.3, 5.4)"
     script:
@@ -73,7 +73,7 @@ rule render_views:
         mem_mb=3000,
         runtime=60,
     params:
-        sim=cfg("sim"),
+        sim=dag.sim_params(config, "render_views"),
     message:
         "sim: rendering depth views of {wildcards.split} shard {wildcards.shard} (5.3, Figures 5.4, 5.8, 5.9)"
     script:
@@ -95,7 +95,7 @@ rule generate_grasps:
         mem_mb=2000,
         runtime=10,
     params:
-        sim=cfg("sim"),
+        sim=dag.sim_params(config, "generate_grasps"),
         source=cfg("sim.candidate_source"),
     message:
         "sim: {params.source} candidate grasps of {wildcards.split} shard {wildcards.shard}"
@@ -122,7 +122,7 @@ rule rollout:
         mem_mb=4000,
         runtime=60,
     params:
-        sim=cfg("sim"),
+        sim=dag.sim_params(config, "rollout"),
     message:
         "sim: executing the candidate grasps of {wildcards.split} shard {wildcards.shard} (5.3.3)"
     script:
