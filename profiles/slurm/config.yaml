@@ -12,7 +12,8 @@ default-resources:
   mem_mb: 4000
   runtime: 60
   slurm_partition: "compute"
-set-resources:
-  train:
-    slurm_partition: "gpu"
-    slurm_extra: "'--gres=gpu:1'"
+# A rule that needs other resources gets an entry of its own, e.g. a GPU rule:
+# set-resources:
+#   <rule>:
+#     slurm_partition: "gpu"
+#     slurm_extra: "'--gres=gpu:1'"
