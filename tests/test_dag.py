@@ -7,18 +7,74 @@ with 2 cores, checks every rule's artifacts, reruns (nothing to do), and compare
 
 from __future__ import annotations
 
+import importlib
+import json
 import re
+import sys
 from pathlib import Path
 
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
+import yaml
+from snakemake.utils import update_config
 
+from pipeline import __version__
+from pipeline.core.config import validate_config
 from pipeline.core.io import read_metadata
 from tests.conftest import ROOT, run_snakemake
+
+if str(ROOT / "workflow" / "rules") not in sys.path:
+    sys.path.insert(0, str(ROOT / "workflow" / "rules"))
+dag = importlib.import_module("dag")  # workflow/rules/dag.py, the rules' helper functions
 
 pytestmark = pytest.mark.dag
 SMOKE = str(ROOT / "profiles" / "smoke.yaml")
 TIMING = re.compile(r"(time|seconds|_s$|_ms$|wall|elapsed|duration)")
+
+
+def smoke_config() -> dict:
+    """config.yaml updated by profiles/smoke.yaml as Snakemake merges them, validated (defaults filled)."""
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    update_config(config, yaml.safe_load(Path(SMOKE).read_text()))
+    return validate_config(config)
+
+
+def expected_tables(config: dict) -> dict[str, list[str]]:
+    """The Parquet tables each target family writes under results/ for `config` (the rule files' output paths)."""
+    learned = dag.chop_datasets(config)
+    infer, retrieve, classify = (
+        dag.chop_eval_datasets(config, f"{k}_datasets") for k in ("infer", "retrieve", "classify")
+    )
+    return {
+        "shapes": [f"shapes/{d}/images.parquet" for d in config["shapes"]["datasets"]],
+        "chop": [f"chop/{d}/{t}.parquet" for d in learned for t in ("layer1", "layer1_images")]
+        + [f"chop/{d}/layers/layer1/{t}.parquet" for d in learned for t in ("modes", "parts")]
+        + [f"chop/{d}/vocabulary/{t}.parquet" for d in learned for t in ("parts", "modes", "realisations")],
+        "chop_eval": [f"chop/{d}/{t}.parquet" for d in infer for t in ("inference", "inference_edges")]
+        + [f"chop/{d}/retrieval.parquet" for d in retrieve]
+        + [f"chop/{d}/{t}.parquet" for d in classify for t in ("classification", "classification_summary")]
+        + (["chop/classification_summary.parquet"] if classify else [])
+        + [f"chop/growth/{e}.parquet" for e in config["chop_eval"]["growth"]["experiments"]]
+        + ["chop/or_ablation.parquet"],
+        "objects": ["objects/objects.parquet", "objects/decomposition.parquet", "shapes/objects/images_large.parquet"],
+        "sim": [
+            f"grasping/{kind}/{split}/{shard}.parquet"
+            for kind in ("scenes", "views", "candidates", "rollouts")
+            for split, shard in dag.sim_shards(config)
+        ],
+    }
+
+
+def may_be_empty(rel: str, config: dict, results: Path) -> bool:
+    """Tables that are empty by design: rejected external meshes when none are configured, and the outputs of a
+    mining step that found no parts (its status.json says so)."""
+    if rel == "objects/rejected.parquet":
+        return not config["objects"]["external"]["csv"]
+    step = re.match(r"(chop/[^/]+/layers/layer\d+)/(parts|realisations|projections)\.parquet$", rel)
+    if step:
+        return json.loads((results / step.group(1) / "status.json").read_text()).get("n_parts", 0) == 0
+    return False
 
 
 def test_lint_is_clean(tmp_path):
@@ -50,14 +106,31 @@ def tables(folder: Path) -> dict[str, Path]:
 
 
 def test_smoke_dag_writes_every_artifact(smoke_runs):
-    two, _, first, _ = smoke_runs
-    for name in ["animals", "mnist", "mnist_rot", "mnist_rbi", "convex"]:
-        table = two / "results" / "shapes" / name / "images.parquet"
-        assert table.exists() and (table.parent / "contact_sheet.png").stat().st_size > 1000
-        meta = read_metadata(table)
-        assert meta["seed"] and meta["config_hash"] and meta["version"]
-        assert (two / "logs" / "shapes" / f"{name}.log").read_text().count("wrote") >= 1
-    assert tables(two), "the smoke DAG wrote Parquet tables"
+    two, _, _, _ = smoke_runs
+    config, results = smoke_config(), two / "results"
+    for name in config["shapes"]["datasets"]:
+        assert (results / "shapes" / name / "contact_sheet.png").stat().st_size > 1000, name
+        assert (two / "logs" / "shapes" / f"{name}.log").read_text().count("wrote") >= 1, name
+    written = {str(p.relative_to(results)) for p in results.rglob("*.parquet")}
+    for family, names in expected_tables(config).items():
+        assert names, f"{family}: the smoke profile builds no table"
+        missing = sorted(set(names) - written)
+        assert not missing, f"{family}: missing tables {missing}"
+
+    # every table of every family, the intermediate ones (mining steps, candidates, ...) included
+    bad, hashes = [], set()
+    for rel in sorted(written):
+        path = results / rel
+        schema, meta = pq.read_schema(path), read_metadata(path)
+        hashes.add(meta.get("config_hash"))
+        if not len(schema.names):
+            bad.append(f"{rel}: no columns")
+        if pq.read_metadata(path).num_rows == 0 and not may_be_empty(rel, config, results):
+            bad.append(f"{rel}: no rows")
+        if not (meta.get("seed") and meta.get("config_hash") and meta.get("version") == __version__):
+            bad.append(f"{rel}: pipeline metadata {meta}")
+    assert not bad, "\n".join(bad)
+    assert len(hashes) == 1, f"one run, one config: config hashes {hashes}"
 
 
 def test_second_run_has_nothing_to_do(smoke_runs):
