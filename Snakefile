@@ -1,4 +1,4 @@
-# The thesis as a Snakemake DAG (DESIGN.md). Rules are plumbing; the science is in pipeline/.
+# The thesis as a Snakemake DAG (docs/architecture.md). Rules are plumbing; the science is in pipeline/.
 #   snakemake --cores 2 all                                   # default profile (config.yaml)
 #   snakemake --cores 2 all --configfile profiles/smoke.yaml  # minutes, used by the tests
 # Each rule file adds what `all` builds to TARGETS[<family>]; report.smk, included last, collects them.

@@ -1,4 +1,4 @@
-# The report (DESIGN.md section 2, step 13): one HTML page with every figure and table of the run.
+# The report (docs/architecture.md section 2.3): one HTML page with every figure and table of the run.
 # Include this file last: it collects TARGETS, which every other rule file fills.
 
 
