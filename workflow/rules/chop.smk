@@ -1,7 +1,6 @@
-# Part I learning (issue 3): CHOP vocabulary learning, Algorithm 1 (thesis Sections 3.1-3.3).
+# Part I learning: CHOP vocabulary learning, Algorithm 1 (thesis Sections 3.1-3.3).
 # extract_features -> mine_layer (a checkpoint per layer: the data decides how many) -> vocabulary -> pictures.
-# Helpers: pipeline/chop_dag.py. Config: the `chop` section. Formats: docs/chop-format.md.
-from pipeline import chop_dag
+# Helpers: workflow/rules/dag.py. Config: the `chop` section. Formats: docs/chop-format.md.
 
 CHOP = f"{RESULTS}/chop/{{dataset}}"
 CHOP_LAYER = f"{CHOP}/layers/layer{{layer}}"
@@ -24,7 +23,7 @@ rule extract_features:
         mem_mb=4000,
         runtime=10,
     params:
-        chop=cfg("chop"),
+        chop=dag.chop_params(config),
     message:
         "chop: layer-1 features of {wildcards.dataset} (Section 3.3.1)"
     script:
@@ -33,7 +32,7 @@ rule extract_features:
 
 checkpoint mine_layer:
     input:
-        unpack(partial(chop_dag.mine_inputs, RESULTS)),
+        unpack(partial(dag.mine_inputs, rules)),
     output:
         modes=f"{CHOP_LAYER}/modes.parquet",
         parts=f"{CHOP_LAYER}/parts.parquet",
@@ -44,8 +43,6 @@ checkpoint mine_layer:
         f"{LOGS}/mine_layer/{{dataset}}_layer{{layer}}.log",
     benchmark:
         f"{BENCH}/mine_layer/{{dataset}}_layer{{layer}}.tsv"
-    wildcard_constraints:
-        layer=r"[1-9][0-9]*",
     conda:
         ENV
     threads: 1
@@ -53,7 +50,7 @@ checkpoint mine_layer:
         mem_mb=8000,
         runtime=30,
     params:
-        chop=cfg("chop"),
+        chop=dag.chop_params(config),
     message:
         "chop: mining layer {wildcards.layer} of {wildcards.dataset} (Sections 3.3.2-3.3.6)"
     script:
@@ -63,10 +60,10 @@ checkpoint mine_layer:
 rule vocabulary:
     input:
         layer1=rules.extract_features.output.table,
-        modes=partial(chop_dag.layer_files, checkpoints, "modes"),
-        parts=partial(chop_dag.layer_files, checkpoints, "parts"),
-        realisations=partial(chop_dag.layer_files, checkpoints, "realisations"),
-        status=partial(chop_dag.layer_files, checkpoints, "status"),
+        modes=partial(dag.layer_files, checkpoints, "modes"),
+        parts=partial(dag.layer_files, checkpoints, "parts"),
+        realisations=partial(dag.layer_files, checkpoints, "realisations"),
+        status=partial(dag.layer_files, checkpoints, "status"),
     output:
         parts=f"{CHOP}/vocabulary/parts.parquet",
         modes=f"{CHOP}/vocabulary/modes.parquet",
@@ -82,7 +79,7 @@ rule vocabulary:
         mem_mb=4000,
         runtime=10,
     params:
-        chop=cfg("chop"),
+        chop=dag.chop_params(config),
     message:
         "chop: the {wildcards.dataset} vocabulary as tables"
     script:
@@ -97,8 +94,6 @@ rule draw_vocabulary_layer:
         figure=f"{CHOP}/vocabulary/layer{{layer}}.png",
     log:
         f"{LOGS}/draw_vocabulary_layer/{{dataset}}_layer{{layer}}.log",
-    wildcard_constraints:
-        layer=r"[1-9][0-9]*",
     conda:
         ENV
     threads: 1
@@ -113,11 +108,7 @@ rule draw_vocabulary_layer:
 
 rule vocabulary_pictures:
     input:
-        figures=partial(
-            chop_dag.picture_files,
-            checkpoints,
-            rules.draw_vocabulary_layer.output.figure,
-        ),
+        figures=partial(dag.vocabulary_figures, checkpoints, rules),
         summary=rules.vocabulary.output.summary,
     output:
         index=f"{CHOP}/vocabulary/pictures.md",
@@ -135,7 +126,4 @@ rule vocabulary_pictures:
         "../scripts/vocabulary_pictures.py"
 
 
-TARGETS["chop"] = expand(
-    [rules.vocabulary.output.parts, rules.vocabulary_pictures.output.index],
-    dataset=chop_dag.datasets(config),
-)
+TARGETS["chop"] = dag.chop_targets(config, rules)

@@ -1,4 +1,4 @@
-# Part I inputs: shape datasets (DESIGN.md section 2, Part I step 1).
+# Part I inputs: shape datasets (docs/architecture.md section 2.1, step 1).
 # Built-in kinds read vendored real data (checked against resources/SHA256SUMS at run time);
 # custom datasets are a folder of images and a CSV; `objects` comes from the object set (objects.smk).
 
@@ -13,7 +13,7 @@ rule prepare_shapes:
     log:
         f"{LOGS}/shapes/{{dataset}}.log",
     wildcard_constraints:
-        dataset=r"(?!objects\b)[a-z][a-z0-9_]*",
+        dataset=r"(?!objects\b)[a-z][a-z0-9_]*",  # `objects` comes from object_silhouettes
     conda:
         ENV
     threads: 1
@@ -34,6 +34,4 @@ rule prepare_shapes:
         "../scripts/prepare_shapes.py"
 
 
-TARGETS["shapes"] = expand(
-    rules.prepare_shapes.output.table, dataset=DATASETS
-) + expand(rules.prepare_shapes.output.sheet, dataset=DATASETS)
+TARGETS["shapes"] = dag.shapes_targets(config, rules)

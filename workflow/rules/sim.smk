@@ -1,17 +1,17 @@
-# Part II simulation (issue 6): scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
+# Part II simulation: scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
 # sample_scenes -> render_views -> generate_grasps -> rollout, each per (split, shard); seeds from
-# pipeline.core.io.derive_seed(seed, stage, split, shard). Science: pipeline/{hand,scenes,camera,candidates,rollout}.py,
-# stage bodies: pipeline/sim/stages.py. Config: the `sim` section. Docs: docs/simulation.md.
-from pipeline import sim_dag
+# pipeline.core.io.derive_seed(seed, stage, split, shard). Science: pipeline/sim/{hand,scenes,camera,rollout}.py,
+# pipeline/grasping/candidates.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py.
+# Config: the `sim` section. Docs: docs/simulation.md.
 
 SIM = f"{RESULTS}/grasping"
 SIM_SHARD = "{split}/{shard}"
-SIM_OBJECTS = sim_dag.object_inputs(rules, RESULTS)
+SIM_OBJECTS = dag.sim_object_inputs(rules)
 
 
 if not SIM_OBJECTS:
 
-    # The objects stage (issue 5) is not in this workflow: a few primitives stand in so the DAG runs.
+    # The objects stage (objects.smk) is not in this workflow: a few primitives stand in so the DAG runs.
     rule sim_primitive_objects:
         output:
             catalog=f"{SIM}/primitives/objects.parquet",
@@ -40,9 +40,6 @@ rule sample_scenes:
         table=f"{SIM}/scenes/{SIM_SHARD}.parquet",
     log:
         f"{LOGS}/sample_scenes/{{split}}_{{shard}}.log",
-    wildcard_constraints:
-        split="train|test",
-        shard=r"\d+",
     conda:
         ENV
     threads: 1
@@ -50,7 +47,7 @@ rule sample_scenes:
         mem_mb=1000,
         runtime=5,
     params:
-        sim=cfg("sim"),
+        sim=dag.sim_params(config, "sample_scenes"),
     message:
         "sim: sampling scenes of {wildcards.split} shard {wildcards.shard} (5.3.3, 5.4)"
     script:
@@ -69,9 +66,6 @@ rule render_views:
         f"{LOGS}/render_views/{{split}}_{{shard}}.log",
     benchmark:
         f"{BENCH}/render_views/{{split}}_{{shard}}.tsv"
-    wildcard_constraints:
-        split="train|test",
-        shard=r"\d+",
     conda:
         ENV
     threads: 1
@@ -79,7 +73,7 @@ rule render_views:
         mem_mb=3000,
         runtime=60,
     params:
-        sim=cfg("sim"),
+        sim=dag.sim_params(config, "render_views"),
     message:
         "sim: rendering depth views of {wildcards.split} shard {wildcards.shard} (5.3, Figures 5.4, 5.8, 5.9)"
     script:
@@ -94,9 +88,6 @@ rule generate_grasps:
         table=f"{SIM}/candidates/{SIM_SHARD}.parquet",
     log:
         f"{LOGS}/generate_grasps/{{split}}_{{shard}}.log",
-    wildcard_constraints:
-        split="train|test",
-        shard=r"\d+",
     conda:
         ENV
     threads: 1
@@ -104,7 +95,7 @@ rule generate_grasps:
         mem_mb=2000,
         runtime=10,
     params:
-        sim=cfg("sim"),
+        sim=dag.sim_params(config, "generate_grasps"),
         source=cfg("sim.candidate_source"),
     message:
         "sim: {params.source} candidate grasps of {wildcards.split} shard {wildcards.shard}"
@@ -124,9 +115,6 @@ rule rollout:
         f"{LOGS}/rollout/{{split}}_{{shard}}.log",
     benchmark:
         f"{BENCH}/rollout/{{split}}_{{shard}}.tsv"
-    wildcard_constraints:
-        split="train|test",
-        shard=r"\d+",
     conda:
         ENV
     threads: cfg("sim.threads")
@@ -134,11 +122,11 @@ rule rollout:
         mem_mb=4000,
         runtime=60,
     params:
-        sim=cfg("sim"),
+        sim=dag.sim_params(config, "rollout"),
     message:
         "sim: executing the candidate grasps of {wildcards.split} shard {wildcards.shard} (5.3.3)"
     script:
         "../scripts/rollout.py"
 
 
-TARGETS["sim"] = sim_dag.targets(config, rules)
+TARGETS["sim"] = dag.sim_targets(config, rules)
