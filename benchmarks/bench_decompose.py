@@ -45,8 +45,10 @@ def main() -> None:
 
     import pandas as pd
 
+    from pipeline.objects.classes import CLASSES
     from pipeline.objects.decompose import COACD_DEFAULTS, convex_decomposition
-    from pipeline.objects.objectset import CLASSES, generate, plan
+    from pipeline.objects.objectset import plan
+    from pipeline.objects.recipes import generate
 
     config = profile_config(args.profile)
     o = config["objects"]

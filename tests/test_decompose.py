@@ -8,8 +8,10 @@ import pytest
 import trimesh
 import yaml
 
+from pipeline.objects import classes as C
 from pipeline.objects import decompose as pd_
 from pipeline.objects import objectset as po
+from pipeline.objects import recipes as R
 
 COARSE = {"threshold": 0.3, "mcts_iterations": 20, "mcts_max_depth": 2, "mcts_nodes": 8, "resolution": 500}
 
@@ -76,7 +78,7 @@ def test_object_spec_attaches_into_a_scene(smoke_assets, tmp_path):
 
 
 def test_mug_splits_into_several_parts():
-    mesh, _ = po.generate("mug", 0, 11)
+    mesh, _ = R.generate("mug", 0, 11)
     dec = pd_.convex_decomposition(mesh, COARSE)
     assert 2 <= len(dec.parts) <= 40 and dec.seconds > 0
     assert all(p.is_convex and p.volume > 0 for p in dec.parts)
@@ -88,9 +90,9 @@ def test_mjcf_text_masses_split_by_volume():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("cls", po.CLASSES)
+@pytest.mark.parametrize("cls", C.CLASSES)
 def test_every_class_decomposes_and_rests(cls, tmp_path):
-    mesh, _ = po.generate(cls, 0, 3)
+    mesh, _ = R.generate(cls, 0, 3)
     dec = pd_.convex_decomposition(mesh, COARSE)
     pd_.write_asset(f"{cls}_00", cls, dec, tmp_path)
     r = pd_.drop_test(tmp_path / "model.xml", seconds=3.0)

@@ -1,4 +1,5 @@
-"""The procedural object set (Section 5.4), external mesh import and silhouettes (pipeline/objects/objectset.py)."""
+"""The procedural object set (Section 5.4): classes, recipes, catalogue, external mesh import and silhouettes
+(pipeline/objects/)."""
 
 from __future__ import annotations
 
@@ -11,16 +12,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.core.io import write_parquet
+from pipeline.objects import classes as C
+from pipeline.objects import external as E
 from pipeline.objects import objectset as po
+from pipeline.objects import recipes as R
+from pipeline.objects import silhouettes as SIL
 
 N_VARIANTS = 5  # the most templates any class cycles through
 
 
-@pytest.mark.parametrize("cls", po.CLASSES)
+@pytest.mark.parametrize("cls", C.CLASSES)
 def test_every_class_is_a_valid_solid(cls):
     """Watertight, positive volume, fits the 0.25 m cube at scale 1.1, stands on z = 0, one body."""
     for i in range(N_VARIANTS):
-        mesh, variant = po.generate(cls, i, seed=1000 + i)
+        mesh, variant = R.generate(cls, i, seed=1000 + i)
         assert mesh.is_watertight and mesh.is_winding_consistent, (cls, i, variant)
         assert mesh.volume > 0
         assert mesh.body_count == 1
@@ -31,30 +36,30 @@ def test_every_class_is_a_valid_solid(cls):
 
 
 def test_generation_is_deterministic_and_varied():
-    a, va = po.generate("mug", 3, seed=42)
-    b, vb = po.generate("mug", 3, seed=42)
+    a, va = R.generate("mug", 3, seed=42)
+    b, vb = R.generate("mug", 3, seed=42)
     assert va == vb and np.array_equal(a.vertices, b.vertices)
-    dims = {tuple(np.round(po.generate("bottle", i, seed=i)[0].extents, 4)) for i in range(10)}
+    dims = {tuple(np.round(R.generate("bottle", i, seed=i)[0].extents, 4)) for i in range(10)}
     assert len(dims) == 10  # ten bottles, ten shapes
-    variants = {po.generate("mug", i, seed=i)[1] for i in range(12)}
+    variants = {R.generate("mug", i, seed=i)[1] for i in range(12)}
     assert len(variants) >= 6  # bodies x handles, not one template rescaled
 
 
 def test_class_sizes_are_realistic():
     """Reference sizes within a hand's reach: a few known-answer ranges (metres)."""
-    ball = po.generate("ball", 0, 1)[0]
+    ball = R.generate("ball", 0, 1)[0]
     assert 0.062 < ball.extents[0] < 0.071  # tennis ball, 6.5-6.9 cm
-    can = po.generate("can", 0, 1)[0]  # soda can
+    can = R.generate("can", 0, 1)[0]  # soda can
     assert 0.06 < can.extents[0] < 0.07 and 0.105 < can.extents[2] < 0.13
-    fork = po.generate("fork", 0, 1)[0]
+    fork = R.generate("fork", 0, 1)[0]
     assert fork.extents[2] > 0.14 and fork.extents[1] < 0.012  # long along z, thin
-    mug = po.generate("mug", 0, 1)[0]
+    mug = R.generate("mug", 0, 1)[0]
     assert mug.extents[0] > mug.extents[1]  # the handle sticks out along +x
 
 
 def test_hollow_vessels_hold_less_than_their_hull():
     for cls in ("mug", "cup", "bowl", "teacup", "jug", "pan"):
-        mesh = po.generate(cls, 0, 7)[0]
+        mesh = R.generate(cls, 0, 7)[0]
         assert mesh.volume < 0.5 * mesh.convex_hull.volume, cls
 
 
@@ -94,7 +99,7 @@ def test_every_profile_trains_on_every_class_it_has(root, monkeypatch, profile):
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.dictionaries(st.sampled_from(po.CLASSES), st.integers(0, 30), min_size=1), st.floats(0.0, 0.5))
+@given(st.dictionaries(st.sampled_from(C.CLASSES), st.integers(0, 30), min_size=1), st.floats(0.0, 0.5))
 def test_test_counts_keep_training_for_every_class(counts, fraction):
     n_test = po.test_counts(counts, fraction)
     for c, n in counts.items():
@@ -127,10 +132,10 @@ def test_make_objects_catalogue_and_load_catalog(tmp_path):
 
 
 def test_table_5_1_and_placements():
-    assert po.WEIGHT_RANGES_G["teapot"] == (500, 800) and po.WEIGHT_RANGES_G["bottle"] == (30, 70)
-    assert all(lo < hi for lo, hi in po.WEIGHT_RANGES_G.values())
-    assert po.placement_rule("cup") == "random" and po.placement_rule("scissors") == "in_water_cup"
-    assert po.placement_rule("bottle") == "upright_turn"
+    assert C.WEIGHT_RANGES_G["teapot"] == (500, 800) and C.WEIGHT_RANGES_G["bottle"] == (30, 70)
+    assert all(lo < hi for lo, hi in C.WEIGHT_RANGES_G.values())
+    assert C.placement_rule("cup") == "random" and C.placement_rule("scissors") == "in_water_cup"
+    assert C.placement_rule("bottle") == "upright_turn"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -143,7 +148,7 @@ def _external(tmp_path, files: dict[str, str | bytes], rows: list[tuple[str, str
         (folder / name).write_bytes(content if isinstance(content, bytes) else content.encode())
     csv = tmp_path / "meshes.csv"
     pd.DataFrame(rows, columns=["file", "class", "split"]).to_csv(csv, index=False)
-    return {row["file"]: (mesh, reason) for row, mesh, reason in po.import_external(folder, csv)}
+    return {row["file"]: (mesh, reason) for row, mesh, reason in E.import_external(folder, csv)}
 
 
 def _obj(mesh: trimesh.Trimesh) -> str:
@@ -217,7 +222,7 @@ def test_make_objects_records_rejections(tmp_path):
 # ----------------------------------------------------------------------------------------------
 def test_sphere_silhouette_is_a_disc():
     sphere = trimesh.creation.icosphere(4, 0.05)
-    small, big = po.silhouettes(sphere, 0.3, 0.4, [28, 128])
+    small, big = SIL.silhouettes(sphere, 0.3, 0.4, [28, 128])
     assert set(np.unique(big)) <= {0, 255} and big.dtype == np.uint8
     frac = (big > 0).mean()
     assert frac == pytest.approx(np.pi / 4 * (1 - 2 * 0.08) ** 2, rel=0.03)
@@ -226,8 +231,8 @@ def test_sphere_silhouette_is_a_disc():
 
 def test_box_silhouette_is_filled_from_any_view():
     box = trimesh.creation.box([0.1, 0.05, 0.02])
-    for az, el in po.silhouette_views(8, [0, 45, 89]):
-        img = po.silhouette(box, az, el, 64)
+    for az, el in SIL.silhouette_views(8, [0, 45, 89]):
+        img = SIL.silhouette(box, az, el, 64)
         assert (img > 0).mean() > 0.05
         # solid: no holes inside the outer contour
         import cv2
@@ -238,15 +243,15 @@ def test_box_silhouette_is_filled_from_any_view():
 
 def test_silhouette_dataset_table(tmp_path):
     objs = po.make_objects({"mug": 1, "fork": 1}, 0.0, 2)
-    views = po.silhouette_views(4, [0, 30])
-    small, large = po.silhouette_dataset(objs.catalog, objs.meshes, views, [28, 48])
+    views = SIL.silhouette_views(4, [0, 30])
+    small, large = SIL.silhouette_dataset(objs.catalog, objs.meshes, views, [28, 48])
     from pipeline.shapes.datasets import load_images, to_table
 
     path = write_parquet(to_table(small), tmp_path / "images.parquet")
     rows, images = load_images(path)
     assert images.shape == (16, 28, 28) and large.images.shape == (16, 48, 48)
     assert {"object_id", "view_azimuth", "view_elevation"} <= set(rows.columns)
-    assert rows.label.tolist()[:8] == [po.CLASSES.index("mug")] * 8
+    assert rows.label.tolist()[:8] == [C.CLASSES.index("mug")] * 8
     assert (images.reshape(16, -1) > 0).any(axis=1).all()
 
 

@@ -23,7 +23,8 @@ import pyarrow as pa
 import trimesh
 
 from pipeline.core.io import atomic_path, write_json
-from pipeline.objects.objectset import WEIGHT_RANGES_G, write_mesh
+from pipeline.objects.classes import WEIGHT_RANGES_G
+from pipeline.objects.meshes import write_mesh
 
 #: CoACD's own defaults (coacd.run_coacd) except where the config overrides them.
 COACD_DEFAULTS = {

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from pipeline.core.io import Stage, write_json
 from pipeline.objects.decompose import convex_decomposition, drop_test, write_asset
-from pipeline.objects.objectset import load_mesh
+from pipeline.objects.meshes import load_mesh
 
 oid = snakemake.wildcards.object_id
 stage = Stage(snakemake, "decompose_mesh", oid)

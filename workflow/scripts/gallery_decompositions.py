@@ -2,7 +2,9 @@
 from pathlib import Path
 
 from pipeline.core.io import Stage, read_parquet, save_figure
-from pipeline.objects.objectset import gallery, load_catalog, load_mesh
+from pipeline.objects.gallery import gallery
+from pipeline.objects.meshes import load_mesh
+from pipeline.objects.objectset import load_catalog
 
 stage = Stage(snakemake, "gallery_decompositions")
 catalog = load_catalog(snakemake.input.catalog)

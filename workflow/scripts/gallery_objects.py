@@ -1,6 +1,8 @@
 # gallery_objects: one training object of every class, shaded (Figure 5.7 style).
 from pipeline.core.io import Stage, save_figure
-from pipeline.objects.objectset import gallery, load_catalog, load_mesh
+from pipeline.objects.gallery import gallery
+from pipeline.objects.meshes import load_mesh
+from pipeline.objects.objectset import load_catalog
 
 stage = Stage(snakemake, "gallery_objects")
 catalog = load_catalog(snakemake.input.catalog)

@@ -2,7 +2,8 @@
 from pathlib import Path
 
 from pipeline.core.io import Stage
-from pipeline.objects.objectset import CATALOG_SCHEMA, REJECTED_SCHEMA, make_objects, write_mesh, write_object_info
+from pipeline.objects.meshes import write_mesh, write_object_info
+from pipeline.objects.objectset import CATALOG_SCHEMA, REJECTED_SCHEMA, make_objects
 
 stage = Stage(snakemake, "make_objects")
 p = snakemake.params

@@ -1,6 +1,8 @@
 # object_silhouettes: the `objects` shape dataset (Part I): binary silhouettes of every object from many views.
 from pipeline.core.io import Stage, save_figure
-from pipeline.objects.objectset import load_catalog, load_mesh, silhouette_dataset, silhouette_views
+from pipeline.objects.meshes import load_mesh
+from pipeline.objects.objectset import load_catalog
+from pipeline.objects.silhouettes import silhouette_dataset, silhouette_views
 from pipeline.shapes.datasets import contact_sheet, to_table
 
 stage = Stage(snakemake, "prepare_shapes", "objects")

@@ -1,0 +1,91 @@
+"""Valid solids of the object set (thesis Section 5.4): the object frame, the checks every mesh passes (generated or
+imported), and mesh files (OBJ in metres, written only when their content changes)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import trimesh
+
+from pipeline.core.io import atomic_path
+
+
+class MeshError(ValueError):
+    """A mesh that cannot become a valid object (the message is the recorded rejection reason)."""
+
+
+def to_object_frame(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """Translate so the lowest point is at z = 0 and the footprint's box is centred on x = y = 0."""
+    lo, hi = mesh.bounds
+    mesh = mesh.copy()
+    mesh.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
+    return mesh
+
+
+def check_mesh(mesh: trimesh.Trimesh, max_extent: float, min_extent: float = 0.01) -> None:
+    """Raise MeshError naming the first problem: empty, NaN, open or non-manifold, volume, absurd size."""
+    if mesh is None or len(mesh.faces) == 0 or len(mesh.vertices) == 0:
+        raise MeshError("empty mesh (no faces)")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise MeshError("NaN or infinite vertex coordinates")
+    edges = mesh.edges_sorted
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    if np.any(counts > 2):
+        raise MeshError(f"non-manifold: {int(np.sum(counts > 2))} edges shared by more than two faces")
+    if not mesh.is_watertight:
+        raise MeshError(f"not watertight: {int(np.sum(counts == 1))} boundary edges (holes trimesh cannot fill)")
+    if not mesh.is_winding_consistent:
+        raise MeshError("inconsistent face winding")
+    vol = float(mesh.volume)
+    if not vol > 0:
+        raise MeshError(f"non-positive volume {vol:.3g} m^3")
+    ext = float(np.max(mesh.extents))
+    if ext > max_extent:
+        hint = " (millimetres? the mesh must be in metres)" if ext > 10 * max_extent else ""
+        raise MeshError(f"too large: largest extent {ext:.4g} m > {max_extent} m{hint}")
+    if ext < min_extent:
+        raise MeshError(f"too small: largest extent {ext:.4g} m < {min_extent} m")
+
+
+# ----------------------------------------------------------------------------------------------
+# Mesh files
+# ----------------------------------------------------------------------------------------------
+def write_if_changed(text: str, path: str | Path) -> bool:
+    """Write `text` atomically unless the file already holds exactly it (keeps its mtime: no needless reruns
+    of the per-object jobs downstream when the set grows or one object changes). True when written."""
+    path = Path(path)
+    if path.exists() and path.read_text() == text:
+        return False
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return True
+
+
+def mesh_text(mesh: trimesh.Trimesh) -> str:
+    """OBJ text of a mesh (vertices in metres, no normals or materials)."""
+    return trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_texture=False, write_texture=False)
+
+
+def write_mesh(mesh: trimesh.Trimesh, path: str | Path) -> Path:
+    """Write an OBJ atomically, leaving an identical existing file untouched."""
+    write_if_changed(mesh_text(mesh), path)
+    return Path(path)
+
+
+def write_object_info(row: Mapping[str, Any], path: str | Path) -> Path:
+    """What `decompose_mesh` needs of the catalogue (the class, for the mass) as JSON beside the mesh."""
+    write_if_changed(json.dumps(dict(row), indent=2, sort_keys=True, default=str) + "\n", path)
+    return Path(path)
+
+
+def load_mesh(path: str | Path) -> trimesh.Trimesh:
+    """Read an OBJ/STL as one mesh without trimesh's automatic processing (so problems stay visible)."""
+    loaded = trimesh.load(str(path), force="mesh", process=False)
+    if isinstance(loaded, trimesh.Scene):  # an empty file gives an empty scene
+        geoms = list(loaded.geometry.values())
+        loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
+    return loaded
