@@ -8,6 +8,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from pipeline.core import transforms as T  # noqa: E402
 from pipeline.sim import camera as C  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 
@@ -21,7 +22,7 @@ def box_scene(size=(0.04, 0.03, 0.05), yaw=0.0):
         friction=0.8,
         pos_x=0.0,
         pos_y=0.0,
-        quat=S.yaw_quat(yaw).tolist(),
+        quat=T.yaw_quat(yaw).tolist(),
     )
     return S.build_scene(row, S.primitive_object_xml("box", size), with_hand=False)
 

@@ -9,6 +9,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from pipeline.core import transforms as T  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 
 
@@ -86,8 +87,8 @@ def test_wrist_from_palm_round_trip(model):
     rot = np.column_stack([[0, 1.0, 0], [0, 0, -1.0], [-1.0, 0, 0]])
     pos, quat = H.wrist_from_palm(np.array([0.1, 0.2, 0.3]), rot)
     c, r = H.palm_offset(model)
-    assert np.allclose(H.quat_to_mat(quat) @ c + pos, [0.1, 0.2, 0.3])
-    assert np.allclose(H.quat_to_mat(quat) @ r, rot)
+    assert np.allclose(T.quat_to_mat(quat) @ c + pos, [0.1, 0.2, 0.3])
+    assert np.allclose(T.quat_to_mat(quat) @ r, rot)
 
 
 def test_ctrl_to_joints_tendon_coupling():

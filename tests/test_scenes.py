@@ -13,6 +13,7 @@ import pandas as pd  # noqa: E402
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+from pipeline.core import transforms as T  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 
 CATALOG = pd.DataFrame(
@@ -64,15 +65,6 @@ def test_seeded_and_reproducible():
     pd.testing.assert_frame_equal(a, b)
 
 
-def test_look_at_points_the_camera():
-    eye, tgt = np.array([0.3, -0.2, 0.4]), np.array([0.01, 0.02, 0.0])
-    r = S.look_at(eye, tgt)
-    assert np.allclose(r.T @ r, np.eye(3))
-    fwd = (tgt - eye) / np.linalg.norm(tgt - eye)
-    assert np.allclose(-r[:, 2], fwd)
-    assert r[2, 1] > 0  # image up points up
-
-
 def test_build_scene_mass_friction_scale_and_rest():
     row = dict(
         scene_id="s",
@@ -82,7 +74,7 @@ def test_build_scene_mass_friction_scale_and_rest():
         friction=0.6,
         pos_x=0.02,
         pos_y=-0.01,
-        quat=S.yaw_quat(0.3).tolist(),
+        quat=T.yaw_quat(0.3).tolist(),
     )
     sc = S.build_scene(row, S.primitive_object_xml("can", (0.03, 0.05)), with_hand=True)
     m = sc.model

@@ -10,11 +10,13 @@ numbers each plus the closing actuator targets, and one randomly associated came
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 
 from pipeline.sim import hand as H
+from pipeline.sim.scenes import geom_lowest_z
 
 SOURCES = ("random",)
 NWAYPOINTS = 10
@@ -74,11 +76,7 @@ class Clearance:
     the random source uses it to drop grasps that would plough into the table at the grip."""
 
     def __init__(self):
-        import mujoco
-
-        from pipeline.sim.scenes import _geom_lowest_z
-
-        self._lowest = _geom_lowest_z
+        self._lowest = geom_lowest_z
         self.model = H.hand_model()
         self.data = mujoco.MjData(self.model)
         fk = H.HandFK(self.model)

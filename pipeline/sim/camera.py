@@ -29,7 +29,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pipeline.sim.scenes import Scene, camera_eye, look_at
+from pipeline.core.transforms import look_at
+from pipeline.sim.scenes import Scene, camera_eye
 
 CAMERA_NAME = "depth_camera"
 

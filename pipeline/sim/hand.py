@@ -33,6 +33,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from pipeline.core.transforms import mat_to_quat, quat_to_mat, skew
+
 ROOT_BODY = "robot0:hand mount"
 ROOT_JOINT = "hand_free"
 MOCAP_BODY = "hand_target"
@@ -254,63 +256,6 @@ def ctrl_to_joints(ctrl: np.ndarray) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------------------------
-# Quaternion helpers (w, x, y, z), vectorised
-# ----------------------------------------------------------------------------------------------
-def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    q = np.asarray(q, float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
-
-
-def mat_to_quat(m: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) with w >= 0."""
-    m = np.asarray(m, float)
-    lead = m.shape[:-2]
-    flat = m.reshape(-1, 3, 3)
-    out = np.empty((flat.shape[0], 4))
-    for i, r in enumerate(flat):  # small batches only (poses of a few views/candidates)
-        q = np.empty(4)
-        mujoco.mju_mat2Quat(q, r.reshape(9).copy())
-        out[i] = q if q[0] >= 0 else -q
-    return out.reshape(lead + (4,))
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = np.moveaxis(np.asarray(a, float), -1, 0)
-    bw, bx, by, bz = np.moveaxis(np.asarray(b, float), -1, 0)
-    return np.stack(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ],
-        -1,
-    )
-
-
-def quat_conj(q: np.ndarray) -> np.ndarray:
-    return np.asarray(q, float) * np.array([1, -1, -1, -1])
-
-
-def axis_angle_mat(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotation matrices about unit `axis` (3,) by angles (...,) (Rodrigues)."""
-    k = np.asarray(axis, float)
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    s = np.sin(angle)[..., None, None]
-    c = np.cos(angle)[..., None, None]
-    return np.eye(3) + s * kx + (1 - c) * (kx @ kx)
-
-
-# ----------------------------------------------------------------------------------------------
 # Batched forward kinematics
 # ----------------------------------------------------------------------------------------------
 def _mm(a: np.ndarray, c: np.ndarray) -> np.ndarray:
@@ -355,7 +300,7 @@ class HandFK:
         for joints_b in self.body_joints:
             row = []
             for col, anchor, axis in joints_b:
-                k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+                k = skew(axis)
                 row.append((col, anchor if np.any(anchor) else None, k, k @ k))
             self._hinges.append(row)
         geoms = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in self._local and m.geom_contype[g]]

@@ -25,8 +25,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from pipeline.core import transforms as T
+from pipeline.core.io import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
 from pipeline.sim import hand as H
-from pipeline.sim.scenes import Scene
+from pipeline.sim.scenes import Scene, initial_state
+from pipeline.sim.sensors import HAND_OBJECT, HAND_TABLE, NET_FORCE, OBJECT_TABLE
 
 OUTCOMES = ("success", "failure", "unstable")
 NWAYPOINTS = 10
@@ -51,13 +54,6 @@ class Timing:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Timing:
         return cls(**{k: float(v) for k, v in cfg.items() if k in cls.__dataclass_fields__})
-
-
-def _nlerp(q0: np.ndarray, q1: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """Normalised linear quaternion interpolation along the short arc (vectorised)."""
-    sign = np.where(np.sum(q0 * q1, axis=-1, keepdims=True) < 0, -1.0, 1.0)
-    q = (1 - a) * q0 + a * sign * q1
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def control_sequence(
@@ -87,7 +83,7 @@ def control_sequence(
     app = out[:, :n_app]
     app[..., H.CTRL] = (1 - a) * w0[..., H.CTRL] + a * w1[..., H.CTRL]
     app[..., H.POS] = (1 - a) * w0[..., H.POS] + a * w1[..., H.POS]
-    app[..., H.QUAT] = _nlerp(w0[..., H.QUAT], w1[..., H.QUAT], a)
+    app[..., H.QUAT] = T.nlerp(w0[..., H.QUAT], w1[..., H.QUAT], a)
     last = w[:, -1]
     # close
     a = ((np.arange(n_close) + 1) / n_close)[None, :, None]
@@ -104,35 +100,6 @@ def control_sequence(
     lh[..., 22] += rise[None]
     lh[..., H.QUAT] = last[:, None, H.QUAT]
     return out
-
-
-def add_sensors(spec: mujoco.MjSpec, table: str = "table", obj: str = "obj/object") -> None:
-    """Contact sensors the executor reads from `mujoco.rollout`'s sensordata: hand-table contacts (collision flag),
-    hand-object contact count and net force (MCAP), object-table contacts."""
-    found, force = 1, 2
-    xbody, body, geom = mujoco.mjtObj.mjOBJ_XBODY, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM
-    sens = mujoco.mjtSensor.mjSENS_CONTACT
-    spec.add_sensor(
-        name="hand_table",
-        type=sens,
-        objtype=xbody,
-        objname=H.ROOT_BODY,
-        reftype=geom,
-        refname=table,
-        intprm=[found, 0, 1],
-    )
-    spec.add_sensor(
-        name="hand_object",
-        type=sens,
-        objtype=xbody,
-        objname=H.ROOT_BODY,
-        reftype=body,
-        refname=obj,
-        intprm=[found | force, 3, 1],
-    )  # reduce 3 = net force
-    spec.add_sensor(
-        name="object_table", type=sens, objtype=body, objname=obj, reftype=geom, refname=table, intprm=[found, 0, 1]
-    )
 
 
 OUTCOME_SCHEMA = pa.schema(
@@ -223,8 +190,7 @@ class Executor:
 
 
 def settled_state(scene: Scene, timing: Timing = Timing()) -> np.ndarray:
-    from pipeline.sim.scenes import initial_state
-
+    """The scene's initial state with the object settled for `timing.settle_s` (the hand parked out of reach)."""
     return initial_state(scene, settle_s=timing.settle_s)
 
 
@@ -274,12 +240,12 @@ def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray
         for i in (i_hold, nstep - 1):
             hp, hqt = state[:, i, hq : hq + 3], state[:, i, hq + 3 : hq + 7]
             op, oqt = state[:, i, oq : oq + 3], state[:, i, oq + 3 : oq + 7]
-            rh = H.quat_to_mat(np.nan_to_num(hqt, nan=1.0))
-            rel.append((np.einsum("kji,kj->ki", rh, op - hp), H.quat_mul(H.quat_conj(hqt), oqt)))
+            rh = T.quat_to_mat(np.nan_to_num(hqt, nan=1.0))
+            rel.append((np.einsum("kji,kj->ki", rh, op - hp), T.quat_mul(T.quat_conj(hqt), oqt)))
         trans = np.linalg.norm(rel[1][0] - rel[0][0], axis=1)
-        dq = H.quat_mul(H.quat_conj(rel[0][1]), rel[1][1])
+        dq = T.quat_mul(T.quat_conj(rel[0][1]), rel[1][1])
         rot = 2 * np.arccos(np.clip(np.abs(dq[:, 0]) / np.maximum(np.linalg.norm(dq, axis=1), 1e-12), 0, 1))
-    table = (sens[:, :n_pre, 0] > 0).any(axis=1)
+    table = (sens[:, :n_pre, HAND_TABLE] > 0).any(axis=1)
     outcome = np.where(unstable, "unstable", np.where(success, "success", "failure"))
     return pd.DataFrame(
         {
@@ -289,7 +255,7 @@ def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray
             "lift_gain_m": np.where(unstable, np.nan, z_end - z0),
             "hold_trans_m": np.where(unstable, np.nan, trans),
             "hold_rot_rad": np.where(unstable, np.nan, rot),
-            "contacts_end": sens[:, -1, 1].astype(np.int32),
+            "contacts_end": sens[:, -1, HAND_OBJECT].astype(np.int32),
             "sim_s": np.full(k, nstep * dt),
         }
     )
@@ -331,8 +297,6 @@ def log_trajectories(
     """Append the kept trajectories of `result` to an open `pipeline.core.io.McapLog`, one grasp after another on the
     timeline; returns the log time after the last one.  Topics: /tf (Foxglove FrameTransform: world->wrist,
     world->object, world->wrist_target), /joints, /contacts, /grasp."""
-    from pipeline.core.io import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
-
     if result.state is None:
         return t0_ns
     m = scene.model
@@ -369,10 +333,10 @@ def log_trajectories(
                 ts,
                 {
                     "timestamp": foxglove_time(ts),
-                    "hand_table": int(sv[0]),
-                    "hand_object": int(sv[1]),
-                    "net_force": sv[2:5],
-                    "object_table": int(sv[5]),
+                    "hand_table": int(sv[HAND_TABLE]),
+                    "hand_object": int(sv[HAND_OBJECT]),
+                    "net_force": sv[NET_FORCE],
+                    "object_table": int(sv[OBJECT_TABLE]),
                 },
             )
         t += int((len(st) * result.timestep + gap_s) * 1e9)

@@ -26,7 +26,10 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from pipeline.core.transforms import random_quat, yaw_quat
+from pipeline.objects.decompose import object_spec
 from pipeline.sim import hand as H
+from pipeline.sim.sensors import add_sensors
 
 #: Table 5.1: weight range of each class, grams (used when a catalogue lacks weight_min_g / weight_max_g).
 THESIS_WEIGHTS_G = {
@@ -103,24 +106,6 @@ SCENE_SCHEMA = pa.schema(
 )
 
 
-def random_quat(rng: np.random.Generator) -> np.ndarray:
-    """Uniform random rotation (Shoemake)."""
-    u1, u2, u3 = rng.random(3)
-    q = np.array(
-        [
-            math.sqrt(1 - u1) * math.sin(2 * math.pi * u2),
-            math.sqrt(1 - u1) * math.cos(2 * math.pi * u2),
-            math.sqrt(u1) * math.sin(2 * math.pi * u3),
-            math.sqrt(u1) * math.cos(2 * math.pi * u3),
-        ]
-    )
-    return q if q[0] >= 0 else -q
-
-
-def yaw_quat(yaw: float) -> np.ndarray:
-    return np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
-
-
 def sample_cameras(rng: np.random.Generator, n: int, ranges: SceneRanges = SceneRanges()) -> dict[str, np.ndarray]:
     """n camera poses of Section 5.3.3 step 2: elevation, azimuth, distance, look-at point in the square."""
     el = np.deg2rad(rng.uniform(*ranges.elevation_deg, size=n))
@@ -135,18 +120,6 @@ def camera_eye(azimuth, elevation, distance) -> np.ndarray:
     """Camera position(s), distance measured from the table centre (5.3.3 step 2)."""
     az, el, d = (np.asarray(x, float) for x in (azimuth, elevation, distance))
     return np.stack([d * np.cos(el) * np.cos(az), d * np.cos(el) * np.sin(az), d * np.sin(el)], axis=-1)
-
-
-def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Camera-to-world rotation, MuJoCo/OpenGL convention: the camera looks along -z, y is image up."""
-    fwd = np.asarray(target, float) - np.asarray(eye, float)
-    fwd /= np.linalg.norm(fwd)
-    right = np.cross(fwd, [0.0, 0.0, 1.0])
-    if np.linalg.norm(right) < 1e-9:
-        right = np.array([1.0, 0, 0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, fwd)
-    return np.column_stack([right, up, -fwd])
 
 
 def robot_camera(azimuth: float = math.pi, elevation_deg: float = 50.0, distance: float = 0.9) -> dict[str, np.ndarray]:
@@ -246,19 +219,7 @@ def load_object_spec(source: str | Path) -> mujoco.MjSpec:
     text = str(source)
     if text.lstrip().startswith("<"):
         return mujoco.MjSpec.from_string(text)
-    path = Path(text).resolve()
-    try:  # the objects stage's own loader, when present
-        from pipeline.objects.decompose import object_spec  # type: ignore
-
-        return object_spec(str(path))
-    except ImportError:
-        pass
-    spec = mujoco.MjSpec.from_file(str(path))
-    for mesh in spec.meshes:
-        if mesh.file and not Path(mesh.file).is_absolute():
-            mesh.file = str(path.parent / (spec.meshdir or "") / mesh.file)
-    spec.meshdir = ""
-    return spec
+    return object_spec(Path(text).resolve())  # the objects stage's own loader (the model.xml contract)
 
 
 def _scale_object(spec: mujoco.MjSpec, s: float) -> None:
@@ -341,8 +302,6 @@ def build_scene(
     )
     frame.attach_body(obj_spec.body("object"), "obj/", "")
     if with_hand:
-        from pipeline.sim.rollout import add_sensors
-
         add_sensors(spec)
     model = spec.compile()
     obj = model.body("obj/object").id
@@ -410,11 +369,12 @@ def _rest_on_support(sc: Scene, base_z: float) -> None:
     mujoco.mj_kinematics(m, d)
     low = np.inf
     for g in sc.object_geoms:
-        low = min(low, _geom_lowest_z(m, d, int(g)))
+        low = min(low, geom_lowest_z(m, d, int(g)))
     m.qpos0[sc.object_qpos + 2] += base_z - low + 1e-4
 
 
-def _geom_lowest_z(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
+def geom_lowest_z(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
+    """Lowest world z of geom g (mesh, sphere, box, cylinder or capsule; else its bounding sphere) after kinematics."""
     pos, mat = d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3)
     t = int(m.geom_type[g])
     G = mujoco.mjtGeom

@@ -20,7 +20,10 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from pipeline.core import transforms as T
+from pipeline.core.io import McapLog, atomic_path, progress, read_parquet
 from pipeline.grasping import candidates as K
+from pipeline.objects.objectset import load_catalog as objects_catalog
 from pipeline.sim import camera as C
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
@@ -100,8 +103,6 @@ PRIMITIVES = {  # object_id: (class, kind, size, split)
 
 def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
     """model.xml files of a few primitives under `folder` and their catalogue (the objects stage's columns)."""
-    from pipeline.core.io import atomic_path
-
     folder = Path(folder)
     rows = []
     for oid, (cls, kind, size, split) in PRIMITIVES.items():
@@ -127,9 +128,6 @@ def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
 def load_catalog(path: str | Path) -> pd.DataFrame:
     """The object catalogue: the objects stage's checked loader, or (primitive stand-ins) a plain read that needs
     object_id, class_name, model_path."""
-    from pipeline.core.io import read_parquet
-    from pipeline.objects.objectset import load_catalog as objects_catalog
-
     try:
         return objects_catalog(path)
     except ValueError:
@@ -242,7 +240,7 @@ def render_scene_views(
                     "view": v,
                     "reference": v == ref,
                     "eye": list(map(float, eyes[i])),
-                    "quat": list(map(float, H.mat_to_quat(frame.rot))),
+                    "quat": list(map(float, T.mat_to_quat(frame.rot))),
                     "target": list(map(float, targets[i])),
                     "azimuth": float(az[i]),
                     "elevation": float(el[i]),
@@ -317,8 +315,6 @@ def run_rollouts(
     metadata: Mapping[str, str] | None = None,
 ) -> pd.DataFrame:
     """Execute every candidate in its scene; outcomes table; the first trajectories to MCAP."""
-    from pipeline.core.io import McapLog, progress
-
     timing = R.Timing.from_config(sim["executor"])
     keep_left = int(sim["mcap"]["grasps_per_shard"])
     tables = []

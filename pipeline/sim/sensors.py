@@ -1,0 +1,48 @@
+"""The contact sensors of a grasping scene and the layout of their readings (thesis Section 5.3.3, Section 5.5).
+
+`build_scene` (pipeline.sim.scenes) adds them to every scene with the hand; the executor (pipeline.sim.rollout)
+reads them from `mujoco.rollout`'s sensordata: hand-table contact (the collision flag of 5.5), the hand-object
+contact count and net force (MCAP), and object-table contact.  One row of sensordata is laid out as the
+constants below say.
+"""
+
+from __future__ import annotations
+
+import mujoco
+
+from pipeline.sim import hand as H
+
+#: Columns of one sensordata row (the order the sensors are added in `add_sensors`).
+HAND_TABLE = 0  # hand-table contacts found (0 or 1)
+HAND_OBJECT = 1  # hand-object contacts found
+NET_FORCE = slice(2, 5)  # net hand-object contact force, 3 numbers
+OBJECT_TABLE = 5  # object-table contacts found
+
+
+def add_sensors(spec: mujoco.MjSpec, table: str = "table", obj: str = "obj/object") -> None:
+    """Contact sensors the executor reads from `mujoco.rollout`'s sensordata: hand-table contacts (collision flag),
+    hand-object contact count and net force (MCAP), object-table contacts."""
+    found, force = 1, 2
+    xbody, body, geom = mujoco.mjtObj.mjOBJ_XBODY, mujoco.mjtObj.mjOBJ_BODY, mujoco.mjtObj.mjOBJ_GEOM
+    sens = mujoco.mjtSensor.mjSENS_CONTACT
+    spec.add_sensor(
+        name="hand_table",
+        type=sens,
+        objtype=xbody,
+        objname=H.ROOT_BODY,
+        reftype=geom,
+        refname=table,
+        intprm=[found, 0, 1],
+    )
+    spec.add_sensor(
+        name="hand_object",
+        type=sens,
+        objtype=xbody,
+        objname=H.ROOT_BODY,
+        reftype=body,
+        refname=obj,
+        intprm=[found | force, 3, 1],
+    )  # reduce 3 = net force
+    spec.add_sensor(
+        name="object_table", type=sens, objtype=body, objname=obj, reftype=geom, refname=table, intprm=[found, 0, 1]
+    )
