@@ -11,6 +11,7 @@ import yaml  # noqa: E402
 from pipeline.core.config import validate_config  # noqa: E402
 from pipeline.core.io import read_parquet, write_parquet  # noqa: E402
 from pipeline.grasping import candidates as K  # noqa: E402
+from pipeline.grasping import sources as G  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
 
@@ -44,7 +45,7 @@ def test_stages_end_to_end(tmp_path, sim):
     assert (views[~views.reference].n_points == 0).all()
     img = SS.decode_image(views.iloc[0])
     assert img.shape == (224, 224, 3) and img.any()
-    cands = SS.generate_random(scenes, views, sim, np.random.default_rng(3))
+    cands = G.generate_candidates(scenes, views, sim, np.random.default_rng(3), "random")
     write_parquet(cands, tmp_path / "cands.parquet", K.CANDIDATE_SCHEMA)
     cands = read_parquet(tmp_path / "cands.parquet")
     assert len(cands) == 6 and set(cands.source) == {"random"}
@@ -78,3 +79,10 @@ def test_figures(sim):
     )
     fig = SS.figure_cameras(scene, sim["robot_camera"])
     assert len(fig.axes) == 1
+
+
+def test_an_unknown_candidate_source_is_named(sim):
+    import pandas as pd
+
+    with pytest.raises(ValueError, match="known sources are \\['random'\\]"):
+        G.generate_candidates(pd.DataFrame(), pd.DataFrame({"reference": []}), sim, np.random.default_rng(0), "gm")

@@ -18,7 +18,6 @@ import pyarrow as pa
 from pipeline.sim import hand as H
 from pipeline.sim.scenes import geom_lowest_z
 
-SOURCES = ("random",)
 NWAYPOINTS = 10
 
 CANDIDATE_SCHEMA = pa.schema(

@@ -1,6 +1,6 @@
-"""The simulation stages' bodies (issue 6): sample_scenes, render_views, generate_grasps, rollout.
+"""The simulation stages' bodies (thesis Sections 5.3.3 and 5.4): sample_scenes, render_views, rollout.
 
-Each function takes plain inputs (tables, the `sim` config section, a numpy Generator) and returns tables, so the
+(The generate_grasps body is pipeline.grasping.sources.generate_candidates.)  Each function takes plain inputs (tables, the `sim` config section, a numpy Generator) and returns tables, so the
 `workflow/scripts/*.py` adapters stay recipes and the stages are testable without Snakemake.  Artifact schemas:
 `scenes.SCENE_SCHEMA`, `VIEW_SCHEMA`, `candidates.CANDIDATE_SCHEMA`, `rollout.OUTCOME_SCHEMA` (+ scene columns).
 """
@@ -263,33 +263,6 @@ def render_scene_views(
                 }
             )
     return out
-
-
-def generate_random(
-    scenes: pd.DataFrame, views: pd.DataFrame, sim: Mapping[str, Any], rng: np.random.Generator
-) -> pd.DataFrame:
-    """The `random` candidate source over every scene's reference cloud."""
-    rnd = sim["random"]
-    refs = views[views["reference"]].set_index("scene_id")
-    tables = []
-    for _, row in scenes.iterrows():
-        pts, nrm = decode_cloud(refs.loc[row["scene_id"]])
-        if len(pts) == 0:  # the object is out of the reference view: approach the placement point instead
-            pts = np.array([[row["pos_x"], row["pos_y"], 0.05]], np.float32)
-            nrm = np.array([[0, 0, 1.0]], np.float32)
-        cand = K.random_candidates(
-            pts,
-            nrm,
-            rng,
-            int(sim["candidates_per_scene"]),
-            n_views=int(sim["views_per_scene"]),
-            approach_distance=float(rnd["approach_distance"]),
-            direction_noise=float(rnd["direction_noise"]),
-            standoff=tuple(rnd["standoff"]),
-            grasp_types=tuple(rnd["grasp_types"]),
-        )
-        tables.append(K.candidates_table(str(row["scene_id"]), cand, "random"))
-    return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=K.CANDIDATE_SCHEMA.names)
 
 
 ROLLOUT_SCHEMA = pa.schema(

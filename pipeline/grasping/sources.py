@@ -1,0 +1,64 @@
+"""Candidate sources and the generate_grasps stage body: candidate grasps for every scene of a shard (Section 5.3.3
+step 3; the thesis's source is the generative model of Section 5.2).
+
+`SOURCES` maps `sim.candidate_source` to a function (scenes, views, sim config, rng) -> CANDIDATE_SCHEMA table.
+Today it holds `random` (pipeline.grasping.candidates.random_candidates around each scene's reference cloud, the
+random baseline of later comparisons); a new source is one more entry, and `sim.candidate_source`'s enum in the
+config schema names it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pipeline.grasping import candidates as K
+from pipeline.sim.stages import decode_cloud
+
+Source = Callable[[pd.DataFrame, pd.DataFrame, Mapping[str, Any], np.random.Generator], pd.DataFrame]
+
+
+def generate_random(
+    scenes: pd.DataFrame, views: pd.DataFrame, sim: Mapping[str, Any], rng: np.random.Generator
+) -> pd.DataFrame:
+    """The `random` candidate source over every scene's reference cloud."""
+    rnd = sim["random"]
+    refs = views[views["reference"]].set_index("scene_id")
+    tables = []
+    for _, row in scenes.iterrows():
+        pts, nrm = decode_cloud(refs.loc[row["scene_id"]])
+        if len(pts) == 0:  # the object is out of the reference view: approach the placement point instead
+            pts = np.array([[row["pos_x"], row["pos_y"], 0.05]], np.float32)
+            nrm = np.array([[0, 0, 1.0]], np.float32)
+        cand = K.random_candidates(
+            pts,
+            nrm,
+            rng,
+            int(sim["candidates_per_scene"]),
+            n_views=int(sim["views_per_scene"]),
+            approach_distance=float(rnd["approach_distance"]),
+            direction_noise=float(rnd["direction_noise"]),
+            standoff=tuple(rnd["standoff"]),
+            grasp_types=tuple(rnd["grasp_types"]),
+        )
+        tables.append(K.candidates_table(str(row["scene_id"]), cand, "random"))
+    return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=K.CANDIDATE_SCHEMA.names)
+
+
+SOURCES: dict[str, Source] = {"random": generate_random}
+
+
+def generate_candidates(
+    scenes: pd.DataFrame,
+    views: pd.DataFrame,
+    sim: Mapping[str, Any],
+    rng: np.random.Generator,
+    source: str = "random",
+) -> pd.DataFrame:
+    """Candidates of every scene from `source` (a key of `SOURCES`), as a CANDIDATE_SCHEMA table."""
+    if source not in SOURCES:
+        raise ValueError(f"sim.candidate_source {source!r}: known sources are {sorted(SOURCES)}")
+    return SOURCES[source](scenes, views, sim, rng)
