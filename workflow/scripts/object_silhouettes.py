@@ -5,7 +5,8 @@ from pipeline.objects.objectset import load_catalog
 from pipeline.objects.silhouettes import silhouette_dataset, silhouette_views
 from pipeline.shapes.datasets import contact_sheet, to_table
 
-stage = Stage(snakemake, "prepare_shapes", "objects")
+# Its own stage name; silhouettes draw no random numbers, so the name changes only the provenance seed in the metadata.
+stage = Stage(snakemake, "object_silhouettes")
 s = snakemake.params.silhouettes
 catalog = load_catalog(snakemake.input.catalog)
 meshes = {r.object_id: load_mesh(r.mesh_path) for r in catalog.itertuples()}
