@@ -43,6 +43,11 @@ class Intrinsics:
     height: int = 480
     fovy_deg: float = 45.0
 
+    @classmethod
+    def from_config(cls, camera: Mapping[str, Any]) -> Intrinsics:
+        """From the validated config section `sim.camera`."""
+        return cls(int(camera["width"]), int(camera["height"]), float(camera["fovy_deg"]))
+
     @property
     def f(self) -> float:
         return (self.height / 2) / math.tan(math.radians(self.fovy_deg) / 2)

@@ -27,8 +27,10 @@ from __future__ import annotations
 
 import functools
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -110,12 +112,18 @@ def asset_dir() -> Path:
 
 @dataclass(frozen=True)
 class HandSettings:
-    """Hand settings of spec/simulation-notes.md (defaults are the measured ones)."""
+    """Hand settings of spec/simulation-notes.md (defaults are the measured ones; config `sim.physics` sets
+    gain_scale and hand_friction, tests/test_defaults.py keeps the two equal)."""
 
     gain_scale: float = 5.0
     gravcomp: bool = True
     friction: float = 0.5  # hand geoms; contact friction = max(hand, object), so the object's sample decides
     weld_solref: tuple[float, float] = (0.02, 1.0)
+
+    @classmethod
+    def from_config(cls, physics: Mapping[str, Any]) -> HandSettings:
+        """From the validated config section `sim.physics`."""
+        return cls(gain_scale=float(physics["gain_scale"]), friction=float(physics["hand_friction"]))
 
 
 def hand_spec(settings: HandSettings = HandSettings()) -> mujoco.MjSpec:

@@ -27,33 +27,11 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.core.transforms import random_quat, yaw_quat
+from pipeline.objects.classes import WEIGHT_RANGES_G
 from pipeline.objects.decompose import object_spec
 from pipeline.sim import hand as H
 from pipeline.sim.sensors import add_sensors
 
-#: Table 5.1: weight range of each class, grams (used when a catalogue lacks weight_min_g / weight_max_g).
-THESIS_WEIGHTS_G = {
-    "bottle": (30, 70),
-    "bowl": (50, 400),
-    "box": (50, 500),
-    "can": (200, 400),
-    "cup": (30, 330),
-    "fork": (40, 80),
-    "pan": (150, 450),
-    "plate": (40, 80),
-    "scissors": (50, 150),
-    "shaker": (100, 160),
-    "spatula": (40, 80),
-    "spoon": (40, 80),
-    "teacup": (150, 250),
-    "teapot": (500, 800),
-    "jug": (80, 200),
-    "knife": (50, 150),
-    "mug": (250, 350),
-    "funnel": (40, 80),
-    "ball": (50, 70),
-    "dustpan": (100, 150),
-}
 PLACEMENTS = ("upright_turn", "random", "in_water_cup")
 TABLE_HALF = (0.5, 0.5, 0.025)
 CUP_INNER_RADIUS = 0.035
@@ -122,8 +100,9 @@ def camera_eye(azimuth, elevation, distance) -> np.ndarray:
     return np.stack([d * np.cos(el) * np.cos(az), d * np.cos(el) * np.sin(az), d * np.sin(el)], axis=-1)
 
 
-def robot_camera(azimuth: float = math.pi, elevation_deg: float = 50.0, distance: float = 0.9) -> dict[str, np.ndarray]:
-    """The fixed camera of the real robot (Boris; the red point of Figure 5.8), looking at the table centre."""
+def robot_camera(azimuth: float, elevation_deg: float, distance: float) -> dict[str, np.ndarray]:
+    """The fixed camera of the real robot (Boris; the red point of Figure 5.8), looking at the table centre; the
+    pose is config `sim.robot_camera`."""
     return {
         "azimuth": np.array([azimuth]),
         "elevation": np.deg2rad([elevation_deg]),
@@ -133,9 +112,10 @@ def robot_camera(azimuth: float = math.pi, elevation_deg: float = 50.0, distance
 
 
 def weight_range_g(row: Mapping[str, Any]) -> tuple[float, float]:
+    """A catalogue row's weight range in grams; Table 5.1's class range when the catalogue lacks the columns."""
     lo, hi = row.get("weight_min_g"), row.get("weight_max_g")
     if lo is None or hi is None or (isinstance(lo, float) and math.isnan(lo)):
-        return THESIS_WEIGHTS_G.get(str(row["class_name"]), (50, 500))
+        return WEIGHT_RANGES_G.get(str(row["class_name"]), (50, 500))
     return float(lo), float(hi)
 
 

@@ -23,6 +23,7 @@ import pyarrow as pa
 from pipeline.core import transforms as T
 from pipeline.core.io import McapLog, atomic_path, progress, read_parquet
 from pipeline.grasping import candidates as K
+from pipeline.objects.classes import WEIGHT_RANGES_G
 from pipeline.objects.objectset import load_catalog as objects_catalog
 from pipeline.sim import camera as C
 from pipeline.sim import hand as H
@@ -79,11 +80,6 @@ def physics_kwargs(sim: Mapping[str, Any]) -> dict[str, Any]:
     return {k: p[k] for k in ("timestep", "impratio", "noslip_iterations", "iterations")}
 
 
-def hand_settings(sim: Mapping[str, Any]) -> H.HandSettings:
-    p = sim["physics"]
-    return H.HandSettings(gain_scale=float(p["gain_scale"]), friction=float(p["hand_friction"]))
-
-
 def object_source(row: Mapping[str, Any], root: str | Path = ".") -> str:
     path = Path(str(row["model_path"]))
     return str(path if path.is_absolute() else Path(root) / path)
@@ -108,7 +104,7 @@ def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
     for oid, (cls, kind, size, split) in PRIMITIVES.items():
         path = folder / oid / "model.xml"
         path.parent.mkdir(parents=True, exist_ok=True)
-        lo, hi = S.THESIS_WEIGHTS_G[cls]
+        lo, hi = WEIGHT_RANGES_G[cls]
         with atomic_path(path) as tmp:
             tmp.write_text(S.primitive_object_xml(kind, size, mass=(lo + hi) / 2000, name=oid))
         rows.append(
@@ -184,7 +180,7 @@ def render_scene_views(
 ) -> list[dict]:
     """All views of one scene: noisy depth -> object cloud (+ normals) and colourised image."""
     cam_cfg, noise = sim["camera"], C.NoiseModel.from_config(sim["noise"])
-    intr = C.Intrinsics(int(cam_cfg["width"]), int(cam_cfg["height"]), float(cam_cfg["fovy_deg"]))
+    intr = C.Intrinsics.from_config(cam_cfg)
     scene = S.build_scene(
         row,
         object_source(row, root),
@@ -302,7 +298,10 @@ def run_rollouts(
                 continue
             t0 = time.perf_counter()
             scene = S.build_scene(
-                row.to_dict(), object_source(row, root), physics=physics_kwargs(sim), hand_settings=hand_settings(sim)
+                row.to_dict(),
+                object_source(row, root),
+                physics=physics_kwargs(sim),
+                hand_settings=H.HandSettings.from_config(sim["physics"]),
             )
             w, c = K.unpack(sub)
             res = ex.run(scene, w, c, timing, keep=keep_left)
