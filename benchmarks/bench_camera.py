@@ -1,5 +1,5 @@
 """Depth frames per second: MuJoCo's renderer (GL: EGL or OSMesa), the ray-cast path (mj_multiRay), and the bare
-renderer (one depth render, nothing else), plus the noise model and the colourised image (issue 6).
+renderer (one depth render, nothing else), plus the noise model and the colourised image (Sections 5.3, 5.4).
 
     MUJOCO_GL=egl .venv/bin/python benchmarks/bench_camera.py [--frames 20] [--object results/objects/mug_00/model.xml]
 """

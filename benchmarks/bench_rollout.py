@@ -1,5 +1,5 @@
 """Grasp executor throughput: grasps/s and simulated s per wall s, against raw `mujoco.rollout` on the same
-control sequences in the same run (issue 6; goal >= 6 grasps/s on 2 cores and >= 90% of the raw rate).
+control sequences in the same run (Section 5.3.3; goal >= 6 grasps/s on 2 cores and >= 90% of the raw rate).
 
     .venv/bin/python benchmarks/bench_rollout.py [--grasps 32] [--threads 2] [--repeats 3] [--timestep 0.004]
                                                  [--object results/objects/mug_00/model.xml]
