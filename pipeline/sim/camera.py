@@ -29,7 +29,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pipeline.sim.scenes import Scene, camera_eye, look_at
+from pipeline.core.transforms import look_at
+from pipeline.sim.scenes import Scene, camera_eye
 
 CAMERA_NAME = "depth_camera"
 
@@ -41,6 +42,11 @@ class Intrinsics:
     width: int = 640
     height: int = 480
     fovy_deg: float = 45.0
+
+    @classmethod
+    def from_config(cls, camera: Mapping[str, Any]) -> Intrinsics:
+        """From the validated config section `sim.camera`."""
+        return cls(int(camera["width"]), int(camera["height"]), float(camera["fovy_deg"]))
 
     @property
     def f(self) -> float:

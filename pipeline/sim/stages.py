@@ -1,6 +1,6 @@
-"""The simulation stages' bodies (issue 6): sample_scenes, render_views, generate_grasps, rollout.
+"""The simulation stages' bodies (thesis Sections 5.3.3 and 5.4): sample_scenes, render_views, rollout.
 
-Each function takes plain inputs (tables, the `sim` config section, a numpy Generator) and returns tables, so the
+(The generate_grasps body is pipeline.grasping.sources.generate_candidates.)  Each function takes plain inputs (tables, the `sim` config section, a numpy Generator) and returns tables, so the
 `workflow/scripts/*.py` adapters stay recipes and the stages are testable without Snakemake.  Artifact schemas:
 `scenes.SCENE_SCHEMA`, `VIEW_SCHEMA`, `candidates.CANDIDATE_SCHEMA`, `rollout.OUTCOME_SCHEMA` (+ scene columns).
 """
@@ -20,7 +20,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from pipeline.core import transforms as T
+from pipeline.core.io import McapLog, atomic_path, progress, read_parquet
 from pipeline.grasping import candidates as K
+from pipeline.objects.classes import WEIGHT_RANGES_G
+from pipeline.objects.objectset import load_catalog as objects_catalog
 from pipeline.sim import camera as C
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
@@ -76,11 +80,6 @@ def physics_kwargs(sim: Mapping[str, Any]) -> dict[str, Any]:
     return {k: p[k] for k in ("timestep", "impratio", "noslip_iterations", "iterations")}
 
 
-def hand_settings(sim: Mapping[str, Any]) -> H.HandSettings:
-    p = sim["physics"]
-    return H.HandSettings(gain_scale=float(p["gain_scale"]), friction=float(p["hand_friction"]))
-
-
 def object_source(row: Mapping[str, Any], root: str | Path = ".") -> str:
     path = Path(str(row["model_path"]))
     return str(path if path.is_absolute() else Path(root) / path)
@@ -100,14 +99,12 @@ PRIMITIVES = {  # object_id: (class, kind, size, split)
 
 def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
     """model.xml files of a few primitives under `folder` and their catalogue (the objects stage's columns)."""
-    from pipeline.core.io import atomic_path
-
     folder = Path(folder)
     rows = []
     for oid, (cls, kind, size, split) in PRIMITIVES.items():
         path = folder / oid / "model.xml"
         path.parent.mkdir(parents=True, exist_ok=True)
-        lo, hi = S.THESIS_WEIGHTS_G[cls]
+        lo, hi = WEIGHT_RANGES_G[cls]
         with atomic_path(path) as tmp:
             tmp.write_text(S.primitive_object_xml(kind, size, mass=(lo + hi) / 2000, name=oid))
         rows.append(
@@ -127,9 +124,6 @@ def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
 def load_catalog(path: str | Path) -> pd.DataFrame:
     """The object catalogue: the objects stage's checked loader, or (primitive stand-ins) a plain read that needs
     object_id, class_name, model_path."""
-    from pipeline.core.io import read_parquet
-    from pipeline.objects.objectset import load_catalog as objects_catalog
-
     try:
         return objects_catalog(path)
     except ValueError:
@@ -186,7 +180,7 @@ def render_scene_views(
 ) -> list[dict]:
     """All views of one scene: noisy depth -> object cloud (+ normals) and colourised image."""
     cam_cfg, noise = sim["camera"], C.NoiseModel.from_config(sim["noise"])
-    intr = C.Intrinsics(int(cam_cfg["width"]), int(cam_cfg["height"]), float(cam_cfg["fovy_deg"]))
+    intr = C.Intrinsics.from_config(cam_cfg)
     scene = S.build_scene(
         row,
         object_source(row, root),
@@ -242,7 +236,7 @@ def render_scene_views(
                     "view": v,
                     "reference": v == ref,
                     "eye": list(map(float, eyes[i])),
-                    "quat": list(map(float, H.mat_to_quat(frame.rot))),
+                    "quat": list(map(float, T.mat_to_quat(frame.rot))),
                     "target": list(map(float, targets[i])),
                     "azimuth": float(az[i]),
                     "elevation": float(el[i]),
@@ -265,33 +259,6 @@ def render_scene_views(
                 }
             )
     return out
-
-
-def generate_random(
-    scenes: pd.DataFrame, views: pd.DataFrame, sim: Mapping[str, Any], rng: np.random.Generator
-) -> pd.DataFrame:
-    """The `random` candidate source over every scene's reference cloud."""
-    rnd = sim["random"]
-    refs = views[views["reference"]].set_index("scene_id")
-    tables = []
-    for _, row in scenes.iterrows():
-        pts, nrm = decode_cloud(refs.loc[row["scene_id"]])
-        if len(pts) == 0:  # the object is out of the reference view: approach the placement point instead
-            pts = np.array([[row["pos_x"], row["pos_y"], 0.05]], np.float32)
-            nrm = np.array([[0, 0, 1.0]], np.float32)
-        cand = K.random_candidates(
-            pts,
-            nrm,
-            rng,
-            int(sim["candidates_per_scene"]),
-            n_views=int(sim["views_per_scene"]),
-            approach_distance=float(rnd["approach_distance"]),
-            direction_noise=float(rnd["direction_noise"]),
-            standoff=tuple(rnd["standoff"]),
-            grasp_types=tuple(rnd["grasp_types"]),
-        )
-        tables.append(K.candidates_table(str(row["scene_id"]), cand, "random"))
-    return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=K.CANDIDATE_SCHEMA.names)
 
 
 ROLLOUT_SCHEMA = pa.schema(
@@ -317,8 +284,6 @@ def run_rollouts(
     metadata: Mapping[str, str] | None = None,
 ) -> pd.DataFrame:
     """Execute every candidate in its scene; outcomes table; the first trajectories to MCAP."""
-    from pipeline.core.io import McapLog, progress
-
     timing = R.Timing.from_config(sim["executor"])
     keep_left = int(sim["mcap"]["grasps_per_shard"])
     tables = []
@@ -333,7 +298,10 @@ def run_rollouts(
                 continue
             t0 = time.perf_counter()
             scene = S.build_scene(
-                row.to_dict(), object_source(row, root), physics=physics_kwargs(sim), hand_settings=hand_settings(sim)
+                row.to_dict(),
+                object_source(row, root),
+                physics=physics_kwargs(sim),
+                hand_settings=H.HandSettings.from_config(sim["physics"]),
             )
             w, c = K.unpack(sub)
             res = ex.run(scene, w, c, timing, keep=keep_left)
