@@ -2,7 +2,7 @@
 
 The thesis reports 0.5-3 s per image (Matlab, Section 3.4.1); the goal here is <= 10 ms. The vocabulary is the
 default profile's (`results/chop/{dataset}/vocabulary/`) when it exists, otherwise one learned here, in memory,
-from the dataset's training images with the default parameters (`chop.Params()`, Section 3.4). Two figures:
+from the dataset's training images with the default parameters (`layers.Params()`, Section 3.4). Two figures:
 
 - batched: every test image through `infer` in one call (what the `infer` stage does), time / image count;
 - one at a time: each image alone (layer-1 extraction + infer), the latency a single query sees.
@@ -43,9 +43,7 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
 
-    from pipeline.chop import inference
-    from pipeline.chop import layers as chop
-    from pipeline.chop import testing as chop_infer
+    from pipeline.chop import features, inference, layers, vocabulary
     from pipeline.shapes.datasets import load_images
 
     table = Path(args.results) / "shapes" / args.dataset / "images.parquet"
@@ -54,11 +52,11 @@ def main() -> None:
     meta, images = load_images(table)
     folder = Path(args.results) / "chop" / args.dataset / "vocabulary"
     if (folder / "parts.parquet").exists():
-        vocab, source = inference.load_vocabulary(folder), str(folder)
+        vocab, source = vocabulary.load_vocabulary(folder), str(folder)
     else:
         train = np.flatnonzero(meta.split == "train")
         t0 = time.perf_counter()
-        _, vocab, _ = chop_infer.learn_vocabulary(images[train], chop.Params())
+        _, vocab, _ = vocabulary.learn_vocabulary(images[train], layers.Params())
         source = f"learned here from {len(train)} training images in {time.perf_counter() - t0:.1f} s"
     test = np.flatnonzero(meta.split == "test")[: args.images]
     imgs, ids = images[test], meta.id.to_numpy()[test]
@@ -67,10 +65,10 @@ def main() -> None:
     best = np.inf
     for _ in range(args.repeats):
         t0 = time.perf_counter()
-        l1 = chop_infer.extract(imgs, ids, vocab.params)
+        l1 = features.extract_with(imgs, ids, vocab.params)
         real = inference.infer(l1, vocab)
         best = min(best, time.perf_counter() - t0)
-    single = chop_infer.timed(imgs[: args.single], ids[: args.single], ["test"] * min(args.single, len(ids)), vocab)
+    single = inference.timed(imgs[: args.single], ids[: args.single], ["test"] * min(args.single, len(ids)), vocab)
 
     print(
         f"dataset {args.dataset}: {len(ids)} test images 28x28, vocabulary {vocab.n_layers} layers, "

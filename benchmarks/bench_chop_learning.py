@@ -27,8 +27,7 @@ CASES = {"mnist1k": ("mnist", 1000, 60.0), "mnist_rot12k": ("mnist_rot", 12000, 
 def run_case(name: str) -> dict:
     import numpy as np
 
-    from pipeline.chop import features
-    from pipeline.chop import layers as chop
+    from pipeline.chop import features, layers
     from pipeline.shapes import datasets as shapes
 
     kind, n, goal = CASES[name]
@@ -38,7 +37,7 @@ def run_case(name: str) -> dict:
     t0 = time.perf_counter()
     l1 = features.extract(train)
     t1 = time.perf_counter()
-    layers, parts, modes, status = chop.learn(l1, chop.Params(seed=1))
+    learned, parts, modes, status = layers.learn(l1, layers.Params(seed=1))
     t2 = time.perf_counter()
     return {
         "case": name,
@@ -47,7 +46,7 @@ def run_case(name: str) -> dict:
         "extract_s": t1 - t0,
         "learn_s": t2 - t1,
         "total_s": t2 - t0,
-        "layers": len(layers),
+        "layers": len(learned),
         "per_layer": [
             {
                 "layer": s["layer"],

@@ -91,3 +91,48 @@ def test_object_units_without_test_objects_time_on_unused_objects():
     learned = {meta.loc[i, "object_id"] for i in np.flatnonzero((meta.class_name == "a").to_numpy())
                if any(np.array_equal(imgs[i], t) for t in objs[0].train)}  # fmt: skip
     assert len(objs[0].test) == 2 and len(learned) >= 1
+
+
+GROWTH = dict(units=[1, 2], images_per_class=2, test_images=2, object_class="a", animal_class="b", top_parts=2)
+
+
+def test_select_units_picks_the_data_of_each_experiment():
+    meta, imgs = toy(objects=True)
+    warned = []
+    rng = lambda: np.random.default_rng(3)  # noqa: E731
+    source, units = growth.select_units("classes", meta, imgs, GROWTH, True, rng(), warned.append)
+    assert source == "animals + objects" and [u.names for u in units] == [["a"], ["a", "b"]]
+    same = growth.class_units(meta, imgs, [1, 2], 2, 2, rng())  # the same draws from the same generator
+    assert all(np.array_equal(u.train, v.train) and np.array_equal(u.test, v.test) for u, v in zip(units, same))
+    source, units = growth.select_units("objects", meta, imgs, GROWTH, True, rng())
+    assert source == "objects (a)" and [u.n for u in units] == [1, 2]
+    source, units = growth.select_units("views", meta, imgs, GROWTH, True, rng())
+    assert source == "objects (a)" and [len(u.train) for u in units] == [1, 2]
+    plain, plain_imgs = toy()
+    source, units = growth.select_units("classes", plain, plain_imgs, GROWTH, False, rng())
+    assert source == "animals"
+    source, units = growth.select_units("objects", plain, plain_imgs, GROWTH, False, rng())
+    assert source == "animals (b: each picture one object)" and [u.n for u in units] == [1, 2]
+    assert not warned
+    source, units = growth.select_units("views", plain, plain_imgs, GROWTH, False, rng(), warned.append)
+    assert source == f"{growth.STAND_IN_VIEWS}: b" and [len(u.train) for u in units] == [1, 2]
+    assert len(warned) == 1 and "stand-in" in warned[0]
+
+
+def test_table_view_one_row_per_unit():
+    meta, imgs = toy()
+    units = growth.class_units(meta, imgs, [1, 2], 2, 2, np.random.default_rng(0))
+
+    def learn(train):
+        n = len(train)
+        return pd.DataFrame({"layer": [1] * 6 + [2] * n, "value": [np.nan] * 6 + [0.5] * n}), n
+
+    view = growth.table_view(growth.run("classes", "toy", units, learn, lambda v, t: 0.002 * len(t), 2))
+    assert list(view.columns) == [
+        "unit", "n_train", "mdl_top", "inference_ms", "parts (all)", "parts L1", "parts L2", "linear (all)"
+    ]  # fmt: skip
+    assert (
+        view.unit.tolist() == [1, 2]
+        and view["parts L2"].tolist() == [2, 4]
+        and view["linear (all)"].tolist() == [8, 16]
+    )

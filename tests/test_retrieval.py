@@ -88,3 +88,46 @@ def test_image_descriptors_from_inference_tables():
     np.testing.assert_allclose(d[0], 0)
     np.testing.assert_allclose(d[2], 0)
     np.testing.assert_allclose(d[1, 2:], 0)  # one node, no edges at layer 2
+
+
+def test_query_sample_is_stratified_and_seeded():
+    import pandas as pd
+
+    from pipeline.experiments.retrieval import sample_queries
+
+    meta = pd.DataFrame({"id": np.arange(100, 160), "split": ["train", "test"] * 30, "label": np.repeat([0, 1, 2], 20)})
+    assert sample_queries(meta, 0, seed=1).id.tolist() == meta.id[meta.split == "test"].tolist()  # 0: all
+    assert len(sample_queries(meta, 100, seed=1)) == 30  # more than there are: all
+    q = sample_queries(meta, 15, seed=1)
+    assert (q.split == "test").all() and q.label.value_counts().tolist() == [5, 5, 5]
+    assert q.id.tolist() == sample_queries(meta, 15, seed=1 + 2**32).id.tolist()  # the seed mod 2^32
+    assert q.id.tolist() != sample_queries(meta, 15, seed=2).id.tolist()
+
+
+def test_run_ranks_every_layer_alone_then_together():
+    import pandas as pd
+
+    from pipeline.experiments.retrieval import RETRIEVAL_SCHEMA, run
+
+    # four images of two classes; at layer 1 each is a pair of nodes joined with weight 1 (class 0) or 3 (class 1);
+    # at layer 2 all look alike (one node, no edges)
+    real = pd.DataFrame(
+        {
+            "layer": [1] * 8 + [2] * 4,
+            "rid": list(range(8)) + list(range(4)),
+            "image": [0, 0, 1, 1, 2, 2, 3, 3, 0, 1, 2, 3],
+        }
+    )
+    lab = [0, 0, 2, 2]
+    edges = pd.DataFrame(
+        {"layer": 1, "image": np.repeat([0, 1, 2, 3], 2), "src": [0, 1, 2, 3, 4, 5, 6, 7],
+         "dst": [1, 0, 3, 2, 5, 4, 7, 6], "edge_label": np.repeat(lab, 2)}
+    )  # fmt: skip
+    queries = pd.DataFrame({"id": [0, 2, 1, 3], "label": [0, 1, 0, 1]})  # images 0, 1: class 0; 2, 3: class 1
+    logged = []
+    t = run("toy", real, edges, queries, [], 2, 2, 1, logged.append)
+    assert list(t.columns) == RETRIEVAL_SCHEMA.names and t.layers.tolist() == ["1", "1", "2", "2", "1+2", "1+2"]
+    assert t[t.layers == "1"].correct.tolist() == [4, 0]  # layer 1 separates the classes
+    assert t[t.layers == "2"].correct.tolist() == [1, 2]  # all tied at layer 2: neighbours by query order
+    assert t[t.layers == "1+2"].correct.tolist() == [4, 0] and len(logged) == 3
+    assert run("toy", real, edges, queries, [2], 2, 2, 1).layers.tolist()[-2:] == ["2", "2"]

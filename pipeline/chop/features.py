@@ -10,12 +10,18 @@ per surviving (image, pixel), labelled by its orientation bin (part 0..theta-1).
 
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, is_dataclass
+from typing import Any
+
 import cv2
 import numpy as np
 import pandas as pd
 from scipy import ndimage
 
 _BATCH = 500  # images per cv2.filter2D call (channels <= 512)
+LAYER1_KEYS = ("theta", "filter_size", "filter_sigma", "nms_radius", "threshold")  # the arguments of `extract`
 
 
 def filter_bank(theta: int = 6, size: int = 7, sigma: float = 1.0) -> np.ndarray:
@@ -114,3 +120,25 @@ def extract(
             {c: np.array([], dt) for c, dt in zip(cols, [np.int64, np.int32, np.int32, np.int32, np.float32])}
         )
     return pd.DataFrame({c: np.concatenate(v) for c, v in cols.items()})
+
+
+def _params_dict(params: Any) -> dict[str, Any]:
+    """Learning parameters as a dict: a dataclass (`pipeline.chop.layers.Params`), a JSON string or a mapping."""
+    if isinstance(params, Mapping):
+        return dict(params)
+    if isinstance(params, str):
+        return json.loads(params)
+    if is_dataclass(params):
+        return asdict(params)
+    return dict(vars(params))
+
+
+def layer1_kwargs(params: Any) -> dict[str, Any]:
+    """The feature-extraction arguments learning used (Section 3.3.1), so test images get the same layer 1."""
+    p = _params_dict(params)
+    return {k: p[k] for k in LAYER1_KEYS if k in p}
+
+
+def extract_with(images: np.ndarray, ids: Sequence[int], params: Any) -> pd.DataFrame:
+    """`extract` with the layer-1 arguments of a vocabulary's learning parameters (`layer1_kwargs`)."""
+    return extract(np.asarray(images, dtype=np.uint8), np.asarray(ids, dtype=np.int64), **layer1_kwargs(params))

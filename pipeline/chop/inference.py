@@ -5,75 +5,50 @@ mode by Mahalanobis distance, Section 3.3.2), find the instances of every part o
 as learning (Section 3.3.3), place them at the mean of their nodes, downsample and max-pool with the same seeded
 draw (Section 3.3.6), and go on until a layer has no parts or no realisations. All images of a batch go through
 together. Since learning builds R^{l+1} with the same functions (`pipeline.chop.layers.next_layer`), inference on the
-training images reproduces learning's realisations exactly.
+training images reproduces learning's realisations exactly; `agreement` checks that on a dataset.
+
+Around `infer`: per-image timing the way Section 3.4.1 reports it ("the average time of full inference on a test
+image", layer-1 extraction included: `timed`, `infer_time`), realisations per split and layer (`summary`), and the
+labelled edges of the top layer, which the spectral descriptors of Eq. 3.6 need (`top_layer_edges`).
 """
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, field
-from pathlib import Path
+import time
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
-from pipeline.chop import layers as chop
-from pipeline.chop import mcec, mining
+from pipeline.chop import features, graphs, layers, mcec, mining
+from pipeline.chop.vocabulary import Vocabulary
 
+TIMING_SCHEMA = pa.schema(
+    [
+        ("image", pa.int64()),
+        ("split", pa.string()),
+        ("n_layer1", pa.int32()),
+        ("top_layer", pa.int32()),  # highest layer with a realisation (1 when nothing above layer 1 was found)
+        ("n_top", pa.int32()),
+        ("extract_ms", pa.float64()),
+        ("infer_ms", pa.float64()),
+        ("total_ms", pa.float64()),
+    ]
+)
 
-@dataclass
-class Vocabulary:
-    """Omega as tables (docs/chop-format.md): parts of every layer, modes of every layer, learning params."""
+SUMMARY_SCHEMA = pa.schema(
+    [
+        ("split", pa.string()),
+        ("layer", pa.int32()),
+        ("realisations", pa.int64()),
+        ("images_with_any", pa.int64()),
+        ("images", pa.int64()),
+        ("mean_per_image", pa.float64()),
+    ]
+)
 
-    parts: pd.DataFrame
-    modes: pd.DataFrame
-    params: chop.Params
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
-
-    def mode_table(self, layer: int) -> mcec.ModeTable:
-        """Edge-label lookup of one layer's modes, built once per vocabulary (per-image inference reuses it)."""
-        key = ("modes", layer)
-        if key not in self._cache:
-            self._cache[key] = mcec.ModeTable.from_modes(self.modes[self.modes["layer"] == layer], self.params.rad)
-        return self._cache[key]
-
-    def __post_init__(self):
-        if not isinstance(self.params, chop.Params):  # a mapping or a JSON string of the learning parameters
-            p = json.loads(self.params) if isinstance(self.params, str) else dict(self.params)
-            self.params = chop.Params.from_dict(p)
-
-    @property
-    def n_layers(self) -> int:
-        return int(self.parts["layer"].max()) if len(self.parts) else 0
-
-    def layer_parts(self, layer: int) -> tuple[list[tuple[int, tuple]], np.ndarray]:
-        """Parts of `layer` as (centre label, sorted pair ids) and their labels, in part order (cached)."""
-        if ("parts", layer) in self._cache:
-            return self._cache[("parts", layer)]
-        self._cache[("parts", layer)] = self._layer_parts(layer)
-        return self._cache[("parts", layer)]
-
-    def _layer_parts(self, layer: int):
-        p = self.parts[self.parts["layer"] == layer].sort_values("part")
-        c0 = self.params.c0
-        parts = [
-            (int(c), tuple(sorted(int(n) * c0 + int(e) for n, e in zip(nl, el))))
-            for c, nl, el in zip(p["centre"], p["node_labels"], p["edge_labels"])
-        ]
-        return parts, p["label"].to_numpy(np.int64)
-
-
-def load_vocabulary(folder: str | Path) -> Vocabulary:
-    """Read `results/chop/{dataset}/vocabulary/` (parts.parquet carries the learning parameters as metadata)."""
-    folder = Path(folder)
-    meta = pq.read_schema(folder / "parts.parquet").metadata or {}
-    raw = json.loads(meta.get(b"pipeline.chop_params", b"{}"))  # written by pipeline.core.io.write_parquet
-    params = chop.Params.from_dict(json.loads(raw) if isinstance(raw, str) else raw)
-    parts = pq.read_table(folder / "parts.parquet").to_pandas()
-    modes = pq.read_table(folder / "modes.parquet").to_pandas()
-    return Vocabulary(parts, modes, params)
+AGREEMENT_KEY = ["layer", "image", "x", "y", "part", "label"]  # a realisation whatever its rid
 
 
 def infer(layer1: pd.DataFrame, vocab: Vocabulary, *, image_ids=None, return_edges: bool = False, log=None):
@@ -88,14 +63,14 @@ def infer(layer1: pd.DataFrame, vocab: Vocabulary, *, image_ids=None, return_edg
     if image_ids is not None:
         df = df[df["image"].isin(np.asarray(image_ids))]
     params = vocab.params
-    r = chop.layer1_realisations(df[["image", "x", "y", "part"]])
-    tables = [chop.realisations_table(r, 1)]
+    r = layers.layer1_realisations(df[["image", "x", "y", "part"]])
+    tables = [layers.realisations_table(r, 1)]
     edges = []
     for layer in range(1, vocab.n_layers):
         parts, labels = vocab.layer_parts(layer + 1)
         if not parts or len(r) == 0:
             break
-        src, dst, e = chop.label_graph(r, vocab.mode_table(layer), params.rad)
+        src, dst, e = layers.label_graph(r, vocab.mode_table(layer), params.rad)
         if return_edges:
             edges.append(
                 pd.DataFrame(
@@ -109,12 +84,12 @@ def infer(layer1: pd.DataFrame, vocab: Vocabulary, *, image_ids=None, return_edg
                 )
             )
         g = mining.build_index(r.label, r.x, r.y, src, dst, e, params.c0)
-        r = chop.next_layer(r, g, parts, labels, params, layer)
+        r = layers.next_layer(r, g, parts, labels, params, layer)
         if log:
             log.info("inference layer %d: %d realisations", layer + 1, len(r))
         if len(r) == 0:
             break
-        tables.append(chop.realisations_table(r, layer + 1))
+        tables.append(layers.realisations_table(r, layer + 1))
     out = pa.concat_tables(tables).to_pandas()
     if return_edges:
         cols = {"layer": np.int32, "image": np.int64, "src": np.int64, "dst": np.int64, "edge_label": np.int32}
@@ -125,3 +100,111 @@ def infer(layer1: pd.DataFrame, vocab: Vocabulary, *, image_ids=None, return_edg
         )
         return out, ed
     return out
+
+
+def timed(images: np.ndarray, ids: Sequence[int], split: Sequence[str], vocab: Vocabulary) -> pd.DataFrame:
+    """Algorithm 2 on each image alone (extraction + inference), wall-clock per image, as TIMING_SCHEMA rows:
+    "the average time of full inference on a test image" of Section 3.4.1, layer-1 extraction included."""
+    rows = []
+    for img, i, s in zip(images, ids, split):
+        t0 = time.perf_counter()
+        l1 = features.extract_with(img[None], [i], vocab.params)
+        t1 = time.perf_counter()
+        real = infer(l1, vocab, image_ids=[int(i)])
+        t2 = time.perf_counter()
+        top = int(real.layer.max()) if len(real) else 1
+        rows.append(
+            (
+                int(i),
+                s,
+                len(l1),
+                top,
+                int((real.layer == top).sum()) if len(real) else 0,
+                1e3 * (t1 - t0),
+                1e3 * (t2 - t1),
+                1e3 * (t2 - t0),
+            )
+        )
+    return pd.DataFrame(rows, columns=TIMING_SCHEMA.names)
+
+
+def infer_time(vocab: Vocabulary, images: np.ndarray) -> float:
+    """Seconds to run Algorithm 2 (extraction included) on each of `images` one at a time (growth, 3.4.1)."""
+    ids = np.arange(len(images))
+    return float(timed(images, ids, ["test"] * len(images), vocab).total_ms.sum() / 1e3)
+
+
+def timing_notes(timing: pd.DataFrame) -> list[str]:
+    """One sentence on a `timed` table (mean, extraction, layers 2+, median), none for an empty one."""
+    if not len(timing):
+        return []
+    return [
+        f"Per-image inference ({len(timing)} test images, one at a time, 1 thread): "
+        f"mean {timing.total_ms.mean():.2f} ms (extraction {timing.extract_ms.mean():.2f} ms, "
+        f"layers 2+ {timing.infer_ms.mean():.2f} ms), median {timing.total_ms.median():.2f} ms."
+    ]
+
+
+def summary(real: pd.DataFrame, image_split: pd.Series) -> pd.DataFrame:
+    """Realisations per (split, layer): total, images with at least one, mean per image (all images counted)."""
+    df = real.assign(split=real.image.map(image_split))
+    n_images = image_split.value_counts()
+    g = df.groupby(["split", "layer"]).agg(realisations=("rid", "size"), images_with_any=("image", "nunique"))
+    g = g.reset_index()
+    g["images"] = g.split.map(n_images).astype(np.int64)
+    g["mean_per_image"] = g.realisations / g.images
+    return g[SUMMARY_SCHEMA.names]
+
+
+def top_layer_edges(real: pd.DataFrame, edges: pd.DataFrame, vocab: Vocabulary) -> pd.DataFrame:
+    """Labelled image-graph edges of the top inferred layer, which `infer` does not return (no parts above it).
+
+    Learning fits that layer's modes before it finds no compressing candidate (Algorithm 1, steps 3-5), so its
+    edges get labels from the learned M^L like every other layer's; the spectral descriptors (Eq. 3.6) of the top
+    layer need them. Empty when the layer already has edges or no modes. Columns as `infer`'s edges.
+    """
+    cols = {"layer": np.int32, "image": np.int64, "src": np.int64, "dst": np.int64, "edge_label": np.int32}
+    empty = pd.DataFrame({k: np.array([], t) for k, t in cols.items()})
+    if real.empty:
+        return empty
+    top = int(real.layer.max())
+    modes = vocab.modes[vocab.modes.layer == top]
+    if (edges.layer == top).any() or modes.empty:
+        return empty
+    r = real[real.layer == top].sort_values("rid")
+    img, x, y, lab = (r[c].to_numpy(np.int64) for c in ("image", "x", "y", "label"))
+    src, dst = graphs.build_edges(img, x, y, vocab.params.rad)
+    e = mcec.edge_labels(modes, lab[src], lab[dst], x[dst] - x[src], y[dst] - y[src], vocab.params.rad)
+    rid = r.rid.to_numpy(np.int64)
+    out = pd.DataFrame(
+        {
+            "layer": np.full(len(src), top, np.int32),
+            "image": img[src],
+            "src": rid[src],
+            "dst": rid[dst],
+            "edge_label": e.astype(np.int32),
+        }
+    )
+    return out[out.edge_label >= 0].reset_index(drop=True)
+
+
+def agreement(inferred: pd.DataFrame, learned: pd.DataFrame) -> pd.DataFrame:
+    """Per layer: how many of learning's realisations (realisations.parquet) inference found again on the
+    same training images, compared by AGREEMENT_KEY (image, x, y, part, label) since rids depend on which
+    images ran."""
+    key = AGREEMENT_KEY
+    train = inferred[inferred.image.isin(learned.image.unique())]
+    both = learned[key].merge(train[key].drop_duplicates(), on=key, how="inner")
+    out = (
+        pd.DataFrame(
+            {
+                "learned": learned.groupby("layer").size(),
+                "inferred": train.groupby("layer").size(),
+                "matched": both.groupby("layer").size(),
+            }
+        )
+        .fillna(0)
+        .astype(np.int64)
+    )
+    out["reproduced"] = (out.learned == out.inferred) & (out.learned == out.matched)
+    return out.rename_axis("layer").reset_index()

@@ -1,18 +1,26 @@
 """The vocabulary Omega as tables and pictures (thesis Section 3.1, Figure 3.1; docs/chop-format.md).
 
-Schemas of every CHOP table, the layer-1 part rows, assembly of the per-layer mining outputs into
-`vocabulary/{parts,modes,realisations,or_groups}.parquet`, and the per-layer pictures: each part's mean-shape
-projection (Section 3.3.5) drawn with the Gabor visualisation filters of Figure 3.5.
+Schemas of every CHOP table; the layer-1 tables of a shape dataset (Section 3.3.1); the layer-1 part rows;
+`Vocabulary`, Omega in memory as Algorithm 2 uses it, read back from `vocabulary/` or learned in memory by
+Algorithm 1; assembly of the per-layer mining outputs into `vocabulary/{parts,modes,realisations,or_groups}.parquet`
+and its summary; and the per-layer pictures: each part's mean-shape projection (Section 3.3.5) drawn with the
+Gabor visualisation filters of Figure 3.5.
 """
 
 from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import cv2
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.parquet as pq
 
-from pipeline.chop import features, grouping
+from pipeline.chop import features, grouping, layers, mcec
 
 LAYER1_SCHEMA = pa.schema(
     [
@@ -92,6 +100,25 @@ def table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
     return pa.Table.from_pandas(df[schema.names], schema=schema, preserve_index=False)
 
 
+def layer1_tables(meta: pd.DataFrame, images: np.ndarray, params) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """layer1.parquet (LAYER1_SCHEMA) and layer1_images.parquet (IMAGES_SCHEMA) of a shape dataset: the layer-1
+    realisations of every image (Section 3.3.1) and one row per image, an image without edges included."""
+    feats = features.extract_with(images, meta["id"].to_numpy(), params)
+    feats.insert(1, "split", feats["image"].map(meta.set_index("id")["split"]).astype(str))
+    counts = feats.groupby("image").size()
+    index = pd.DataFrame(
+        {
+            "image": meta["id"].to_numpy(np.int64),
+            "split": meta["split"].astype(str),
+            "label": meta["label"].to_numpy(np.int32),
+            "height": meta["height"].to_numpy(np.int32),
+            "width": meta["width"].to_numpy(np.int32),
+            "n_features": meta["id"].map(counts).fillna(0).to_numpy(np.int32),
+        }
+    )
+    return feats, index
+
+
 def layer1_parts(realisation_parts: np.ndarray, theta: int) -> pd.DataFrame:
     """The theta layer-1 parts (Section 3.1: empty graph descriptions)."""
     counts = np.bincount(np.asarray(realisation_parts, np.int64), minlength=theta)[:theta]
@@ -110,6 +137,131 @@ def layer1_parts(realisation_parts: np.ndarray, theta: int) -> pd.DataFrame:
             "selection_value": np.full(theta, np.nan),
         }
     )
+
+
+@dataclass
+class Vocabulary:
+    """Omega as tables (docs/chop-format.md): parts of every layer, modes of every layer, learning params."""
+
+    parts: pd.DataFrame
+    modes: pd.DataFrame
+    params: layers.Params
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def mode_table(self, layer: int) -> mcec.ModeTable:
+        """Edge-label lookup of one layer's modes, built once per vocabulary (per-image inference reuses it)."""
+        key = ("modes", layer)
+        if key not in self._cache:
+            self._cache[key] = mcec.ModeTable.from_modes(self.modes[self.modes["layer"] == layer], self.params.rad)
+        return self._cache[key]
+
+    def __post_init__(self):
+        if not isinstance(self.params, layers.Params):  # a mapping or a JSON string of the learning parameters
+            p = json.loads(self.params) if isinstance(self.params, str) else dict(self.params)
+            self.params = layers.Params.from_dict(p)
+
+    @property
+    def n_layers(self) -> int:
+        return int(self.parts["layer"].max()) if len(self.parts) else 0
+
+    def layer_parts(self, layer: int) -> tuple[list[tuple[int, tuple]], np.ndarray]:
+        """Parts of `layer` as (centre label, sorted pair ids) and their labels, in part order (cached)."""
+        if ("parts", layer) in self._cache:
+            return self._cache[("parts", layer)]
+        self._cache[("parts", layer)] = self._layer_parts(layer)
+        return self._cache[("parts", layer)]
+
+    def _layer_parts(self, layer: int):
+        p = self.parts[self.parts["layer"] == layer].sort_values("part")
+        c0 = self.params.c0
+        parts = [
+            (int(c), tuple(sorted(int(n) * c0 + int(e) for n, e in zip(nl, el))))
+            for c, nl, el in zip(p["centre"], p["node_labels"], p["edge_labels"])
+        ]
+        return parts, p["label"].to_numpy(np.int64)
+
+
+def load_vocabulary(folder: str | Path) -> Vocabulary:
+    """Read `results/chop/{dataset}/vocabulary/` (parts.parquet carries the learning parameters as metadata)."""
+    folder = Path(folder)
+    meta = pq.read_schema(folder / "parts.parquet").metadata or {}
+    raw = json.loads(meta.get(b"pipeline.chop_params", b"{}"))  # written by pipeline.core.io.write_parquet
+    params = layers.Params.from_dict(json.loads(raw) if isinstance(raw, str) else raw)
+    parts = pq.read_table(folder / "parts.parquet").to_pandas()
+    modes = pq.read_table(folder / "modes.parquet").to_pandas()
+    return Vocabulary(parts, modes, params)
+
+
+def learn_vocabulary(images: np.ndarray, params: layers.Params, log=None):
+    """Algorithm 1 in memory on `images` (ids 0..N-1), for the growth and OR experiments (3.4.1-3.4.4).
+
+    Returns (parts table, Vocabulary usable by `pipeline.chop.inference.infer`, per-layer status dicts).
+    """
+    l1 = features.extract_with(images, np.arange(len(images)), params)
+    _layers, parts, modes, statuses = layers.learn(l1, params, log)
+    return parts, Vocabulary(parts, modes, params), statuses
+
+
+def layer_tables(res: layers.LayerResult, nxt: layers.Realisations, layer: int) -> dict:
+    """What one `mine_layer` job writes for step `layer` of Algorithm 1, as {output: (data, schema or None)}:
+    the modes M^layer, the new parts P^{layer+1} with their descriptors, R^{layer+1} with supports (`nxt`, empty
+    when learning stopped) and the mean-shape projections of the new labels."""
+    return {
+        "modes": (table(res.modes, MODES_SCHEMA), None),
+        "parts": (table(res.parts, LAYER_PARTS_SCHEMA), None),
+        "realisations": (layers.realisations_table(nxt, layer + 1, True), LAYER_REALISATIONS_SCHEMA),
+        "projections": (projections_frame(res.projections), PROJECTIONS_SCHEMA),
+    }
+
+
+def assemble(
+    layer1: pd.DataFrame,
+    mined_parts: Sequence[pd.DataFrame],
+    modes: Sequence[pd.DataFrame],
+    realisations: Sequence[pd.DataFrame],
+    theta: int,
+) -> dict[str, pa.Table]:
+    """Omega from the per-layer mining outputs (Algorithm 1 run as one `mine_layer` job per layer).
+
+    layer1: layer1.parquet (its train rows are R^1); mined_parts, modes, realisations: every layer's
+    parts.parquet, modes.parquet and realisations.parquet in layer order. Returns the tables of
+    `vocabulary/`: parts (PARTS_SCHEMA, the theta layer-1 parts first), modes (MODES_SCHEMA), realisations
+    (REALISATIONS_SCHEMA, without supports) and or_groups (OR_GROUPS_SCHEMA, the shape-context descriptors).
+    """
+    r1 = layers.layer1_realisations(layer1[layer1.split == "train"])
+    mined = [m for m in mined_parts if len(m)]
+    parts = pd.concat([layer1_parts(r1.part, theta)] + [m.drop(columns="descriptor") for m in mined], ignore_index=True)
+    or_groups = pd.concat([m[OR_GROUPS_SCHEMA.names] for m in mined], ignore_index=True) if mined else pd.DataFrame()
+    modes_df = pd.concat(list(modes), ignore_index=True)
+    reals = [layers.realisations_table(r1, 1)] + [
+        pa.Table.from_pandas(r.drop(columns="support"), preserve_index=False) for r in realisations
+    ]
+    return {
+        "parts": table(parts, PARTS_SCHEMA),
+        "modes": table(modes_df, MODES_SCHEMA),
+        "realisations": pa.concat_tables([t.cast(REALISATIONS_SCHEMA) for t in reals]),
+        "or_groups": table(or_groups, OR_GROUPS_SCHEMA),
+    }
+
+
+def summary(dataset: str, parts: pd.DataFrame | pa.Table, status: Sequence[dict], params: layers.Params) -> list[str]:
+    """summary.md of a vocabulary as lines: parts and realisations per layer, mining time, why learning stopped.
+
+    parts: the assembled parts table (a DataFrame or `assemble`'s Arrow table); status: every layer's status.json."""
+    parts = parts.to_pandas() if isinstance(parts, pa.Table) else parts
+    per_layer = parts.groupby("layer").agg(parts=("part", "size"), realisations=("n_realisations", "sum"))
+    lines = [
+        f"# CHOP vocabulary of {dataset}",
+        "",
+        f"{len(per_layer)} layers; parameters: `{json.dumps(asdict(params))}`",
+        "",
+        "| layer | parts | realisations | mining seconds (this layer -> next) |",
+        "| --- | --- | --- | --- |",
+    ]
+    for layer, row in per_layer.iterrows():
+        sec = next((sum(s.get("seconds", {}).values()) for s in status if s["layer"] == layer), float("nan"))
+        lines.append(f"| {layer} | {row.parts} | {row.realisations} | {sec:.2f} |")
+    return lines + ["", f"Stopped: {status[-1].get('reason')}"]
 
 
 def projections_frame(proj: dict[int, np.ndarray]) -> pd.DataFrame:

@@ -22,8 +22,9 @@ Data (thesis -> here):
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -156,6 +157,40 @@ def rotation_units(
     ]
 
 
+def select_units(
+    experiment: str,
+    meta: pd.DataFrame,
+    images: np.ndarray,
+    params: Mapping[str, Any],
+    use_objects: bool,
+    rng: np.random.Generator,
+    warn: Callable[[str], None] | None = None,
+) -> tuple[str, list[Unit]]:
+    """The units of one experiment and the name of their source (see the module docstring for which data).
+
+    `params` is the `chop_eval.growth` config section; `meta`, `images` the animals, followed by the object
+    silhouettes when `use_objects` (`pipeline.shapes.datasets.combine_shapes`). `warn` hears that the views
+    experiment runs its stand-in."""
+    units = params["units"]
+    if experiment == "classes":
+        source = "animals + objects" if use_objects else "animals"
+        return source, class_units(meta, images, units, params["images_per_class"], params["test_images"], rng)
+    if use_objects:
+        select = object_units if experiment == "objects" else view_units
+        cls = params["object_class"]
+        return f"objects ({cls})", select(meta, images, units, cls, params["test_images"], rng)
+    cls = params["animal_class"]
+    if experiment == "objects":
+        source = f"animals ({cls}: each picture one object)"
+        return source, object_units(meta, images, units, cls, params["test_images"], rng)
+    if warn:
+        warn(
+            "views: object silhouettes are not used (chop_eval.use_objects / shapes.datasets); "
+            f"running the stand-in: in-plane rotations of one {cls} silhouette"
+        )
+    return f"{STAND_IN_VIEWS}: {cls}", rotation_units(meta, images, units, cls, params["test_images"], rng)
+
+
 def linear_baseline(units: Sequence[int], values: Sequence[float]) -> np.ndarray:
     """Section 3.4.1: the smallest unit's value scaled linearly, value(n0) * n / n0."""
     units = np.asarray(units, dtype=float)
@@ -212,6 +247,20 @@ def run(
     for col, out in (("mdl_top", "mdl_top_baseline"), ("inference_ms", "inference_baseline_ms")):
         df[out] = df.unit.map(dict(zip(per_unit.unit, linear_baseline(per_unit.unit, per_unit[col]))))
     return df[GROWTH_SCHEMA.names]
+
+
+def table_view(df: pd.DataFrame) -> pd.DataFrame:
+    """The Markdown view of a `run` table: one row per unit with its training images, MDL of the top parts,
+    inference time, parts per layer and in all, and the linear baseline of the total."""
+    view = df.pivot_table(index="unit", columns="layer", values="n_parts")
+    view.columns = ["parts (all)" if l == 0 else f"parts L{l}" for l in view.columns]
+    per_unit = df[df.layer == 0].set_index("unit")
+    view = (
+        per_unit[["n_train", "mdl_top", "inference_ms"]]
+        .join(view)
+        .join(per_unit.n_parts_baseline.rename("linear (all)"))
+    )
+    return view.reset_index()
 
 
 def plot(df: pd.DataFrame, title: str):

@@ -21,7 +21,7 @@ query retrieves its 5 nearest among the others; correct hits over all retrieved,
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -182,3 +182,37 @@ def image_descriptors(
         )
         blocks.append(desc)
     return np.concatenate(blocks, axis=1) if blocks else np.zeros((len(image_ids), 0))
+
+
+def sample_queries(meta: pd.DataFrame, max_queries: int | None, seed: int) -> pd.DataFrame:
+    """The queries: the test split's rows of a shape dataset, or, when `max_queries` is set and smaller, a seeded
+    stratified sample of them (the same fraction of every class, pandas' sample with `seed` mod 2^32)."""
+    test = meta[meta.split == "test"]
+    if max_queries and max_queries < len(test):
+        frac = max_queries / len(test)
+        test = test.groupby("label", group_keys=False).sample(frac=frac, random_state=seed % 2**32)
+    return test
+
+
+def run(
+    dataset: str,
+    realisations: pd.DataFrame,
+    edges: pd.DataFrame,
+    queries: pd.DataFrame,
+    layers: Sequence[int],
+    k: int,
+    top_k: int,
+    bullseye_k: int,
+    log: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
+    """Retrieval among `queries` (rows with id and label) by the descriptors of each layer alone, then of
+    `layers` concatenated (empty: every layer); rows of RETRIEVAL_SCHEMA, one block per layer set."""
+    found = sorted(realisations.layer.unique())
+    chosen = layers or found
+    tables = []
+    for name, ls in [(str(l), [l]) for l in found] + [("+".join(map(str, chosen)), chosen)]:
+        d = image_descriptors(realisations, edges, queries.id.to_numpy(), ls, k)
+        tables.append(retrieval_table(dataset, name, distances(d), queries.label.to_numpy(), top_k, bullseye_k))
+        if log:
+            log(f"layers {name}: top-k {tables[-1].correct.tolist()}, bullseye {tables[-1].bullseye.iloc[0]:.2f}")
+    return pd.concat(tables, ignore_index=True)

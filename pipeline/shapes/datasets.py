@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import gzip
 import hashlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -351,6 +352,25 @@ def load_images(path: str | Path, split: str | None = None) -> tuple[pd.DataFram
         h, w = int(table["height"][0].as_py()), int(table["width"][0].as_py())
         images = np.frombuffer(b"".join(table["image"].to_pylist()), np.uint8).reshape(-1, h, w)
     return table.drop_columns(["image"]).to_pandas(), images
+
+
+def combine_shapes(tables: Sequence[tuple[pd.DataFrame, np.ndarray]]) -> tuple[pd.DataFrame, np.ndarray]:
+    """Concatenate shape datasets (e.g. animals, then object silhouettes) into one, resized to the first's size.
+
+    `tables`: (rows, images) pairs as `load_images` returns them. Labels are renumbered by class name in order
+    of appearance; extra columns (object_id, ...) are kept. The growth experiments of Sections 3.4.1-3.4.3 use it.
+    """
+    metas, imgs = [], []
+    size = tables[0][1].shape[1:]
+    for meta, images in tables:
+        if images.shape[1:] != size:
+            images = np.stack([cv2.resize(i, size[::-1], interpolation=cv2.INTER_AREA) for i in images])
+        metas.append(meta)
+        imgs.append(images)
+    meta = pd.concat(metas, ignore_index=True)
+    order = {c: i for i, c in enumerate(dict.fromkeys(meta.class_name))}
+    meta["label"] = meta.class_name.map(order).astype(np.int32)
+    return meta, np.concatenate(imgs)
 
 
 def contact_sheet(shapes: Shapes, n: int, title: str):

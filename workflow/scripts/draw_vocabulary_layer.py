@@ -1,7 +1,7 @@
 """draw_vocabulary_layer[dataset, layer]: one layer's parts with the Gabor visualisation filters (Figure 3.1)."""
 
 from pipeline.chop import vocabulary
-from pipeline.chop.inference import load_vocabulary
+from pipeline.chop.vocabulary import load_vocabulary
 from pipeline.core.io import Stage, save_figure
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)

@@ -1,42 +1,36 @@
-"""mine_layer[dataset, layer]: one step of Algorithm 1 (Sections 3.3.2-3.3.6); a checkpoint, see chop.smk."""
+"""mine_layer[dataset, layer]: one step of Algorithm 1 (Sections 3.3.2-3.3.6, pipeline.chop.layers.learn_layer)
+on R^layer, read from layer1.parquet or the previous step's outputs; a checkpoint, see chop.smk."""
 
 import json
 
 import numpy as np
 
-from pipeline.chop import grouping, vocabulary
-from pipeline.chop import layers as chop
+from pipeline.chop import grouping, layers, vocabulary
 from pipeline.core.io import Stage, atomic_path, read_parquet
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset, layer = smk.wildcards.dataset, int(smk.wildcards.layer)
 stage = Stage(smk, "mine_layer", dataset)  # one seed per dataset: every layer derives from it
-p = chop.Params.from_dict({**smk.params.chop, "seed": stage.seed})
+p = layers.Params.from_dict({**smk.params.chop, "seed": stage.seed})
 
 if layer == 1:
     l1 = read_parquet(smk.input.layer1)
-    r = chop.layer1_realisations(l1[l1.split == "train"])
+    r = layers.layer1_realisations(l1[l1.split == "train"])
     proj = grouping.layer1_projections(p.theta)
     if len(r) == 0:
         stage.log.warning("%s: no layer-1 features in any training image (blank images?)", dataset)
 else:
     n1 = json.loads(open(smk.input.status).read())["n_layer1"]
-    r = chop.realisations_from_table(read_parquet(smk.input.realisations), p.max_size, n1)
+    r = layers.realisations_from_table(read_parquet(smk.input.realisations), p.max_size, n1)
     proj = vocabulary.projections_from_frame(read_parquet(smk.input.projections))
 
-res = chop.learn_layer(r, layer, p, proj, np.random.default_rng([p.seed, layer]), stage.log)
+res = layers.learn_layer(r, layer, p, proj, np.random.default_rng([p.seed, layer]), stage.log)
 status = dict(res.status, dataset=dataset)
 if status["continue"] and layer + 1 >= p.max_layers:
     status.update({"continue": False, "reason": f"chop.max_layers = {p.max_layers} reached"})
-nxt = res.next if res.next is not None else chop.next_layer(r, None, [], [], p, layer)
-stage.write_parquet(vocabulary.table(res.modes, vocabulary.MODES_SCHEMA), smk.output.modes)
-stage.write_parquet(vocabulary.table(res.parts, vocabulary.LAYER_PARTS_SCHEMA), smk.output.parts)
-stage.write_parquet(
-    chop.realisations_table(nxt, layer + 1, True), smk.output.realisations, vocabulary.LAYER_REALISATIONS_SCHEMA
-)
-stage.write_parquet(
-    vocabulary.projections_frame(res.projections), smk.output.projections, vocabulary.PROJECTIONS_SCHEMA
-)
+nxt = res.next if res.next is not None else layers.next_layer(r, None, [], [], p, layer)
+for name, (data, schema) in vocabulary.layer_tables(res, nxt, layer).items():
+    stage.write_parquet(data, smk.output[name], schema)
 with atomic_path(smk.output.status) as tmp:
     tmp.write_text(json.dumps(status, indent=1, default=float))
 stage.log.info("status: %s", status.get("reason"))

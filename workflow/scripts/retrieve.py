@@ -1,6 +1,5 @@
-"""retrieve[dataset]: shape retrieval with Eq. 3.6 eigenvalue descriptors (Section 3.4.5, Tables 3.1-3.2)."""
-
-import pandas as pd
+"""retrieve[dataset]: shape retrieval with Eq. 3.6 eigenvalue descriptors (Section 3.4.5, Tables 3.1-3.2): the
+queries (a seeded stratified sample of the test split) and the tables by pipeline.experiments.retrieval."""
 
 from pipeline.core.io import Stage, read_parquet
 from pipeline.core.tables import to_markdown, write_markdown
@@ -14,23 +13,9 @@ desc_p, p = smk.params.descriptor, smk.params.retrieve
 meta, _ = load_images(smk.input.images)
 real, edges = read_parquet(smk.input.table), read_parquet(smk.input.edges)
 
-test = meta[meta.split == "test"]
-if p["max_queries"] and p["max_queries"] < len(test):  # a seeded stratified sample of the test split
-    frac = p["max_queries"] / len(test)
-    test = test.groupby("label", group_keys=False).sample(frac=frac, random_state=stage.seed % 2**32)
-layers = sorted(real.layer.unique())
-chosen = desc_p["layers"] or layers
-k = desc_p["eigenvalues"]
-tables = []
-for name, ls in [(str(l), [l]) for l in layers] + [("+".join(map(str, chosen)), chosen)]:
-    d = retrieval.image_descriptors(real, edges, test.id.to_numpy(), ls, k)
-    tables.append(
-        retrieval.retrieval_table(
-            dataset, name, retrieval.distances(d), test.label.to_numpy(), p["top_k"], p["bullseye_k"]
-        )
-    )
-    stage.log.info("layers %s: top-k %s, bullseye %.2f", name, tables[-1].correct.tolist(), tables[-1].bullseye.iloc[0])
-table = pd.concat(tables, ignore_index=True)
+queries = retrieval.sample_queries(meta, p["max_queries"], stage.seed)
+k, top_k, bullseye_k = desc_p["eigenvalues"], p["top_k"], p["bullseye_k"]
+table = retrieval.run(dataset, real, edges, queries, desc_p["layers"], k, top_k, bullseye_k, stage.log.info)
 stage.write_parquet(table, smk.output.table, retrieval.RETRIEVAL_SCHEMA)
 t31, t32 = retrieval.table_views(table)
 write_markdown(

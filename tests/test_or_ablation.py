@@ -1,0 +1,62 @@
+"""The OR-node ablation of Section 3.4.4 (pipeline/experiments/or_ablation.py): sampling, both vocabularies, table."""
+
+import numpy as np
+import pandas as pd
+
+from pipeline.chop.layers import Params
+from pipeline.experiments import or_ablation
+
+
+def silhouettes(n: int, seed: int = 0) -> tuple[pd.DataFrame, np.ndarray]:
+    """Three classes (rectangles, L-shapes, triangles) of jittered silhouettes, alternating train / test."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    out = np.zeros((n, 28, 28), np.uint8)
+    for i in range(n):
+        x0, y0 = rng.integers(3, 9, size=2)
+        w, h = rng.integers(10, 16, size=2)
+        if i % 3 == 0:
+            out[i, y0 : y0 + h, x0 : x0 + w] = 255
+        elif i % 3 == 1:
+            out[i, y0 : y0 + h, x0 : x0 + 5] = 255
+            out[i, y0 + h - 5 : y0 + h, x0 : x0 + w] = 255
+        else:
+            cv2.fillPoly(out[i], [np.array([[x0, y0 + h], [x0 + w, y0 + h], [x0 + w // 2, y0]], np.int32)], 255)
+    meta = pd.DataFrame({"label": np.arange(n) % 3, "split": np.where((np.arange(n) // 3) % 2 == 0, "train", "test")})
+    return meta, out
+
+
+def test_pick_images_is_stratified_seeded_and_inside_each_split():
+    meta, _ = silhouettes(60)
+    picks = or_ablation.pick_images(meta, 12, 6, np.random.default_rng(0))
+    assert list(picks) == ["train", "test"]
+    for split, n in (("train", 12), ("test", 6)):
+        rows = picks[split]
+        assert (meta.split[rows] == split).all() and list(rows) == sorted(rows)
+        assert np.bincount(meta.label[rows]).tolist() == [n // 3] * 3
+    again = or_ablation.pick_images(meta, 12, 6, np.random.default_rng(0))
+    assert all(np.array_equal(picks[s], again[s]) for s in picks)
+    everything = or_ablation.pick_images(meta, 1000, 1000, np.random.default_rng(0))
+    assert len(everything["train"]) == len(everything["test"]) == 30
+
+
+def test_run_learns_with_and_without_or_grouping():
+    meta, images = silhouettes(48)
+    picks = or_ablation.pick_images(meta, 24, 24, np.random.default_rng(1))
+    base = Params(beam=10, max_size=3, num_best=10, max_layers=3, or_threshold=10.0, seed=3)  # groups every part
+    logged = []
+    df = or_ablation.run(meta, images, picks, base, [1, 3], "toy", logged.append)
+    assert df.columns.tolist() == [
+        "source", "or_grouping", "top_k", "accuracy", "layers", "parts", "labels", "n_train", "n_test"
+    ]  # fmt: skip
+    assert df.or_grouping.tolist() == [False, False, True, True] and df.top_k.tolist() == [1, 3, 1, 3]
+    assert (df.n_train == 24).all() and (df.n_test == 24).all() and (df.source == "toy").all() and len(logged) == 4
+    off, on = df[~df.or_grouping], df[df.or_grouping]
+    assert (off.labels == off.parts).all()  # without OR nodes every part is its own label
+    assert (on.labels < on.parts).all()  # a loose threshold puts parts together
+    for acc in (off.accuracy.to_numpy(), on.accuracy.to_numpy()):
+        assert 0 <= acc[0] <= 1 and acc[1] == 1.0  # top-3 of three classes always holds the true one
+    assert off.accuracy.iloc[0] > 1 / 3  # better than chance on three easy classes
+    pd.testing.assert_frame_equal(df, or_ablation.run(meta, images, picks, base, [1, 3], "toy"))
+    assert "Section 3.4.4" in or_ablation.title("toy")
