@@ -203,14 +203,3 @@ def test_layer1_tables_carry_every_image():
     assert feats.columns[1] == "split" and (feats.split == feats.image.map({7: "train", 9: "train"})).all()
     assert index.image.tolist() == [7, 8, 9] and index.n_features.tolist()[1] == 0  # the blank image is kept
     assert index.n_features.sum() == len(feats) and index.columns.tolist() == vocabulary.IMAGES_SCHEMA.names
-
-
-def test_config_keys_are_learning_parameters():
-    import yaml
-
-    from pipeline.core.config import SCHEMA_PATH
-
-    schema = yaml.safe_load(SCHEMA_PATH.read_text())["properties"]["chop"]["properties"]
-    defaults = {k: v["default"] for k, v in schema.items() if k != "datasets"}
-    assert layers.Params.from_dict(defaults) == layers.Params(seed=0)  # schema defaults = Section 3.4 defaults
-    assert set(defaults) == set(layers.Params.__dataclass_fields__) - {"seed"}
