@@ -103,23 +103,32 @@ def test_every_method_separates_bars(methods):
     assert "±" in view["bars"].iloc[0]
 
 
-def test_cnn_is_deterministic_for_a_seed():
+def _weights(net) -> list[np.ndarray]:
+    return [t.detach().numpy().copy() for t in net.state_dict().values()]
+
+
+def test_cnn_weights_depend_on_the_seed_not_on_the_ambient_thread_count():
+    import torch
+
+    from pipeline.experiments.classification import cnn_predict, cnn_train
+
     imgs, labels = bars(10)
-    split = np.where(np.arange(20) % 2 == 0, "test", "train")
-    params = dict(
-        methods=["cnn"],
-        repeats=1,
-        train_fraction=1.0,
-        test_fraction=1.0,
-        classifier="linear_svm",
-        C=1.0,
-        knn_k=1,
-        hog=HOG,
-        cnn=CNN,
-    )
-    a = compare("bars", Inputs(imgs, labels, split), params, seed=11)
-    b = compare("bars", Inputs(imgs, labels, split), params, seed=11)
-    assert a.accuracy.tolist() == b.accuracy.tolist()
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        ref, classes = cnn_train(imgs, labels, CNN, seed=11, threads=1)
+        torch.set_num_threads(2)  # what a job with more cores leaves behind: the call pins its own count
+        again, _ = cnn_train(imgs, labels, CNN, seed=11, threads=1)
+        two, _ = cnn_train(imgs, labels, CNN, seed=11, threads=2)
+        other, _ = cnn_train(imgs, labels, CNN, seed=12, threads=1)
+    finally:
+        torch.set_num_threads(before)
+    w, w_again, w_two, w_other = map(_weights, (ref, again, two, other))
+    assert all(np.array_equal(a, b) for a, b in zip(w, w_again))  # bitwise: same seed, same pinned threads
+    # 2 threads reorder float reductions: equal up to rounding (measured 1e-7), which is why compare() pins 1
+    assert max(float(np.abs(a - b).max()) for a, b in zip(w, w_two)) < 1e-4
+    assert max(float(np.abs(a - b).max()) for a, b in zip(w, w_other)) > 1e-2  # the seed does matter
+    np.testing.assert_array_equal(cnn_predict(ref, classes, imgs), cnn_predict(two, classes, imgs))
 
 
 def test_chop_requires_features():
@@ -189,16 +198,45 @@ def test_bag_of_parts_spatial_pyramid():
         bag_of_parts(real, [7], {1: 2}, grid=(2,))
 
 
-def test_regularisation_is_chosen_on_the_training_split_only():
+def test_regularisation_is_chosen_on_the_training_split_only(monkeypatch):
     from sklearn.model_selection import GridSearchCV
+    from sklearn.pipeline import Pipeline
 
     from pipeline.experiments.classification import make_classifier
 
-    rng = np.random.default_rng(0)
-    x = rng.normal(size=(60, 5))
-    y = (x[:, 0] > 0).astype(int)
-    model = make_classifier("linear_svm", [0.01, 1.0], seed=0)
-    assert isinstance(model, GridSearchCV)
-    model.fit(x, y)
-    assert model.best_params_["clf__C"] in (0.01, 1.0)
+    assert isinstance(make_classifier("linear_svm", [0.01, 1.0], seed=0), GridSearchCV)
     assert not isinstance(make_classifier("linear_svm", 1.0, seed=0), GridSearchCV)
+    # spy on every fit and every evaluation of the pipelines the grid search clones; the last feature is the row
+    imgs, labels = bars(15)
+    split = np.where(np.arange(30) % 3 == 0, "test", "train")
+    feats = np.column_stack([imgs.mean(axis=1), imgs.mean(axis=2), np.arange(30)])
+    seen = []
+
+    def spy(name, method):
+        def wrapped(self, X, *args, **kw):
+            seen.append((name, frozenset(np.asarray(X)[:, -1].astype(int).tolist())))
+            return method(self, X, *args, **kw)
+
+        return wrapped
+
+    for name in ("fit", "predict", "score"):
+        monkeypatch.setattr(Pipeline, name, spy(name, getattr(Pipeline, name)))
+    params = dict(
+        methods=["chop"],
+        repeats=1,
+        train_fraction=1.0,
+        test_fraction=1.0,
+        classifier="linear_svm",
+        C=[0.01, 1.0],
+        knn_k=1,
+        hog=HOG,
+        cnn=CNN,
+    )
+    compare("bars", Inputs(imgs, labels, split, feats), params, seed=0)
+    train, test = frozenset(np.flatnonzero(split == "train").tolist()), frozenset(np.flatnonzero(split == "test"))
+    fits = [rows for name, rows in seen if name == "fit"]
+    assert len(fits) == 2 * 3 + 1  # 3 folds per C, then the refit of the chosen C
+    assert all(rows < train for rows in fits[:-1]) and fits[-1] == train  # folds are strict subsets of train
+    evaluated = [rows for name, rows in seen if name != "fit"]
+    assert all(rows < train for rows in evaluated[:-1])  # every validation fold is training rows
+    assert seen[-1] == ("predict", test) and all(not (rows & test) for _, rows in seen[:-1])  # test rows: once

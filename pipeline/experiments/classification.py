@@ -198,10 +198,8 @@ def _cnn(n_classes: int, channels: Sequence[int], hidden: int):
     return nn.Sequential(*layers)
 
 
-def cnn_fit_predict(
-    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1
-) -> np.ndarray:
-    """Train the small CNN on CPU (seeded; Adam, cross-entropy) and predict the test images' labels.
+def cnn_train(x_train: np.ndarray, y_train: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1):
+    """Train the small CNN on CPU (seeded; Adam, cross-entropy); returns (network, class of each output).
 
     `threads` is fixed by the caller, not by the scheduler: float reductions differ with the thread count, and
     the result must not depend on `--cores`."""
@@ -225,11 +223,26 @@ def cnn_fit_predict(
             loss = torch.nn.functional.cross_entropy(net(xt[sel]), yt[sel])
             loss.backward()
             opt.step()
+    return net, classes
+
+
+def cnn_predict(net, classes: np.ndarray, x_test: np.ndarray) -> np.ndarray:
+    """Labels of the test images from a `cnn_train` network (batches of 1024)."""
+    import torch
+
     net.eval()
     with torch.no_grad():
         xe = torch.from_numpy(np.asarray(x_test, dtype=np.float32)[:, None] / 255.0)
         pred = torch.cat([net(xe[i : i + 1024]).argmax(1) for i in range(0, len(xe), 1024)]).numpy()
     return classes[pred]
+
+
+def cnn_fit_predict(
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1
+) -> np.ndarray:
+    """Train the small CNN (`cnn_train`) and predict the test images' labels."""
+    net, classes = cnn_train(x_train, y_train, params, seed, threads)
+    return cnn_predict(net, classes, x_test)
 
 
 # ----------------------------------------------------------------------------------------------
