@@ -53,18 +53,32 @@ def test_descriptor_invariant_to_node_order_and_matches_dense(seed):
 
 
 def test_top_k_and_bullseye_known_answer():
-    # points on a line: classes a a b b at 0, 1, 10, 12; query order of nearest others:
-    # 0 -> 1, 10, 12 ; 1 -> 0, 10, 12 ; 10 -> 12, 1, 0 ; 12 -> 10, 1, 0
-    x = np.array([[0.0], [1.0], [10.0], [12.0]])
-    labels = np.array(["a", "a", "b", "b"])
+    # nine points on a line, three classes of three, interleaved; nearest others by distance, ties by index
+    # (query: its 1st, 2nd, 3rd, 4th neighbours -> own class?):
+    #   0 (0, a): 1 b, 2 a, 3 b, 4 a         -> F T F T
+    #   1 (1, b): 0 a, 2 a (tie at 1), 3 b, 4 a  -> F F T F
+    #   2 (2, a): 1 b, 3 b (tie at 1), 0 a, 4 a  -> F F T T
+    #   3 (3, b): 2 a, 1 b, 4 a (tie at 2), 0 a  -> F T F F
+    #   4 (5, a): 3 b, 8 b (tie at 2), 2 a, 1 b  -> F F T F
+    #   5 (10, c): 6 c, 8 b, 7 c, 4 a        -> T F T F
+    #   6 (12, c): 5 c, 7 c (tie at 2), 8 b, 4 a -> T T F F
+    #   7 (14, c): 6 c, 5 c, 8 b, 4 a        -> T T F F
+    #   8 (7, b): 4 a, 5 c, 3 b, 2 a (tie with 6 at 5) -> F F T F
+    x = np.array([[0.0], [1.0], [2.0], [3.0], [5.0], [10.0], [12.0], [14.0], [7.0]])
+    labels = np.array(list("ababaccc") + ["b"])
     dist = distances(x)
-    np.testing.assert_array_equal(top_k_counts(dist, labels, 3), [4, 0, 0])
-    assert bullseye(dist, labels, 2) == pytest.approx(50.0)
-    assert bullseye(dist, labels, 1) == pytest.approx(100.0)
-    tab = retrieval_table("toy", "1", dist, labels, top_k=3, bullseye_k=2)
+    np.testing.assert_array_equal(top_k_counts(dist, labels, 4), [3, 4, 5, 2])
+    np.testing.assert_array_equal(top_k_counts(dist, labels, 2), [3, 4])
+    assert bullseye(dist, labels, 1) == pytest.approx(100 * 3 / 9)
+    assert bullseye(dist, labels, 3) == pytest.approx(100 * 12 / 27)
+    assert bullseye(dist, labels, 4) == pytest.approx(100 * 14 / 36)
+    tab = retrieval_table("toy", "1", dist, labels, top_k=4, bullseye_k=3)
+    assert tab.rate.tolist() == pytest.approx([3 / 9, 4 / 9, 5 / 9, 2 / 9])
     t31, t32 = table_views(tab)
-    assert list(t31.iloc[0][["Top 1", "Top 2", "Top 3"]]) == ["4/4", "0/4", "0/4"]
-    assert t32.bullseye.iloc[0] == pytest.approx(50.0)
+    assert list(t31.iloc[0][["Top 1", "Top 2", "Top 3", "Top 4"]]) == ["3/9", "4/9", "5/9", "2/9"]
+    assert t32.bullseye.iloc[0] == pytest.approx(100 * 12 / 27)
+    # k beyond the others is capped at n - 1
+    assert len(top_k_counts(dist[:3, :3], labels[:3], 5)) == 2
 
 
 def test_distances_are_euclidean():
