@@ -21,15 +21,24 @@ def random_graph(rng, n=40, n_labels=3, p=0.15):
     return labels, x, y, src, dst, e
 
 
-def vf2_count(labels, src, dst, e, centre, pairs):
+def _vf2(labels, src, dst, e, centre, pairs):
     data = ig.Graph(n=len(labels), edges=list(zip(src.tolist(), dst.tolist())), directed=True)
     k = len(pairs)
     pat = ig.Graph(n=k + 1, edges=[(0, i + 1) for i in range(k)], directed=True)
-    pat_labels = [centre] + [q // N_EDGE for q in pairs]
-    pat_edges = [q % N_EDGE for q in pairs]
-    return data.count_subisomorphisms_vf2(
-        pat, color1=labels.tolist(), color2=pat_labels, edge_color1=e.tolist(), edge_color2=pat_edges
-    )
+    colours = dict(color1=labels.tolist(), color2=[centre] + [q // N_EDGE for q in pairs])
+    colours.update(edge_color1=e.tolist(), edge_color2=[q % N_EDGE for q in pairs])
+    return data, pat, colours
+
+
+def vf2_count(labels, src, dst, e, centre, pairs):
+    data, pat, colours = _vf2(labels, src, dst, e, centre, pairs)
+    return data.count_subisomorphisms_vf2(pat, **colours)
+
+
+def vf2_mappings(labels, src, dst, e, centre, pairs) -> list[tuple]:
+    """Every embedding of the star as (centre, node of pair 1, ..., node of pair k), by igraph's VF2."""
+    data, pat, colours = _vf2(labels, src, dst, e, centre, pairs)
+    return [tuple(m) for m in data.get_subisomorphisms_vf2(pat, **colours)]
 
 
 @settings(max_examples=25, deadline=None)
@@ -40,15 +49,33 @@ def test_matcher_agrees_with_vf2(seed, size):
     g = mining.build_index(labels, x, y, src, dst, e, N_EDGE)
     centre = int(rng.integers(0, 3))
     pairs = tuple(sorted(rng.choice(3 * N_EDGE, size, replace=False).tolist()))
-    assert mining.count_embeddings(g, centre, pairs) == vf2_count(labels, src, dst, e, centre, pairs)
-    # the support (matching centres) is at most the embeddings, and every instance is a real embedding
+    maps = vf2_mappings(labels, src, dst, e, centre, pairs)
+    assert mining.count_embeddings(g, centre, pairs) == len(maps) == vf2_count(labels, src, dst, e, centre, pairs)
+    # one instance per matching centre: exactly VF2's centres, ascending, and each instance one of its embeddings
     inst = mining.instances(g, centre, pairs)
-    assert len(inst) <= max(vf2_count(labels, src, dst, e, centre, pairs), 0) or len(inst) == 0
-    edge_set = {(a, b): lab for a, b, lab in zip(src, dst, e)}
-    for row in inst:
-        assert labels[row[0]] == centre
-        for q, v in zip(pairs, row[1:]):
-            assert labels[v] == q // N_EDGE and edge_set[(row[0], v)] == q % N_EDGE
+    assert inst[:, 0].tolist() == sorted({m[0] for m in maps})
+    assert {tuple(row) for row in inst.tolist()} <= set(maps)
+    # the node chosen for a pair is the nearest carrying it (ties by index), among VF2's choices for that centre
+    for row in inst.tolist():
+        for j, v in enumerate(row[1:], start=1):
+            options = {m[j] for m in maps if m[0] == row[0]}
+            assert v == min(options, key=lambda w: ((x[w] - x[row[0]]) ** 2 + (y[w] - y[row[0]]) ** 2, w))
+
+
+def test_matcher_finds_centres_on_a_known_graph():
+    # centre label 0 at nodes 0, 3, 6; node 0 has both pairs (label 1 via edge 0, label 2 via edge 1), node 3
+    # only the first, node 6 both with two label-1 candidates (the nearer, node 8, is chosen)
+    labels = np.array([0, 1, 2, 0, 1, 2, 0, 1, 1, 2])
+    x = np.array([0, 1, 0, 5, 6, 5, 9, 12, 10, 9])
+    y = np.zeros(10, int)
+    src = np.array([0, 0, 3, 3, 6, 6, 6])
+    dst = np.array([1, 2, 4, 5, 7, 8, 9])
+    e = np.array([0, 1, 0, 2, 0, 0, 1])
+    g = mining.build_index(labels, x, y, src, dst, e, N_EDGE)
+    pairs = (1 * N_EDGE + 0, 2 * N_EDGE + 1)
+    assert mining.instances(g, 0, pairs).tolist() == [[0, 1, 2], [6, 8, 9]]
+    assert sorted({m[0] for m in vf2_mappings(labels, src, dst, e, 0, pairs)}) == [0, 6]
+    assert mining.count_embeddings(g, 0, pairs) == 1 + 2
 
 
 def planted_graph(rng, n_images=40, motif=True):
