@@ -246,7 +246,7 @@ def part_rows(layer: int, parts: list[tuple[int, tuple]], labels, n_edge: int, f
 def learn_layer(
     r: Realisations, layer: int, params: Params, prev_proj: dict[int, np.ndarray], rng: np.random.Generator, log=None
 ) -> LayerResult:
-    """One step Psi_{l,l+1} of Algorithm 1 on R^l; stops (next = None) when no edges remain or no candidate
+    """One step Psi_{l,l+1} (Eq. 3.3) of Algorithm 1 on R^l; stops (next = None) when no edges remain or no candidate
     compresses (value >= 1)."""
     say = log.info if log else (lambda *a: None)
     t0 = time.perf_counter()

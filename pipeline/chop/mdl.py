@@ -1,6 +1,6 @@
 """Description lengths of graphs and the compression value of Eq. 3.4 (thesis Section 3.3.3).
 
-SUBDUE's graph description length (Holder's `evaluate.c`; DESIGN.md section 4), for a graph with V vertices, E
+SUBDUE's graph description length (Holder's `evaluate.c` in the SUBDUE sources), for a graph with V vertices, E
 edges and L distinct labels (vertex labels and edge labels, counted separately):
 
     vertexBits = lg V + V lg L

@@ -1,8 +1,10 @@
-"""Greedy MDL part selection over layer-1 supports (thesis Section 3.3.4, Algorithm 4).
+"""Greedy MDL part selection over layer-1 supports (thesis Section 3.3.4, Algorithm 4, Eq. 3.5).
 
+Eq. 3.5 asks for the graphs G^l = argmin_j value(G^l_j, G^l) that minimise the description length of the data
+graph (value: Eq. 3.4, `pipeline.chop.mdl.value`); Algorithm 4 approximates it greedily, one argmin per step.
 The support of a realisation is the set of layer-1 realisations under it (a sparse boolean row). Starting from the
-whole data graph, the candidate with the best Eq. 3.4 value on the current (pruned) graph joins P^{l+1}; its
-support counts as covered; realisations whose support is fully covered are pruned from the graph (they no longer
+whole data graph, the candidate with the best Eq. 3.4 value on the current (pruned) graph (the argmin of Eq. 3.5)
+joins P^{l+1}; its support counts as covered; realisations whose support is fully covered are pruned from the graph (they no longer
 count in V and E, and an instance counts only while it still touches uncovered support); repeat until the covered
 fraction of layer-1 realisations reaches `coverage`, or no remaining candidate compresses (value >= 1).
 """
@@ -35,8 +37,8 @@ def instance_supports(inst_nodes: list[np.ndarray], support: sparse.csr_matrix) 
 def select_parts(
     g: GraphIndex, candidates, inst_nodes: list[np.ndarray], support: sparse.csr_matrix, coverage: float = 0.95
 ):
-    """Algorithm 4. Returns (chosen candidate indices in selection order, their Eq. 3.4 values at selection,
-    covered fraction of layer-1 realisations)."""
+    """Algorithm 4: the greedy argmin of Eq. 3.5, repeated on the pruned graph. Returns (chosen candidate indices
+    in selection order, their Eq. 3.4 values at selection, covered fraction of layer-1 realisations)."""
     if not candidates:
         return [], [], 0.0
     isup = instance_supports(inst_nodes, support)
@@ -58,7 +60,7 @@ def select_parts(
         vals = mdl.value(m_u, n_nodes, n_ls, v_u, e_u, ldata, b)
         vals[chosen] = np.inf
         vals[m_u == 0] = np.inf
-        j = int(np.argmin(vals))
+        j = int(np.argmin(vals))  # Eq. 3.5 on the current graph: the candidate of least value(G_j, G) (Eq. 3.4)
         if not np.isfinite(vals[j]) or vals[j] >= 1.0:
             break
         chosen.append(j)

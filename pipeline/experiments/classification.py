@@ -9,7 +9,7 @@ Every method sees exactly the same split in the same repeat:
   bag-of-parts histogram per layer, standardised, into a scikit-learn classifier (Section 3.5 used a loss inside
   inference [158]; that extension is out of the thesis's scope and not reproduced).
 - `pixels_knn`: raw-pixel k-nearest neighbours (Euclidean), the flat baseline.
-- `hog_svm`: OpenCV HOG (every constructor argument passed: chop-notes.md) and a linear SVM.
+- `hog_svm`: OpenCV HOG (every constructor argument passed, see `hog_descriptor`) and a linear SVM.
 - `cnn`: a small PyTorch CNN trained on CPU from scratch, the "deep network" side of Chapter 6's comparison.
 """
 
@@ -100,8 +100,8 @@ def seeded_splits(
 def hog_descriptor(params: Mapping[str, Any]):
     """A cv2.HOGDescriptor with every constructor argument given explicitly.
 
-    The short constructor's defaults (gammaCorrection in particular) differ between OpenCV 4.14 and 5.x
-    (../shared/spec/chop-notes.md), so nothing is left to them.
+    The short constructor's defaults (gammaCorrection in particular) differ between OpenCV 4.14 and 5.x, and the
+    features with them, so nothing is left to them.
     """
     import cv2
 

@@ -17,6 +17,9 @@ Layers: one descriptor per layer, concatenated over the layers asked for (all by
 Metrics: Top-k counts as in Table 3.1 (for the j-th nearest neighbour, j = 1..k, the number of queries whose j-th
 neighbour has the query's class: "37/40"), and the bullseye score as the thesis defines it for Table 3.2 (each
 query retrieves its 5 nearest among the others; correct hits over all retrieved, in percent).
+
+Queries: the test split, or a seeded stratified sample of it (`sample_queries`); `run` ranks them by each layer's
+descriptors alone and by the chosen layers together.
 """
 
 from __future__ import annotations

@@ -14,6 +14,8 @@ id, split ("train"/"test"), label, class_name, height, width, image (raw uint8 b
   (the photographs that ship inside scikit-image).
 - `convex`: the Convex Shapes (CS) set of Section 3.5.1: one white region that is convex or not.
 - custom: a folder of images plus a CSV of (file, label, split).
+
+`combine_shapes` puts datasets together (the animals, then the object silhouettes) for the growth experiments.
 """
 
 from __future__ import annotations
