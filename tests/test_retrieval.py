@@ -53,18 +53,32 @@ def test_descriptor_invariant_to_node_order_and_matches_dense(seed):
 
 
 def test_top_k_and_bullseye_known_answer():
-    # points on a line: classes a a b b at 0, 1, 10, 12; query order of nearest others:
-    # 0 -> 1, 10, 12 ; 1 -> 0, 10, 12 ; 10 -> 12, 1, 0 ; 12 -> 10, 1, 0
-    x = np.array([[0.0], [1.0], [10.0], [12.0]])
-    labels = np.array(["a", "a", "b", "b"])
+    # nine points on a line, three classes of three, interleaved; nearest others by distance, ties by index
+    # (query: its 1st, 2nd, 3rd, 4th neighbours -> own class?):
+    #   0 (0, a): 1 b, 2 a, 3 b, 4 a         -> F T F T
+    #   1 (1, b): 0 a, 2 a (tie at 1), 3 b, 4 a  -> F F T F
+    #   2 (2, a): 1 b, 3 b (tie at 1), 0 a, 4 a  -> F F T T
+    #   3 (3, b): 2 a, 1 b, 4 a (tie at 2), 0 a  -> F T F F
+    #   4 (5, a): 3 b, 8 b (tie at 2), 2 a, 1 b  -> F F T F
+    #   5 (10, c): 6 c, 8 b, 7 c, 4 a        -> T F T F
+    #   6 (12, c): 5 c, 7 c (tie at 2), 8 b, 4 a -> T T F F
+    #   7 (14, c): 6 c, 5 c, 8 b, 4 a        -> T T F F
+    #   8 (7, b): 4 a, 5 c, 3 b, 2 a (tie with 6 at 5) -> F F T F
+    x = np.array([[0.0], [1.0], [2.0], [3.0], [5.0], [10.0], [12.0], [14.0], [7.0]])
+    labels = np.array(list("ababaccc") + ["b"])
     dist = distances(x)
-    np.testing.assert_array_equal(top_k_counts(dist, labels, 3), [4, 0, 0])
-    assert bullseye(dist, labels, 2) == pytest.approx(50.0)
-    assert bullseye(dist, labels, 1) == pytest.approx(100.0)
-    tab = retrieval_table("toy", "1", dist, labels, top_k=3, bullseye_k=2)
+    np.testing.assert_array_equal(top_k_counts(dist, labels, 4), [3, 4, 5, 2])
+    np.testing.assert_array_equal(top_k_counts(dist, labels, 2), [3, 4])
+    assert bullseye(dist, labels, 1) == pytest.approx(100 * 3 / 9)
+    assert bullseye(dist, labels, 3) == pytest.approx(100 * 12 / 27)
+    assert bullseye(dist, labels, 4) == pytest.approx(100 * 14 / 36)
+    tab = retrieval_table("toy", "1", dist, labels, top_k=4, bullseye_k=3)
+    assert tab.rate.tolist() == pytest.approx([3 / 9, 4 / 9, 5 / 9, 2 / 9])
     t31, t32 = table_views(tab)
-    assert list(t31.iloc[0][["Top 1", "Top 2", "Top 3"]]) == ["4/4", "0/4", "0/4"]
-    assert t32.bullseye.iloc[0] == pytest.approx(50.0)
+    assert list(t31.iloc[0][["Top 1", "Top 2", "Top 3", "Top 4"]]) == ["3/9", "4/9", "5/9", "2/9"]
+    assert t32.bullseye.iloc[0] == pytest.approx(100 * 12 / 27)
+    # k beyond the others is capped at n - 1
+    assert len(top_k_counts(dist[:3, :3], labels[:3], 5)) == 2
 
 
 def test_distances_are_euclidean():
@@ -88,3 +102,46 @@ def test_image_descriptors_from_inference_tables():
     np.testing.assert_allclose(d[0], 0)
     np.testing.assert_allclose(d[2], 0)
     np.testing.assert_allclose(d[1, 2:], 0)  # one node, no edges at layer 2
+
+
+def test_query_sample_is_stratified_and_seeded():
+    import pandas as pd
+
+    from pipeline.experiments.retrieval import sample_queries
+
+    meta = pd.DataFrame({"id": np.arange(100, 160), "split": ["train", "test"] * 30, "label": np.repeat([0, 1, 2], 20)})
+    assert sample_queries(meta, 0, seed=1).id.tolist() == meta.id[meta.split == "test"].tolist()  # 0: all
+    assert len(sample_queries(meta, 100, seed=1)) == 30  # more than there are: all
+    q = sample_queries(meta, 15, seed=1)
+    assert (q.split == "test").all() and q.label.value_counts().tolist() == [5, 5, 5]
+    assert q.id.tolist() == sample_queries(meta, 15, seed=1 + 2**32).id.tolist()  # the seed mod 2^32
+    assert q.id.tolist() != sample_queries(meta, 15, seed=2).id.tolist()
+
+
+def test_run_ranks_every_layer_alone_then_together():
+    import pandas as pd
+
+    from pipeline.experiments.retrieval import RETRIEVAL_SCHEMA, run
+
+    # four images of two classes; at layer 1 each is a pair of nodes joined with weight 1 (class 0) or 3 (class 1);
+    # at layer 2 all look alike (one node, no edges)
+    real = pd.DataFrame(
+        {
+            "layer": [1] * 8 + [2] * 4,
+            "rid": list(range(8)) + list(range(4)),
+            "image": [0, 0, 1, 1, 2, 2, 3, 3, 0, 1, 2, 3],
+        }
+    )
+    lab = [0, 0, 2, 2]
+    edges = pd.DataFrame(
+        {"layer": 1, "image": np.repeat([0, 1, 2, 3], 2), "src": [0, 1, 2, 3, 4, 5, 6, 7],
+         "dst": [1, 0, 3, 2, 5, 4, 7, 6], "edge_label": np.repeat(lab, 2)}
+    )  # fmt: skip
+    queries = pd.DataFrame({"id": [0, 2, 1, 3], "label": [0, 1, 0, 1]})  # images 0, 1: class 0; 2, 3: class 1
+    logged = []
+    t = run("toy", real, edges, queries, [], 2, 2, 1, logged.append)
+    assert list(t.columns) == RETRIEVAL_SCHEMA.names and t.layers.tolist() == ["1", "1", "2", "2", "1+2", "1+2"]
+    assert t[t.layers == "1"].correct.tolist() == [4, 0]  # layer 1 separates the classes
+    assert t[t.layers == "2"].correct.tolist() == [1, 2]  # all tied at layer 2: neighbours by query order
+    assert t[t.layers == "1+2"].correct.tolist() == [4, 0] and len(logged) == 3
+    assert run("toy", real, edges, queries, [2], 2, 2, 1).layers.tolist()[-2:] == ["2", "2"]

@@ -9,7 +9,7 @@ Every method sees exactly the same split in the same repeat:
   bag-of-parts histogram per layer, standardised, into a scikit-learn classifier (Section 3.5 used a loss inside
   inference [158]; that extension is out of the thesis's scope and not reproduced).
 - `pixels_knn`: raw-pixel k-nearest neighbours (Euclidean), the flat baseline.
-- `hog_svm`: OpenCV HOG (every constructor argument passed: chop-notes.md) and a linear SVM.
+- `hog_svm`: OpenCV HOG (every constructor argument passed, see `hog_descriptor`) and a linear SVM.
 - `cnn`: a small PyTorch CNN trained on CPU from scratch, the "deep network" side of Chapter 6's comparison.
 """
 
@@ -100,8 +100,8 @@ def seeded_splits(
 def hog_descriptor(params: Mapping[str, Any]):
     """A cv2.HOGDescriptor with every constructor argument given explicitly.
 
-    The short constructor's defaults (gammaCorrection in particular) differ between OpenCV 4.14 and 5.x
-    (../shared/spec/chop-notes.md), so nothing is left to them.
+    The short constructor's defaults (gammaCorrection in particular) differ between OpenCV 4.14 and 5.x, and the
+    features with them, so nothing is left to them.
     """
     import cv2
 
@@ -198,10 +198,8 @@ def _cnn(n_classes: int, channels: Sequence[int], hidden: int):
     return nn.Sequential(*layers)
 
 
-def cnn_fit_predict(
-    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1
-) -> np.ndarray:
-    """Train the small CNN on CPU (seeded; Adam, cross-entropy) and predict the test images' labels.
+def cnn_train(x_train: np.ndarray, y_train: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1):
+    """Train the small CNN on CPU (seeded; Adam, cross-entropy); returns (network, class of each output).
 
     `threads` is fixed by the caller, not by the scheduler: float reductions differ with the thread count, and
     the result must not depend on `--cores`."""
@@ -225,11 +223,26 @@ def cnn_fit_predict(
             loss = torch.nn.functional.cross_entropy(net(xt[sel]), yt[sel])
             loss.backward()
             opt.step()
+    return net, classes
+
+
+def cnn_predict(net, classes: np.ndarray, x_test: np.ndarray) -> np.ndarray:
+    """Labels of the test images from a `cnn_train` network (batches of 1024)."""
+    import torch
+
     net.eval()
     with torch.no_grad():
         xe = torch.from_numpy(np.asarray(x_test, dtype=np.float32)[:, None] / 255.0)
         pred = torch.cat([net(xe[i : i + 1024]).argmax(1) for i in range(0, len(xe), 1024)]).numpy()
     return classes[pred]
+
+
+def cnn_fit_predict(
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1
+) -> np.ndarray:
+    """Train the small CNN (`cnn_train`) and predict the test images' labels."""
+    net, classes = cnn_train(x_train, y_train, params, seed, threads)
+    return cnn_predict(net, classes, x_test)
 
 
 # ----------------------------------------------------------------------------------------------
