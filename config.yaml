@@ -1,4 +1,4 @@
-# Default profile: the whole thesis, scaled to finish on a 2-core laptop (DESIGN.md section 3).
+# Default profile: the whole thesis, scaled to finish on a 2-core laptop (docs/architecture.md section 4).
 # Overlays: profiles/smoke.yaml (tests, minutes) and profiles/thesis.yaml (full scale):
 #   snakemake --cores 2 all --configfile profiles/smoke.yaml
 # Every key is documented, with its default, in workflow/schemas/config.schema.yaml.
@@ -6,7 +6,7 @@ seed: 20190101
 profile: default
 
 shapes:
-  datasets: [animals, mnist, mnist_rot, mnist_rbi, convex, objects]  # objects: silhouettes of the 3D object set (issue 5)
+  datasets: [animals, mnist, mnist_rot, mnist_rbi, convex, objects]  # objects: silhouettes of the 3D object set
   image_size: 28
   sizes:
     animals: {train: 500, test: 500}      # 3.5.3: 50 per class for training, the rest for testing
@@ -15,23 +15,23 @@ shapes:
     mnist_rbi: {train: 1200, test: 2000}
     convex: {train: 800, test: 2000}      # 3.5.1 uses 8,000 / 50,000
 
-chop:                          # issue 3: CHOP learning (defaults: Section 3.4; keys in the schema)
+chop:                          # CHOP learning (defaults: Section 3.4; keys in the schema)
   datasets: [animals, mnist, mnist_rot, mnist_rbi, convex]
 
-chop_eval:                     # issue 4: Algorithm 2, retrieval (3.4.5), classification (3.5), growth (3.4.1-3.4.3)
+chop_eval:                     # Algorithm 2, retrieval (3.4.5), classification (3.5), growth (3.4.1-3.4.3)
   infer_datasets: [animals, mnist_rot, mnist_rbi, convex]
   retrieve_datasets: [animals]
   classify_datasets: [animals, mnist_rot, mnist_rbi, convex]
   classify: {repeats: 5}       # the thesis used 10 (profiles/thesis.yaml)
   growth: {units: [1, 2, 3, 5, 8, 10]}
 
-objects:                              # issue 5; every key in workflow/schemas/config.schema.yaml (docs/objects.md)
+objects:                              # Section 5.4; every key in workflow/schemas/config.schema.yaml (docs/objects.md)
   # 108 objects (89 train over 20 classes, 19 test over 19), about a third of Section 5.4's 294
   counts: {bottle: 9, bowl: 7, can: 7, box: 8, cup: 6, mug: 10, pan: 5, shaker: 5, plate: 6, fork: 5, spoon: 6,
            spatula: 4, knife: 5, teapot: 4, teacup: 5, ball: 4, dustpan: 1, scissors: 3, funnel: 3, jug: 5}
   coacd: {threshold: 0.08, mcts_iterations: 60, mcts_max_depth: 2, mcts_nodes: 12, resolution: 1000}
 
-sim:                                  # issue 6; every key in workflow/schemas/config.schema.yaml
+sim:                                  # Sections 5.3.3, 5.4; every key in workflow/schemas/config.schema.yaml
   shards: {train: 4, test: 2}         # 240 scenes, 2,400 rollouts: about half an hour on 2 cores
   scenes_per_shard: 40
   views_per_scene: 20                 # 5.3.3 step 4

@@ -1,4 +1,4 @@
-# Thesis profile: the thesis's own numbers, for a cluster or a GPU box (DESIGN.md section 3).
+# Thesis profile: the thesis's own numbers, for a cluster or a GPU box (docs/architecture.md section 4).
 #   snakemake --profile profiles/slurm all --configfile profiles/thesis.yaml
 profile: thesis
 shapes:

@@ -45,8 +45,8 @@ DATACLASSES = {
 #: dataclass fields that are not configurable, and why
 FIXED = {
     (S.SceneRanges, "azimuth"): "Section 5.3.3: cameras all around the table, a full turn",
-    (H.HandSettings, "gravcomp"): "spec/simulation-notes.md: gravity compensation on every hand body",
-    (H.HandSettings, "weld_solref"): "spec/simulation-notes.md: the wrist weld's stiffness",
+    (H.HandSettings, "gravcomp"): "docs/architecture.md section 6.1: gravity compensation on every hand body",
+    (H.HandSettings, "weld_solref"): "docs/architecture.md section 6.1: the wrist weld's stiffness",
 }
 
 #: (function, parameter) -> dotted config key

@@ -1,4 +1,4 @@
-"""The floating Shadow hand: settings of spec/simulation-notes.md, waypoints, batched FK against MuJoCo."""
+"""The floating Shadow hand: settings of docs/architecture.md section 6.1, waypoints, batched FK against MuJoCo."""
 
 import os
 

@@ -1,4 +1,4 @@
-"""The report (DESIGN.md section 2, step 13): one HTML page with every figure and table of a run.
+"""The report (docs/architecture.md section 2.3): one HTML page with every figure and table of a run.
 
 Figures are linked, not copied (they sit beside the report under `results/`); each Parquet table is shown
 as its schema, its provenance metadata and its first rows, so a person can browse a run without Python.

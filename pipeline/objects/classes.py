@@ -19,7 +19,7 @@ WEIGHT_RANGES_G: dict[str, tuple[float, float]] = {
     "knife": (50, 150), "mug": (250, 350), "funnel": (40, 80), "ball": (50, 70), "dustpan": (100, 150),
 }  # fmt: skip
 
-#: Section 5.4: thin, long objects stand in a cup of water; mugs and cups take any orientation (DESIGN.md 5).
+#: Section 5.4: thin, long objects stand in a cup of water; mugs and cups take any orientation (docs/architecture.md section 6.2).
 IN_WATER_CUP = {"fork", "spoon", "spatula", "knife", "scissors"}
 RANDOM_POSE = {"mug", "cup"}
 
@@ -32,7 +32,7 @@ THESIS_COUNTS = {
 
 
 def placement_rule(class_name: str) -> str:
-    """Placement of Section 5.4 / DESIGN.md 5: `in_water_cup`, `random` or `upright_turn`."""
+    """Placement of Section 5.4 (docs/architecture.md section 6.2): `in_water_cup`, `random` or `upright_turn`."""
     if class_name in IN_WATER_CUP:
         return "in_water_cup"
     if class_name in RANDOM_POSE:

@@ -231,7 +231,7 @@ def drop_test(model_path: str | Path, height: float = 0.03, seconds: float = 2.5
               tilt: float = 0.0) -> dict[str, float]:  # fmt: skip
     """Drop the object on a table (a plane at z = 0) from `height` and simulate; the outcome as numbers.
 
-    Settings of spec/simulation-notes.md (implicitfast, elliptic cones, Newton, impratio 10). Rest = small
+    Settings of docs/architecture.md section 6.1 (implicitfast, elliptic cones, Newton, impratio 10). Rest = small
     linear and angular speed at the end; `exploded` = NaN/inf state, MuJoCo warnings, or a flight far away.
     """
     import mujoco

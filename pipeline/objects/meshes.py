@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
-from pipeline.core.io import atomic_path
+from pipeline.core.io import atomic_path, remove_partials
 
 
 class MeshError(ValueError):
@@ -59,6 +59,7 @@ def write_if_changed(text: str, path: str | Path) -> bool:
     of the per-object jobs downstream when the set grows or one object changes). True when written."""
     path = Path(path)
     if path.exists() and path.read_text() == text:
+        remove_partials(path)  # what a killed earlier run left beside an unchanged file
         return False
     with atomic_path(path) as tmp:
         tmp.write_text(text)

@@ -1,10 +1,10 @@
 """The Shadow Dexterous Hand on a floating wrist, its waypoints, preshapes and batched forward kinematics.
 
 The thesis used the DLR-II hand driven by an impedance controller (Section 5.4); that model is not public, so
-(DESIGN.md section 5) we use the Shadow hand that ships with `gymnasium-robotics` (24 hinge joints, 20 position
+(docs/architecture.md section 6.1) we use the Shadow hand that ships with `gymnasium-robotics` (24 hinge joints, 20 position
 actuators). Its fixed mount is replaced by a free joint on the hand root (`robot0:hand mount`) welded to a mocap
 body: the soft weld behaves like an impedance controller on the wrist pose. Settings follow
-`spec/simulation-notes.md`: gravity compensation on every hand body, actuator gains x5, the two stray thumb boxes
+`docs/architecture.md section 6.1`: gravity compensation on every hand body, actuator gains x5, the two stray thumb boxes
 made non-colliding, the hand's friction set explicitly so the object's sampled friction decides (MuJoCo takes the
 max of the two geoms').
 
@@ -74,7 +74,7 @@ def _preshape(**targets: float) -> np.ndarray:
 
 
 #: Open preshape: fingers straight, thumb abducted in the palm's plane (so it does not stick out in front of the
-#: palm and push the object away on the approach, spec/simulation-notes.md).
+#: palm and push the object away on the approach, docs/architecture.md section 6.1).
 OPEN = _preshape()
 #: Closed (power) preshape: proximal and middle flexion near their limits, thumb wrapped (targets past contact
 #: so the position servos squeeze with their capped force).
@@ -112,7 +112,7 @@ def asset_dir() -> Path:
 
 @dataclass(frozen=True)
 class HandSettings:
-    """Hand settings of spec/simulation-notes.md (defaults are the measured ones; config `sim.physics` sets
+    """Hand settings of docs/architecture.md section 6.1 (defaults are the measured ones; config `sim.physics` sets
     gain_scale and hand_friction, tests/test_defaults.py keeps the two equal)."""
 
     gain_scale: float = 5.0
@@ -201,7 +201,7 @@ def set_physics(
     noslip_iterations: int = 0,
     iterations: int = 50,
 ) -> None:
-    """Solver settings that made grasps hold (spec/simulation-notes.md): implicitfast, elliptic cones, Newton,
+    """Solver settings that made grasps hold (docs/architecture.md section 6.1): implicitfast, elliptic cones, Newton,
     impratio 10 (without it a held can creeps out of the hand within 1.5-3 s)."""
     opt = spec.option
     opt.timestep = timestep

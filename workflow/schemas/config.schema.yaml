@@ -1,6 +1,6 @@
 # JSON schema (YAML) for the pipeline config, with defaults. Validated at parse time by
 # pipeline.core.config.validate_config: an unknown key or a wrong type fails before any job runs.
-# Each top-level section belongs to one stage family (see DESIGN.md section 2).
+# Each top-level section belongs to one stage family (see docs/architecture.md section 2).
 $schema: "https://json-schema.org/draft/2020-12/schema"
 description: config of the thesis pipeline
 type: object
@@ -66,12 +66,12 @@ properties:
             csv: {type: string}
             size: {type: integer, minimum: 8, maximum: 512, default: 28}
 
-  # ------------------------------------------------------------------ Part I: CHOP (issues 3, 4)
+  # ------------------------------------------------------------------ Part I: CHOP (Sections 3.1-3.3)
   chop:
     type: object
     additionalProperties: false
     default: {}
-    description: CHOP vocabulary learning (issue 3; thesis Sections 3.1-3.3, defaults from Section 3.4)
+    description: CHOP vocabulary learning (thesis Sections 3.1-3.3, defaults from Section 3.4)
     properties:
       datasets:
         type: array
@@ -97,7 +97,7 @@ properties:
       or_threshold: {type: number, exclusiveMinimum: 0, default: 0.15, description: shape-context distance cutting the agglomerative tree}
       max_layers: {type: integer, minimum: 2, default: 10, description: safety cap on layers (the data normally stops earlier)}
 
-  # ------------------------------------------------------------------ Part I: CHOP evaluation (issue 4)
+  # ------------------------------------------------------------------ Part I: CHOP evaluation (Sections 3.4-3.5)
   chop_eval:
     type: object
     additionalProperties: false
@@ -310,7 +310,7 @@ properties:
           dataset: {type: string, default: animals, description: dataset of the inspection picture}
           images: {type: integer, minimum: 1, default: 4, description: first test images drawn}
 
-  # ------------------------------------------------------------------ Part II: objects (issue 5)
+  # ------------------------------------------------------------------ Part II: objects (Section 5.4)
   objects:
     type: object
     additionalProperties: false
@@ -402,12 +402,12 @@ properties:
         default: 10
         description: objects shown in the decomposition gallery (Figure 5.10)
 
-  # ------------------------------------------------------------------ Part II: simulation (issue 6)
+  # ------------------------------------------------------------------ Part II: simulation (Sections 5.3.3, 5.4)
   sim:
     type: object
     default: {}
     additionalProperties: false
-    description: scenes, simulated depth views, candidate grasps and their rollouts (thesis 5.3.3, 5.4; issue 6)
+    description: scenes, simulated depth views, candidate grasps and their rollouts (thesis 5.3.3, 5.4)
     properties:
       shards:
         type: object
@@ -484,9 +484,9 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: MuJoCo settings that made grasps hold (spec/simulation-notes.md)
+        description: MuJoCo settings that made grasps hold (docs/architecture.md section 6.1)
         properties:
-          timestep: {type: number, exclusiveMinimum: 0, default: 0.004, description: "s (4 ms: stable with these settings and twice as fast as 2 ms, spec/simulation-notes.md)"}
+          timestep: {type: number, exclusiveMinimum: 0, default: 0.004, description: "s (4 ms: stable with these settings and twice as fast as 2 ms, docs/architecture.md section 6.1)"}
           impratio: {type: number, exclusiveMinimum: 0, default: 10.0, description: frictional-to-normal impedance ratio (10 stops soft-contact creep)}
           noslip_iterations: {type: integer, minimum: 0, default: 0, description: noslip solver iterations (0 = off)}
           iterations: {type: integer, minimum: 1, default: 50, description: main solver iterations}
