@@ -177,9 +177,9 @@ _RIM_CLOSED = _shape(FFJ2=1.2, FFJ1=1.0, THJ4=0.75, THJ3=1.0, THJ1=0.1)
 _HOOK_CLOSED = _shape(FFJ2=1.4, FFJ1=1.3, MFJ2=1.4, MFJ1=1.3, RFJ2=1.4, RFJ1=1.3, LFJ2=1.4, LFJ1=1.3, THJ4=0.6,
                       THJ3=0.6)  # fmt: skip
 # Spherical: fingers spread (J3 abduction, little finger cupped by LFJ4), thumb opposed.
-_SPHERE_OPEN = _shape(FFJ3=-0.3, RFJ3=-0.2, LFJ3=-0.35, LFJ4=0.3, FFJ2=0.4, MFJ2=0.4, RFJ2=0.4, LFJ2=0.4, THJ4=1.0,
+_SPHERE_OPEN = _shape(FFJ3=-0.3, RFJ3=-0.2, LFJ3=-0.34, LFJ4=0.3, FFJ2=0.4, MFJ2=0.4, RFJ2=0.4, LFJ2=0.4, THJ4=1.0,
                       THJ3=1.0)  # fmt: skip
-_SPHERE_CLOSED = _shape(FFJ3=-0.3, RFJ3=-0.2, LFJ3=-0.35, LFJ4=0.6, FFJ2=1.1, FFJ1=0.9, MFJ2=1.1, MFJ1=0.9,
+_SPHERE_CLOSED = _shape(FFJ3=-0.3, RFJ3=-0.2, LFJ3=-0.34, LFJ4=0.6, FFJ2=1.1, FFJ1=0.9, MFJ2=1.1, MFJ1=0.9,
                         RFJ2=1.1, RFJ1=0.9, LFJ2=1.1, LFJ1=0.9, THJ4=1.0, THJ3=1.2, THJ2=0.2, THJ1=0.4, THJ0=-0.5)  # fmt: skip
 # Precision: a claw of the five fingertips.
 _CLAW_OPEN = _shape(FFJ2=0.6, FFJ1=0.3, MFJ2=0.6, MFJ1=0.3, RFJ2=0.6, RFJ1=0.3, LFJ2=0.6, LFJ1=0.3, LFJ4=0.3, THJ4=1.0,
@@ -665,7 +665,7 @@ class DemoConfig:
     settle_s: float = 1.5  # utensils leaning in their cup and balls take about 1 s to come to rest
     friction: float = 0.75  # the middle of Section 5.4's [0.5, 1]
     views: int = 7  # Section 5.2.5
-    view_distance: float = 0.6  # m from the object (Section 5.3.3's camera distances are 0.45-0.75 m)
+    view_distance: float = 0.6  # m from the table centre (Section 5.3.3's camera distances are 0.45-0.75 m)
     view_elevations_deg: tuple[float, ...] = (30.0, 43.5, 57.0)  # cycled over the views (5.3.3: 30-57 deg)
     threads: int = 2
 
@@ -699,7 +699,8 @@ def choose_objects(catalog: pd.DataFrame, gt: GraspType, rng: np.random.Generato
 def view_cameras(cfg: DemoConfig, target_xy: Sequence[float] = (0.0, 0.0), target_z: float = 0.0) -> dict:
     """The fixed spread of `cfg.views` demonstration views (5.2.5): azimuths evenly round the object
     (2 pi k / V), elevations cycling through `cfg.view_elevations_deg`, all at `cfg.view_distance` from the
-    look-at point (the object's settled position, at `target_z`)."""
+    table's centre (the scenes' convention, 5.3.3 step 2), looking at the object's settled centre
+    (`target_xy`, `target_z`; the demonstration object stands at the table's centre)."""
     v = int(cfg.views)
     az = 2 * math.pi * np.arange(v) / v
     el = np.deg2rad(np.resize(np.asarray(cfg.view_elevations_deg, float), v))
