@@ -182,8 +182,9 @@ _SPHERE_OPEN = _shape(FFJ3=-0.3, RFJ3=-0.2, LFJ3=-0.34, LFJ4=0.3, FFJ2=0.4, MFJ2
 _SPHERE_CLOSED = _shape(FFJ3=-0.3, RFJ3=-0.2, LFJ3=-0.34, LFJ4=0.6, FFJ2=1.1, FFJ1=0.9, MFJ2=1.1, MFJ1=0.9,
                         RFJ2=1.1, RFJ1=0.9, LFJ2=1.1, LFJ1=0.9, THJ4=1.0, THJ3=1.2, THJ2=0.2, THJ1=0.4, THJ0=-0.5)  # fmt: skip
 # Precision: a claw of the five fingertips.
-_CLAW_OPEN = _shape(FFJ2=0.6, FFJ1=0.3, MFJ2=0.6, MFJ1=0.3, RFJ2=0.6, RFJ1=0.3, LFJ2=0.6, LFJ1=0.3, LFJ4=0.3, THJ4=1.0,
-                    THJ3=1.1)  # fmt: skip
+# (open enough that a 4.5 cm object fits between the fingertips, x = 0.13 in the grasp frame, and the thumb, 0.06)
+_CLAW_OPEN = _shape(FFJ2=0.35, FFJ1=0.2, MFJ2=0.35, MFJ1=0.2, RFJ2=0.35, RFJ1=0.2, LFJ2=0.35, LFJ1=0.2, LFJ4=0.3,
+                    THJ4=1.0, THJ3=1.1)  # fmt: skip
 _CLAW_CLOSED = _shape(FFJ2=1.1, FFJ1=0.9, MFJ2=1.1, MFJ1=0.9, RFJ2=1.1, RFJ1=0.9, LFJ2=1.1, LFJ1=0.9, LFJ4=0.5,
                       THJ4=1.0, THJ3=1.2, THJ2=0.2, THJ1=0.5, THJ0=-0.6)  # fmt: skip
 _PINCHERS = ("thdistal", "thmiddle")
@@ -317,7 +318,7 @@ GRASP_TYPES: tuple[GraspType, ...] = (
     GraspType(
         7,
         "rim",
-        ("bowl", "pan", "cup", "funnel"),
+        ("bowl", "funnel", "pan"),
         "rim pinch from above: the thumb pad presses the wall of a bowl, at its rim, against the side of the curled "
         "index",
         "top",
@@ -335,27 +336,28 @@ GRASP_TYPES: tuple[GraspType, ...] = (
         },  # fmt: skip
         requires=(_PINCHERS, ("ffmiddle", "ffproximal", "ffdistal")),
         forbids=("palm",),
-        fits={"width": (0.1, 0.25), "height": (0.035, 0.08)},
+        fits={"width": (0.1, 0.25), "height": (0.045, 0.08)},
     ),
     GraspType(
         8,
         "precision",
-        ("box", "shaker", "ball", "can"),
-        "precision grasp from above: the five fingertips in a claw on a small object, the palm clear of it",
+        ("shaker", "box", "ball"),
+        "precision grasp from above: the five fingertips and the thumb tip on a small object (at most 4.5 cm "
+        "across the fingers' closing direction), the palm clear of it",
         "top",
         "top",
         _CLAW_OPEN,
         _CLAW_CLOSED,
+        align="fingers",  # the fingertips close along the fingers onto the thumb: across the object's thin axis
         ranges={
-            "depth": (-0.035, -0.01),
-            "roll": (-math.pi, math.pi),
-            "shift": (0.03, 0.08),
-            "strength": (0.8, 1.1),
+            "depth": (-0.02, -0.008),
+            "shift": (0.088, 0.102),  # the object's centre midway between the open fingertips and the thumb
+            "lateral": (-0.01, 0.01),
+            "strength": (0.85, 1.05),
         },
-        flip=False,
         requires=(("thdistal",), ("ffdistal", "mfdistal", "rfdistal", "lfdistal")),
         forbids=("palm",),
-        fits={"width": (0.0, 0.075), "height": (0.0, 0.12)},
+        fits={"thin": (0.0, 0.045), "width": (0.0, 0.075), "height": (0.0, 0.12)},
     ),
     GraspType(
         9,
@@ -816,7 +818,8 @@ def search(
 ) -> Trial:
     """Find the most stable successful grasp of type `gt` on the first of `objects` that yields one.
 
-    Per object (at most `cfg.objects_per_type`, each with an equal share of `cfg.max_tries`): build the scene
+    Per object (at most `cfg.objects_per_type` on which grasps could be placed, each with an equal share of
+    `cfg.max_tries`; an object the strategy cannot be placed on is skipped after `cfg.max_draws`): build the scene
     (`demo_scene_row`), settle it once, then repeatedly draw `cfg.batch` parameter rows, drop the invalid proposals
     (`propose`), execute the rest in one `Executor.run`, and score them.  A grasp qualifies when it succeeds
     (5.3.3), touches the table at no time before the lift, does not touch the object at the first waypoint, still
@@ -835,8 +838,9 @@ def search(
     rows, best, tries, successes, tried = [], None, 0, 0, []
     per_object = max(1, int(cfg.max_tries) // max(1, int(cfg.objects_per_type)))
     try:
-        for obj in list(objects)[: max(1, int(cfg.objects_per_type))]:
-            if best is not None or tries >= cfg.max_tries:
+        searched = 0  # objects on which grasps were executed; one the strategy cannot be placed on does not count
+        for obj in list(objects)[: 3 * max(1, int(cfg.objects_per_type))]:
+            if best is not None or tries >= cfg.max_tries or searched >= max(1, int(cfg.objects_per_type)):
                 break
             row = demo_scene_row(obj, gt, rng, seed, cfg)
             scene = S.build_scene(row, object_source(row, root), physics=physics, hand_settings=hand_settings)
@@ -849,6 +853,8 @@ def search(
                 params, wps, close = _draw_valid(gt, geo, rng, n, cfg, clearance)
                 if len(params) == 0:
                     break  # the strategy cannot be placed on this object: try the next one
+                if used == 0:
+                    searched += 1
                 res = ex.run(scene, wps, close, timing, keep=len(wps), base_state=base)
                 stats = _score(gt, scene, res, timing, cfg, base)
                 att = pd.concat([res.outcomes.drop(columns=["candidate_id"]), stats], axis=1)
