@@ -9,14 +9,16 @@ simulator the rest of Part II uses:
 
 1. `GRASP_TYPES` is THE list of grasp types of the pipeline (index 0-9): each a parameterised strategy -- a preshape
    of the 20 actuator targets for the approach, the closing targets, how the hand approaches the object (from the
-   side or from above, aimed at the object's axis, its top, its handle or its rim), and ranges for its free
-   parameters (approach azimuth/elevation relative to the object, height on the object, depth/standoff, wrist roll,
-   shift along the fingers, closing strength).
-2. `search` samples those parameters in batches on one training object of a suitable class, executes them with the
+   side or from above, aimed at the object's axis, its top, its handle or its rim), ranges for its free
+   parameters (`PARAMS`: approach azimuth/elevation relative to the object, height on the object, depth/standoff,
+   wrist roll, offsets along and across the fingers, closing strength), the hand links that must (and must not)
+   touch the object for the grasp to be of this type, and the object sizes it suits.
+2. `search` samples those parameters in batches on training objects of suitable classes, executes them with the
    existing open-loop executor (`pipeline.sim.rollout`), and keeps the successful grasp that is most stable: the
-   smallest object slip and rotation in the hand from the grip to the end of the hold, with no table contact and no
-   hand-object contact at the first waypoint.  Budgeted (`DemoConfig.max_tries` executed grasps per type); a type
-   without a success is recorded as such (`found = False`), never faked.  Deterministic for a seed.
+   smallest object motion while the hand closes (`push`) and in the hand from the grip to the end of the hold
+   (`slip`), with no table contact, no hand-object contact at the first waypoint and the type's contacts at the
+   grip.  Budgeted (`DemoConfig.max_tries` executed grasps per type); a type without a qualifying grasp is
+   recorded as such (`found = False`), never faked.  Deterministic for a seed.
 3. `demonstrate` records each found grasp "as a human demonstration would be" (`DEMO_SCHEMA`): the scene (a full
    `scenes.SCENE_SCHEMA` row, so the scene can be rebuilt), the object's settled pose (before the grasp) and its pose
    at the grip, the 10 commanded waypoints + closing targets, and the hand as the simulator actually had it -- wrist
@@ -59,7 +61,11 @@ PARAMS = ("azimuth", "elevation", "height", "depth", "roll", "pitch", "shift", "
 
 
 def _shape(**targets: float) -> np.ndarray:
-    return H._preshape(**targets)
+    """20 actuator targets from `hand.ACTUATORS` names (the rest 0)."""
+    out = np.zeros(H.NCTRL)
+    for name, value in targets.items():
+        out[H.ACTUATORS.index(name)] = value
+    return out
 
 
 # Link groups for `GraspType.requires` (hand body names without the robot0: prefix).
@@ -77,15 +83,17 @@ class GraspType:
     y towards the little finger):
     - motion: the hand comes in a straight line along `m = -u`, u the unit vector of (azimuth, elevation) in the
       object frame (elevation 90 deg = from straight above); the palm faces along m.
-    - roll: about m; 0 is "fingers horizontal, little finger down" for side approaches, and for top approaches
-      the angle that puts the type's `align` axis along the object's thinner horizontal axis (or the rim's radial
-      direction); for `align = None` the roll is absolute.
+    - roll: about m; 0 is "fingers horizontal, little finger down" for side approaches; for top approaches 0 is
+      "fingers along the object's x axis", or, for an aligned type, the angle that puts its `align` axis (the
+      thumb-fingers closing axis, or the fingers) along the object's thinner horizontal axis (the rim's radial
+      direction for rim grasps).  `pitch` then turns the hand about its y axis (unused by the ten types: 0).
     - aim: `axis` (the vertical axis through the object's box centre, at `height` x the object's height), `top`
-      (the same axis, from above), `handle` (the +x side, at `height`), `rim` (the top edge, at the azimuth).  A
-      tube of rays of radius `tube` along the aim line finds the first object surface (the table and the cup are
-      ignored); the type's tool point `tcp` (a point of the grasp frame: the palm centre for palm grasps, the
-      middle of the pinching fingertips for precision grasps) goes `depth` past that surface (negative: a standoff)
-      and `shift` further along the fingers (so a power grasp's fingers wrap past the object's middle).
+      (the same axis, from above), `handle` (1 cm inside the object's +x extreme, where side handles are, at
+      `height` or from above), `rim` (the top edge, at the azimuth).  A tube of rays of radius `tube` along the
+      aim line finds the first object surface (the table and the cup are ignored); the type's tool point `tcp`
+      (the palm centre for palm grasps, the centroid of the pinching links for pinches) goes `depth` past that
+      surface (negative: a standoff), offset by `shift` along the fingers (so a power grasp's fingers wrap past
+      the object's middle) and `lateral` across the palm.
     - fingers: from `OPEN` at waypoint 0 to `preshape` by waypoint 6, then the closing targets
       `preshape + strength (closed - preshape)`, clipped to the control ranges.
     """
@@ -98,8 +106,7 @@ class GraspType:
     aim: str  # "axis", "top", "handle" or "rim"
     preshape: np.ndarray = field(repr=False)
     closed: np.ndarray = field(repr=False)
-    tcp_links: tuple[str, ...] = ()  # links whose centroid is the tool point; () = the palm centre
-    tcp_at: str = "preshape"  # ... at the preshape (the object fills the open hand) or "closed" (where tips meet)
+    tcp_links: tuple[str, ...] = ()  # links whose centroid at the preshape is the tool point; () = the palm centre
     align: str | None = None  # "pinch" (thumb-fingers axis), "fingers" (x) or None (roll is absolute)
     flip: bool = True  # roll also tried half a turn round (either side of a symmetric object)
     tube: float = 0.012
@@ -126,7 +133,7 @@ class GraspType:
 
     @property
     def tcp(self) -> np.ndarray:
-        return _tool_point(self.closed if self.tcp_at == "closed" else self.preshape, self.tcp_links)
+        return _tool_point(self.preshape, self.tcp_links)
 
     @property
     def closing_axis(self) -> np.ndarray:
@@ -1512,6 +1519,7 @@ def write_mcap(
     *,
     rate_hz: float = 20.0,
     gap_s: float = 1.0,
+    timing: R.Timing | None = None,
     metadata: Mapping[str, str] | None = None,
 ) -> int:
     """The demonstrations for Foxglove, one after another on the timeline: `/tf` FrameTransforms world -> wrist,
@@ -1552,7 +1560,7 @@ def write_mcap(
                         "data": base64.b64encode(np.ascontiguousarray(pts, np.float32).tobytes()).decode(),
                     }
                     log.write("/cloud", t, msg)
-            steps = _phase_steps(R.Timing(), dt)
+            steps = _phase_steps(timing or R.Timing(), dt)
             bounds = [(0, "approach"), (steps["approach"], "close"), (steps["grip"] + 1, "lift"),
                       (steps["lift_end"] + 1, "hold")]  # fmt: skip
             stride = max(1, int(round(1.0 / (rate_hz * dt))))
