@@ -14,9 +14,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
+from pipeline.core import transforms as T  # noqa: E402
 from pipeline.core.io import mcap_summary, read_mcap, read_parquet, write_parquet  # noqa: E402
 from pipeline.grasping import demonstration as D  # noqa: E402
-from pipeline.objects.objectset import CLASSES  # noqa: E402
+from pipeline.objects.classes import CLASSES  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
@@ -84,7 +85,7 @@ def test_choose_objects_is_seeded_and_respects_classes_and_sizes():
 
 def _can_scene(radius=0.033, half=0.06):
     row = dict(scene_id="t", placement="upright_turn", scale=1.0, mass_kg=0.3, friction=0.75, pos_x=0.02, pos_y=-0.01,
-               quat=list(S.yaw_quat(0.7)))  # fmt: skip
+               quat=list(T.yaw_quat(0.7)))  # fmt: skip
     sc = S.build_scene(row, S.primitive_object_xml("can", (radius, half)))
     base = S.initial_state(sc, settle_s=0.3)
     return sc, base
@@ -103,8 +104,8 @@ def test_object_geometry_and_side_strategy_place_the_palm_on_the_can():
     assert np.allclose(np.linalg.norm(w[..., H.QUAT], axis=-1), 1)
     c0, r0 = H.palm_offset()
     for k in np.flatnonzero(ok):
-        rot = H.quat_to_mat(w[k, -1, H.QUAT]) @ r0  # grasp frame at the grip
-        palm = w[k, -1, H.POS] + H.quat_to_mat(w[k, -1, H.QUAT]) @ c0
+        rot = T.quat_to_mat(w[k, -1, H.QUAT]) @ r0  # grasp frame at the grip
+        palm = w[k, -1, H.POS] + T.quat_to_mat(w[k, -1, H.QUAT]) @ c0
         # the palm centre sits `shift` back along the fingers from the line to the axis, 4 mm off the surface
         shift = p[k, D.PARAMS.index("shift")]
         on_line = palm + rot[:, 0] * shift
@@ -196,7 +197,7 @@ def test_seven_views_see_the_object(demos):
     for gi, sub in views.groupby("grasp_type_index"):
         d = demos.demos.set_index("grasp_type_index").loc[gi]
         assert len(set(np.round(sub.azimuth, 6))) == 7
-        centre = np.asarray(d.object_pos) + H.quat_to_mat(d.object_quat) @ ((np.asarray(d.object_lo) + d.object_hi) / 2)
+        centre = np.asarray(d.object_pos) + T.quat_to_mat(d.object_quat) @ ((np.asarray(d.object_lo) + d.object_hi) / 2)
         half = (np.asarray(d.object_hi) - d.object_lo) / 2
         for _, v in sub.iterrows():
             pts, nrm = D.decode_cloud(v)

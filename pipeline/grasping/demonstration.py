@@ -4,7 +4,7 @@ Thesis Section 5.2.1: "during the demonstration of a grasp, the final hand pose,
 recorded"; Section 5.2.2: "the configurations of the hand ... [are] saved at a number of points along the
 trajectory"; Section 5.2.5: GM "was trained with ten example grasps, as shown in Figure 5.3. For each grasp, seven
 views of the considered object were acquired", 70 (grasp, view) models in all.  The thesis's ten grasps were
-demonstrated by a person on a real hand; here (issue 10, build item 1) a scripted demonstrator finds them in the
+demonstrated by a person on a real hand; here (docs/architecture.md sections 2.2 item 3 and 6.6) a scripted demonstrator finds them in the
 simulator the rest of Part II uses:
 
 1. `GRASP_TYPES` is THE list of grasp types of the pipeline (index 0-9): each a parameterised strategy -- a preshape
@@ -50,9 +50,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from pipeline.core import transforms as T
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
+from pipeline.sim.sensors import HAND_OBJECT
 
 NWAYPOINTS = R.NWAYPOINTS
 NJOINTS = len(H.JOINTS)
@@ -77,7 +79,7 @@ _FIST = dict(MFJ2=1.4, MFJ1=1.3, RFJ2=1.4, RFJ1=1.3, LFJ2=1.4, LFJ1=1.3)
 
 @dataclass(frozen=True)
 class GraspType:
-    """One demonstrated grasp type: a parameterised strategy (issue 10, build item 1; thesis Figure 5.3).
+    """One demonstrated grasp type: a parameterised strategy (thesis Figure 5.3, Section 5.2.5).
 
     Geometry of a candidate (all in the grasp frame of `hand.palm_offset`: x along the fingers, z out of the palm,
     y towards the little finger):
@@ -197,8 +199,8 @@ _CLAW_CLOSED = _shape(FFJ2=1.1, FFJ1=0.9, MFJ2=1.1, MFJ1=0.9, RFJ2=1.1, RFJ1=0.9
 _PINCHERS = ("thdistal", "thmiddle")
 
 #: THE ten grasp types of the pipeline (Section 5.2.5, Figure 5.3), index = position.  Strategies and ranges were
-#: tuned on this object set in this simulator (docs/grasping.md has the measured success per type); where the
-#: brief's example object did not work with the Shadow hand the type's classes say what does (see `description`).
+#: tuned on this object set in this simulator (docs/demonstration.md has the measured success per type); where the
+#: obvious object did not work with the Shadow hand the type's classes say what does (see `description`).
 GRASP_TYPES: tuple[GraspType, ...] = (
     GraspType(
         0,
@@ -479,7 +481,7 @@ class ObjectGeometry:
 
     @property
     def quat(self) -> np.ndarray:
-        return H.mat_to_quat(self.rot)
+        return T.mat_to_quat(self.rot)
 
     def world(self, p_obj: np.ndarray) -> np.ndarray:
         return self.pos + np.asarray(p_obj, float) @ self.rot.T
@@ -739,7 +741,7 @@ def demo_scene_row(obj: Mapping[str, Any], gt: GraspType, rng: np.random.Generat
         "friction": float(cfg.friction),
         "pos_x": 0.0,
         "pos_y": 0.0,
-        "quat": S.yaw_quat(rng.uniform(0, 2 * math.pi)).tolist(),
+        "quat": T.yaw_quat(rng.uniform(0, 2 * math.pi)).tolist(),
         "cam_azimuth": cams["azimuth"].tolist(),
         "cam_elevation": cams["elevation"].tolist(),
         "cam_distance": cams["distance"].tolist(),
@@ -802,7 +804,7 @@ def in_hand_motion(scene: S.Scene, state: np.ndarray, i0: int, i1: int) -> tuple
         s = np.nan_to_num(state[:, i])
         pp, pr = palm_poses(scene, s)
         op, oqt = s[:, oq : oq + 3], s[:, oq + 3 : oq + 7]
-        orot = H.quat_to_mat(np.where(np.linalg.norm(oqt, axis=1, keepdims=True) > 0, oqt, [1.0, 0, 0, 0]))
+        orot = T.quat_to_mat(np.where(np.linalg.norm(oqt, axis=1, keepdims=True) > 0, oqt, [1.0, 0, 0, 0]))
         rel.append((np.einsum("kji,kj->ki", pr, op - pp), np.swapaxes(pr, 1, 2) @ orot))
     trans = np.linalg.norm(rel[1][0] - rel[0][0], axis=1)
     dr = np.swapaxes(rel[0][1], 1, 2) @ rel[1][1]
@@ -913,7 +915,7 @@ def object_motion(scene: S.Scene, a: np.ndarray, b: np.ndarray) -> tuple[np.ndar
     oq = _state_layout(scene.model)["qpos"].start + scene.object_qpos
     a, b = np.nan_to_num(np.atleast_2d(a)), np.nan_to_num(np.atleast_2d(b))
     trans = np.linalg.norm(b[:, oq : oq + 3] - a[:, oq : oq + 3], axis=1)
-    dq = H.quat_mul(H.quat_conj(a[:, oq + 3 : oq + 7]), b[:, oq + 3 : oq + 7])
+    dq = T.quat_mul(T.quat_conj(a[:, oq + 3 : oq + 7]), b[:, oq + 3 : oq + 7])
     rot = 2 * np.arccos(np.clip(np.abs(dq[:, 0]) / np.maximum(np.linalg.norm(dq, axis=1), 1e-12), 0, 1))
     return trans, rot
 
@@ -930,7 +932,7 @@ def _score(
     steps = _phase_steps(timing, res.timestep)
     slip, turn = in_hand_motion(scene, res.state, steps["grip"], res.state.shape[1] - 1)
     push, push_rot = object_motion(scene, np.broadcast_to(base, res.state[:, 0].shape), res.state[:, steps["grip"]])
-    first_contact = res.sensordata[:, 0, 1] > 0  # hand-object contact sensor after the first step
+    first_contact = res.sensordata[:, 0, HAND_OBJECT] > 0  # hand-object contact after the first step
     links = [""] * len(o)
     intended = np.zeros(len(o), bool)
     for i in np.flatnonzero(o["success"].to_numpy()):  # contacts only where they can matter
@@ -1052,7 +1054,7 @@ def record(
 
 def _pose_mat(pos, quat) -> np.ndarray:
     t = np.eye(4)
-    t[:3, :3] = H.quat_to_mat(np.asarray(quat, float))
+    t[:3, :3] = T.quat_to_mat(np.asarray(quat, float))
     t[:3, 3] = pos
     return t
 
@@ -1066,7 +1068,7 @@ def settled_grip(demo: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         @ np.linalg.inv(_pose_mat(demo["object_grip_pos"], demo["object_grip_quat"]))
         @ _pose_mat(demo["grip_wrist_pos"], demo["grip_wrist_quat"])
     )
-    return t[:3, 3].copy(), H.mat_to_quat(t[:3, :3])
+    return t[:3, 3].copy(), T.mat_to_quat(t[:3, :3])
 
 
 # ----------------------------------------------------------------------------------------------
@@ -1183,7 +1185,7 @@ def demonstrate(
     timing: R.Timing | None = None,
     log=None,
 ) -> Demonstrations:
-    """The ten demonstrations (Section 5.2.5; issue 10 build item 1): for each grasp type, choose training objects
+    """The ten demonstrations (Section 5.2.5): for each grasp type, choose training objects
     (`choose_objects`) and `search` them, with a generator derived from (seed, type name) so each type's result
     depends on nothing else.  The demonstration scenes' cameras look at the settled object (`view_cameras`)."""
     from pipeline.core.io import rng_for
@@ -1199,7 +1201,7 @@ def demonstrate(
                            hand_settings=hand_settings, seed=seed)  # fmt: skip
             if trial.best is not None:
                 b = trial.best
-                centre = np.asarray(b["object_pos"]) + H.quat_to_mat(b["object_quat"]) @ (
+                centre = np.asarray(b["object_pos"]) + T.quat_to_mat(b["object_quat"]) @ (
                     (np.asarray(b["object_lo"]) + np.asarray(b["object_hi"])) / 2
                 )
                 b["row"]["cam_target"] = view_cameras(cfg, centre[:2], centre[2])["target"].tolist()
@@ -1332,7 +1334,7 @@ def render_views(
                         "object_id": str(demo["object_id"]),
                         "view": v,
                         "eye": [float(x) for x in eyes[v]],
-                        "quat": [float(x) for x in H.mat_to_quat(frame.rot)],
+                        "quat": [float(x) for x in T.mat_to_quat(frame.rot)],
                         "target": [float(x) for x in targets[v]],
                         "azimuth": float(row["cam_azimuth"][v]),
                         "elevation": float(row["cam_elevation"][v]),
@@ -1406,7 +1408,7 @@ def point_link_distance(points: np.ndarray, geoms: Sequence[Mapping[str, Any]]) 
 
 def contact_points(points: np.ndarray, geoms: Sequence[Mapping[str, Any]], delta: float = 0.01) -> np.ndarray:
     """Per point, the index (into the geoms' distinct links, in order of first appearance) of the nearest link
-    within `delta` (Eq. 5.4's delta_i, 1 cm in the notes), or -1."""
+    within `delta` (Eq. 5.4's delta_i; 1 cm, as in the original authors' implementation), or -1."""
     links = list(dict.fromkeys(g["link"] for g in geoms))
     d = point_link_distance(points, geoms)
     nearest = d.argmin(axis=1)
@@ -1576,7 +1578,7 @@ def write_mcap(
                 xp, xm = fk(wp[None], wq[None], joints[None])
                 for b, name in enumerate(fk.bodies):
                     log.write("/tf", ts, frame_transform(ts, "world", "hand/" + name.removeprefix(H.PREFIX),
-                                                         xp[0, b], H.mat_to_quat(xm[0, b])))  # fmt: skip
+                                                         xp[0, b], T.mat_to_quat(xm[0, b])))  # fmt: skip
                 log.write("/joints", ts, {"timestamp": foxglove_time(ts), "name": H.JOINTS, "position": joints})
             t += int((nstep * dt + gap_s) * 1e9)
         return log.count
