@@ -1,4 +1,5 @@
-"""The scripted demonstrator (pipeline/grasping/demonstration.py; thesis 5.2.1, 5.2.2, 5.2.5, Figure 5.3).
+"""The scripted demonstrator (pipeline/grasping/: grasp_types, grasp_strategy, demonstration, demo_recording,
+demo_views; thesis 5.2.1, 5.2.2, 5.2.5, Figure 5.3).
 
 The grasp-type table is complete and consistent; the strategies place the hand where they say; on primitive
 objects (a can, a box, a ball) the search finds a qualifying grasp of three types within its budget, records the
@@ -16,7 +17,11 @@ import pytest  # noqa: E402
 
 from pipeline.core import transforms as T  # noqa: E402
 from pipeline.core.io import mcap_summary, read_mcap, read_parquet, write_parquet  # noqa: E402
+from pipeline.grasping import demo_recording as DR  # noqa: E402
+from pipeline.grasping import demo_views as DV  # noqa: E402
 from pipeline.grasping import demonstration as D  # noqa: E402
+from pipeline.grasping import grasp_strategy as GS  # noqa: E402
+from pipeline.grasping import grasp_types as GT  # noqa: E402
 from pipeline.objects.classes import CLASSES  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
@@ -38,31 +43,32 @@ def demos(catalog):
 
 
 def test_grasp_type_table_is_complete_and_consistent():
-    table = D.grasp_types_table()
-    assert len(D.GRASP_TYPES) == 10 and list(table.grasp_type_index) == list(range(10))
-    assert len(set(table.grasp_type)) == 10 and D.GRASP_TYPE_NAMES == tuple(table.grasp_type)
+    table = GT.grasp_types_table()
+    assert len(GT.GRASP_TYPES) == 10 and list(table.grasp_type_index) == list(range(10))
+    assert len(set(table.grasp_type)) == 10 and GT.GRASP_TYPE_NAMES == tuple(table.grasp_type)
     lim = H.ctrl_range()
     bodies = {b.removeprefix(H.PREFIX) for b in H.HandFK().bodies}
-    for i, gt in enumerate(D.GRASP_TYPES):
-        assert gt.index == i and D.grasp_type(i) is gt and D.grasp_type(gt.name) is gt
+    for i, gt in enumerate(GT.GRASP_TYPES):
+        assert gt.index == i and GT.grasp_type(i) is gt and GT.grasp_type(gt.name) is gt
         assert gt.classes and set(gt.classes) <= set(CLASSES), gt.name
         assert gt.approach in ("side", "top") and gt.aim in ("axis", "top", "handle", "rim")
         for ctrl in (gt.preshape, gt.closed):
             assert ctrl.shape == (20,) and np.all(ctrl >= lim[:, 0] - 1e-9) and np.all(ctrl <= lim[:, 1] + 1e-9)
-        for name in D.PARAMS:
+        for name in GT.PARAMS:
             lo, hi = gt.range(name)
             assert lo <= hi, (gt.name, name)
         assert all(set(group) <= bodies for group in gt.requires) and set(gt.forbids) <= bodies, gt.name
         assert gt.tcp.shape == (3,) and abs(np.linalg.norm(gt.closing_axis) - 1) < 1e-9
     # every class a type names is a training class of the object set; the table survives Parquet
-    covered = {c for g in D.GRASP_TYPES for c in g.classes}
+    covered = {c for g in GT.GRASP_TYPES for c in g.classes}
     assert {"can", "box", "ball", "mug", "bowl", "spatula"} <= covered
 
 
 def test_grasp_type_table_round_trips(tmp_path):
-    write_parquet(D.grasp_types_table(), tmp_path / "types.parquet", D.GRASP_TYPE_SCHEMA)
+    write_parquet(GT.grasp_types_table(), tmp_path / "types.parquet", GT.GRASP_TYPE_SCHEMA)
     back = read_parquet(tmp_path / "types.parquet")
-    assert list(back.grasp_type) == list(D.GRASP_TYPE_NAMES) and list(back.classes[5]) == list(D.GRASP_TYPES[5].classes)
+    assert list(back.grasp_type) == list(GT.GRASP_TYPE_NAMES)
+    assert list(back.classes[5]) == list(GT.GRASP_TYPES[5].classes)
 
 
 def test_choose_objects_is_seeded_and_respects_classes_and_sizes():
@@ -76,7 +82,7 @@ def test_choose_objects_is_seeded_and_respects_classes_and_sizes():
             "dim_z": [0.12, 0.12, 0.12, 0.2, 0.12, 0.12],
         }
     )
-    gt = D.grasp_type("power_wrap")  # classes can, bottle, ...; fits width <= 8 cm
+    gt = GT.grasp_type("power_wrap")  # classes can, bottle, ...; fits width <= 8 cm
     a = [o["object_id"] for o in D.choose_objects(cat, gt, np.random.default_rng(1))]
     b = [o["object_id"] for o in D.choose_objects(cat, gt, np.random.default_rng(1))]
     assert a == b and "can_t" not in a and "can_fat" not in a
@@ -93,13 +99,13 @@ def _can_scene(radius=0.033, half=0.06):
 
 def test_object_geometry_and_side_strategy_place_the_palm_on_the_can():
     sc, base = _can_scene()
-    geo = D.object_geometry(sc, base)
+    geo = GS.object_geometry(sc, base)
     assert np.allclose(geo.hi - geo.lo, [0.066, 0.066, 0.12], atol=2e-3)
-    gt = D.grasp_type("power_wrap")
-    p = D.sample_params(gt, np.random.default_rng(0), 12)
-    p[:, D.PARAMS.index("elevation")] = 0.0  # horizontal approaches: the palm's path is a horizontal line
-    p[:, D.PARAMS.index("depth")] = -0.004  # a 4 mm standoff
-    w, c, ok = D.propose(gt, geo, p)
+    gt = GT.grasp_type("power_wrap")
+    p = GS.sample_params(gt, np.random.default_rng(0), 12)
+    p[:, GT.PARAMS.index("elevation")] = 0.0  # horizontal approaches: the palm's path is a horizontal line
+    p[:, GT.PARAMS.index("depth")] = -0.004  # a 4 mm standoff
+    w, c, ok = GS.propose(gt, geo, p)
     assert w.shape == (12, 10, 27) and c.shape == (12, 20) and ok.any()
     assert np.allclose(np.linalg.norm(w[..., H.QUAT], axis=-1), 1)
     c0, r0 = H.palm_offset()
@@ -107,7 +113,7 @@ def test_object_geometry_and_side_strategy_place_the_palm_on_the_can():
         rot = T.quat_to_mat(w[k, -1, H.QUAT]) @ r0  # grasp frame at the grip
         palm = w[k, -1, H.POS] + T.quat_to_mat(w[k, -1, H.QUAT]) @ c0
         # the palm centre sits `shift` back along the fingers from the line to the axis, 4 mm off the surface
-        shift = p[k, D.PARAMS.index("shift")]
+        shift = p[k, GT.PARAMS.index("shift")]
         on_line = palm + rot[:, 0] * shift
         radial = np.linalg.norm((on_line - geo.pos)[:2])
         assert radial == pytest.approx(0.033 + 0.004, abs=2e-3)
@@ -121,10 +127,10 @@ def test_object_geometry_and_side_strategy_place_the_palm_on_the_can():
 
 def test_aim_that_misses_is_invalid():
     sc, base = _can_scene()
-    geo = D.object_geometry(sc, base)
-    gt = D.grasp_type("rim")  # a rim aim from a bounding box moved 30 cm away: no ray meets the object
+    geo = GS.object_geometry(sc, base)
+    gt = GT.grasp_type("rim")  # a rim aim from a bounding box moved 30 cm away: no ray meets the object
     geo.lo, geo.hi = geo.lo + [0.3, 0, 0], geo.hi + [0.3, 0, 0]
-    _, _, ok = D.propose(gt, geo, D.sample_params(gt, np.random.default_rng(0), 4))
+    _, _, ok = GS.propose(gt, geo, GS.sample_params(gt, np.random.default_rng(0), 4))
     assert not ok.any()
 
 
@@ -136,7 +142,7 @@ def test_demonstrations_found_recorded_and_replayed(demos):
     assert list(t.object_id) == ["can_prim_00", "box_prim_00", "ball_prim_00"]
     for _, d in t.iterrows():
         assert d.lift_gain_m > 0.5 and d.slip_m <= CFG.max_slip_m and d.push_m <= CFG.max_slip_m
-        assert D.grasp_type(d.grasp_type).grip_matches(d.contact_links)
+        assert GT.grasp_type(d.grasp_type).grip_matches(d.contact_links)
         assert len(d.contact_pos) == 3 * len(d.contact_links) > 0
         # recorded as a demonstration: approach configurations at the 10 waypoints and the real grip joints
         aj = np.reshape(d.approach_joints, (10, 24))
@@ -145,9 +151,9 @@ def test_demonstrations_found_recorded_and_replayed(demos):
         assert np.abs(np.asarray(d.grip_joints) - commanded).max() > 0.05  # contact stops the fingers
         assert np.linalg.norm(np.asarray(d.grip_wrist_pos) - np.reshape(d.approach_wrist_pos, (10, 3))[-1]) < 0.03
         # the settled-frame grip keeps the wrist's pose relative to the object at the grip
-        pos, quat = D.settled_grip(d)
-        rel_settled = np.linalg.inv(D._pose_mat(d.object_pos, d.object_quat)) @ D._pose_mat(pos, quat)
-        rel_grip = np.linalg.inv(D._pose_mat(d.object_grip_pos, d.object_grip_quat)) @ D._pose_mat(
+        pos, quat = DR.settled_grip(d)
+        rel_settled = np.linalg.inv(DR._pose_mat(d.object_pos, d.object_quat)) @ DR._pose_mat(pos, quat)
+        rel_grip = np.linalg.inv(DR._pose_mat(d.object_grip_pos, d.object_grip_quat)) @ DR._pose_mat(
             d.grip_wrist_pos, d.grip_wrist_quat
         )
         assert np.allclose(rel_settled, rel_grip, atol=1e-9)
@@ -178,7 +184,7 @@ def test_not_found_is_recorded_not_faked(catalog):
 
 
 def test_same_seed_same_search(catalog):
-    gt = D.grasp_type("power_wrap")
+    gt = GT.grasp_type("power_wrap")
     cfg = D.DemoConfig(max_tries=8, batch=8, objects_per_type=1)
     runs = []
     for _ in range(2):
@@ -192,7 +198,7 @@ def test_same_seed_same_search(catalog):
 
 @pytest.mark.slow
 def test_seven_views_see_the_object(demos):
-    views = D.render_views(demos.demos, SEED, backend="ray")
+    views = DV.render_views(demos.demos, SEED, backend="ray")
     assert len(views) == 7 * 3 and set(views.view) == set(range(7))
     for gi, sub in views.groupby("grasp_type_index"):
         d = demos.demos.set_index("grasp_type_index").loc[gi]
@@ -200,29 +206,29 @@ def test_seven_views_see_the_object(demos):
         centre = np.asarray(d.object_pos) + T.quat_to_mat(d.object_quat) @ ((np.asarray(d.object_lo) + d.object_hi) / 2)
         half = (np.asarray(d.object_hi) - d.object_lo) / 2
         for _, v in sub.iterrows():
-            pts, nrm = D.decode_cloud(v)
+            pts, nrm = DV.decode_cloud(v)
             assert len(pts) > 200 and nrm.shape == pts.shape
             assert np.linalg.norm(v.eye) == pytest.approx(0.6, abs=1e-6)  # from the table centre (5.3.3)
             assert np.allclose(v.target, centre, atol=1e-6)
             # the cloud is the object: within its box (+ noise and the 0.4 cm calibration shift)
             assert np.all(np.abs(pts - centre) <= np.linalg.norm(half) + 0.03)
-    again = D.render_views(demos.demos.iloc[:1], SEED, backend="ray")
+    again = DV.render_views(demos.demos.iloc[:1], SEED, backend="ray")
     assert again.points.iloc[0] == views.points.iloc[0]  # seeded noise
 
 
 @pytest.mark.slow
 def test_figure_and_mcap(demos, tmp_path):
-    views = D.render_views(demos.demos.iloc[:1], SEED, backend="ray")
-    fig = D.figure_demonstrations(demos.demos, views)
+    views = DV.render_views(demos.demos.iloc[:1], SEED, backend="ray")
+    fig = DV.figure_demonstrations(demos.demos, views)
     assert len(fig.axes) >= 3
     # contact points: cloud points within 1 cm of the grip's links exist for the demonstration with views
     d = demos.demos.iloc[0]
-    pos, quat = D.settled_grip(d)
-    near = D.contact_points(np.concatenate([D.decode_cloud(v)[0] for _, v in views.iterrows()]),
-                            D.link_geoms(pos, quat, d.grip_joints))  # fmt: skip
+    pos, quat = DR.settled_grip(d)
+    near = DV.contact_points(np.concatenate([DV.decode_cloud(v)[0] for _, v in views.iterrows()]),
+                             DV.link_geoms(pos, quat, d.grip_joints))  # fmt: skip
     assert (near >= 0).sum() > 20
     path = tmp_path / "demos.mcap"
-    n = D.write_mcap(path, demos.demos, demos.trajectories, views, rate_hz=5)
+    n = DV.write_mcap(path, demos.demos, demos.trajectories, views, rate_hz=5)
     counts = mcap_summary(path)
     assert sum(counts.values()) == n and counts["/cloud"] == 7 and counts["/demo"] == 3 * 4
     frames = {m["child_frame_id"] for _, _, m in read_mcap(path, ["/tf"])}
@@ -235,21 +241,21 @@ def test_point_link_distance_known_answers():
         {"link": "b", "type": "box", "pos": np.array([1.0, 0, 0]), "rot": np.eye(3), "size": np.array([0.1, 0.2, 0.3])},
     ]
     p = np.array([[0.03, 0, 0], [0, 0, 0.05], [1.0, 0, 0.35], [1.0, 0, 0]])
-    d = D.point_link_distance(p, geoms)
+    d = DV.point_link_distance(p, geoms)
     assert np.allclose(d[:, 0][:2], [0.02, 0.02]) and np.allclose(d[2:, 1], [0.05, 0.0])
-    assert list(D.contact_points(p, geoms, delta=0.03)) == [0, 0, -1, 1]
+    assert list(DV.contact_points(p, geoms, delta=0.03)) == [0, 0, -1, 1]
 
 
 def test_in_hand_motion_is_zero_for_a_rigidly_carried_object():
     sc, base = _can_scene()
-    lay = D._state_layout(sc.model)
-    hq, _ = D._hand_addresses(sc.model)
+    lay = DR._state_layout(sc.model)
+    hq, _ = DR._hand_addresses(sc.model)
     s0 = base.copy()
     s1 = base.copy()
     q = lay["qpos"].start
     s1[q + hq : q + hq + 3] += [0.1, 0.2, 0.3]  # hand and object moved together
     s1[q + sc.object_qpos : q + sc.object_qpos + 3] += [0.1, 0.2, 0.3]
-    trans, rot = D.in_hand_motion(sc, np.stack([s0, s1])[None], 0, 1)
+    trans, rot = DR.in_hand_motion(sc, np.stack([s0, s1])[None], 0, 1)
     assert trans[0] == pytest.approx(0, abs=1e-9) and rot[0] == pytest.approx(0, abs=1e-6)
-    moved, turned = D.object_motion(sc, s0, s1)
+    moved, turned = DR.object_motion(sc, s0, s1)
     assert moved[0] == pytest.approx(np.sqrt(0.14)) and turned[0] == pytest.approx(0, abs=1e-9)
