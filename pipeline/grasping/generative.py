@@ -1,0 +1,730 @@
+"""The generative grasp model GM of Kopicki et al. (thesis Section 5.2): parameters, hand geometry, learning from a
+demonstration (contact models, Eq. 5.3-5.4, with the 5.2.5 normal filter; the hand configuration model, Eq.
+5.5-5.6) and storage without pickle.  Transfer to a new cloud (Eq. 5.7) and grasp generation (Eq. 5.8) are in
+`pipeline.grasping.generation`.
+
+What a stage calls:
+
+    cloud = surface.surface_features(points, eye=eye)                        # Eq. 5.1-5.2
+    model = learn_model(demo, cloud, view=v, model_id="power-0-v3")          # Eq. 5.3-5.6, one grasp x one view
+    save_model(model, "results/grasping/gm/power-0-v3.npz"); load_model(...) # npz, no pickle
+    models_summary(models)                                                   # grasp, view, link, n points
+
+`GMParams` holds every default, each named after spec/grasp-generator-notes.md; the stage config mirrors it
+(`GMParams.from_config`).  Where the notes and these defaults differ, the field's comment says why.
+
+Frames: the hand's bodies as `pipeline.sim.hand.HandFK` computes them (the root `robot0:hand mount` is the "wrist"
+of the waypoint layout); a link's pose is its body frame.  Quaternions are (w, x, y, z).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pipeline.grasping.surface import SurfaceCloud
+from pipeline.sim import hand as H
+
+#: Hand links with a contact model (notes: "one per hand link and the palm"): the palm, the little finger's
+#: metacarpal and every phalanx.  The wrist and forearm collide (generation) but are not contact surfaces.
+CONTACT_LINKS = (
+    "palm",
+    "ffproximal",
+    "ffmiddle",
+    "ffdistal",
+    "mfproximal",
+    "mfmiddle",
+    "mfdistal",
+    "rfproximal",
+    "rfmiddle",
+    "rfdistal",
+    "lfmetacarpal",
+    "lfproximal",
+    "lfmiddle",
+    "lfdistal",
+    "thproximal",
+    "thmiddle",
+    "thdistal",
+)
+#: Bodies swept along the approach for collisions (notes: "sweep only palm, wrist and forearm").
+SWEPT_BODIES = ("forearm", "wrist", "palm")
+#: The 18 finger actuators (all but WRJ1, WRJ0): the joints the configuration model evaluates (Eq. 5.5).
+FINGER_CTRL = np.array([not a.startswith("WR") for a in H.ACTUATORS])
+#: Column of each actuator's joint among the 24 joints.
+ACTUATED_JOINT = np.array([H.JOINTS.index(a) for a in H.ACTUATORS])
+#: The 10 grasp types of the demonstrations (issue 10; index = grasp_type_index).
+GRASP_TYPES = (
+    "power_wrap",
+    "top_power",
+    "pinch",
+    "tripod",
+    "lateral_pinch",
+    "handle_hook",
+    "spherical",
+    "rim",
+    "precision",
+    "palm_down_cylindrical",
+)
+
+
+@dataclass(frozen=True)
+class GMParams:
+    """Every GM default, named after spec/grasp-generator-notes.md (lengths in m, angles in rad unless _deg)."""
+
+    # Surface features (Eq. 5.1-5.2)
+    feature_radius: float = 0.015  # normals and curvatures over 15 mm
+    # Contact models (Eq. 5.3-5.4, 5.2.5)
+    contact_delta: float = 0.01  # delta: points within 1 cm of the link surface
+    contact_lambda: float = 50.0  # lambda: weight exp(-lambda d^2), d in m
+    normal_filter_deg: float = 90.0  # 5.2.5: drop points whose normal does not face the link within this angle
+    # Notes: 50; single views leave some finger links 20-50 points, and 50 drops them.  20 keeps those links and
+    # still gives a feature variance from 20 samples; below that a link's patch is a sliver of a few pixel rows.
+    min_contact_points: int = 20
+    feature_bandwidth_floor: float = 4.0  # 1/m; the prototype's floor so a single-shape model does not collapse
+    feature_scott: bool = True  # bandwidth = std * n^(-1/6) (Scott, d = 2), floored
+    # Hand configuration model (Eq. 5.5-5.6)
+    config_kernels: int = 1000  # kernels spread along t in [-1, beta]
+    config_beta: float = 1.0  # t > 0 extrapolates past the grip (Eq. 5.5's beta)
+    config_bandwidth: float = 0.0157  # rad, finger joints only (0.9 deg)
+    squeeze_rad: float = 0.524  # closing targets: up to ~30 deg past the grip along the demonstrated closing
+    # Last waypoint's finger targets: "approach" = the demonstrated pre-grasp (the closing reaches the grip
+    # configuration + squeeze); "grip" = the grip configuration itself (fingers close while the hand arrives).
+    grip_waypoint: str = "approach"
+    # Query densities (Eq. 5.7)
+    query_kernels: int = 5000  # per (model, link)
+    match_proposals: int = 8  # kernels proposed per cloud point when matching features (see generation)
+    match_cutoff: float = 5.0  # feature distances beyond 5 bandwidths count as vanished weights
+    match_retries: int = 100  # another point when all weights vanish ...
+    bandwidth_doublings: int = 10  # ... then double the feature bandwidth, at most this often
+    spin_exponent: float = 100.0  # spin s = pi exp(-100 ((k1 - k2) / k1)^2)
+    flat_curvature: float = 5.0  # 1/m: |k| below this everywhere = flat patch, free spin (the prototype)
+    position_bandwidth: float = 0.005  # 5 mm
+    orientation_concentration: float = 200.0  # antipodal vMF-like on quaternions
+    position_cutoff: float = 0.025  # 25 mm
+    orientation_cutoff_deg: float = 58.0
+    density_neighbours: int = 8  # kernels summed per look-up: the k nearest in the pose metric (see generation)
+    density_bound: float = 5.0  # ... within this pose-metric distance (exp(-12.5) of a kernel's peak)
+    missing_contact_log: float = -10.0  # log-density floor of a link that touches nothing ("missing contacts")
+    # Generation (Eq. 5.8); the notes: 100k seeds, 30 + 470 steps on 16 cores in C++ (see benchmarks)
+    n_seeds: int = 100_000
+    prune_fraction: float = 0.1  # keep the top 10 %, twice (the thesis's two pruning stages)
+    anneal_steps: tuple[int, int] = (30, 470)
+    temperature: tuple[float, float] = (1.0, 0.1)  # linear
+    step_translation: float = 0.002  # x temperature
+    step_rotation_concentration: float = 1000.0  # / temperature^2
+    step_joints: float = 0.0157  # x temperature (the configuration bandwidth)
+    neighbour_refresh: int = 10  # steps between k-d tree look-ups of each candidate's nearest kernels
+    neighbour_list: int = 16  # kernels kept per candidate and link between look-ups
+    # Collision term
+    collision_exponent: float = 100.0  # each penetration costs exp(100 depth) - 1 ...
+    collision_weight: float = 10.0  # ... times this per hand sphere (about the cloud points a sphere cap covers)
+    table_weight: float = 10.0
+    free_space_depth: float = 0.015  # single view: more than 1.5 cm behind the visible surface is free
+    collision_voxel: float = 0.003
+    collision_margin: float = 0.04  # distance field extends this far around the cloud (> any sphere radius)
+    surface_lateral: float = 0.004  # a voxel is "behind" the surface only within this of a cloud point's normal
+    sweep_fractions: tuple[float, ...] = (0.25, 0.5, 1.0)  # points back along the approach (1 = its start)
+    sweep_inflation: float = 0.005  # hand spheres grow by this x fraction further out
+    sweep_weight_gain: float = 1.0  # and weigh 1 + gain x fraction as much
+    table_drop: float = 0.02  # candidates whose hand dips this far below the table are dropped
+    # Selection (5.2.5)
+    n_types: int = 10
+    global_fraction: float = 0.5  # half globally from the top, half spread evenly over the grasp types
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any] | None) -> GMParams:
+        """Parameters from a config mapping (unknown keys are an error; lists become tuples)."""
+        cfg = dict(cfg or {})
+        names = {f.name for f in fields(cls)}
+        unknown = set(cfg) - names
+        if unknown:
+            raise KeyError(f"unknown GM parameters: {sorted(unknown)}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()})
+
+    def to_config(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+#: The defaults, as one shared (frozen) instance for argument defaults.
+DEFAULT_PARAMS = GMParams()
+
+
+# ----------------------------------------------------------------------------------------------
+# Rotations (vectorised)
+# ----------------------------------------------------------------------------------------------
+def rot_to_quat(r: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4), w >= 0 (vectorised Shepperd)."""
+    r = np.asarray(r, float)
+    lead = r.shape[:-2]
+    m = r.reshape(-1, 3, 3)
+    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
+    diag = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
+    k = np.argmax(diag, axis=1)
+    q = np.empty((len(m), 4))
+    s = np.sqrt(np.maximum(1 + 2 * diag[np.arange(len(m)), k] - tr, 1e-12)) * 2  # 4 * |component k|
+    for case in range(4):
+        sel = k == case
+        if not sel.any():
+            continue
+        a, ss = m[sel], s[sel]
+        if case == 0:
+            q[sel] = np.stack(
+                [
+                    ss / 4,
+                    (a[:, 2, 1] - a[:, 1, 2]) / ss,
+                    (a[:, 0, 2] - a[:, 2, 0]) / ss,
+                    (a[:, 1, 0] - a[:, 0, 1]) / ss,
+                ],
+                1,
+            )
+        elif case == 1:
+            q[sel] = np.stack(
+                [
+                    (a[:, 2, 1] - a[:, 1, 2]) / ss,
+                    ss / 4,
+                    (a[:, 0, 1] + a[:, 1, 0]) / ss,
+                    (a[:, 0, 2] + a[:, 2, 0]) / ss,
+                ],
+                1,
+            )
+        elif case == 2:
+            q[sel] = np.stack(
+                [
+                    (a[:, 0, 2] - a[:, 2, 0]) / ss,
+                    (a[:, 0, 1] + a[:, 1, 0]) / ss,
+                    ss / 4,
+                    (a[:, 1, 2] + a[:, 2, 1]) / ss,
+                ],
+                1,
+            )
+        else:
+            q[sel] = np.stack(
+                [
+                    (a[:, 1, 0] - a[:, 0, 1]) / ss,
+                    (a[:, 0, 2] + a[:, 2, 0]) / ss,
+                    (a[:, 1, 2] + a[:, 2, 1]) / ss,
+                    ss / 4,
+                ],
+                1,
+            )
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 0] < 0] *= -1
+    return q.reshape(lead + (4,))
+
+
+def rotvec_to_quat(v: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) -> quaternions (..., 4)."""
+    v = np.asarray(v, float)
+    a = np.linalg.norm(v, axis=-1, keepdims=True)
+    s = np.where(a > 1e-12, np.sin(a / 2) / np.maximum(a, 1e-12), 0.5)
+    return np.concatenate([np.cos(a / 2), v * s], axis=-1)
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors (..., 3) by quaternions (..., 4)."""
+    q = np.asarray(q, float)
+    w, u = q[..., :1], q[..., 1:]
+    t = 2 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def normalise(q: np.ndarray) -> np.ndarray:
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+# ----------------------------------------------------------------------------------------------
+# Hand geometry: analytic link surfaces (contact models) and sphere sets (collisions)
+# ----------------------------------------------------------------------------------------------
+@dataclass
+class Primitive:
+    """One collision geom in its body's frame: 'capsule' (radius, half length, axis z), 'box' (half sizes) or
+    'mesh' (convex: half-spaces A x <= b)."""
+
+    body: int  # column in HandFK's bodies
+    kind: str
+    pos: np.ndarray
+    rot: np.ndarray
+    size: np.ndarray
+    planes: np.ndarray | None = None  # (F, 4): unit normal, offset (geom frame)
+    vertices: np.ndarray | None = None  # (V, 3) geom frame
+
+    def sdf(self, x_body: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance (negative inside) of body-frame points (n, 3) and the outward surface normal at the
+        nearest surface point (body frame)."""
+        x = (x_body - self.pos) @ self.rot  # geom frame
+        if self.kind == "capsule":
+            r, half = self.size[0], self.size[1]
+            c = np.zeros_like(x)
+            c[:, 2] = np.clip(x[:, 2], -half, half)
+            d = x - c
+            norm = np.linalg.norm(d, axis=1)
+            nrm = np.where(norm[:, None] > 1e-12, d / np.maximum(norm, 1e-12)[:, None], np.array([1.0, 0, 0]))
+            dist = norm - r
+        elif self.kind == "box":
+            h = self.size[:3]
+            q = np.abs(x) - h
+            outside = np.linalg.norm(np.maximum(q, 0), axis=1)
+            inside = np.minimum(q.max(axis=1), 0)
+            dist = outside + inside
+            clamp = np.clip(x, -h, h)
+            d = x - clamp
+            nrm = np.zeros_like(x)
+            out = outside > 1e-12
+            nrm[out] = d[out] / outside[out, None]
+            ax = np.argmax(q[~out], axis=1)
+            nrm[np.flatnonzero(~out), ax] = np.sign(x[~out][np.arange(len(ax)), ax])
+        else:  # convex mesh: max over face planes (exact inside, a lower bound outside)
+            val = x @ self.planes[:, :3].T - self.planes[:, 3]
+            f = np.argmax(val, axis=1)
+            dist = val[np.arange(len(x)), f]
+            nrm = self.planes[f, :3]
+        return dist, nrm @ self.rot.T
+
+    def spheres(self, tol: float, box_spacing: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
+        """Centres (body frame) and radii of spheres whose union approximates the geom: capsules exactly (spheres
+        one radius apart), boxes by spheres of the smallest half size `box_spacing` radii apart, convex meshes by
+        a greedy cover within `tol`."""
+        if self.kind == "capsule":
+            r, half = self.size[0], self.size[1]
+            n = int(np.ceil(2 * half / max(r, 1e-3))) + 1
+            z = np.linspace(-half, half, n)
+            c = np.column_stack([np.zeros(n), np.zeros(n), z])
+            rad = np.full(n, r)
+        elif self.kind == "box":
+            h = np.asarray(self.size[:3], float)
+            r = h.min()
+            axes = []
+            for k in range(3):
+                span = h[k] - r
+                n = int(np.ceil(2 * span / max(box_spacing * r, 1e-3))) + 1 if span > 1e-6 else 1
+                axes.append(np.linspace(-span, span, n) if n > 1 else np.zeros(1))
+            c = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
+            rad = np.full(len(c), r)
+        else:
+            c, rad = _cover_convex(self.vertices, self.planes, tol)
+        return c @ self.rot.T + self.pos, rad
+
+
+def _cover_convex(vertices: np.ndarray, planes: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Greedy sphere cover of a convex solid: inscribed spheres on an interior grid, picked until every surface
+    sample (the vertices) lies within `tol` of one."""
+    lo, hi = vertices.min(0), vertices.max(0)
+    step = tol
+    grid = np.stack(
+        [a.ravel() for a in np.meshgrid(*[np.arange(lo[k] + step / 2, hi[k], step) for k in range(3)], indexing="ij")],
+        1,
+    )
+    inside = -(grid @ planes[:, :3].T - planes[:, 3]).max(axis=1)
+    grid, rad = grid[inside > tol / 2], inside[inside > tol / 2]
+    samples = vertices
+    covered = np.zeros(len(samples), bool)
+    dist = np.linalg.norm(samples[:, None] - grid[None], axis=2) - rad[None]
+    ok = dist <= tol
+    chosen = []
+    while not covered.all() and len(chosen) < 200:
+        gain = (ok & ~covered[:, None]).sum(axis=0)
+        best = int(np.argmax(gain))
+        if gain[best] == 0:
+            break
+        chosen.append(best)
+        covered |= ok[:, best]
+    return grid[chosen], rad[chosen]
+
+
+class HandGeometry:
+    """The hand's collision geometry per body (HandFK columns): link surface distances for contact models, and a
+    sphere set of every collision geom for the collision term."""
+
+    def __init__(self, fk: H.HandFK | None = None, sphere_tol: float = 0.02, box_spacing: float = 1.5):
+        import mujoco
+        from scipy.spatial import ConvexHull
+
+        self.fk = fk or H.HandFK()
+        m = self.fk.model
+        self.prims: list[Primitive] = []
+        for gi, g in enumerate(self.fk.geom_ids):
+            t = int(m.geom_type[g])
+            body, pos, rot, size = (
+                int(self.fk.geom_body[gi]),
+                self.fk.geom_pos[gi],
+                self.fk.geom_rot[gi],
+                m.geom_size[g],
+            )
+            if t == int(mujoco.mjtGeom.mjGEOM_CAPSULE):
+                self.prims.append(Primitive(body, "capsule", pos, rot, size.copy()))
+            elif t == int(mujoco.mjtGeom.mjGEOM_BOX):
+                self.prims.append(Primitive(body, "box", pos, rot, size.copy()))
+            elif t == int(mujoco.mjtGeom.mjGEOM_MESH):
+                mid = m.geom_dataid[g]
+                v = m.mesh_vert[m.mesh_vertadr[mid] : m.mesh_vertadr[mid] + m.mesh_vertnum[mid]].astype(float)
+                eq = ConvexHull(v).equations  # n . x + c <= 0 inside
+                planes = np.column_stack([eq[:, :3], -eq[:, 3]])
+                self.prims.append(Primitive(body, "mesh", pos, rot, size.copy(), planes, v))
+            else:
+                raise ValueError(f"unsupported collision geom type {t} ({m.geom(int(g)).name})")
+        self.link_body = {name: self.fk.index(name) for name in CONTACT_LINKS}
+        centres, radii, bodies = [], [], []
+        for p in self.prims:
+            c, r = p.spheres(sphere_tol, box_spacing)
+            centres.append(c)
+            radii.append(r)
+            bodies.append(np.full(len(r), p.body))
+        self.sphere_centre = np.concatenate(centres)  # body frame
+        self.sphere_radius = np.concatenate(radii)
+        self.sphere_body = np.concatenate(bodies)
+        swept = [self.fk.index(b) for b in SWEPT_BODIES]
+        self.sphere_swept = np.isin(self.sphere_body, swept)
+
+    def link_sdf(self, link: str, x_body: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distance of body-frame points to a link's collision surface (union of its geoms) and the
+        outward normal at the nearest surface point (body frame)."""
+        b = self.link_body[link]
+        best_d, best_n = None, None
+        for p in self.prims:
+            if p.body != b:
+                continue
+            d, n = p.sdf(x_body)
+            if best_d is None:
+                best_d, best_n = d, n
+            else:
+                better = d < best_d
+                best_d = np.where(better, d, best_d)
+                best_n = np.where(better[:, None], n, best_n)
+        if best_d is None:
+            raise KeyError(f"link {link} has no collision geometry")
+        return best_d, best_n
+
+
+# ----------------------------------------------------------------------------------------------
+# Demonstrations and learned models
+# ----------------------------------------------------------------------------------------------
+@dataclass
+class Demonstration:
+    """One demonstrated grasp, as a human demonstration would be recorded (5.2.1): hand poses along the approach
+    and at the grip.  `approach` is the waypoint sequence the demonstrator ran (n x 27, pipeline.sim.hand's MuJoCo
+    control order, world frame), its last row at the grip; `grip_joints` the 24 joint angles measured at the grip
+    (fingers closed on the object), with the measured wrist (root) pose; `close_ctrl` the closing targets it used."""
+
+    grasp_type: str
+    approach: np.ndarray
+    grip_joints: np.ndarray
+    grip_pos: np.ndarray
+    grip_quat: np.ndarray
+    close_ctrl: np.ndarray
+    grasp_type_index: int = -1
+    object_id: str = ""
+
+    def __post_init__(self):
+        if self.grasp_type_index < 0 and self.grasp_type in GRASP_TYPES:
+            self.grasp_type_index = GRASP_TYPES.index(self.grasp_type)
+
+
+@dataclass
+class ContactModel:
+    """Eq. 5.3 for one link: kernels = the link's pose in each contact point's surface frame, the point's surface
+    feature r = (k1, k2) and the Eq. 5.4 weight; plus the link's feature bandwidth."""
+
+    link: str
+    pose_pos: np.ndarray  # (K, 3) link origin in the point's surface frame
+    pose_quat: np.ndarray  # (K, 4) link orientation in the point's surface frame
+    features: np.ndarray  # (K, 2)
+    weights: np.ndarray  # (K,)
+    bandwidth: np.ndarray  # (2,) 1/m
+    distance: np.ndarray  # (K,) point-to-link-surface distance (m), for figures and summaries
+
+    def __len__(self) -> int:
+        return len(self.weights)
+
+
+@dataclass
+class ConfigModel:
+    """Eq. 5.5-5.6: kernels along the demonstrated finger trajectory, t in [-1, beta], weight exp(-|t|)."""
+
+    ctrl: np.ndarray  # (M, 20) actuator targets (finger columns evaluated, wrist columns carried)
+    t: np.ndarray  # (M,)
+    weights: np.ndarray  # (M,), sum 1
+    bandwidth: float
+
+
+@dataclass
+class GraspModel:
+    """One grasp x one view (5.2.5: 10 grasps x 7 views = 70 models)."""
+
+    model_id: str
+    grasp_type: str
+    grasp_type_index: int
+    view: int
+    contacts: list[ContactModel]
+    config: ConfigModel
+    grip_pos: np.ndarray  # (3,) demonstrated wrist pose at the grip
+    grip_quat: np.ndarray  # (4,)
+    grip_ctrl: np.ndarray  # (20,)
+    approach: np.ndarray  # (W, 27) demonstrated approach (world), last row at the grip
+    close_ctrl: np.ndarray  # (20,)
+    object_id: str = ""
+    n_cloud: int = 0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def links(self) -> tuple[str, ...]:
+        return tuple(c.link for c in self.contacts)
+
+    def approach_relative(self) -> tuple[np.ndarray, np.ndarray]:
+        """Approach wrist poses relative to the grip wrist pose: (W, 3) positions and (W, 4) quaternions D_k with
+        T_k = T_grip D_k, so a new grip T moves the approach rigidly as T D_k."""
+        qg = normalise(self.grip_quat)
+        inv = H.quat_conj(qg)
+        pos = quat_rotate(np.broadcast_to(inv, (len(self.approach), 4)), self.approach[:, H.POS] - self.grip_pos)
+        quat = H.quat_mul(np.broadcast_to(inv, (len(self.approach), 4)), normalise(self.approach[:, H.QUAT]))
+        return pos, quat
+
+
+def joints_to_ctrl(joints: np.ndarray) -> np.ndarray:
+    """24 joint angles -> the 20 actuator targets that ask for them (the actuated joints' values)."""
+    return np.asarray(joints, float)[..., ACTUATED_JOINT]
+
+
+def learn_contacts(
+    cloud: SurfaceCloud,
+    xpos: np.ndarray,
+    xmat: np.ndarray,
+    geometry: HandGeometry,
+    params: GMParams = GMParams(),
+    links: Sequence[str] = CONTACT_LINKS,
+) -> list[ContactModel]:
+    """Contact models (Eq. 5.3-5.4) of every link with enough qualifying points, from body poses (B, 3), (B, 3, 3)
+    of the hand at the grip (HandFK, one configuration).
+
+    A point qualifies when its distance d to the link's collision surface is below delta and its normal faces the
+    link (5.2.5: it differs from the link's contact normal, minus the outward surface normal at the nearest link
+    point, by at most `normal_filter_deg`; the notes: "on the link's outer side of the point's normal").  Weight
+    exp(-lambda d^2).  Kernel pose = the link's pose in the point's surface frame (z normal, x principal
+    direction).  Feature bandwidth: per dimension std * n^(-1/6) (Scott), floored at `feature_bandwidth_floor`.
+    """
+    pts, nrm = cloud.points, cloud.normals
+    frames = cloud.frames
+    feats = cloud.features
+    cos_max = np.cos(np.deg2rad(params.normal_filter_deg))
+    out = []
+    for link in links:
+        b = geometry.link_body[link]
+        local = (pts - xpos[b]) @ xmat[b]
+        sdf, n_out = geometry.link_sdf(link, local)
+        d = np.abs(sdf)
+        n_world = n_out @ xmat[b].T
+        facing = np.sum(nrm * -n_world, axis=1) > cos_max + 1e-12 if params.normal_filter_deg < 180 else True
+        keep = (d < params.contact_delta) & facing
+        if keep.sum() < params.min_contact_points:
+            continue
+        f = frames[keep]  # (K, 3, 3) point frame in world
+        rel_rot = np.einsum("kji,jl->kil", f, xmat[b])  # F^T R_link
+        rel_pos = np.einsum("kji,kj->ki", f, xpos[b] - pts[keep])
+        r = feats[keep]
+        k = len(r)
+        bw = r.std(axis=0) * (k ** (-1 / 6) if params.feature_scott else 1.0)
+        bw = np.maximum(bw, params.feature_bandwidth_floor)
+        out.append(
+            ContactModel(
+                link=link,
+                pose_pos=rel_pos,
+                pose_quat=rot_to_quat(rel_rot),
+                features=r.copy(),
+                weights=np.exp(-params.contact_lambda * d[keep] ** 2),
+                bandwidth=bw,
+                distance=d[keep],
+            )
+        )
+    return out
+
+
+def learn_config(approach_ctrl: np.ndarray, grip_ctrl: np.ndarray, params: GMParams = GMParams()) -> ConfigModel:
+    """Eq. 5.5-5.6.  The demonstrated configurations c_0..c_W (the approach's targets, then the grip) are
+    parameterised by finger-joint path distance: t = -1 at the start, 0 at the grip; t < 0 interpolates back along
+    the path, t in (0, beta] extrapolates past the grip as Eq. 5.6 does with gamma = -t:
+    h(t) = h_g + t (h_g - h_start).  `config_kernels` kernels evenly over [-1, beta], weights exp(-|t|), clipped
+    to the control ranges."""
+    c = np.vstack([np.asarray(approach_ctrl, float).reshape(-1, H.NCTRL), np.asarray(grip_ctrl, float)[None]])
+    seg = np.linalg.norm(np.diff(c[:, FINGER_CTRL], axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    total = s[-1]
+    t_nodes = (s - total) / total if total > 1e-9 else np.linspace(-1, 0, len(c))
+    t_nodes[-1] = 0.0
+    t = np.linspace(-1.0, params.config_beta, params.config_kernels)
+    kern = np.empty((len(t), H.NCTRL))
+    back = t <= 0
+    for j in range(H.NCTRL):
+        kern[back, j] = np.interp(t[back], t_nodes, c[:, j])
+    kern[~back] = c[-1] + t[~back, None] * (c[-1] - c[0])
+    rng_ = H.ctrl_range()
+    kern = np.clip(kern, rng_[:, 0], rng_[:, 1])
+    w = np.exp(-np.abs(t))
+    return ConfigModel(kern, t, w / w.sum(), params.config_bandwidth)
+
+
+def learn_model(
+    demo: Demonstration,
+    cloud: SurfaceCloud,
+    *,
+    view: int = 0,
+    model_id: str | None = None,
+    params: GMParams = GMParams(),
+    geometry: HandGeometry | None = None,
+) -> GraspModel:
+    """One GM model (one grasp x one view): contact models of every link (Eq. 5.3-5.4) from the view's cloud and
+    the hand at the grip, and the configuration model (Eq. 5.5-5.6) from the demonstrated trajectory."""
+    geometry = geometry or _geometry()
+    xpos, xmat = geometry.fk(
+        np.asarray(demo.grip_pos, float)[None],
+        normalise(np.asarray(demo.grip_quat, float))[None],
+        np.asarray(demo.grip_joints, float)[None],
+    )
+    contacts = learn_contacts(cloud, xpos[0], xmat[0], geometry, params)
+    approach = np.asarray(demo.approach, float).reshape(-1, H.NWAYPOINT)
+    grip_ctrl = joints_to_ctrl(demo.grip_joints)
+    config = learn_config(approach[:, H.CTRL], grip_ctrl, params)
+    return GraspModel(
+        model_id=model_id or f"{demo.grasp_type}-v{view}",
+        grasp_type=demo.grasp_type,
+        grasp_type_index=int(demo.grasp_type_index),
+        view=int(view),
+        contacts=contacts,
+        config=config,
+        grip_pos=np.asarray(demo.grip_pos, float),
+        grip_quat=normalise(np.asarray(demo.grip_quat, float)),
+        grip_ctrl=grip_ctrl,
+        approach=approach,
+        close_ctrl=np.asarray(demo.close_ctrl, float),
+        object_id=demo.object_id,
+        n_cloud=len(cloud),
+    )
+
+
+_GEOMETRY: HandGeometry | None = None
+
+
+def _geometry() -> HandGeometry:
+    global _GEOMETRY
+    if _GEOMETRY is None:
+        _GEOMETRY = HandGeometry()
+    return _GEOMETRY
+
+
+# ----------------------------------------------------------------------------------------------
+# Storage: npz of plain arrays + a JSON header (no pickle)
+# ----------------------------------------------------------------------------------------------
+def model_arrays(model: GraspModel) -> dict[str, np.ndarray]:
+    """A model as a flat dict of arrays (what `save_model` writes)."""
+    cs = model.contacts
+    header = {
+        "format": "pipeline.gm.v1",
+        "model_id": model.model_id,
+        "grasp_type": model.grasp_type,
+        "grasp_type_index": model.grasp_type_index,
+        "view": model.view,
+        "links": [c.link for c in cs],
+        "config_bandwidth": model.config.bandwidth,
+        "object_id": model.object_id,
+        "n_cloud": model.n_cloud,
+        "extra": model.extra,
+    }
+    counts = np.array([len(c) for c in cs], np.int64)
+    cat = lambda key, width: (  # noqa: E731
+        np.concatenate([getattr(c, key) for c in cs]) if cs else np.zeros((0, width) if width else 0)
+    )
+    return {
+        "header": np.array(json.dumps(header, sort_keys=True)),
+        "contact_counts": counts,
+        "contact_pose_pos": cat("pose_pos", 3),
+        "contact_pose_quat": cat("pose_quat", 4),
+        "contact_features": cat("features", 2),
+        "contact_weights": cat("weights", 0),
+        "contact_distance": cat("distance", 0),
+        "contact_bandwidth": np.array([c.bandwidth for c in cs]).reshape(-1, 2),
+        "config_ctrl": model.config.ctrl,
+        "config_t": model.config.t,
+        "config_weights": model.config.weights,
+        "grip_pos": model.grip_pos,
+        "grip_quat": model.grip_quat,
+        "grip_ctrl": model.grip_ctrl,
+        "approach": model.approach,
+        "close_ctrl": model.close_ctrl,
+    }
+
+
+def model_from_arrays(a: Mapping[str, np.ndarray]) -> GraspModel:
+    header = json.loads(str(a["header"]))
+    if header.get("format") != "pipeline.gm.v1":
+        raise ValueError(f"not a GM model file (format {header.get('format')!r})")
+    ends = np.cumsum(a["contact_counts"])
+    starts = ends - a["contact_counts"]
+    contacts = [
+        ContactModel(
+            link=link,
+            pose_pos=a["contact_pose_pos"][s:e],
+            pose_quat=a["contact_pose_quat"][s:e],
+            features=a["contact_features"][s:e],
+            weights=a["contact_weights"][s:e],
+            bandwidth=a["contact_bandwidth"][i],
+            distance=a["contact_distance"][s:e],
+        )
+        for i, (link, s, e) in enumerate(zip(header["links"], starts, ends))
+    ]
+    config = ConfigModel(a["config_ctrl"], a["config_t"], a["config_weights"], float(header["config_bandwidth"]))
+    return GraspModel(
+        model_id=header["model_id"],
+        grasp_type=header["grasp_type"],
+        grasp_type_index=int(header["grasp_type_index"]),
+        view=int(header["view"]),
+        contacts=contacts,
+        config=config,
+        grip_pos=a["grip_pos"],
+        grip_quat=a["grip_quat"],
+        grip_ctrl=a["grip_ctrl"],
+        approach=a["approach"],
+        close_ctrl=a["close_ctrl"],
+        object_id=header["object_id"],
+        n_cloud=int(header["n_cloud"]),
+        extra=header["extra"],
+    )
+
+
+def save_model(model: GraspModel, path: str | Path) -> Path:
+    """Write a model as an .npz of plain arrays (atomically; readable with allow_pickle=False)."""
+    from pipeline.core.io import atomic_path
+
+    path = Path(path)
+    with atomic_path(path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **model_arrays(model))
+    return path
+
+
+def load_model(path: str | Path) -> GraspModel:
+    with np.load(path, allow_pickle=False) as z:
+        return model_from_arrays({k: z[k] for k in z.files})
+
+
+def models_summary(models: Sequence[GraspModel]) -> pd.DataFrame:
+    """One row per (model, link): grasp, view, link, number of contact points (0 = no model for that link)."""
+    rows = []
+    for m in models:
+        counts = {c.link: len(c) for c in m.contacts}
+        for link in CONTACT_LINKS:
+            rows.append(
+                {
+                    "model_id": m.model_id,
+                    "grasp_type": m.grasp_type,
+                    "grasp_type_index": m.grasp_type_index,
+                    "view": m.view,
+                    "link": link,
+                    "n_points": int(counts.get(link, 0)),
+                    "has_model": link in counts,
+                }
+            )
+    return pd.DataFrame(rows)
