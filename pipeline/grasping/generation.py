@@ -165,7 +165,6 @@ def _link_density(link, body, members, n_models, cloud, frames_q, spin, rng, par
     weight."""
     nq, nr = params.query_kernels, params.match_proposals
     feats = cloud.features
-    n_pts = len(feats)
     nmem = len(members)
     sizes = np.array([len(c) for _, c in members])
     seg = np.concatenate([[0], np.cumsum(sizes)])
@@ -193,23 +192,36 @@ def _link_density(link, body, members, n_models, cloud, frames_q, spin, rng, par
         pick = np.minimum(pick, nr - 1)
         return k[np.arange(len(mem)), pick], gs / nr * sizes[mem]
 
+    def candidates(li: int) -> np.ndarray:
+        """Cloud points whose features lie within the cut-off of the member's feature range: any other point's
+        weights all vanish, so drawing among these is drawing "another point" until one matches."""
+        reach = params.match_cutoff * bw[li] * 2.0 ** doublings[li]
+        f = kf[seg[li] : seg[li + 1]]
+        inside = np.all((feats >= f.min(axis=0) - reach) & (feats <= f.max(axis=0) + reach), axis=1)
+        return np.flatnonzero(inside)
+
     todo = np.arange(nmem)
     while len(todo):
-        mem = np.repeat(todo, nq)
-        pts = rng.integers(n_pts, size=len(mem))
-        k, w = propose(mem, pts)
-        for _ in range(params.match_retries):  # another point where every weight vanished
-            bad = np.flatnonzero(w <= 0)
-            if not len(bad):
-                break
-            pts[bad] = rng.integers(n_pts, size=len(bad))
-            k[bad], w[bad] = propose(mem[bad], pts[bad])
-        w = w.reshape(len(todo), nq)
-        ok = ~(w <= 0).any(axis=1)
-        chosen_pt[todo[ok]] = pts.reshape(len(todo), nq)[ok]
-        chosen_k[todo[ok]] = k.reshape(len(todo), nq)[ok]
-        chosen_w[todo[ok]] = w[ok]
-        failed = todo[~ok]
+        failed = []
+        for li in todo:
+            cand = candidates(li)
+            if len(cand) == 0:
+                failed.append(li)
+                continue
+            mem = np.full(nq, li)
+            pts = cand[rng.integers(len(cand), size=nq)]
+            k, w = propose(mem, pts)
+            for _ in range(params.match_retries):  # another point where every weight vanished
+                bad = np.flatnonzero(w <= 0)
+                if not len(bad):
+                    break
+                pts[bad] = cand[rng.integers(len(cand), size=len(bad))]
+                k[bad], w[bad] = propose(mem[bad], pts[bad])
+            if (w <= 0).any():
+                failed.append(li)
+                continue
+            chosen_pt[li], chosen_k[li], chosen_w[li] = pts, k, w
+        failed = np.array(failed, int)
         todo = failed[doublings[failed] < params.bandwidth_doublings]
         doublings[todo] += 1  # members still failing after that keep zero weight: no query density
     # Poses: point frame x spin about its normal x the kernel's link pose.
@@ -294,12 +306,13 @@ class QueryDensities:
         )
         self.cos_cut = float(np.cos(np.deg2rad(p.orientation_cutoff_deg) / 2))
         self.d_bound = min(self.d_max, p.density_bound)
+        self.workers = 1
 
     def neighbours(self, li: int, model: np.ndarray, pos: np.ndarray, quat: np.ndarray, k: int) -> np.ndarray:
         """(n, k) indices of the nearest tree points of link `li` for the candidates' models (padding = n_tree)."""
         ld = self.links[li]
         x = _embed(pos, _canonical(ld.ref_conj, quat), model, self.params)
-        _, idx = ld.tree.query(x, k=k, distance_upper_bound=self.d_bound, workers=-1)
+        _, idx = ld.tree.query(x, k=k, distance_upper_bound=self.d_bound, workers=self.workers)
         return idx.reshape(len(pos), k)
 
     def density(self, li: int, idx: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
@@ -339,8 +352,7 @@ class CollisionField:
         v = params.collision_voxel
         self.voxel = v
         if len(pts) == 0:
-            self.lo, self.shape, self.grid = np.zeros(3), np.zeros(3, int), np.zeros((0, 0, 0), np.float32)
-            return
+            pts, nrm = np.full((1, 3), 1e3), np.array([[0, 0, 1.0]])  # nothing seen: everything free
         self.lo = pts.min(axis=0) - params.collision_margin
         hi = pts.max(axis=0) + params.collision_margin
         self.shape = np.ceil((hi - self.lo) / v).astype(int) + 1
@@ -359,17 +371,21 @@ class CollisionField:
             under & (depth <= params.free_space_depth), -depth, np.where(under, depth - params.free_space_depth, dist)
         )
         sdf = np.where(far, bound, sdf)  # no cloud point within the bound: at least that far
-        self.grid = sdf.reshape(tuple(self.shape)).astype(np.float32)
+        # One border cell of `far` on every side: clipped look-ups outside the grid land there.
+        grid = np.full(tuple(self.shape + 2), self.far, np.float32)
+        grid[1:-1, 1:-1, 1:-1] = sdf.reshape(tuple(self.shape))
+        self.grid = grid
+        self._flat = grid.reshape(-1)
+        self._origin = self.lo - 1.5 * v  # floor((x - origin) / v) = nearest voxel + 1 (the border)
+        self._top = (self.shape + 1).astype(float)
+        self._stride = np.array([grid.shape[1] * grid.shape[2], grid.shape[2], 1], np.int64)
 
     def sdf(self, x: np.ndarray) -> np.ndarray:
         """Nearest-voxel signed distance at points (..., 3); outside the grid: far (free)."""
-        if self.grid.size == 0:
-            return np.full(x.shape[:-1], self.far)
-        idx = np.rint((x - self.lo) / self.voxel).astype(np.int64)
-        inside = np.all((idx >= 0) & (idx < self.shape), axis=-1)
-        idx = np.clip(idx, 0, self.shape - 1)
-        flat = (idx[..., 0] * self.shape[1] + idx[..., 1]) * self.shape[2] + idx[..., 2]
-        return np.where(inside, self.grid.reshape(-1)[flat], self.far)
+        g = (x - self._origin) * (1.0 / self.voxel)
+        np.clip(g, 0.0, self._top, out=g)
+        i = g.astype(np.int64)
+        return self._flat[i[..., 0] * self._stride[0] + i[..., 1] * self._stride[1] + i[..., 2]]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -395,10 +411,15 @@ class Objective:
         self.sweep_pos = np.stack([s[0] for s in self.sweep_k])  # (M, F, 3)
         self.sweep_quat = np.stack([s[1] for s in self.sweep_k])  # (M, F, 4)
         self.sweep_frac = np.asarray(params.sweep_fractions, float)
-        sw = geometry.sphere_swept
-        self.sw_body = geometry.sphere_body[sw]
-        self.sw_centre = geometry.sphere_centre[sw]
-        self.sw_radius = geometry.sphere_radius[sw]
+        self.sweep_rot = H.quat_to_mat(self.sweep_quat)  # (M, F, 3, 3)
+        self.swept = np.flatnonzero(geometry.sphere_swept)
+        self.sw_radius = geometry.sphere_radius[self.swept]
+        body = geometry.sphere_body
+        order = np.argsort(body, kind="stable")
+        if not np.array_equal(order, np.arange(len(body))):
+            raise ValueError("HandGeometry spheres must be grouped by body")
+        self.sphere_slices = [(int(b), slice(int(np.searchsorted(body, b)), int(np.searchsorted(body, b, "right"))))
+                              for b in np.unique(body)]  # fmt: skip
 
     def config_ll(self, model, ctrl, near):
         """log C(h) over a window of the model's kernels around index `near` (the kernels lie on a curve)."""
@@ -425,19 +446,22 @@ class Objective:
             contact = np.zeros(n)
             new_lists = [] if lists is None else lists
             for li in range(len(self.dens.links)):
-                has = self.dens.has[model, li]
+                ld = self.dens.links[li]
+                sel = np.flatnonzero(self.dens.has[model, li])
                 b = self.link_body[li]
-                lq = rot_to_quat(xmat[:, b])
-                lp = xpos[:, b]
+                lp, lq = xpos[sel, b], rot_to_quat(xmat[sel, b])
                 if lists is None:
-                    idx = self.dens.neighbours(li, model, lp, lq, k or p.density_neighbours)
+                    kk = k or p.density_neighbours
+                    idx = np.full((n, kk), ld.tree.n, np.int32)  # padding for candidates without this link
+                    if len(sel):
+                        idx[sel] = self.dens.neighbours(li, model[sel], lp, lq, kk)
                     new_lists.append(idx)
+                    idx = idx[sel]
                 else:
-                    idx = lists[li]
+                    idx = lists[li][sel]
                 q = self.dens.density(li, idx, lp, lq)
                 ll = np.where(q > np.exp(p.missing_contact_log), np.log(np.maximum(q, 1e-300)), p.missing_contact_log)
-                ll = ll + self.dens.links[li].log_penalty[model]
-                contact += np.where(has, ll, 0.0)
+                contact[sel] += ll + ld.log_penalty[model[sel]]
         with t("config"):
             config, near = self.config_ll(model, ctrl, near)
         with t("collision"):
@@ -446,29 +470,29 @@ class Objective:
 
     def collision(self, model, pos, quat, xpos, xmat):
         p, geo = self.p, self.geo
-        c = xpos[:, geo.sphere_body] + np.matmul(xmat[:, geo.sphere_body], geo.sphere_centre[:, :, None])[..., 0]
+        n = len(model)
+        c = np.empty((n, len(geo.sphere_radius), 3))
+        for b, sl in self.sphere_slices:  # sphere centres, world: per body one batched product
+            c[:, sl] = xpos[:, b, None] + np.matmul(geo.sphere_centre[None, sl], xmat[:, b].transpose(0, 2, 1))
         r = geo.sphere_radius
-        pen_obj = np.clip(r - self.field.sdf(c), 0.0, 0.2)
-        pen_tab = np.clip(r - c[..., 2], 0.0, 0.2)
-        cost = p.collision_weight * np.sum(np.expm1(p.collision_exponent * pen_obj), axis=1)
-        cost += p.table_weight * np.sum(np.expm1(p.collision_exponent * pen_tab), axis=1)
+        pen = np.clip(r - self.field.sdf(c), 0.0, 0.2)
+        cost = p.collision_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+        pen = np.clip(r - c[..., 2], 0.0, 0.2)
+        cost += p.table_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
         low = np.min(c[..., 2] - r, axis=1)
-        # Swept palm, wrist, forearm: their grip poses relative to the wrist, carried along the approach.
-        rq = H.quat_conj(quat)
-        rel = quat_rotate(rq[:, None], xpos[:, self.sw_body] - pos[:, None])  # body origins, wrist frame
-        relr = np.einsum("nij,nsjk->nsik", H.quat_to_mat(rq), xmat[:, self.sw_body])
-        sc = rel + np.matmul(relr, self.sw_centre[:, :, None])[..., 0]  # sphere centres, wrist frame at the grip
+        # Swept palm, wrist, forearm: their spheres in the wrist frame at the grip, carried along the approach.
+        rw = H.quat_to_mat(quat)
+        sc = np.matmul(c[:, self.swept] - pos[:, None], rw)  # R^T (x - p)
         for f in range(len(self.sweep_frac)):
-            dpos, dquat = self.sweep_pos[model, f], self.sweep_quat[model, f]
-            wq = H.quat_mul(quat, dquat)  # wrist at that approach waypoint
-            wp = pos + quat_rotate(quat, dpos)
-            x = wp[:, None] + quat_rotate(wq[:, None], sc)
+            rf = np.matmul(rw, self.sweep_rot[model, f])  # wrist at that approach waypoint
+            pf = pos + np.matmul(rw, self.sweep_pos[model, f][..., None])[..., 0]
+            x = pf[:, None] + np.matmul(sc, rf.transpose(0, 2, 1))
             rad = self.sw_radius + p.sweep_inflation * self.sweep_frac[f]
             gain = 1 + p.sweep_weight_gain * self.sweep_frac[f]
-            po = np.clip(rad - self.field.sdf(x), 0.0, 0.2)
-            pt = np.clip(rad - x[..., 2], 0.0, 0.2)
-            cost += gain * p.collision_weight * np.sum(np.expm1(p.collision_exponent * po), axis=1)
-            cost += gain * p.table_weight * np.sum(np.expm1(p.collision_exponent * pt), axis=1)
+            pen = np.clip(rad - self.field.sdf(x), 0.0, 0.2)
+            cost += gain * p.collision_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+            pen = np.clip(rad - x[..., 2], 0.0, 0.2)
+            cost += gain * p.table_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
             low = np.minimum(low, np.min(x[..., 2] - rad, axis=1))
         return cost, low
 
@@ -492,6 +516,7 @@ class State:
         return self.parts.sum(axis=1)
 
     def take(self, idx: np.ndarray) -> State:
+        """The candidates `idx` (neighbour lists included)."""
         return State(
             self.model[idx],
             self.pos[idx],
@@ -539,7 +564,8 @@ def seed(
     # configuration ~ C: a kernel by weight, then Gaussian noise on the finger joints
     kc = models[0].config.ctrl.shape[0]
     cw = np.cumsum(np.stack([m.config.weights for m in models]), axis=1)
-    g = np.minimum((cw[model] < rng.random(len(model))[:, None]).sum(axis=1), kc - 1)
+    cw = (cw / cw[:, -1:] + np.arange(n_models)[:, None]).ravel()  # rows offset by model: one search
+    g = np.clip(np.searchsorted(cw, model + rng.random(len(model))) - model * kc, 0, kc - 1)
     ctrl = np.stack([m.config.ctrl for m in models])[model, g].copy()
     ctrl[:, FINGER_CTRL] += rng.normal(0, params.config_bandwidth, (len(model), int(FINGER_CTRL.sum())))
     rng_ = H.ctrl_range()
@@ -568,7 +594,7 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
     nf = int(FINGER_CTRL.sum())
     n = len(s.model)
     for step, temp in enumerate(temps):
-        if step % params.neighbour_refresh == 0:
+        if step % params.neighbour_refresh == 0 and not (step == 0 and s.lists is not None):
             _evaluate(obj, s, lists=True, k=params.neighbour_list)
         with timer("anneal_moves"):
             dq = rotvec_to_quat(rng.normal(0, 2 * temp / np.sqrt(params.step_rotation_concentration), (n, 3)))
@@ -708,7 +734,7 @@ def generate(
         s = seed(models, dens, geometry, params.n_seeds, rng, params)
     inner = Timer()
     obj.timer = inner
-    _evaluate(obj, s, lists=False)
+    _evaluate(obj, s, lists=params.neighbour_list == params.density_neighbours)  # lists reused by phase 1
     timer.s["seed_evaluation"] = sum(inner.s.values())
     for k_, v in inner.s.items():
         timer.s["seed_" + k_] = v

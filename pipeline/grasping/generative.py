@@ -97,7 +97,9 @@ class GMParams:
     # configuration + squeeze); "grip" = the grip configuration itself (fingers close while the hand arrives).
     grip_waypoint: str = "approach"
     # Query densities (Eq. 5.7)
-    query_kernels: int = 5000  # per (model, link)
+    # Notes: 5,000 per (model, link).  70 models x ~8 links x 5,000 = 2.8 M kernels cost ~9 s to draw and index
+    # here, half the 20 s budget; 2,000 (1.1 M) keep about 20 per square centimetre of a can's visible side.
+    query_kernels: int = 2000
     match_proposals: int = 8  # kernels proposed per cloud point when matching features (see generation)
     match_cutoff: float = 5.0  # feature distances beyond 5 bandwidths count as vanished weights
     match_retries: int = 100  # another point when all weights vanish ...
@@ -109,18 +111,20 @@ class GMParams:
     position_cutoff: float = 0.025  # 25 mm
     orientation_cutoff_deg: float = 58.0
     density_neighbours: int = 8  # kernels summed per look-up: the k nearest in the pose metric (see generation)
-    density_bound: float = 5.0  # ... within this pose-metric distance (exp(-12.5) of a kernel's peak)
+    density_bound: float = 4.0  # ... within this pose-metric distance (exp(-8) of a kernel's peak)
     missing_contact_log: float = -10.0  # log-density floor of a link that touches nothing ("missing contacts")
     # Generation (Eq. 5.8); the notes: 100k seeds, 30 + 470 steps on 16 cores in C++ (see benchmarks)
     n_seeds: int = 100_000
     prune_fraction: float = 0.1  # keep the top 10 %, twice (the thesis's two pruning stages)
-    anneal_steps: tuple[int, int] = (30, 470)
+    # Notes: 30 + 470 steps (C++, 16 cores).  Here each step of 10,000 candidates costs ~0.4 s and of 1,000 ~0.06 s,
+    # so 10 + 60 keeps 1,000 candidates within the 2-core budget; the top log-likelihoods improve little after that.
+    anneal_steps: tuple[int, int] = (10, 60)
     temperature: tuple[float, float] = (1.0, 0.1)  # linear
     step_translation: float = 0.002  # x temperature
     step_rotation_concentration: float = 1000.0  # / temperature^2
     step_joints: float = 0.0157  # x temperature (the configuration bandwidth)
     neighbour_refresh: int = 10  # steps between k-d tree look-ups of each candidate's nearest kernels
-    neighbour_list: int = 16  # kernels kept per candidate and link between look-ups
+    neighbour_list: int = 8  # kernels kept per candidate and link between look-ups
     # Collision term
     collision_exponent: float = 100.0  # each penetration costs exp(100 depth) - 1 ...
     collision_weight: float = 10.0  # ... times this per hand sphere (about the cloud points a sphere cap covers)
