@@ -75,6 +75,7 @@ def main() -> None:
     ap.add_argument("--views", type=int, default=7)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--select", type=int, default=100)
+    ap.add_argument("--threads", type=int, default=2, help="objective threads (this machine has 2 cores)")
     ap.add_argument("--cache", type=Path, default=None, help="folder to keep the learned models in (npz)")
     args = ap.parse_args()
     t = time.perf_counter()
@@ -93,12 +94,20 @@ def main() -> None:
     cloud = T.view_cloud(T.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False), (0.45, -0.35, 0.5),
                          rng=np.random.default_rng(5))  # fmt: skip
     print(f"reference cloud: {len(cloud)} points")
-    params = G.GMParams(n_seeds=args.seeds, anneal_steps=tuple(args.steps), query_kernels=args.query_kernels)
+    params = G.GMParams(
+        n_seeds=args.seeds, anneal_steps=tuple(args.steps), query_kernels=args.query_kernels, threads=args.threads
+    )
     load = os.getloadavg()
     for r in range(args.repeats):
+        cpu = time.process_time()
         g = GN.generate(models, cloud, np.random.default_rng(r), params, n_select=args.select)
+        cpu = time.process_time() - cpu
         tm = g.timings
-        print(f"\nrun {r}: {len(g)} ranked candidates in {tm['total']:.1f} s (load average before: {load[0]:.1f})")
+        print(
+            f"\nrun {r}: {len(g)} ranked candidates in {tm['total']:.1f} s wall, {cpu:.1f} s CPU (process, all threads), "
+            f"{args.threads} thread(s), load average before: {load[0]:.1f}"
+        )
+        print("  phases (wall; inside the objective summed over its threads):")
         phases = [
             ("query density build (Eq. 5.7)", tm.get("query_density", 0)),
             ("collision field", tm.get("collision_field", 0)),

@@ -194,8 +194,12 @@ def test_same_seed_same_candidates(demo, model):
     a = GN.generate([model], cloud, np.random.default_rng(7), FAST, n_select=10)
     b = GN.generate([model], cloud, np.random.default_rng(7), FAST, n_select=10)
     c = GN.generate([model], cloud, np.random.default_rng(8), FAST, n_select=10)
+    threaded = GN.generate(
+        [model], cloud, np.random.default_rng(7), G.GMParams(**{**FAST.__dict__, "threads": 2}), n_select=10
+    )
     for k, v in a.as_dict().items():
         assert np.array_equal(v, b.as_dict()[k]), k
+        assert np.array_equal(v, threaded.as_dict()[k]), k
     assert not np.array_equal(a.waypoints, c.waypoints)
     assert len(a) == round(round(FAST.n_seeds * 0.1) * 0.1)
     assert np.all(np.diff(a.log_likelihood) <= 0) and list(a.rank) == list(range(len(a)))

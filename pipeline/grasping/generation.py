@@ -45,8 +45,10 @@ annealing: temperature linear 1 -> 0.1 over both phases, Metropolis, perturbatio
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 
@@ -91,10 +93,11 @@ GM_CANDIDATE_SCHEMA = pa.schema(
 
 
 class Timer:
-    """Accumulated wall time per phase."""
+    """Accumulated wall time per phase (summed over worker threads)."""
 
     def __init__(self):
         self.s: dict[str, float] = {}
+        self._lock = threading.Lock()
 
     @contextmanager
     def __call__(self, name: str):
@@ -102,7 +105,8 @@ class Timer:
         try:
             yield
         finally:
-            self.s[name] = self.s.get(name, 0.0) + time.perf_counter() - t
+            with self._lock:
+                self.s[name] = self.s.get(name, 0.0) + time.perf_counter() - t
 
 
 # ----------------------------------------------------------------------------------------------
@@ -397,6 +401,7 @@ class Objective:
     def __init__(self, models, dens: QueryDensities, cfield: CollisionField, geometry: HandGeometry, params, timer):
         self.models, self.dens, self.field, self.geo, self.p, self.timer = models, dens, cfield, geometry, params, timer
         self.fk = geometry.fk
+        self._pool: ThreadPoolExecutor | None = None
         self.link_body = np.array([ld.body for ld in dens.links], int)
         # Configuration kernels, stacked per model.
         self.cfg_kern = np.stack([m.config.ctrl for m in models])  # (M, Kc, 20)
@@ -468,6 +473,36 @@ class Objective:
             cost, low = self.collision(model, pos, quat, xpos, xmat)
         return np.column_stack([contact, config, -cost]), near, new_lists, low < -p.table_drop
 
+    def batch(self, model, pos, quat, ctrl, near, lists=None, k=None, chunk: int = 4096):
+        """`__call__` over memory-bounded chunks, on `params.threads` threads (numpy and the k-d tree release the
+        GIL); the same result whatever the thread count."""
+        n = len(model)
+        pieces = max(int(np.ceil(n / chunk)), min(self.p.threads, n), 1)
+        bounds = np.linspace(0, n, pieces + 1).astype(int)
+        sls = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+
+        def run(sl):
+            ls = None if lists is None else [x[sl] for x in lists]
+            return self(model[sl], pos[sl], quat[sl], ctrl[sl], near[sl], ls, k)
+
+        if self.p.threads > 1 and len(sls) > 1:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(self.p.threads)
+            out = list(self._pool.map(run, sls))
+        else:
+            out = [run(sl) for sl in sls]
+        parts = np.concatenate([o[0] for o in out])
+        near_ = np.concatenate([o[1] for o in out])
+        low = np.concatenate([o[3] for o in out])
+        if lists is None:
+            lists = [np.concatenate([o[2][li] for o in out]) for li in range(len(self.dens.links))]
+        return parts, near_, lists, low
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
     def collision(self, model, pos, quat, xpos, xmat):
         p, geo = self.p, self.geo
         n = len(model)
@@ -534,17 +569,10 @@ def _chunks(n: int, size: int):
         yield slice(lo, min(lo + size, n))
 
 
-def _evaluate(obj: Objective, s: State, lists: bool, k: int | None = None, chunk: int = 4096) -> None:
-    """Fill s.parts / s.low (and the neighbour lists when `lists`), in memory-bounded chunks."""
-    parts, lows, near, lst = [], [], [], []
-    for sl in _chunks(len(s.model), chunk):
-        pr, nr, ls, lw = obj(s.model[sl], s.pos[sl], s.quat[sl], s.ctrl[sl], s.near[sl], None, k)
-        parts.append(pr)
-        lows.append(lw)
-        near.append(nr)
-        lst.append(ls)
-    s.parts, s.low, s.near = np.concatenate(parts), np.concatenate(lows), np.concatenate(near)
-    s.lists = [np.concatenate([x[li] for x in lst]) for li in range(len(obj.dens.links))] if lists else None
+def _evaluate(obj: Objective, s: State, lists: bool, k: int | None = None) -> None:
+    """Fill s.parts / s.low / s.near (and the neighbour lists when `lists`) by fresh k-d tree look-ups."""
+    s.parts, s.near, ls, s.low = obj.batch(s.model, s.pos, s.quat, s.ctrl, s.near, None, k)
+    s.lists = ls if lists else None
 
 
 def seed(
@@ -604,7 +632,7 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
             ctrl = s.ctrl.copy()
             ctrl[:, FINGER_CTRL] += rng.normal(0, params.step_joints * temp, (n, nf))
             ctrl = np.clip(ctrl, lo_hi[:, 0], lo_hi[:, 1])
-        parts, near, _, low = obj(s.model, pos, quat, ctrl, s.near, s.lists)
+        parts, near, _, low = obj.batch(s.model, pos, quat, ctrl, s.near, s.lists)
         with timer("anneal_moves"):
             d = parts.sum(axis=1) - s.ll
             acc = (d >= 0) | (rng.random(n) < np.exp(np.minimum(d, 0) / temp))
@@ -746,6 +774,7 @@ def generate(
     _anneal(obj, s, temps[:a1], rng, params, anneal)
     s = _prune(s, params.prune_fraction)
     _anneal(obj, s, temps[a1 : a1 + a2], rng, params, anneal)
+    obj.close()
     for k_, v in anneal.s.items():
         timer.s["anneal_" + k_] = v
     with timer("selection"):

@@ -125,6 +125,7 @@ class GMParams:
     step_joints: float = 0.0157  # x temperature (the configuration bandwidth)
     neighbour_refresh: int = 10  # steps between k-d tree look-ups of each candidate's nearest kernels
     neighbour_list: int = 8  # kernels kept per candidate and link between look-ups
+    threads: int = 1  # objective evaluation threads (chunks); 1 in the DAG, whose jobs already fill the cores
     # Collision term
     collision_exponent: float = 100.0  # each penetration costs exp(100 depth) - 1 ...
     collision_weight: float = 10.0  # ... times this per hand sphere (about the cloud points a sphere cap covers)
