@@ -17,18 +17,20 @@ Gaussian in (k1, k2) with the link's bandwidth, cut off beyond `match_cutoff` ba
 point (up to 100 times), then the bandwidth doubles (up to 10 times, each costing the link log 4: the normalised
 2-D kernel's height); draw a kernel by weight; the query kernel's pose = the point's surface frame x a spin about
 the normal (N(0 or pi, s), s = pi exp(-100 ((k1 - k2) / k1)^2), free on flat patches) x the kernel's link pose;
-weight = the summed match weight, normalised per (model, link).  Vectorised: cloud features are binned
-(`feature_bin`), every bin is matched against every kernel of the link across all models at once, and kernels are
-drawn by one `searchsorted` over the rows' cumulative weights.
+weight = the summed match weight, normalised per (model, link).  Vectorised per link over all its query kernels:
+"draw a kernel by weight" is sampling-importance-resampling (`match_proposals` kernels proposed uniformly, one kept
+by w_k x match; their mean estimates the summed match weight), and "another point" draws only among the points
+whose features lie within the cut-off of the link's feature range (the others' weights all vanish).
 
 Evaluating Q_i (Eq. 5.7) at a link pose: sum of exp(-|p - p_j|^2 / 2 sigma_p^2) exp(kappa (|q . q_j| - 1)) over
 kernels within 25 mm and about 58 degrees.  That kernel is a Gaussian in the embedding (p / sigma_p, sqrt(kappa) q)
 of R^7 (|q - q_j|^2 = 2 - 2 q . q_j), so one k-d tree per link holds every model's kernels (both signs of each
-quaternion, for the antipodal symmetry, and the model index as an eighth coordinate far apart), and one query per
-link serves every candidate: the sum runs over its `density_neighbours` nearest kernels (the rest lie beyond about
+quaternion near the rim of the hemisphere about the link's mean orientation, for the antipodal symmetry, and the
+model index as an eighth coordinate far apart), and one query per link serves every candidate: the sum runs over its `density_neighbours` nearest kernels (the rest lie beyond about
 three bandwidths and add a few per cent).  During annealing each candidate keeps its `neighbour_list` nearest
 kernels per link and refreshes them every `neighbour_refresh` steps (a Verlet list): moves are small, so the sum over
-the list equals the sum over the tree to within the kernels that drift in between refreshes.
+the list equals the sum over the tree to within the kernels that drift in between refreshes.  The seeds' look-ups
+are the first lists of the candidates that survive the first pruning.
 
 Generation (Eq. 5.8): seeds draw (model, link, link pose ~ Q, configuration ~ C); the wrist pose puts the link on
 its pose (link pose x inverse of the link's forward kinematics at those joints).  Objective:
@@ -682,9 +684,9 @@ def select_two_stage(
 def waypoints_for(models: Sequence[GraspModel], s: State, params: GMParams) -> tuple[np.ndarray, np.ndarray]:
     """(n, 10, 27) waypoints: each model's demonstrated approach moved rigidly onto the new grip, with its finger
     targets along the approach, and (n, 20) closing targets: the candidate's configuration moved along the
-    demonstrated closing by at most `squeeze_rad` per joint.  `grip_waypoint` = "grip" puts the configuration
-    itself on the last waypoint (the notes' layout); "approach" (default) keeps the demonstrated pre-grasp there,
-    so the hand arrives as the demonstrator's did and the closing phase brings the fingers onto the object."""
+    demonstrated closing by at most `squeeze_rad` per joint.  `grip_waypoint` = "grip" (default) puts the
+    configuration itself on the last waypoint (the notes' layout); "approach" keeps the demonstrated pre-grasp
+    there, so the hand arrives as the demonstrator's did and the closing phase brings the fingers onto the object."""
     n = len(s.model)
     w = np.empty((n, NW, H.NWAYPOINT))
     close = np.empty((n, H.NCTRL))

@@ -93,9 +93,10 @@ class GMParams:
     config_beta: float = 1.0  # t > 0 extrapolates past the grip (Eq. 5.5's beta)
     config_bandwidth: float = 0.0157  # rad, finger joints only (0.9 deg)
     squeeze_rad: float = 0.524  # closing targets: up to ~30 deg past the grip along the demonstrated closing
-    # Last waypoint's finger targets: "approach" = the demonstrated pre-grasp (the closing reaches the grip
-    # configuration + squeeze); "grip" = the grip configuration itself (fingers close while the hand arrives).
-    grip_waypoint: str = "approach"
+    # Last waypoint's finger targets: "grip" = the grip configuration (the notes' layout: the hand arrives shaped,
+    # then squeezes); "approach" = the demonstrated pre-grasp, the closing alone brings the fingers on.  On the
+    # 10 % larger can, top-10 lifts: grip 29/30, approach 26/30 (3 views).
+    grip_waypoint: str = "grip"
     # Query densities (Eq. 5.7)
     # Notes: 5,000 per (model, link).  70 models x ~8 links x 5,000 = 2.8 M kernels cost ~9 s to draw and index
     # here, half the 20 s budget; 2,000 (1.1 M) keep about 20 per square centimetre of a can's visible side.
