@@ -207,6 +207,18 @@ def test_same_seed_same_candidates(demo, model):
     assert a.waypoints.shape == (len(a), 10, 27) and np.allclose(np.linalg.norm(a.waypoints[..., 23:27], axis=-1), 1)
     assert (a.selection_stage != "").sum() == 10
 
+    # The demonstrated approach, moved rigidly onto each new grip: waypoints relative to the last are the demo's.
+    def relative(w):
+        inv = np.broadcast_to(H.quat_conj(w[-1, 23:27]), (len(w), 4))
+        return G.quat_rotate(inv, w[:, 20:23] - w[-1, 20:23]), H.quat_mul(inv, w[:, 23:27])
+
+    (dp, dq), (gp, gq) = relative(model.approach), relative(a.waypoints[0])
+    assert np.allclose(gp, dp, atol=1e-9) and np.allclose(np.abs(np.sum(gq * dq, axis=1)), 1, atol=1e-9)
+    w = a.waypoints[0]
+    assert np.allclose(w[:-1, :20], model.approach[:-1, :20])  # demonstrated finger targets on the approach
+    lo, hi = H.ctrl_range().T
+    assert np.all(a.close_ctrl >= lo - 1e-12) and np.all(a.close_ctrl <= hi + 1e-12)
+
 
 def test_candidates_table_schema(tmp_path, demo, model):
     _, cloud = demo
