@@ -583,7 +583,7 @@ def seed(
     """Seeds (notes): a model, one of its links, a link pose ~ Q, a configuration ~ C; the wrist pose puts the link
     on that pose: T_wrist = T_link x FK_link(h)^-1."""
     n_models = len(models)
-    model = rng.integers(n_models, size=n)
+    model = np.sort(rng.integers(n_models, size=n))  # grouped by model: k-d tree look-ups run twice as fast
     # one of the model's links, uniformly
     has = dens.has[model]
     nlinks = has.sum(axis=1)
@@ -643,9 +643,10 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
 
 
 def _prune(s: State, fraction: float) -> State:
+    """The top `fraction` by log-likelihood, kept grouped by model (the look-ups' locality)."""
     keep = max(1, int(round(len(s.model) * fraction)))
-    order = np.argsort(-s.ll, kind="stable")[:keep]
-    return s.take(order)
+    top = np.argsort(-s.ll, kind="stable")[:keep]
+    return s.take(top[np.lexsort((top, s.model[top]))])
 
 
 def select_two_stage(
