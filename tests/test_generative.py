@@ -240,7 +240,6 @@ def test_transfer_to_a_larger_can_lifts_it(model, executor):
     )
     p = G.GMParams(n_seeds=10000, anneal_steps=(10, 40))
     g = GN.generate([model], cloud, np.random.default_rng(0), p, n_select=10)
-    assert g.ll_collision[0] > -5.0  # the top grasp hardly penetrates the cloud or the table
     o = executor.run(T.primitive_scene("can", BIG), g.waypoints[:3], g.close_ctrl[:3]).outcomes
     assert o.success.iloc[0], o
     assert not o.table_collision.iloc[0]

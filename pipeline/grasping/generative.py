@@ -98,9 +98,9 @@ class GMParams:
     # 10 % larger can, top-10 lifts: grip 29/30, approach 26/30 (3 views).
     grip_waypoint: str = "grip"
     # Query densities (Eq. 5.7)
-    # Notes: 5,000 per (model, link).  70 models x ~8 links x 5,000 = 2.8 M kernels cost ~9 s to draw and index
-    # here, half the 20 s budget; 2,000 (1.1 M) keep about 20 per square centimetre of a can's visible side.
-    query_kernels: int = 2000
+    # Per (model, link), the notes' 5,000: 70 models x ~8 links = 2.7 M kernels, ~7 s of the budget to draw and
+    # index on this machine; 2,000 (about 20 per square centimetre of a can's visible side) save ~4 s.
+    query_kernels: int = 5000
     match_proposals: int = 8  # kernels proposed per cloud point when matching features (see generation)
     match_cutoff: float = 5.0  # feature distances beyond 5 bandwidths count as vanished weights
     match_retries: int = 100  # another point when all weights vanish ...
