@@ -13,7 +13,7 @@ What a stage calls:
 `GMParams` holds every default, each named after spec/grasp-generator-notes.md; the stage config mirrors it
 (`GMParams.from_config`).  Where the notes and these defaults differ, the field's comment says why.
 
-Frames: the hand's bodies as `pipeline.sim.hand.HandFK` computes them (the root `robot0:hand mount` is the "wrist"
+Frames: the hand's bodies as `pipeline.sim.hand.HandFK` computes them (quaternion maths from `pipeline.core.transforms`) (the root `robot0:hand mount` is the "wrist"
 of the waypoint layout); a link's pose is its body frame.  Quaternions are (w, x, y, z).
 """
 
@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from pipeline.core import transforms as TF
 from pipeline.grasping.surface import SurfaceCloud
 from pipeline.sim import hand as H
 
@@ -485,9 +486,9 @@ class GraspModel:
         """Approach wrist poses relative to the grip wrist pose: (W, 3) positions and (W, 4) quaternions D_k with
         T_k = T_grip D_k, so a new grip T moves the approach rigidly as T D_k."""
         qg = normalise(self.grip_quat)
-        inv = H.quat_conj(qg)
+        inv = TF.quat_conj(qg)
         pos = quat_rotate(np.broadcast_to(inv, (len(self.approach), 4)), self.approach[:, H.POS] - self.grip_pos)
-        quat = H.quat_mul(np.broadcast_to(inv, (len(self.approach), 4)), normalise(self.approach[:, H.QUAT]))
+        quat = TF.quat_mul(np.broadcast_to(inv, (len(self.approach), 4)), normalise(self.approach[:, H.QUAT]))
         return pos, quat
 
 
