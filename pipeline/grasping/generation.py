@@ -23,14 +23,15 @@ by w_k x match; their mean estimates the summed match weight), and "another poin
 whose features lie within the cut-off of the link's feature range (the others' weights all vanish).
 
 Evaluating Q_i (Eq. 5.7) at a link pose: sum of exp(-|p - p_j|^2 / 2 sigma_p^2) exp(kappa (|q . q_j| - 1)) over
-kernels within 25 mm and about 58 degrees.  That kernel is a Gaussian in the embedding (p / sigma_p, sqrt(kappa) q)
+kernels within 25 mm and about 58 degrees. That kernel is a Gaussian in the embedding (p / sigma_p, sqrt(kappa) q)
 of R^7 (|q - q_j|^2 = 2 - 2 q . q_j), so one k-d tree per link holds every model's kernels (both signs of each
 quaternion near the rim of the hemisphere about the link's mean orientation, for the antipodal symmetry, and the
-model index as an eighth coordinate far apart), and one query per link serves every candidate: the sum runs over its `density_neighbours` nearest kernels (the rest lie beyond about
-three bandwidths and add a few per cent).  During annealing each candidate keeps its `neighbour_list` nearest
-kernels per link and refreshes them every `neighbour_refresh` steps (a Verlet list): moves are small, so the sum over
-the list equals the sum over the tree to within the kernels that drift in between refreshes.  The seeds' look-ups
-are the first lists of the candidates that survive the first pruning.
+model index as an eighth coordinate far apart), and one query per link serves every candidate: the sum runs over its
+`density_neighbours` nearest kernels (the rest lie beyond about three bandwidths and add a few per cent). During
+annealing each candidate keeps its `neighbour_list` nearest kernels per link and refreshes them every
+`neighbour_refresh` steps (a Verlet list): moves are small, so the sum over the list equals the sum over the tree to
+within the kernels that drift in between refreshes. The seeds' look-ups are the first lists of the candidates that
+survive the first pruning.
 
 Generation (Eq. 5.8): seeds draw (model, link, link pose ~ Q, configuration ~ C); the wrist pose puts the link on
 its pose (link pose x inverse of the link's forward kinematics at those joints).  Objective:

@@ -13,8 +13,9 @@ What a stage calls:
 `GMParams` holds every default, each named after spec/grasp-generator-notes.md; the stage config mirrors it
 (`GMParams.from_config`).  Where the notes and these defaults differ, the field's comment says why.
 
-Frames: the hand's bodies as `pipeline.sim.hand.HandFK` computes them (quaternion maths from `pipeline.core.transforms`) (the root `robot0:hand mount` is the "wrist"
-of the waypoint layout); a link's pose is its body frame.  Quaternions are (w, x, y, z).
+Frames: the hand's bodies as `pipeline.sim.hand.HandFK` computes them (the root `robot0:hand mount` is the "wrist"
+of the waypoint layout); a link's pose is its body frame.  Quaternions are (w, x, y, z), their maths from
+`pipeline.core.transforms`.
 """
 
 from __future__ import annotations
