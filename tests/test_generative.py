@@ -56,6 +56,27 @@ def test_params_mirror_a_config():
         G.GMParams.from_config({"no_such_parameter": 1})
 
 
+def test_demonstration_from_a_demonstrator_record(demo):
+    d, _ = demo
+    row = {
+        "grasp_type_index": 0,
+        "grasp_type": "power_wrap",
+        "found": True,
+        "object_id": "can",
+        "waypoints": d.approach.ravel().tolist(),
+        "close_ctrl": d.close_ctrl.tolist(),
+        "grip_joints": d.grip_joints.tolist(),
+        "grip_wrist_pos_settled": d.grip_pos.tolist(),
+        "grip_wrist_quat_settled": d.grip_quat.tolist(),
+    }
+    back = G.Demonstration.from_record(row)
+    assert back.grasp_type == G.GRASP_TYPES[0] and back.grasp_type_index == 0
+    for k in ("approach", "grip_joints", "grip_pos", "grip_quat", "close_ctrl"):
+        assert np.array_equal(getattr(back, k), getattr(d, k)), k
+    with pytest.raises(ValueError):
+        G.Demonstration.from_record({**row, "found": False})
+
+
 def test_link_surface_distances_are_analytic():
     geo = G._geometry()
     fk = geo.fk

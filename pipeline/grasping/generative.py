@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.core import transforms as TF
+from pipeline.grasping.demonstration import GRASP_TYPE_NAMES
 from pipeline.grasping.surface import SurfaceCloud
 from pipeline.sim import hand as H
 
@@ -60,19 +61,8 @@ SWEPT_BODIES = ("forearm", "wrist", "palm")
 FINGER_CTRL = np.array([not a.startswith("WR") for a in H.ACTUATORS])
 #: Column of each actuator's joint among the 24 joints.
 ACTUATED_JOINT = np.array([H.JOINTS.index(a) for a in H.ACTUATORS])
-#: The 10 grasp types of the demonstrations (issue 10; index = grasp_type_index).
-GRASP_TYPES = (
-    "power_wrap",
-    "top_power",
-    "pinch",
-    "tripod",
-    "lateral_pinch",
-    "handle_hook",
-    "spherical",
-    "rim",
-    "precision",
-    "palm_down_cylindrical",
-)
+#: The 10 grasp types (index = grasp_type_index): the demonstrator's list, the pipeline's one source of them.
+GRASP_TYPES = GRASP_TYPE_NAMES
 
 
 @dataclass(frozen=True)
@@ -431,6 +421,24 @@ class Demonstration:
     def __post_init__(self):
         if self.grasp_type_index < 0 and self.grasp_type in GRASP_TYPES:
             self.grasp_type_index = GRASP_TYPES.index(self.grasp_type)
+
+    @classmethod
+    def from_record(cls, row: Mapping[str, Any]) -> Demonstration:
+        """From a `pipeline.grasping.demonstration.DEMO_SCHEMA` row.  The demonstration's views show the object
+        on its settled pose, so the grip is the one re-expressed on that pose (`grip_wrist_*_settled`); the
+        approach is the commanded waypoints (run against the settled object)."""
+        if "found" in row and not row["found"]:
+            raise ValueError(f"grasp type {row.get('grasp_type')!r} has no demonstration (found = False)")
+        return cls(
+            grasp_type=str(row["grasp_type"]),
+            grasp_type_index=int(row["grasp_type_index"]),
+            approach=np.asarray(row["waypoints"], float).reshape(-1, H.NWAYPOINT),
+            grip_joints=np.asarray(row["grip_joints"], float),
+            grip_pos=np.asarray(row["grip_wrist_pos_settled"], float),
+            grip_quat=np.asarray(row["grip_wrist_quat_settled"], float),
+            close_ctrl=np.asarray(row["close_ctrl"], float),
+            object_id=str(row.get("object_id", "")),
+        )
 
 
 @dataclass
