@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.core import transforms as TF
-from pipeline.grasping.demonstration import GRASP_TYPE_NAMES
+from pipeline.grasping.grasp_types import GRASP_TYPE_NAMES
 from pipeline.grasping.surface import SurfaceCloud
 from pipeline.sim import hand as H
 
@@ -61,7 +61,7 @@ SWEPT_BODIES = ("forearm", "wrist", "palm")
 FINGER_CTRL = np.array([not a.startswith("WR") for a in H.ACTUATORS])
 #: Column of each actuator's joint among the 24 joints.
 ACTUATED_JOINT = np.array([H.JOINTS.index(a) for a in H.ACTUATORS])
-#: The 10 grasp types (index = grasp_type_index): the demonstrator's list, the pipeline's one source of them.
+#: The 10 grasp types (index = grasp_type_index): pipeline.grasping.grasp_types, the pipeline's one source of them.
 GRASP_TYPES = GRASP_TYPE_NAMES
 
 
