@@ -215,3 +215,100 @@ def test_in_water_cup_placement():
     d = mujoco.MjData(sc.model)
     mujoco.mj_kinematics(sc.model, d)
     assert d.geom_xpos[sc.object_geoms[0], 2] - 0.09 > 0.005  # standing on the cup's bottom, not the table
+
+
+# ----------------------------------------------------------------------------------------------
+# The settled state (render and grasp the same scene)
+# ----------------------------------------------------------------------------------------------
+def _tilted_box_row(**kw):
+    """A box dropped in a random orientation (the `random` placement of mugs and cups): it tips over and turns
+    while settling, as the thesis's randomly placed objects do."""
+    q = T.random_quat(np.random.default_rng(3))
+    return dict(scene_id="tilt", placement="random", scale=1.0, mass_kg=0.3, friction=0.8, pos_x=0.01, pos_y=-0.02,
+                quat=q.tolist(), **kw)  # fmt: skip
+
+
+BOX = (0.02, 0.03, 0.05)
+
+
+def test_settling_moves_a_randomly_placed_object_and_the_row_stores_where_it_rests():
+    src = S.primitive_object_xml("box", BOX)
+    row = S.settle_row(_tilted_box_row(), src)
+    sc = S.build_scene(row, src, with_hand=False)
+    q0 = sc.model.qpos0[sc.object_qpos : sc.object_qpos + 7]
+    moved = np.linalg.norm(np.asarray(row["object_pos"]) - q0[:3])
+    turned = 2 * np.arccos(min(1.0, abs(float(np.dot(row["object_quat"], q0[3:])))))
+    assert moved > 0.004 and np.degrees(turned) > 5  # the placement is not the scene that is grasped
+    assert row["settled"] and row["settle_speed"] < 0.002 and 0.3 <= row["settle_s"] < 3.0
+    # at rest: a box lies on a face, its lowest corner on the table
+    d = mujoco.MjData(sc.model)
+    d.qpos[:] = S.settled_qpos(sc)
+    mujoco.mj_kinematics(sc.model, d)
+    assert abs(S.geom_lowest_z(sc.model, d, int(sc.object_geoms[0]))) < 1e-3
+    assert row["cup_pos"] is None
+
+
+def test_the_settled_state_is_at_rest_in_the_grasping_scene():
+    """The pose settled without the hand stays put in the scene with the hand (parked): the grasps start from
+    the state the views show."""
+    src = S.primitive_object_xml("box", BOX)
+    row = S.settle_row(_tilted_box_row(), src)
+    sc = S.build_scene(row, src, with_hand=True)
+    m = sc.model
+    d = mujoco.MjData(m)
+    mujoco.mj_setState(m, d, S.initial_state(sc), mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    d.mocap_pos[0], d.mocap_quat[0] = [0, 0, 2.0], [1, 0, 0, 0]  # the executor's control sets the mocap
+    start = d.qpos[sc.object_qpos : sc.object_qpos + 7].copy()
+    assert np.allclose(start[:3], row["object_pos"]) and np.allclose(start[3:], row["object_quat"])
+    for _ in range(int(1.0 / m.opt.timestep)):
+        mujoco.mj_step(m, d)
+    end = d.qpos[sc.object_qpos : sc.object_qpos + 7]
+    assert np.linalg.norm(end[:3] - start[:3]) < 1e-3
+    assert 2 * np.arccos(min(1.0, abs(float(end[3:] @ start[3:])))) < np.radians(0.5)
+
+
+def test_a_scene_row_rebuilds_the_exact_state_after_a_parquet_round_trip(tmp_path):
+    from pipeline.core.io import read_parquet, write_parquet
+
+    src = S.primitive_object_xml("box", BOX)
+    cat = pd.DataFrame({"object_id": ["b"], "class_name": ["cup"], "split": ["train"], "placement": ["random"],
+                        "model_path": ["x"]})  # fmt: skip
+    table = S.sample_scenes(cat, 2, np.random.default_rng(1), split="train", shard=0)
+    table = pd.DataFrame([S.settle_row(r.to_dict(), src) for _, r in table.iterrows()])
+    write_parquet(table, tmp_path / "s.parquet", S.SCENE_SCHEMA)
+    back = read_parquet(tmp_path / "s.parquet")
+    for (_, a), (_, b) in zip(table.iterrows(), back.iterrows()):
+        qa = S.settled_qpos(S.build_scene(a.to_dict(), src))
+        qb = S.settled_qpos(S.build_scene(b.to_dict(), src))
+        assert np.array_equal(qa, qb)
+
+
+def test_in_water_cup_rows_store_the_cup():
+    src = S.primitive_object_xml("box", (0.01, 0.005, 0.09))
+    row = dict(scene_id="s", placement="in_water_cup", scale=1.0, mass_kg=0.06, friction=0.8, pos_x=0.02, pos_y=0.01,
+               quat=T.yaw_quat(0.2).tolist())  # fmt: skip
+    out = S.settle_row(row, src)
+    assert np.allclose(out["cup_pos"], [0.02, 0.01, 0.0])
+    # the utensil leans on the cup's wall or stands on its bottom: inside the cup, above the table
+    r = np.hypot(out["object_pos"][0] - 0.02, out["object_pos"][1] - 0.01)
+    assert r < S.CUP_INNER_RADIUS and out["object_pos"][2] > 0.004
+    # a moved placement point does not move the stored cup
+    sc = S.build_scene({**out, "pos_x": 0.3}, src, with_hand=False)
+    assert np.allclose(sc.model.body("cup").pos, [0.02, 0.01, 0.0])
+
+
+def test_a_split_without_objects_is_an_error_naming_it():
+    """Never borrow training objects for test scenes."""
+    train_only = CATALOG[CATALOG.split == "train"]
+    with pytest.raises(ValueError, match="split 'test' has no objects"):
+        S.sample_scenes(train_only, 2, np.random.default_rng(0), split="test", shard=0)
+    with pytest.raises(ValueError, match="'test'"):
+        SS.sample_scenes(train_only, {**SIM, "scenes_per_shard": 1}, "test", 0, np.random.default_rng(0))
+
+
+def test_the_floor_is_physics_only():
+    """A floor 75 cm down catches knocked-off objects; the depth sensor's geom groups (0-2) do not include it."""
+    sc = S.build_scene(_tilted_box_row(), S.primitive_object_xml("box", BOX), with_hand=False)
+    g = sc.floor_geom
+    assert sc.model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE and sc.model.geom_pos[g][2] == S.FLOOR_Z
+    assert sc.model.geom_group[g] > 2

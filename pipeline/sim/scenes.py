@@ -8,9 +8,16 @@ in [0.5, 1]; and 20 camera poses (elevation 30-57 deg, azimuth 0-2pi, distance 4
 looking at a random point of the square), one of them the reference view that feeds the generative model.  The fixed
 'robot' camera (the red point of Figure 5.8) is `robot_camera`.
 
-`build_scene` composes the MuJoCo model with MjSpec: table, optional cup, the object's own spec attached (its
-standalone `model.xml` from the objects stage, or a primitive of `primitive_object_xml` in tests) and optionally the
-hand (`pipeline.sim.hand`).  World frame: origin at the centre of the table top, z up.
+`build_scene` composes the MuJoCo model with MjSpec: table, a floor under it (a physics-only catch plane for knocked-off
+objects, not seen by the depth sensor), optional cup, the object's own spec attached (its standalone `model.xml` from
+the objects stage, or a primitive of `primitive_object_xml` in tests) and optionally the hand (`pipeline.sim.hand`).
+World frame: origin at the centre of the table top, z up.
+
+The state every later stage uses is the *settled* one: `settle` drops the object from its sampled placement onto its
+support (table, or the cup's bottom) until it is at rest, once, in the sample_scenes stage, and the scenes table
+stores the resting pose (`object_pos`, `object_quat`, the body frame of the object's free joint in the world) with
+the cup's position.  `build_scene(row)` + `settled_qpos(scene)` rebuild that exact state from a row: the depth views,
+the candidate grasps and every rollout see the same object pose.
 """
 
 from __future__ import annotations
@@ -34,6 +41,11 @@ from pipeline.sim.sensors import add_sensors
 
 PLACEMENTS = ("upright_turn", "random", "in_water_cup")
 TABLE_HALF = (0.5, 0.5, 0.025)
+#: A floor 75 cm below the table top (a table's height) catches objects knocked off the table, so they stop there
+#: instead of falling for ever (the executor calls such a grasp `dropped`).  Geom group 3: the depth sensor's
+#: geomgroup (groups 0-2) does not see it, so it changes no rendered view.
+FLOOR_Z = -0.75
+FLOOR_GROUP = 3
 CUP_INNER_RADIUS = 0.035
 CUP_HEIGHT = 0.09
 CUP_WALL = 0.004
@@ -73,7 +85,14 @@ SCENE_SCHEMA = pa.schema(
         ("friction", pa.float64()),
         ("pos_x", pa.float64()),
         ("pos_y", pa.float64()),
-        ("quat", pa.list_(pa.float64(), 4)),  # object orientation (w, x, y, z) before settling
+        ("quat", pa.list_(pa.float64(), 4)),  # sampled orientation (w, x, y, z) of the placement, before settling
+        # the settled state (`settle`): what the views show and the grasps start from
+        ("object_pos", pa.list_(pa.float64(), 3)),  # object body frame in the world at rest, m
+        ("object_quat", pa.list_(pa.float64(), 4)),  # its orientation (w, x, y, z)
+        ("cup_pos", pa.list_(pa.float64(), 3)),  # the static cup of `in_water_cup` (null without one)
+        ("settle_s", pa.float64()),  # simulated time until at rest
+        ("settle_speed", pa.float64()),  # object speed when settling stopped, m/s (linear; rad/s x 0.1 m angular)
+        ("settled", pa.bool_()),  # at rest before the time limit (False: the pose after Settle.max_s)
         ("cam_azimuth", pa.list_(pa.float64())),  # rad, one per view
         ("cam_elevation", pa.list_(pa.float64())),  # rad
         ("cam_distance", pa.list_(pa.float64())),  # m from the table centre
@@ -129,10 +148,16 @@ def sample_scenes(
     ranges: SceneRanges = SceneRanges(),
     seed: int = 0,
 ) -> pd.DataFrame:
-    """n scenes over the catalogue's objects of `split` (each object equally likely), as a SCENE_SCHEMA table."""
+    """n scenes over the catalogue's objects of `split` (each object equally likely), as a SCENE_SCHEMA table.
+
+    The settled-state columns are left empty (null): `settle_row` fills them (the sample_scenes stage does)."""
     objs = catalog[catalog["split"] == split] if "split" in catalog else catalog
-    if objs.empty:
-        objs = catalog  # a split without objects of its own (tiny profiles) borrows the whole set
+    if objs.empty:  # never borrow another split's objects: test scenes of training objects would be a leak
+        have = sorted(catalog["split"].unique()) if "split" in catalog else []
+        raise ValueError(
+            f"split {split!r} has no objects in the catalogue (splits present: {have}); "
+            "add objects of that split (objects.counts / objects.test_fraction) or drop the split's shards"
+        )
     rows = []
     half = ranges.square / 2
     for i in range(n):
@@ -159,6 +184,12 @@ def sample_scenes(
                 "pos_x": rng.uniform(-half, half),
                 "pos_y": rng.uniform(-half, half),
                 "quat": quat.tolist(),
+                "object_pos": None,
+                "object_quat": None,
+                "cup_pos": None,
+                "settle_s": math.nan,
+                "settle_speed": math.nan,
+                "settled": None,
                 "cam_azimuth": cams["azimuth"].tolist(),
                 "cam_elevation": cams["elevation"].tolist(),
                 "cam_distance": cams["distance"].tolist(),
@@ -219,7 +250,8 @@ def _scale_object(spec: mujoco.MjSpec, s: float) -> None:
 
 @dataclass
 class Scene:
-    """A compiled scene: model, the ids the executor and the camera need, and the object's initial pose."""
+    """A compiled scene: model, the ids the executor and the camera need, the row it was built from and the object
+    source (so `settled_qpos` can settle a row that carries no settled pose)."""
 
     model: mujoco.MjModel
     object_body: int
@@ -229,6 +261,8 @@ class Scene:
     hand: bool
     row: dict = field(default_factory=dict)
     hand_geoms: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    source: str | Path | None = None
+    floor_geom: int = -1
 
 
 def build_scene(
@@ -270,12 +304,23 @@ def build_scene(
         friction=[0.5, 0.005, 0.0001],
     )
     del table
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0, 0, 1],
+        pos=[0, 0, FLOOR_Z],
+        group=FLOOR_GROUP,
+        friction=[1.0, 0.005, 0.0001],
+    )
     spec.worldbody.add_camera(name="depth_camera", pos=[0, 0, 1], fovy=camera_fovy)  # moved per view (camera.py)
-    obj_spec = load_object_spec(source if source is not None else row["model_path"])
+    source = source if source is not None else row["model_path"]
+    obj_spec = load_object_spec(source)
     _scale_object(obj_spec, float(row.get("scale", 1.0)))
     base_z = 0.0
     if row.get("placement") == "in_water_cup":
-        base_z = _add_cup(spec, float(row["pos_x"]), float(row["pos_y"]))
+        cup = _present(row.get("cup_pos"))
+        cx, cy = (float(cup[0]), float(cup[1])) if cup is not None else (float(row["pos_x"]), float(row["pos_y"]))
+        base_z = _add_cup(spec, cx, cy)
     frame = spec.worldbody.add_frame(
         pos=[float(row["pos_x"]), float(row["pos_y"]), base_z],
         quat=list(np.asarray(row.get("quat", [1, 0, 0, 0]), float)),
@@ -311,9 +356,19 @@ def build_scene(
         hand=with_hand,
         row=dict(row),
         hand_geoms=hand_geoms,
+        source=source,
+        floor_geom=model.geom("floor").id,
     )
     _rest_on_support(sc, base_z)
     return sc
+
+
+def _present(value: Any) -> np.ndarray | None:
+    """A stored list column as an array, or None where the row has none (missing, None, NaN)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return None
+    arr = np.asarray(value, float)
+    return None if arr.size == 0 or not np.isfinite(arr).all() else arr
 
 
 def _add_cup(spec: mujoco.MjSpec, x: float, y: float, n: int = 16) -> float:
@@ -376,25 +431,110 @@ def geom_lowest_z(m: mujoco.MjModel, d: mujoco.MjData, g: int) -> float:
     return float(pos[2] - m.geom_rbound[g])
 
 
+@dataclass(frozen=True)
+class Settle:
+    """When a dropped object counts as at rest (config `sim.settle`): simulated for at least `min_s`, then until its
+    speed stays below `speed` (m/s; angular speed counts as the speed of a point 10 cm from the axis) for `still_s`,
+    at most `max_s`.  Randomly placed mugs and cups move centimetres and turn tens of degrees before they rest."""
+
+    min_s: float = 0.3
+    max_s: float = 3.0
+    speed: float = 0.002
+    still_s: float = 0.2
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> Settle:
+        return cls(**{k: float(v) for k, v in cfg.items() if k in cls.__dataclass_fields__})
+
+
+def settle(sc: Scene, settings: Settle = Settle()) -> dict[str, Any]:
+    """Drop the object from its placement (the model's qpos0) onto its support and let it come to rest, without the
+    hand (a scene built `with_hand=False`; the hand is never near the object before a grasp).  Returns the
+    settled-state columns of SCENE_SCHEMA."""
+    m = sc.model
+    if sc.hand:
+        raise ValueError("settle a scene built without the hand (build_scene(..., with_hand=False))")
+    d = mujoco.MjData(m)
+    jnt = m.body_jntadr[sc.object_body]
+    dof = int(m.jnt_dofadr[jnt])
+    dt = m.opt.timestep
+    n_min, n_max = int(round(settings.min_s / dt)), int(round(settings.max_s / dt))
+    need_still = max(1, int(round(settings.still_s / dt)))
+    still, speed, steps = 0, math.inf, 0
+    while steps < n_max:
+        mujoco.mj_step(m, d)
+        steps += 1
+        v = d.qvel[dof : dof + 6]
+        speed = float(max(np.linalg.norm(v[:3]), 0.1 * np.linalg.norm(v[3:])))
+        still = still + 1 if speed < settings.speed else 0
+        if steps >= n_min and still >= need_still:
+            break
+    q = d.qpos[sc.object_qpos : sc.object_qpos + 7].copy()
+    q[3:] /= np.linalg.norm(q[3:])
+    cup = None
+    if sc.row.get("placement") == "in_water_cup":
+        cup = m.body("cup").pos.tolist()
+    return {
+        "object_pos": q[:3].tolist(),
+        "object_quat": q[3:].tolist(),
+        "cup_pos": cup,
+        "settle_s": steps * dt,
+        "settle_speed": speed,
+        "settled": bool(still >= need_still),
+    }
+
+
+def settle_row(
+    row: Mapping[str, Any],
+    source: str | Path | None = None,
+    physics: Mapping[str, Any] | None = None,
+    settings: Settle = Settle(),
+) -> dict[str, Any]:
+    """The row with its settled-state columns filled (a hand-free scene is built and settled)."""
+    sc = build_scene(row, source, with_hand=False, physics=physics)
+    return {**dict(row), **settle(sc, settings)}
+
+
+def physics_of(m: mujoco.MjModel) -> dict[str, Any]:
+    """The solver settings of a compiled scene, as `build_scene(physics=...)` takes them."""
+    o = m.opt
+    return {"timestep": o.timestep, "impratio": o.impratio, "noslip_iterations": int(o.noslip_iterations),
+            "iterations": int(o.iterations)}  # fmt: skip
+
+
+def settled_qpos(sc: Scene) -> np.ndarray:
+    """The model's qpos with the object at the row's settled pose: the state views are rendered in and grasps start
+    from.  A row without one (hand-written rows of tests and benchmarks) is settled here first, with the same
+    physics and default `Settle`, and the pose kept in `sc.row`."""
+    pos, quat = _present(sc.row.get("object_pos")), _present(sc.row.get("object_quat"))
+    if pos is None or quat is None:
+        sc.row.update(settle_row(sc.row, sc.source, physics_of(sc.model)))
+        pos, quat = np.asarray(sc.row["object_pos"]), np.asarray(sc.row["object_quat"])
+    qpos = sc.model.qpos0.copy()
+    qpos[sc.object_qpos : sc.object_qpos + 3] = pos
+    qpos[sc.object_qpos + 3 : sc.object_qpos + 7] = quat
+    return qpos
+
+
 def initial_state(
     sc: Scene,
-    settle_s: float = 0.3,
+    settle_s: float | None = None,
     hand_pose: tuple[np.ndarray, np.ndarray] | None = None,
     ctrl: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The scene's initial state (mjSTATE_FULLPHYSICS): the object settled on its support under gravity
-    (with the hand parked out of reach), then the hand put at `hand_pose` with the mocap on it."""
+    """The scene's initial state (mjSTATE_FULLPHYSICS): the object at rest in its settled pose (`settled_qpos`: the
+    row's, the pose its views show), the hand parked out of reach or put at `hand_pose` with the mocap on it,
+    velocities zero, time 0.  `settle_s` (the minimum settling time) applies only where the row has no settled pose
+    yet and this call settles it."""
     m = sc.model
+    if settle_s is not None and _present(sc.row.get("object_pos")) is None:
+        sc.row.update(settle_row(sc.row, sc.source, physics_of(m), Settle(min_s=float(settle_s))))
     d = mujoco.MjData(m)
+    d.qpos[:] = settled_qpos(sc)
     if sc.hand:
-        park = np.array([0.0, 0.0, 2.0])
-        _place_hand(m, d, park, np.array([1.0, 0, 0, 0]), ctrl)
-    for _ in range(int(round(settle_s / m.opt.timestep))):
-        mujoco.mj_step(m, d)
+        pose = hand_pose if hand_pose is not None else (np.array([0.0, 0.0, 2.0]), np.array([1.0, 0, 0, 0]))
+        _place_hand(m, d, pose[0], pose[1], ctrl)
     d.qvel[:] = 0
-    if sc.hand and hand_pose is not None:
-        _place_hand(m, d, hand_pose[0], hand_pose[1], ctrl)
-        d.qvel[:] = 0
     d.time = 0.0
     mujoco.mj_forward(m, d)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS

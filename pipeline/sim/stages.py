@@ -140,10 +140,34 @@ def load_catalog(path: str | Path) -> pd.DataFrame:
 def sample_scenes(
     catalog: pd.DataFrame, sim: Mapping[str, Any], split: str, shard: int, rng: np.random.Generator, seed: int = 0
 ) -> pd.DataFrame:
+    """The scene draws of one shard (no physics: `settle_scenes` completes the rows)."""
     ranges = S.SceneRanges.from_config({**sim["scenes"], "views": sim["views_per_scene"]})
     return S.sample_scenes(
         catalog, int(sim["scenes_per_shard"]), rng, split=split, shard=shard, ranges=ranges, seed=seed
     )
+
+
+def settle_scenes(
+    scenes: pd.DataFrame, sim: Mapping[str, Any], root: str | Path = ".", log: logging.Logger = LOG
+) -> pd.DataFrame:
+    """Every scene's object dropped onto its support and settled (`scenes.settle`, config `sim.settle`, the
+    rollouts' physics): the settled-state columns that render_views and rollout rebuild the scene from."""
+    settings = S.Settle.from_config(sim["settle"])
+    rows = [
+        S.settle_row(row.to_dict(), object_source(row, root), physics_kwargs(sim), settings)
+        for _, row in scenes.iterrows()
+    ]
+    out = pd.DataFrame(rows, columns=scenes.columns)
+    if len(out):
+        moved = [np.linalg.norm(np.subtract(r["object_pos"][:2], [r["pos_x"], r["pos_y"]])) for r in rows]
+        log.info(
+            "settled %d/%d scenes at rest; settling moved objects by up to %.1f cm in x-y, took up to %.2f s",
+            int(out["settled"].sum()),
+            len(out),
+            100 * max(moved),
+            float(out["settle_s"].max()),
+        )
+    return out
 
 
 def resolve_backend(name: str, gl: str = "egl") -> str:

@@ -234,8 +234,18 @@ SIM_SPLITS = ("train", "test")
 
 # The `sim` keys each script reads, through the pipeline.sim.stages function it calls.
 SIM_KEYS = {
-    # stages.sample_scenes: SceneRanges.from_config(scenes + views), the number of scenes
-    "sample_scenes": ("scenes", "scenes_per_shard", "views_per_scene"),
+    # stages.sample_scenes: SceneRanges.from_config(scenes + views), the number of scenes; stages.settle_scenes:
+    # Settle.from_config(settle) and physics_kwargs (the four solver keys: the rollouts' physics)
+    "sample_scenes": (
+        "scenes",
+        "scenes_per_shard",
+        "views_per_scene",
+        "settle",
+        "physics.timestep",
+        "physics.impratio",
+        "physics.noslip_iterations",
+        "physics.iterations",
+    ),
     # the script (camera.gl/backend, robot_view, figures, robot_camera) and stages.render_scene_views (camera,
     # NoiseModel.from_config(noise), physics_kwargs: the four solver keys; no hand is built)
     "render_views": (

@@ -492,6 +492,16 @@ properties:
           iterations: {type: integer, minimum: 1, default: 50, description: main solver iterations}
           gain_scale: {type: number, exclusiveMinimum: 0, default: 5.0, description: actuator kp multiplier over the package's}
           hand_friction: {type: number, minimum: 0, default: 0.5, description: hand geoms' friction (contact takes the max, so the object's sample decides)}
+      settle:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "sample_scenes drops each object onto its support until at rest, once; the scenes table stores the settled pose that views and rollouts use (pipeline.sim.scenes.Settle)"
+        properties:
+          min_s: {type: number, minimum: 0, default: 0.3, description: simulate at least this long, s}
+          max_s: {type: number, exclusiveMinimum: 0, default: 3.0, description: "stop here even if still moving, s (the row records settled: false)"}
+          speed: {type: number, exclusiveMinimum: 0, default: 0.002, description: "at rest below this speed, m/s (angular speed counted at 10 cm from the axis)"}
+          still_s: {type: number, minimum: 0, default: 0.2, description: "... held for this long, s"}
       executor:
         type: object
         additionalProperties: false
