@@ -1,7 +1,9 @@
-"""Depth frames per second: MuJoCo's renderer (GL: EGL or OSMesa), the ray-cast path (mj_multiRay), and the bare
-renderer (one depth render, nothing else), plus the noise model and the colourised image (Sections 5.3, 5.4).
+"""A full depth view (GL depth + segmentation in one render pass, the noise model, the colourised image: what the
+render_views stage does per view) against the bare renderer (`mujoco.Renderer` depth only) in the same run,
+interleaved so that load from other jobs hits both alike; then the ray-cast path and the reference view's cloud
+(Sections 5.3, 5.4).  Goal: full view <= 3 x bare.
 
-    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_camera.py [--frames 20] [--object results/objects/mug_00/model.xml]
+    MUJOCO_GL=egl .venv/bin/python benchmarks/bench_camera.py [--frames 40] [--object results/objects/mug_00/model.xml]
 """
 
 from __future__ import annotations
@@ -15,23 +17,28 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from pipeline.core import transforms as T  # noqa: E402
 from pipeline.sim import camera as C  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 
 
+def timed(fn) -> float:
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
 def rate(fn, n: int) -> float:
     fn()
-    t = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return n / (time.perf_counter() - t)
+    return n / sum(timed(fn) for _ in range(n))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=20)
+    ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--object", default=None)
     args = ap.parse_args()
     row = dict(
@@ -42,44 +49,70 @@ def main() -> None:
         friction=0.8,
         pos_x=0.0,
         pos_y=0.0,
-        quat=[1, 0, 0, 0],
+        quat=T.yaw_quat(0.3).tolist(),
     )
     source = args.object or S.primitive_object_xml("can", (0.033, 0.06))
     scene = S.build_scene(row, source, with_hand=False)
     eye, tgt = S.camera_eye(0.7, np.deg2rad(40), 0.6), np.array([0.01, 0.0, 0.0])
     rng = np.random.default_rng(0)
+    noise = C.NoiseModel()
     n = args.frames
+    load0 = os.getloadavg()[0]
     print(
-        f"object: {'primitive can' if args.object is None else args.object} ({scene.model.ngeom} geoms); "
-        f"640x480; MUJOCO_GL={os.environ.get('MUJOCO_GL')}; load average {os.getloadavg()[0]:.1f}"
+        f"object: {'primitive can' if args.object is None else args.object} ({scene.model.ngeom} geoms); 640x480; "
+        f"MUJOCO_GL={os.environ.get('MUJOCO_GL')}; load average {load0:.1f} (2-core machine: above 2 means shared)"
     )
-    results = {}
+    results: dict[str, float] = {}
     try:
         cam = C.DepthCamera(scene, backend="gl")
-        r = cam._renderer
-        cam.frame(eye, tgt)
-        r.enable_depth_rendering()
+        cam.set_state(S.settled_qpos(scene))
+        cam.frame(eye, tgt)  # the camera pose, so the bare renderer sees the same view
+        renderer = mujoco.Renderer(scene.model, cam.intr.height, cam.intr.width)
+        renderer.enable_depth_rendering()
+        opt = mujoco.MjvOption()
+        opt.geomgroup[:] = cam.geomgroup
 
         def bare():
-            r.update_scene(cam.data, camera=cam.cam, scene_option=cam._opt)
-            r.render()
+            renderer.update_scene(cam.data, camera=cam.cam, scene_option=opt)
+            renderer.render()
 
-        results["bare renderer (depth only)"] = rate(bare, n)
-        r.disable_depth_rendering()
-        results["gl frame (depth + segmentation)"] = rate(lambda: cam.frame(eye, tgt), n)
-        results["gl frame + noise (shadow map)"] = rate(lambda: cam.noisy(cam.frame(eye, tgt), rng), n)
-        results["gl full view (+ colourised image)"] = rate(
-            lambda: C.colourise(cam.noisy(f := cam.frame(eye, tgt), rng), C.object_mask(cam, f, f.depth), cam.intr.f), n
+        def full():
+            C.full_view(cam, eye, tgt, C.noise_fields(rng, (cam.intr.height, cam.intr.width), noise), noise)
+
+        bare(), full()
+        t_bare, t_full = [], []
+        for _ in range(n):  # interleaved: one of each, n times
+            t_bare.append(timed(bare))
+            t_full.append(timed(full))
+        b, f = float(np.median(t_bare)), float(np.median(t_full))
+        results["bare renderer (mujoco.Renderer depth only)"] = 1 / b
+        results["gl full view (depth+seg pass, noise, image)"] = 1 / f
+        results["gl frame (depth + segmentation, one pass)"] = rate(lambda: cam.frame(eye, tgt), n)
+        fr = cam.frame(eye, tgt)
+        results["  noise model on the object's pixels"] = rate(
+            lambda: cam.noisy(fr, C.noise_fields(rng, fr.depth.shape, noise), noise, region=cam.object_pixels(fr)),
+            n,
         )
+        view = C.full_view(cam, eye, tgt, rng, noise)
+        results["  colourised image"] = rate(lambda: C.colourise(view.depth, view.mask, cam.intr.f), n)
+        results["  + reference cloud and PCA normals"] = rate(
+            lambda: C.object_cloud(cam, view.frame, view.depth, np.zeros(3), noise), n
+        )
+        renderer.close()
         cam.close()
+        print(
+            f"full view / bare render (medians of {n} interleaved pairs): {f / b:.2f} x "
+            f"({1000 * f:.1f} vs {1000 * b:.1f} ms); load average {load0:.1f} -> {os.getloadavg()[0]:.1f}"
+        )
     except Exception as err:  # no GL here
         print(f"GL path unavailable: {err}")
     ray = C.DepthCamera(scene, backend="ray")
-    m = max(3, n // 4)
+    ray.set_state(S.settled_qpos(scene))
+    m = max(3, n // 8)
     results["ray-cast frame (mj_multiRay)"] = rate(lambda: ray.frame(eye, tgt), m)
-    results["ray-cast frame + noise (shadow rays)"] = rate(lambda: ray.noisy(ray.frame(eye, tgt), rng), m)
+    results["ray-cast full view"] = rate(lambda: C.full_view(ray, eye, tgt, rng, noise), m)
     for name, fps in results.items():
-        print(f"{name:40s} {fps:7.1f} frames/s  ({1000 / fps:6.1f} ms)")
+        print(f"{name:46s} {fps:7.1f} frames/s  ({1000 / fps:6.1f} ms)")
 
 
 if __name__ == "__main__":

@@ -283,6 +283,12 @@ def build_scene(
     )
     spec.visual.global_.offwidth = max(offscreen[0], 640)
     spec.visual.global_.offheight = max(offscreen[1], 480)
+    # Depth sensor: no multisampling (each pixel sampled at its centre, as the ray-cast path does; the software
+    # renderer runs ~3x faster) and fine tessellation of primitives (spheres and cylinders are rendered as polygons:
+    # 128 x 64 puts them within 0.1 mm of the exact surface the rays hit).  Meshes are rendered as they are.
+    spec.visual.quality.offsamples = 0
+    spec.visual.quality.numslices = 128
+    spec.visual.quality.numstacks = 64
     spec.visual.map.znear = 0.01
     spec.visual.map.zfar = 50.0
     spec.stat.extent = 1.0

@@ -50,8 +50,8 @@ VIEW_SCHEMA = pa.schema(
         ("width", pa.int32()),
         ("height", pa.int32()),
         ("backend", pa.string()),
-        ("valid_fraction", pa.float64()),  # pixels with a reading after the noise model
-        ("n_object_pixels", pa.int32()),
+        ("object_valid_fraction", pa.float64()),  # of the pixels seeing the object, those with a reading after noise
+        ("n_object_pixels", pa.int32()),  # object pixels with a reading (the cloud's size where it is kept)
         ("shift", pa.list_(pa.float64(), 3)),  # Figure 5.9 calibration shift of this cloud, m
         ("n_points", pa.int32()),  # object cloud stored (0 when not kept)
         ("points", pa.binary()),  # float32 (n_points, 3), world frame, shift applied
@@ -228,39 +228,25 @@ def render_scene_views(
         views.append(-1)
     ref = int(row["reference_view"])
     out = []
+    size, crop, depth_range = int(cam_cfg["image_size"]), int(cam_cfg["crop"]), tuple(cam_cfg["depth_range"])
     with C.DepthCamera(scene, intr, backend) as cam:
-        qpos = scene.model.qpos0.copy()
-        cam.set_state(qpos)
+        cam.set_state(S.settled_qpos(scene))  # the settled state the grasps run on
         for i, v in enumerate(views):
-            frame = cam.frame(eyes[i], targets[i])
-            depth = cam.noisy(frame, rng, noise)
-            keep = cam_cfg["clouds"] == "all" or v == ref
-            if keep:  # clouds (and their PCA normals) only where they are stored
-                cloud = C.object_cloud(cam, frame, depth, rng, noise, int(cam_cfg["normal_neighbours"]))
+            fields = C.noise_fields(rng, (intr.height, intr.width), noise)  # the same draws for every backend
+            view = C.full_view(cam, eyes[i], targets[i], fields, noise, size, crop, depth_range)
+            if cam_cfg["clouds"] == "all" or v == ref:  # clouds (and their PCA normals) only where they are stored
+                cloud = C.object_cloud(cam, view.frame, view.depth, fields, noise, int(cam_cfg["normal_neighbours"]))
+                pts, nrm = cloud["points"], cloud["normals"]
             else:
-                empty = np.zeros((0, 3), np.float32)
-                cloud = {
-                    "points": empty,
-                    "normals": empty,
-                    "mask": C.object_mask(cam, frame, depth),
-                    "shift": C.calibration_shift(rng, noise.calibration_sigma) if noise.enabled else np.zeros(3),
-                }
-            img = C.colourise(
-                depth,
-                cloud["mask"],
-                intr.f,
-                int(cam_cfg["image_size"]),
-                int(cam_cfg["crop"]),
-                tuple(cam_cfg["depth_range"]),
-            )
-            pts, nrm = cloud["points"], cloud["normals"]
+                pts = nrm = np.zeros((0, 3), np.float32)
+            n_seen = int(view.mask.sum())
             out.append(
                 {
                     "scene_id": row["scene_id"],
                     "view": v,
                     "reference": v == ref,
                     "eye": list(map(float, eyes[i])),
-                    "quat": list(map(float, T.mat_to_quat(frame.rot))),
+                    "quat": list(map(float, T.mat_to_quat(view.frame.rot))),
                     "target": list(map(float, targets[i])),
                     "azimuth": float(az[i]),
                     "elevation": float(el[i]),
@@ -272,14 +258,14 @@ def render_scene_views(
                     "width": intr.width,
                     "height": intr.height,
                     "backend": backend,
-                    "valid_fraction": float((depth > 0).mean()),
-                    "n_object_pixels": int(cloud["mask"].sum()),
-                    "shift": list(map(float, cloud["shift"])),
+                    "object_valid_fraction": n_seen / view.object_pixels if view.object_pixels else 0.0,
+                    "n_object_pixels": n_seen,
+                    "shift": list(map(float, fields.shift)),
                     "n_points": len(pts),
                     "points": np.ascontiguousarray(pts, np.float32).tobytes(),
                     "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
-                    "image_size": int(img.shape[0]),
-                    "image": img.tobytes(),
+                    "image_size": int(view.image.shape[0]),
+                    "image": view.image.tobytes(),
                 }
             )
     return out
