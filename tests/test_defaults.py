@@ -34,7 +34,8 @@ SCHEMA = yaml.safe_load(SCHEMA_PATH.read_text())
 #: dataclass -> {field: dotted config key}
 DATACLASSES = {
     R.Timing: {f: f"sim.executor.{f}" for f in ("approach_s", "close_s", "lift_s", "hold_s", "lift_height",
-                                                "success_fraction", "settle_s")},
+                                                "success_fraction", "max_hold_slip", "min_hold_contact", "drop_z")},
+    S.Settle: {f.name: f"sim.settle.{f.name}" for f in dataclasses.fields(S.Settle)},
     S.SceneRanges: {"square": "sim.scenes.square", "scale": "sim.scenes.scale", "friction": "sim.scenes.friction",
                     "elevation_deg": "sim.scenes.elevation_deg", "distance": "sim.scenes.distance",
                     "views": "sim.views_per_scene"},
@@ -59,6 +60,9 @@ FUNCTIONS = {
     (R.Executor.__init__, "chunk"): "sim.executor.chunk",
     (R.log_trajectories, "rate_hz"): "sim.mcap.rate_hz",
     (C.colourise, "size"): "sim.camera.image_size",
+    (C.full_view, "size"): "sim.camera.image_size",
+    (C.full_view, "crop"): "sim.camera.crop",
+    (C.full_view, "depth_range"): "sim.camera.depth_range",
     (C.colourise, "crop"): "sim.camera.crop",
     (C.colourise, "depth_range"): "sim.camera.depth_range",
     (C.object_cloud, "k"): "sim.camera.normal_neighbours",
@@ -103,13 +107,14 @@ def test_every_dataclass_field_is_configured_or_fixed(cls):
         assert f.name in DATACLASSES[cls] or (cls, f.name) in FIXED, f"{cls.__name__}.{f.name}: schema key or FIXED?"
 
 
-@pytest.mark.parametrize("cls", [R.Timing, S.SceneRanges, C.NoiseModel, C.Intrinsics, H.HandSettings],
+@pytest.mark.parametrize("cls", [R.Timing, S.SceneRanges, S.Settle, C.NoiseModel, C.Intrinsics, H.HandSettings],
                          ids=lambda c: c.__name__)  # fmt: skip
 def test_from_config_of_the_schema_defaults_is_the_default_object(cls):
     sim = SCHEMA_DEFAULTS["sim"]
     section = {
         R.Timing: sim["executor"],
         S.SceneRanges: {**sim["scenes"], "views": sim["views_per_scene"]},
+        S.Settle: sim["settle"],
         C.NoiseModel: sim["noise"],
         C.Intrinsics: sim["camera"],
         H.HandSettings: sim["physics"],

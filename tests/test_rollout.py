@@ -1,13 +1,17 @@
 """The open-loop executor: a scripted power grasp lifts a can and fails 20 cm away; a heavy low-friction object
 slips more than a light high-friction one under the same pinch (Figure 5.11's effect); blow-ups are recorded as
-`unstable`; table collisions are flagged; MCAP trajectories read back."""
+`unstable`; table collisions are flagged; a knocked-off ball is `dropped` and lands on the floor; success needs the
+object in the hand through the hold (5.3.3); statistics ignore table collisions and grasps that start inside the
+object (5.5); MCAP trajectories read back."""
 
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco loads: its renderer picks the GL backend then
 
 
+import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from pipeline.core.io import McapLog, mcap_summary, read_mcap  # noqa: E402
@@ -15,18 +19,19 @@ from pipeline.grasping import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
+from pipeline.sim import sensors as SN  # noqa: E402
 
 CAN = (0.033, 0.06)
 
 
-def scene(kind="can", size=CAN, mass=0.3, friction=0.8):
+def scene(kind="can", size=CAN, mass=0.3, friction=0.8, pos_x=0.0):
     row = dict(
         scene_id="t",
         placement="upright_turn",
         scale=1.0,
         mass_kg=mass,
         friction=friction,
-        pos_x=0.0,
+        pos_x=pos_x,
         pos_y=0.0,
         quat=[1, 0, 0, 0],
     )
@@ -62,6 +67,9 @@ def test_power_grasp_lifts_a_can_and_fails_20cm_away(executor):
     assert o.lift_gain_m[0] > 0.9 and abs(o.lift_gain_m[1]) < 0.05
     assert o.hold_trans_m[0] < 0.01 and o.hold_rot_rad[0] < 0.2
     assert not o.table_collision.any() and o.contacts_end[0] > 0
+    # held: in contact at every step of the hold, millimetres from its pose relative to the palm
+    assert o.hold_contact_frac[0] == 1.0 and o.hold_slip_m[0] < 0.01 and o.lift_slip_m[0] < 0.03
+    assert o.counted.all() and not o.start_contact.any()
     assert res.state.shape[:2] == (1, round(R.Timing().total_s / sc.model.opt.timestep))
 
 
@@ -120,3 +128,89 @@ def test_mcap_reads_back(tmp_path, executor):
     assert len(msgs) == counts["/tf"]
     _, _, first = msgs[0]
     assert first["parent_frame_id"] == "world" and set(first["rotation"]) == {"x", "y", "z", "w"}
+
+
+def test_a_ball_knocked_off_the_table_is_dropped_and_stops_on_the_floor(executor):
+    """A hand sweeping through a ball near the table's edge pushes it off: outcome `dropped`, the floor stops it
+    (today's failure mode: lift_gain_m of -26 m), and its motion columns stay out of averages (NaN)."""
+    sc = scene("sphere", (0.033,), mass=0.06, pos_x=-0.42)
+    w, c = K.side_power_grasp((-0.62, 0.0), 0.033, 0.06, back=0.3)  # a 30 cm sweep towards -x, past the edge
+    o = executor.run(sc, w[None], c).outcomes.iloc[0]
+    assert o.outcome == "dropped" and not o.success
+    assert S.FLOOR_Z - 0.01 < o.object_min_z_m < R.Timing().drop_z
+    assert np.isnan(o.lift_gain_m) and np.isnan(o.hold_slip_m) and np.isnan(o.hold_trans_m)
+
+
+def _held_can(executor):
+    sc = scene()
+    w, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
+    res = executor.run(sc, w[None], c, keep=1)
+    assert res.outcomes.outcome[0] == "success"
+    base = R.settled_state(sc)
+    return sc, R.initial_states(sc, base, w[None, 0]), res
+
+
+def test_an_object_sliding_in_the_hand_during_the_hold_is_a_failure(executor):
+    """5.3.3: lifted 1 m and held 2 s; a drop at any point fails.  The held can's recorded rollout, with the object
+    made to slide 10 cm down through the hand during the hold: still 0.9 m up (the old criterion, half the lift at
+    the start and the end of the hold, called it a success), now a failure with the slip recorded."""
+    sc, init, res = _held_can(executor)
+    t = R.Timing()
+    n = t.steps(sc.model.opt.timestep)
+    sens = res.sensordata.copy()
+    ramp = np.clip((np.arange(sens.shape[1]) - n["lift_end"]) / (sens.shape[1] - 1 - n["lift_end"]), 0, 1)
+    sens[0, :, SN.OBJECT_POS.start + 2] -= 0.10 * ramp
+    o = R.evaluate(sc, init, res.state, sens, t).iloc[0]
+    assert o.outcome == "failure" and o.lift_gain_m > 0.5
+    assert 0.09 < o.hold_slip_m < 0.11 and o.hold_slip_m > t.max_hold_slip
+    # a slip within the threshold still holds
+    small = res.sensordata.copy()
+    small[0, :, SN.OBJECT_POS.start + 2] -= 0.5 * t.max_hold_slip * ramp
+    assert R.evaluate(sc, init, res.state, small, t).iloc[0].outcome == "success"
+
+
+def test_losing_contact_during_the_hold_is_a_failure(executor):
+    sc, init, res = _held_can(executor)
+    t = R.Timing()
+    sens = res.sensordata.copy()
+    sens[0, -100:, SN.HAND_OBJECT] = 0  # the last 0.4 s without hand contact: the object is no longer held
+    o = R.evaluate(sc, init, res.state, sens, t).iloc[0]
+    assert o.outcome == "failure" and o.hold_contact_frac < 1
+
+
+def test_contact_at_the_first_waypoint_is_flagged_and_not_counted(executor):
+    """The hand is put at waypoint 0: a palm placed 1 cm inside the can starts in contact (the first sensordata
+    row is the initial state, as a direct collision check shows)."""
+    sc = scene()
+    inside, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095, gap=-0.01, back=0.0)
+    clear, _ = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
+    w = np.stack([inside, clear])
+    o = executor.run(sc, w, c).outcomes
+    assert list(o.start_contact) == [True, False] and list(o.counted) == [False, True]
+    init = R.initial_states(sc, R.settled_state(sc), w[:, 0])
+    d = mujoco.MjData(sc.model)
+    mujoco.mj_setState(sc.model, d, init[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    mujoco.mj_forward(sc.model, d)
+    hand, obj = set(sc.hand_geoms.tolist()), set(sc.object_geoms.tolist())
+    pairs = [{int(x.geom1), int(x.geom2)} for x in d.contact[: d.ncon]]
+    assert any(p & hand and p & obj for p in pairs)
+
+
+def test_statistics_ignore_table_collisions_and_start_contacts():
+    """Section 5.5: grasps that collide with the table are ignored; so are grasps that start inside the object and
+    simulator blow-ups.  Dropped objects are failures."""
+    o = pd.DataFrame(
+        {
+            "outcome": ["success", "success", "failure", "dropped", "unstable", "success", "failure"],
+            "success": [True, True, False, False, False, True, False],
+            "table_collision": [False, True, True, False, False, False, False],
+            "start_contact": [False, False, False, False, False, True, False],
+            "counted": [True, False, False, True, False, False, True],
+        }
+    )
+    s = R.summarise(o)
+    assert s["counted"] == 3 and s["successes"] == 1 and s["success_rate"] == pytest.approx(1 / 3)
+    assert s["outcomes"] == {"success": 3, "failure": 2, "dropped": 1, "unstable": 1}
+    assert s["table_collisions"] == 2 and s["start_contacts"] == 1
+    lo, hi = s["wilson95"]
+    assert 0.05 < lo < 1 / 3 < hi < 0.8

@@ -2,15 +2,28 @@
 
 A candidate grasp is 10 waypoints of 27 numbers (pipeline.sim.hand: actuator targets | wrist position | wrist
 quaternion, MuJoCo's `CTRL | MOCAP_POS | MOCAP_QUAT` control spec) plus the closing actuator targets.  It runs in the
-scene's initial state: the hand starts at waypoint 0, follows the waypoints (approach), closes the fingers, lifts by
-`lift_height` and holds for `hold_s` (2 s).  Because nothing depends on feedback, the whole control sequence is
-precomputed (`control_sequence`, vectorised over candidates) and run in C by `mujoco.rollout` on all threads.
+scene's settled state (the object at rest in the pose the scenes table stores, the pose its views show): the hand is
+put at waypoint 0, follows the waypoints (approach), closes the fingers, lifts by `lift_height` (1 m) and holds for
+`hold_s` (2 s).  Because nothing depends on feedback, the whole control sequence is precomputed (`control_sequence`,
+vectorised over candidates) and run in C by `mujoco.rollout` on all threads.
 
-Outcome (5.3.3): `success` when the object is lifted (its height gain at the start and at the end of the hold is at
-least `success_fraction` x lift height) and held for the 2 s; otherwise `failure`; a simulator blow-up (NaN, a
-reset, absurd velocities) is the recorded outcome `unstable`, counted, never a crash.  Stability: the object's
-translation and rotation relative to the hand during the hold.  `table_collision`: a hand-table contact during
-approach or closing (such grasps are flagged and left out later, as in Section 5.5).
+Outcomes (5.3.3: "lifted 1 m above the table and held there for 2 s ... if at any point the hand fails to grasp the
+object or drops it, the grasp is a failure"):
+
+- `success`: the object rose with the hand (height gain >= `success_fraction` x lift at the end of the lift and at
+  the end of the hold) and stayed in the hand through the hold: in contact with hand links at every step of it
+  (`hold_contact_frac` >= `min_hold_contact`) and never farther than `max_hold_slip` from its pose relative to the
+  palm at the end of the lift (`hold_slip_m`);
+- `failure`: any other grasp that left the object on the table (or in the cup);
+- `dropped`: the object left the table (its frame fell below `drop_z`: knocked off, or lost beyond the table's
+  edge); a floor 75 cm down (pipeline.sim.scenes.FLOOR_Z) stops it there.  A failed grasp; its motion columns are
+  NaN, so averages of lift and slip stay meaningful;
+- `unstable`: a simulator blow-up (NaN, a reset, absurd velocities), recorded, never a crash; not a grasp outcome.
+
+Statistics count a grasp (`counted`) unless it is unstable, touched the table (`table_collision`: any hand-table
+contact from the placement at waypoint 0 through closing; Section 5.5 ignores such grasps) or started inside the
+object (`start_contact`: hand-object contact with the hand placed at waypoint 0).  Success rate = success /
+counted; `summarise` computes it, and every stage logs that one.
 """
 
 from __future__ import annotations
@@ -28,24 +41,34 @@ import pyarrow as pa
 from pipeline.core import transforms as T
 from pipeline.core.io import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
 from pipeline.sim import hand as H
+from pipeline.sim import sensors as SN
 from pipeline.sim.scenes import Scene, initial_state
 from pipeline.sim.sensors import HAND_OBJECT, HAND_TABLE, NET_FORCE, OBJECT_TABLE
 
-OUTCOMES = ("success", "failure", "unstable")
+OUTCOMES = ("success", "failure", "dropped", "unstable")
 NWAYPOINTS = 10
 
 
 @dataclass(frozen=True)
 class Timing:
-    """Phases of a grasp, seconds (config `sim.executor`).  5.3.3: lifted 1 m and held for 2 s."""
+    """Phases of a grasp (seconds) and the success criterion (config `sim.executor`).  5.3.3: lifted 1 m, held 2 s.
+
+    Criterion defaults: `success_fraction` 0.9: the object rises at least 90 cm of the hand's 1 m (a firm grip
+    settles by millimetres when the lift starts; 10 cm is already a slide through the fingers); `max_hold_slip`
+    3 cm: a held object moves by millimetres relative to the palm (a held can: < 1 cm, tests/test_rollout.py), so
+    3 cm, about a finger's width, means it is sliding out; `min_hold_contact` 1.0: in contact with the hand at every
+    step of the hold (held objects never lose it for a step); `drop_z` -0.1 m: the object's frame (at its base)
+    10 cm below the table top is off the table."""
 
     approach_s: float = 1.5
     close_s: float = 0.5
     lift_s: float = 2.0
     hold_s: float = 2.0
     lift_height: float = 1.0
-    success_fraction: float = 0.5
-    settle_s: float = 0.3
+    success_fraction: float = 0.9
+    max_hold_slip: float = 0.03
+    min_hold_contact: float = 1.0
+    drop_z: float = -0.1
 
     @property
     def total_s(self) -> float:
@@ -54,6 +77,13 @@ class Timing:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Timing:
         return cls(**{k: float(v) for k, v in cfg.items() if k in cls.__dataclass_fields__})
+
+    def steps(self, timestep: float) -> dict[str, int]:
+        """Step counts of the phases, and the sensordata rows at the end of closing and of the lift."""
+        n = {k: int(round(getattr(self, f"{k}_s") / timestep)) for k in ("approach", "close", "lift", "hold")}
+        n["close_end"] = n["approach"] + n["close"]
+        n["lift_end"] = n["close_end"] + n["lift"]
+        return n
 
 
 def control_sequence(
@@ -106,13 +136,19 @@ OUTCOME_SCHEMA = pa.schema(
     [
         ("scene_id", pa.string()),
         ("candidate_id", pa.int32()),
-        ("outcome", pa.string()),
+        ("outcome", pa.string()),  # success, failure, dropped, unstable
         ("success", pa.bool_()),
-        ("table_collision", pa.bool_()),
-        ("lift_gain_m", pa.float64()),  # object height gain at the end of the hold
-        ("hold_trans_m", pa.float64()),  # object translation relative to the hand during the hold
-        ("hold_rot_rad", pa.float64()),  # object rotation relative to the hand during the hold
+        ("counted", pa.bool_()),  # enters success statistics: not unstable, no table collision, no start contact
+        ("table_collision", pa.bool_()),  # hand-table contact from the placement at waypoint 0 through closing
+        ("start_contact", pa.bool_()),  # hand-object contact with the hand placed at waypoint 0
+        ("lift_gain_m", pa.float64()),  # object height gain at the end of the hold (NaN: dropped, unstable)
+        ("lift_slip_m", pa.float64()),  # object translation relative to the palm during the lift
+        ("hold_slip_m", pa.float64()),  # largest object translation relative to the palm during the hold
+        ("hold_trans_m", pa.float64()),  # object translation relative to the palm, start to end of the hold
+        ("hold_rot_rad", pa.float64()),  # object rotation relative to the palm, start to end of the hold
+        ("hold_contact_frac", pa.float64()),  # share of the hold's steps with hand-object contact
         ("contacts_end", pa.int32()),  # hand-object contacts at the end
+        ("object_min_z_m", pa.float64()),  # lowest height of the object's frame (a dropped object's floor)
         ("sim_s", pa.float64()),
     ]
 )
@@ -189,9 +225,11 @@ class Executor:
         )
 
 
-def settled_state(scene: Scene, timing: Timing = Timing()) -> np.ndarray:
-    """The scene's initial state with the object settled for `timing.settle_s` (the hand parked out of reach)."""
-    return initial_state(scene, settle_s=timing.settle_s)
+def settled_state(scene: Scene, timing: Timing | None = None) -> np.ndarray:
+    """The scene's initial state: the object at rest in the row's settled pose (`scenes.settled_qpos`), the hand
+    parked out of reach.  (`timing` is accepted for old callers; settling happens once, in sample_scenes.)"""
+    del timing
+    return initial_state(scene)
 
 
 def _layout(m: mujoco.MjModel) -> dict[str, slice]:
@@ -215,50 +253,110 @@ def initial_states(scene: Scene, base: np.ndarray, first_waypoints: np.ndarray) 
     return init
 
 
+def _relative_to_palm(sens: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Object position (..., 3) and orientation (..., 4) in the palm frame, from sensordata rows (..., nsensordata)."""
+    pp, pq = sens[..., SN.PALM_POS], sens[..., SN.PALM_QUAT]
+    op, oq = sens[..., SN.OBJECT_POS], sens[..., SN.OBJECT_QUAT]
+    rp = T.quat_to_mat(np.where(np.isfinite(pq).all(-1, keepdims=True), pq, [1.0, 0, 0, 0]))
+    return np.einsum("...ji,...j->...i", rp, op - pp), T.quat_mul(T.quat_conj(pq), oq)
+
+
 def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray, timing: Timing) -> pd.DataFrame:
-    """Outcomes of a batch of rollouts from their states (K, nstep, nstate) and contact sensors (vectorised)."""
+    """Outcomes of a batch of rollouts from their states (K, nstep, nstate) and sensors (K, nstep, nsensordata;
+    row t = the state before step t, so row 0 is the hand placed at waypoint 0), vectorised."""
     m = scene.model
     lay = _layout(m)
-    dt = m.opt.timestep
     k, nstep, _ = state.shape
-    oq = lay["qpos"].start + scene.object_qpos
-    hq = lay["qpos"].start + int(m.jnt_qposadr[m.joint(H.ROOT_JOINT).id])
-    n_pre = int(round((timing.approach_s + timing.close_s) / dt))
-    i_hold = nstep - int(round(timing.hold_s / dt)) - 1
+    n = timing.steps(m.opt.timestep)
+    i_close, i_lift = min(n["close_end"], nstep - 1), min(n["lift_end"], nstep - 1)
     with np.errstate(all="ignore"):
-        finite = np.isfinite(state).all(axis=(1, 2))
+        finite = np.isfinite(state).all(axis=(1, 2)) & np.isfinite(sens).all(axis=(1, 2))
         t = state[:, :, 0]
         reset = (np.diff(t, axis=1) <= 0).any(axis=1)  # MuJoCo resets the data on a blow-up: time jumps back
         vel = np.abs(state[:, :, lay["qvel"]]).max(axis=(1, 2))
         unstable = ~finite | reset | ~(vel < 1e3)
-        z0 = init[:, oq + 2]
-        z_hold, z_end = state[:, i_hold, oq + 2], state[:, -1, oq + 2]
+        oz = lay["qpos"].start + scene.object_qpos + 2
+        z = sens[:, :, SN.OBJECT_POS][..., 2]
+        z0 = init[:, oz]
+        z_min = np.minimum(z.min(axis=1), state[:, -1, oz])  # the whole rollout, its last state included
+        dropped = ~unstable & (z_min < timing.drop_z)
+        # The object relative to the palm: closing end, lift end, every step of the hold.
+        rel_p, rel_q = _relative_to_palm(sens[:, i_close:])
+        p_close, p_lift = rel_p[:, 0], rel_p[:, i_lift - i_close]
+        hold_p, hold_q = rel_p[:, i_lift - i_close :], rel_q[:, i_lift - i_close :]
+        lift_slip = np.linalg.norm(p_lift - p_close, axis=1)
+        hold_slip = np.linalg.norm(hold_p - p_lift[:, None], axis=2).max(axis=1)
+        hold_trans = np.linalg.norm(hold_p[:, -1] - hold_p[:, 0], axis=1)
+        dq = T.quat_mul(T.quat_conj(hold_q[:, 0]), hold_q[:, -1])
+        hold_rot = 2 * np.arccos(np.clip(np.abs(dq[:, 0]) / np.maximum(np.linalg.norm(dq, axis=1), 1e-12), 0, 1))
+        in_hand = sens[:, i_lift:, HAND_OBJECT] > 0
+        contact_frac = in_hand.mean(axis=1)
         need = timing.success_fraction * timing.lift_height
-        success = (z_hold - z0 >= need) & (z_end - z0 >= need) & ~unstable
-        # Object pose in the hand frame at the start and the end of the hold.
-        rel = []
-        for i in (i_hold, nstep - 1):
-            hp, hqt = state[:, i, hq : hq + 3], state[:, i, hq + 3 : hq + 7]
-            op, oqt = state[:, i, oq : oq + 3], state[:, i, oq + 3 : oq + 7]
-            rh = T.quat_to_mat(np.nan_to_num(hqt, nan=1.0))
-            rel.append((np.einsum("kji,kj->ki", rh, op - hp), T.quat_mul(T.quat_conj(hqt), oqt)))
-        trans = np.linalg.norm(rel[1][0] - rel[0][0], axis=1)
-        dq = T.quat_mul(T.quat_conj(rel[0][1]), rel[1][1])
-        rot = 2 * np.arccos(np.clip(np.abs(dq[:, 0]) / np.maximum(np.linalg.norm(dq, axis=1), 1e-12), 0, 1))
-    table = (sens[:, :n_pre, HAND_TABLE] > 0).any(axis=1)
-    outcome = np.where(unstable, "unstable", np.where(success, "success", "failure"))
+        gain_lift, gain_end = z[:, i_lift] - z0, z[:, -1] - z0
+        success = (
+            ~unstable
+            & ~dropped
+            & (gain_lift >= need)
+            & (gain_end >= need)
+            & (contact_frac >= timing.min_hold_contact)
+            & (hold_slip <= timing.max_hold_slip)
+        )
+    table = (sens[:, : i_close + 1, HAND_TABLE] > 0).any(axis=1)
+    start = sens[:, 0, HAND_OBJECT] > 0
+    outcome = np.where(unstable, "unstable", np.where(dropped, "dropped", np.where(success, "success", "failure")))
+    gone = unstable | dropped
+
+    def motion(x: np.ndarray) -> np.ndarray:
+        return np.where(gone, np.nan, x)
+
     return pd.DataFrame(
         {
             "outcome": outcome,
             "success": success,
+            "counted": ~unstable & ~table & ~start,
             "table_collision": table,
-            "lift_gain_m": np.where(unstable, np.nan, z_end - z0),
-            "hold_trans_m": np.where(unstable, np.nan, trans),
-            "hold_rot_rad": np.where(unstable, np.nan, rot),
-            "contacts_end": sens[:, -1, HAND_OBJECT].astype(np.int32),
-            "sim_s": np.full(k, nstep * dt),
+            "start_contact": start,
+            "lift_gain_m": motion(gain_end),
+            "lift_slip_m": motion(lift_slip),
+            "hold_slip_m": motion(hold_slip),
+            "hold_trans_m": motion(hold_trans),
+            "hold_rot_rad": motion(hold_rot),
+            "hold_contact_frac": np.where(unstable, np.nan, contact_frac),
+            "contacts_end": np.nan_to_num(sens[:, -1, HAND_OBJECT]).astype(np.int32),
+            "object_min_z_m": np.where(unstable, np.nan, z_min),
+            "sim_s": np.full(k, nstep * m.opt.timestep),
         }
     )
+
+
+def summarise(outcomes: pd.DataFrame) -> dict[str, Any]:
+    """The success statistics every stage reports (Section 5.5: grasps that touch the table are ignored): counts
+    per outcome over all rollouts, and over the counted ones (no table collision, no contact at waypoint 0, not
+    unstable) the success rate with its 95 % Wilson interval."""
+    o = outcomes
+    counted = o[o["counted"].astype(bool)] if len(o) else o
+    n, s = len(counted), int(counted["success"].sum()) if len(counted) else 0
+    lo, hi = wilson(s, n)
+    return {
+        "rollouts": len(o),
+        "outcomes": {k: int((o["outcome"] == k).sum()) for k in OUTCOMES} if len(o) else dict.fromkeys(OUTCOMES, 0),
+        "table_collisions": int(o["table_collision"].sum()) if len(o) else 0,
+        "start_contacts": int(o["start_contact"].sum()) if len(o) else 0,
+        "counted": n,
+        "successes": s,
+        "success_rate": s / n if n else float("nan"),
+        "wilson95": [lo, hi],
+    }
+
+
+def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate."""
+    if n == 0:
+        return float("nan"), float("nan")
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return float(centre - half), float(centre + half)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -330,6 +330,9 @@ def run_rollouts(
             n_unstable = int((out["outcome"] == "unstable").sum())
             if n_unstable:
                 log.warning("scene %s: %d unstable rollouts (recorded, not fatal)", row["scene_id"], n_unstable)
+            n_start = int(out["start_contact"].sum())
+            if n_start:
+                log.info("scene %s: %d grasps start in contact with the object (not counted)", row["scene_id"], n_start)
     if not tables:
         return pd.DataFrame({f.name: pd.Series(dtype=object) for f in ROLLOUT_SCHEMA})
     return pd.concat(tables, ignore_index=True)

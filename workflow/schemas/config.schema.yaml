@@ -506,15 +506,17 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: phases of a grasp and the success criterion (5.3.3)
+        description: "phases of a grasp and the success criterion (5.3.3: lifted 1 m, held 2 s, a drop is a failure); pipeline.sim.rollout.Timing"
         properties:
           approach_s: {type: number, exclusiveMinimum: 0, default: 1.5, description: time to follow the 10 waypoints, s}
           close_s: {type: number, exclusiveMinimum: 0, default: 0.5, description: closing time, s}
           lift_s: {type: number, exclusiveMinimum: 0, default: 2.0, description: lifting time, s}
           hold_s: {type: number, exclusiveMinimum: 0, default: 2.0, description: "holding time, s (5.3.3: 2 s)"}
           lift_height: {type: number, exclusiveMinimum: 0, default: 1.0, description: "lift, m (5.3.3: 1 m)"}
-          success_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: success when the object gained this fraction of the lift at the start and the end of the hold}
-          settle_s: {type: number, minimum: 0, default: 0.3, description: the object settles on the table before the grasps, s}
+          success_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.9, description: "success needs the object to have risen this fraction of the lift at the end of the lift and of the hold (0.9: a grip settles by millimetres; 10 cm is a slide)"}
+          max_hold_slip: {type: number, exclusiveMinimum: 0, default: 0.03, description: "success needs the object within this distance, m, of its pose relative to the palm at the end of the lift, through the hold (a held object moves millimetres; 3 cm, a finger's width, is sliding out)"}
+          min_hold_contact: {type: number, minimum: 0, maximum: 1, default: 1.0, description: "success needs hand-object contact in this share of the hold's steps (1: at every step)"}
+          drop_z: {type: number, maximum: 0, default: -0.1, description: "an object whose frame falls below this height, m, left the table: outcome `dropped` (a floor 0.75 m down catches it)"}
           chunk: {type: integer, minimum: 1, default: 16, description: candidates per mujoco.rollout call}
       random:
         type: object

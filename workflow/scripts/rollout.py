@@ -1,6 +1,7 @@
 """rollout[split, shard]: every candidate executed open-loop with mujoco.rollout (5.3.3); outcomes + MCAP."""
 
 from pipeline.core.io import Stage, read_parquet
+from pipeline.sim import rollout
 from pipeline.sim import stages as sim_stages
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
@@ -16,12 +17,19 @@ table = sim_stages.run_rollouts(
     log=stage.log,
     metadata={"split": split, "shard": str(shard), "seed": str(stage.seed)},
 )
-counts = table.outcome.value_counts().to_dict() if len(table) else {}
+summary = rollout.summarise(table)  # success over the counted grasps: table collisions ignored (5.5)
 stage.log.info(
-    "%d rollouts: %s; table collisions %d; %.3f s wall per grasp",
-    len(table),
-    counts,
-    int(table.table_collision.sum()) if len(table) else 0,
+    "%d rollouts %s; %d with table collisions, %d with contact at waypoint 0 (not counted); success %d/%d = %.1f %% "
+    "(95 %% Wilson %.1f-%.1f %%); %.3f s wall per grasp",
+    summary["rollouts"],
+    summary["outcomes"],
+    summary["table_collisions"],
+    summary["start_contacts"],
+    summary["successes"],
+    summary["counted"],
+    100 * summary["success_rate"],
+    100 * summary["wilson95"][0],
+    100 * summary["wilson95"][1],
     float(table.wall_s.mean()) if len(table) else 0.0,
 )
-stage.write_parquet(table, smk.output.table, sim_stages.ROLLOUT_SCHEMA, outcomes=counts)
+stage.write_parquet(table, smk.output.table, sim_stages.ROLLOUT_SCHEMA, outcomes=summary["outcomes"], summary=summary)
