@@ -499,16 +499,13 @@ class DepthCamera:
         return out
 
     def _shadowed(self, pts: np.ndarray, valid: np.ndarray, proj: np.ndarray, rot: np.ndarray | None = None):
-        """(H, W) projector shadow of a world point map (H, W, 3) over its `valid` pixels."""
+        """(H, W) exact projector shadow of a world point map (H, W, 3) over its `valid` pixels, one ray per point
+        near an occluder: the reference the noise model's shadow map is tested against (it is too slow for views of
+        many-part meshes: a few microseconds per ray and mesh)."""
         out = np.zeros(valid.shape, bool)
         idx = np.flatnonzero(valid.reshape(-1))
         out.reshape(-1)[idx[self._shadowed_points(pts.reshape(-1, 3)[idx], proj)]] = True
         return out
-
-
-def _bounding_sphere(centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, float]:
-    c = centres.mean(axis=0)
-    return c, float(np.max(np.linalg.norm(centres - c, axis=1) + radii))
 
 
 def surface_normals(pc: np.ndarray) -> np.ndarray:
