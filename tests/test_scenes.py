@@ -236,10 +236,10 @@ def test_settling_moves_a_randomly_placed_object_and_the_row_stores_where_it_res
     row = S.settle_row(_tilted_box_row(), src)
     sc = S.build_scene(row, src, with_hand=False)
     q0 = sc.model.qpos0[sc.object_qpos : sc.object_qpos + 7]
-    moved = np.linalg.norm(np.asarray(row["object_pos"]) - q0[:3])
-    turned = 2 * np.arccos(min(1.0, abs(float(np.dot(row["object_quat"], q0[3:])))))
+    moved = np.linalg.norm(np.asarray(row["settled_pos"]) - q0[:3])
+    turned = 2 * np.arccos(min(1.0, abs(float(np.dot(row["settled_quat"], q0[3:])))))
     assert moved > 0.004 and np.degrees(turned) > 5  # the placement is not the scene that is grasped
-    assert row["settled"] and row["settle_speed"] < 0.002 and 0.3 <= row["settle_s"] < 3.0
+    assert row["at_rest"] and row["settled_speed"] < 0.002 and 0.3 <= row["settled_after_s"] < 3.0
     # at rest: a box lies on a face, its lowest corner on the table
     d = mujoco.MjData(sc.model)
     d.qpos[:] = S.settled_qpos(sc)
@@ -259,7 +259,7 @@ def test_the_settled_state_is_at_rest_in_the_grasping_scene():
     mujoco.mj_setState(m, d, S.initial_state(sc), mujoco.mjtState.mjSTATE_FULLPHYSICS)
     d.mocap_pos[0], d.mocap_quat[0] = [0, 0, 2.0], [1, 0, 0, 0]  # the executor's control sets the mocap
     start = d.qpos[sc.object_qpos : sc.object_qpos + 7].copy()
-    assert np.allclose(start[:3], row["object_pos"]) and np.allclose(start[3:], row["object_quat"])
+    assert np.allclose(start[:3], row["settled_pos"]) and np.allclose(start[3:], row["settled_quat"])
     for _ in range(int(1.0 / m.opt.timestep)):
         mujoco.mj_step(m, d)
     end = d.qpos[sc.object_qpos : sc.object_qpos + 7]
@@ -290,8 +290,8 @@ def test_in_water_cup_rows_store_the_cup():
     out = S.settle_row(row, src)
     assert np.allclose(out["cup_pos"], [0.02, 0.01, 0.0])
     # the utensil leans on the cup's wall or stands on its bottom: inside the cup, above the table
-    r = np.hypot(out["object_pos"][0] - 0.02, out["object_pos"][1] - 0.01)
-    assert r < S.CUP_INNER_RADIUS and out["object_pos"][2] > 0.004
+    r = np.hypot(out["settled_pos"][0] - 0.02, out["settled_pos"][1] - 0.01)
+    assert r < S.CUP_INNER_RADIUS and out["settled_pos"][2] > 0.004
     # a moved placement point does not move the stored cup
     sc = S.build_scene({**out, "pos_x": 0.3}, src, with_hand=False)
     assert np.allclose(sc.model.body("cup").pos, [0.02, 0.01, 0.0])

@@ -28,11 +28,11 @@ def sim():
 def test_stages_end_to_end(tmp_path, sim):
     catalog = SS.write_primitive_objects(tmp_path / "prims")
     scenes = SS.sample_scenes(catalog, sim, "train", 0, np.random.default_rng(0), seed=1)
-    assert scenes.object_pos.isna().all()  # drawn, not yet settled
+    assert scenes.settled_pos.isna().all()  # drawn, not yet settled
     scenes = SS.settle_scenes(scenes, sim)
     write_parquet(scenes, tmp_path / "scenes.parquet", S.SCENE_SCHEMA)
     scenes = read_parquet(tmp_path / "scenes.parquet")
-    assert scenes.settled.all() and all(len(p) == 3 for p in scenes.object_pos)
+    assert scenes.at_rest.all() and all(len(p) == 3 for p in scenes.settled_pos)
     rows = []
     for _, row in scenes.iterrows():
         rows += SS.render_scene_views(row.to_dict(), sim, np.random.default_rng(2), "ray", robot_view=True)
@@ -131,11 +131,11 @@ def test_views_show_the_settled_scene_the_grasps_run_on(sim, backend, monkeypatc
     for v in views:
         pts = SS.decode_cloud(v)[0] - np.asarray(v["shift"])
         assert len(pts) > 200
-        assert _inside_box(pts, row["object_pos"], row["object_quat"], half, 0.006) > 0.99
+        assert _inside_box(pts, row["settled_pos"], row["settled_quat"], half, 0.006) > 0.99
         assert _inside_box(pts, placed[:3], placed[3:], half, 0.006) < 0.8
     # and the rollouts start from that pose
     hand_scene = S.build_scene(row, src)
     state = R.settled_state(hand_scene)
     adr = 1 + hand_scene.object_qpos  # mjSTATE_FULLPHYSICS: time, then qpos
-    assert np.allclose(state[adr : adr + 3], row["object_pos"])
-    assert np.allclose(state[adr + 3 : adr + 7], row["object_quat"])
+    assert np.allclose(state[adr : adr + 3], row["settled_pos"])
+    assert np.allclose(state[adr + 3 : adr + 7], row["settled_quat"])

@@ -31,7 +31,7 @@ def generate_random(
     for _, row in scenes.iterrows():
         pts, nrm = decode_cloud(refs.loc[row["scene_id"]])
         if len(pts) == 0:  # the object is out of the reference view: approach where it rests instead
-            rest = row.get("object_pos")
+            rest = row.get("settled_pos")
             x, y = (rest[0], rest[1]) if rest is not None and len(rest) == 3 else (row["pos_x"], row["pos_y"])
             pts = np.array([[x, y, 0.05]], np.float32)
             nrm = np.array([[0, 0, 1.0]], np.float32)

@@ -15,7 +15,7 @@ World frame: origin at the centre of the table top, z up.
 
 The state every later stage uses is the *settled* one: `settle` drops the object from its sampled placement onto its
 support (table, or the cup's bottom) until it is at rest, once, in the sample_scenes stage, and the scenes table
-stores the resting pose (`object_pos`, `object_quat`, the body frame of the object's free joint in the world) with
+stores the resting pose (`settled_pos`, `settled_quat`, the body frame of the object's free joint in the world) with
 the cup's position.  `build_scene(row)` + `settled_qpos(scene)` rebuild that exact state from a row: the depth views,
 the candidate grasps and every rollout see the same object pose.
 """
@@ -87,12 +87,12 @@ SCENE_SCHEMA = pa.schema(
         ("pos_y", pa.float64()),
         ("quat", pa.list_(pa.float64(), 4)),  # sampled orientation (w, x, y, z) of the placement, before settling
         # the settled state (`settle`): what the views show and the grasps start from
-        ("object_pos", pa.list_(pa.float64(), 3)),  # object body frame in the world at rest, m
-        ("object_quat", pa.list_(pa.float64(), 4)),  # its orientation (w, x, y, z)
+        ("settled_pos", pa.list_(pa.float64(), 3)),  # object body frame in the world at rest, m
+        ("settled_quat", pa.list_(pa.float64(), 4)),  # its orientation (w, x, y, z)
         ("cup_pos", pa.list_(pa.float64(), 3)),  # the static cup of `in_water_cup` (null without one)
-        ("settle_s", pa.float64()),  # simulated time until at rest
-        ("settle_speed", pa.float64()),  # object speed when settling stopped, m/s (linear; rad/s x 0.1 m angular)
-        ("settled", pa.bool_()),  # at rest before the time limit (False: the pose after Settle.max_s)
+        ("settled_after_s", pa.float64()),  # simulated time until at rest
+        ("settled_speed", pa.float64()),  # object speed when settling stopped, m/s (linear; rad/s x 0.1 m angular)
+        ("at_rest", pa.bool_()),  # at rest before the time limit (False: the pose after Settle.max_s)
         ("cam_azimuth", pa.list_(pa.float64())),  # rad, one per view
         ("cam_elevation", pa.list_(pa.float64())),  # rad
         ("cam_distance", pa.list_(pa.float64())),  # m from the table centre
@@ -184,12 +184,12 @@ def sample_scenes(
                 "pos_x": rng.uniform(-half, half),
                 "pos_y": rng.uniform(-half, half),
                 "quat": quat.tolist(),
-                "object_pos": None,
-                "object_quat": None,
+                "settled_pos": None,
+                "settled_quat": None,
                 "cup_pos": None,
-                "settle_s": math.nan,
-                "settle_speed": math.nan,
-                "settled": None,
+                "settled_after_s": math.nan,
+                "settled_speed": math.nan,
+                "at_rest": None,
                 "cam_azimuth": cams["azimuth"].tolist(),
                 "cam_elevation": cams["elevation"].tolist(),
                 "cam_distance": cams["distance"].tolist(),
@@ -481,12 +481,12 @@ def settle(sc: Scene, settings: Settle = Settle()) -> dict[str, Any]:
     if sc.row.get("placement") == "in_water_cup":
         cup = m.body("cup").pos.tolist()
     return {
-        "object_pos": q[:3].tolist(),
-        "object_quat": q[3:].tolist(),
+        "settled_pos": q[:3].tolist(),
+        "settled_quat": q[3:].tolist(),
         "cup_pos": cup,
-        "settle_s": steps * dt,
-        "settle_speed": speed,
-        "settled": bool(still >= need_still),
+        "settled_after_s": steps * dt,
+        "settled_speed": speed,
+        "at_rest": bool(still >= need_still),
     }
 
 
@@ -512,10 +512,10 @@ def settled_qpos(sc: Scene) -> np.ndarray:
     """The model's qpos with the object at the row's settled pose: the state views are rendered in and grasps start
     from.  A row without one (hand-written rows of tests and benchmarks) is settled here first, with the same
     physics and default `Settle`, and the pose kept in `sc.row`."""
-    pos, quat = _present(sc.row.get("object_pos")), _present(sc.row.get("object_quat"))
+    pos, quat = _present(sc.row.get("settled_pos")), _present(sc.row.get("settled_quat"))
     if pos is None or quat is None:
         sc.row.update(settle_row(sc.row, sc.source, physics_of(sc.model)))
-        pos, quat = np.asarray(sc.row["object_pos"]), np.asarray(sc.row["object_quat"])
+        pos, quat = np.asarray(sc.row["settled_pos"]), np.asarray(sc.row["settled_quat"])
     qpos = sc.model.qpos0.copy()
     qpos[sc.object_qpos : sc.object_qpos + 3] = pos
     qpos[sc.object_qpos + 3 : sc.object_qpos + 7] = quat
@@ -533,7 +533,7 @@ def initial_state(
     velocities zero, time 0.  `settle_s` (the minimum settling time) applies only where the row has no settled pose
     yet and this call settles it."""
     m = sc.model
-    if settle_s is not None and _present(sc.row.get("object_pos")) is None:
+    if settle_s is not None and _present(sc.row.get("settled_pos")) is None:
         sc.row.update(settle_row(sc.row, sc.source, physics_of(m), Settle(min_s=float(settle_s))))
     d = mujoco.MjData(m)
     d.qpos[:] = settled_qpos(sc)

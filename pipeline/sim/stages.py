@@ -159,13 +159,13 @@ def settle_scenes(
     ]
     out = pd.DataFrame(rows, columns=scenes.columns)
     if len(out):
-        moved = [np.linalg.norm(np.subtract(r["object_pos"][:2], [r["pos_x"], r["pos_y"]])) for r in rows]
+        moved = [np.linalg.norm(np.subtract(r["settled_pos"][:2], [r["pos_x"], r["pos_y"]])) for r in rows]
         log.info(
             "settled %d/%d scenes at rest; settling moved objects by up to %.1f cm in x-y, took up to %.2f s",
-            int(out["settled"].sum()),
+            int(out["at_rest"].sum()),
             len(out),
             100 * max(moved),
-            float(out["settle_s"].max()),
+            float(out["settled_after_s"].max()),
         )
     return out
 
