@@ -36,4 +36,9 @@ sim:                                  # Sections 5.3.3, 5.4; every key in workfl
   scenes_per_shard: 40
   views_per_scene: 20                 # 5.3.3 step 4
   candidates_per_scene: 10
-  candidate_source: random            # until the generative model exists
+  candidate_source: gm                # the generative model (5.2); `random` is the baseline (grasping.baseline)
+
+grasping:                             # the generative model GM (5.2, 5.5); every key in workflow/schemas/config.schema.yaml
+  # GM generation scaled to ~2-3 s per scene on one core (docs/generative.md, "Stages"): 240 scenes within the
+  # default DAG's hour. The notes' values (100,000 seeds, 5,000 query kernels, 30 + 470 steps): profiles/thesis.yaml
+  gm: {n_seeds: 10000, query_kernels: 500, anneal_steps: [5, 30]}

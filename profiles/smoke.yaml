@@ -25,6 +25,9 @@ sim:
   views_per_scene: 3
   candidates_per_scene: 4
   mcap: {grasps_per_shard: 2}
+grasping:                             # a tiny GM and a short demonstrator search: seconds per stage
+  demonstrate: {max_tries: 16, views: 3}
+  gm: {n_seeds: 2000, query_kernels: 200, anneal_steps: [3, 10], config_kernels: 200}
 objects:                              # a handful of objects, coarse CoACD: well under a minute
   counts: {bottle: 2, bowl: 0, can: 1, box: 1, cup: 0, mug: 1, pan: 0, shaker: 0, plate: 0, fork: 1, spoon: 0,
            spatula: 0, knife: 0, teapot: 1, teacup: 0, ball: 0, dustpan: 0, scissors: 0, funnel: 0, jug: 0}

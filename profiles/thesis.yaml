@@ -22,6 +22,8 @@ sim:
   views_per_scene: 20
   candidates_per_scene: 100
   threads: 8
+grasping:                             # the notes' generation (spec/grasp-generator-notes.md): 100k seeds, 30 + 470 steps
+  gm: {n_seeds: 100000, query_kernels: 5000, anneal_steps: [30, 470], min_contact_points: 50}
 objects:                              # Section 5.4: 294 objects, 250 train over 20 classes, 44 test over 19
   counts: {bottle: 25, bowl: 20, can: 20, box: 22, cup: 18, mug: 22, pan: 14, shaker: 14, plate: 16, fork: 14,
            spoon: 16, spatula: 12, knife: 14, teapot: 12, teacup: 14, ball: 10, dustpan: 1, scissors: 8, funnel: 8,

@@ -1,10 +1,11 @@
 """Candidate sources and the generate_grasps stage body: candidate grasps for every scene of a shard (Section 5.3.3
 step 3; the thesis's source is the generative model of Section 5.2).
 
-`SOURCES` maps `sim.candidate_source` to a function (scenes, views, sim config, rng) -> CANDIDATE_SCHEMA table.
-Today it holds `random` (pipeline.grasping.candidates.random_candidates around each scene's reference cloud, the
-random baseline of later comparisons); a new source is one more entry, and `sim.candidate_source`'s enum in the
-config schema names it.
+`SOURCES` maps `sim.candidate_source` to a function (scenes, views, sim config, rng, **context) -> a table of
+`SCHEMAS[source]`: `gm`, the generative model (pipeline.grasping.gm_stages.generate_gm; context: the learned
+`models` and the `gm` parameters), and `random` (pipeline.grasping.candidates.random_candidates around each scene's
+reference cloud, the random baseline of later comparisons). A new source is one more entry, and
+`sim.candidate_source`'s enum in the config schema names it.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ import numpy as np
 import pandas as pd
 
 from pipeline.grasping import candidates as K
+from pipeline.grasping import generation as GN
+from pipeline.grasping import gm_stages
 from pipeline.sim.stages import decode_cloud
 
 Source = Callable[[pd.DataFrame, pd.DataFrame, Mapping[str, Any], np.random.Generator], pd.DataFrame]
@@ -48,7 +51,12 @@ def generate_random(
     return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=K.CANDIDATE_SCHEMA.names)
 
 
-SOURCES: dict[str, Source] = {"random": generate_random}
+SOURCES: dict[str, Source] = {
+    "gm": gm_stages.generate_gm,
+    "random": lambda scenes, views, sim, rng, **_: generate_random(scenes, views, sim, rng),
+}
+#: The candidate table's schema per source (GM adds type index, model, rank, likelihood parts, selection stage).
+SCHEMAS = {"gm": GN.GM_CANDIDATE_SCHEMA, "random": K.CANDIDATE_SCHEMA}
 
 
 def generate_candidates(
@@ -56,9 +64,11 @@ def generate_candidates(
     views: pd.DataFrame,
     sim: Mapping[str, Any],
     rng: np.random.Generator,
-    source: str = "random",
+    source: str = "gm",
+    **context: Any,
 ) -> pd.DataFrame:
-    """Candidates of every scene from `source` (a key of `SOURCES`), as a CANDIDATE_SCHEMA table."""
+    """Candidates of every scene from `source` (a key of `SOURCES`), as a `SCHEMAS[source]` table; `context` goes
+    to the source (gm: `models`, `gm`, `log`)."""
     if source not in SOURCES:
         raise ValueError(f"sim.candidate_source {source!r}: known sources are {sorted(SOURCES)}")
-    return SOURCES[source](scenes, views, sim, rng)
+    return SOURCES[source](scenes, views, sim, rng, **context)

@@ -1,7 +1,7 @@
 # Part II simulation: scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
 # sample_scenes -> render_views -> generate_grasps -> rollout, each per (split, shard); seeds from
 # pipeline.core.io.derive_seed(seed, stage, split, shard). Science: pipeline/sim/{hand,scenes,camera,rollout}.py,
-# pipeline/grasping/candidates.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py.
+# pipeline/grasping/{candidates,sources,gm_stages}.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py.
 # Config: the `sim` section. Docs: docs/simulation.md.
 
 SIM = f"{RESULTS}/grasping"
@@ -82,8 +82,7 @@ rule render_views:
 
 rule generate_grasps:
     input:
-        scenes=rules.sample_scenes.output.table,
-        views=rules.render_views.output.table,
+        unpack(lambda wc: dag.candidate_inputs(config, rules)),  # + the GM models for the gm source
     output:
         table=f"{SIM}/candidates/{SIM_SHARD}.parquet",
     log:
@@ -97,6 +96,7 @@ rule generate_grasps:
     params:
         sim=dag.sim_params(config, "generate_grasps"),
         source=cfg("sim.candidate_source"),
+        gm=dag.candidate_params(config),
     message:
         "sim: {params.source} candidate grasps of {wildcards.split} shard {wildcards.shard}"
     script:

@@ -422,9 +422,9 @@ properties:
       candidates_per_scene: {type: integer, minimum: 1, default: 10, description: "candidate grasps executed per scene (5.3.3: 10 per grasp type, up to 100)"}
       candidate_source:
         type: string
-        enum: [random]
-        default: random
-        description: where generate_grasps gets candidates; `random` = approach directions around the reference cloud (the random baseline)
+        enum: [gm, random]
+        default: gm
+        description: "where generate_grasps gets candidates: `gm` = the generative model of 5.2 (grasping.gm, the models of learn_generative), `random` = approach directions around the reference cloud (the random baseline)"
       threads: {type: integer, minimum: 1, default: 2, description: threads of the rollout and render jobs (mujoco.rollout thread pool)}
       robot_view: {type: boolean, default: false, description: "render_views also renders the fixed robot camera (view -1)"}
       scenes:
@@ -531,6 +531,91 @@ properties:
         description: pictures of render_views
         properties:
           examples: {type: integer, minimum: 1, default: 4, description: colourised images in the Figure 5.4-style picture}
+  grasping:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: "the generative grasp model GM (thesis 5.2): scripted demonstrations, the 70 (grasp, view) models, GM candidates and their evaluation (docs/demonstration.md, docs/generative.md)"
+    properties:
+      baseline: {type: boolean, default: true, description: "also generate and execute `random` candidates on the test scenes (results/grasping/baseline/), the comparison of evaluate_generative"}
+      demo_backend: {type: string, enum: [ray, gl, auto], default: ray, description: "depth backend of the 7 demonstration views (ray casting needs no OpenGL; the noise draws do not depend on it)"}
+      demonstrate:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the scripted demonstrator (pipeline.grasping.demonstration.DemoConfig; 5.2.5: one demonstration per grasp type, 7 views each)"
+        properties:
+          max_tries: {type: integer, default: 64, description: "executed grasps per type, over all its objects"}
+          batch: {type: integer, default: 16, description: "grasps sampled and executed together (one `mujoco.rollout` call)"}
+          objects_per_type: {type: integer, default: 2, description: "objects of suitable classes tried in turn (each gets max_tries / objects_per_type)"}
+          max_draws: {type: integer, default: 8, description: "batches of draws per executed batch before giving up on an object (invalid proposals)"}
+          max_slip_m: {type: number, default: 0.04, description: "a demonstration moves at most this far in the hand from the grip to the end of the hold, m"}
+          max_slip_rad: {type: number, default: 0.8, description: "... and turns at most this much, rad"}
+          good_score: {type: number, default: 4.0, description: "a batch whose best demonstration is at least this stable ends the search early (score below)"}
+          slip_scale_m: {type: number, default: 0.01, description: "stability score = slip / slip_scale_m + rotation / slip_scale_rad"}
+          slip_scale_rad: {type: number, default: 0.1, description: "rotation scale of the stability score, rad"}
+          back: {type: number, default: 0.12, description: "approach length, m"}
+          settle_s: {type: number, default: 1.5, description: "demonstration scenes settle this long, s (utensils leaning in their cup and balls take about 1 s)"}
+          friction: {type: number, default: 0.75, description: "the middle of Section 5.4's [0.5, 1]"}
+          views: {type: integer, default: 7, description: "views per demonstration (5.2.5: 7)"}
+          view_distance: {type: number, default: 0.6, description: "m from the table centre (Section 5.3.3's camera distances are 0.45-0.75 m)"}
+          view_elevations_deg: {type: array, items: {type: number}, default: [30.0, 43.5, 57.0], description: "cycled over the views (5.3.3: 30-57 deg)"}
+          threads: {type: integer, default: 2, description: "executor threads of the demonstrator's rollouts (mujoco.rollout)"}
+      gm:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "GM parameters (pipeline.grasping.generative.GMParams, named after spec/grasp-generator-notes.md; lengths in m, angles in rad unless _deg); the default profile scales generation down in config.yaml"
+        properties:
+          feature_radius: {type: number, default: 0.015, description: "normals and curvatures over 15 mm"}
+          contact_delta: {type: number, default: 0.01, description: "delta: points within 1 cm of the link surface"}
+          contact_lambda: {type: number, default: 50.0, description: "lambda: weight exp(-lambda d^2), d in m"}
+          normal_filter_deg: {type: number, default: 90.0, description: "5.2.5: drop points whose normal does not face the link within this angle"}
+          min_contact_points: {type: integer, default: 20, description: "a link's contact model needs this many points (notes 50; single views leave finger links 20-50, and 20 still gives a feature variance)"}
+          feature_bandwidth_floor: {type: number, default: 4.0, description: "1/m; the prototype's floor so a single-shape model does not collapse"}
+          feature_scott: {type: boolean, default: true, description: "bandwidth = std * n^(-1/6) (Scott, d = 2), floored"}
+          config_kernels: {type: integer, default: 1000, description: "kernels spread along t in [-1, beta]"}
+          config_beta: {type: number, default: 1.0, description: "t > 0 extrapolates past the grip (Eq. 5.5's beta)"}
+          config_bandwidth: {type: number, default: 0.0157, description: "rad, finger joints only (0.9 deg)"}
+          squeeze_rad: {type: number, default: 0.524, description: "closing targets: up to ~30 deg past the grip along the demonstrated closing"}
+          grip_waypoint: {type: string, default: "grip", description: "last waypoint's finger targets: grip = the grip configuration (the hand arrives shaped, then squeezes), approach = the demonstrated pre-grasp"}
+          query_kernels: {type: integer, default: 5000, description: "query-density kernels per (model, link) drawn on the new cloud (Eq. 5.7; notes 5,000)"}
+          match_proposals: {type: integer, default: 8, description: "kernels proposed per cloud point when matching features (see generation)"}
+          match_cutoff: {type: number, default: 5.0, description: "feature distances beyond 5 bandwidths count as vanished weights"}
+          match_retries: {type: integer, default: 100, description: "another cloud point when all feature weights vanish, at most this often ..."}
+          bandwidth_doublings: {type: integer, default: 10, description: "... then double the feature bandwidth, at most this often"}
+          spin_exponent: {type: number, default: 100.0, description: "spin s = pi exp(-100 ((k1 - k2) / k1)^2)"}
+          flat_curvature: {type: number, default: 5.0, description: "1/m: |k| below this everywhere = flat patch, free spin (the prototype)"}
+          position_bandwidth: {type: number, default: 0.005, description: "kernel position bandwidth, m (5 mm)"}
+          orientation_concentration: {type: number, default: 200.0, description: "antipodal vMF-like on quaternions"}
+          position_cutoff: {type: number, default: 0.025, description: "position cut-off of a kernel look-up, m (25 mm)"}
+          orientation_cutoff_deg: {type: number, default: 58.0, description: "orientation cut-off of a kernel look-up, degrees"}
+          density_neighbours: {type: integer, default: 8, description: "kernels summed per look-up: the k nearest in the pose metric (see generation)"}
+          density_bound: {type: number, default: 4.0, description: "... within this pose-metric distance (exp(-8) of a kernel's peak)"}
+          missing_contact_log: {type: number, default: -10.0, description: "log-density floor of a link that touches nothing ('missing contacts')"}
+          n_seeds: {type: integer, default: 100000, description: "seed grasps drawn per cloud (Eq. 5.8; notes 100,000)"}
+          prune_fraction: {type: number, default: 0.1, description: "keep the top 10 %, twice (the thesis's two pruning stages)"}
+          anneal_steps: {type: array, items: {type: integer}, default: [10, 60], description: "simulated-annealing steps after the first and after the second pruning (notes 30 + 470)"}
+          temperature: {type: array, items: {type: number}, default: [1.0, 0.1], description: "annealing temperature, first and last step (linear)"}
+          step_translation: {type: number, default: 0.002, description: "annealing translation step, m x temperature"}
+          step_rotation_concentration: {type: number, default: 1000.0, description: "annealing rotation step concentration / temperature^2"}
+          step_joints: {type: number, default: 0.0157, description: "x temperature (the configuration bandwidth)"}
+          neighbour_refresh: {type: integer, default: 10, description: "steps between k-d tree look-ups of each candidate's nearest kernels"}
+          neighbour_list: {type: integer, default: 8, description: "kernels kept per candidate and link between look-ups"}
+          threads: {type: integer, default: 1, description: "objective evaluation threads of one generation; 1 in the DAG, whose jobs already fill the cores"}
+          collision_exponent: {type: number, default: 100.0, description: "each penetration of depth d costs exp(exponent d) - 1 ..."}
+          collision_weight: {type: number, default: 10.0, description: "... times this per hand sphere (about the cloud points a sphere cap covers)"}
+          table_weight: {type: number, default: 10.0, description: "weight of the table penetration cost"}
+          free_space_depth: {type: number, default: 0.015, description: "single view: more than 1.5 cm behind the visible surface is free"}
+          collision_voxel: {type: number, default: 0.003, description: "voxel side of the collision distance field, m"}
+          collision_margin: {type: number, default: 0.04, description: "distance field extends this far around the cloud (> any sphere radius)"}
+          surface_lateral: {type: number, default: 0.004, description: "a voxel is 'behind' the surface only within this of a cloud point's normal"}
+          sweep_fractions: {type: array, items: {type: number}, default: [0.25, 0.5, 1.0], description: "points back along the approach (1 = its start)"}
+          sweep_inflation: {type: number, default: 0.005, description: "hand spheres grow by this x fraction further out"}
+          sweep_weight_gain: {type: number, default: 1.0, description: "and weigh 1 + gain x fraction as much"}
+          table_drop: {type: number, default: 0.02, description: "candidates whose hand dips this far below the table are dropped"}
+          n_types: {type: integer, default: 10, description: "grasp types of the two-stage selection (5.2.5)"}
+          global_fraction: {type: number, default: 0.5, description: "half globally from the top, half spread evenly over the grasp types"}
 
 $defs:
   split_sizes:

@@ -1,13 +1,19 @@
-"""generate_grasps[split, shard]: candidate grasps per scene (the `random` source until the GM exists, 5.2)."""
+"""generate_grasps[split, shard]: candidate grasps per scene from `sim.candidate_source`: `gm`, the generative
+model of 5.2 on the scene's reference view (the models of learn_generative), or `random` (the baseline)."""
 
 from pipeline.core.io import Stage, read_parquet
-from pipeline.grasping import candidates, sources
+from pipeline.grasping import gm_stages, sources
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)
 stage = Stage(smk, "generate_grasps", split, shard)
+source = smk.params.source
 scenes = read_parquet(smk.input.scenes)
 views = read_parquet(smk.input.views)
-table = sources.generate_candidates(scenes, views, smk.params.sim, stage.rng(), smk.params.source)
+context = {}
+if source == "gm":
+    context = {"models": gm_stages.load_models(smk.input.models), "gm": smk.params.gm, "log": stage.log}
+    stage.log.info("%d GM models from %s", len(context["models"]), smk.input.models)
+table = sources.generate_candidates(scenes, views, smk.params.sim, stage.rng(), source, **context)
 stage.log.info("%d candidates (%s) over %d scenes", len(table), table.grasp_type.value_counts().to_dict(), len(scenes))
-stage.write_parquet(table, smk.output.table, candidates.CANDIDATE_SCHEMA, source=smk.params.source)
+stage.write_parquet(table, smk.output.table, sources.SCHEMAS[source], source=source)

@@ -1,0 +1,119 @@
+# The generative grasp model GM (thesis 5.2, 5.3.3, 5.5): demonstrate -> learn_generative -> (generate_grasps with
+# sim.candidate_source gm, in sim.smk) -> evaluate_generative, plus the random baseline on the test scenes.
+# Science: pipeline/grasping/{demonstration,demo_views,generative,generation,gm_stages,evaluation}.py; helpers:
+# workflow/rules/dag.py. Config: the `grasping` section (and `sim`). Docs: docs/generative.md, "Stages".
+
+GM = f"{RESULTS}/grasping"
+
+
+rule demonstrate:
+    input:
+        **SIM_OBJECTS,
+    output:
+        demos=f"{GM}/demos.parquet",
+        attempts=f"{GM}/demo_attempts.parquet",
+        views=f"{GM}/demo_views.parquet",
+        mcap=f"{GM}/demos.mcap",
+        figure=f"{GM}/demos.png",
+    log:
+        f"{LOGS}/demonstrate.log",
+    benchmark:
+        f"{BENCH}/demonstrate.tsv"
+    conda:
+        ENV
+    threads: cfg("grasping.demonstrate.threads")
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    params:
+        sim=dag.grasping_sim_params(config, "demonstrate"),
+        grasping=dag.grasping_params(config, "demonstrate"),
+    message:
+        "grasping: scripted demonstrations of the 10 grasp types and their 7 views (5.2.5, Figure 5.3)"
+    script:
+        "../scripts/demonstrate.py"
+
+
+rule learn_generative:
+    input:
+        demos=rules.demonstrate.output.demos,
+        views=rules.demonstrate.output.views,
+    output:
+        models=directory(f"{GM}/gm/models"),
+        summary=f"{GM}/gm/summary.parquet",
+        markdown=f"{GM}/gm/summary.md",
+    log:
+        f"{LOGS}/learn_generative.log",
+    benchmark:
+        f"{BENCH}/learn_generative.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=3000,
+        runtime=20,
+    params:
+        gm=dag.grasping_params(config, "learn_generative"),
+    message:
+        "grasping: contact and configuration models of every (grasp, view) pair (5.2.1-5.2.2, 5.2.5)"
+    script:
+        "../scripts/learn_generative.py"
+
+
+# The random baseline on the same test scenes: its own candidates and rollouts under results/grasping/baseline/.
+use rule generate_grasps as generate_baseline with:
+    input:
+        scenes=rules.sample_scenes.output.table,
+        views=rules.render_views.output.table,
+    output:
+        table=f"{GM}/baseline/candidates/{{split}}/{{shard}}.parquet",
+    log:
+        f"{LOGS}/generate_baseline/{{split}}_{{shard}}.log",
+    wildcard_constraints:
+        split="test",
+    params:
+        sim=dag.sim_params(config, "generate_grasps"),
+        source="random",
+        gm={},
+
+
+use rule rollout as rollout_baseline with:
+    input:
+        **SIM_OBJECTS,
+        scenes=rules.sample_scenes.output.table,
+        candidates=rules.generate_baseline.output.table,
+    output:
+        table=f"{GM}/baseline/rollouts/{{split}}/{{shard}}.parquet",
+        mcap=f"{GM}/baseline/rollouts/{{split}}/{{shard}}.mcap",
+    log:
+        f"{LOGS}/rollout_baseline/{{split}}_{{shard}}.log",
+    benchmark:
+        f"{BENCH}/rollout_baseline/{{split}}_{{shard}}.tsv"
+    wildcard_constraints:
+        split="test",
+
+
+rule evaluate_generative:
+    input:
+        unpack(lambda wc: dag.evaluate_generative_inputs(config, rules)),
+    output:
+        table=f"{GM}/evaluation/generative.parquet",
+        markdown=f"{GM}/evaluation/generative.md",
+        figure=f"{GM}/evaluation/generative.png",
+    log:
+        f"{LOGS}/evaluate_generative.log",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        source=cfg("sim.candidate_source"),
+    message:
+        "grasping: Table 5.2 counterpart, GM against the random source on the test scenes (5.5)"
+    script:
+        "../scripts/evaluate_generative.py"
+
+
+TARGETS["grasping"] = dag.grasping_targets(config, rules)
