@@ -63,6 +63,19 @@ def expected_tables(config: dict) -> dict[str, list[str]]:
             for kind in ("scenes", "views", "candidates", "rollouts")
             for split, shard in dag.sim_shards(config)
         ],
+        "grasping": [
+            "grasping/demos.parquet",
+            "grasping/demo_attempts.parquet",
+            "grasping/demo_views.parquet",
+            "grasping/gm/summary.parquet",
+        ]
+        + (["grasping/evaluation/generative.parquet"] if config["sim"]["candidate_source"] == "gm" else [])
+        + [
+            f"grasping/baseline/{kind}/test/{shard}.parquet"
+            for kind in ("candidates", "rollouts")
+            for split, shard in dag.sim_shards(config)
+            if split == "test" and dag.baseline_enabled(config)
+        ],
     }
 
 
