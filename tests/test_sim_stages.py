@@ -84,5 +84,5 @@ def test_figures(sim):
 def test_an_unknown_candidate_source_is_named(sim):
     import pandas as pd
 
-    with pytest.raises(ValueError, match="known sources are \\['random'\\]"):
-        G.generate_candidates(pd.DataFrame(), pd.DataFrame({"reference": []}), sim, np.random.default_rng(0), "gm")
+    with pytest.raises(ValueError, match="known sources are \\['gm', 'random'\\]"):
+        G.generate_candidates(pd.DataFrame(), pd.DataFrame({"reference": []}), sim, np.random.default_rng(0), "em1")
