@@ -90,7 +90,7 @@ def generate_gm(
     params = G.GMParams.from_config(gm)
     n_select, n_views = int(sim["candidates_per_scene"]), int(sim["views_per_scene"])
     refs = views[views["reference"]].set_index("scene_id")
-    tables, times = [], []
+    tables, times, cpus = [], [], []
     for _, row in scenes.iterrows():
         sid = str(row["scene_id"])
         ref = refs.loc[sid]
@@ -98,18 +98,19 @@ def generate_gm(
         if len(pts) < MIN_CLOUD_POINTS:
             log.warning("scene %s: %d points in the reference view, no GM candidates", sid, len(pts))
             continue
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         cloud = SF.surface_features(pts, eye=np.asarray(ref["eye"]), radius=params.feature_radius)
         g = GN.generate(models, cloud, rng, params, n_select=n_select)
         view = rng.integers(0, n_views, len(g)).astype(np.int32)
         tables.append(GN.candidates_table(sid, g, view=view, selected_only=True))
         times.append(time.perf_counter() - t0)
-        log.info("scene %s: %d points, %d survivors, %d selected, best log-likelihood %.1f, %.1f s", sid, len(pts),
-                 len(g), len(tables[-1]), float(g.log_likelihood[0]) if len(g) else np.nan, times[-1])  # fmt: skip
+        cpus.append(time.process_time() - c0)
+        log.info("scene %s: %d points, %d survivors, %d selected, best log-likelihood %.1f, %.1f s wall, %.1f s CPU",
+                 sid, len(pts), len(g), len(tables[-1]), float(g.log_likelihood[0]) if len(g) else np.nan, times[-1],
+                 cpus[-1])  # fmt: skip
     if times:
-        log.info(
-            "GM generation: %.2f s per scene (mean over %d), %.1f s in all", np.mean(times), len(times), sum(times)
-        )
+        log.info("GM generation per scene (mean over %d): %.2f s wall, %.2f s CPU; %.1f s wall in all", len(times),
+                 np.mean(times), np.mean(cpus), sum(times))  # fmt: skip
     if not tables:
         return pd.DataFrame({f.name: pd.Series(dtype=object) for f in GN.GM_CANDIDATE_SCHEMA})
     return pd.concat(tables, ignore_index=True)
