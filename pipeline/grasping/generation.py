@@ -1,6 +1,9 @@
 """Transfer of GM's contact models to a new cloud (thesis Section 5.2.3, Eq. 5.7) and grasp generation (5.2.4,
 Eq. 5.8) with the two-stage selection of 5.2.5, batched over all candidates.
 
+Over 500 lines on purpose: Eq. 5.7 and Eq. 5.8 share one batched hot path (the per-link k-d trees of the query
+densities are what the objective evaluates at every annealing step); query densities are the seam to split along.
+
 What a stage calls, for a scene's reference cloud (world frame, the table top at z = 0):
 
     cloud = surface.surface_features(points, eye=eye)

@@ -3,6 +3,9 @@ demonstration (contact models, Eq. 5.3-5.4, with the 5.2.5 normal filter; the ha
 5.5-5.6) and storage without pickle.  Transfer to a new cloud (Eq. 5.7) and grasp generation (Eq. 5.8) are in
 `pipeline.grasping.generation`.
 
+Over 500 lines on purpose: GM's parameters, the hand geometry its contact models measure against, and the models'
+storage describe one model format; the hand-geometry part (spheres and primitives) is the seam to split along.
+
 What a stage calls:
 
     cloud = surface.surface_features(points, eye=eye)                        # Eq. 5.1-5.2

@@ -1,5 +1,9 @@
 """The simulated depth sensor (thesis Sections 5.3 and 5.4, Figures 5.4, 5.8 and 5.9).
 
+Over 500 lines on purpose: one sensor model end to end (two depth paths, the noise model that must treat both alike,
+cloud extraction, the colourised image), whose parts share the frame and intrinsics; the colourised image is the
+seam to split along when it grows.
+
 A Carmine 1.09-like camera: 640 x 480 pixels, about 58 x 45 degrees field of view (square pixels, fx = fy = 579).
 Depth comes from one of two paths that agree within 1 mm on shared pixels (tests/test_camera.py):
 

@@ -1,5 +1,8 @@
 """Randomised grasping scenes (thesis Section 5.3.3 steps 1, 2 and 4; Section 5.4; Table 5.1; Figure 5.8).
 
+Over 500 lines on purpose: sampling a scene and building, settling and rebuilding its MuJoCo state share one row
+format (SCENE_SCHEMA), kept in one place so a row always rebuilds the state it describes.
+
 A scene is one object on a table.  `sample_scenes` draws, per scene: an object of the catalogue; its placement by the
 object's rule (`upright_turn`: upright with a uniform turn about gravity; `random`: any orientation, for mugs and
 cups; `in_water_cup`: standing in a cup, for utensils); a position uniform in the 10 x 10 cm square at the table's
