@@ -410,6 +410,7 @@ class Objective:
         self.fk = geometry.fk
         self._pool: ThreadPoolExecutor | None = None
         self.link_body = np.array([ld.body for ld in dens.links], int)
+        self.n_links = np.maximum(dens.has.sum(axis=1), 1)  # modelled links per model (contact_normalise)
         # Configuration kernels, stacked per model.
         self.cfg_kern = np.stack([m.config.ctrl for m in models])  # (M, Kc, 20)
         self.cfg_logw = np.log(np.stack([m.config.weights for m in models]) + 1e-300)
@@ -474,6 +475,8 @@ class Objective:
                 q = self.dens.density(li, idx, lp, lq)
                 ll = np.where(q > np.exp(p.missing_contact_log), np.log(np.maximum(q, 1e-300)), p.missing_contact_log)
                 contact[sel] += ll + ld.log_penalty[model[sel]]
+            if p.contact_normalise == "mean":
+                contact = contact / self.n_links[model]
         with t("config"):
             config, near = self.config_ll(model, ctrl, near)
         with t("collision"):

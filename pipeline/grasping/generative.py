@@ -109,6 +109,10 @@ class GMParams:
     density_neighbours: int = 8  # kernels summed per look-up: the k nearest in the pose metric (see generation)
     density_bound: float = 4.0  # ... within this pose-metric distance (exp(-8) of a kernel's peak)
     missing_contact_log: float = -10.0  # log-density floor of a link that touches nothing ("missing contacts")
+    # How Eq. 5.8's product over links enters the ranking: "sum" (the product of experts as written: a model with
+    # 15 modelled links sums 15 log-densities, a pinch 2-3, so few-link types win the prunings) or "mean" (the
+    # geometric mean over the model's modelled links, which ranks models of different link counts alike).
+    contact_normalise: str = "sum"
     # Generation (Eq. 5.8); the notes: 100k seeds, 30 + 470 steps on 16 cores in C++ (see benchmarks)
     n_seeds: int = 100_000
     prune_fraction: float = 0.1  # keep the top 10 %, twice (the thesis's two pruning stages)

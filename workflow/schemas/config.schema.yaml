@@ -605,6 +605,7 @@ properties:
           density_neighbours: {type: integer, default: 8, description: "kernels summed per look-up: the k nearest in the pose metric (see generation)"}
           density_bound: {type: number, default: 4.0, description: "... within this pose-metric distance (exp(-8) of a kernel's peak)"}
           missing_contact_log: {type: number, default: -10.0, description: "log-density floor of a link that touches nothing ('missing contacts')"}
+          contact_normalise: {type: string, enum: [sum, mean], default: sum, description: "Eq. 5.8's contact term over a model's links: sum of log-densities (product of experts) or their mean (geometric mean, fair across link counts)"}
           n_seeds: {type: integer, default: 100000, description: "seed grasps drawn per cloud (Eq. 5.8; notes 100,000)"}
           prune_fraction: {type: number, default: 0.1, description: "keep the top 10 %, twice (the thesis's two pruning stages)"}
           anneal_steps: {type: array, items: {type: integer}, default: [10, 60], description: "simulated-annealing steps after the first and after the second pruning (notes 30 + 470)"}
