@@ -31,6 +31,7 @@ from pipeline.grasping.grasp_types import hand_fk
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
+from pipeline.sim.stages import CAMERA_FIELDS, decode_cloud
 
 
 def _f64(n: int) -> pa.DataType:
@@ -47,23 +48,11 @@ DEMO_VIEW_SCHEMA = pa.schema(
         ("scene_id", pa.string()),
         ("object_id", pa.string()),
         ("view", pa.int32()),  # 0..6
-        ("eye", _f64(3)),  # camera position, world, m
-        ("quat", _f64(4)),  # camera-to-world rotation (w, x, y, z); looks along -z, y up (as sim_stages.VIEW_SCHEMA)
-        ("target", _f64(3)),
-        ("azimuth", pa.float64()),
-        ("elevation", pa.float64()),
-        ("distance", pa.float64()),
-        ("fx", pa.float64()),
-        ("fy", pa.float64()),
-        ("cx", pa.float64()),
-        ("cy", pa.float64()),
-        ("width", pa.int32()),
-        ("height", pa.int32()),
-        ("backend", pa.string()),
+        *CAMERA_FIELDS,  # as the scene views' (sim.stages.VIEW_SCHEMA)
         ("n_object_pixels", pa.int32()),
         ("shift", _f64(3)),  # Figure 5.9 calibration shift of this cloud, m
         ("n_points", pa.int32()),
-        ("points", pa.binary()),  # float32 (n_points, 3), world frame (decode with sim_stages.decode_cloud)
+        ("points", pa.binary()),  # float32 (n_points, 3), world frame (decode_cloud)
         ("normals", pa.binary()),  # float32 (n_points, 3), towards the sensor
     ]
 )
@@ -133,15 +122,6 @@ def render_views(
                     }
                 )
     return pd.DataFrame(rows, columns=DEMO_VIEW_SCHEMA.names)
-
-
-def decode_cloud(view: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) points and normals of a DEMO_VIEW_SCHEMA row (float32, world frame)."""
-    n = int(view["n_points"])
-    return (
-        np.frombuffer(view["points"], np.float32).reshape(n, 3),
-        np.frombuffer(view["normals"], np.float32).reshape(n, 3),
-    )
 
 
 # ----------------------------------------------------------------------------------------------

@@ -32,24 +32,29 @@ from pipeline.sim import scenes as S
 
 LOG = logging.getLogger("pipeline.sim")
 
+#: A view's camera: pose, intrinsics and depth backend (scene views here, demonstration views in grasping.demo_views).
+CAMERA_FIELDS = [
+    ("eye", pa.list_(pa.float64(), 3)),  # camera position, world, m
+    ("quat", pa.list_(pa.float64(), 4)),  # camera-to-world rotation (w, x, y, z); camera looks along -z, y up
+    ("target", pa.list_(pa.float64(), 3)),
+    ("azimuth", pa.float64()),
+    ("elevation", pa.float64()),
+    ("distance", pa.float64()),
+    ("fx", pa.float64()),
+    ("fy", pa.float64()),
+    ("cx", pa.float64()),
+    ("cy", pa.float64()),
+    ("width", pa.int32()),
+    ("height", pa.int32()),
+    ("backend", pa.string()),
+]
+
 VIEW_SCHEMA = pa.schema(
     [
         ("scene_id", pa.string()),
         ("view", pa.int32()),  # 0..V-1; -1 = the fixed robot camera
         ("reference", pa.bool_()),
-        ("eye", pa.list_(pa.float64(), 3)),  # camera position, world, m
-        ("quat", pa.list_(pa.float64(), 4)),  # camera-to-world rotation (w, x, y, z); camera looks along -z, y up
-        ("target", pa.list_(pa.float64(), 3)),
-        ("azimuth", pa.float64()),
-        ("elevation", pa.float64()),
-        ("distance", pa.float64()),
-        ("fx", pa.float64()),
-        ("fy", pa.float64()),
-        ("cx", pa.float64()),
-        ("cy", pa.float64()),
-        ("width", pa.int32()),
-        ("height", pa.int32()),
-        ("backend", pa.string()),
+        *CAMERA_FIELDS,
         ("object_valid_fraction", pa.float64()),  # of the pixels seeing the object, those with a reading after noise
         ("n_object_pixels", pa.int32()),  # object pixels with a reading (the cloud's size where it is kept)
         ("shift", pa.list_(pa.float64(), 3)),  # Figure 5.9 calibration shift of this cloud, m
@@ -63,6 +68,7 @@ VIEW_SCHEMA = pa.schema(
 
 
 def decode_cloud(row: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) float32 points and normals (world frame) of a row of VIEW_SCHEMA or grasping.demo_views.DEMO_VIEW_SCHEMA."""
     n = int(row["n_points"])
     return (
         np.frombuffer(row["points"], np.float32).reshape(n, 3),
