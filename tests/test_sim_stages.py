@@ -12,6 +12,7 @@ from pipeline.core.config import validate_config  # noqa: E402
 from pipeline.core.io import read_parquet, write_parquet  # noqa: E402
 from pipeline.grasping import candidates as K  # noqa: E402
 from pipeline.grasping import sources as G  # noqa: E402
+from pipeline.grasping import surface as SF  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
@@ -46,6 +47,14 @@ def test_stages_end_to_end(tmp_path, sim):
     assert len(ref) == 2
     pts, nrm = SS.decode_cloud(ref.iloc[0])
     assert len(pts) > 100 and pts.shape == nrm.shape
+    # every stored cloud carries its Eq. 5.1-5.2 surface features (15 mm), as grasping.surface computes them
+    snrm, curv, d1 = SS.decode_features(ref.iloc[0])
+    want = SF.surface_features(pts.astype(float), eye=np.asarray(ref.iloc[0]["eye"]))
+    assert snrm.shape == pts.shape and curv.shape == (len(pts), 2) and d1.shape == pts.shape
+    assert np.allclose(curv, want.features, atol=1e-3) and np.allclose(snrm, want.normals, atol=1e-5)
+    assert (curv[:, 0] >= curv[:, 1] - 1e-4).all() and np.allclose(np.linalg.norm(d1, axis=1), 1, atol=1e-4)
+    assert np.abs(np.einsum("ij,ij->i", d1, snrm)).max() < 1e-4
+    assert (np.einsum("ij,ij->i", snrm, np.asarray(ref.iloc[0]["eye"]) - pts) > 0).mean() > 0.99  # towards the sensor
     assert (views[~views.reference].n_points == 0).all()
     img = SS.decode_image(views.iloc[0])
     assert img.shape == (224, 224, 3) and img.any()

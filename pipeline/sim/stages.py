@@ -23,6 +23,7 @@ import pyarrow as pa
 from pipeline.core import transforms as T
 from pipeline.core.io import McapLog, atomic_path, progress, read_parquet
 from pipeline.grasping import candidates as K
+from pipeline.grasping import surface as SF
 from pipeline.objects.classes import WEIGHT_RANGES_G
 from pipeline.objects.objectset import load_catalog as objects_catalog
 from pipeline.sim import camera as C
@@ -60,11 +61,37 @@ VIEW_SCHEMA = pa.schema(
         ("shift", pa.list_(pa.float64(), 3)),  # Figure 5.9 calibration shift of this cloud, m
         ("n_points", pa.int32()),  # object cloud stored (0 when not kept)
         ("points", pa.binary()),  # float32 (n_points, 3), world frame, shift applied
-        ("normals", pa.binary()),  # float32 (n_points, 3), towards the sensor
+        ("normals", pa.binary()),  # float32 (n_points, 3), towards the sensor (PCA over `camera.normal_neighbours`)
+        # Surface features of Eq. 5.1-5.2 over 15 mm (grasping.surface): normal, k1 >= k2, first principal direction
+        ("surface_normals", pa.binary()),  # float32 (n_points, 3), towards the sensor
+        ("curvatures", pa.binary()),  # float32 (n_points, 2): k1, k2 (1/m, convex positive)
+        ("principal_dir", pa.binary()),  # float32 (n_points, 3), unit, orthogonal to the surface normal
         ("image_size", pa.int32()),
         ("image", pa.binary()),  # uint8 (S, S, 3): depth, mean curvature, Gaussian curvature (5.3)
     ]
 )
+
+
+def cloud_features(points: np.ndarray, eye: np.ndarray) -> dict[str, bytes]:
+    """The stored columns of a cloud's Eq. 5.1-5.2 surface features (15 mm; empty for an empty cloud)."""
+    n = len(points)
+    if n < 3:
+        nrm, curv, d1 = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros((n, 3))
+    else:
+        sf = SF.surface_features(np.asarray(points, float), eye=np.asarray(eye, float))
+        nrm, curv, d1 = sf.normals, sf.features, sf.dir1
+    f32 = lambda a: np.ascontiguousarray(a, np.float32).tobytes()  # noqa: E731
+    return {"surface_normals": f32(nrm), "curvatures": f32(curv), "principal_dir": f32(d1)}
+
+
+def decode_features(row: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n, 3) surface normals, (n, 2) curvatures k1, k2 and (n, 3) principal directions of a VIEW_SCHEMA row."""
+    n = int(row["n_points"])
+    return (
+        np.frombuffer(row["surface_normals"], np.float32).reshape(n, 3),
+        np.frombuffer(row["curvatures"], np.float32).reshape(n, 2),
+        np.frombuffer(row["principal_dir"], np.float32).reshape(n, 3),
+    )
 
 
 def decode_cloud(row: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
@@ -245,6 +272,7 @@ def render_scene_views(
                 pts, nrm = cloud["points"], cloud["normals"]
             else:
                 pts = nrm = np.zeros((0, 3), np.float32)
+            feats = cloud_features(pts, eyes[i])
             n_seen = int(view.mask.sum())
             out.append(
                 {
@@ -270,6 +298,7 @@ def render_scene_views(
                     "n_points": len(pts),
                     "points": np.ascontiguousarray(pts, np.float32).tobytes(),
                     "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
+                    **feats,
                     "image_size": int(view.image.shape[0]),
                     "image": view.image.tobytes(),
                 }
