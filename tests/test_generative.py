@@ -186,8 +186,8 @@ def test_query_density_peaks_at_the_demonstrated_pose(demo, model):
     xpos, xmat = geo.fk(d.grip_pos, d.grip_quat, d.grip_joints[None])
     b = geo.fk.index("palm")
     pos = np.stack([xpos[0, b], xpos[0, b] + [0.05, 0, 0], xpos[0, b]])
-    turn = G.rot_to_quat(xmat[0, b] @ TF.axis_angle_mat(np.array([0, 0, 1.0]), np.pi / 2))
-    quat = np.stack([G.rot_to_quat(xmat[0, b]), G.rot_to_quat(xmat[0, b]), turn])
+    turn = TF.rot_to_quat(xmat[0, b] @ TF.axis_angle_mat(np.array([0, 0, 1.0]), np.pi / 2))
+    quat = np.stack([TF.rot_to_quat(xmat[0, b]), TF.rot_to_quat(xmat[0, b]), turn])
     m = np.zeros(3, int)
     q = dens.density(li, dens.neighbours(li, m, pos, quat, 16), pos, quat)
     assert q[0] > 0.5 and q[1] < 0.01 * q[0] and q[2] < 0.01 * q[0]
@@ -232,7 +232,7 @@ def test_same_seed_same_candidates(demo, model):
     # The demonstrated approach, moved rigidly onto each new grip: waypoints relative to the last are the demo's.
     def relative(w):
         inv = np.broadcast_to(TF.quat_conj(w[-1, 23:27]), (len(w), 4))
-        return G.quat_rotate(inv, w[:, 20:23] - w[-1, 20:23]), TF.quat_mul(inv, w[:, 23:27])
+        return TF.quat_rotate(inv, w[:, 20:23] - w[-1, 20:23]), TF.quat_mul(inv, w[:, 23:27])
 
     (dp, dq), (gp, gq) = relative(model.approach), relative(a.waypoints[0])
     assert np.allclose(gp, dp, atol=1e-9) and np.allclose(np.abs(np.sum(gq * dq, axis=1)), 1, atol=1e-9)

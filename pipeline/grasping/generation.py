@@ -64,6 +64,7 @@ import pyarrow as pa
 from scipy.spatial import cKDTree
 
 from pipeline.core import transforms as TF
+from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
 from pipeline.grasping import candidates as K
 from pipeline.grasping.generative import (
     CONTACT_LINKS,
@@ -74,10 +75,6 @@ from pipeline.grasping.generative import (
     GraspModel,
     HandGeometry,
     _geometry,
-    normalise,
-    quat_rotate,
-    rot_to_quat,
-    rotvec_to_quat,
 )
 from pipeline.grasping.surface import SurfaceCloud
 from pipeline.sim import hand as H

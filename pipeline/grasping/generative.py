@@ -33,6 +33,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.core import transforms as TF
+from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat
 from pipeline.grasping.grasp_types import GRASP_TYPE_NAMES
 from pipeline.grasping.surface import SurfaceCloud
 from pipeline.sim import hand as H
@@ -163,86 +164,6 @@ DEFAULT_PARAMS = GMParams()
 # ----------------------------------------------------------------------------------------------
 # Rotations (vectorised)
 # ----------------------------------------------------------------------------------------------
-def rot_to_quat(r: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4), w >= 0 (vectorised Shepperd)."""
-    r = np.asarray(r, float)
-    lead = r.shape[:-2]
-    m = r.reshape(-1, 3, 3)
-    tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
-    diag = np.stack([tr, m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=1)
-    k = np.argmax(diag, axis=1)
-    q = np.empty((len(m), 4))
-    s = np.sqrt(np.maximum(1 + 2 * diag[np.arange(len(m)), k] - tr, 1e-12)) * 2  # 4 * |component k|
-    for case in range(4):
-        sel = k == case
-        if not sel.any():
-            continue
-        a, ss = m[sel], s[sel]
-        if case == 0:
-            q[sel] = np.stack(
-                [
-                    ss / 4,
-                    (a[:, 2, 1] - a[:, 1, 2]) / ss,
-                    (a[:, 0, 2] - a[:, 2, 0]) / ss,
-                    (a[:, 1, 0] - a[:, 0, 1]) / ss,
-                ],
-                1,
-            )
-        elif case == 1:
-            q[sel] = np.stack(
-                [
-                    (a[:, 2, 1] - a[:, 1, 2]) / ss,
-                    ss / 4,
-                    (a[:, 0, 1] + a[:, 1, 0]) / ss,
-                    (a[:, 0, 2] + a[:, 2, 0]) / ss,
-                ],
-                1,
-            )
-        elif case == 2:
-            q[sel] = np.stack(
-                [
-                    (a[:, 0, 2] - a[:, 2, 0]) / ss,
-                    (a[:, 0, 1] + a[:, 1, 0]) / ss,
-                    ss / 4,
-                    (a[:, 1, 2] + a[:, 2, 1]) / ss,
-                ],
-                1,
-            )
-        else:
-            q[sel] = np.stack(
-                [
-                    (a[:, 1, 0] - a[:, 0, 1]) / ss,
-                    (a[:, 0, 2] + a[:, 2, 0]) / ss,
-                    (a[:, 1, 2] + a[:, 2, 1]) / ss,
-                    ss / 4,
-                ],
-                1,
-            )
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    q[q[:, 0] < 0] *= -1
-    return q.reshape(lead + (4,))
-
-
-def rotvec_to_quat(v: np.ndarray) -> np.ndarray:
-    """Rotation vectors (..., 3) -> quaternions (..., 4)."""
-    v = np.asarray(v, float)
-    a = np.linalg.norm(v, axis=-1, keepdims=True)
-    s = np.where(a > 1e-12, np.sin(a / 2) / np.maximum(a, 1e-12), 0.5)
-    return np.concatenate([np.cos(a / 2), v * s], axis=-1)
-
-
-def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors (..., 3) by quaternions (..., 4)."""
-    q = np.asarray(q, float)
-    w, u = q[..., :1], q[..., 1:]
-    t = 2 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
-def normalise(q: np.ndarray) -> np.ndarray:
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
-
-
 # ----------------------------------------------------------------------------------------------
 # Hand geometry: analytic link surfaces (contact models) and sphere sets (collisions)
 # ----------------------------------------------------------------------------------------------
