@@ -32,10 +32,11 @@ objects:                              # Section 5.4; every key in workflow/schem
   coacd: {threshold: 0.08, mcts_iterations: 60, mcts_max_depth: 2, mcts_nodes: 12, resolution: 1000}
 
 sim:                                  # Sections 5.3.3, 5.4; every key in workflow/schemas/config.schema.yaml
-  shards: {train: 4, test: 2}         # 240 scenes, 2,400 rollouts: about half an hour on 2 cores
+  shards: {train: 4, test: 2}         # 240 scenes: 160 training, 80 test
   scenes_per_shard: 40
   views_per_scene: 20                 # 5.3.3 step 4
-  candidates_per_scene: 10
+  candidates_per_scene: 20            # test scenes (the thesis's test set: 55 per scene)
+  training_candidates_per_scene: 30   # 5.3.3 step 3: 3 per grasp type (the thesis: 10); 4,800 training grasps
   candidate_source: gm                # the generative model (5.2); `random` is the baseline (grasping.baseline)
 
 grasping:                             # the generative model GM (5.2, 5.5); every key in workflow/schemas/config.schema.yaml

@@ -24,6 +24,7 @@ sim:
   scenes_per_shard: 1
   views_per_scene: 3
   candidates_per_scene: 4
+  training_candidates_per_scene: 8
   mcap: {grasps_per_shard: 2}
 grasping:                             # a tiny GM and a short demonstrator search: seconds per stage
   demonstrate: {max_tries: 16, views: 3}

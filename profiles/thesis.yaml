@@ -21,6 +21,7 @@ sim:
   scenes_per_shard: 50
   views_per_scene: 20
   candidates_per_scene: 100
+  training_candidates_per_scene: 100
   threads: 8
 grasping:                             # the notes' generation (spec/grasp-generator-notes.md): 100k seeds, 30 + 470 steps
   gm: {n_seeds: 100000, query_kernels: 5000, anneal_steps: [30, 470], min_contact_points: 50}

@@ -242,6 +242,38 @@ def test_same_seed_same_candidates(demo, model):
     assert np.all(a.close_ctrl >= lo - 1e-12) and np.all(a.close_ctrl <= hi + 1e-12)
 
 
+def test_closing_targets_squeeze_along_the_demonstrated_closing(demo, model):
+    """Closing targets = the grip configuration moved `squeeze_rad` along each flexed joint's closing direction
+    (so the servos press on a new object); joints the demonstration did not move keep their grip targets."""
+    _, cloud = demo
+    p = G.GMParams(**{**FAST.__dict__, "squeeze_rad": 0.3})
+    g = GN.generate([model], cloud, np.random.default_rng(3), p, n_select=5)
+    travel = model.close_ctrl - model.approach[0, :20]
+    moved = np.abs(travel) > p.squeeze_min_travel
+    assert moved.any() and not moved.all()
+    grip = g.waypoints[:, -1, :20]
+    lo, hi = H.ctrl_range().T
+    expect = np.clip(grip + 0.3 * np.sign(travel) * moved, lo, hi)
+    assert np.allclose(g.close_ctrl, expect)
+    assert np.allclose(g.close_ctrl[:, ~moved], grip[:, ~moved])
+
+
+def test_contact_gain_normalisation_shifts_a_model_by_its_links(demo, model):
+    """`gain` scores each modelled link by its gain over a missing contact: every candidate of a model moves by the
+    same constant (links x -missing_contact_log), so within one model the search and its order are unchanged."""
+    _, cloud = demo
+    runs = {
+        mode: GN.generate(
+            [model], cloud, np.random.default_rng(5), G.GMParams(**{**FAST.__dict__, "contact_normalise": mode}), 5
+        )
+        for mode in ("sum", "gain")
+    }
+    a, b = runs["sum"], runs["gain"]
+    shift = len(model.contacts) * -FAST.missing_contact_log
+    assert np.array_equal(a.waypoints, b.waypoints)
+    assert np.allclose(b.ll_contact - a.ll_contact, shift)
+
+
 def test_candidates_table_schema(tmp_path, demo, model):
     _, cloud = demo
     g = GN.generate([model], cloud, np.random.default_rng(1), FAST, n_select=5)

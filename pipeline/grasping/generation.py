@@ -474,6 +474,8 @@ class Objective:
                 contact[sel] += ll + ld.log_penalty[model[sel]]
             if p.contact_normalise == "mean":
                 contact = contact / self.n_links[model]
+            elif p.contact_normalise == "gain":  # each modelled link's gain over a missing contact
+                contact = contact - self.n_links[model] * p.missing_contact_log
         with t("config"):
             config, near = self.config_ll(model, ctrl, near)
         with t("collision"):
@@ -689,8 +691,8 @@ def select_two_stage(
 
 def waypoints_for(models: Sequence[GraspModel], s: State, params: GMParams) -> tuple[np.ndarray, np.ndarray]:
     """(n, 10, 27) waypoints: each model's demonstrated approach moved rigidly onto the new grip, with its finger
-    targets along the approach, and (n, 20) closing targets: the candidate's configuration moved along the
-    demonstrated closing by at most `squeeze_rad` per joint.  `grip_waypoint` = "grip" (default) puts the
+    targets along the approach, and (n, 20) closing targets: the candidate's configuration moved `squeeze_rad`
+    further along the demonstrated closing direction of each joint the demonstrator flexed.  `grip_waypoint` = "grip" (default) puts the
     configuration itself on the last waypoint (the notes' layout); "approach" keeps the demonstrated pre-grasp
     there, so the hand arrives as the demonstrator's did and the closing phase brings the fingers onto the object."""
     n = len(s.model)
@@ -716,8 +718,12 @@ def waypoints_for(models: Sequence[GraspModel], s: State, params: GMParams) -> t
         w[sel, :, H.CTRL] = ctrl[None]
         if params.grip_waypoint == "grip":
             w[sel, -1, H.CTRL] = s.ctrl[sel]
-        squeeze = np.clip(mod.close_ctrl - mod.grip_ctrl, -params.squeeze_rad, params.squeeze_rad)
-        close[sel] = np.clip(s.ctrl[sel] + squeeze[None], lo_hi[:, 0], lo_hi[:, 1])
+        # Each joint the demonstrator flexed moves `squeeze_rad` further in its closing direction: the position
+        # servos then press with their capped force wherever the fingers meet the new object (section 5.3.3's
+        # extra closing waypoint; the demonstration's own servo error would squeeze a new object barely at all).
+        travel = mod.close_ctrl - mod.approach[0, H.CTRL]
+        direction = np.where(np.abs(travel) > params.squeeze_min_travel, np.sign(travel), 0.0)
+        close[sel] = np.clip(s.ctrl[sel] + params.squeeze_rad * direction[None], lo_hi[:, 0], lo_hi[:, 1])
     return w, close
 
 

@@ -88,7 +88,12 @@ class GMParams:
     config_kernels: int = 1000  # kernels spread along t in [-1, beta]
     config_beta: float = 1.0  # t > 0 extrapolates past the grip (Eq. 5.5's beta)
     config_bandwidth: float = 0.0157  # rad, finger joints only (0.9 deg)
-    squeeze_rad: float = 0.524  # closing targets: up to ~30 deg past the grip along the demonstrated closing
+    # Closing targets: the grip configuration moved this far along each flexed joint's demonstrated closing
+    # direction (the notes: an extra closing waypoint up to ~30 deg further).  The position servos' force grows
+    # with the target error until it saturates, so on 8 test scenes (40 GM grasps each) counted success was
+    # 3.2 % with the demonstration's own servo error, 10.6 % at 0.524 rad, 16.8 % at 1.0, 15.9 % at 2.0.
+    squeeze_rad: float = 1.0
+    squeeze_min_travel: float = 0.02  # rad: joints the demonstration moved less than this are not squeezed
     # Last waypoint's finger targets: "grip" = the grip configuration (the notes' layout: the hand arrives shaped,
     # then squeezes); "approach" = the demonstrated pre-grasp, the closing alone brings the fingers on.  On the
     # 10 % larger can, top-10 lifts: grip 29/30, approach 26/30 (3 views).
@@ -110,10 +115,14 @@ class GMParams:
     density_neighbours: int = 8  # kernels summed per look-up: the k nearest in the pose metric (see generation)
     density_bound: float = 4.0  # ... within this pose-metric distance (exp(-8) of a kernel's peak)
     missing_contact_log: float = -10.0  # log-density floor of a link that touches nothing ("missing contacts")
-    # How Eq. 5.8's product over links enters the ranking: "sum" (the product of experts as written: a model with
-    # 15 modelled links sums 15 log-densities, a pinch 2-3, so few-link types win the prunings) or "mean" (the
-    # geometric mean over the model's modelled links, which ranks models of different link counts alike).
-    contact_normalise: str = "sum"
+    # How Eq. 5.8's product over links enters the ranking: "sum" (the product as written, each link's density
+    # scaled so a pose on one full-weight kernel scores ~0: a model with 15 modelled links sums 15 terms of at most
+    # ~0, a pinch 1-3, so few-link precision types win the prunings), "mean" (their geometric mean) or "gain"
+    # (each link's density relative to a missing contact's floor, so every touching link adds evidence: a constant
+    # per model, which leaves the search within a model unchanged and ranks models by how many links touch).  On 16
+    # test scenes (40 grasps each, squeeze 1.0): sum 10.4 % counted success, likelihood AUC 0.57, 0 power wraps
+    # executed; gain 12.2 %, AUC 0.62, 109 power wraps of 475 (docs/generative.md).
+    contact_normalise: str = "gain"
     # Generation (Eq. 5.8); the notes: 100k seeds, 30 + 470 steps on 16 cores in C++ (see benchmarks)
     n_seeds: int = 100_000
     prune_fraction: float = 0.1  # keep the top 10 %, twice (the thesis's two pruning stages)

@@ -67,10 +67,22 @@ def generate_candidates(
     sim: Mapping[str, Any],
     rng: np.random.Generator,
     source: str = "gm",
+    split: str | None = None,
     **context: Any,
 ) -> pd.DataFrame:
     """Candidates of every scene from `source` (a key of `SOURCES`), as a `SCHEMAS[source]` table; `context` goes
-    to the source (gm: `models`, `gm`, `log`)."""
+    to the source (gm: `models`, `gm`, `log`).  Training scenes execute `sim.training_candidates_per_scene` when it
+    is set (5.3.3 step 3 executes 10 of each type there, the data of the evaluative networks), the others
+    `sim.candidates_per_scene`."""
     if source not in SOURCES:
         raise ValueError(f"sim.candidate_source {source!r}: known sources are {sorted(SOURCES)}")
-    return SOURCES[source](scenes, views, sim, rng, **context)
+    return SOURCES[source](scenes, views, candidate_settings(sim, split), rng, **context)
+
+
+def candidate_settings(sim: Mapping[str, Any], split: str | None) -> dict[str, Any]:
+    """`sim` with `candidates_per_scene` resolved for `split`."""
+    out = dict(sim)
+    per_train = sim.get("training_candidates_per_scene")
+    if split == "train" and per_train:
+        out["candidates_per_scene"] = int(per_train)
+    return out

@@ -260,7 +260,7 @@ SIM_KEYS = {
         "figures",
     ),
     # stages.generate_random
-    "generate_grasps": ("random", "candidates_per_scene", "views_per_scene"),
+    "generate_grasps": ("random", "candidates_per_scene", "training_candidates_per_scene", "views_per_scene"),
     # stages.run_rollouts: Timing.from_config(executor) + executor.chunk, mcap, the executor's threads,
     # physics_kwargs and hand_settings (every physics key)
     "rollout": ("executor", "mcap", "threads", "physics"),

@@ -420,6 +420,7 @@ properties:
       scenes_per_shard: {type: integer, minimum: 1, default: 40, description: scenes in each shard}
       views_per_scene: {type: integer, minimum: 1, maximum: 100, default: 20, description: "camera views per scene (5.3.3 step 4: 20), one of them the reference view"}
       candidates_per_scene: {type: integer, minimum: 1, default: 10, description: "candidate grasps executed per scene (5.3.3: 10 per grasp type, up to 100)"}
+      training_candidates_per_scene: {type: [integer, "null"], minimum: 1, default: null, description: "candidates executed per training scene, the evaluative networks' data (5.3.3 step 3: 10 per grasp type, 100); null = candidates_per_scene"}
       candidate_source:
         type: string
         enum: [gm, random]
@@ -589,7 +590,8 @@ properties:
           config_kernels: {type: integer, default: 1000, description: "kernels spread along t in [-1, beta]"}
           config_beta: {type: number, default: 1.0, description: "t > 0 extrapolates past the grip (Eq. 5.5's beta)"}
           config_bandwidth: {type: number, default: 0.0157, description: "rad, finger joints only (0.9 deg)"}
-          squeeze_rad: {type: number, default: 0.524, description: "closing targets: up to ~30 deg past the grip along the demonstrated closing"}
+          squeeze_rad: {type: number, default: 1.0, description: "closing targets: the grip configuration moved this far (rad) along each flexed joint's demonstrated closing direction, so the servos press (docs/generative.md)"}
+          squeeze_min_travel: {type: number, minimum: 0, default: 0.02, description: "joints the demonstration moved less than this (rad) are not squeezed"}
           grip_waypoint: {type: string, default: "grip", description: "last waypoint's finger targets: grip = the grip configuration (the hand arrives shaped, then squeezes), approach = the demonstrated pre-grasp"}
           query_kernels: {type: integer, default: 5000, description: "query-density kernels per (model, link) drawn on the new cloud (Eq. 5.7; notes 5,000)"}
           match_proposals: {type: integer, default: 8, description: "kernels proposed per cloud point when matching features (see generation)"}
@@ -605,7 +607,7 @@ properties:
           density_neighbours: {type: integer, default: 8, description: "kernels summed per look-up: the k nearest in the pose metric (see generation)"}
           density_bound: {type: number, default: 4.0, description: "... within this pose-metric distance (exp(-8) of a kernel's peak)"}
           missing_contact_log: {type: number, default: -10.0, description: "log-density floor of a link that touches nothing ('missing contacts')"}
-          contact_normalise: {type: string, enum: [sum, mean], default: sum, description: "Eq. 5.8's contact term over a model's links: sum of log-densities (product of experts) or their mean (geometric mean, fair across link counts)"}
+          contact_normalise: {type: string, enum: [sum, mean, gain], default: gain, description: "Eq. 5.8's contact term over a model's links: sum of log-densities (product of experts), their mean, or gain (each link relative to a missing contact, so more touching links rank higher; docs/generative.md)"}
           n_seeds: {type: integer, default: 100000, description: "seed grasps drawn per cloud (Eq. 5.8; notes 100,000)"}
           prune_fraction: {type: number, default: 0.1, description: "keep the top 10 %, twice (the thesis's two pruning stages)"}
           anneal_steps: {type: array, items: {type: integer}, default: [10, 60], description: "simulated-annealing steps after the first and after the second pruning (notes 30 + 470)"}

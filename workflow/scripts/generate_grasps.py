@@ -14,6 +14,6 @@ context = {}
 if source == "gm":
     context = {"models": gm_stages.load_models(smk.input.models), "gm": smk.params.gm, "log": stage.log}
     stage.log.info("%d GM models from %s", len(context["models"]), smk.input.models)
-table = sources.generate_candidates(scenes, views, smk.params.sim, stage.rng(), source, **context)
+table = sources.generate_candidates(scenes, views, smk.params.sim, stage.rng(), source, split=split, **context)
 stage.log.info("%d candidates (%s) over %d scenes", len(table), table.grasp_type.value_counts().to_dict(), len(scenes))
 stage.write_parquet(table, smk.output.table, sources.SCHEMAS[source], source=source)
