@@ -1,0 +1,630 @@
+"""Training and prediction of the evaluative networks EM1/EM2 (thesis 5.3, Eq. 5.9, 5.5) and backbone pretraining.
+
+Public API (everything a workflow script needs):
+
+    ModelSpec(name="em1", width=1.0, image_size=224, init="pretrain")       # pipeline.grasping.evaluative
+    build_model(spec, backbone=None, seed=0) -> EvaluativeNet                  # pipeline.grasping.evaluative
+    load_backbone_state_dict(model, path_or_dict) -> None                      # pipeline.grasping.evaluative
+    TrainConfig(epochs=20, batch_size=64, lr=1e-4, weight_decay=0.0, optimizer="adam", momentum=0.9,
+                patience=5, seed=0, threads=None, stem_batch=64)
+    train(model, train_data, val_data=None, config=TrainConfig(), checkpoint=None, logger=None, callback=None)
+        -> (state_dict, metrics: DataFrame[epoch, train_loss, train_acc, val_loss, val_acc, val_recall_success,
+                                           val_recall_failure, images_per_s, seconds, device])
+    predict(model_or_path, data, batch_size=256, view_batch=64) -> np.ndarray float64 (N,) P(success)
+    pretrain_backbone(arch, width, image_size, train_data, val_data=None, config=TrainConfig(), n_classes=None,
+                      checkpoint=None, logger=None, callback=None)
+        -> (backbone_state_dict, metrics: DataFrame[epoch, train_loss, train_acc, val_loss, val_acc,
+                                                    images_per_s, seconds, device])
+    save_state(path, state_dict, meta) -> Path          # atomic; meta is JSON-able (spec, config, ...)
+    load_state(path) -> (state_dict, meta)              # torch.load(weights_only=True)
+    save_model(path, model, **meta) -> Path             # save_state with meta["spec"] = model.spec
+    load_model(path) -> EvaluativeNet                   # rebuilt from the file alone (eval mode)
+    preprocess(images_uint8, image_size) -> Tensor      # (U,S,S,3) uint8 -> (U,3,s,s) normalised float
+    select_device() -> torch.device                     # CUDA when available, else CPU
+
+Training (Eq. 5.9): the two-way softmax cross-entropy, each grasp weighted by `GraspData.weight`, averaged over the
+weights of a batch. The frozen layers (EM1: conv1_1-conv4_3 with pool1-4; EM2: conv1-conv4_x) are constant, so
+their output is computed once per view before the first epoch and cached (the thesis froze them "to speed up
+training"; the cache is the consequence); only the trainable part runs per batch, and the image pathway after the
+cache runs once per distinct view in the batch. With init `scratch` nothing is frozen or cached.
+
+Every epoch ends with a checkpoint (model, optimiser, epoch, RNG state, metrics so far, best weights) written
+atomically; `train` resumes from it when it exists (an interrupted Snakemake job rerun with --rerun-incomplete
+continues), and may be resumed with more epochs. The epoch's grasp order derives from (seed, epoch), so a resumed
+run gives the same weights as an uninterrupted one. Early stopping on the validation loss (`patience` epochs
+without improvement) keeps the best validation-loss weights. CPU runs are seeded and use deterministic algorithms.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from pipeline.core.io import atomic_path
+from pipeline.grasping.dataset import GraspData
+from pipeline.grasping.evaluative import (
+    ARCH,
+    IMAGENET_MEAN,
+    IMAGENET_STD,
+    BackboneClassifier,
+    EvaluativeNet,
+    ModelSpec,
+    build_model,
+    load_backbone_state_dict,
+    network,
+)
+
+__all__ = [
+    "ModelSpec",
+    "TrainConfig",
+    "build_model",
+    "load_backbone_state_dict",
+    "load_model",
+    "load_state",
+    "predict",
+    "preprocess",
+    "pretrain_backbone",
+    "save_model",
+    "save_state",
+    "select_device",
+    "train",
+]
+
+LOG = logging.getLogger("pipeline.grasping.training")
+METRIC_COLUMNS = [
+    "epoch",
+    "train_loss",
+    "train_acc",
+    "val_loss",
+    "val_acc",
+    "val_recall_success",
+    "val_recall_failure",
+    "images_per_s",
+    "seconds",
+    "device",
+]
+PRETRAIN_COLUMNS = ["epoch", "train_loss", "train_acc", "val_loss", "val_acc", "images_per_s", "seconds", "device"]
+CHECKPOINT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation settings shared by `train` and `pretrain_backbone`."""
+
+    epochs: int = 20  # the thesis trained 20 epochs (5.5)
+    batch_size: int = 64
+    lr: float = 1e-4
+    weight_decay: float = 0.0
+    optimizer: str = "adam"  # adam | sgd
+    momentum: float = 0.9  # sgd only
+    patience: int = 5  # epochs without a better validation loss before stopping; 0 = never stop early
+    seed: int = 0
+    threads: int | None = None  # torch intra-op threads (None: torch's default)
+    stem_batch: int = 64  # views per forward pass when computing the frozen features
+
+    def __post_init__(self) -> None:
+        if self.optimizer not in ("adam", "sgd"):
+            raise ValueError(f"TrainConfig.optimizer must be adam or sgd, got {self.optimizer!r}")
+        if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0 or self.patience < 0:
+            raise ValueError(f"TrainConfig: invalid values {self}")
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> TrainConfig:
+        """From a config slice; unknown keys are an error (they are typos)."""
+        names = {f.name for f in fields(cls)}
+        extra = set(d) - names
+        if extra:
+            raise ValueError(f"TrainConfig: unknown keys {sorted(extra)}")
+        return cls(**dict(d))
+
+
+# ----------------------------------------------------------------------------------------------
+# Devices, determinism, preprocessing
+# ----------------------------------------------------------------------------------------------
+def select_device() -> torch.device:
+    """CUDA when available, else CPU (recorded in the metrics)."""
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+def _setup(config: TrainConfig, device: torch.device) -> None:
+    if config.threads:
+        torch.set_num_threads(int(config.threads))
+    torch.manual_seed(config.seed)
+    if device.type == "cpu":
+        torch.use_deterministic_algorithms(True, warn_only=True)
+
+
+def preprocess(images: np.ndarray | torch.Tensor, image_size: int, device: torch.device | None = None) -> torch.Tensor:
+    """uint8 (U, S, S, 3) views -> float (U, 3, s, s) in [0, 1], normalised with ImageNet's per-channel mean/std.
+
+    Resized (bilinear, antialiased) when the stored side S differs from `image_size`.
+    """
+    x = torch.as_tensor(np.ascontiguousarray(images) if isinstance(images, np.ndarray) else images)
+    if device is not None:
+        x = x.to(device)
+    x = x.permute(0, 3, 1, 2).float().div_(255.0)
+    if x.shape[-1] != image_size or x.shape[-2] != image_size:
+        x = F.interpolate(x, size=(image_size, image_size), mode="bilinear", align_corners=False, antialias=True)
+    mean = torch.tensor(IMAGENET_MEAN, device=x.device).view(1, 3, 1, 1)
+    std = torch.tensor(IMAGENET_STD, device=x.device).view(1, 3, 1, 1)
+    return (x - mean) / std
+
+
+@torch.no_grad()
+def stem_features(
+    model: EvaluativeNet,
+    images: np.ndarray,
+    device: torch.device,
+    batch: int = 64,
+    logger: logging.Logger | None = None,
+) -> torch.Tensor:
+    """The frozen part's output for every view (V, C, h, w), computed once (eval mode, no gradients)."""
+    was_training = model.training
+    model.eval()
+    out = []
+    t0 = time.monotonic()
+    for i in range(0, len(images), batch):
+        out.append(model.stem(preprocess(images[i : i + batch], model.spec.image_size, device)))
+    model.train(was_training)
+    feats = torch.cat(out) if out else torch.empty(0)
+    if logger is not None:
+        mb = feats.numel() * feats.element_size() / 2**20
+        logger.info(
+            "frozen features of %d views: %s, %.0f MiB, %.1f s",
+            len(images),
+            tuple(feats.shape[1:]),
+            mb,
+            time.monotonic() - t0,
+        )
+    return feats
+
+
+# ----------------------------------------------------------------------------------------------
+# Saving and loading (state dicts only; weights_only=True)
+# ----------------------------------------------------------------------------------------------
+def _cpu(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    return {k: v.detach().to("cpu", copy=True) for k, v in state.items()}
+
+
+def _torch_save(path: str | os.PathLike, obj: object) -> Path:
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        torch.save(obj, tmp)
+    return path
+
+
+def save_state(path: str | os.PathLike, state_dict: Mapping[str, torch.Tensor], meta: Mapping | None = None) -> Path:
+    """Write {"state_dict": tensors, "meta": JSON text} atomically; loadable with weights_only=True."""
+    return _torch_save(path, {"state_dict": _cpu(state_dict), "meta": json.dumps(dict(meta or {}), sort_keys=True)})
+
+
+def load_state(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict]:
+    """(state_dict, meta) from a `save_state` file; a bare state dict gives meta {}."""
+    obj = torch.load(path, map_location="cpu", weights_only=True)
+    if isinstance(obj, Mapping) and "state_dict" in obj:
+        return dict(obj["state_dict"]), json.loads(obj.get("meta") or "{}")
+    return dict(obj), {}
+
+
+def save_model(path: str | os.PathLike, model: EvaluativeNet, **meta: object) -> Path:
+    """`save_state` with the network's spec in the metadata, so `load_model` rebuilds it from the file alone."""
+    return save_state(path, model.state_dict(), {"spec": model.spec.to_dict(), **meta})
+
+
+def load_model(path: str | os.PathLike, device: torch.device | str | None = None) -> EvaluativeNet:
+    """The network saved by `save_model` (or `save_state` with meta["spec"]), in eval mode."""
+    state, meta = load_state(path)
+    if "spec" not in meta:
+        raise ValueError(f"{path}: no model spec in the file's metadata (write it with save_model)")
+    model = network(ModelSpec(**meta["spec"]))
+    model.load_state_dict(state)
+    return model.to(device or "cpu").eval()
+
+
+# ----------------------------------------------------------------------------------------------
+# The epoch loop shared by train and pretrain_backbone
+# ----------------------------------------------------------------------------------------------
+def _optimizer(params: list[nn.Parameter], config: TrainConfig) -> torch.optim.Optimizer:
+    if config.optimizer == "adam":
+        return torch.optim.Adam(params, lr=config.lr, weight_decay=config.weight_decay)
+    return torch.optim.SGD(params, lr=config.lr, momentum=config.momentum, weight_decay=config.weight_decay)
+
+
+def _order(seed: int, epoch: int, n: int) -> np.ndarray:
+    # from (seed, epoch) alone: a resumed run shuffles exactly as an uninterrupted one
+    return np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x45A1, epoch]).permutation(n)
+
+
+def _resume_key(config: TrainConfig) -> dict:
+    d = asdict(config)
+    for k in ("epochs", "patience", "threads", "stem_batch"):  # may change between runs without changing the math
+        d.pop(k)
+    return d
+
+
+def _fit(
+    *,
+    what: str,
+    model: nn.Module,
+    n_train: int,
+    step: Callable[[np.ndarray], tuple[float, float, float]],
+    evaluate: Callable[[], dict] | None,
+    config: TrainConfig,
+    device: torch.device,
+    meta: dict,
+    columns: list[str],
+    checkpoint: str | os.PathLike | None,
+    logger: logging.Logger,
+    callback: Callable[[dict], None] | None,
+) -> tuple[dict[str, torch.Tensor], pd.DataFrame]:
+    params = [p for p in model.parameters() if p.requires_grad]
+    opt = _optimizer(params, config)
+    rows: list[dict] = []
+    best_state: dict[str, torch.Tensor] | None = None
+    best_val, bad, start, done = math.inf, 0, 1, False
+    key = {"what": what, "config": _resume_key(config), **meta}
+    ckpt = Path(checkpoint) if checkpoint else None
+    if ckpt is not None and ckpt.exists():
+        c = torch.load(ckpt, map_location="cpu", weights_only=True)
+        saved = json.loads(c["key"])
+        if saved != json.loads(json.dumps(key)):
+            raise ValueError(f"checkpoint {ckpt} was written for another run: {saved} != {key}; delete it to restart")
+        model.load_state_dict(c["model"])
+        opt.load_state_dict(c["optimizer"])
+        torch.set_rng_state(c["torch_rng"])
+        rows = json.loads(c["metrics"])
+        best_state = dict(c["best_state"]) if c.get("best_state") else None
+        best_val, bad, done = float(c["best_val"]), int(c["bad_epochs"]), bool(c["done"])
+        start = int(c["epoch"]) + 1
+        logger.info("%s: resuming from %s after epoch %d%s", what, ckpt, start - 1, " (finished)" if done else "")
+    for epoch in range(start, config.epochs + 1):
+        if done:
+            break
+        model.train()
+        order = _order(config.seed, epoch, n_train)
+        t0 = time.monotonic()
+        loss_sum = correct = wsum = 0.0
+        n_seen = 0
+        for i in range(0, n_train, config.batch_size):
+            idx = order[i : i + config.batch_size]
+            opt.zero_grad(set_to_none=True)
+            ls, cs, ws = step(idx)
+            opt.step()
+            loss_sum, correct, wsum, n_seen = loss_sum + ls, correct + cs, wsum + ws, n_seen + len(idx)
+        seconds = time.monotonic() - t0
+        row = {
+            "epoch": epoch,
+            "train_loss": loss_sum / max(wsum, 1e-12),
+            "train_acc": correct / max(n_seen, 1),
+            "images_per_s": n_seen / max(seconds, 1e-9),
+            "seconds": seconds,
+            "device": device.type,
+        }
+        val = evaluate() if evaluate is not None else {}
+        for c in columns:
+            if c not in row:
+                row[c] = float(val.get(c, math.nan))
+        rows.append(row)
+        v = row["val_loss"]
+        if evaluate is None or v < best_val:
+            best_val, bad = (v if evaluate is not None else math.inf), 0
+            best_state = _cpu(model.state_dict())
+        else:
+            bad += 1
+        if config.patience and evaluate is not None and bad >= config.patience:
+            done = True
+        logger.info(
+            "%s epoch %d/%d: train loss %.4f acc %.3f | val loss %.4f acc %.3f | %.1f img/s, %.1f s%s",
+            what,
+            epoch,
+            config.epochs,
+            row["train_loss"],
+            row["train_acc"],
+            row["val_loss"],
+            row["val_acc"],
+            row["images_per_s"],
+            seconds,
+            " | early stop" if done else "",
+        )
+        if ckpt is not None:
+            _torch_save(
+                ckpt,
+                {
+                    "version": CHECKPOINT_VERSION,
+                    "key": json.dumps(key),
+                    "model": _cpu(model.state_dict()),
+                    "optimizer": opt.state_dict(),
+                    "epoch": epoch,
+                    "torch_rng": torch.get_rng_state(),
+                    "metrics": json.dumps(rows),
+                    "best_state": best_state or {},
+                    "best_val": best_val,
+                    "bad_epochs": bad,
+                    "done": done,
+                },
+            )
+        if callback is not None:
+            callback(row)
+    if best_state is None:
+        best_state = _cpu(model.state_dict())
+    model.load_state_dict(best_state)
+    df = pd.DataFrame(rows, columns=columns)
+    df["epoch"] = df["epoch"].astype("int64")
+    return best_state, df
+
+
+def _weighted_ce(logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Eq. 5.9 per batch: sum_i w_i CE_i and sum_i w_i (the mean is their ratio)."""
+    ce = F.cross_entropy(logits, target, reduction="none")
+    return (ce * weight).sum(), weight.sum()
+
+
+# ----------------------------------------------------------------------------------------------
+# EM1 / EM2 training and prediction
+# ----------------------------------------------------------------------------------------------
+def _grasp_tensors(data: GraspData, device: torch.device) -> tuple[torch.Tensor, ...]:
+    return (
+        torch.as_tensor(data.grasp, dtype=torch.float32, device=device),
+        torch.as_tensor(data.label, dtype=torch.int64, device=device),
+        torch.as_tensor(data.weight, dtype=torch.float32, device=device),
+        torch.as_tensor(data.view_index, dtype=torch.int64, device=device),
+    )
+
+
+@torch.no_grad()
+def _logits(
+    model: EvaluativeNet,
+    data: GraspData,
+    device: torch.device,
+    batch_size: int = 256,
+    view_batch: int = 64,
+    cache: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Logits (N, 2) for every grasp: the stem once per view (or `cache`), the head per grasp batch."""
+    was_training = model.training
+    model.eval()
+    out = torch.empty((len(data), 2), dtype=torch.float32, device=device)
+    vi = np.asarray(data.view_index)
+    by_view = np.argsort(vi, kind="stable")
+    bounds = np.searchsorted(vi[by_view], np.arange(0, len(data.images) + view_batch, view_batch))
+    grasp = torch.as_tensor(data.grasp, dtype=torch.float32)
+    for c, v0 in enumerate(range(0, len(data.images), view_batch)):
+        lo, hi = bounds[c], bounds[c + 1]
+        if lo == hi:
+            continue
+        if cache is not None:
+            feats = cache[v0 : v0 + view_batch]
+        else:
+            feats = model.stem(preprocess(data.images[v0 : v0 + view_batch], model.spec.image_size, device))
+        idx_all = by_view[lo:hi]
+        for j in range(0, len(idx_all), batch_size):
+            idx = idx_all[j : j + batch_size]
+            inv = torch.as_tensor(vi[idx] - v0, device=device)
+            it = torch.as_tensor(idx, device=device)
+            out[it] = model.head(feats, grasp[idx].to(device), inv)
+    model.train(was_training)
+    return out
+
+
+def _binary_metrics(logits: torch.Tensor, data: GraspData) -> dict:
+    label = torch.as_tensor(data.label, dtype=torch.int64, device=logits.device)
+    weight = torch.as_tensor(data.weight, dtype=torch.float32, device=logits.device)
+    ls, ws = _weighted_ce(logits, label, weight)
+    pred = logits.argmax(1)
+    pos, neg = label == 1, label == 0
+    return {
+        "val_loss": float(ls / ws.clamp_min(1e-12)),
+        "val_acc": float((pred == label).float().mean()),
+        "val_recall_success": float((pred[pos] == 1).float().mean()) if pos.any() else math.nan,
+        "val_recall_failure": float((pred[neg] == 0).float().mean()) if neg.any() else math.nan,
+    }
+
+
+def train(
+    model: EvaluativeNet,
+    train_data: GraspData,
+    val_data: GraspData | None = None,
+    config: TrainConfig = TrainConfig(),
+    checkpoint: str | os.PathLike | None = None,
+    logger: logging.Logger | None = None,
+    callback: Callable[[dict], None] | None = None,
+) -> tuple[dict[str, torch.Tensor], pd.DataFrame]:
+    """Train EM1/EM2 with the weighted cross-entropy of Eq. 5.9; returns (best state dict, per-epoch metrics).
+
+    The model ends holding the returned (best validation-loss) weights. `checkpoint` (a path) is written every
+    epoch and resumed from when present. `callback(row)` runs after each epoch's checkpoint.
+    """
+    logger = logger or LOG
+    device = select_device()
+    _setup(config, device)
+    model.to(device)
+    spec = model.spec
+    grasp, label, weight, view_index = _grasp_tensors(train_data, device)
+    vi_np = np.asarray(train_data.view_index)
+    logger.info(
+        "train %s (width %s, %d px, init %s) on %s: %d grasps in %d views, %d val grasps, %d trainable parameters",
+        spec.name,
+        spec.width,
+        spec.image_size,
+        spec.init,
+        device.type,
+        len(train_data),
+        len(train_data.images),
+        len(val_data) if val_data is not None else 0,
+        sum(p.numel() for p in model.parameters() if p.requires_grad),
+    )
+    cache = stem_features(model, train_data.images, device, config.stem_batch, logger) if spec.frozen else None
+    val_cache = (
+        stem_features(model, val_data.images, device, config.stem_batch, logger)
+        if spec.frozen and val_data is not None
+        else None
+    )
+
+    def step(idx: np.ndarray) -> tuple[float, float, float]:
+        uniq, inv = np.unique(vi_np[idx], return_inverse=True)
+        if cache is not None:
+            feats = cache[torch.as_tensor(uniq, device=device)]
+        else:
+            feats = model.stem(preprocess(train_data.images[uniq], spec.image_size, device))
+        it = torch.as_tensor(idx, device=device)
+        logits = model.head(feats, grasp[it], torch.as_tensor(inv, device=device))
+        ls, ws = _weighted_ce(logits, label[it], weight[it])
+        (ls / ws.clamp_min(1e-12)).backward()
+        correct = (logits.argmax(1) == label[it]).sum()
+        return float(ls.detach()), float(correct), float(ws)
+
+    def evaluate() -> dict:
+        return _binary_metrics(_logits(model, val_data, device, 256, config.stem_batch, val_cache), val_data)
+
+    meta = {"spec": spec.to_dict(), "n_train": len(train_data), "n_val": len(val_data) if val_data is not None else 0}
+    return _fit(
+        what=spec.name,
+        model=model,
+        n_train=len(train_data),
+        step=step,
+        evaluate=evaluate if val_data is not None and len(val_data) else None,
+        config=config,
+        device=device,
+        meta=meta,
+        columns=METRIC_COLUMNS,
+        checkpoint=checkpoint,
+        logger=logger,
+        callback=callback,
+    )
+
+
+def predict(
+    model: EvaluativeNet | str | os.PathLike, data: GraspData, batch_size: int = 256, view_batch: int = 64
+) -> np.ndarray:
+    """P(success) per grasp (softmax of the two logits), images through the stem once per view."""
+    if not isinstance(model, nn.Module):
+        model = load_model(model)
+    device = next(model.parameters()).device
+    logits = _logits(model, data, device, batch_size, view_batch)
+    return torch.softmax(logits.double(), 1)[:, 1].cpu().numpy()
+
+
+# ----------------------------------------------------------------------------------------------
+# Backbone pretraining (the `pretrain` initialisation)
+# ----------------------------------------------------------------------------------------------
+def pretrain_backbone(
+    arch: str,
+    width: float,
+    image_size: int,
+    train_data: GraspData,
+    val_data: GraspData | None = None,
+    config: TrainConfig = TrainConfig(),
+    n_classes: int | None = None,
+    checkpoint: str | os.PathLike | None = None,
+    logger: logging.Logger | None = None,
+    callback: Callable[[dict], None] | None = None,
+) -> tuple[dict[str, torch.Tensor], pd.DataFrame]:
+    """Train a `BackboneClassifier` to predict each view's object class (`view_class`); returns its backbone.
+
+    `arch` is "vgg16"/"resnet50" (or "em1"/"em2"). The returned state dict has torchvision's backbone names and
+    loads into EM1/EM2 of the same width with `build_model(spec, backbone=...)`, which then freezes it.
+    """
+    logger = logger or LOG
+    arch = ARCH.get(arch, arch)
+    device = select_device()
+    _setup(config, device)
+    classes = np.asarray(train_data.view_class, dtype=np.int64)
+    n_classes = int(n_classes or (int(classes.max()) + 1 if len(classes) else 1))
+    torch.manual_seed(config.seed)
+    model = BackboneClassifier(arch, width, n_classes).to(device)
+    y = torch.as_tensor(classes, device=device)
+    images = train_data.images
+    logger.info(
+        "pretrain %s (width %s, %d px) on %s: %d views, %d classes",
+        arch,
+        width,
+        image_size,
+        device.type,
+        len(images),
+        n_classes,
+    )
+
+    def step(idx: np.ndarray) -> tuple[float, float, float]:
+        logits = model(preprocess(images[np.sort(idx)], image_size, device))
+        target = y[torch.as_tensor(np.sort(idx), device=device)]
+        loss = F.cross_entropy(logits, target, reduction="sum")
+        (loss / len(idx)).backward()
+        return float(loss), float((logits.argmax(1) == target).sum()), float(len(idx))
+
+    @torch.no_grad()
+    def evaluate() -> dict:
+        model.eval()
+        yv = torch.as_tensor(np.asarray(val_data.view_class, dtype=np.int64), device=device)
+        logits = torch.cat(
+            [
+                model(preprocess(val_data.images[i : i + config.stem_batch], image_size, device))
+                for i in range(0, len(val_data.images), config.stem_batch)
+            ]
+        )
+        model.train()
+        return {
+            "val_loss": float(F.cross_entropy(logits, yv)),
+            "val_acc": float((logits.argmax(1) == yv).float().mean()),
+        }
+
+    meta = {"arch": arch, "width": width, "image_size": image_size, "n_classes": n_classes, "n_views": len(images)}
+    _, metrics = _fit(
+        what=f"pretrain_{arch}",
+        model=model,
+        n_train=len(images),
+        step=step,
+        evaluate=evaluate if val_data is not None and len(val_data.images) else None,
+        config=config,
+        device=device,
+        meta=meta,
+        columns=PRETRAIN_COLUMNS,
+        checkpoint=checkpoint,
+        logger=logger,
+        callback=callback,
+    )
+    return model.backbone_state_dict(), metrics
+
+
+# ----------------------------------------------------------------------------------------------
+# Synthetic data (tests, benchmarks)
+# ----------------------------------------------------------------------------------------------
+def synthetic_grasp_data(
+    n_views: int = 32, grasps_per_view: int = 8, size: int = 64, seed: int = 0, n_classes: int = 2
+) -> GraspData:
+    """A GraspData whose label is a simple function of image and grasp: success iff (bright view) XOR (h_0 > 0).
+
+    Views are noise around a dark or bright level (the view's class is its brightness, for pretraining); the
+    label needs both pathways, and is balanced (weights all 1).
+    """
+    from pipeline.grasping.dataset import GRASP_DIM
+
+    rng = np.random.default_rng(seed)
+    bright = rng.permutation(np.arange(n_views) % 2).astype(bool)
+    level = np.where(bright, 180.0, 70.0)[:, None, None, None]
+    images = np.clip(level + rng.normal(0, 25, (n_views, size, size, 3)), 0, 255).astype(np.uint8)
+    view_index = np.repeat(np.arange(n_views), grasps_per_view)
+    grasp = rng.normal(0, 0.3, (len(view_index), GRASP_DIM)).astype(np.float32)  # nuisance dimensions
+    grasp[:, 0] = rng.choice([-1.0, 1.0], len(view_index)) * rng.uniform(0.5, 2.0, len(view_index))
+    label = (bright[view_index] ^ (grasp[:, 0] > 0)).astype(np.int64)
+    rows = pd.DataFrame({"scene_id": view_index // 4, "view": view_index})
+    return GraspData(
+        images=images,
+        view_class=(bright.astype(np.int64) if n_classes == 2 else rng.integers(0, n_classes, n_views)),
+        view_index=view_index.astype(np.int64),
+        grasp=grasp,
+        label=label,
+        weight=np.ones(len(label), np.float32),
+        rows=rows,
+    )
