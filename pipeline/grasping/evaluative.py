@@ -368,6 +368,8 @@ def build_model(
     `imagenet` and `pretrain` need `backbone` (a torchvision-layout state dict or its file; a missing file is a
     clear error); `scratch` takes none.
     """
+    if isinstance(backbone, (str, os.PathLike)) and not os.path.exists(backbone):
+        raise FileNotFoundError(_missing_file_message(str(backbone), spec.name))
     if seed is not None:
         torch.manual_seed(seed)
     model = network(spec)
@@ -381,6 +383,13 @@ def build_model(
     return model
 
 
+def _missing_file_message(where: str, name: str) -> str:
+    return (
+        f"backbone weights {where!r} not found: for init 'imagenet' supply a torchvision {ARCH[name]} state dict"
+        " file (nothing is downloaded); for 'pretrain' run the backbone pretraining first"
+    )
+
+
 def load_backbone_state_dict(model: EvaluativeNet, source: str | os.PathLike | Mapping[str, torch.Tensor]) -> None:
     """Load a torchvision-layout backbone into `model`: strict about the backbone keys and shapes.
 
@@ -392,10 +401,7 @@ def load_backbone_state_dict(model: EvaluativeNet, source: str | os.PathLike | M
     if not isinstance(source, Mapping):
         where = str(source)
         if not os.path.exists(where):
-            raise FileNotFoundError(
-                f"backbone weights {where!r} not found: for init 'imagenet' supply a torchvision {ARCH[model.spec.name]}"
-                " state dict file (nothing is downloaded); for 'pretrain' run the backbone pretraining first"
-            )
+            raise FileNotFoundError(_missing_file_message(where, model.spec.name))
         source = torch.load(where, map_location="cpu", weights_only=True)
         if isinstance(source, Mapping) and "state_dict" in source and isinstance(source["state_dict"], Mapping):
             source = source["state_dict"]  # a file written by training.save_state

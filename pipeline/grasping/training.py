@@ -254,6 +254,22 @@ def _resume_key(config: TrainConfig) -> dict:
     return d
 
 
+def _checkpoint_key(what: str, config: TrainConfig, meta: dict) -> dict:
+    """What must agree for a checkpoint to be resumed (JSON-normalised)."""
+    return json.loads(json.dumps({"what": what, "config": _resume_key(config), **meta}))
+
+
+def _read_checkpoint(ckpt: Path | None, key: dict) -> dict | None:
+    """The checkpoint at `ckpt` when there is one (weights_only), after checking it belongs to this run."""
+    if ckpt is None or not ckpt.exists():
+        return None
+    c = torch.load(ckpt, map_location="cpu", weights_only=True)
+    saved = json.loads(c["key"])
+    if saved != key:
+        raise ValueError(f"checkpoint {ckpt} was written for another run: {saved} != {key}; delete it to restart")
+    return c
+
+
 def _fit(
     *,
     what: str,
@@ -274,13 +290,10 @@ def _fit(
     rows: list[dict] = []
     best_state: dict[str, torch.Tensor] | None = None
     best_val, bad, start, done = math.inf, 0, 1, False
-    key = {"what": what, "config": _resume_key(config), **meta}
+    key = _checkpoint_key(what, config, meta)
     ckpt = Path(checkpoint) if checkpoint else None
-    if ckpt is not None and ckpt.exists():
-        c = torch.load(ckpt, map_location="cpu", weights_only=True)
-        saved = json.loads(c["key"])
-        if saved != json.loads(json.dumps(key)):
-            raise ValueError(f"checkpoint {ckpt} was written for another run: {saved} != {key}; delete it to restart")
+    c = _read_checkpoint(ckpt, key)
+    if c is not None:
         model.load_state_dict(c["model"])
         opt.load_state_dict(c["optimizer"])
         torch.set_rng_state(c["torch_rng"])
@@ -465,6 +478,11 @@ def train(
         len(val_data) if val_data is not None else 0,
         sum(p.numel() for p in model.parameters() if p.requires_grad),
     )
+    meta = {"spec": spec.to_dict(), "n_train": len(train_data), "n_val": len(val_data) if val_data is not None else 0}
+    resumed = _read_checkpoint(Path(checkpoint) if checkpoint else None, _checkpoint_key(spec.name, config, meta))
+    if resumed is not None:  # the frozen features are those of the checkpoint's weights
+        model.load_state_dict(resumed["model"])
+    del resumed
     cache = stem_features(model, train_data.images, device, config.stem_batch, logger) if spec.frozen else None
     val_cache = (
         stem_features(model, val_data.images, device, config.stem_batch, logger)
@@ -488,7 +506,6 @@ def train(
     def evaluate() -> dict:
         return _binary_metrics(_logits(model, val_data, device, 256, config.stem_batch, val_cache), val_data)
 
-    meta = {"spec": spec.to_dict(), "n_train": len(train_data), "n_val": len(val_data) if val_data is not None else 0}
     return _fit(
         what=spec.name,
         model=model,
@@ -561,7 +578,7 @@ def pretrain_backbone(
         target = y[torch.as_tensor(np.sort(idx), device=device)]
         loss = F.cross_entropy(logits, target, reduction="sum")
         (loss / len(idx)).backward()
-        return float(loss), float((logits.argmax(1) == target).sum()), float(len(idx))
+        return float(loss.detach()), float((logits.argmax(1) == target).sum()), float(len(idx))
 
     @torch.no_grad()
     def evaluate() -> dict:
