@@ -18,9 +18,13 @@ Public API (everything a workflow script needs):
     save_state(path, state_dict, meta) -> Path          # atomic; meta is JSON-able (spec, config, ...)
     load_state(path) -> (state_dict, meta)              # torch.load(weights_only=True)
     save_model(path, model, **meta) -> Path             # save_state with meta["spec"] = model.spec
-    load_model(path) -> EvaluativeNet                   # rebuilt from the file alone (eval mode)
-    preprocess(images_uint8, image_size) -> Tensor      # (U,S,S,3) uint8 -> (U,3,s,s) normalised float
+    load_model(path, device=None) -> EvaluativeNet      # rebuilt from the file alone (eval mode)
+    preprocess(images_uint8, image_size, device=None) -> Tensor   # (U,S,S,3) uint8 -> (U,3,s,s) normalised
+    stem_features(model, images_uint8, device, batch=64, logger=None) -> Tensor   # frozen part, once per view
     select_device() -> torch.device                     # CUDA when available, else CPU
+    synthetic_grasp_data(n_views=32, grasps_per_view=8, size=64, seed=0, n_classes=2) -> GraspData  # tests
+    network(spec) -> EvaluativeNet                      # pipeline.grasping.evaluative: random weights, no loading
+    BackboneClassifier(arch, width, n_classes)          # pipeline.grasping.evaluative: the pretrain network
 
 Training (Eq. 5.9): the two-way softmax cross-entropy, each grasp weighted by `GraspData.weight`, averaged over the
 weights of a batch. The frozen layers (EM1: conv1_1-conv4_3 with pool1-4; EM2: conv1-conv4_x) are constant, so
@@ -527,7 +531,7 @@ def predict(
 ) -> np.ndarray:
     """P(success) per grasp (softmax of the two logits), images through the stem once per view."""
     if not isinstance(model, nn.Module):
-        model = load_model(model)
+        model = load_model(model, select_device())
     device = next(model.parameters()).device
     logits = _logits(model, data, device, batch_size, view_batch)
     return torch.softmax(logits.double(), 1)[:, 1].cpu().numpy()
