@@ -8,7 +8,7 @@ Per profile (width w, input side s) it reports, on synthetic views and grasps (r
 - in-memory img/s and the loader ratio (train / in-memory);
 - scratch img/s: init `scratch` (nothing frozen, nothing cached; every layer trains), at the smaller profiles.
 
-    .venv/bin/python benchmarks/bench_evaluative.py [--profiles 0.25x112 1x224] [--views 64] [--grasps-per-view 5]
+    .venv/bin/python benchmarks/bench_evaluative.py [--profiles 0.125x64 0.25x112 1x224] [--views 64] [--grasps-per-view 5]
                                                     [--batch 32] [--threads 2] [--full-views 8] [--no-scratch] [--repeats 3]
 """
 
@@ -96,7 +96,7 @@ def run(
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--profiles", nargs="+", default=["0.25x112", "1x224"], help="WIDTHxSIZE")
+    ap.add_argument("--profiles", nargs="+", default=["0.125x64", "0.25x112", "1x224"], help="WIDTHxSIZE")
     ap.add_argument("--views", type=int, default=64, help="views at the smaller profiles")
     ap.add_argument("--full-views", type=int, default=8, help="views at width 1 (slow)")
     ap.add_argument("--grasps-per-view", type=int, default=5, help="a scene: 20 views, up to 100 grasps")

@@ -25,6 +25,7 @@ from pipeline.grasping.training import (
     pretrain_backbone,
     save_model,
     save_state,
+    stem_features,
     synthetic_grasp_data,
     train,
 )
@@ -193,3 +194,12 @@ def test_sgd_and_pretrain_checkpoint(tmp_path):
     bb2, m2 = pretrain_backbone("em2", 0.125, 32, data, data, cfg, checkpoint=tmp_path / "p.ckpt")  # resumed: done
     assert same_state(bb, bb2) and m2["val_loss"].tolist() == m["val_loss"].tolist()
     build_model(ModelSpec("em2", 0.125, 32, "pretrain"), bb)
+
+
+def test_stem_features_in_chunks_equal_one_pass():
+    data = synthetic_grasp_data(5, 1, 48, seed=6)
+    model = small_model("em2", "pretrain").eval()
+    feats = stem_features(model, data.images, torch.device("cpu"), batch=2, store="cpu")
+    with torch.no_grad():
+        ref = model.stem(preprocess(data.images, 32))
+    torch.testing.assert_close(feats, ref, rtol=1e-4, atol=1e-4)  # batch size changes the summation order

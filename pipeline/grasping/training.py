@@ -173,23 +173,38 @@ def stem_features(
     device: torch.device,
     batch: int = 64,
     logger: logging.Logger | None = None,
+    store: torch.device | str | None = None,
 ) -> torch.Tensor:
-    """The frozen part's output for every view (V, C, h, w), computed once (eval mode, no gradients)."""
+    """The frozen part's output for every view (V, C, h, w), computed once (eval mode, no gradients) on `device`.
+
+    Kept on `store`: by default `device`, except on CUDA when the whole cache would take more than half the free GPU
+    memory, where it stays in (pinned) CPU memory and batches are moved over as they are used.
+    """
     was_training = model.training
     model.eval()
-    out = []
     t0 = time.monotonic()
-    for i in range(0, len(images), batch):
-        out.append(model.stem(preprocess(images[i : i + batch], model.spec.image_size, device)))
+    feats: torch.Tensor | None = None
+    with torch.no_grad():
+        for i in range(0, len(images), batch):
+            f = model.stem(preprocess(images[i : i + batch], model.spec.image_size, device))
+            if feats is None:
+                nbytes = len(images) * f[0].numel() * f.element_size()
+                where = torch.device(store) if store is not None else device
+                if store is None and device.type == "cuda" and nbytes > 0.5 * torch.cuda.mem_get_info(device)[0]:
+                    where = torch.device("cpu")
+                pin = where.type == "cpu" and device.type == "cuda"
+                feats = torch.empty((len(images), *f.shape[1:]), dtype=f.dtype, device=where, pin_memory=pin)
+            feats[i : i + len(f)] = f.to(feats.device)
     model.train(was_training)
-    feats = torch.cat(out) if out else torch.empty(0)
+    if feats is None:
+        feats = torch.empty(0)
     if logger is not None:
-        mb = feats.numel() * feats.element_size() / 2**20
         logger.info(
-            "frozen features of %d views: %s, %.0f MiB, %.1f s",
+            "frozen features of %d views: %s, %.0f MiB on %s, %.1f s",
             len(images),
             tuple(feats.shape[1:]),
-            mb,
+            feats.numel() * feats.element_size() / 2**20,
+            feats.device.type,
             time.monotonic() - t0,
         )
     return feats
@@ -422,7 +437,7 @@ def _logits(
         if lo == hi:
             continue
         if cache is not None:
-            feats = cache[v0 : v0 + view_batch]
+            feats = cache[v0 : v0 + view_batch].to(device)
         else:
             feats = model.stem(preprocess(data.images[v0 : v0 + view_batch], model.spec.image_size, device))
         idx_all = by_view[lo:hi]
@@ -497,7 +512,7 @@ def train(
     def step(idx: np.ndarray) -> tuple[float, float, float]:
         uniq, inv = np.unique(vi_np[idx], return_inverse=True)
         if cache is not None:
-            feats = cache[torch.as_tensor(uniq, device=device)]
+            feats = cache[torch.as_tensor(uniq, device=cache.device)].to(device, non_blocking=True)
         else:
             feats = model.stem(preprocess(train_data.images[uniq], spec.image_size, device))
         it = torch.as_tensor(idx, device=device)
