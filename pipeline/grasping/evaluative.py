@@ -181,13 +181,6 @@ def _conv_out(size: int, n_halvings: int) -> int:
     return size
 
 
-def _resnet_out(size: int, n_stride2: int) -> int:
-    # conv1 (7x7, s2, p3) and each 3x3 stride-2 (p1) / maxpool (3, s2, p1): ceil-halving
-    for _ in range(n_stride2):
-        size = (size - 1) // 2 + 1
-    return size
-
-
 # ----------------------------------------------------------------------------------------------
 # The evaluative networks
 # ----------------------------------------------------------------------------------------------
@@ -261,18 +254,27 @@ class EM1(EvaluativeNet):
         self.fc = nn.Sequential(*[m for _ in range(4) for m in (nn.Linear(f, f), nn.ReLU(inplace=True))])
         self.out = nn.Linear(f, 2)
         self.relu = nn.ReLU()
+        # plain tuples (not registered, so the state dict keeps torchvision's names); slicing `features` per batch
+        # would build a new Sequential each time
+        self._frozen_layers = tuple(self.features[:VGG16_FROZEN])
+        self._conv5_layers = tuple(self.features[VGG16_FROZEN:])
         _init_vgg(self)
         self.freeze()
 
     def stem_modules(self) -> list[nn.Module]:
-        return [self.features[:VGG16_FROZEN]]
+        return list(self._frozen_layers)
 
     def stem(self, images: torch.Tensor) -> torch.Tensor:
-        return self.features[:VGG16_FROZEN](images)
+        for layer in self._frozen_layers:
+            images = layer(images)
+        return images
 
     def head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
         # the whole image pathway depends on the view only: run it once per view, then gather per grasp
-        img = self.features[VGG16_FROZEN:](features).flatten(1)
+        img = features
+        for layer in self._conv5_layers:
+            img = layer(img)
+        img = img.flatten(1)
         img = self.relu(self.image_fc(img))
         h = _gather(img, view_index) + self.relu(self.grasp_fc(grasp))
         return self.out(self.fc(h))
