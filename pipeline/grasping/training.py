@@ -20,7 +20,7 @@ Public API (everything a workflow script needs):
     save_model(path, model, **meta) -> Path             # save_state with meta["spec"] = model.spec
     load_model(path, device=None) -> EvaluativeNet      # rebuilt from the file alone (eval mode)
     preprocess(images_uint8, image_size, device=None) -> Tensor   # (U,S,S,3) uint8 -> (U,3,s,s) normalised
-    stem_features(model, images_uint8, device, batch=64, logger=None) -> Tensor   # frozen part, once per view
+    stem_features(model, images_uint8, device, batch=64, logger=None, store=None) -> Tensor  # frozen part, per view
     select_device() -> torch.device                     # CUDA when available, else CPU
     synthetic_grasp_data(n_views=32, grasps_per_view=8, size=64, seed=0, n_classes=2) -> GraspData  # tests
     network(spec) -> EvaluativeNet                      # pipeline.grasping.evaluative: random weights, no loading
