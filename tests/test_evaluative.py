@@ -199,3 +199,15 @@ def test_small_width_is_small():
     assert isinstance(network(ModelSpec("em1", 0.25, 112, "scratch")), EM1)
     em2 = network(ModelSpec("em2", 0.25, 112, "scratch"))
     assert isinstance(em2, EM2) and em2.grasp_fc.out_features == 256 and em2.fc1.out_features == 16
+
+
+@pytest.mark.parametrize("width", [0.125, 1.0])
+def test_em1_initial_outputs_depend_on_the_input(width):
+    """He-initialised FC layers: with torchvision VGG's N(0, 0.01) the 6 FC layers shrank the logit differences to
+    ~1e-6 at width 0.125 (a constant prediction that never trained)."""
+    data = synthetic_grasp_data(n_views=8, grasps_per_view=4, size=64, seed=0)
+    torch.manual_seed(0)
+    model = network(ModelSpec("em1", width, 64, "pretrain")).eval()
+    with torch.no_grad():
+        out = model(preprocess(data.images, 64), torch.as_tensor(data.grasp), torch.as_tensor(data.view_index))
+    assert float((out[:, 1] - out[:, 0]).std()) > 1e-2

@@ -156,6 +156,18 @@ def _init_vgg(module: nn.Module) -> None:
             nn.init.zeros_(m.bias)
 
 
+def _init_fc(hidden: list[nn.Linear]) -> None:
+    """He (Kaiming-normal, fan-in) weights and zero biases for the FC layers that a ReLU follows.
+
+    torchvision's VGG classifier init, N(0, 0.01), scales the activations by 0.01 sqrt(fan_in) per layer: 0.32 at
+    width 1 and 0.11 at width 0.125 (128 units), so through EM1's 6 FC layers the two logits start ~1e-5 apart
+    and the gradients vanish (the default profile's EM1 predicted a constant). He init keeps the scale per layer.
+    """
+    for m in hidden:
+        nn.init.kaiming_normal_(m.weight, mode="fan_in", nonlinearity="relu")
+        nn.init.zeros_(m.bias)
+
+
 class _ResNetStem(nn.Module):
     """conv1 ... conv4_x of ResNet-50 as top-level `conv1`, `bn1`, `layer1`-`layer3` (torchvision names)."""
 
@@ -258,7 +270,8 @@ class EM1(EvaluativeNet):
         # would build a new Sequential each time
         self._frozen_layers = tuple(self.features[:VGG16_FROZEN])
         self._conv5_layers = tuple(self.features[VGG16_FROZEN:])
-        _init_vgg(self)
+        _init_vgg(self)  # the convolutions as torchvision initialises them
+        _init_fc([self.image_fc, self.grasp_fc, *(m for m in self.fc if isinstance(m, nn.Linear))])
         self.freeze()
 
     def stem_modules(self) -> list[nn.Module]:
@@ -299,6 +312,7 @@ class EM2(_ResNetStem, EvaluativeNet):
         self.fc2 = nn.Linear(f, f)
         self.out = nn.Linear(f, 2)
         _init_resnet(self)
+        _init_fc([self.grasp_fc, self.fc1, self.fc2])
         self.freeze()
 
     def stem_modules(self) -> list[nn.Module]:
