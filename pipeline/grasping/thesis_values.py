@@ -43,3 +43,40 @@ def table_5_2() -> pd.DataFrame:
         [(k, a / 100, t / 100) for k, (a, t) in TABLE_5_2.items()],
         columns=["class_name", "thesis_average", "thesis_top"],
     )
+
+
+# Section 5.5, Tables 5.3 (GEA1) and 5.4 (GEA2), "Grasp success predictions": 86,130 test grasps in 1,561 scenes.
+# Rows GTS / GTF (ground-truth success / failure), columns PS / PF (predicted success / failure), counts as printed.
+CONFUSION_SOURCE = "thesis Section 5.5, Tables 5.3 (GEA1) and 5.4 (GEA2)"
+CONFUSION: dict[str, dict[str, int]] = {
+    "gea1": {"gts_ps": 35701, "gts_pf": 6472, "gtf_ps": 16075, "gtf_pf": 27882},
+    "gea2": {"gts_ps": 35141, "gts_pf": 7032, "gtf_ps": 12058, "gtf_pf": 31899},
+}
+#: Section 5.5 text: "The success prediction accuracy of GEA1 is 73.8% on the test data, while GEA2 achieves 77.8%."
+ACCURACY: dict[str, float] = {"gea1": 0.738, "gea2": 0.778}
+#: Section 5.5 text: the top-ranked grasp succeeded in 1087/1561 (GM, 69.6 %), 1300/1561 (GEA1, 83.3 %) and
+#: 1389/1561 (GEA2, printed "90%"; 89.0 % by the counts) of the test scenes.
+TOP_GRASP_SOURCE = "thesis Section 5.5 (text after Table 5.2)"
+TOP_GRASP: dict[str, tuple[int, int, float]] = {  # method -> (successes, scenes, printed %)
+    "gm": (1087, 1561, 69.6),
+    "gea1": (1300, 1561, 83.3),
+    "gea2": (1389, 1561, 90.0),
+}
+
+
+def confusion_tables() -> pd.DataFrame:
+    """Tables 5.3-5.4 as rows: method, the four counts, recall of successes and failures, accuracy (fractions)."""
+    rows = []
+    for method, c in CONFUSION.items():
+        gts, gtf = c["gts_ps"] + c["gts_pf"], c["gtf_ps"] + c["gtf_pf"]
+        rows.append(
+            {
+                "method": method,
+                **c,
+                "recall_success": c["gts_ps"] / gts,
+                "recall_failure": c["gtf_pf"] / gtf,
+                "accuracy": (c["gts_ps"] + c["gtf_pf"]) / (gts + gtf),
+                "accuracy_printed": ACCURACY[method],
+            }
+        )
+    return pd.DataFrame(rows)

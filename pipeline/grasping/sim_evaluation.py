@@ -1,0 +1,267 @@
+"""The simulated evaluation of the generative-evaluative architectures (thesis Section 5.5): Tables 5.3-5.4,
+prediction accuracy, top-ranked grasp success of GM, GEA1, GEA2 (and the random source), Figure 5.12.
+
+Inputs: the test split of the evaluative dataset (`dataset.DATASET_SCHEMA`: kept grasps only, so table collisions,
+contact at waypoint 0, unstable and dropped grasps are ignored as in 5.5), each evaluative model's predictions on it
+(scene_id, candidate_id, p_success) and, optionally, the random source's rollouts and candidates on the same scenes.
+
+- Confusion (Tables 5.3-5.4): rows GTS / GTF (ground truth), columns PS / PF (predicted: p_success >= threshold,
+  0.5 for the 2-way softmax); recall of a ground-truth class = its correctly predicted share; accuracy over all.
+- Rankings: GM orders a scene's grasps by its likelihood rank (`rank`, lower first; the candidate id where a source
+  has no rank), GEA1 / GEA2 by predicted success probability (higher first; ties by the GM order), the random
+  source by its candidate id (its draw order). Top-grasp success = the share of scenes whose first grasp in the
+  ranking succeeded, over the scenes with at least one kept grasp; 95 % Wilson intervals (evaluation.wilson).
+- Figure 5.12: success rate of the grasp at rank r (0 = top) over the scenes with at least r + 1 kept grasps.
+- Per class: top-grasp success per object class and method.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+from pipeline.grasping import thesis_values as TV
+from pipeline.grasping.evaluation import counted, wilson
+
+KEY = ["scene_id", "candidate_id"]
+#: evaluative model -> the generative-evaluative architecture it belongs to (5.5)
+ARCHITECTURE = {"em1": "gea1", "em2": "gea2"}
+
+
+def confusion(label: np.ndarray, p: np.ndarray, threshold: float = 0.5) -> dict[str, float]:
+    """Counts and recalls in the form of Tables 5.3-5.4, and accuracy."""
+    y = np.asarray(label).astype(bool)
+    ps = np.asarray(p, float) >= threshold
+    c = {
+        "gts_ps": int((y & ps).sum()),
+        "gts_pf": int((y & ~ps).sum()),
+        "gtf_ps": int((~y & ps).sum()),
+        "gtf_pf": int((~y & ~ps).sum()),
+    }
+    gts, gtf = c["gts_ps"] + c["gts_pf"], c["gtf_ps"] + c["gtf_pf"]
+    return {
+        "grasps": len(y),
+        **c,
+        "recall_success": c["gts_ps"] / gts if gts else np.nan,
+        "recall_failure": c["gtf_pf"] / gtf if gtf else np.nan,
+        "accuracy": (c["gts_ps"] + c["gtf_pf"]) / len(y) if len(y) else np.nan,
+    }
+
+
+def source_order(df: pd.DataFrame) -> np.ndarray:
+    """The source's own order: GM's likelihood rank where it has one (>= 0), else the candidate id."""
+    cid = df["candidate_id"].to_numpy(float)
+    if "rank" not in df:
+        return cid
+    rank = df["rank"].to_numpy(float)
+    return np.where(np.isnan(rank) | (rank < 0), cid, rank)
+
+
+def ranked(df: pd.DataFrame, score: np.ndarray) -> pd.DataFrame:
+    """`df` with `position` (0 = first) in its scene by ascending `score` (ties: source order, candidate id)."""
+    out = df.assign(_score=np.asarray(score, float), _order=source_order(df))
+    out = out.sort_values(["scene_id", "_score", "_order", "candidate_id"], kind="stable")
+    out["position"] = out.groupby("scene_id", sort=False).cumcount()
+    return out.drop(columns=["_score", "_order"])
+
+
+def rankings(
+    test: pd.DataFrame,
+    predictions: Mapping[str, pd.DataFrame],
+    random: tuple[pd.DataFrame, pd.DataFrame] | None = None,
+) -> dict[str, pd.DataFrame]:
+    """method -> the ranked grasps of every test scene (columns scene_id, candidate_id, class_name, label,
+    position). Methods: the dataset's source (`gm`, or `source` when it is not GM), one `gea<k>` per model,
+    `random` when given (its counted grasps on the test dataset's scenes)."""
+    base = test.copy()
+    name = "gm" if (base["source"] == "gm").all() else "source"
+    out = {name: ranked(base, source_order(base))}
+    for model, pred in predictions.items():
+        m = base.merge(pred[[*KEY, "p_success"]], on=KEY, how="left", validate="one_to_one")
+        if m["p_success"].isna().any():
+            raise ValueError(f"{model}: {int(m['p_success'].isna().sum())} test grasps have no prediction")
+        out[ARCHITECTURE.get(model, model)] = ranked(m, -m["p_success"].to_numpy())
+    if random is not None:
+        r, c = random
+        ex = r.merge(c[[k for k in c.columns if k not in r.columns or k in KEY]], on=KEY, how="left")
+        ex = ex[counted(ex).to_numpy() & (ex["outcome"] != "dropped").to_numpy()]
+        ex = ex[ex["scene_id"].isin(set(base["scene_id"]))].copy()
+        ex["label"] = (ex["outcome"] == "success").astype(int)
+        if "class_name" not in ex:
+            ex = ex.merge(base[["scene_id", "class_name"]].drop_duplicates(), on="scene_id", how="left")
+        out["random"] = ranked(ex, ex["candidate_id"].to_numpy(float))
+    return out
+
+
+def _rate(k: int, n: int, prefix: str) -> dict[str, float]:
+    lo, hi = wilson(k, n)
+    return {f"{prefix}successes": k, f"{prefix}scenes": n, f"{prefix}rate": k / n if n else np.nan,
+            f"{prefix}lo": lo, f"{prefix}hi": hi}  # fmt: skip
+
+
+def top_grasp(ranks: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
+    """Per method: successes of the first-ranked grasp over the scenes, rate, 95 % Wilson interval, and the
+    thesis's value beside it (TV.TOP_GRASP)."""
+    rows = []
+    for method, df in ranks.items():
+        top = df[df["position"] == 0]
+        thesis = TV.TOP_GRASP.get(method)
+        rows.append(
+            {
+                "method": method,
+                **_rate(int(top["label"].sum()), len(top), "top_"),
+                "thesis_top": thesis[2] / 100 if thesis else np.nan,
+                "thesis_top_successes": thesis[0] if thesis else -1,
+                "thesis_top_scenes": thesis[1] if thesis else -1,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def rank_curve(ranks: Mapping[str, pd.DataFrame], max_rank: int | None = None) -> pd.DataFrame:
+    """Figure 5.12: per method and rank r, the success rate of the r-th grasp over the scenes that have one."""
+    rows = []
+    for method, df in ranks.items():
+        g = df.groupby("position")["label"].agg(["sum", "count"])
+        for r, (k, n) in g.iterrows():
+            if max_rank is not None and r > max_rank:
+                break
+            lo, hi = wilson(int(k), int(n))
+            rows.append({"method": method, "rank": int(r), "successes": int(k), "scenes": int(n),
+                         "rate": k / n, "lo": lo, "hi": hi})  # fmt: skip
+    return pd.DataFrame(rows, columns=["method", "rank", "successes", "scenes", "rate", "lo", "hi"])
+
+
+def per_class(ranks: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
+    """Top-grasp success per object class (and Total) and method, with Wilson intervals."""
+    rows = []
+    for method, df in ranks.items():
+        top = df[df["position"] == 0]
+        for cls, sub in [*sorted(top.groupby("class_name")), ("Total", top)]:
+            rows.append({"method": method, "class_name": cls, **_rate(int(sub["label"].sum()), len(sub), "top_")})
+    return pd.DataFrame(rows)
+
+
+def confusions(test: pd.DataFrame, predictions: Mapping[str, pd.DataFrame], threshold: float = 0.5) -> pd.DataFrame:
+    """Per model: Tables 5.3-5.4 counts, recalls and accuracy on the test grasps, the thesis's beside them."""
+    thesis = TV.confusion_tables().set_index("method")
+    rows = []
+    for model, pred in predictions.items():
+        m = test[[*KEY, "label"]].merge(pred[[*KEY, "p_success"]], on=KEY, how="left", validate="one_to_one")
+        method = ARCHITECTURE.get(model, model)
+        row = {"model": model, "method": method, **confusion(m["label"], m["p_success"].fillna(0.0), threshold)}
+        for k in ("recall_success", "recall_failure", "accuracy"):
+            row[f"thesis_{k}"] = float(thesis.loc[method, k]) if method in thesis.index else np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def evaluate(
+    test: pd.DataFrame,
+    predictions: Mapping[str, pd.DataFrame],
+    random: tuple[pd.DataFrame, pd.DataFrame] | None = None,
+    threshold: float = 0.5,
+) -> dict[str, pd.DataFrame]:
+    """All of the module docstring's tables: confusion, top_grasp, rank_curve, per_class; and `simulation`, one
+    headline row per method (top-grasp columns, and for the networks the confusion columns)."""
+    ranks = rankings(test, predictions, random)
+    conf = confusions(test, predictions, threshold)
+    top = top_grasp(ranks)
+    sim = top.merge(conf.drop(columns=["model"]), on="method", how="left")
+    return {
+        "simulation": sim,
+        "confusion": conf,
+        "top_grasp": top,
+        "rank_curve": rank_curve(ranks),
+        "per_class": per_class(ranks),
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# Views: Markdown and figures
+# ----------------------------------------------------------------------------------------------
+def _pct(v: float) -> str:
+    return "-" if pd.isna(v) else f"{100 * v:.1f}"
+
+
+def confusion_markdown(conf: pd.DataFrame) -> list[str]:
+    """One table per model in the layout of Tables 5.3-5.4 (counts, then row percentages), thesis beside."""
+    thesis = TV.confusion_tables().set_index("method")
+    out = []
+    for _, r in conf.iterrows():
+        gts, gtf = r["gts_ps"] + r["gts_pf"], r["gtf_ps"] + r["gtf_pf"]
+        pct = lambda a, b: "-" if b == 0 else f"{100 * a / b:.0f}%"  # noqa: E731
+        lines = [f"### {r['method'].upper()} ({r['model']}): Table {'5.3' if r['method'] == 'gea1' else '5.4'} form",
+                 "", "| | # PS | # PF | % PS | % PF |", "| --- | --- | --- | --- | --- |",
+                 f"| GTS | {r['gts_ps']} | {r['gts_pf']} | {pct(r['gts_ps'], gts)} | {pct(r['gts_pf'], gts)} |",
+                 f"| GTF | {r['gtf_ps']} | {r['gtf_pf']} | {pct(r['gtf_ps'], gtf)} | {pct(r['gtf_pf'], gtf)} |",
+                 "", f"Accuracy {_pct(r['accuracy'])} % over {r['grasps']} test grasps."]  # fmt: skip
+        if r["method"] in thesis.index:
+            t = thesis.loc[r["method"]]
+            lines.append(f"Thesis: recalls {_pct(t['recall_success'])} % / {_pct(t['recall_failure'])} %, "
+                         f"accuracy {_pct(t['accuracy_printed'])} % ({TV.CONFUSION_SOURCE}).")  # fmt: skip
+        out += [*lines, ""]
+    return out
+
+
+def top_markdown(top: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for _, r in top.iterrows():
+        ts = "-" if r["thesis_top_scenes"] < 0 else f"{r['thesis_top_successes']}/{r['thesis_top_scenes']}"
+        rows.append({
+            "method": r["method"],
+            "top-grasp success % (95 % CI)": f"{_pct(r['top_rate'])} ({_pct(r['top_lo'])}-{_pct(r['top_hi'])})",
+            "n": f"{int(r['top_successes'])}/{int(r['top_scenes'])}",
+            "thesis %": _pct(r["thesis_top"]),
+            "thesis n": ts,
+        })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def rank_figure(curve: pd.DataFrame, max_rank: int = 20):
+    """Figure 5.12: grasp success rate against rank, one line per ranking, Wilson bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for method, c in curve.groupby("method", sort=False):
+        c = c[c["rank"] <= max_rank]
+        ax.plot(c["rank"] + 1, c["rate"], marker="o", ms=3, label=method.upper())
+        ax.fill_between(c["rank"] + 1, c["lo"], c["hi"], alpha=0.15)
+    ax.set_xlabel("rank in the scene (1 = top)")
+    ax.set_ylabel("grasp success rate (test scenes)")
+    ax.set_ylim(0, 1)
+    ax.set_title("Figure 5.12 counterpart: success against rank (95 % Wilson bands)")
+    ax.legend()
+    fig.tight_layout()
+    return fig
+
+
+def per_class_figure(pc: pd.DataFrame):
+    """Top-grasp success per class, one bar per method, Wilson intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    classes = list(dict.fromkeys(pc["class_name"]))
+    methods = list(dict.fromkeys(pc["method"]))
+    x = np.arange(len(classes))
+    w = 0.8 / max(len(methods), 1)
+    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(classes) + 2), 4))
+    for i, m in enumerate(methods):
+        sub = pc[pc["method"] == m].set_index("class_name").reindex(classes)
+        v = sub["top_rate"].to_numpy(float)
+        err = np.abs(np.vstack([v - sub["top_lo"].to_numpy(float), sub["top_hi"].to_numpy(float) - v]))
+        ax.bar(x - 0.4 + (i + 0.5) * w, np.nan_to_num(v), w, yerr=np.nan_to_num(err), capsize=2, label=m.upper())
+    ax.set_xticks(x, classes, rotation=45, ha="right")
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("top-grasp success")
+    ax.set_title("Top-ranked grasp success per class (test scenes)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
