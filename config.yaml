@@ -42,3 +42,12 @@ grasping:                             # the generative model GM (5.2, 5.5); ever
   # GM generation scaled to ~2-3 s per scene on one core (docs/generative.md, "Stages"): 240 scenes within the
   # default DAG's hour. The notes' values (100,000 seeds, 5,000 query kernels, 30 + 470 steps): profiles/thesis.yaml
   gm: {n_seeds: 10000, query_kernels: 500, anneal_steps: [5, 30]}
+
+evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in workflow/schemas/config.schema.yaml (docs/evaluative.md)
+  # Scaled so the chain (2 pretrainings, 2 trainings, predictions, evaluation) takes ~15 min on 2 cores: 1/8 of
+  # the channels, 64 x 64 images, 10 epochs. The thesis's networks (width 1, 224 x 224, 20 epochs): profiles/thesis.yaml
+  width: 0.125
+  image_size: 64
+  epochs: 10
+  patience: 3
+  pretrain: {epochs: 3, max_views: 1000}

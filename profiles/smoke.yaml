@@ -34,3 +34,9 @@ objects:                              # a handful of objects, coarse CoACD: well
   coacd: {threshold: 0.3, mcts_iterations: 20, mcts_max_depth: 2, mcts_nodes: 8, resolution: 500}
   silhouettes: {n_azimuth: 8, elevations: [30], large_size: 48}
   gallery_decompositions: 4
+evaluative:                           # the smallest networks that run: seconds per stage
+  width: 0.0625
+  image_size: 32
+  epochs: 1
+  batch_size: 16
+  pretrain: {epochs: 1, max_views: 16}

@@ -31,3 +31,9 @@ objects:                              # Section 5.4: 294 objects, 250 train over
   coacd: {threshold: 0.05, mcts_iterations: 150, mcts_max_depth: 3, mcts_nodes: 20, resolution: 2000}  # CoACD defaults (pre-processing off)
   silhouettes: {large_size: 128, n_azimuth: 24, elevations: [0, 20, 40, 60]}
   gallery_decompositions: 20
+evaluative:                           # 5.3, 5.5: full VGG-16 / ResNet-50 networks, 224 x 224 views, 20 epochs
+  width: 1.0
+  image_size: 224
+  epochs: 20
+  patience: 5
+  pretrain: {epochs: 10, max_views: 0}

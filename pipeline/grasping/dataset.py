@@ -402,7 +402,9 @@ def load_grasp_data(grasps_path: str, views_path: str, part: str | None = None, 
     if part is not None:
         g = g[g["part"] == part].reset_index(drop=True)
     v = read_parquet(views_path)
-    if not all_views:
+    if all_views:
+        v = v[v["scene_id"].isin(set(g["scene_id"]))].reset_index(drop=True) if part is not None else v
+    else:
         used = pd.MultiIndex.from_frame(g[["scene_id", "view"]])
         v = v[pd.MultiIndex.from_frame(v[["scene_id", "view"]]).isin(used)].reset_index(drop=True)
     return grasp_data(g, v)
@@ -446,3 +448,20 @@ def storage_per_grasp(grasps: int, views: int, image_size: int = 224) -> dict[st
         "total_views_once_gb": (vector * grasps + image * views) / 1e9,
         "total_image_each_gb": (vector + image) * grasps / 1e9,
     }
+
+
+def views_only(data: GraspData, max_views: int = 0, rng: np.random.Generator | None = None) -> GraspData:
+    """The views of `data` without its grasps (backbone pretraining reads images and classes only); a seeded draw
+    of at most `max_views` of them when max_views > 0."""
+    idx = np.arange(len(data.images))
+    if 0 < max_views < len(idx):
+        idx = np.sort((rng or np.random.default_rng(0)).choice(idx, size=max_views, replace=False))
+    return GraspData(
+        images=data.images[idx],
+        view_class=data.view_class[idx],
+        view_index=np.zeros(0, np.int64),
+        grasp=np.zeros((0, GRASP_DIM), np.float32),
+        label=np.zeros(0, np.int64),
+        weight=np.zeros(0, np.float32),
+        rows=pd.DataFrame(),
+    )

@@ -265,3 +265,28 @@ def per_class_figure(pc: pd.DataFrame):
     ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def learning_curve_figure(metrics: pd.DataFrame, title: str = ""):
+    """Per-epoch training and validation loss (left) and accuracy / validation recalls (right)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.5))
+    for col in ("train_loss", "val_loss"):
+        if col in metrics:
+            a.plot(metrics["epoch"], metrics[col], marker="o", ms=3, label=col)
+    for col in ("train_acc", "val_acc", "val_recall_success", "val_recall_failure"):
+        if col in metrics:
+            b.plot(metrics["epoch"], metrics[col], marker="o", ms=3, label=col)
+    a.set_xlabel("epoch")
+    a.set_ylabel("weighted cross-entropy (Eq. 5.9)")
+    b.set_xlabel("epoch")
+    b.set_ylim(0, 1)
+    a.legend(fontsize=7)
+    b.legend(fontsize=7)
+    fig.suptitle(title or "learning curve")
+    fig.tight_layout()
+    return fig

@@ -630,6 +630,52 @@ properties:
           n_types: {type: integer, default: 10, description: "grasp types of the two-stage selection (5.2.5)"}
           global_fraction: {type: number, default: 0.5, description: "half globally from the top, half spread evenly over the grasp types"}
 
+  evaluative:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: "the evaluative networks EM1 and EM2 (thesis 5.3, 5.5): the grasp dataset, backbone pretraining, training, prediction and the simulated evaluation (Tables 5.3-5.4, Figure 5.12; docs/evaluative.md). Defaults are the thesis's networks; config.yaml scales them down"
+    properties:
+      models: {type: array, items: {type: string, enum: [em1, em2]}, default: [em1, em2], description: "networks to train: em1 (VGG-16 based, 5.3.1, GEA1), em2 (ResNet-50 based, 5.3.2, GEA2)"}
+      init:
+        type: string
+        enum: [pretrain, imagenet, scratch]
+        default: pretrain
+        description: "backbone initialisation: `pretrain` (trained first on the pipeline's own colourised views to predict the object class, then frozen as the thesis froze ImageNet layers), `imagenet` (a torchvision-layout state dict file per model, `imagenet_weights`; nothing is downloaded), `scratch` (random, everything trained)"
+      imagenet_weights:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "init imagenet: a torchvision-layout state dict file per model (vgg16 for em1, resnet50 for em2) that the user supplies"
+        properties:
+          em1: {type: string, default: "", description: "torchvision vgg16 state dict (.pth), loaded with weights_only=True"}
+          em2: {type: string, default: "", description: "torchvision resnet50 state dict (.pth), loaded with weights_only=True"}
+      width: {type: number, exclusiveMinimum: 0, default: 1.0, description: "channel and FC width multiplier of both networks (1 = the thesis's VGG-16 / ResNet-50 and FC-1024)"}
+      image_size: {type: integer, minimum: 32, maximum: 224, default: 224, description: "side of the colourised image the networks see (5.3: 224); build_dataset stores the views at this size"}
+      epochs: {type: integer, minimum: 1, default: 20, description: "training epochs (5.5: 20)"}
+      batch_size: {type: integer, minimum: 1, default: 64, description: "grasps per training batch"}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "Adam learning rate"}
+      weight_decay: {type: number, minimum: 0, default: 0.0, description: "Adam weight decay"}
+      patience: {type: integer, minimum: 1, default: 5, description: "early stopping: epochs without a better validation loss before training stops (the best epoch's weights are kept)"}
+      val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "share of the training SCENES held out for validation (seeded; no scene on both sides)"}
+      balance:
+        type: string
+        enum: [weight, subsample, none]
+        default: weight
+        description: "class balance of the training and validation parts (5.5: equal numbers of successes and failures): `weight` keeps every grasp and weighs the loss so both classes carry equal total weight; `subsample` draws the majority class down to the minority's count (the thesis's balanced set); `none`"
+      threshold: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "predicted success when p_success >= threshold (the 2-way softmax's argmax at 0.5; Tables 5.3-5.4)"}
+      threads: {type: integer, minimum: 1, default: 2, description: "torch threads of the pretraining, training and prediction jobs"}
+      pretrain:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "init pretrain: the backbone classifier trained on the training split's views to predict the object class"
+        properties:
+          epochs: {type: integer, minimum: 1, default: 10, description: "pretraining epochs"}
+          batch_size: {type: integer, minimum: 1, default: 64, description: "views per batch"}
+          lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "Adam learning rate"}
+          max_views: {type: integer, minimum: 0, default: 0, description: "a seeded draw of at most this many training views (0: all), so the CPU profiles pretrain in minutes"}
+
 $defs:
   split_sizes:
     type: object

@@ -1,0 +1,147 @@
+# The evaluative networks EM1 and EM2 (thesis 5.3, 5.5): build_dataset[split] -> pretrain_backbone[model] (init
+# pretrain) -> train[model] -> predict[model, split] -> evaluate_simulation (Tables 5.3-5.4, Figure 5.12, top-grasp
+# success of GM, GEA1, GEA2 and the random source). Science: pipeline/grasping/{dataset,evaluative,training,
+# sim_evaluation}.py; helpers: workflow/rules/dag.py. Config: the `evaluative` section. Docs: docs/evaluative.md.
+
+EM = f"{RESULTS}/grasping"
+
+
+rule build_dataset:
+    input:
+        unpack(lambda wc: dag.dataset_inputs(config, rules, wc.split)),
+    output:
+        grasps=f"{EM}/dataset/{{split}}.parquet",
+        views=f"{EM}/dataset/{{split}}_views.parquet",
+        summary=f"{EM}/dataset/{{split}}_summary.parquet",
+        markdown=f"{EM}/dataset/{{split}}_summary.md",
+    log:
+        f"{LOGS}/build_dataset/{{split}}.log",
+    benchmark:
+        f"{BENCH}/build_dataset/{{split}}.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=20,
+    params:
+        evaluative=dag.evaluative_params(config, "build_dataset"),
+    message:
+        "evaluative: the {wildcards.split} grasp dataset, grasps in their view's camera frame (5.3, 5.5)"
+    script:
+        "../scripts/build_dataset.py"
+
+
+rule pretrain_backbone:
+    input:
+        grasps=rules.build_dataset.output.grasps.format(split="train"),
+        views=rules.build_dataset.output.views.format(split="train"),
+    output:
+        weights=f"{EM}/models/{{model}}_backbone.pt",
+        table=f"{EM}/models/{{model}}_pretrain_log.parquet",
+    log:
+        f"{LOGS}/pretrain_backbone/{{model}}.log",
+    benchmark:
+        f"{BENCH}/pretrain_backbone/{{model}}.tsv"
+    wildcard_constraints:
+        model="em1|em2",
+    conda:
+        ENV
+    threads: cfg("evaluative.threads")
+    resources:
+        mem_mb=6000,
+        runtime=60,
+    params:
+        evaluative=dag.evaluative_params(config, "pretrain_backbone"),
+        # outside the outputs, so a killed job's checkpoint survives Snakemake's cleanup and the rerun resumes
+        checkpoint=lambda wc, output: f"{output.weights}.checkpoint",
+    message:
+        "evaluative: pretraining the {wildcards.model} backbone on the object classes of the training views"
+    script:
+        "../scripts/pretrain_backbone.py"
+
+
+rule train:
+    input:
+        unpack(lambda wc: dag.train_inputs(config, rules, wc.model)),
+    output:
+        weights=f"{EM}/models/{{model}}.pt",
+        table=f"{EM}/models/{{model}}_log.parquet",
+        figure=f"{EM}/models/{{model}}_learning_curve.png",
+    log:
+        f"{LOGS}/train/{{model}}.log",
+    benchmark:
+        f"{BENCH}/train/{{model}}.tsv"
+    wildcard_constraints:
+        model="em1|em2",
+    conda:
+        ENV
+    threads: cfg("evaluative.threads")
+    resources:
+        mem_mb=6000,
+        runtime=120,
+    params:
+        evaluative=dag.evaluative_params(config, "train"),
+        # outside the outputs: Snakemake deletes an incomplete job's outputs, not this; the rerun
+        # (--rerun-incomplete) resumes from the last finished epoch, and the script removes it when done
+        checkpoint=lambda wc, output: f"{output.weights}.checkpoint",
+    message:
+        "evaluative: training {wildcards.model} with the cross-entropy of Eq. 5.9 (5.3, 5.5)"
+    script:
+        "../scripts/train_evaluative.py"
+
+
+rule predict:
+    input:
+        weights=rules.train.output.weights,
+        grasps=rules.build_dataset.output.grasps,
+        views=rules.build_dataset.output.views,
+    output:
+        table=f"{EM}/predictions/{{model}}/{{split}}.parquet",
+    log:
+        f"{LOGS}/predict/{{model}}_{{split}}.log",
+    wildcard_constraints:
+        model="em1|em2",
+    conda:
+        ENV
+    threads: cfg("evaluative.threads")
+    resources:
+        mem_mb=4000,
+        runtime=20,
+    params:
+        evaluative=dag.evaluative_params(config, "predict"),
+    message:
+        "evaluative: {wildcards.model} success probabilities of the {wildcards.split} grasps"
+    script:
+        "../scripts/predict_evaluative.py"
+
+
+rule evaluate_simulation:
+    input:
+        unpack(lambda wc: dag.evaluate_simulation_inputs(config, rules)),
+    output:
+        table=f"{EM}/evaluation/simulation.parquet",
+        markdown=f"{EM}/evaluation/simulation.md",
+        confusion=f"{EM}/evaluation/confusion.parquet",
+        top_grasp=f"{EM}/evaluation/top_grasp.parquet",
+        rank_curve=f"{EM}/evaluation/rank_curve.parquet",
+        per_class=f"{EM}/evaluation/per_class.parquet",
+        figure=f"{EM}/evaluation/rank_curve.png",
+        per_class_figure=f"{EM}/evaluation/per_class.png",
+    log:
+        f"{LOGS}/evaluate_simulation.log",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=5,
+    params:
+        evaluative=dag.evaluative_params(config, "evaluate_simulation"),
+    message:
+        "evaluative: Tables 5.3-5.4, top-grasp success and Figure 5.12 on the test scenes (5.5)"
+    script:
+        "../scripts/evaluate_simulation.py"
+
+
+TARGETS["evaluative"] = dag.evaluative_targets(config, rules)
