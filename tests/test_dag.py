@@ -76,6 +76,10 @@ def expected_tables(config: dict) -> dict[str, list[str]]:
             for split, shard in dag.sim_shards(config)
             if split == "test" and dag.baseline_enabled(config)
         ],
+        "evaluative": [f"grasping/dataset/{s}{t}.parquet" for s in dag.SIM_SPLITS for t in ("", "_views", "_summary")]
+        + [f"grasping/models/{m}_log.parquet" for m in dag.evaluative_models(config)]
+        + [f"grasping/predictions/{m}/test.parquet" for m in dag.evaluative_models(config)]
+        + [f"grasping/evaluation/{t}.parquet" for t in ("simulation", "confusion", "top_grasp", "rank_curve")],
     }
 
 

@@ -402,20 +402,21 @@ def load_grasp_data(grasps_path: str, views_path: str, part: str | None = None, 
     if part is not None:
         g = g[g["part"] == part].reset_index(drop=True)
     v = read_parquet(views_path)
+    size = int(v["image_size"].iloc[0]) if len(v) else 0  # kept when no view is selected (an empty part)
     if all_views:
         v = v[v["scene_id"].isin(set(g["scene_id"]))].reset_index(drop=True) if part is not None else v
     else:
         used = pd.MultiIndex.from_frame(g[["scene_id", "view"]])
         v = v[pd.MultiIndex.from_frame(v[["scene_id", "view"]]).isin(used)].reset_index(drop=True)
-    return grasp_data(g, v)
+    return grasp_data(g, v, size)
 
 
-def grasp_data(grasps: pd.DataFrame, views: pd.DataFrame) -> GraspData:
-    """GraspData from DATASET_SCHEMA and DATASET_VIEW_SCHEMA frames."""
+def grasp_data(grasps: pd.DataFrame, views: pd.DataFrame, image_size: int = 0) -> GraspData:
+    """GraspData from DATASET_SCHEMA and DATASET_VIEW_SCHEMA frames (`image_size`: the side of an empty one)."""
     sizes = views["image_size"].astype(int).unique()
     if len(sizes) > 1:
         raise ValueError(f"views of several image sizes: {sorted(sizes)}")
-    s = int(sizes[0]) if len(sizes) else 0
+    s = int(sizes[0]) if len(sizes) else int(image_size)
     images = np.empty((len(views), s, s, 3), np.uint8)
     for i, b in enumerate(views["image"]):
         images[i] = np.frombuffer(b, np.uint8).reshape(s, s, 3)
