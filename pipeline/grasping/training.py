@@ -18,9 +18,13 @@ Public API (everything a workflow script needs):
     save_state(path, state_dict, meta) -> Path          # atomic; meta is JSON-able (spec, config, ...)
     load_state(path) -> (state_dict, meta)              # torch.load(weights_only=True)
     save_model(path, model, **meta) -> Path             # save_state with meta["spec"] = model.spec
-    load_model(path) -> EvaluativeNet                   # rebuilt from the file alone (eval mode)
-    preprocess(images_uint8, image_size) -> Tensor      # (U,S,S,3) uint8 -> (U,3,s,s) normalised float
+    load_model(path, device=None) -> EvaluativeNet      # rebuilt from the file alone (eval mode)
+    preprocess(images_uint8, image_size, device=None) -> Tensor   # (U,S,S,3) uint8 -> (U,3,s,s) normalised
+    stem_features(model, images_uint8, device, batch=64, logger=None) -> Tensor   # frozen part, once per view
     select_device() -> torch.device                     # CUDA when available, else CPU
+    synthetic_grasp_data(n_views=32, grasps_per_view=8, size=64, seed=0, n_classes=2) -> GraspData  # tests
+    network(spec) -> EvaluativeNet                      # pipeline.grasping.evaluative: random weights, no loading
+    BackboneClassifier(arch, width, n_classes)          # pipeline.grasping.evaluative: the pretrain network
 
 Training (Eq. 5.9): the two-way softmax cross-entropy, each grasp weighted by `GraspData.weight`, averaged over the
 weights of a batch. The frozen layers (EM1: conv1_1-conv4_3 with pool1-4; EM2: conv1-conv4_x) are constant, so
@@ -169,23 +173,38 @@ def stem_features(
     device: torch.device,
     batch: int = 64,
     logger: logging.Logger | None = None,
+    store: torch.device | str | None = None,
 ) -> torch.Tensor:
-    """The frozen part's output for every view (V, C, h, w), computed once (eval mode, no gradients)."""
+    """The frozen part's output for every view (V, C, h, w), computed once (eval mode, no gradients) on `device`.
+
+    Kept on `store`: by default `device`, except on CUDA when the whole cache would take more than half the free GPU
+    memory, where it stays in (pinned) CPU memory and batches are moved over as they are used.
+    """
     was_training = model.training
     model.eval()
-    out = []
     t0 = time.monotonic()
-    for i in range(0, len(images), batch):
-        out.append(model.stem(preprocess(images[i : i + batch], model.spec.image_size, device)))
+    feats: torch.Tensor | None = None
+    with torch.no_grad():
+        for i in range(0, len(images), batch):
+            f = model.stem(preprocess(images[i : i + batch], model.spec.image_size, device))
+            if feats is None:
+                nbytes = len(images) * f[0].numel() * f.element_size()
+                where = torch.device(store) if store is not None else device
+                if store is None and device.type == "cuda" and nbytes > 0.5 * torch.cuda.mem_get_info(device)[0]:
+                    where = torch.device("cpu")
+                pin = where.type == "cpu" and device.type == "cuda"
+                feats = torch.empty((len(images), *f.shape[1:]), dtype=f.dtype, device=where, pin_memory=pin)
+            feats[i : i + len(f)] = f.to(feats.device)
     model.train(was_training)
-    feats = torch.cat(out) if out else torch.empty(0)
+    if feats is None:
+        feats = torch.empty(0)
     if logger is not None:
-        mb = feats.numel() * feats.element_size() / 2**20
         logger.info(
-            "frozen features of %d views: %s, %.0f MiB, %.1f s",
+            "frozen features of %d views: %s, %.0f MiB on %s, %.1f s",
             len(images),
             tuple(feats.shape[1:]),
-            mb,
+            feats.numel() * feats.element_size() / 2**20,
+            feats.device.type,
             time.monotonic() - t0,
         )
     return feats
@@ -254,6 +273,22 @@ def _resume_key(config: TrainConfig) -> dict:
     return d
 
 
+def _checkpoint_key(what: str, config: TrainConfig, meta: dict) -> dict:
+    """What must agree for a checkpoint to be resumed (JSON-normalised)."""
+    return json.loads(json.dumps({"what": what, "config": _resume_key(config), **meta}))
+
+
+def _read_checkpoint(ckpt: Path | None, key: dict) -> dict | None:
+    """The checkpoint at `ckpt` when there is one (weights_only), after checking it belongs to this run."""
+    if ckpt is None or not ckpt.exists():
+        return None
+    c = torch.load(ckpt, map_location="cpu", weights_only=True)
+    saved = json.loads(c["key"])
+    if saved != key:
+        raise ValueError(f"checkpoint {ckpt} was written for another run: {saved} != {key}; delete it to restart")
+    return c
+
+
 def _fit(
     *,
     what: str,
@@ -274,13 +309,10 @@ def _fit(
     rows: list[dict] = []
     best_state: dict[str, torch.Tensor] | None = None
     best_val, bad, start, done = math.inf, 0, 1, False
-    key = {"what": what, "config": _resume_key(config), **meta}
+    key = _checkpoint_key(what, config, meta)
     ckpt = Path(checkpoint) if checkpoint else None
-    if ckpt is not None and ckpt.exists():
-        c = torch.load(ckpt, map_location="cpu", weights_only=True)
-        saved = json.loads(c["key"])
-        if saved != json.loads(json.dumps(key)):
-            raise ValueError(f"checkpoint {ckpt} was written for another run: {saved} != {key}; delete it to restart")
+    c = _read_checkpoint(ckpt, key)
+    if c is not None:
         model.load_state_dict(c["model"])
         opt.load_state_dict(c["optimizer"])
         torch.set_rng_state(c["torch_rng"])
@@ -405,7 +437,7 @@ def _logits(
         if lo == hi:
             continue
         if cache is not None:
-            feats = cache[v0 : v0 + view_batch]
+            feats = cache[v0 : v0 + view_batch].to(device)
         else:
             feats = model.stem(preprocess(data.images[v0 : v0 + view_batch], model.spec.image_size, device))
         idx_all = by_view[lo:hi]
@@ -465,6 +497,11 @@ def train(
         len(val_data) if val_data is not None else 0,
         sum(p.numel() for p in model.parameters() if p.requires_grad),
     )
+    meta = {"spec": spec.to_dict(), "n_train": len(train_data), "n_val": len(val_data) if val_data is not None else 0}
+    resumed = _read_checkpoint(Path(checkpoint) if checkpoint else None, _checkpoint_key(spec.name, config, meta))
+    if resumed is not None:  # the frozen features are those of the checkpoint's weights
+        model.load_state_dict(resumed["model"])
+    del resumed
     cache = stem_features(model, train_data.images, device, config.stem_batch, logger) if spec.frozen else None
     val_cache = (
         stem_features(model, val_data.images, device, config.stem_batch, logger)
@@ -475,7 +512,7 @@ def train(
     def step(idx: np.ndarray) -> tuple[float, float, float]:
         uniq, inv = np.unique(vi_np[idx], return_inverse=True)
         if cache is not None:
-            feats = cache[torch.as_tensor(uniq, device=device)]
+            feats = cache[torch.as_tensor(uniq, device=cache.device)].to(device, non_blocking=True)
         else:
             feats = model.stem(preprocess(train_data.images[uniq], spec.image_size, device))
         it = torch.as_tensor(idx, device=device)
@@ -488,7 +525,6 @@ def train(
     def evaluate() -> dict:
         return _binary_metrics(_logits(model, val_data, device, 256, config.stem_batch, val_cache), val_data)
 
-    meta = {"spec": spec.to_dict(), "n_train": len(train_data), "n_val": len(val_data) if val_data is not None else 0}
     return _fit(
         what=spec.name,
         model=model,
@@ -510,7 +546,7 @@ def predict(
 ) -> np.ndarray:
     """P(success) per grasp (softmax of the two logits), images through the stem once per view."""
     if not isinstance(model, nn.Module):
-        model = load_model(model)
+        model = load_model(model, select_device())
     device = next(model.parameters()).device
     logits = _logits(model, data, device, batch_size, view_batch)
     return torch.softmax(logits.double(), 1)[:, 1].cpu().numpy()
@@ -561,7 +597,7 @@ def pretrain_backbone(
         target = y[torch.as_tensor(np.sort(idx), device=device)]
         loss = F.cross_entropy(logits, target, reduction="sum")
         (loss / len(idx)).backward()
-        return float(loss), float((logits.argmax(1) == target).sum()), float(len(idx))
+        return float(loss.detach()), float((logits.argmax(1) == target).sum()), float(len(idx))
 
     @torch.no_grad()
     def evaluate() -> dict:
