@@ -430,8 +430,8 @@ def grasp_data(grasps: pd.DataFrame, views: pd.DataFrame, image_size: int = 0) -
         view_class=views["class_index"].to_numpy(np.int64),
         view_index=index.astype(np.int64),
         grasp=grasp.astype(np.float32),
-        label=grasps["label"].to_numpy(np.int64),
-        weight=grasps["weight"].to_numpy(np.float32),
+        label=np.array(grasps["label"], np.int64),  # copies: arrow-backed arrays are read-only
+        weight=np.array(grasps["weight"], np.float32),
         rows=grasps.drop(columns=["grasp"]).reset_index(drop=True),
     )
 
