@@ -76,3 +76,61 @@ def test_thesis_tables_agree_with_their_printed_percentages():
     np.testing.assert_allclose(t["accuracy"], t["accuracy_printed"], atol=6e-4)
     for k, n, pct in TV.TOP_GRASP.values():
         assert n == 1561 and abs(100 * k / n - pct) < 1.1  # GEA2: 1389/1561 = 89.0 %, printed 90 %
+
+
+# ---------------------------------------------------------------- workflow/rules/dag.py, the evaluative family
+def _dag_and_rules():
+    import importlib
+    import sys
+    from types import SimpleNamespace
+
+    from tests.conftest import ROOT
+
+    if str(ROOT / "workflow" / "rules") not in sys.path:
+        sys.path.insert(0, str(ROOT / "workflow" / "rules"))
+    dag = importlib.import_module("dag")
+
+    class Output(SimpleNamespace):
+        def __iter__(self):
+            return iter(vars(self).values())
+
+    def rule(**output):
+        return SimpleNamespace(output=Output(**output))
+
+    rules = SimpleNamespace(
+        has=lambda name: name in ("make_objects", "collect_decompositions"),
+        make_objects=rule(table="r/objects.parquet"),
+        collect_decompositions=rule(table="r/decomposition.parquet"),
+        sample_scenes=rule(table="r/scenes/{split}/{shard}.parquet"),
+        render_views=rule(table="r/views/{split}/{shard}.parquet"),
+        generate_grasps=rule(table="r/candidates/{split}/{shard}.parquet"),
+        rollout=rule(table="r/rollouts/{split}/{shard}.parquet"),
+        generate_baseline=rule(table="r/baseline/candidates/{split}/{shard}.parquet"),
+        rollout_baseline=rule(table="r/baseline/rollouts/{split}/{shard}.parquet"),
+        build_dataset=rule(grasps="r/dataset/{split}.parquet", views="r/dataset/{split}_views.parquet"),
+        pretrain_backbone=rule(weights="r/models/{model}_backbone.pt"),
+        train=rule(weights="r/models/{model}.pt", table="r/models/{model}_log.parquet"),
+        predict=rule(table="r/predictions/{model}/{split}.parquet"),
+        evaluate_simulation=rule(table="r/evaluation/simulation.parquet"),
+    )
+    return dag, rules
+
+
+def test_dag_inputs_follow_the_init_and_the_models():
+    from pipeline.core.config import validate_config
+
+    dag, rules = _dag_and_rules()
+    c = validate_config({"evaluative": {"models": ["em2"]}})
+    ins = dag.dataset_inputs(c, rules, "test")
+    assert ins["catalog"] == "r/objects.parquet" and len(ins["rollouts"]) == c["sim"]["shards"]["test"]
+    assert dag.train_inputs(c, rules, "em2")["backbone"] == "r/models/em2_backbone.pt"
+    assert "backbone" not in dag.train_inputs(validate_config({"evaluative": {"init": "scratch"}}), rules, "em1")
+    with pytest.raises(ValueError, match="imagenet_weights.em1"):
+        dag.train_inputs(validate_config({"evaluative": {"init": "imagenet"}}), rules, "em1")
+    given = validate_config({"evaluative": {"init": "imagenet", "imagenet_weights": {"em1": "vgg16.pth"}}})
+    assert dag.train_inputs(given, rules, "em1")["backbone"] == "vgg16.pth"
+    ev = dag.evaluate_simulation_inputs(c, rules)
+    assert set(ev) == {"grasps", "pred_em2", "random_rollouts", "random_candidates"}
+    targets = dag.evaluative_targets(c, rules)
+    assert "r/models/em2.pt" in targets and "r/models/em1.pt" not in targets
+    assert dag.evaluative_params(c, "build_dataset") == {"image_size": 224, "val_fraction": 0.1, "balance": "weight"}
