@@ -37,3 +37,4 @@ evaluative:                           # 5.3, 5.5: full VGG-16 / ResNet-50 networ
   epochs: 20
   patience: 5
   pretrain: {epochs: 10, max_views: 0}
+  threads: 8                          # a GPU box: CUDA is picked automatically, the threads feed the CPU side
