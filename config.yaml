@@ -44,10 +44,9 @@ grasping:                             # the generative model GM (5.2, 5.5); ever
   gm: {n_seeds: 10000, query_kernels: 500, anneal_steps: [5, 30]}
 
 evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in workflow/schemas/config.schema.yaml (docs/evaluative.md)
-  # Scaled so the chain (2 pretrainings, 2 trainings, predictions, evaluation) takes ~15 min on 2 cores: 1/8 of
-  # the channels, 64 x 64 images, 10 epochs. The thesis's networks (width 1, 224 x 224, 20 epochs): profiles/thesis.yaml
+  # Scaled so the chain (2 pretrainings, 2 trainings, predictions, evaluation) stays well within 15 min on 2 cores:
+  # 1/8 of the channels, 64 x 64 images (docs/evaluative.md, "Measured"). The thesis's networks (width 1,
+  # 224 x 224): profiles/thesis.yaml
   width: 0.125
   image_size: 64
-  epochs: 10
-  patience: 3
-  pretrain: {epochs: 3, max_views: 1000}
+  pretrain: {epochs: 8, max_views: 2000}
