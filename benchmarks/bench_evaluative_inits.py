@@ -34,6 +34,8 @@ def main() -> None:
     ap.add_argument("--results", default=str(ROOT / "results" / "grasping"))
     ap.add_argument("--epochs", type=int, default=None, help="override evaluative.epochs")
     ap.add_argument("--models", nargs="+", default=["em1", "em2"])
+    ap.add_argument("--inits", nargs="+", default=["pretrain", "scratch", "imagenet"])
+    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--imagenet-em1", default="")
     ap.add_argument("--imagenet-em2", default="")
     a = ap.parse_args()
@@ -43,9 +45,9 @@ def main() -> None:
     val = D.load_grasp_data(ds / "train.parquet", ds / "train_views.parquet", "val")
     test = D.load_grasp_data(ds / "test.parquet", ds / "test_views.parquet")
     config = TR.TrainConfig(epochs=a.epochs or p["epochs"], batch_size=p["batch_size"], lr=p["lr"],
-                            weight_decay=p["weight_decay"], patience=p["patience"], seed=0, threads=p["threads"])  # fmt: skip
+                            weight_decay=p["weight_decay"], patience=p["patience"], seed=a.seed, threads=p["threads"])  # fmt: skip
     rows = []
-    for init in ("pretrain", "scratch", "imagenet"):
+    for init in a.inits:
         for m in a.models:
             backbone = {"pretrain": str(Path(a.results) / "models" / f"{m}_backbone.pt"), "scratch": None,
                         "imagenet": getattr(a, f"imagenet_{m}") or None}[init]  # fmt: skip
@@ -53,7 +55,7 @@ def main() -> None:
                 print(f"{init} {m}: no backbone weights ({backbone}), skipped")
                 continue
             spec = EV.ModelSpec(name=m, width=p["width"], image_size=p["image_size"], init=init)
-            net = EV.build_model(spec, backbone=backbone, seed=0)
+            net = EV.build_model(spec, backbone=backbone, seed=a.seed)
             t = time.perf_counter()
             _, metrics = TR.train(net, train, val, config)
             seconds = time.perf_counter() - t
@@ -62,7 +64,7 @@ def main() -> None:
             conf = out["confusion"].iloc[0]
             top = out["top_grasp"].set_index("method")
             arch = SE.ARCHITECTURE[m]
-            rows.append({"init": init, "model": m, "epochs_run": len(metrics),
+            rows.append({"init": init, "model": m, "seed": a.seed, "epochs_run": len(metrics),
                          "best_val_loss": float(metrics["val_loss"].min()), "test_accuracy": conf["accuracy"],
                          "recall_success": conf["recall_success"], "recall_failure": conf["recall_failure"],
                          f"top_{arch}": top.loc[arch, "top_rate"], "top_gm": top.loc["gm", "top_rate"],
