@@ -156,6 +156,18 @@ def _init_vgg(module: nn.Module) -> None:
             nn.init.zeros_(m.bias)
 
 
+def _init_fc(hidden: list[nn.Linear]) -> None:
+    """He (Kaiming-normal, fan-in) weights and zero biases for the FC layers that a ReLU follows.
+
+    torchvision's VGG classifier init, N(0, 0.01), scales the activations by 0.01 sqrt(fan_in) per layer: 0.32 at
+    width 1 and 0.11 at width 0.125 (128 units), so through EM1's 6 FC layers the two logits start ~1e-5 apart
+    and the gradients vanish (the default profile's EM1 predicted a constant). He init keeps the scale per layer.
+    """
+    for m in hidden:
+        nn.init.kaiming_normal_(m.weight, mode="fan_in", nonlinearity="relu")
+        nn.init.zeros_(m.bias)
+
+
 class _ResNetStem(nn.Module):
     """conv1 ... conv4_x of ResNet-50 as top-level `conv1`, `bn1`, `layer1`-`layer3` (torchvision names)."""
 
@@ -178,13 +190,6 @@ class _ResNetStem(nn.Module):
 def _conv_out(size: int, n_halvings: int) -> int:
     for _ in range(n_halvings):
         size = size // 2
-    return size
-
-
-def _resnet_out(size: int, n_stride2: int) -> int:
-    # conv1 (7x7, s2, p3) and each 3x3 stride-2 (p1) / maxpool (3, s2, p1): ceil-halving
-    for _ in range(n_stride2):
-        size = (size - 1) // 2 + 1
     return size
 
 
@@ -261,18 +266,28 @@ class EM1(EvaluativeNet):
         self.fc = nn.Sequential(*[m for _ in range(4) for m in (nn.Linear(f, f), nn.ReLU(inplace=True))])
         self.out = nn.Linear(f, 2)
         self.relu = nn.ReLU()
-        _init_vgg(self)
+        # plain tuples (not registered, so the state dict keeps torchvision's names); slicing `features` per batch
+        # would build a new Sequential each time
+        self._frozen_layers = tuple(self.features[:VGG16_FROZEN])
+        self._conv5_layers = tuple(self.features[VGG16_FROZEN:])
+        _init_vgg(self)  # the convolutions as torchvision initialises them
+        _init_fc([self.image_fc, self.grasp_fc, *(m for m in self.fc if isinstance(m, nn.Linear))])
         self.freeze()
 
     def stem_modules(self) -> list[nn.Module]:
-        return [self.features[:VGG16_FROZEN]]
+        return list(self._frozen_layers)
 
     def stem(self, images: torch.Tensor) -> torch.Tensor:
-        return self.features[:VGG16_FROZEN](images)
+        for layer in self._frozen_layers:
+            images = layer(images)
+        return images
 
     def head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
         # the whole image pathway depends on the view only: run it once per view, then gather per grasp
-        img = self.features[VGG16_FROZEN:](features).flatten(1)
+        img = features
+        for layer in self._conv5_layers:
+            img = layer(img)
+        img = img.flatten(1)
         img = self.relu(self.image_fc(img))
         h = _gather(img, view_index) + self.relu(self.grasp_fc(grasp))
         return self.out(self.fc(h))
@@ -297,6 +312,7 @@ class EM2(_ResNetStem, EvaluativeNet):
         self.fc2 = nn.Linear(f, f)
         self.out = nn.Linear(f, 2)
         _init_resnet(self)
+        _init_fc([self.grasp_fc, self.fc1, self.fc2])
         self.freeze()
 
     def stem_modules(self) -> list[nn.Module]:
