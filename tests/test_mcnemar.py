@@ -70,3 +70,10 @@ def test_compare_reproduces_table_5_5_from_outcomes():
     assert r["first_rate"] == pytest.approx(0.776, abs=5e-4) and not r["has_power_80"]
     md = M.markdown(out)
     assert "| # succs | 23 | 15 |" in md and "p = 0.0442" in md
+
+
+def test_exact_power_sizing_is_at_least_connor():
+    n_c = M.scenes_for_power(M.THESIS_P10, M.THESIS_P01)
+    n_e = M.scenes_for_exact_power(M.THESIS_P10, M.THESIS_P01)
+    assert n_c <= n_e <= n_c + 15
+    assert M.power(n_e, M.THESIS_P10, M.THESIS_P01) >= 0.8 > M.power(n_e - 1, M.THESIS_P10, M.THESIS_P01) - 0.01

@@ -286,11 +286,13 @@ def write_mcap(
     """The demonstrations for Foxglove, one after another on the timeline: `/tf` FrameTransforms world -> wrist,
     world -> every hand link (`hand/<link>`, from the joint angles by forward kinematics), world -> object and
     world -> each view's camera; `/joints` (24 angles); `/demo` (type, object, phase: approach / close / lift /
-    hold); `/cloud` (foxglove.PointCloud of the 7 views, in the world frame, at the start of each demonstration).
+    hold); `/cloud` (foxglove.PointCloud of the 7 views, in the world frame, at the start of each demonstration);
+    `/scene` (foxglove.SceneUpdate: table, object, hand links; pipeline.sim.scene_mcap).
     Needs each found type's trajectory (`Demonstrations.trajectories`).  Returns the number of messages."""
     import base64
 
     from pipeline.core.io import FRAME_TRANSFORM_SCHEMA, McapLog, foxglove_time, frame_transform
+    from pipeline.sim import scene_mcap as SM
     from pipeline.sim.rollout import JOINTS_SCHEMA
 
     fk = hand_fk()
@@ -308,6 +310,7 @@ def write_mcap(
             dt = float(tr["timestep"])
             nstep = len(tr["joints"])
             info = {k: demo[k] for k in ("grasp_type", "object_id", "scene_id")} | {"grasp_type_index": gi}
+            SM.log_row_scene(log, demo.to_dict(), t, fk.model, fk.geom_ids)  # table, object, hand (/scene)
             if views is not None:
                 for _, v in views[views["grasp_type_index"] == gi].iterrows():
                     log.write("/tf", t, frame_transform(t, "world", f"camera_{int(v['view'])}", v["eye"], v["quat"]))

@@ -12,7 +12,8 @@ McNemar test, n = (z_{a/2} sqrt(psi) + z_b sqrt(psi - delta^2))^2 / delta^2, wit
 discordant pairs and delta = p10 - p01 their difference; the thesis's effect is p10 = 15/49, p01 = 5/49 (about 75
 scenes for 80 % power at alpha 0.05). `power` gives the exact power of the continuity-corrected test at a given n
 for the same effect (summing over the binomial number of discordant pairs and the binomial split of them), which
-checks the formula (tests/test_mcnemar.py).
+checks the formula (tests/test_mcnemar.py); the corrected test is conservative, so its exact power reaches 80 % at
+83 scenes (`scenes_for_exact_power`), the number the trial is sized by.
 """
 
 from __future__ import annotations
@@ -102,6 +103,15 @@ def power(n: int, p10: float, p01: float, alpha: float = 0.05, exact: bool = Fal
     return total
 
 
+def scenes_for_exact_power(p10: float, p01: float, target: float = 0.8, alpha: float = 0.05, limit: int = 5000) -> int:
+    """The smallest n whose exact power (`power`, continuity-corrected test) reaches `target`, searched upward from
+    Connor's n (the corrected test is conservative, so it needs a few more: 83 instead of 75 for Table 5.5)."""
+    n = scenes_for_power(p10, p01, target, alpha)
+    while n < limit and power(n, p10, p01, alpha) < target:
+        n += 1
+    return n
+
+
 THESIS_P10, THESIS_P01 = 15 / TABLE_5_5_SCENES, 5 / TABLE_5_5_SCENES  # GEA1 vs GM, Table 5.5
 
 
@@ -110,7 +120,8 @@ def compare(outcomes: pd.DataFrame, pairs: Iterable[tuple[str, str]], alpha: flo
     per method, one row per scene): the 2 x 2 cells, both p-values, each method's success rate with its 95 % Wilson
     interval, the thesis's Table 5.5 values where it has the pair, and the power at the trial's size."""
     rows = []
-    n_needed = scenes_for_power(THESIS_P10, THESIS_P01, 0.8, alpha)
+    n_connor = scenes_for_power(THESIS_P10, THESIS_P01, 0.8, alpha)
+    n_needed = scenes_for_exact_power(THESIS_P10, THESIS_P01, 0.8, alpha)
     for first, second in pairs:
         if first not in outcomes or second not in outcomes:
             continue
@@ -142,6 +153,7 @@ def compare(outcomes: pd.DataFrame, pairs: Iterable[tuple[str, str]], alpha: flo
                 "thesis_c": thesis[1][0] if thesis else np.nan,
                 "thesis_p": TABLE_5_5_P.get((first, second), np.nan),
                 "power_thesis_effect": power(n, THESIS_P10, THESIS_P01, alpha),
+                "scenes_needed_connor": n_connor,
                 "scenes_needed_80": n_needed,
                 "has_power_80": bool(n >= n_needed),
             }
@@ -175,7 +187,8 @@ def markdown(table: pd.DataFrame, methods: Mapping[str, str] | None = None) -> s
             )
         out += [
             f"- power to detect the thesis's effect (p10 = 15/49, p01 = 5/49) at this size: "
-            f"{100 * r['power_thesis_effect']:.0f} % (80 % needs {int(r['scenes_needed_80'])} scenes, Connor 1987)",
+            f"{100 * r['power_thesis_effect']:.0f} % (80 % needs {int(r['scenes_needed_80'])} scenes by exact power, {int(r['scenes_needed_connor'])} by "
+            "Connor 1987)",
             "",
         ]
     return "\n".join(out)

@@ -394,7 +394,10 @@ def log_trajectories(
 ) -> int:
     """Append the kept trajectories of `result` to an open `pipeline.core.io.McapLog`, one grasp after another on the
     timeline; returns the log time after the last one.  Topics: /tf (Foxglove FrameTransform: world->wrist,
-    world->object, world->wrist_target), /joints, /contacts, /grasp."""
+    world->object, world->wrist_target), /joints, /contacts, /grasp, and the scene itself (pipeline.sim.scene_mcap:
+    /scene entities at each grasp's start, /hand_tf link frames at every logged step)."""
+    from pipeline.sim import scene_mcap as SM
+
     if result.state is None:
         return t0_ns
     m = scene.model
@@ -407,6 +410,8 @@ def log_trajectories(
     oq = lay["qpos"].start + scene.object_qpos
     jq = lay["qpos"].start + np.array([m.jnt_qposadr[m.joint(H.PREFIX + j).id] for j in H.JOINTS])
     step = max(1, int(round(1.0 / (rate_hz * result.timestep))))
+    hand_frames = SM.HandFrames(scene)
+    SM.register(log)
     t = t0_ns
     for k in range(len(result.state)):
         st, se = result.state[k], result.sensordata[k]
@@ -420,12 +425,14 @@ def log_trajectories(
                 "outcome": str(row["outcome"]),
             },
         )
+        SM.log_scene(log, scene, t, scene_id=row["scene_id"], candidate_id=int(row["candidate_id"]))
         for i in range(0, len(st), step):
             ts = t + int(i * result.timestep * 1e9)
             s, sv = np.nan_to_num(st[i]), np.nan_to_num(se[i])
             log.write("/tf", ts, frame_transform(ts, "world", "wrist", s[hq : hq + 3], s[hq + 3 : hq + 7]))
             log.write("/tf", ts, frame_transform(ts, "world", "object", s[oq : oq + 3], s[oq + 3 : oq + 7]))
             log.write("/joints", ts, {"timestamp": foxglove_time(ts), "name": H.JOINTS, "position": s[jq]})
+            log.write("/hand_tf", ts, hand_frames.message(s[lay["qpos"]], ts))
             log.write(
                 "/contacts",
                 ts,

@@ -1,0 +1,533 @@
+"""The paired trial of thesis Section 5.6 (Table 5.5, Figure 5.14), in simulation, on held-out objects.
+
+Per scene (a seed stream of its own: stage `paired_trial`, never a training or evaluation scene):
+
+1. the object (config `trial.objects`: the test split, or a list of object ids) is placed as in 5.3.3 / 5.4 and
+   settled (`sample_trial_scenes`); one view is rendered from the fixed robot camera (`sim.robot_camera`, view -1:
+   the reference view, as on the real robot), its cloud, colourised image and depth kept (`render_reference`);
+2. the generative model proposes candidates once (5.3.3 step 3 "top 100 of each type" for the robot: the two-stage
+   selection of 5.2.5 with `trial.candidates_per_scene`, scaled by profile);
+3. every method ranks the same candidates (`RANKERS`): `gm` by GM's likelihood rank, `random` by a seeded shuffle,
+   and any evaluative network (`gea1` = EM1, `gea2` = EM2) by predicted success, through `network_ranker`: a method
+   is a function (candidates of one scene, its reference view row, rng) -> scores, higher is better;
+4. each method's top-ranked candidate that passes the feasibility filter (`feasible`: the robot's "kinematically
+   possible ... safe" filter of 5.6) is executed in the identical scene; a candidate picked by several methods runs
+   once and each gets its outcome (`pick` then `execute`);
+5. success is the robot's criterion of 5.6: lifted for 5 s and held for a further 5 s (`trial.executor` overrides
+   `sim.executor`'s lift_s / hold_s / lift_height: parameters of the same executor, pipeline.sim.rollout.Timing).
+
+Feasibility (checked kinematically before execution, never by simulating): the hand's collision spheres
+(`pipeline.grasping.generative.HandGeometry`, the set GM's collision term uses) posed by forward kinematics
+(`pipeline.sim.hand.HandFK`) at every waypoint of the approach, `feasibility_substeps` interpolated poses between
+waypoints, and the closing configuration at the last waypoint, must stay `table_clearance` above the table top
+(z = 0); and every wrist position of the approach must lie in the arm's workspace, an axis-aligned box about the
+table centre (`trial.workspace`, default x, y in [-0.4, 0.4] m, z in [0.02, 0.6] m: what a 7-DoF arm mounted at the
+table's edge reaches, about the real robot's). A method with no feasible candidate in a scene executes nothing: its
+outcome there is `none`, a failure (on the robot it would have had no grasp to perform).
+
+Paired outcome: success = the executed rollout's `success` (pipeline.sim.rollout; a table contact that slipped past
+the filter or a start inside the object is a failure, as it would be on the robot); scenes where any executed grasp
+was `unstable` (a simulator blow-up, not a grasp outcome) are marked `valid` = False and left out of the McNemar
+tables.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+
+from pipeline.core import transforms as T
+from pipeline.core.io import McapLog
+from pipeline.grasping import candidates as K
+from pipeline.grasping import gm_stages
+from pipeline.sim import camera as C
+from pipeline.sim import hand as H
+from pipeline.sim import rollout as R
+from pipeline.sim import scene_mcap as SM
+from pipeline.sim import scenes as S
+from pipeline.sim import stages as ST
+
+LOG = logging.getLogger("pipeline.grasping.trial")
+
+#: The thesis's names of the methods (Table 5.5, Figure 5.14).
+METHOD_NAMES = {"gm": "GM", "gea1": "GEA1", "gea2": "GEA2", "random": "random"}
+#: Evaluative method -> the network it ranks with (5.3.1, 5.3.2).
+NETWORKS = {"gea1": "em1", "gea2": "em2"}
+#: Pairs of Table 5.5 (row method, column method), then each against random.
+PAIRS = (("gea1", "gm"), ("gea2", "gm"), ("gea1", "gea2"), ("gm", "random"), ("gea1", "random"), ("gea2", "random"))
+
+Ranker = Callable[[pd.DataFrame, Mapping[str, Any], np.random.Generator], np.ndarray]
+
+
+# ----------------------------------------------------------------------------------------------
+# Rankers: (candidates of one scene, its reference view row, rng) -> scores, higher first
+# ----------------------------------------------------------------------------------------------
+def rank_gm(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+    """GM's own order (5.2.4): its log-likelihood rank among all survivors (`rank`, 0 best), else log-likelihood."""
+    del view, rng
+    if "rank" in cands and cands["rank"].notna().all():
+        return -cands["rank"].to_numpy(float)
+    return cands["log_likelihood"].to_numpy(float)
+
+
+def rank_random(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+    """A seeded shuffle: the rank a method with no information gives (the trial's floor)."""
+    del view
+    return rng.permutation(len(cands)).astype(float)
+
+
+def network_ranker(predict: Callable[[Any, Any], np.ndarray], model: Any, to_data: Callable[..., Any]) -> Ranker:
+    """A ranker from an evaluative network: `to_data(cands, view)` builds its input (a `GraspData` of the scene's
+    candidates, each seen in the reference view) and `predict(model, data)` returns P(success) per candidate."""
+
+    def rank(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+        del rng
+        return np.asarray(predict(model, to_data(cands, view)), float).reshape(len(cands))
+
+    return rank
+
+
+RANKERS: dict[str, Ranker] = {"gm": rank_gm, "random": rank_random}
+
+
+# ----------------------------------------------------------------------------------------------
+# Scenes and the reference view
+# ----------------------------------------------------------------------------------------------
+def trial_objects(catalog: pd.DataFrame, objects: str | Sequence[str]) -> pd.DataFrame:
+    """The catalogue rows the trial samples from: a split's name ("test", "train") or a list of object ids."""
+    if isinstance(objects, str):
+        sub = catalog[catalog["split"] == objects] if "split" in catalog else catalog
+    else:
+        missing = sorted(set(objects) - set(catalog["object_id"]))
+        if missing:
+            raise ValueError(f"trial.objects: {missing} are not in the object catalogue")
+        sub = catalog[catalog["object_id"].isin(list(objects))]
+    if sub.empty:
+        raise ValueError(f"trial.objects {objects!r} selects no object of the catalogue")
+    return sub.assign(split="trial")
+
+
+def sample_trial_scenes(
+    catalog: pd.DataFrame,
+    objects: str | Sequence[str],
+    n: int,
+    sim: Mapping[str, Any],
+    shard: int,
+    rng: np.random.Generator,
+    seed: int = 0,
+    root: str | Path = ".",
+    log: logging.Logger = LOG,
+) -> pd.DataFrame:
+    """n settled scenes (SCENE_SCHEMA) whose one camera is the fixed robot camera (the reference view)."""
+    ranges = S.SceneRanges.from_config({**sim["scenes"], "views": 1})
+    scenes = S.sample_scenes(trial_objects(catalog, objects), n, rng, split="trial", shard=shard, ranges=ranges,
+                             seed=seed)  # fmt: skip
+    rc = sim["robot_camera"]
+    scenes["cam_azimuth"] = [[float(rc["azimuth"])]] * len(scenes)
+    scenes["cam_elevation"] = [[math.radians(float(rc["elevation_deg"]))]] * len(scenes)
+    scenes["cam_distance"] = [[float(rc["distance"])]] * len(scenes)
+    scenes["cam_target"] = [[[0.0, 0.0, 0.0]]] * len(scenes)
+    scenes["reference_view"] = 0
+    return ST.settle_scenes(scenes, sim, root=root, log=log)
+
+
+def render_reference(
+    row: Mapping[str, Any], sim: Mapping[str, Any], rng: np.random.Generator, backend: str = "ray", root: str = "."
+) -> tuple[dict[str, Any], np.ndarray]:
+    """The robot camera's view of a settled scene: a VIEW_SCHEMA row (view -1, reference) and the noisy depth (m)."""
+    cam_cfg, noise = sim["camera"], C.NoiseModel.from_config(sim["noise"])
+    intr = C.Intrinsics.from_config(cam_cfg)
+    scene = S.build_scene(row, ST.object_source(row, root), with_hand=False, physics=ST.physics_kwargs(sim),
+                          offscreen=(intr.width, intr.height), camera_fovy=intr.fovy_deg)  # fmt: skip
+    eyes, targets = C.view_poses(row)
+    size, crop, depth_range = int(cam_cfg["image_size"]), int(cam_cfg["crop"]), tuple(cam_cfg["depth_range"])
+    with C.DepthCamera(scene, intr, backend) as cam:
+        cam.set_state(S.settled_qpos(scene))
+        fields = C.noise_fields(rng, (intr.height, intr.width), noise)
+        view = C.full_view(cam, eyes[0], targets[0], fields, noise, size, crop, depth_range)
+        cloud = C.object_cloud(cam, view.frame, view.depth, fields, noise, int(cam_cfg["normal_neighbours"]))
+    pts, nrm = cloud["points"], cloud["normals"]
+    n_seen = int(view.mask.sum())
+    out = {
+        "scene_id": row["scene_id"],
+        "view": -1,
+        "reference": True,
+        "eye": list(map(float, eyes[0])),
+        "quat": list(map(float, T.mat_to_quat(view.frame.rot))),
+        "target": list(map(float, targets[0])),
+        "azimuth": float(row["cam_azimuth"][0]),
+        "elevation": float(row["cam_elevation"][0]),
+        "distance": float(row["cam_distance"][0]),
+        "fx": intr.f,
+        "fy": intr.f,
+        "cx": intr.cx,
+        "cy": intr.cy,
+        "width": intr.width,
+        "height": intr.height,
+        "backend": backend,
+        "object_valid_fraction": n_seen / view.object_pixels if view.object_pixels else 0.0,
+        "n_object_pixels": n_seen,
+        "shift": list(map(float, fields.shift)),
+        "n_points": len(pts),
+        "points": np.ascontiguousarray(pts, np.float32).tobytes(),
+        "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
+        **ST.cloud_features(pts, eyes[0]),
+        "image_size": int(view.image.shape[0]),
+        "image": view.image.tobytes(),
+    }
+    return out, np.asarray(view.depth, np.float32)
+
+
+# ----------------------------------------------------------------------------------------------
+# Feasibility (5.6: "those which are not possible or safe for the robot to perform are eliminated")
+# ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Feasibility:
+    """Config `trial.feasibility`; module docstring."""
+
+    table_clearance: float = 0.0  # m above the table top every hand sphere must stay
+    substeps: int = 3  # interpolated poses per waypoint segment
+    workspace_lo: tuple[float, float, float] = (-0.4, -0.4, 0.02)
+    workspace_hi: tuple[float, float, float] = (0.4, 0.4, 0.6)
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> Feasibility:
+        ws = cfg.get("workspace", {})
+        return cls(
+            table_clearance=float(cfg.get("table_clearance", cls.table_clearance)),
+            substeps=int(cfg.get("substeps", cls.substeps)),
+            workspace_lo=tuple(ws.get("lo", cls.workspace_lo)),
+            workspace_hi=tuple(ws.get("hi", cls.workspace_hi)),
+        )
+
+
+def approach_poses(waypoints: np.ndarray, close_ctrl: np.ndarray, substeps: int) -> tuple[np.ndarray, ...]:
+    """(K, P, 3) wrist positions, (K, P, 4) quaternions, (K, P, 20) actuator targets along the approach: each
+    waypoint, `substeps` poses between consecutive ones (linear; nlerp), and the closing configuration."""
+    w = np.asarray(waypoints, float)
+    a = (np.arange(substeps + 1) / (substeps + 1))[None, None, :, None]
+    w0, w1 = w[:, :-1, None], w[:, 1:, None]
+    pos = ((1 - a) * w0[..., H.POS] + a * w1[..., H.POS]).reshape(len(w), -1, 3)
+    quat = T.nlerp(w0[..., H.QUAT], w1[..., H.QUAT], a).reshape(len(w), -1, 4)
+    ctrl = ((1 - a) * w0[..., H.CTRL] + a * w1[..., H.CTRL]).reshape(len(w), -1, H.NCTRL)
+    last = w[:, -1:]
+    pos = np.concatenate([pos, last[..., H.POS], last[..., H.POS]], axis=1)
+    quat = np.concatenate([quat, last[..., H.QUAT], last[..., H.QUAT]], axis=1)
+    ctrl = np.concatenate([ctrl, last[..., H.CTRL], np.asarray(close_ctrl, float)[:, None]], axis=1)
+    return pos, quat, ctrl
+
+
+def feasible(cands: pd.DataFrame, params: Feasibility = Feasibility(), geometry: Any = None) -> pd.DataFrame:
+    """Per candidate: `feasible`, `table_margin_m` (lowest hand sphere above the table along the approach and at
+    closing), `in_workspace`; vectorised over candidates and poses."""
+    if geometry is None:
+        from pipeline.grasping.generative import _geometry
+
+        geometry = _geometry()
+    w, c = K.unpack(cands)
+    if len(w) == 0:
+        return pd.DataFrame({"feasible": [], "table_margin_m": [], "in_workspace": []})
+    pos, quat, ctrl = approach_poses(w, c, params.substeps)
+    k, p = pos.shape[:2]
+    xpos, xmat = geometry.fk(
+        pos.reshape(-1, 3), T.normalise(quat.reshape(-1, 4)), H.ctrl_to_joints(ctrl.reshape(-1, H.NCTRL))
+    )
+    body, centre, radius = geometry.sphere_body, geometry.sphere_centre, geometry.sphere_radius
+    z = xpos[:, body, 2] + np.einsum("nsj,sj->ns", xmat[:, body, 2, :], centre)  # sphere centres' heights
+    margin = (z - radius[None]).min(axis=1).reshape(k, p).min(axis=1)
+    lo, hi = np.asarray(params.workspace_lo), np.asarray(params.workspace_hi)
+    inside = ((pos >= lo) & (pos <= hi)).all(axis=(1, 2))
+    return pd.DataFrame(
+        {"feasible": (margin >= params.table_clearance) & inside, "table_margin_m": margin, "in_workspace": inside}
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# Picking and executing
+# ----------------------------------------------------------------------------------------------
+PICK_SCHEMA = pa.schema(
+    [
+        ("scene_id", pa.string()),
+        ("method", pa.string()),
+        ("candidate_id", pa.int32()),  # -1: no feasible candidate
+        ("method_rank", pa.int32()),  # position of the pick in the method's own ranking (0 = its top)
+        ("score", pa.float64()),  # the method's score of the pick
+        ("skipped", pa.int32()),  # higher-ranked candidates the feasibility filter removed
+        ("gm_rank", pa.int32()),  # the pick's GM likelihood rank
+        ("n_candidates", pa.int32()),
+        ("n_feasible", pa.int32()),
+    ]
+)
+
+
+def pick(
+    cands: pd.DataFrame,
+    view: Mapping[str, Any],
+    ok: np.ndarray,
+    methods: Mapping[str, Ranker],
+    rngs: Mapping[str, np.random.Generator],
+) -> list[dict[str, Any]]:
+    """Each method's top-scoring feasible candidate of one scene (ties: the lower candidate id, i.e. GM's order)."""
+    rows = []
+    ok = np.asarray(ok, bool)
+    for name, ranker in methods.items():
+        scores = np.asarray(ranker(cands, view, rngs[name]), float) if len(cands) else np.zeros(0)
+        order = (
+            np.lexsort((cands["candidate_id"].to_numpy(), -np.nan_to_num(scores, nan=-np.inf))) if len(cands) else []
+        )
+        feas = [i for i in order if ok[i]]
+        row = {
+            "scene_id": str(view["scene_id"]),
+            "method": name,
+            "n_candidates": len(cands),
+            "n_feasible": int(ok.sum()),
+        }
+        if feas:
+            i = feas[0]
+            row |= {
+                "candidate_id": int(cands["candidate_id"].iloc[i]),
+                "method_rank": int(np.flatnonzero(np.asarray(order) == i)[0]),
+                "score": float(scores[i]),
+                "skipped": int(np.flatnonzero(np.asarray(order) == i)[0]),
+                "gm_rank": int(cands["rank"].iloc[i]) if "rank" in cands else -1,
+            }
+        else:
+            row |= {"candidate_id": -1, "method_rank": -1, "score": math.nan, "skipped": len(cands), "gm_rank": -1}
+        rows.append(row)
+    return rows
+
+
+def trial_sim(sim: Mapping[str, Any], trial: Mapping[str, Any]) -> dict[str, Any]:
+    """`sim` with the trial's executor criterion (5.6: lift 5 s, hold 5 s) and candidate count in place."""
+    out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in sim.items()}
+    out["executor"] = {**sim["executor"], **trial["executor"]}
+    out["candidates_per_scene"] = int(trial["candidates_per_scene"])
+    out["views_per_scene"] = 1
+    return out
+
+
+OUTCOME_COLUMNS = ("outcome", "success", "counted", "table_collision", "start_contact", "lift_gain_m", "hold_slip_m")
+
+
+def execute(
+    scenes: pd.DataFrame,
+    cands: pd.DataFrame,
+    picks: pd.DataFrame,
+    sim: Mapping[str, Any],
+    mcap: McapLog | None = None,
+    views: Mapping[str, tuple[Mapping[str, Any], np.ndarray]] | None = None,
+    rate_hz: float = 5.0,
+    threads: int = 1,
+    root: str = ".",
+    log: logging.Logger = LOG,
+) -> pd.DataFrame:
+    """Run every distinct picked candidate once in its scene (`sim` = `trial_sim(...)`) and give each method the
+    outcome of its pick; every executed grasp goes to `mcap` with its scene (SceneUpdate), the reference cloud and
+    depth image."""
+    timing = R.Timing.from_config(sim["executor"])
+    chosen = picks[picks["candidate_id"] >= 0][["scene_id", "candidate_id"]].drop_duplicates()
+    results, t_ns = [], 0
+    with R.Executor(threads, int(sim["executor"]["chunk"])) as ex:
+        for _, row in scenes.iterrows():
+            sid = str(row["scene_id"])
+            ids = chosen.loc[chosen["scene_id"] == sid, "candidate_id"].to_numpy()
+            if len(ids) == 0:
+                continue
+            sub = cands[(cands["scene_id"] == sid) & cands["candidate_id"].isin(ids)].sort_values("candidate_id")
+            t0 = time.perf_counter()
+            scene = S.build_scene(row.to_dict(), ST.object_source(row, root), physics=ST.physics_kwargs(sim),
+                                  hand_settings=H.HandSettings.from_config(sim["physics"]))  # fmt: skip
+            w, c = K.unpack(sub)
+            res = ex.run(scene, w, c, timing, keep=len(sub) if mcap is not None else 0)
+            out = res.outcomes
+            out["candidate_id"] = sub["candidate_id"].to_numpy(np.int32)
+            res.outcomes = out
+            if mcap is not None:
+                if views and sid in views:
+                    v, depth = views[sid]
+                    pts, _ = ST.decode_cloud(v)
+                    SM.log_view(mcap, t_ns, points=pts, depth=depth, image=ST.decode_image(v), eye=v["eye"],
+                                quat=v["quat"])  # fmt: skip
+                t_ns = R.log_trajectories(mcap, scene, res, t_ns, rate_hz)
+            out["wall_s"] = (time.perf_counter() - t0) / len(sub)
+            results.append(out)
+    executed = pd.concat(results, ignore_index=True) if results else pd.DataFrame(columns=["scene_id", "candidate_id"])
+    merged = picks.merge(executed[["scene_id", "candidate_id", *OUTCOME_COLUMNS, "wall_s"]] if len(executed) else
+                         executed, on=["scene_id", "candidate_id"], how="left")  # fmt: skip
+    none = merged["candidate_id"] < 0
+    merged.loc[none, "outcome"] = "none"
+    merged["success"] = merged["success"].fillna(False).astype(bool) & ~none
+    for col in ("counted", "table_collision", "start_contact"):
+        merged[col] = merged[col].fillna(False).astype(bool)
+    shared = merged[~none].groupby(["scene_id", "candidate_id"])["method"].transform("count")
+    merged["shared"] = False
+    merged.loc[~none, "shared"] = shared > 1
+    unstable = merged.groupby("scene_id")["outcome"].transform(lambda o: (o == "unstable").any())
+    merged["valid"] = ~unstable.astype(bool)
+    log.info("executed %d distinct grasps for %d picks over %d scenes", len(executed), int((~none).sum()),
+             scenes["scene_id"].nunique())  # fmt: skip
+    return merged
+
+
+OUTCOME_SCHEMA = pa.schema(
+    list(PICK_SCHEMA)
+    + [
+        ("object_id", pa.string()),
+        ("class_name", pa.string()),
+        ("outcome", pa.string()),  # success, failure, dropped, unstable, none (no feasible candidate)
+        ("success", pa.bool_()),
+        ("counted", pa.bool_()),
+        ("table_collision", pa.bool_()),
+        ("start_contact", pa.bool_()),
+        ("lift_gain_m", pa.float64()),
+        ("hold_slip_m", pa.float64()),
+        ("shared", pa.bool_()),  # the same grasp was another method's pick too (executed once)
+        ("valid", pa.bool_()),  # no executed grasp of the scene was unstable (enters McNemar)
+        ("wall_s", pa.float64()),
+    ]
+)
+
+
+def run_shard(
+    catalog: pd.DataFrame,
+    sim: Mapping[str, Any],
+    trial: Mapping[str, Any],
+    shard: int,
+    rng: Callable[..., np.random.Generator],
+    *,
+    models: Sequence[Any] = (),
+    gm: Mapping[str, Any] | None = None,
+    methods: Mapping[str, Ranker] | None = None,
+    mcap_path: str | Path | None = None,
+    backend: str = "ray",
+    threads: int = 1,
+    seed: int = 0,
+    root: str = ".",
+    metadata: Mapping[str, str] | None = None,
+    log: logging.Logger = LOG,
+) -> dict[str, pd.DataFrame]:
+    """One shard of the trial: scenes, reference views, GM candidates, feasibility, picks, execution. `rng(*sub)`
+    gives the shard's generators by purpose (scenes, views, gm, and one per method), so adding a method changes no
+    other method's draws. `methods` defaults to gm and random; a network method is a `network_ranker`."""
+    methods = dict(methods or {m: RANKERS[m] for m in ("gm", "random")})
+    tsim = trial_sim(sim, trial)
+    scenes = sample_trial_scenes(catalog, trial["objects"], int(trial["scenes_per_shard"]), tsim, shard,
+                                 rng("scenes"), seed=seed, root=root, log=log)  # fmt: skip
+    vrng = rng("views")
+    refs = {str(r["scene_id"]): render_reference(r.to_dict(), tsim, vrng, backend, root) for _, r in scenes.iterrows()}
+    views = pd.DataFrame([v for v, _ in refs.values()], columns=ST.VIEW_SCHEMA.names)
+    if models:
+        cands = gm_stages.generate_gm(scenes, views, tsim, rng("gm"), models=models, gm=gm, log=log)
+    else:  # no GM (tests): the random source around the reference cloud stands in
+        from pipeline.grasping.sources import generate_random
+
+        cands = generate_random(scenes, views, tsim, rng("gm"))
+    cands["view"] = np.int32(-1)
+    if len(cands):
+        fz = feasible(cands, Feasibility.from_config(trial["feasibility"]))
+        cands = pd.concat([cands.reset_index(drop=True), fz], axis=1)
+    else:
+        cands = cands.assign(feasible=pd.Series(dtype=bool), table_margin_m=pd.Series(dtype=float),
+                             in_workspace=pd.Series(dtype=bool))  # fmt: skip
+    rngs = {m: rng("rank", m) for m in methods}
+    picks = []
+    for sid, (v, _) in refs.items():
+        sub = cands[cands["scene_id"] == sid].reset_index(drop=True)
+        picks += pick(sub, v, sub["feasible"].to_numpy(bool) if len(sub) else np.zeros(0, bool), methods, rngs)
+    picks = pd.DataFrame(picks, columns=PICK_SCHEMA.names)
+    ctx = McapLog(mcap_path, metadata=metadata) if mcap_path is not None else None
+    if ctx is not None:
+        with ctx as mcap:
+            outcomes = execute(scenes, cands, picks, tsim, mcap, refs, float(trial["mcap_rate_hz"]), threads, root, log)
+    else:
+        outcomes = execute(scenes, cands, picks, tsim, None, None, threads=threads, root=root, log=log)
+    outcomes = outcomes.merge(scenes[["scene_id", "object_id", "class_name"]], on="scene_id", how="left")
+    log.info("shard %d: %d scenes, %d candidates (%.0f %% feasible); success by method: %s", shard, len(scenes),
+             len(cands), 100 * float(cands["feasible"].mean()) if len(cands) else 0.0,
+             outcomes.groupby("method")["success"].mean().round(3).to_dict())  # fmt: skip
+    return {"scenes": scenes, "views": views, "candidates": cands, "outcomes": outcomes[OUTCOME_SCHEMA.names]}
+
+
+# ----------------------------------------------------------------------------------------------
+# Collecting: the wide table McNemar reads, and the Figure 5.14 picture
+# ----------------------------------------------------------------------------------------------
+def paired(outcomes: pd.DataFrame) -> pd.DataFrame:
+    """One row per valid scene, one boolean success column per method (what `mcnemar.compare` reads)."""
+    o = outcomes[outcomes["valid"].astype(bool)]
+    return o.pivot_table(index="scene_id", columns="method", values="success", aggfunc="first").astype(bool)
+
+
+def disagreements(outcomes: pd.DataFrame, first: str = "gea1", second: str = "gm") -> pd.DataFrame:
+    """Scenes where `first` and `second` had different outcomes, `first`'s successes first (Figure 5.14's columns)."""
+    wide = paired(outcomes)
+    if first not in wide or second not in wide:
+        return wide.iloc[0:0]
+    d = wide[wide[first] != wide[second]].copy()
+    d["first_wins"] = d[first]
+    return d.sort_values("first_wins", ascending=False)
+
+
+def figure_disagreements(
+    outcomes: pd.DataFrame,
+    views: pd.DataFrame,
+    cands: pd.DataFrame,
+    first: str = "gea1",
+    second: str = "gm",
+    n: int = 6,
+):
+    """Figure 5.14 style: per scene where the methods disagree (up to `n`, first's wins then its losses), the
+    reference cloud seen from the robot camera with each method's executed grasp (its hand spheres at closing),
+    green for success, red for failure; `second` on the top row, `first` below, as the thesis's rows."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pipeline.grasping.generative import _geometry
+
+    geo = _geometry()
+    d = disagreements(outcomes, first, second)
+    wins, losses = d[d["first_wins"]], d[~d["first_wins"]]
+    pickd = pd.concat([wins.head(max(n - min(len(losses), max(1, n // 6)), 0)), losses.head(max(1, n // 6))])
+    pickd = pickd.head(n)
+    cols = max(len(pickd), 1)
+    fig, axes = plt.subplots(2, cols, figsize=(2.4 * cols, 5), squeeze=False)
+    vrows = views.set_index("scene_id")
+    for j, sid in enumerate(pickd.index):
+        v = vrows.loc[sid]
+        rot = T.quat_to_mat(np.asarray(v["quat"], float))
+        pts, _ = ST.decode_cloud(v)
+        cam = (pts - np.asarray(v["eye"])) @ rot  # camera frame: x right, y up, looking along -z
+        for i, method in enumerate((second, first)):
+            ax = axes[i, j]
+            ax.scatter(cam[:, 0], cam[:, 1], s=0.3, c="k")
+            o = outcomes[(outcomes["scene_id"] == sid) & (outcomes["method"] == method)].iloc[0]
+            ok = bool(o["success"])
+            if int(o["candidate_id"]) >= 0:
+                c = cands[(cands["scene_id"] == sid) & (cands["candidate_id"] == o["candidate_id"])]
+                w, cc = K.unpack(c)
+                xp, xm = geo.fk(w[:, -1, H.POS], w[:, -1, H.QUAT], H.ctrl_to_joints(cc))
+                centres = xp[0, geo.sphere_body] + np.einsum("sij,sj->si", xm[0, geo.sphere_body], geo.sphere_centre)
+                hc = (centres - np.asarray(v["eye"])) @ rot
+                ax.scatter(hc[:, 0], hc[:, 1], s=4, c="tab:green" if ok else "tab:red", alpha=0.6)
+            ax.set_title(f"{METHOD_NAMES.get(method, method)}: {'success' if ok else o['outcome']}\n{sid}", fontsize=6)
+            ax.set_aspect("equal")
+            ax.set_xticks([])
+            ax.set_yticks([])
+    if pickd.empty:
+        for ax in axes.ravel():
+            ax.axis("off")
+        axes[0, 0].text(0.5, 0.5, f"no scene where {first} and {second} disagree", ha="center", fontsize=8)
+    fig.suptitle(f"Figure 5.14 counterpart: scenes where {METHOD_NAMES.get(first, first)} and "
+                 f"{METHOD_NAMES.get(second, second)} disagree (robot camera view; hand at closing)", fontsize=8)  # fmt: skip
+    fig.tight_layout()
+    return fig
