@@ -19,6 +19,7 @@ include: "workflow/rules/chop_eval.smk"
 include: "workflow/rules/objects.smk"
 include: "workflow/rules/sim.smk"
 include: "workflow/rules/grasping.smk"
+include: "workflow/rules/trial.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -20,3 +20,48 @@ def test_report_lists_figures_and_tables(tmp_path):
     assert "../stage_a/fig.png" in page and "stage_a/t.parquet" in page and "3 rows" in page and "seed 5" in page
     assert "blob" in page.split("schema")[1] and "<td>b'a'</td>" not in page, "binary columns are not dumped"
     assert "| a |" in page
+
+
+def _thesis_tables():
+    from pipeline.core.report import SECTIONS
+
+    return sorted({v for s in SECTIONS for v in s.values if v.startswith("Table")})
+
+
+def test_report_follows_the_thesis_and_says_what_is_absent(tmp_path):
+    """Every thesis table the report promises is on the page, with its section; absent artifacts are said so."""
+    import numpy as np
+
+    from pipeline.grasping import mcnemar as MC
+
+    res = tmp_path / "results"
+    (res / "chop").mkdir(parents=True)
+    write_parquet(
+        pd.DataFrame({"source": "objects", "or_grouping": [False, False, True, True], "top_k": [1, 5, 1, 5],
+                      "accuracy": [0.20, 0.60, 0.25, 0.70]}),
+        res / "chop" / "or_ablation.parquet",
+    )  # fmt: skip
+    (res / "chop" / "or_ablation.md").write_text("### OR ablation\n\n| a | b |\n|---|---|\n| 1 | 2 |\n")
+    (res / "grasping" / "paired").mkdir(parents=True)
+    t = np.array(MC.TABLE_5_5[("gea1", "gm")])
+    gea1 = [True] * int(t[0].sum()) + [False] * int(t[1].sum())
+    gm = [True] * int(t[0, 0]) + [False] * int(t[0, 1]) + [True] * int(t[1, 0]) + [False] * int(t[1, 1])
+    write_parquet(MC.compare(pd.DataFrame({"gea1": gea1, "gm": gm}), [("gea1", "gm")]),
+                  res / "grasping" / "paired" / "mcnemar.parquet")  # fmt: skip
+    out = build_report(res, res / "report" / "index.html", "t", summary_md=res / "report" / "summary.md")
+    page = out.read_text()
+    for table in _thesis_tables():
+        assert table in page, f"{table} missing from the report"
+    assert {"Table 3.1", "Table 3.3", "Table 3.5", "Table 5.2", "Table 5.3", "Table 5.5"} <= set(_thesis_tables())
+    for sid in ("3.4", "3.4.5", "3.5", "5.2", "5.5", "5.6"):
+        assert f"id='s{sid}'" in page
+    assert "Summary: what reproduced" in page and "Appendix" in page
+    assert "not in this run" in page  # e.g. 3.5: no classification artifacts here
+    summary = (res / "report" / "summary.md").read_text()
+    # the synthetic trial is Table 5.5 itself: GEA1 vs GM reproduces, the OR gains too
+    assert "| 5.6 | GEA1 beats GM, two-tailed McNemar (Table 5.5) |" in summary
+    line = next(ln for ln in summary.splitlines() if "GEA1 beats GM" in ln)
+    assert line.endswith("| reproduced |") and "p = 0.0442" in line
+    rate = next(ln for ln in summary.splitlines() if "GEA1 success in the paired trial" in ln)
+    assert "| 77.6 % | 77.6 % (" in rate and rate.endswith("| reproduced |")
+    assert "OR grouping improves top-5" in summary and "absent" in summary

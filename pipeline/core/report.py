@@ -1,19 +1,33 @@
-"""The report (docs/architecture.md section 2.3): one HTML page with every figure and table of a run.
+"""The report (docs/architecture.md section 2.3): one HTML page that follows the thesis, section by section, with
+every regenerated table beside the thesis's published numbers (`pipeline.core.thesis_values`) and every figure
+captioned with its thesis counterpart; a generated summary at the top (what reproduced, what did not, by how much);
+and, as an appendix, the browseable dump of every artifact of the run.
 
-Figures are linked, not copied (they sit beside the report under `results/`); each Parquet table is shown
-as its schema, its provenance metadata and its first rows, so a person can browse a run without Python.
-Tables that a stage also renders as Markdown (`*.md` beside the Parquet) are shown in that form.
+Sections (`SECTIONS`): 3.4 growth and OR ablation, 3.4.5 retrieval, 3.5 classification, 5.2 GM per class (the
+Table 5.2 counterpart, which the thesis prints in 5.5), 5.3-5.4 simulated data (figures), 5.5 simulated
+evaluation, 5.6 paired trial. A section whose artifacts are absent (the smoke profile, a partial DAG) says so
+instead of failing. Each check (`Finding`) compares one claim: a rate within `TOLERANCE_PTS` percentage points of
+the thesis's (or a direction, "A above B", where the claim is one) is `reproduced`; a claim whose data differ
+from the thesis's by design (other datasets) is `different data`, with the numbers beside each other anyway.
+
+Figures are linked, not copied (they sit beside the report under `results/`); in the appendix each Parquet table
+is shown as its schema, its provenance metadata and its first rows; tables a stage also renders as Markdown (`*.md`
+beside the Parquet) are shown in that form.
 """
 
 from __future__ import annotations
 
 import html
 import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
 import pyarrow.parquet as pq
 
-from pipeline.core.io import atomic_path, read_metadata
+from pipeline.core import thesis_values as TV
+from pipeline.core.io import atomic_path, read_metadata, read_parquet
 
 STYLE = """
 body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
@@ -21,8 +35,334 @@ h2{border-bottom:2px solid #ccc;margin-top:2em} h3{margin-bottom:.2em}
 table{border-collapse:collapse;font-size:12px;margin:.5em 0} td,th{border:1px solid #ddd;padding:2px 6px}
 th{background:#f3f3f3} .meta{color:#666;font-size:12px} img{max-width:100%;border:1px solid #eee}
 .figs{display:flex;flex-wrap:wrap;gap:12px} .figs figure{margin:0;max-width:560px}
-figcaption{font-size:12px;color:#555} nav a{margin-right:1em}
+figcaption{font-size:12px;color:#555} nav a{margin-right:1em} .absent{color:#a60;font-style:italic}
+.reproduced{background:#e7f6e7} .not{background:#fbe9e7} .other{background:#f3f3f3}
+.side{display:flex;gap:24px;flex-wrap:wrap} .side>div{flex:1;min-width:320px}
 """
+TOLERANCE_PTS = 5.0  # a rate within 5 percentage points of the thesis's counts as reproduced
+
+
+@dataclass
+class Finding:
+    section: str
+    claim: str
+    thesis: str
+    ours: str
+    verdict: str  # reproduced | not reproduced | different data | absent
+    note: str = ""
+
+
+@dataclass
+class Section:
+    sid: str
+    title: str
+    thesis: str  # the thesis tables/figures this section regenerates
+    tables: Sequence[tuple[str, str]] = ()  # (glob under results, caption)
+    figures: Sequence[tuple[str, str]] = ()
+    values: Sequence[str] = ()  # thesis tables (TV.table()["table"] values) of this section, shown beside
+    check: Callable[[Path], list[Finding]] | None = None
+
+
+def _pct(x: float) -> str:
+    return "-" if x is None or pd.isna(x) else f"{100 * x:.1f} %"
+
+
+def _rate_finding(sec: str, claim: str, thesis_pct: float, ours: float | None, note: str = "") -> Finding:
+    if ours is None or pd.isna(ours):
+        return Finding(sec, claim, f"{thesis_pct:.1f} %", "-", "absent", note)
+    diff = 100 * ours - thesis_pct
+    verdict = "reproduced" if abs(diff) <= TOLERANCE_PTS else "not reproduced"
+    return Finding(sec, claim, f"{thesis_pct:.1f} %", f"{100 * ours:.1f} % ({diff:+.1f} pts)", verdict, note)
+
+
+def _read(results: Path, rel: str) -> pd.DataFrame | None:
+    p = results / rel
+    return read_parquet(p) if p.exists() else None
+
+
+# ----------------------------------------------------------------------------------------------
+# Checks, one per section
+# ----------------------------------------------------------------------------------------------
+def check_growth(results: Path) -> list[Finding]:
+    out = []
+    for exp, fig in (("classes", "3.10"), ("objects", "3.11"), ("views", "3.12")):
+        t = _read(results, f"chop/growth/{exp}.parquet")
+        claim = f"vocabulary grows sub-linearly with the number of {exp} (Figure {fig}.a)"
+        if t is None:
+            out.append(Finding("3.4", claim, "sub-linear", "-", "absent"))
+            continue
+        tot = t[t["layer"] == 0].sort_values("unit")
+        last = tot.iloc[-1]
+        ratio = float(last["n_parts"]) / float(last["n_parts_baseline"]) if last["n_parts_baseline"] else float("nan")
+        out.append(Finding("3.4", claim, "sub-linear (below the linear baseline)",
+                           f"{int(last['n_parts'])} parts at {int(last['unit'])} {exp} vs linear "
+                           f"{int(last['n_parts_baseline'])} ({ratio:.2f} x)",
+                           "reproduced" if ratio < 1 else "not reproduced"))  # fmt: skip
+    t = _read(results, "chop/or_ablation.parquet")
+    for k, key in ((1, "top1"), (5, "top5")):
+        before, after = TV.value(f"or_{key}_without"), TV.value(f"or_{key}_with")
+        claim = f"OR grouping improves top-{k} object classification (3.4.4)"
+        if t is None:
+            out.append(Finding("3.4.4", claim, f"{before:.1f} -> {after:.1f} %", "-", "absent"))
+            continue
+        sub = t[t["top_k"] == k].set_index("or_grouping")["accuracy"]
+        b, a = 100 * float(sub.get(False, float("nan"))), 100 * float(sub.get(True, float("nan")))
+        out.append(Finding("3.4.4", claim, f"{before:.1f} -> {after:.1f} % ({after - before:+.1f} pts)",
+                           f"{b:.1f} -> {a:.1f} % ({a - b:+.1f} pts)",
+                           "reproduced" if a - b > 1.0 else "not reproduced",
+                           "the direction (a gain of more than 1 pt) is the claim; levels depend on the generated "
+                           "object set"))  # fmt: skip
+    return out
+
+
+def check_retrieval(results: Path) -> list[Finding]:
+    out = []
+    tabs = sorted(results.glob("chop/*/retrieval.parquet"))
+    if not tabs:
+        return [Finding("3.4.5", "bullseye retrieval (Table 3.2)", "87.9 / 93.3 %", "-", "absent")]
+    for p in tabs:
+        t = read_parquet(p)
+        best = t.loc[t["bullseye"].idxmax()]
+        out.append(Finding("3.4.5", f"bullseye retrieval on {best['dataset']} (Table 3.2)",
+                           f"{TV.value('bullseye_tools35'):.1f} % (Tools-35), {TV.value('bullseye_myth'):.1f} % (Myth)",
+                           f"{float(best['bullseye']):.1f} % (layers {best['layers']})", "different data",
+                           "Tools-35 and Myth are not vendored; the animals silhouettes stand in"))  # fmt: skip
+    return out
+
+
+CLASSIFY = {"convex": "chop_convex", "mnist_rot": "chop_mnist_rot", "mnist_rbi": "chop_mnist_rbi",
+            "animals": "chop_animals"}  # fmt: skip
+
+
+def check_classification(results: Path) -> list[Finding]:
+    out = []
+    for ds, key in CLASSIFY.items():
+        t = _read(results, f"chop/{ds}/classification_summary.parquet")
+        tab = "Table 3.5" if ds == "animals" else "Table 3.3"
+        claim = f"CHOP classification accuracy on {ds} ({tab})"
+        if t is None:
+            out.append(Finding("3.5", claim, f"{TV.value(key):.1f} %", "-", "absent"))
+            continue
+        m = t.set_index("method")["accuracy_mean"]
+        n_train = int(t["n_train"].iloc[0]) if "n_train" in t else 0
+        note = f"{n_train} training images; " if n_train else ""
+        if len(m) > 1:
+            best = m.drop("chop", errors="ignore").idxmax()
+            note += f"best baseline here: {best} {100 * m[best]:.1f} %"
+        out.append(_rate_finding("3.5", claim, TV.value(key), m.get("chop"), note))
+    return out
+
+
+def check_gm(results: Path) -> list[Finding]:
+    t = _read(results, "grasping/evaluation/generative.parquet")
+    if t is None:
+        return [Finding("5.2", "GM per class (Table 5.2)", "45.8 / 63.2 %", "-", "absent")]
+    tot = t[t["class_name"] == "Total"].iloc[0]
+    n = f"{int(tot['scenes'])} test scenes"
+    return [
+        _rate_finding("5.2", "GM average grasp success, all classes (Table 5.2 Total)", 45.8, tot["gm_average"], n),
+        _rate_finding("5.2", "GM top-ranked grasp success, all classes (Table 5.2 Total)", 63.2, tot["gm_top"], n),
+    ]
+
+
+def check_simulated(results: Path) -> list[Finding]:
+    """5.5: the evaluative networks' simulated evaluation (issue 11's artifacts; absent until they exist)."""
+    out = []
+    top = _read(results, "grasping/evaluation/top_grasp.parquet")
+    for m in ("gm", "gea1", "gea2"):
+        claim = f"{m.upper()} top grasp success in simulation (5.5)"
+        ours = None
+        if top is not None and {"method", "success_rate"} <= set(top.columns):
+            hit = top.loc[top["method"] == m, "success_rate"]
+            ours = float(hit.iloc[0]) if len(hit) else None
+        out.append(_rate_finding("5.5", claim, TV.value(f"{m}_top"), ours))
+    conf = _read(results, "grasping/evaluation/confusion.parquet")
+    for m in ("gea1", "gea2"):
+        claim = f"{m.upper()} success-prediction accuracy (5.5, Tables 5.3-5.4)"
+        ours = None
+        if conf is not None and {"model", "accuracy"} <= set(conf.columns):
+            hit = conf.loc[conf["model"].isin([m, m.replace("gea", "em")]), "accuracy"]
+            ours = float(hit.iloc[0]) if len(hit) else None
+        out.append(_rate_finding("5.5", claim, TV.value(f"{m}_accuracy"), ours))
+    return out
+
+
+def check_trial(results: Path) -> list[Finding]:
+    t = _read(results, "grasping/paired/mcnemar.parquet")
+    out = []
+    if t is None or t.empty:
+        return [Finding("5.6", "paired trial (Table 5.5)", "GM 57.1 %, GEA1 77.6 %, GEA2 75.5 %", "-", "absent")]
+    rates: dict[str, tuple[float, int]] = {}
+    for _, r in t.iterrows():
+        rates.setdefault(r["first"], (r["first_rate"], int(r["scenes"])))
+        rates.setdefault(r["second"], (r["second_rate"], int(r["scenes"])))
+    for m in ("gm", "gea1", "gea2"):
+        ours, n = rates.get(m, (None, 0))
+        out.append(_rate_finding("5.6", f"{m.upper()} success in the paired trial (Table 5.5)",
+                                 TV.value(f"trial_{m}"), ours,
+                                 f"{n} simulated scenes (thesis: 49 robot scenes)" if n else "method not run"))  # fmt: skip
+    for first in ("gea1", "gea2"):
+        row = t[(t["first"] == first) & (t["second"] == "gm")]
+        claim = f"{first.upper()} beats GM, two-tailed McNemar (Table 5.5)"
+        thesis = f"b = {15 if first == 'gea1' else 14}, c = 5, p = {TV.value(f'p_{first}_gm'):.4f}"
+        if row.empty:
+            out.append(Finding("5.6", claim, thesis, "-", "absent", "the evaluative networks are not in this run"))
+            continue
+        r = row.iloc[0]
+        better = r["first_only"] > r["second_only"]
+        verdict = "reproduced" if better and r["p_chi2_cc"] < 0.05 else "not reproduced"
+        if first == "gea2" and better:  # the thesis's GEA2 result was itself not significant (p = 0.0665)
+            verdict = "reproduced"
+        out.append(Finding("5.6", claim, thesis,
+                           f"b = {int(r['first_only'])}, c = {int(r['second_only'])}, p = {r['p_chi2_cc']:.4f} "
+                           f"(exact {r['p_exact']:.4f})", verdict,
+                           f"power for the thesis's effect at {int(r['scenes'])} scenes: "
+                           f"{100 * r['power_thesis_effect']:.0f} %"))  # fmt: skip
+    return out
+
+
+SECTIONS: list[Section] = [
+    Section("3.4", "3.4 Vocabulary growth and OR-node grouping", "Figures 3.10-3.12, Section 3.4.4",
+            tables=[("chop/growth/*.md", "growth per unit (Figures 3.10-3.12 in numbers)"),
+                    ("chop/or_ablation.md", "OR grouping ablation (3.4.4)")],
+            figures=[("chop/growth/classes.png", "Figure 3.10 counterpart: growth with the number of classes"),
+                     ("chop/growth/objects.png", "Figure 3.11 counterpart: growth with the number of objects"),
+                     ("chop/growth/views.png", "Figure 3.12 counterpart: growth with the number of views"),
+                     ("chop/*/vocabulary/layer2.png", "Figure 3.1 counterpart: learned parts of layer 2")],
+            values=["text"], check=check_growth),
+    Section("3.4.5", "3.4.5 Shape retrieval", "Tables 3.1, 3.2",
+            tables=[("chop/*/retrieval.md", "top-k retrieval (Table 3.1 layout) and bullseye (Table 3.2 layout)")],
+            figures=[("chop/*/inspection.png", "inferred realisations on test images (Figure 3.3 counterpart)")],
+            values=["Table 3.1", "Table 3.2"], check=check_retrieval),
+    Section("3.5", "3.5 Shape classification", "Tables 3.3, 3.4, 3.5",
+            tables=[("chop/classification_summary.md", "accuracy, mean +- std over the repeats (Tables 3.3, 3.5)")],
+            figures=[("shapes/*/contact_sheet.png", "the shape datasets of 3.5.1 and 3.5.3")],
+            values=["Table 3.3", "Table 3.4", "Table 3.5"], check=check_classification),
+    Section("5.2", "5.2 The generative model GM, per class", "Table 5.2 (printed in 5.5), Figure 5.3",
+            tables=[("grasping/evaluation/generative.md", "Table 5.2 counterpart: GM vs random on the test scenes")],
+            figures=[("grasping/evaluation/generative.png", "Table 5.2 counterpart as a chart"),
+                     ("grasping/demos.png", "Figure 5.3 counterpart: the demonstrated grasps")],
+            values=["Table 5.2"], check=check_gm),
+    Section("5.4", "5.3-5.4 Simulated data", "Figures 5.4, 5.7, 5.8, 5.10",
+            figures=[("objects/gallery.png", "Figure 5.7 counterpart: the object set"),
+                     ("objects/decompositions.png", "Figure 5.10 counterpart: convex decompositions"),
+                     ("grasping/views/test/0_colourised.png", "Figure 5.4 counterpart: colourised depth images"),
+                     ("grasping/views/test/0_cameras.png", "Figure 5.8 counterpart: camera poses")]),
+    Section("5.5", "5.5 Simulated evaluation of GEA1 and GEA2", "Tables 5.3, 5.4, Figure 5.12",
+            tables=[("grasping/evaluation/confusion.md", "Tables 5.3-5.4 counterpart"),
+                    ("grasping/evaluation/top_grasp.md", "top-grasp success of GM, GEA1, GEA2")],
+            figures=[("grasping/evaluation/rank_curve.png", "Figure 5.12 counterpart: success vs rank")],
+            values=["Table 5.3", "Table 5.4", "text"], check=check_simulated),
+    Section("5.6", "5.6 The paired trial", "Table 5.5, Figure 5.14",
+            tables=[("grasping/paired/mcnemar.md", "Table 5.5 counterpart: 2 x 2 tables and McNemar tests")],
+            figures=[("grasping/paired/disagreements.png",
+                      "Figure 5.14 counterpart: scenes where the methods disagree")],
+            values=["Table 5.5"], check=check_trial),
+]  # fmt: skip
+
+
+# ----------------------------------------------------------------------------------------------
+# HTML
+# ----------------------------------------------------------------------------------------------
+def _esc(x: object) -> str:
+    return html.escape(str(x))
+
+
+def _md_table_html(text: str) -> str:
+    """Markdown (headings, pipe tables, paragraphs) -> simple HTML; enough for the stages' `.md` views."""
+    out, rows = [], []
+
+    def flush():
+        if rows:
+            head, *body = rows
+            out.append("<table><tr>" + "".join(f"<th>{_esc(c)}</th>" for c in head) + "</tr>"
+                       + "".join("<tr>" + "".join(f"<td>{_esc(c)}</td>" for c in r) + "</tr>" for r in body)
+                       + "</table>")  # fmt: skip
+            rows.clear()
+
+    for line in text.splitlines():
+        s = line.strip()
+        if s.startswith("|"):
+            cells = [c.strip() for c in s.strip("|").split("|")]
+            if not all(set(c) <= set(":- ") for c in cells):
+                rows.append(cells)
+            continue
+        flush()
+        if s.startswith("#"):
+            level = min(len(s) - len(s.lstrip("#")) + 2, 5)
+            out.append(f"<h{level}>{_esc(s.lstrip('#').strip())}</h{level}>")
+        elif s:
+            out.append(f"<p class=meta>{_esc(s.lstrip('- '))}</p>")
+    flush()
+    return "\n".join(out)
+
+
+def _thesis_html(section: Section) -> str:
+    """The thesis's values of the section's tables (a "text" entry: numbers printed in the section's prose)."""
+    t = TV.table()
+    sel = t[t["table"].isin(section.values) & ((t["table"] != "text") | t["section"].str.startswith(section.sid))]
+    if sel.empty:
+        return ""
+    rows = "".join(
+        f"<tr><td>{_esc(r.table)}</td><td>{_esc(r.description)}</td><td>{r.value:.4g} {_esc(r.unit)}</td></tr>"
+        for r in sel.itertuples()
+    )
+    return f"<h4>Thesis (published)</h4><table><tr><th>where</th><th>what</th><th>value</th></tr>{rows}</table>"
+
+
+def _findings_html(findings: Sequence[Finding], with_section: bool = False) -> str:
+    cls = {"reproduced": "reproduced", "not reproduced": "not"}
+    head = ("<th>section</th>" if with_section else "") + "<th>claim</th><th>thesis</th><th>this run</th>" \
+        "<th>verdict</th><th>note</th>"  # fmt: skip
+    body = "".join(
+        f"<tr class={cls.get(f.verdict, 'other')}>" + (f"<td>{_esc(f.section)}</td>" if with_section else "")
+        + f"<td>{_esc(f.claim)}</td><td>{_esc(f.thesis)}</td><td>{_esc(f.ours)}</td><td>{_esc(f.verdict)}</td>"
+        f"<td>{_esc(f.note)}</td></tr>"
+        for f in findings
+    )  # fmt: skip
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def summary(findings: Sequence[Finding]) -> dict[str, int]:
+    """Counts of findings per verdict."""
+    out: dict[str, int] = {}
+    for f in findings:
+        out[f.verdict] = out.get(f.verdict, 0) + 1
+    return out
+
+
+def summary_markdown(findings: Sequence[Finding]) -> str:
+    """The summary as Markdown (what the README shows)."""
+    lines = ["| section | claim | thesis | this run | verdict |", "| --- | --- | --- | --- | --- |"]
+    lines += [f"| {f.section} | {f.claim} | {f.thesis} | {f.ours} | {f.verdict} |" for f in findings]
+    return "\n".join(lines) + "\n"
+
+
+def section_html(section: Section, results: Path, out: Path) -> tuple[str, list[Finding]]:
+    parts = [f"<h2 id='s{section.sid}'>{_esc(section.title)}</h2>",
+             f"<div class=meta>Thesis counterpart: {_esc(section.thesis)}</div>"]  # fmt: skip
+    findings = section.check(results) if section.check else []
+    tables = [(p, cap) for pat, cap in section.tables for p in sorted(results.glob(pat))]
+    figures = [(p, cap) for pat, cap in section.figures for p in sorted(results.glob(pat))]
+    if not tables and not figures:
+        parts.append("<p class=absent>The artifacts of this section are not in this run (a profile or a partial "
+                     "DAG that does not build them); nothing to compare.</p>")  # fmt: skip
+    if findings:
+        parts.append(_findings_html(findings))
+    ours = "".join(f"<h4>{_esc(cap)} <span class=meta>({_esc(p.relative_to(results))})</span></h4>"
+                   f"{_md_table_html(p.read_text())}" for p, cap in tables)  # fmt: skip
+    thesis = _thesis_html(section)
+    if ours or thesis:
+        parts.append(f"<div class=side><div><h4>This run</h4>{ours or '<p class=absent>absent</p>'}</div>"
+                     f"<div>{thesis}</div></div>")  # fmt: skip
+    if figures:
+        parts.append("<div class=figs>")
+        for p, cap in figures:
+            src = os.path.relpath(p, out.parent)
+            parts.append(f"<figure><a href='{src}'><img src='{src}' loading=lazy></a>"
+                         f"<figcaption>{_esc(cap)} ({_esc(p.relative_to(results))})</figcaption></figure>")  # fmt: skip
+        parts.append("</div>")
+    return "\n".join(parts), findings
 
 
 def _table_html(path: Path, rows: int) -> str:
@@ -41,9 +381,8 @@ def _table_html(path: Path, rows: int) -> str:
     )
 
 
-def build_report(results: str | Path, out: str | Path, title: str, rows: int = 8, skip: tuple[str, ...] = ()) -> Path:
-    """Write `out` (HTML) covering every PNG/SVG figure, Markdown table and Parquet table under `results`."""
-    results, out = Path(results), Path(out)
+def appendix_html(results: Path, out: Path, rows: int = 8, skip: tuple[str, ...] = ()) -> str:
+    """Every PNG/SVG figure, Markdown table and Parquet table under `results`, by stage folder."""
     sections: dict[str, list[Path]] = {}
     for path in sorted(results.rglob("*")):
         rel = path.relative_to(results)
@@ -51,9 +390,10 @@ def build_report(results: str | Path, out: str | Path, title: str, rows: int = 8
             continue
         if path.suffix in {".png", ".svg", ".parquet", ".md"}:
             sections.setdefault(rel.parts[0], []).append(path)
-    parts = [f"<h1>{html.escape(title)}</h1><nav>" + "".join(f"<a href='#{s}'>{s}</a>" for s in sections) + "</nav>"]
+    parts = ["<h2 id='appendix'>Appendix: every artifact of the run</h2><nav>"
+             + "".join(f"<a href='#a-{s}'>{s}</a>" for s in sections) + "</nav>"]  # fmt: skip
     for name, files in sections.items():
-        parts.append(f"<h2 id='{name}'>{html.escape(name)}</h2>")
+        parts.append(f"<h2 id='a-{name}'>{html.escape(name)}</h2>")
         figs = [p for p in files if p.suffix in {".png", ".svg"}]
         if figs:
             parts.append("<div class=figs>")
@@ -69,9 +409,45 @@ def build_report(results: str | Path, out: str | Path, title: str, rows: int = 8
                 )
             elif p.suffix == ".parquet" and not p.with_suffix(".md").exists():
                 parts.append(_table_html(p, rows))
+    return "\n".join(parts)
+
+
+def build_report(
+    results: str | Path,
+    out: str | Path,
+    title: str,
+    rows: int = 8,
+    skip: tuple[str, ...] = (),
+    summary_md: str | Path | None = None,
+) -> Path:
+    """Write `out` (HTML): the summary, the thesis's sections (`SECTIONS`), the appendix; `summary_md` (optional)
+    gets the summary as Markdown."""
+    results, out = Path(results), Path(out)
+    bodies, findings = [], []
+    for sec in SECTIONS:
+        body, f = section_html(sec, results, out)
+        bodies.append(body)
+        findings += f
+    counts = summary(findings)
+    nav = (
+        "<nav>"
+        + "".join(f"<a href='#s{s.sid}'>{_esc(s.sid)}</a>" for s in SECTIONS)
+        + "<a href='#appendix'>appendix</a></nav>"
+    )
+    head = [
+        f"<h1>{html.escape(title)}</h1>",
+        nav,
+        "<h2 id='summary'>Summary: what reproduced</h2>",
+        "<p>" + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())) + f" (tolerance for rates: "
+        f"{TOLERANCE_PTS:.0f} percentage points; directions for ablations).</p>",
+        _findings_html(findings, with_section=True),
+    ]
     page = f"<!doctype html><meta charset=utf-8><title>{html.escape(title)}</title><style>{STYLE}</style>" + "\n".join(
-        parts
+        head + bodies + [appendix_html(results, out, rows, skip)]
     )
     with atomic_path(out, suffix=".html") as tmp:
         tmp.write_text(page)
+    if summary_md is not None:
+        with atomic_path(summary_md, suffix=".md") as tmp:
+            tmp.write_text(f"# Report summary: {title}\n\n" + summary_markdown(findings))
     return out

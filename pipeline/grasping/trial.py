@@ -20,9 +20,10 @@ Feasibility (checked kinematically before execution, never by simulating): the h
 (`pipeline.grasping.generative.HandGeometry`, the set GM's collision term uses) posed by forward kinematics
 (`pipeline.sim.hand.HandFK`) at every waypoint of the approach, `feasibility_substeps` interpolated poses between
 waypoints, and the closing configuration at the last waypoint, must stay `table_clearance` above the table top
-(z = 0); and every wrist position of the approach must lie in the arm's workspace, an axis-aligned box about the
-table centre (`trial.workspace`, default x, y in [-0.4, 0.4] m, z in [0.02, 0.6] m: what a 7-DoF arm mounted at the
-table's edge reaches, about the real robot's). A method with no feasible candidate in a scene executes nothing: its
+(z = 0); and every wrist position of the approach (the hand's mount, the forearm's base, about 45 cm behind the
+fingertips) must lie in the arm's workspace, an axis-aligned box about the table centre (`trial.workspace`, default
+x, y in [-0.5, 0.5] m, z in [0, 0.9] m: what a 7-DoF arm beside a 1 x 1 m table reaches, as the real robot's did).
+A method with no feasible candidate in a scene executes nothing: its
 outcome there is `none`, a failure (on the robot it would have had no grasp to perform).
 
 Paired outcome: success = the executed rollout's `success` (pipeline.sim.rollout; a table contact that slipped past
@@ -196,8 +197,8 @@ class Feasibility:
 
     table_clearance: float = 0.0  # m above the table top every hand sphere must stay
     substeps: int = 3  # interpolated poses per waypoint segment
-    workspace_lo: tuple[float, float, float] = (-0.4, -0.4, 0.02)
-    workspace_hi: tuple[float, float, float] = (0.4, 0.4, 0.6)
+    workspace_lo: tuple[float, float, float] = (-0.5, -0.5, 0.0)
+    workspace_hi: tuple[float, float, float] = (0.5, 0.5, 0.9)
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Feasibility:
@@ -531,3 +532,20 @@ def figure_disagreements(
                  f"{METHOD_NAMES.get(second, second)} disagree (robot camera view; hand at closing)", fontsize=8)  # fmt: skip
     fig.tight_layout()
     return fig
+
+
+def network_rankers(weights: Mapping[str, str | Path], log: logging.Logger = LOG) -> dict[str, Ranker]:
+    """Rankers of the evaluative methods from their weights ({"gea1": em1.pt, ...}), through the evaluative
+    package's loader and `predict(model, data)` (pipeline.grasping.training), the scene's candidates seen in the
+    reference view (`pipeline.grasping.dataset.trial_data`)."""
+    if not weights:
+        return {}
+    from pipeline.grasping import dataset as DS
+    from pipeline.grasping import training as TRN
+
+    out = {}
+    for method, path in weights.items():
+        model = TRN.load_model(path, NETWORKS[method])
+        out[method] = network_ranker(TRN.predict, model, DS.trial_data)
+        log.info("%s ranks with %s (%s)", method, NETWORKS[method], path)
+    return out

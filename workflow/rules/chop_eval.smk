@@ -43,7 +43,11 @@ rule retrieve:
         edges=rules.infer.output.edges,
     output:
         table=f"{CHOP_OUT}/retrieval.parquet",
-        view=f"{CHOP_OUT}/retrieval.md",
+        view=report(
+            f"{CHOP_OUT}/retrieval.md",
+            category="3.4.5 Retrieval",
+            caption="../report/retrieval.rst",
+        ),
     log:
         f"{LOGS}/retrieve/{{dataset}}.log",
     conda:
@@ -98,7 +102,11 @@ rule classification_tables:
         ),
     output:
         table=f"{RESULTS}/chop/classification_summary.parquet",
-        view=f"{RESULTS}/chop/classification_summary.md",
+        view=report(
+            f"{RESULTS}/chop/classification_summary.md",
+            category="3.5 Classification",
+            caption="../report/classification.rst",
+        ),
     log:
         f"{LOGS}/classification_tables.log",
     conda:
@@ -118,7 +126,11 @@ rule growth:
         unpack(lambda wc: dag.growth_inputs(config, rules)),
     output:
         table=f"{RESULTS}/chop/growth/{{experiment}}.parquet",
-        figure=f"{RESULTS}/chop/growth/{{experiment}}.png",
+        figure=report(
+            f"{RESULTS}/chop/growth/{{experiment}}.png",
+            category="3.4 Growth and OR grouping",
+            caption="../report/growth.rst",
+        ),
         view=f"{RESULTS}/chop/growth/{{experiment}}.md",
     log:
         f"{LOGS}/growth/{{experiment}}.log",
@@ -145,7 +157,11 @@ rule or_ablation:
         unpack(lambda wc: dag.growth_inputs(config, rules)),
     output:
         table=f"{RESULTS}/chop/or_ablation.parquet",
-        view=f"{RESULTS}/chop/or_ablation.md",
+        view=report(
+            f"{RESULTS}/chop/or_ablation.md",
+            category="3.4 Growth and OR grouping",
+            caption="../report/or_ablation.rst",
+        ),
     log:
         f"{LOGS}/or_ablation.log",
     benchmark:

@@ -14,7 +14,11 @@ rule demonstrate:
         attempts=f"{GM}/demo_attempts.parquet",
         views=f"{GM}/demo_views.parquet",
         mcap=f"{GM}/demos.mcap",
-        figure=f"{GM}/demos.png",
+        figure=report(
+            f"{GM}/demos.png",
+            category="5.2 GM per class",
+            caption="../report/demos.rst",
+        ),
     log:
         f"{LOGS}/demonstrate.log",
     benchmark:
@@ -98,8 +102,16 @@ rule evaluate_generative:
         unpack(lambda wc: dag.evaluate_generative_inputs(config, rules)),
     output:
         table=f"{GM}/evaluation/generative.parquet",
-        markdown=f"{GM}/evaluation/generative.md",
-        figure=f"{GM}/evaluation/generative.png",
+        markdown=report(
+            f"{GM}/evaluation/generative.md",
+            category="5.2 GM per class",
+            caption="../report/generative.rst",
+        ),
+        figure=report(
+            f"{GM}/evaluation/generative.png",
+            category="5.2 GM per class",
+            caption="../report/generative.rst",
+        ),
     log:
         f"{LOGS}/evaluate_generative.log",
     conda:

@@ -1,4 +1,6 @@
-# The report (docs/architecture.md section 2.3): one HTML page with every figure and table of the run.
+# The report (docs/architecture.md section 2.3): one HTML page that follows the thesis (summary, sections 3.4-5.6,
+# each table beside the thesis's published numbers) with every artifact in an appendix; its summary as Markdown.
+# `snakemake --report report.html` builds Snakemake's own report from the report() annotations of the rule files.
 # Include this file last: it collects TARGETS, which every other rule file fills.
 
 
@@ -6,7 +8,12 @@ rule report:
     input:
         targets=lambda wc: [f for files in TARGETS.values() for f in files],
     output:
-        html=f"{RESULTS}/report/index.html",
+        html=report(
+            f"{RESULTS}/report/index.html",
+            category="Report",
+            caption="../report/report.rst",
+        ),
+        summary=f"{RESULTS}/report/summary.md",
     log:
         f"{LOGS}/report.log",
     conda:
@@ -19,6 +26,6 @@ rule report:
         results=lambda wc, output: str(Path(output.html).parent.parent),
         title=lambda wc: f"Thesis pipeline: profile {cfg('profile')}, seed {cfg('seed')}",
     message:
-        "report: collecting every figure and table"
+        "report: the thesis's tables and figures beside this run's, and every artifact"
     script:
         "../scripts/report.py"

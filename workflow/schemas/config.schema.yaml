@@ -630,6 +630,55 @@ properties:
           n_types: {type: integer, default: 10, description: "grasp types of the two-stage selection (5.2.5)"}
           global_fraction: {type: number, default: 0.5, description: "half globally from the top, half spread evenly over the grasp types"}
 
+  trial:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: "the paired trial of thesis 5.6 (Table 5.5, Figure 5.14) and its McNemar tests (pipeline.grasping.trial, pipeline.grasping.mcnemar; docs/trial.md)"
+    properties:
+      objects:
+        description: "the objects the trial's scenes use: a split of the catalogue (test: the held-out objects) or a list of object ids (an imported external set included)"
+        default: test
+        oneOf:
+          - {type: string, enum: [test, train]}
+          - {type: array, items: {type: string}, minItems: 1}
+      methods:
+        type: array
+        items: {type: string, enum: [gm, gea1, gea2, random]}
+        default: [gm, gea1, gea2, random]
+        description: "ranking methods (gm: likelihood; gea1/gea2: EM1/EM2 predicted success, used only when the evaluative rules (train) are in the workflow; random: a seeded shuffle)"
+      shards: {type: integer, minimum: 1, default: 4, description: "trial shards (jobs; each samples its own scenes from seed stream paired_trial/<shard>)"}
+      scenes_per_shard: {type: integer, minimum: 1, default: 24, description: "scenes per shard (default 4 x 24 = 96 >= the 83 the thesis's effect needs for 80 % power, docs/trial.md)"}
+      candidates_per_scene: {type: integer, minimum: 1, default: 50, description: "GM candidates each method ranks (5.3.3 step 3 for the robot: top 100 of each type = 1,000, profiles/thesis.yaml)"}
+      threads: {type: integer, minimum: 1, default: 1, description: "executor threads of one shard job"}
+      backend: {type: string, enum: [auto, gl, ray], default: ray, description: "depth path of the reference view"}
+      mcap_rate_hz: {type: number, exclusiveMinimum: 0, default: 5.0, description: "trajectory samples per simulated second in paired/shards/<shard>.mcap (every executed grasp is written)"}
+      executor:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the robot's success criterion of 5.6 over sim.executor (same executor, these keys replaced)"
+        properties:
+          lift_s: {type: number, exclusiveMinimum: 0, default: 5.0, description: "5.6: lifted for 5 s"}
+          hold_s: {type: number, exclusiveMinimum: 0, default: 5.0, description: "5.6: held for a further 5 s"}
+      feasibility:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the kinematic filter before execution (5.6: grasps not possible or safe for the robot are eliminated)"
+        properties:
+          table_clearance: {type: number, default: 0.0, description: "every hand collision sphere stays this far above the table top along the approach and at closing, m"}
+          substeps: {type: integer, minimum: 0, default: 3, description: "interpolated poses checked between consecutive waypoints"}
+          workspace:
+            type: object
+            additionalProperties: false
+            default: {}
+            description: "the arm's reach: every wrist position of the approach inside this box about the table centre, m"
+            properties:
+              lo: {type: array, items: {type: number}, minItems: 3, maxItems: 3, default: [-0.5, -0.5, 0.0], description: "x, y, z lower corner"}
+              hi: {type: array, items: {type: number}, minItems: 3, maxItems: 3, default: [0.5, 0.5, 0.9], description: "x, y, z upper corner"}
+      figure_scenes: {type: integer, minimum: 1, default: 6, description: "columns of the Figure 5.14 counterpart"}
+
 $defs:
   split_sizes:
     type: object

@@ -1,9 +1,11 @@
-"""report: the HTML page of the whole run (results/report/index.html)."""
+"""report: the thesis-structured HTML page of the whole run (results/report/index.html) and its summary (.md)."""
 
 from pipeline.core.io import Stage
 from pipeline.core.report import build_report
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "report")
-out = build_report(smk.params.results, smk.output.html, smk.params.title, skip=("report",))
-stage.log.info("wrote %s (%d inputs)", out, len(smk.input.targets))
+out = build_report(
+    smk.params.results, smk.output.html, smk.params.title, skip=("report",), summary_md=smk.output.summary
+)
+stage.log.info("wrote %s and %s (%d inputs)", out, smk.output.summary, len(smk.input.targets))

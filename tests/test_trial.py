@@ -1,0 +1,143 @@
+"""The paired trial (thesis 5.6) on primitive objects, with the random source and a stub ranking (no GM, no
+networks): feasibility, picking, shared execution, the MCAP scene, McNemar on the outcomes."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from pipeline.core.config import validate_config
+from pipeline.core.io import mcap_summary, read_mcap, rng_for
+from pipeline.grasping import candidates as K
+from pipeline.grasping import mcnemar as MC
+from pipeline.grasping import trial as TR
+from pipeline.sim import hand as H
+from pipeline.sim import stages as SS
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return validate_config(yaml.safe_load(open(SS.__file__.replace("pipeline/sim/stages.py", "config.yaml"))))
+
+
+def _candidate(pos, quat=(1.0, 0, 0, 0)):
+    """A candidate whose 10 waypoints all hold the wrist at `pos` (open hand)."""
+    w = np.tile(H.waypoint(np.asarray(pos, float), np.asarray(quat, float), H.OPEN), (K.NWAYPOINTS, 1))
+    return {"waypoints": w.ravel(), "close_ctrl": H.CLOSED}
+
+
+def _table(cands):
+    return pd.DataFrame(
+        {
+            "scene_id": "s",
+            "candidate_id": np.arange(len(cands), dtype=np.int32),
+            "waypoints": [c["waypoints"] for c in cands],
+            "close_ctrl": [c["close_ctrl"] for c in cands],
+            "rank": np.arange(len(cands), dtype=np.int32),
+            "log_likelihood": -np.arange(len(cands), dtype=float),
+        }
+    )
+
+
+def test_feasibility_rejects_table_contact_and_out_of_reach():
+    down = (0.0, 1.0, 0.0, 0.0)  # fingers pointing down: the hand reaches about 0.5 m below its mount
+    cands = _table([_candidate([0, 0, 0.6], down), _candidate([0, 0, 0.3], down), _candidate([0.9, 0, 0.6], down)])
+    f = TR.feasible(cands)
+    assert f["feasible"].tolist() == [True, False, False]
+    assert f["table_margin_m"][0] > 0.05 > f["table_margin_m"][1]  # 30 cm up, the fingers are in the table
+    assert f["in_workspace"].tolist() == [True, True, False]
+    # a candidate whose approach passes through the table, though its end is high, is caught along the way
+    c = _candidate([0, 0, 0.6], down)
+    w = c["waypoints"].reshape(K.NWAYPOINTS, -1).copy()
+    w[4, H.POS] = [0, 0, 0.2]
+    f2 = TR.feasible(_table([{**c, "waypoints": w.ravel()}]))
+    assert not f2["feasible"][0]
+
+
+def test_pick_takes_each_methods_top_feasible_and_gm_order():
+    cands = _table([_candidate([0, 0, 0.3 + 0.01 * i]) for i in range(5)])
+    ok = np.array([False, True, True, True, False])
+    stub = lambda c, v, rng: c["candidate_id"].to_numpy(float)  # noqa: E731  (prefers the last candidate)
+    rngs = {m: np.random.default_rng(0) for m in ("gm", "stub")}
+    picks = pd.DataFrame(TR.pick(cands, {"scene_id": "s"}, ok, {"gm": TR.rank_gm, "stub": stub}, rngs))
+    gm, st = picks.set_index("method").loc["gm"], picks.set_index("method").loc["stub"]
+    assert gm["candidate_id"] == 1 and gm["skipped"] == 1 and gm["method_rank"] == 1  # 0 was infeasible
+    assert st["candidate_id"] == 3 and st["skipped"] == 1 and st["gm_rank"] == 3
+    none = TR.pick(cands, {"scene_id": "s"}, np.zeros(5, bool), {"gm": TR.rank_gm}, rngs)
+    assert none[0]["candidate_id"] == -1 and math.isnan(none[0]["score"])
+
+
+def test_random_ranking_is_seeded_and_a_permutation():
+    cands = _table([_candidate([0, 0, 0.3])] * 20)
+    a = TR.rank_random(cands, {}, np.random.default_rng(3))
+    b = TR.rank_random(cands, {}, np.random.default_rng(3))
+    assert np.array_equal(a, b) and sorted(a) == list(range(20))
+
+
+def test_trial_objects_split_or_list():
+    cat = pd.DataFrame({"object_id": ["a", "b", "c"], "split": ["train", "test", "test"]})
+    assert TR.trial_objects(cat, "test")["object_id"].tolist() == ["b", "c"]
+    assert TR.trial_objects(cat, ["a"])["split"].tolist() == ["trial"]
+    with pytest.raises(ValueError, match="not in the object catalogue"):
+        TR.trial_objects(cat, ["zz"])
+
+
+def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
+    catalog = SS.write_primitive_objects(tmp_path / "prims")
+    sim = dict(cfg["sim"])
+    trial = {
+        **cfg["trial"],
+        "scenes_per_shard": 2,
+        "candidates_per_scene": 6,
+        "executor": {"lift_s": 1.0, "hold_s": 1.0},
+    }
+    first = lambda c, v, rng: -c["candidate_id"].to_numpy(float)  # noqa: E731  (the random source's order)
+    methods = {"random": TR.rank_random, "stub": first, "copy": first}
+    rng = lambda *s: rng_for(7, "paired_trial", 0, *s)  # noqa: E731
+    out = TR.run_shard(catalog, sim, trial, 0, rng, methods=methods, mcap_path=tmp_path / "t.mcap")
+    o, scenes, views = out["outcomes"], out["scenes"], out["views"]
+    assert len(scenes) == 2 and (views["view"] == -1).all() and views["reference"].all()
+    assert scenes["scene_id"].str.startswith("trial-").all() and set(scenes["object_id"]) <= set(
+        catalog.loc[catalog["split"] == "test", "object_id"]
+    )
+    assert np.allclose([a[0] for a in scenes["cam_azimuth"]], sim["robot_camera"]["azimuth"])
+    assert len(o) == 2 * 3 and set(o.columns) == set(TR.OUTCOME_SCHEMA.names)
+    stub, copy = o[o.method == "stub"].set_index("scene_id"), o[o.method == "copy"].set_index("scene_id")
+    # identical rankings pick the same grasp, which runs once: both get its outcome, both marked shared
+    assert (stub["candidate_id"] == copy["candidate_id"]).all()
+    assert (stub["outcome"] == copy["outcome"]).all() and stub.loc[stub.candidate_id >= 0, "shared"].all()
+    cands = out["candidates"]
+    for _, r in o[o.candidate_id >= 0].iterrows():  # every pick passed the filter
+        assert cands[(cands.scene_id == r.scene_id) & (cands.candidate_id == r.candidate_id)]["feasible"].all()
+    # the scene in the MCAP: entities, hand links, the reference cloud and depth image
+    topics = mcap_summary(tmp_path / "t.mcap")
+    executed = o[o.candidate_id >= 0][["scene_id", "candidate_id"]].drop_duplicates()
+    if len(executed):
+        assert topics["/scene"] == topics["/grasp"] == len(executed)
+        assert {"/hand_tf", "/reference/cloud", "/reference/depth", "/reference/image", "/tf"} <= set(topics)
+        scene = next(m for t, _, m in read_mcap(tmp_path / "t.mcap", ["/scene"]))
+        ids = {e["id"] for e in scene["entities"]}
+        assert {"table", "object"} <= ids and any(i.startswith("hand/") for i in ids)
+    # the paired table McNemar reads
+    wide = TR.paired(o)
+    assert set(wide.columns) == {"random", "stub", "copy"} and len(wide) == int(
+        o.groupby("scene_id")["valid"].all().sum()
+    )
+    res = MC.compare(wide, [("stub", "copy")])
+    assert res.iloc[0]["first_only"] == res.iloc[0]["second_only"] == 0 and res.iloc[0]["p_chi2_cc"] == 1.0
+
+
+def test_disagreements_order_and_figure(tmp_path):
+    o = pd.DataFrame(
+        {
+            "scene_id": ["a", "a", "b", "b", "c", "c"],
+            "method": ["gm", "gea1"] * 3,
+            "success": [False, True, True, False, True, True],
+            "valid": True,
+        }
+    )
+    d = TR.disagreements(o, "gea1", "gm")
+    assert d.index.tolist() == ["a", "b"] and d["first_wins"].tolist() == [True, False]
+    assert TR.disagreements(o, "gea2", "gm").empty

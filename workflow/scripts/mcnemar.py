@@ -1,0 +1,24 @@
+"""collect_trial: the paired outcomes of every shard, Table 5.5's McNemar tests, the Figure 5.14 counterpart (5.6)."""
+
+import pandas as pd
+
+from pipeline.core.io import Stage, atomic_path, read_parquet, save_figure
+from pipeline.grasping import mcnemar as MC
+from pipeline.grasping import trial as TR
+
+smk = snakemake  # noqa: F821
+stage = Stage(smk, "collect_trial")
+outcomes = pd.concat([read_parquet(p) for p in smk.input.outcomes], ignore_index=True)
+views = pd.concat([read_parquet(p) for p in smk.input.views], ignore_index=True)
+cands = pd.concat([read_parquet(p) for p in smk.input.candidates], ignore_index=True)
+stage.write_parquet(outcomes, smk.output.outcomes, TR.OUTCOME_SCHEMA)
+table = MC.compare(TR.paired(outcomes), TR.PAIRS)
+stage.write_parquet(table, smk.output.mcnemar)
+with atomic_path(smk.output.markdown) as tmp:
+    tmp.write_text(MC.markdown(table, TR.METHOD_NAMES))
+first = "gea1" if "gea1" in set(outcomes["method"]) else "random"
+fig = TR.figure_disagreements(outcomes, views, cands, first, "gm", int(smk.params.figure_scenes))
+save_figure(fig, smk.output.figure)
+stage.log.info(
+    "McNemar:\n%s", table[["first", "second", "scenes", "first_only", "second_only", "p_chi2_cc", "p_exact"]]
+)
