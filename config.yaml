@@ -42,3 +42,7 @@ grasping:                             # the generative model GM (5.2, 5.5); ever
   # GM generation scaled to ~2-3 s per scene on one core (docs/generative.md, "Stages"): 240 scenes within the
   # default DAG's hour. The notes' values (100,000 seeds, 5,000 query kernels, 30 + 470 steps): profiles/thesis.yaml
   gm: {n_seeds: 10000, query_kernels: 500, anneal_steps: [5, 30]}
+
+# The paired trial (5.6): the schema's defaults are this profile's (4 shards x 24 = 96 scenes; the thesis's effect,
+# b = 15, c = 5 of 49, needs 83 for 80 % power; 50 GM candidates per scene); docs/trial.md
+trial: {}

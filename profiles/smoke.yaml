@@ -34,3 +34,8 @@ objects:                              # a handful of objects, coarse CoACD: well
   coacd: {threshold: 0.3, mcts_iterations: 20, mcts_max_depth: 2, mcts_nodes: 8, resolution: 500}
   silhouettes: {n_azimuth: 8, elevations: [30], large_size: 48}
   gallery_decompositions: 4
+
+trial:                                # the paired trial (5.6): two scenes, a few candidates (docs/trial.md)
+  shards: 1
+  scenes_per_shard: 2
+  candidates_per_scene: 8

@@ -31,3 +31,9 @@ objects:                              # Section 5.4: 294 objects, 250 train over
   coacd: {threshold: 0.05, mcts_iterations: 150, mcts_max_depth: 3, mcts_nodes: 20, resolution: 2000}  # CoACD defaults (pre-processing off)
   silhouettes: {large_size: 128, n_azimuth: 24, elevations: [0, 20, 40, 60]}
   gallery_decompositions: 20
+
+trial:                                # the paired trial (5.6) at the size a cluster affords (docs/trial.md)
+  shards: 20
+  scenes_per_shard: 25                # 500 scenes: 80 % power for effects well below the thesis's (83 scenes)
+  candidates_per_scene: 1000          # 5.3.3 step 3 for the robot: top 100 of each of the 10 types
+  threads: 4

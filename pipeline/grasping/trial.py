@@ -534,18 +534,45 @@ def figure_disagreements(
     return fig
 
 
+def trial_data(cands: pd.DataFrame, view: Mapping[str, Any], image_size: int) -> Any:
+    """The evaluative networks' input for one scene's candidates: a `GraspData` (pipeline.grasping.dataset) whose
+    one image is the reference view's colourised image (resized to the network's input as the dataset resizes) and
+    whose grasp vectors are the candidates in that camera's frame with their one-hot type (5.3); labels unknown."""
+    from pipeline.grasping import dataset as DS
+
+    w, _ = K.unpack(cands)
+    n = len(cands)
+    image = DS.resize_images(ST.decode_image(view)[None], int(image_size))
+    eye = np.broadcast_to(np.asarray(view["eye"], float), (n, 3))
+    quat = np.broadcast_to(np.asarray(view["quat"], float), (n, 4))
+    grasp = (
+        DS.grasp_vectors(w.reshape(n, -1), eye, quat, DS.grasp_type_indices(cands))
+        if n
+        else np.zeros((0, DS.GRASP_DIM), np.float32)
+    )
+    cls = {c: i for i, c in enumerate(getattr(DS, "CLASSES", ()))}
+    return DS.GraspData(
+        images=image,
+        view_class=np.array([cls.get(str(view.get("class_name", "")), -1)], np.int64),
+        view_index=np.zeros(n, np.int64),
+        grasp=grasp.astype(np.float32),
+        label=np.zeros(n, np.int64),
+        weight=np.ones(n, np.float32),
+        rows=cands[["scene_id", "candidate_id"]].reset_index(drop=True),
+    )
+
+
 def network_rankers(weights: Mapping[str, str | Path], log: logging.Logger = LOG) -> dict[str, Ranker]:
-    """Rankers of the evaluative methods from their weights ({"gea1": em1.pt, ...}), through the evaluative
-    package's loader and `predict(model, data)` (pipeline.grasping.training), the scene's candidates seen in the
-    reference view (`pipeline.grasping.dataset.trial_data`)."""
+    """Rankers of the evaluative methods from their weights ({"gea1": em1.pt, ...}): the network rebuilt from the
+    file (`pipeline.grasping.training.load_model`, weights_only) and `predict(model, data)` on `trial_data`."""
     if not weights:
         return {}
-    from pipeline.grasping import dataset as DS
     from pipeline.grasping import training as TRN
 
     out = {}
     for method, path in weights.items():
-        model = TRN.load_model(path, NETWORKS[method])
-        out[method] = network_ranker(TRN.predict, model, DS.trial_data)
-        log.info("%s ranks with %s (%s)", method, NETWORKS[method], path)
+        model = TRN.load_model(path)
+        size = int(model.spec.image_size)
+        out[method] = network_ranker(TRN.predict, model, lambda c, v, size=size: trial_data(c, v, size))
+        log.info("%s ranks with %s (%s, %d px input)", method, model.spec.name, path, size)
     return out

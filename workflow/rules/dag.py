@@ -415,7 +415,7 @@ def trial_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
     out["gm_summary"] = rules.learn_generative.output.summary
     for method in trial_methods(config, rules):
         if method in TRIAL_NETWORKS:
-            out[method] = rules.train.output[0].format(model=TRIAL_NETWORKS[method])
+            out[method] = rules.train.output.weights.format(model=TRIAL_NETWORKS[method])
     return out
 
 
