@@ -43,6 +43,15 @@ grasping:                             # the generative model GM (5.2, 5.5); ever
   # default DAG's hour. The notes' values (100,000 seeds, 5,000 query kernels, 30 + 470 steps): profiles/thesis.yaml
   gm: {n_seeds: 10000, query_kernels: 500, anneal_steps: [5, 30]}
 
+evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in workflow/schemas/config.schema.yaml (docs/evaluative.md)
+  # Scaled so the chain (2 pretrainings, 2 trainings, predictions, evaluation) takes ~15 min on 2 cores: 1/8 of
+  # the channels, 64 x 64 images, 10 epochs. The thesis's networks (width 1, 224 x 224, 20 epochs): profiles/thesis.yaml
+  width: 0.125
+  image_size: 64
+  epochs: 10
+  patience: 3
+  pretrain: {epochs: 3, max_views: 1000}
+
 # The paired trial (5.6): the schema's defaults are this profile's (4 shards x 24 = 96 scenes; the thesis's effect,
 # b = 15, c = 5 of 49, needs 83 for 80 % power; 50 GM candidates per scene); docs/trial.md
 trial: {}
