@@ -141,3 +141,21 @@ def test_disagreements_order_and_figure(tmp_path):
     d = TR.disagreements(o, "gea1", "gm")
     assert d.index.tolist() == ["a", "b"] and d["first_wins"].tolist() == [True, False]
     assert TR.disagreements(o, "gea2", "gm").empty
+
+
+def test_network_ranker_scores_every_candidate(tmp_path):
+    """gea1 through the evaluative package's API: a small EM1 saved and loaded (weights_only), scores in [0, 1]."""
+    from pipeline.grasping import evaluative as EV
+    from pipeline.grasping import training as TRN
+
+    net = EV.network(EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch"))
+    path = TRN.save_model(tmp_path / "em1.pt", net)
+    ranker = TR.network_rankers({"gea1": path})["gea1"]
+    cands = _table([_candidate([0, 0, 0.3 + 0.01 * i]) for i in range(4)]).assign(grasp_type_index=[0, 1, 2, 3])
+    img = np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8)
+    view = {"scene_id": "s", "eye": [0.5, 0.0, 0.5], "quat": [1.0, 0, 0, 0], "image_size": 64, "image": img.tobytes()}
+    scores = ranker(cands, view, np.random.default_rng(0))
+    assert scores.shape == (4,) and ((scores >= 0) & (scores <= 1)).all()
+    data = TR.trial_data(cands, view, 32)
+    assert data.images.shape == (1, 32, 32, 3) and data.grasp.shape == (4, 280) and (data.view_index == 0).all()
+    assert np.allclose(data.grasp[:, 270:].argmax(1), [0, 1, 2, 3])

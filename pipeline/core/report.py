@@ -172,16 +172,16 @@ def check_simulated(results: Path) -> list[Finding]:
     for m in ("gm", "gea1", "gea2"):
         claim = f"{m.upper()} top grasp success in simulation (5.5)"
         ours = None
-        if top is not None and {"method", "success_rate"} <= set(top.columns):
-            hit = top.loc[top["method"] == m, "success_rate"]
+        if top is not None and {"method", "top_rate"} <= set(top.columns):
+            hit = top.loc[top["method"] == m, "top_rate"]
             ours = float(hit.iloc[0]) if len(hit) else None
         out.append(_rate_finding("5.5", claim, TV.value(f"{m}_top"), ours))
     conf = _read(results, "grasping/evaluation/confusion.parquet")
     for m in ("gea1", "gea2"):
         claim = f"{m.upper()} success-prediction accuracy (5.5, Tables 5.3-5.4)"
         ours = None
-        if conf is not None and {"model", "accuracy"} <= set(conf.columns):
-            hit = conf.loc[conf["model"].isin([m, m.replace("gea", "em")]), "accuracy"]
+        if conf is not None and {"method", "accuracy"} <= set(conf.columns):
+            hit = conf.loc[conf["method"] == m, "accuracy"]
             ours = float(hit.iloc[0]) if len(hit) else None
         out.append(_rate_finding("5.5", claim, TV.value(f"{m}_accuracy"), ours))
     return out
@@ -249,9 +249,11 @@ SECTIONS: list[Section] = [
                      ("grasping/views/test/0_colourised.png", "Figure 5.4 counterpart: colourised depth images"),
                      ("grasping/views/test/0_cameras.png", "Figure 5.8 counterpart: camera poses")]),
     Section("5.5", "5.5 Simulated evaluation of GEA1 and GEA2", "Tables 5.3, 5.4, Figure 5.12",
-            tables=[("grasping/evaluation/confusion.md", "Tables 5.3-5.4 counterpart"),
-                    ("grasping/evaluation/top_grasp.md", "top-grasp success of GM, GEA1, GEA2")],
-            figures=[("grasping/evaluation/rank_curve.png", "Figure 5.12 counterpart: success vs rank")],
+            tables=[("grasping/evaluation/simulation.md",
+                     "Tables 5.3-5.4 counterpart and the top-grasp success of GM, GEA1, GEA2")],
+            figures=[("grasping/evaluation/rank_curve.png", "Figure 5.12 counterpart: success vs rank"),
+                     ("grasping/evaluation/per_class.png", "top-grasp success per class (Table 5.2's layout)"),
+                     ("grasping/models/*_learning_curve.png", "training curves of EM1 and EM2 (Eq. 5.9)")],
             values=["Table 5.3", "Table 5.4", "text"], check=check_simulated),
     Section("5.6", "5.6 The paired trial", "Table 5.5, Figure 5.14",
             tables=[("grasping/paired/mcnemar.md", "Table 5.5 counterpart: 2 x 2 tables and McNemar tests")],
