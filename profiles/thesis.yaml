@@ -41,6 +41,6 @@ evaluative:                           # 5.3, 5.5: full VGG-16 / ResNet-50 networ
 
 trial:                                # the paired trial (5.6) at the size a cluster affords (docs/trial.md)
   shards: 20
-  scenes_per_shard: 25                # 500 scenes: 80 % power for effects well below the thesis's (83 scenes)
+  scenes_per_shard: 25                # 500 scenes: 80 % power down to an 8-point difference (the thesis: 20)
   candidates_per_scene: 1000          # 5.3.3 step 3 for the robot: top 100 of each of the 10 types
   threads: 4

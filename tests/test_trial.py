@@ -159,3 +159,8 @@ def test_network_ranker_scores_every_candidate(tmp_path):
     data = TR.trial_data(cands, view, 32)
     assert data.images.shape == (1, 32, 32, 3) and data.grasp.shape == (4, 280) and (data.view_index == 0).all()
     assert np.allclose(data.grasp[:, 270:].argmax(1), [0, 1, 2, 3])
+
+
+def test_feasibility_defaults_are_the_schema_defaults(cfg):
+    assert TR.Feasibility.from_config(cfg["trial"]["feasibility"]) == TR.Feasibility()
+    assert TR.Feasibility.from_config({}) == TR.Feasibility()
