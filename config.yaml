@@ -53,5 +53,5 @@ evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in workf
   pretrain: {epochs: 3, max_views: 1000}
 
 # The paired trial (5.6): the schema's defaults are this profile's (4 shards x 24 = 96 scenes; the thesis's effect,
-# b = 15, c = 5 of 49, needs 83 for 80 % power; 50 GM candidates per scene); docs/trial.md
+# b = 15, c = 5 of 49, needs 82 for 80 % power; 50 GM candidates per scene); docs/trial.md
 trial: {}

@@ -61,7 +61,7 @@ def test_report_follows_the_thesis_and_says_what_is_absent(tmp_path):
     # the synthetic trial is Table 5.5 itself: GEA1 vs GM reproduces, the OR gains too
     assert "| 5.6 | GEA1 beats GM, two-tailed McNemar (Table 5.5) |" in summary
     line = next(ln for ln in summary.splitlines() if "GEA1 beats GM" in ln)
-    assert line.endswith("| reproduced |") and "p = 0.0442" in line
+    assert "| reproduced |" in line and "p = 0.0442" in line
     rate = next(ln for ln in summary.splitlines() if "GEA1 success in the paired trial" in ln)
-    assert "| 77.6 % | 77.6 % (" in rate and rate.endswith("| reproduced |")
+    assert "| 77.6 % | 77.6 % (" in rate and "| reproduced |" in rate
     assert "OR grouping improves top-5" in summary and "absent" in summary

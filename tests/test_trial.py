@@ -63,8 +63,8 @@ def test_pick_takes_each_methods_top_feasible_and_gm_order():
     rngs = {m: np.random.default_rng(0) for m in ("gm", "stub")}
     picks = pd.DataFrame(TR.pick(cands, {"scene_id": "s"}, ok, {"gm": TR.rank_gm, "stub": stub}, rngs))
     gm, st = picks.set_index("method").loc["gm"], picks.set_index("method").loc["stub"]
-    assert gm["candidate_id"] == 1 and gm["skipped"] == 1 and gm["method_rank"] == 1  # 0 was infeasible
-    assert st["candidate_id"] == 3 and st["skipped"] == 1 and st["gm_rank"] == 3
+    assert gm["candidate_id"] == 1 and gm["method_rank"] == 1  # 0 was infeasible
+    assert st["candidate_id"] == 3 and st["method_rank"] == 1 and st["gm_rank"] == 3
     none = TR.pick(cands, {"scene_id": "s"}, np.zeros(5, bool), {"gm": TR.rank_gm}, rngs)
     assert none[0]["candidate_id"] == -1 and math.isnan(none[0]["score"])
 

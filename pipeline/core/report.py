@@ -196,11 +196,18 @@ def check_trial(results: Path) -> list[Finding]:
     for _, r in t.iterrows():
         rates.setdefault(r["first"], (r["first_rate"], int(r["scenes"])))
         rates.setdefault(r["second"], (r["second_rate"], int(r["scenes"])))
+    why = ""
+    gm_rate = rates.get("gm", (None, 0))[0]
+    gen = _read(results, "grasping/evaluation/generative.parquet")
+    if gm_rate is not None and gm_rate < 0.2 and gen is not None:
+        avg = float(gen.loc[gen["class_name"] == "Total", "gm_average"].iloc[0])
+        why = (f"; why: GM's grasps succeed {100 * avg:.1f} % in this run's simulation (5.2 row), so most pairs "
+               "fail with both methods and few are discordant")  # fmt: skip
     for m in ("gm", "gea1", "gea2"):
         ours, n = rates.get(m, (None, 0))
         out.append(_rate_finding("5.6", f"{m.upper()} success in the paired trial (Table 5.5)",
                                  TV.value(f"trial_{m}"), ours,
-                                 f"{n} simulated scenes (thesis: 49 robot scenes)" if n else "method not run"))  # fmt: skip
+                                 f"{n} simulated scenes (thesis: 49 robot scenes){why}" if n else "method not run"))  # fmt: skip
     for first in ("gea1", "gea2"):
         row = t[(t["first"] == first) & (t["second"] == "gm")]
         claim = f"{first.upper()} beats GM, two-tailed McNemar (Table 5.5)"
@@ -335,8 +342,8 @@ def summary(findings: Sequence[Finding]) -> dict[str, int]:
 
 def summary_markdown(findings: Sequence[Finding]) -> str:
     """The summary as Markdown (what the README shows)."""
-    lines = ["| section | claim | thesis | this run | verdict |", "| --- | --- | --- | --- | --- |"]
-    lines += [f"| {f.section} | {f.claim} | {f.thesis} | {f.ours} | {f.verdict} |" for f in findings]
+    lines = ["| section | claim | thesis | this run | verdict | note |", "| --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {f.section} | {f.claim} | {f.thesis} | {f.ours} | {f.verdict} | {f.note} |" for f in findings]
     return "\n".join(lines) + "\n"
 
 

@@ -13,7 +13,7 @@ discordant pairs and delta = p10 - p01 their difference; the thesis's effect is 
 scenes for 80 % power at alpha 0.05). `power` gives the exact power of the continuity-corrected test at a given n
 for the same effect (summing over the binomial number of discordant pairs and the binomial split of them), which
 checks the formula (tests/test_mcnemar.py); the corrected test is conservative, so its exact power reaches 80 % at
-83 scenes (`scenes_for_exact_power`), the number the trial is sized by.
+82 scenes (`scenes_for_exact_power`), the number the trial is sized by.
 """
 
 from __future__ import annotations
@@ -105,7 +105,7 @@ def power(n: int, p10: float, p01: float, alpha: float = 0.05, exact: bool = Fal
 
 def scenes_for_exact_power(p10: float, p01: float, target: float = 0.8, alpha: float = 0.05, limit: int = 5000) -> int:
     """The smallest n whose exact power (`power`, continuity-corrected test) reaches `target`, searched upward from
-    Connor's n (the corrected test is conservative, so it needs a few more: 83 instead of 75 for Table 5.5)."""
+    Connor's n (the corrected test is conservative, so it needs a few more: 82 instead of 75 for Table 5.5)."""
     n = scenes_for_power(p10, p01, target, alpha)
     while n < limit and power(n, p10, p01, alpha) < target:
         n += 1

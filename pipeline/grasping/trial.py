@@ -260,9 +260,8 @@ PICK_SCHEMA = pa.schema(
         ("scene_id", pa.string()),
         ("method", pa.string()),
         ("candidate_id", pa.int32()),  # -1: no feasible candidate
-        ("method_rank", pa.int32()),  # position of the pick in the method's own ranking (0 = its top)
+        ("method_rank", pa.int32()),  # the pick's place in the method's ranking: the higher-ranked ones were infeasible
         ("score", pa.float64()),  # the method's score of the pick
-        ("skipped", pa.int32()),  # higher-ranked candidates the feasibility filter removed
         ("gm_rank", pa.int32()),  # the pick's GM likelihood rank
         ("n_candidates", pa.int32()),
         ("n_feasible", pa.int32()),
@@ -298,11 +297,10 @@ def pick(
                 "candidate_id": int(cands["candidate_id"].iloc[i]),
                 "method_rank": int(np.flatnonzero(np.asarray(order) == i)[0]),
                 "score": float(scores[i]),
-                "skipped": int(np.flatnonzero(np.asarray(order) == i)[0]),
                 "gm_rank": int(cands["rank"].iloc[i]) if "rank" in cands else -1,
             }
         else:
-            row |= {"candidate_id": -1, "method_rank": -1, "score": math.nan, "skipped": len(cands), "gm_rank": -1}
+            row |= {"candidate_id": -1, "method_rank": -1, "score": math.nan, "gm_rank": -1}
         rows.append(row)
     return rows
 
@@ -521,6 +519,9 @@ def figure_disagreements(
                 hc = (centres - np.asarray(v["eye"])) @ rot
                 ax.scatter(hc[:, 0], hc[:, 1], s=4, c="tab:green" if ok else "tab:red", alpha=0.6)
             ax.set_title(f"{METHOD_NAMES.get(method, method)}: {'success' if ok else o['outcome']}\n{sid}", fontsize=6)
+            lo, hi = cam[:, :2].min(axis=0) - 0.12, cam[:, :2].max(axis=0) + 0.12  # the object and the hand near it
+            ax.set_xlim(lo[0], hi[0])
+            ax.set_ylim(lo[1], hi[1])
             ax.set_aspect("equal")
             ax.set_xticks([])
             ax.set_yticks([])

@@ -461,6 +461,7 @@ def evaluative_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
         out += [f.format(model=m) for f in rules.train.output]
     return out + list(rules.evaluate_simulation.output)
 
+
 # --- paired trial (Section 5.6, Table 5.5; docs/trial.md)
 # The trial's evaluative methods need the networks' weights: gea1 / gea2 rank only when the evaluative rules
 # (`train`, workflow/rules/evaluative.smk) are in the workflow, so the trial runs with gm and random without them.

@@ -694,7 +694,7 @@ properties:
         default: [gm, gea1, gea2, random]
         description: "ranking methods (gm: likelihood; gea1/gea2: EM1/EM2 predicted success, used only when the evaluative rules (train) are in the workflow; random: a seeded shuffle)"
       shards: {type: integer, minimum: 1, default: 4, description: "trial shards (jobs; each samples its own scenes from seed stream paired_trial/<shard>)"}
-      scenes_per_shard: {type: integer, minimum: 1, default: 24, description: "scenes per shard (default 4 x 24 = 96 >= the 83 the thesis's effect needs for 80 % power, docs/trial.md)"}
+      scenes_per_shard: {type: integer, minimum: 1, default: 24, description: "scenes per shard (default 4 x 24 = 96 > the 82 the thesis's effect needs for 80 % power, docs/trial.md)"}
       candidates_per_scene: {type: integer, minimum: 1, default: 50, description: "GM candidates each method ranks (5.3.3 step 3 for the robot: top 100 of each type = 1,000, profiles/thesis.yaml)"}
       threads: {type: integer, minimum: 1, default: 1, description: "executor threads of one shard job"}
       backend: {type: string, enum: [auto, gl, ray], default: ray, description: "depth path of the reference view"}
