@@ -164,3 +164,34 @@ def test_network_ranker_scores_every_candidate(tmp_path):
 def test_feasibility_defaults_are_the_schema_defaults(cfg):
     assert TR.Feasibility.from_config(cfg["trial"]["feasibility"]) == TR.Feasibility()
     assert TR.Feasibility.from_config({}) == TR.Feasibility()
+
+
+def test_scene_mcap_entities_cloud_and_images(tmp_path, cfg):
+    import base64
+
+    from pipeline.core.io import McapLog
+    from pipeline.sim import scene_mcap as SM
+    from pipeline.sim import scenes as S
+
+    catalog = SS.write_primitive_objects(tmp_path / "prims")
+    row = SS.sample_scenes(catalog, {**cfg["sim"], "scenes_per_shard": 1}, "test", 0, np.random.default_rng(0)).iloc[0]
+    row = row.to_dict()
+    scene = S.build_scene(row, SS.object_source(row))
+    msg = SM.scene_update(scene, 0)
+    ents = {e["id"]: e for e in msg["entities"]}
+    assert ents["table"]["cubes"][0]["size"] == {"x": 1.0, "y": 1.0, "z": 0.05}
+    assert ents["object"]["frame_id"] == "object" and ents["object"]["frame_locked"]
+    hand = [e for i, e in ents.items() if i.startswith("hand/")]
+    assert len(hand) > 10 and all(e["frame_id"] == e["id"] for e in hand)
+    frames = SM.HandFrames(scene).message(scene.model.qpos0, 0)
+    assert {t["child_frame_id"] for t in frames["transforms"]} == {e["id"] for e in hand}
+    pts = np.arange(12, dtype=np.float32).reshape(4, 3)
+    pc = SM.point_cloud(pts, 0)
+    assert np.array_equal(np.frombuffer(base64.b64decode(pc["data"]), np.float32).reshape(4, 3), pts)
+    depth = SM.raw_image(np.full((2, 3), 0.5), 0)
+    assert depth["encoding"] == "16UC1" and np.frombuffer(base64.b64decode(depth["data"]), "<u2").tolist() == [500] * 6
+    with McapLog(tmp_path / "s.mcap") as log:  # a row-only writer (the demonstrations'): table, object, hand
+        fk = H.HandFK()
+        SM.log_row_scene(log, row, 0, fk.model, fk.geom_ids)
+    ((_, _, m),) = read_mcap(tmp_path / "s.mcap", ["/scene"])
+    assert {"table", "object"} <= {e["id"] for e in m["entities"]} and len(m["entities"]) > 10

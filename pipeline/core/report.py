@@ -316,7 +316,17 @@ def _thesis_html(section: Section) -> str:
         f"<tr><td>{_esc(r.table)}</td><td>{_esc(r.description)}</td><td>{r.value:.4g} {_esc(r.unit)}</td></tr>"
         for r in sel.itertuples()
     )
-    return f"<h4>Thesis (published)</h4><table><tr><th>where</th><th>what</th><th>value</th></tr>{rows}</table>"
+    extra = ""
+    if "Table 5.5" in section.values:  # the 2 x 2 tables themselves, in the thesis's layout
+        from pipeline.grasping.mcnemar import TABLE_5_5
+
+        for (first, second), t in TABLE_5_5.items():
+            f, g = first.upper(), second.upper()
+            extra += (f"<table><tr><th>{f} \\ {g}</th><th># succs</th><th># fails</th></tr>"
+                      f"<tr><td># succs</td><td>{t[0][0]}</td><td>{t[0][1]}</td></tr>"
+                      f"<tr><td># fails</td><td>{t[1][0]}</td><td>{t[1][1]}</td></tr></table>")  # fmt: skip
+    return (f"<h4>Thesis (published)</h4><table><tr><th>where</th><th>what</th><th>value</th></tr>{rows}</table>"
+            + extra)  # fmt: skip
 
 
 def _findings_html(findings: Sequence[Finding], with_section: bool = False) -> str:
