@@ -179,11 +179,18 @@ def check_simulated(results: Path) -> list[Finding]:
     conf = _read(results, "grasping/evaluation/confusion.parquet")
     for m in ("gea1", "gea2"):
         claim = f"{m.upper()} success-prediction accuracy (5.5, Tables 5.3-5.4)"
-        ours = None
+        ours, note = None, ""
         if conf is not None and {"method", "accuracy"} <= set(conf.columns):
-            hit = conf.loc[conf["method"] == m, "accuracy"]
-            ours = float(hit.iloc[0]) if len(hit) else None
-        out.append(_rate_finding("5.5", claim, TV.value(f"{m}_accuracy"), ours))
+            hit = conf[conf["method"] == m]
+            ours = float(hit["accuracy"].iloc[0]) if len(hit) else None
+            if len(hit) and {"gtf_ps", "gtf_pf", "gts_ps", "gts_pf"} <= set(hit.columns):
+                r = hit.iloc[0]
+                n = r["gts_ps"] + r["gts_pf"] + r["gtf_ps"] + r["gtf_pf"]
+                base = (r["gtf_ps"] + r["gtf_pf"]) / n if n else float("nan")
+                note = f"{100 * (1 - base):.1f} % of the test grasps succeed (thesis: 49 %)"
+                if ours is not None and ours <= base + 0.01:
+                    note += f"; why: no better than predicting failure everywhere ({100 * base:.1f} %)"
+        out.append(_rate_finding("5.5", claim, TV.value(f"{m}_accuracy"), ours, note))
     return out
 
 
