@@ -48,7 +48,7 @@ class Finding:
     claim: str
     thesis: str
     ours: str
-    verdict: str  # reproduced | not reproduced | different data | absent
+    verdict: str  # reproduced | not reproduced | inconclusive (underpowered) | different data | absent
     note: str = ""
 
 
@@ -227,6 +227,8 @@ def check_trial(results: Path) -> list[Finding]:
         verdict = "reproduced" if better and r["p_chi2_cc"] < 0.05 else "not reproduced"
         if first == "gea2" and better:  # the thesis's GEA2 result was itself not significant (p = 0.0665)
             verdict = "reproduced"
+        if verdict != "reproduced" and r["power_thesis_effect"] < 0.8:
+            verdict = "inconclusive"  # too few scenes to detect the thesis's effect at all
         out.append(Finding("5.6", claim, thesis,
                            f"b = {int(r['first_only'])}, c = {int(r['second_only'])}, p = {r['p_chi2_cc']:.4f} "
                            f"(exact {r['p_exact']:.4f})", verdict,
