@@ -224,9 +224,9 @@ def check_trial(results: Path) -> list[Finding]:
             continue
         r = row.iloc[0]
         better = r["first_only"] > r["second_only"]
-        verdict = "reproduced" if better and r["p_chi2_cc"] < 0.05 else "not reproduced"
-        if first == "gea2" and better:  # the thesis's GEA2 result was itself not significant (p = 0.0665)
-            verdict = "reproduced"
+        # The thesis's GEA2 result was itself short of 0.05 (p = 0.0665, "comes close"): 0.1 for it.
+        alpha = 0.05 if first == "gea1" else 0.10
+        verdict = "reproduced" if better and r["p_chi2_cc"] < alpha else "not reproduced"
         if verdict != "reproduced" and r["power_thesis_effect"] < 0.8:
             verdict = "inconclusive"  # too few scenes to detect the thesis's effect at all
         out.append(Finding("5.6", claim, thesis,
