@@ -20,6 +20,7 @@ include: "workflow/rules/objects.smk"
 include: "workflow/rules/sim.smk"
 include: "workflow/rules/grasping.smk"
 include: "workflow/rules/evaluative.smk"
+include: "workflow/rules/trial.smk"
 include: "workflow/rules/report.smk"
 
 

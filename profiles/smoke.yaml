@@ -41,3 +41,9 @@ evaluative:                           # the smallest networks that run: seconds 
   epochs: 1
   batch_size: 16
   pretrain: {epochs: 1, max_views: 16}
+
+
+trial:                                # the paired trial (5.6): two scenes, a few candidates (docs/trial.md)
+  shards: 1
+  scenes_per_shard: 2
+  candidates_per_scene: 8
