@@ -38,22 +38,6 @@ VALUES: list[tuple[str, str, str, float, str, str]] = [
     ("3.5.2", "Table 3.4", "chop_butterfly", 66.17, "%", "CHOP on the Butterfly dataset (+- 2.3)"),
     ("3.5.3", "Table 3.5", "chop_animals", 85.9, "%", "CHOP on the Animals dataset (+- 2.4)"),
     ("3.5.3", "Table 3.5", "nnsvm_animals", 84.30, "%", "NN-SVM on Animals (+- 1.0)"),
-    # 5.5: simulated evaluation
-    ("5.5", "text", "gea1_accuracy", 73.8, "%", "GEA1 success-prediction accuracy on the test grasps"),
-    ("5.5", "text", "gea2_accuracy", 77.8, "%", "GEA2 success-prediction accuracy on the test grasps"),
-    ("5.5", "text", "gm_top", 69.6, "%", "GM top grasp success over 1,561 test scenes (1087)"),
-    ("5.5", "text", "gea1_top", 83.3, "%", "GEA1 top grasp success (1300/1561)"),
-    ("5.5", "text", "gea2_top", 90.0, "%", "GEA2 top grasp success (1389/1561; printed 90 %)"),
-    ("5.5", "Table 5.3", "gea1_recall_success", 85.0, "%", "GEA1: GTS predicted success"),
-    ("5.5", "Table 5.3", "gea1_recall_failure", 63.0, "%", "GEA1: GTF predicted failure"),
-    ("5.5", "Table 5.4", "gea2_recall_success", 83.0, "%", "GEA2: GTS predicted success"),
-    ("5.5", "Table 5.4", "gea2_recall_failure", 73.0, "%", "GEA2: GTF predicted failure"),
-    # 5.6: the robot trial
-    ("5.6", "Table 5.5", "trial_gm", 57.1, "%", "GM success over 49 robot scenes"),
-    ("5.6", "Table 5.5", "trial_gea1", 77.6, "%", "GEA1 success"),
-    ("5.6", "Table 5.5", "trial_gea2", 75.5, "%", "GEA2 success"),
-    ("5.6", "Table 5.5", "p_gea1_gm", 0.0442, "p", "two-tailed McNemar, GEA1 vs GM (b = 15, c = 5)"),
-    ("5.6", "Table 5.5", "p_gea2_gm", 0.0665, "p", "two-tailed McNemar, GEA2 vs GM (b = 14, c = 5)"),
 ]
 
 
@@ -63,6 +47,33 @@ def table() -> pd.DataFrame:
     for cls, (avg, top) in TV52.TABLE_5_2.items():
         rows.append(("5.5", "Table 5.2", f"gm_average_{cls}", avg, "%", f"GM average grasp success, {cls}"))
         rows.append(("5.5", "Table 5.2", f"gm_top_{cls}", top, "%", f"GM top-ranked grasp success, {cls}"))
+    # 5.5, the simulated evaluation: accuracies, top grasps (text after Table 5.2), recalls (Tables 5.3, 5.4)
+    for m, acc in TV52.ACCURACY.items():
+        rows.append(("5.5", "text", f"{m}_accuracy", 100 * acc, "%", f"{m.upper()} success-prediction accuracy"))
+    for m, (k, n, printed) in TV52.TOP_GRASP.items():
+        rows.append(("5.5", "text", f"{m}_top", printed, "%", f"{m.upper()} top grasp success ({k}/{n} scenes)"))
+    for _, c in TV52.confusion_tables().iterrows():
+        table_no = "Table 5.3" if c["method"] == "gea1" else "Table 5.4"
+        for what in ("success", "failure"):
+            value = round(100 * c[f"recall_{what}"])  # printed as whole per cent
+            rows.append(
+                (
+                    "5.5",
+                    table_no,
+                    f"{c['method']}_recall_{what}",
+                    value,
+                    "%",
+                    "recall of " + ("successes" if what == "success" else "failures"),
+                )
+            )
+    # 5.6, the robot trial (Table 5.5)
+    for m, rate in TV52.TABLE_5_5_RATES.items():
+        rows.append(
+            ("5.6", "Table 5.5", f"trial_{m}", 100 * rate, "%", f"{m.upper()} success, {TV52.TABLE_5_5_SCENES} scenes")
+        )
+    for (first, second), p in TV52.TABLE_5_5_P.items():
+        (_, b), (c, _) = TV52.TABLE_5_5[(first, second)]
+        rows.append(("5.6", "Table 5.5", f"p_{first}_{second}", p, "p", f"two-tailed McNemar, b = {b}, c = {c}"))
     return pd.DataFrame(rows, columns=["section", "table", "key", "value", "unit", "description"])
 
 

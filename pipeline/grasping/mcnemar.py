@@ -27,17 +27,13 @@ from scipy import stats
 from statsmodels.stats.contingency_tables import mcnemar as sm_mcnemar
 
 from pipeline.grasping.evaluation import wilson
-
-#: Table 5.5 (Section 5.6): (row method, GM) -> [[both succeed, row succeeds GM fails], [row fails GM succeeds,
-#: both fail]], and the printed success rates and p-values.
-TABLE_5_5 = {
-    ("gea1", "gm"): [[23, 15], [5, 6]],
-    ("gea2", "gm"): [[23, 14], [5, 7]],
-}
-TABLE_5_5_P = {("gea1", "gm"): 0.0442, ("gea2", "gm"): 0.0665}
-TABLE_5_5_RATES = {"gm": 0.571, "gea1": 0.776, "gea2": 0.755}
-TABLE_5_5_SCENES = 49
-TABLE_5_5_SOURCE = "thesis Section 5.6, Table 5.5"
+from pipeline.grasping.thesis_values import (  # noqa: F401 (Table 5.5 lives with the other thesis values)
+    TABLE_5_5,
+    TABLE_5_5_P,
+    TABLE_5_5_RATES,
+    TABLE_5_5_SCENES,
+    TABLE_5_5_SOURCE,
+)
 
 
 def table_2x2(first: Iterable[bool], second: Iterable[bool]) -> np.ndarray:

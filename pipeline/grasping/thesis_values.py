@@ -1,5 +1,7 @@
 """The thesis's published numbers that the grasping stages are compared with, with where they are printed.
 
+The one place for Part II's published numbers (pipeline/core/thesis_values.py joins them with Part I's for the report).
+
 TABLE_5_2: Section 5.5, Table 5.2, "The average and top grasp performances of the Generative Model (GM) on
 simulated, unbalanced data": per class (average grasp success %, top-ranked grasp success %), table collisions
 ignored. Printed as "average - top"; Teapot reads 26.9 - 23.9 % (top below average), copied as printed.
@@ -80,3 +82,15 @@ def confusion_tables() -> pd.DataFrame:
             }
         )
     return pd.DataFrame(rows)
+
+
+#: Table 5.5 (Section 5.6, the robot trial): (row method, GM) -> [[both succeed, row succeeds GM fails], [row fails
+#: GM succeeds, both fail]], and the printed success rates and two-tailed McNemar p-values.
+TABLE_5_5_SOURCE = "thesis Section 5.6, Table 5.5"
+TABLE_5_5 = {
+    ("gea1", "gm"): [[23, 15], [5, 6]],
+    ("gea2", "gm"): [[23, 14], [5, 7]],
+}
+TABLE_5_5_P = {("gea1", "gm"): 0.0442, ("gea2", "gm"): 0.0665}
+TABLE_5_5_RATES = {"gm": 0.571, "gea1": 0.776, "gea2": 0.755}
+TABLE_5_5_SCENES = 49
