@@ -36,13 +36,14 @@ import pyarrow as pa
 
 from pipeline.core import transforms as T
 from pipeline.core.io import read_parquet
+from pipeline.grasping import candidates as K
 from pipeline.grasping.grasp_types import GRASP_TYPE_NAMES
 from pipeline.objects.classes import CLASSES
 from pipeline.sim import hand as H
 
-WAYPOINT_DIM = 27  # wrist position 3, wrist quaternion 4, 20 finger/wrist targets (5.3)
-NWAYPOINTS = 10
-NTYPES = 10
+WAYPOINT_DIM = H.NWAYPOINT  # 27: wrist position 3, wrist quaternion 4, 20 finger/wrist targets (5.3)
+NWAYPOINTS = K.NWAYPOINTS  # 10
+NTYPES = len(GRASP_TYPE_NAMES)  # 10
 GRASP_DIM = NWAYPOINTS * WAYPOINT_DIM + NTYPES  # 280: the grasp vector of 5.3
 BALANCE_METHODS = ("weight", "subsample", "none")
 #: Why a grasp is left out, in the order a reason is assigned when several hold (every flag is also counted alone).
