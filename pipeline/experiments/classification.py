@@ -37,6 +37,7 @@ RESULTS_SCHEMA = pa.schema(
         ("n_features", pa.int32()),
         ("fit_s", pa.float64()),
         ("predict_s", pa.float64()),
+        ("setting", pa.string()),
     ]
 )
 
@@ -201,8 +202,11 @@ def _cnn(n_classes: int, channels: Sequence[int], hidden: int):
 def cnn_train(x_train: np.ndarray, y_train: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1):
     """Train the small CNN on CPU (seeded; Adam, cross-entropy); returns (network, class of each output).
 
-    `threads` is fixed by the caller, not by the scheduler: float reductions differ with the thread count, and
-    the result must not depend on `--cores`."""
+    With `val_fraction` > 0 a stratified validation split is carved from the training images and training stops
+    when its accuracy has not improved for `patience` epochs (at most `epochs`); the best epoch's weights are kept
+    (early stopping, so the baseline is trained to convergence rather than for a fixed count). `threads` is fixed by
+    the caller, not by the scheduler: float reductions differ with the thread count, and the result must not
+    depend on `--cores`."""
     import torch
 
     torch.set_num_threads(max(1, int(threads)))
@@ -210,12 +214,23 @@ def cnn_train(x_train: np.ndarray, y_train: np.ndarray, params: Mapping[str, Any
     classes, y_idx = np.unique(y_train, return_inverse=True)
     net = _cnn(len(classes), params["channels"], int(params["hidden"]))
     opt = torch.optim.Adam(net.parameters(), lr=float(params["lr"]), weight_decay=float(params["weight_decay"]))
-    xt = torch.from_numpy(np.asarray(x_train, dtype=np.float32)[:, None] / 255.0)
-    yt = torch.from_numpy(y_idx.astype(np.int64))
+    x_all = torch.from_numpy(np.asarray(x_train, dtype=np.float32)[:, None] / 255.0)
+    y_all = torch.from_numpy(y_idx.astype(np.int64))
+    val_fraction = float(params.get("val_fraction", 0.0))
+    rng = np.random.default_rng([int(seed) % 2**32, 1])
+    val = (
+        stratified_subset(np.arange(len(y_idx)), y_idx, val_fraction, rng)
+        if val_fraction > 0 and len(y_idx) >= 2 * len(classes)
+        else np.zeros(0, np.int64)
+    )
+    fit = np.setdiff1d(np.arange(len(y_idx)), val)
+    xt, yt = x_all[fit], y_all[fit]
     gen = torch.Generator().manual_seed(int(seed) % 2**63)
     bs = int(params["batch_size"])
-    net.train()
+    patience = int(params.get("patience", 0))
+    best, best_state, since = -1.0, None, 0
     for _ in range(int(params["epochs"])):
+        net.train()
         perm = torch.randperm(len(xt), generator=gen)
         for i in range(0, len(xt), bs):
             sel = perm[i : i + bs]
@@ -223,6 +238,20 @@ def cnn_train(x_train: np.ndarray, y_train: np.ndarray, params: Mapping[str, Any
             loss = torch.nn.functional.cross_entropy(net(xt[sel]), yt[sel])
             loss.backward()
             opt.step()
+        if len(val):
+            net.eval()
+            with torch.no_grad():
+                acc = float((net(x_all[val]).argmax(1) == y_all[val]).float().mean())
+            if acc > best:
+                best, since = acc, 0
+                best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
+            else:
+                since += 1
+                if patience and since >= patience:
+                    break
+    if best_state is not None:
+        net.load_state_dict(best_state)
+    net.eval()
     return net, classes
 
 
@@ -246,16 +275,82 @@ def cnn_fit_predict(
 
 
 # ----------------------------------------------------------------------------------------------
+# Cross-validation inside the training split
+# ----------------------------------------------------------------------------------------------
+def _linear_svm(C: float, seed: int, scale: bool):
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+    from sklearn.svm import LinearSVC
+
+    clf = LinearSVC(C=float(C), dual="auto", max_iter=20000, random_state=seed)
+    return Pipeline([("scale", StandardScaler()), ("clf", clf)]) if scale else clf
+
+
+def cv_select(
+    candidates: Sequence[Any],
+    y: np.ndarray,
+    C: float | Sequence[float],
+    seed: int,
+    scale: bool = False,
+    folds: int = 3,
+) -> tuple[int, float, float]:
+    """(candidate index, C, mean fold accuracy) of the best linear SVM over candidate feature matrices x C.
+
+    Candidates are the training rows only (dense or sparse, one per setting); folds are stratified and seeded, so
+    the test split never enters the choice. Ties keep the earlier candidate and the smaller C. A single candidate
+    and a single C skip the folds (score nan).
+    """
+    from sklearn.model_selection import StratifiedKFold
+
+    grid = [float(c) for c in np.atleast_1d(C)]
+    if len(candidates) == 1 and len(grid) == 1:
+        return 0, grid[0], float("nan")
+    k = max(2, min(folds, int(np.bincount(np.unique(y, return_inverse=True)[1]).min())))
+    splits = list(StratifiedKFold(n_splits=k, shuffle=True, random_state=seed % 2**32).split(np.zeros(len(y)), y))
+    best = (-1.0, 0, grid[0])
+    for i, x in enumerate(candidates):
+        for c in grid:
+            acc = np.mean(
+                [np.mean(_linear_svm(c, seed, scale).fit(x[f], y[f]).predict(x[v]) == y[v]) for f, v in splits]
+            )
+            if acc > best[0] + 1e-12:
+                best = (float(acc), i, c)
+    return best[1], best[2], best[0]
+
+
+def cv_knn(x: np.ndarray, y: np.ndarray, ks: Sequence[int], seed: int, folds: int = 3) -> int:
+    """The kNN's k chosen by stratified k-fold accuracy on the training rows (ties: the smaller k)."""
+    from sklearn.model_selection import StratifiedKFold
+
+    ks = [int(k) for k in np.atleast_1d(ks)]
+    if len(ks) == 1:
+        return ks[0]
+    n = max(2, min(folds, int(np.bincount(np.unique(y, return_inverse=True)[1]).min())))
+    splits = list(StratifiedKFold(n_splits=n, shuffle=True, random_state=seed % 2**32).split(np.zeros(len(y)), y))
+    scores = [np.mean([np.mean(knn_predict(x[f], y[f], x[v], k) == y[v]) for f, v in splits]) for k in ks]
+    return ks[int(np.argmax(scores))]
+
+
+def hog_params(params: Mapping[str, Any], cell: int) -> dict[str, Any]:
+    """HOG settings for one cell size: blocks of 2 x 2 cells, stride one cell (the layout of the default)."""
+    return {**params, "cell_size": int(cell), "block_size": 2 * int(cell), "block_stride": int(cell)}
+
+
+# ----------------------------------------------------------------------------------------------
 # One comparison
 # ----------------------------------------------------------------------------------------------
 @dataclass
 class Inputs:
-    """What the methods need for one dataset: images, labels, train/test split and the CHOP features."""
+    """What the methods need for one dataset: images, labels, train/test split and the CHOP features.
+
+    `chop_blocks` (`pipeline.experiments.descriptor.PyramidBlocks`, rows aligned with images) is the Section 3.5
+    descriptor whose setting is chosen by cross-validation; `chop_features` a fixed matrix (standardised)."""
 
     images: np.ndarray  # N x H x W uint8
     labels: np.ndarray  # N
     split: np.ndarray  # N of "train"/"test"
     chop_features: np.ndarray | None = None  # N x F (rows aligned with images)
+    chop_blocks: Any = None
 
 
 def compare(
@@ -268,10 +363,18 @@ def compare(
 ) -> pd.DataFrame:
     """Every method of `params["methods"]` on the same seeded splits; one row per (method, repeat).
 
-    `params` is the `chop_eval.classify` config section.
+    `params` is the `chop_eval.classify` config section. Every tuned setting is chosen inside each repeat's
+    training split by 3-fold cross-validation: CHOP's frames, pyramid grid and upper-layer weight with C
+    (`params["pyramid"]`), HOG's cell size with C (`hog_cell_sizes`), the kNN's k (`knn_k` as a list), and the
+    CNN stops early on a validation split carved from the training images (`cnn.val_fraction`, `cnn.patience`).
+    The chosen setting is the `setting` column.
     """
+    import json
+
+    from pipeline.experiments import descriptor
+
     methods = list(params["methods"])
-    if "chop" in methods and data.chop_features is None:
+    if "chop" in methods and data.chop_features is None and data.chop_blocks is None:
         raise ValueError("chop requested but no CHOP features given")
     splits = seeded_splits(
         data.split,
@@ -281,43 +384,78 @@ def compare(
         float(params["test_fraction"]),
         seed,
     )
-    cache: dict[str, np.ndarray] = {}
+    cache: dict[Any, Any] = {}
 
-    def features(method: str) -> np.ndarray:
-        if method not in cache:
-            if method == "chop":
-                cache[method] = np.asarray(data.chop_features, dtype=np.float64)
-            elif method == "hog_svm":
-                cache[method] = hog_features(data.images, params["hog"])
-            else:
-                cache[method] = pixel_features(data.images)
-        return cache[method]
+    def cached(key, make):
+        if key not in cache:
+            cache[key] = make()
+        return cache[key]
+
+    chop_settings = descriptor.settings(params["pyramid"]) if data.chop_blocks is not None else []
+    layers = sorted({k[1] for k in data.chop_blocks.blocks}) if data.chop_blocks is not None else []
+    cells = [int(c) for c in np.atleast_1d(params.get("hog_cell_sizes", [params["hog"]["cell_size"]]))]
 
     rows = []
     y = np.asarray(data.labels)
     for r, (tr, te) in enumerate(splits):
+        rseed = (seed + r) % 2**32
         for method in methods:
             t0 = time.perf_counter()
+            setting = ""
             if method == "cnn":
                 pred = cnn_fit_predict(data.images[tr], y[tr], data.images[te], params["cnn"], seed + r, threads)
                 t1 = t2 = time.perf_counter()
                 n_feat = int(np.prod(data.images.shape[1:]))
-            else:
-                x = features(method)
+            elif method == "pixels_knn":
+                x = cached("pixels", lambda: pixel_features(data.images))
                 n_feat = x.shape[1]
-                if method == "pixels_knn":
-                    t1 = time.perf_counter()
-                    pred = knn_predict(x[tr], y[tr], x[te], int(params["knn_k"]))
-                else:
-                    kind = params["classifier"] if method == "chop" else "linear_svm"
-                    model = make_classifier(kind, params["C"], (seed + r) % 2**32).fit(x[tr], y[tr])
-                    t1 = time.perf_counter()
-                    pred = model.predict(x[te])
+                k = cv_knn(x[tr], y[tr], params["knn_k"], rseed)
+                setting = json.dumps({"k": k})
+                t1 = time.perf_counter()
+                pred = knn_predict(x[tr], y[tr], x[te], k)
+                t2 = time.perf_counter()
+            elif method == "hog_svm":
+                xs = [
+                    cached(("hog", c), lambda c=c: hog_features(data.images, hog_params(params["hog"], c)))
+                    for c in cells
+                ]
+                i, C, score = cv_select([x[tr] for x in xs], y[tr], params["C"], rseed, scale=True)
+                x = xs[i]
+                n_feat = x.shape[1]
+                setting = json.dumps({"cell_size": cells[i], "C": C, "cv": round(score, 4)})
+                model = _linear_svm(C, rseed, True).fit(x[tr], y[tr])
+                t1 = time.perf_counter()
+                pred = model.predict(x[te])
+                t2 = time.perf_counter()
+            elif data.chop_blocks is not None:
+                xs = [
+                    cached(
+                        ("chop", i),
+                        lambda s=s: data.chop_blocks.assemble(
+                            s["frames"], s["grid"], descriptor.layer_weights(layers, s["upper_weight"])
+                        ),
+                    )
+                    for i, s in enumerate(chop_settings)
+                ]
+                i, C, score = cv_select([x[tr] for x in xs], y[tr], params["C"], rseed, scale=False)
+                x = xs[i]
+                n_feat = x.shape[1]
+                setting = json.dumps({**chop_settings[i], "C": C, "cv": round(score, 4)})
+                model = _linear_svm(C, rseed, False).fit(x[tr], y[tr])
+                t1 = time.perf_counter()
+                pred = model.predict(x[te])
+                t2 = time.perf_counter()
+            else:
+                x = np.asarray(data.chop_features, dtype=np.float64)
+                n_feat = x.shape[1]
+                model = make_classifier(params["classifier"], params["C"], rseed).fit(x[tr], y[tr])
+                t1 = time.perf_counter()
+                pred = model.predict(x[te])
                 t2 = time.perf_counter()
             acc = float(np.mean(pred == y[te]))
-            rows.append((dataset, method, r, acc, len(tr), len(te), n_feat, t1 - t0, t2 - t1))
+            rows.append((dataset, method, r, acc, len(tr), len(te), n_feat, t1 - t0, t2 - t1, setting))
             if log:
-                log(f"{dataset} repeat {r} {method}: accuracy {acc:.4f} ({len(tr)} train, {len(te)} test)")
+                log(f"{dataset} repeat {r} {method}: accuracy {acc:.4f} ({len(tr)} train, {len(te)} test) {setting}")
     return pd.DataFrame(rows, columns=RESULTS_SCHEMA.names)
 
 

@@ -65,7 +65,6 @@ rule classify:
     input:
         images=rules.prepare_shapes.output.table,
         table=rules.infer.output.table,
-        edges=rules.infer.output.edges,
         parts=rules.infer.input.parts,
     output:
         table=f"{CHOP_OUT}/classification.parquet",
@@ -82,7 +81,6 @@ rule classify:
         mem_mb=4000,
         runtime=60,
     params:
-        descriptor=cfg("chop_eval.descriptor"),
         classify=cfg("chop_eval.classify"),
     message:
         "chop_eval: CHOP vs pixel kNN, HOG+SVM and a CNN on {wildcards.dataset}"

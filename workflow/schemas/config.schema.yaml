@@ -135,7 +135,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: the eigenvalue shape descriptor of Section 3.4.5 (Eq. 3.6)
+        description: the eigenvalue shape descriptor of Section 3.4.5 (Eq. 3.6), used for retrieval
         properties:
           eigenvalues:
             type: integer
@@ -199,26 +199,66 @@ properties:
             oneOf:
               - {type: number, exclusiveMinimum: 0}
               - {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
-            default: [0.01, 0.1, 1.0]
+            default: [0.01, 0.1, 1.0, 10.0]
             description: >-
               regularisation of the CHOP classifier and of the HOG linear SVM; a list is searched by 3-fold
               cross-validation on each training split (never on the test split), for both alike
-          grid:
+          pyramid:
+            type: object
+            additionalProperties: false
+            default: {}
+            description: >-
+              the Section 3.5 descriptor (pipeline.experiments.descriptor): a bag of parts per (frame, layer,
+              pyramid cell), square-rooted and L2-normalised per block; frames, grids and the upper-layer weight
+              are chosen, with C, by 3-fold cross-validation inside each training split (never the test split)
+            properties:
+              frame_sets:
+                type: array
+                minItems: 1
+                items: {type: array, minItems: 1, items: {type: string, enum: [raw, translation, scale, rotation]}}
+                default: [[raw], [raw, rotation], [raw, scale, rotation]]
+                description: >-
+                  candidate sets of invariance frames (raw; translation; translation + scale; + rotation by the
+                  Procrustes frame of the image's layer-1 configuration), one chosen per training split
+              grids:
+                type: array
+                minItems: 1
+                items: {type: array, minItems: 1, items: {type: integer, minimum: 1, maximum: 8}}
+                default: [[1, 2, 4, 7]]
+                description: candidate spatial pyramids (g = g x g cells per level)
+              upper_weights:
+                type: array
+                minItems: 1
+                items: {type: number, minimum: 0}
+                default: [0.5]
+                description: candidate weights of the blocks of layers above 2 (layers 1-2 weigh 1)
+              rotation_layers:
+                type: array
+                items: {type: integer, minimum: 1}
+                default: [1]
+                description: layers whose blocks enter the rotation frame (layer 1's orientation labels turn with it)
+              box:
+                type: number
+                exclusiveMinimum: 0
+                default: 2.0
+                description: half-width, in RMS radii of the layer-1 configuration, of the scale and rotation frames
+          hog_cell_sizes:
             type: array
-            items: {type: integer, minimum: 1, maximum: 8}
             minItems: 1
-            default: [1, 2]
-            description: spatial pyramid of the CHOP bag of parts (1 = the plain per-layer histogram; 2 adds 2x2 cells)
+            items: {type: integer, minimum: 2}
+            default: [4, 7]
+            description: HOG cell sizes tried by cross-validation on each training split (blocks 2 x 2 cells, stride 1 cell)
           methods:
             type: array
             items: {type: string, enum: [chop, pixels_knn, hog_svm, cnn]}
             default: [chop, pixels_knn, hog_svm, cnn]
             description: methods compared on every split
           knn_k:
-            type: integer
-            minimum: 1
-            default: 1
-            description: neighbours of the raw-pixel kNN baseline
+            oneOf:
+              - {type: integer, minimum: 1}
+              - {type: array, minItems: 1, items: {type: integer, minimum: 1}}
+            default: [1, 3, 5, 7]
+            description: neighbours of the raw-pixel kNN baseline; a list is chosen by 3-fold cross-validation on each training split
           hog:
             type: object
             additionalProperties: false
@@ -245,7 +285,9 @@ properties:
             properties:
               channels: {type: array, items: {type: integer, minimum: 1}, default: [16, 32], description: conv widths}
               hidden: {type: integer, minimum: 1, default: 64, description: fully connected width}
-              epochs: {type: integer, minimum: 1, default: 15, description: training epochs}
+              epochs: {type: integer, minimum: 1, default: 60, description: most training epochs (early stopping ends sooner)}
+              val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "stratified validation share carved from the training images for early stopping (0 = train all epochs)"}
+              patience: {type: integer, minimum: 0, default: 6, description: "epochs without a better validation accuracy before stopping (0 = never stop early)"}
               batch_size: {type: integer, minimum: 1, default: 64, description: minibatch size}
               lr: {type: number, exclusiveMinimum: 0, default: 0.002, description: Adam learning rate}
               weight_decay: {type: number, minimum: 0, default: 0.0001, description: Adam weight decay}
