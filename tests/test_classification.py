@@ -240,3 +240,60 @@ def test_regularisation_is_chosen_on_the_training_split_only(monkeypatch):
     evaluated = [rows for name, rows in seen if name != "fit"]
     assert all(rows < train for rows in evaluated[:-1])  # every validation fold is training rows
     assert seen[-1] == ("predict", test) and all(not (rows & test) for _, rows in seen[:-1])  # test rows: once
+
+
+def test_chop_pyramid_settings_hog_cells_and_knn_k_are_chosen_inside_the_training_split(monkeypatch):
+    """The pyramid descriptor path: CV picks a frame set and C, HOG a cell size, the kNN a k, each recorded in
+    `setting`; the cross-validation sees the training rows only."""
+    import json
+
+    import pandas as pd
+
+    from pipeline.experiments import classification as cl
+    from pipeline.experiments import descriptor
+
+    imgs, labels = bars(15)
+    split = np.where(np.arange(30) % 3 == 0, "test", "train")
+    # layer-1 stand-in realisations: the bar's ink pixels, labelled by the bar's orientation bin (0 or 3)
+    rows = []
+    for i, img in enumerate(imgs):
+        yy, xx = np.nonzero(img[::2, ::2])
+        rows.append(pd.DataFrame({"layer": 1, "image": i, "x_img": 2.0 * xx, "y_img": 2.0 * yy, "part": 3 * labels[i]}))
+    real = pd.concat(rows, ignore_index=True)
+    blocks = descriptor.pyramid_blocks(real, np.arange(30), {1: 6}, (28, 28), ["raw", "scale"], (1, 2))
+    seen = []
+    real_cv = cl.cv_select
+
+    def spy(candidates, y, *a, **kw):
+        seen.append(len(y))
+        return real_cv(candidates, y, *a, **kw)
+
+    monkeypatch.setattr(cl, "cv_select", spy)
+    params = dict(
+        methods=["chop", "hog_svm", "pixels_knn"],
+        repeats=1,
+        train_fraction=1.0,
+        test_fraction=1.0,
+        classifier="linear_svm",
+        C=[0.1, 1.0],
+        knn_k=[1, 3],
+        hog=HOG,
+        hog_cell_sizes=[4, 7],
+        cnn=CNN,
+        pyramid={"frame_sets": [["raw"], ["scale"]], "grids": [[1, 2]], "upper_weights": [0.5]},
+    )
+    res = compare("bars", Inputs(imgs, labels, split, chop_blocks=blocks), params, seed=0)
+    assert seen == [20, 20]  # chop and HOG: the 20 training rows only
+    assert (res.accuracy >= 0.9).all(), res
+    chop = json.loads(res.setting[res.method == "chop"].iloc[0])
+    assert chop["frames"] in (["raw"], ["scale"]) and chop["C"] in (0.1, 1.0)
+    assert json.loads(res.setting[res.method == "hog_svm"].iloc[0])["cell_size"] in (4, 7)
+    assert json.loads(res.setting[res.method == "pixels_knn"].iloc[0])["k"] in (1, 3)
+
+
+def test_cnn_early_stopping_keeps_a_working_network():
+    from pipeline.experiments.classification import cnn_predict, cnn_train
+
+    imgs, labels = bars(20)
+    net, classes = cnn_train(imgs, labels, {**CNN, "epochs": 30, "val_fraction": 0.2, "patience": 2}, seed=1)
+    assert np.mean(cnn_predict(net, classes, imgs) == labels) >= 0.9

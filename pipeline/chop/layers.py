@@ -42,6 +42,7 @@ class Params:
     num_best: int = 100
     min_support: int = 2
     coverage: float = 0.95
+    selection_stop: str = "value"
     or_grouping: bool = False
     or_threshold: float = 0.15
     max_layers: int = 10
@@ -279,7 +280,9 @@ def learn_layer(
     table = mcec.ModeTable.from_modes(modes, params.rad)
     e = table.label(r.label[src], r.label[dst], r.x[dst] - r.x[src], r.y[dst] - r.y[src])
     g = mining.build_index(r.label, r.x, r.y, src, dst, e, params.c0)
-    cands = mining.beam_search(g, params.beam, params.max_size, params.num_best, params.min_support)
+    # coverage-first selection (Algorithm 4 step 5) may need parts that do not compress on their own
+    max_value = np.inf if params.selection_stop == "coverage" else 1.0
+    cands = mining.beam_search(g, params.beam, params.max_size, params.num_best, params.min_support, max_value)
     t2 = time.perf_counter()
     status.update(n_modes=int(len(modes)), n_candidates=len(cands))
     if not cands:
@@ -287,7 +290,9 @@ def learn_layer(
         say(status["reason"])
         return LayerResult(modes, part_rows(layer + 1, [], [], params.c0, [], [], [], []), None, {}, status)
     inst = [mining.instances(g, c.centre, c.pairs) for c in cands]
-    chosen, sel_vals, covered = selection.select_parts(g, cands, inst, r.support, params.coverage)
+    chosen, sel_vals, covered = selection.select_parts(
+        g, cands, inst, r.support, params.coverage, params.selection_stop
+    )
     t3 = time.perf_counter()
     parts = [(cands[j].centre, cands[j].pairs) for j in chosen]
     scale = (1.0 / params.downsampling) ** (layer - 1)

@@ -165,11 +165,17 @@ def disjoint_bound(c: int, pairs: tuple, n_edge: int, label_counts) -> int:
 
 
 def beam_search(
-    g: GraphIndex, beam: int = 100, max_size: int = 10, num_best: int = 100, min_support: int = 2
+    g: GraphIndex,
+    beam: int = 100,
+    max_size: int = 10,
+    num_best: int = 100,
+    min_support: int = 2,
+    max_value: float = 1.0,
 ) -> list[Candidate]:
     """Algorithm 3: grow star candidates one (edge, node) pair at a time from single nodes, evaluate each child
     with Eq. 3.4, keep the `beam` best children as next parents, stop at `max_size` nodes or an empty beam;
-    return the `num_best` best candidates found (only those that compress, value < 1), best first."""
+    return the `num_best` best candidates found (only those with value < `max_value`: 1 = those that compress;
+    num_best 0 = all of them, the whole candidate list G^l that Algorithm 4 selects from), best first."""
     if g.n_edges == 0:
         return []
     v, e, ldata, b = g.n_nodes, g.n_edges, g.n_labels(), g.max_out_degree()
@@ -209,4 +215,5 @@ def beam_search(
             nxt.append((c, keys[t][1], bits & g.by_label[c][2][j]))
         parents = nxt
     best = sorted(part_list.values(), key=lambda cd: (cd.value, -cd.support, cd.centre, cd.pairs))
-    return [cd for cd in best if cd.value < 1.0][:num_best]
+    best = [cd for cd in best if cd.value < max_value]
+    return best[:num_best] if num_best > 0 else best

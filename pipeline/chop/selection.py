@@ -6,7 +6,10 @@ The support of a realisation is the set of layer-1 realisations under it (a spar
 whole data graph, the candidate with the best Eq. 3.4 value on the current (pruned) graph (the argmin of Eq. 3.5)
 joins P^{l+1}; its support counts as covered; realisations whose support is fully covered are pruned from the graph (they no longer
 count in V and E, and an instance counts only while it still touches uncovered support); repeat until the covered
-fraction of layer-1 realisations reaches `coverage`, or no remaining candidate compresses (value >= 1).
+fraction of layer-1 realisations reaches `coverage`, or (`stop="value"`) no remaining candidate compresses
+(value >= 1). Algorithm 4's own stop is step 5, "until all training data is covered": with `stop="coverage"`
+the argmin continues past value 1 among the candidates that still touch uncovered support, until the coverage
+target or until no candidate adds coverage.
 """
 
 from __future__ import annotations
@@ -35,10 +38,18 @@ def instance_supports(inst_nodes: list[np.ndarray], support: sparse.csr_matrix) 
 
 
 def select_parts(
-    g: GraphIndex, candidates, inst_nodes: list[np.ndarray], support: sparse.csr_matrix, coverage: float = 0.95
+    g: GraphIndex,
+    candidates,
+    inst_nodes: list[np.ndarray],
+    support: sparse.csr_matrix,
+    coverage: float = 0.95,
+    stop: str = "value",
 ):
     """Algorithm 4: the greedy argmin of Eq. 3.5, repeated on the pruned graph. Returns (chosen candidate indices
-    in selection order, their Eq. 3.4 values at selection, covered fraction of layer-1 realisations)."""
+    in selection order, their Eq. 3.4 values at selection, covered fraction of layer-1 realisations).
+    `stop`: "value" also stops when the best value reaches 1; "coverage" only at the coverage target (step 5)."""
+    if stop not in ("value", "coverage"):
+        raise ValueError(f"stop must be 'value' or 'coverage', not {stop!r}")
     if not candidates:
         return [], [], 0.0
     isup = instance_supports(inst_nodes, support)
@@ -61,7 +72,7 @@ def select_parts(
         vals[chosen] = np.inf
         vals[m_u == 0] = np.inf
         j = int(np.argmin(vals))  # Eq. 3.5 on the current graph: the candidate of least value(G_j, G) (Eq. 3.4)
-        if not np.isfinite(vals[j]) or vals[j] >= 1.0:
+        if not np.isfinite(vals[j]) or (stop == "value" and vals[j] >= 1.0):
             break
         chosen.append(j)
         values.append(float(vals[j]))

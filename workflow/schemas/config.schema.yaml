@@ -90,9 +90,10 @@ properties:
       bandwidth: {type: number, exclusiveMinimum: 0, default: 1.5, description: "MCEC Parzen window sigma (offset cells); 1.5 merges k-means clusters to about 5 modes per pair at layer 1 (1.0: about 9.6 of c0 = 10)"}
       beam: {type: integer, minimum: 1, default: 100, description: "beam width of Algorithm 3"}
       max_size: {type: integer, minimum: 2, maximum: 16, default: 10, description: "maxSize: most nodes in a part"}
-      num_best: {type: integer, minimum: 1, default: 100, description: "numBest: candidates passed to selection"}
+      num_best: {type: integer, minimum: 0, default: 100, description: "numBest: candidates passed to selection (0 = the whole candidate list that compresses)"}
       min_support: {type: integer, minimum: 1, default: 2, description: fewest instances of a candidate}
       coverage: {type: number, minimum: 0, maximum: 1, default: 0.95, description: "Algorithm 4 stops at this covered fraction of layer-1 realisations"}
+      selection_stop: {type: string, enum: [value, coverage], default: value, description: "value: Algorithm 4 also stops when no candidate compresses the pruned graph (value >= 1); coverage: only at the coverage target (step 5, 'until all training data is covered')"}
       or_grouping: {type: boolean, default: false, description: "OR-node grouping (3.3.5); off as in 3.4"}
       or_threshold: {type: number, exclusiveMinimum: 0, default: 0.15, description: shape-context distance cutting the agglomerative tree}
       max_layers: {type: integer, minimum: 2, default: 10, description: safety cap on layers (the data normally stops earlier)}
