@@ -46,3 +46,39 @@ def test_value_no_instances_does_not_compress_and_many_do():
     vals = mdl.value(np.array([10, 100, 1000]), 3, 4, v, e, L, b)
     assert vals[2] < 1.0
     assert np.all(np.diff(vals) < 0)  # more instances, better compression
+
+
+def test_exact_compression_by_hand():
+    # G: a1 -e-> b1, a2 -e-> b2, b1 -f-> a2 (vertices 0..3 = a1, b1, a2, b2); S = A -e-> B; L = 2 + 2 = 4.
+    # DL(G): vertex lg 4 + 4 lg 4 = 10; rows 5 lg 2 + 3 lg C(4, 1) = 11; edges 3 (1 + lg 4) = 9 -> 30
+    # DL(S): vertex lg 2 + 2 lg 4 = 5; rows 3 lg 2 + lg C(2, 1) = 4; edges 1 + lg 4 = 3 -> 12 (global L = 4)
+    # G|S: SUB1 -f-> SUB2, L = 5: vertex 1 + 2 lg 5; rows 3 lg 2 + lg C(2, 1) = 4; edges 1 + lg 5;
+    #      external-edge bits: 2 SUB endpoints x lg |V_S| = 2
+    labels, src, dst, elab = ["A", "B", "A", "B"], [0, 2, 1], [1, 3, 2], ["e", "e", "f"]
+    inst, inst_edges = np.array([[0, 1], [2, 3]]), np.array([[0], [1]])
+    value, dl_s, dl_gs, dl_g = mdl.exact_value(labels, src, dst, elab, inst, inst_edges, [0], [1])
+    assert dl_g == pytest.approx(30.0) and dl_s == pytest.approx(12.0)
+    assert dl_gs == pytest.approx((1 + 2 * np.log2(5)) + 4 + (1 + np.log2(5)) + 2)
+    assert value == pytest.approx((12 + dl_gs) / 30) and value == pytest.approx(0.898859, abs=1e-6)
+
+
+def test_exact_compression_makes_self_loops_and_multi_edges():
+    # as above plus b1 -f-> a1 (inside instance 1, not S's edge: a self-loop on SUB1) and b1 -f-> b2 (a second
+    # SUB1 -> SUB2 edge: M = 2). DL(G): V 4, E 5, rows k = 1, 3, 1, 0, B = 3:
+    # vertex 10; rows 5 lg 4 + 2 lg C(4, 1) + lg C(4, 3) = 16; edges 5 (1 + 2) = 15 -> 41
+    # G|S: V 2, E 3, L 5; rows k = 2, 0, B = 2: 3 lg 3 + lg C(2, 2) = 3 lg 3; edges 3 (1 + lg 5) + (2 + 1) lg 2;
+    #      external bits: self-loop 2 + two SUB1 -> SUB2 edges 2 x 2 = 6 endpoints x lg 2
+    labels = ["A", "B", "A", "B"]
+    src, dst, elab = [0, 1, 2, 1, 1], [1, 0, 3, 2, 3], ["e", "f", "e", "f", "f"]
+    inst, inst_edges = np.array([[0, 1], [2, 3]]), np.array([[0], [2]])
+    value, dl_s, dl_gs, dl_g = mdl.exact_value(labels, src, dst, elab, inst, inst_edges, [0], [1])
+    assert dl_g == pytest.approx(41.0)
+    expected = (1 + 2 * np.log2(5)) + 3 * np.log2(3) + (3 * (1 + np.log2(5)) + 3) + 6
+    assert dl_gs == pytest.approx(expected) and value == pytest.approx(1.008891, abs=1e-6)
+    v2, s2, d2, ends = mdl.compress(4, src, dst, inst, inst_edges)
+    assert v2 == 2 and sorted(zip(s2.tolist(), d2.tolist())) == [(0, 0), (0, 1), (0, 1)] and ends == 6
+
+
+def test_greedy_disjoint_keeps_first_come_non_overlapping_instances():
+    assert mdl.greedy_disjoint(np.array([[0, 1], [1, 2], [3, 4], [4, 0], [5, 6]])).tolist() == [0, 2, 4]
+    assert mdl.greedy_disjoint(np.array([[2, 2], [3, 4]])).tolist() == [1]  # a repeated vertex is no instance

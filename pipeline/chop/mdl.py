@@ -10,12 +10,21 @@ edges and L distinct labels (vertex labels and edge labels, counted separately):
 
 Eq. 3.4: value(S, G) = (DL(S) + DL(G | S)) / DL(G), lower is better, < 1 compresses.
 
-`graph_dl` is exact for an explicit graph. For the data graph (10^5-10^6 vertices, tens of thousands of
-candidates) `value` works on aggregate statistics: the m instances of a star S with n nodes are each replaced by
-one new vertex with a new label (L + 1), their internal n - 1 edges disappear and external edges are re-attached,
-so V' = V - m (n - 1), E' = E - m (n - 1); the adjacency-row term uses the mean row count K / V for every row
-(`dl_aggregate`, exact when all rows have equal counts), applied identically to G and G | S so the ratio has no
-bias from the approximation.
+Exact (`exact_value`, small graphs): SUBDUE's compression (`compress.c`, `evaluate.c`). Each of a set of
+non-overlapping instances (`greedy_disjoint`, SUBDUE's rule when overlap is off) becomes one SUB vertex; the
+instance's own edges disappear; every other edge is kept with its endpoints re-attached, which makes
+multi-edges (M > 1) and self-loops (an edge between two nodes of one instance that is not the part's own);
+DL(G | S) is the SUBDUE DL of that graph with the global label count L + 1, plus lg |V_S| external-edge bits per
+edge endpoint on a SUB vertex (two for a self-loop); DL(S) is S's DL with the global label count L.
+
+Fast (`value`, the default during learning): for the data graph (10^5-10^6 vertices, tens of thousands of
+candidates) it works on aggregate statistics: the m instances of a star S with n nodes each lose n - 1 vertices and
+n - 1 edges, V' = V - m (n - 1), E' = E - m (n - 1), and the adjacency-row term uses the mean row count K / V for
+every row (`dl_aggregate`, exact only when all rows have equal counts). It leaves out the external-edge bits, the
+multi-edges and self-loops that re-attachment creates, and uses the local label count of S. These omissions do
+NOT cancel in the ratio: they differ between candidates (a candidate with many external edges is favoured), so
+the approximation changes the ranking of candidates, not only the scale of the value. Its error against
+`exact_value` is measured in `benchmarks/bench_chop_mdl.py` and reported in docs/chop.md.
 """
 
 from __future__ import annotations
@@ -91,3 +100,63 @@ def value(m, n_nodes, n_labels_s, v: int, e: int, n_labels: int, b: int):
     dl_g = dl_aggregate(v, e, n_labels, b)
     dl_gs = dl_aggregate(v - removed, np.maximum(e - removed, 0), n_labels + 1, b)
     return (star_dl(n, n_labels_s) + dl_gs) / np.maximum(dl_g, 1e-300)
+
+
+def greedy_disjoint(inst_nodes: np.ndarray) -> np.ndarray:
+    """SUBDUE's non-overlapping instance rule: walk the instances in order and keep one when none of its vertices
+    is in an instance already kept. `inst_nodes`: (m, n) vertex ids; returns the kept rows' indices."""
+    used: set[int] = set()
+    keep = []
+    for i, row in enumerate(np.asarray(inst_nodes, np.int64)):  # sequential by definition: a greedy rule
+        nodes = set(row.tolist())
+        if len(nodes) == len(row) and not nodes & used:
+            used |= nodes
+            keep.append(i)
+    return np.asarray(keep, np.int64)
+
+
+def compress(n_vertices: int, src, dst, inst_nodes: np.ndarray, inst_edges: np.ndarray):
+    """SUBDUE's CompressGraph without overlap: (V', src', dst', SUB-endpoint count).
+
+    `inst_nodes` (m, n): the vertices of each instance; `inst_edges` (m, n - 1): indices into (src, dst) of each
+    instance's own edges, which disappear. SUB vertices are 0..m-1, the other vertices follow in order."""
+    src, dst = np.asarray(src, np.int64), np.asarray(dst, np.int64)
+    inst_nodes = np.asarray(inst_nodes, np.int64).reshape(len(inst_nodes), -1)
+    m = len(inst_nodes)
+    new_id = np.full(n_vertices, -1, np.int64)
+    new_id[inst_nodes.ravel()] = np.repeat(np.arange(m), inst_nodes.shape[1])
+    rest = np.flatnonzero(new_id < 0)
+    new_id[rest] = m + np.arange(len(rest))
+    keep = np.ones(len(src), bool)
+    keep[np.asarray(inst_edges, np.int64).ravel()] = False
+    s2, d2 = new_id[src[keep]], new_id[dst[keep]]
+    sub_endpoints = int((s2 < m).sum() + (d2 < m).sum())
+    return m + len(rest), s2, d2, sub_endpoints
+
+
+def _dl_with_labels(v: int, src, dst, n_labels: int) -> float:
+    """SUBDUE DL of an explicit directed graph with a given (global) label count."""
+    if len(src):
+        pair, multi = np.unique(np.asarray(src) * max(v, 1) + np.asarray(dst), return_counts=True)
+        k = np.bincount(pair // max(v, 1), minlength=v)
+        return dl_from_counts(v, len(src), n_labels, k, int(multi.max()))
+    return dl_from_counts(v, 0, n_labels, np.zeros(v), 1)
+
+
+def exact_value(
+    vertex_labels, src, dst, edge_labels, inst_nodes: np.ndarray, inst_edges: np.ndarray, sub_src, sub_dst
+) -> tuple[float, float, float, float]:
+    """Eq. 3.4 by SUBDUE's compression of an explicit graph: (value, DL(S), DL(G|S), DL(G)).
+
+    Labels are global: L = distinct vertex labels + distinct edge labels of G (one label list, as in SUBDUE,
+    with vertex and edge labels in separate namespaces); G | S has one more (SUB). `sub_src`, `sub_dst`: the
+    part's own edges over its len(inst_nodes[0]) vertices. Instances must not overlap (`greedy_disjoint`)."""
+    vertex_labels = np.asarray(vertex_labels)
+    n_labels = len(np.unique(vertex_labels)) + len(np.unique(np.asarray(edge_labels)))
+    v = len(vertex_labels)
+    dl_g = _dl_with_labels(v, src, dst, n_labels)
+    n_s = np.asarray(inst_nodes).shape[1]
+    dl_s = _dl_with_labels(n_s, sub_src, sub_dst, n_labels)
+    v2, s2, d2, ends = compress(v, src, dst, inst_nodes, inst_edges)
+    dl_gs = _dl_with_labels(v2, s2, d2, n_labels + 1) + ends * float(lg(n_s))
+    return (dl_s + dl_gs) / max(dl_g, 1e-300), dl_s, dl_gs, dl_g
