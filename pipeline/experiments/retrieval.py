@@ -219,3 +219,32 @@ def run(
         if log:
             log(f"layers {name}: top-k {tables[-1].correct.tolist()}, bullseye {tables[-1].bullseye.iloc[0]:.2f}")
     return pd.concat(tables, ignore_index=True)
+
+
+def pyramid_run(
+    dataset: str,
+    realisations: pd.DataFrame,
+    queries: pd.DataFrame,
+    parts_per_layer: dict[int, int],
+    image_size: tuple[int, int],
+    setting: dict,
+    top_k: int,
+    bullseye_k: int,
+    log: Callable[[str], None] | None = None,
+) -> pd.DataFrame:
+    """Retrieval by the Section 3.5 pyramid descriptor (`pipeline.experiments.descriptor`) in one fixed setting
+    (frames, grid, upper-layer weight: no labels to cross-validate on), Euclidean distance, same queries and metrics
+    as `run`; rows named "pyramid (frames)"."""
+    from pipeline.experiments import descriptor
+
+    ids = queries.id.to_numpy()
+    blocks = descriptor.pyramid_blocks(
+        realisations, ids, parts_per_layer, image_size, setting["frames"], setting["grid"]
+    )
+    w = descriptor.layer_weights(sorted(parts_per_layer), setting["upper_weight"])
+    x = blocks.assemble(setting["frames"], setting["grid"], w).toarray()
+    name = f"pyramid ({'+'.join(setting['frames'])})"
+    table = retrieval_table(dataset, name, distances(x), queries.label.to_numpy(), top_k, bullseye_k)
+    if log:
+        log(f"{name}: top-k {table.correct.tolist()}, bullseye {table.bullseye.iloc[0]:.2f}")
+    return table

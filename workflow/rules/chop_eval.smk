@@ -41,6 +41,7 @@ rule retrieve:
         images=rules.prepare_shapes.output.table,
         table=rules.infer.output.table,
         edges=rules.infer.output.edges,
+        parts=rules.infer.input.parts,
     output:
         table=f"{CHOP_OUT}/retrieval.parquet",
         view=f"{CHOP_OUT}/retrieval.md",

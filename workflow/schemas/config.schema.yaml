@@ -168,6 +168,25 @@ properties:
             minimum: 0
             default: 0
             description: test images used as the retrieval set (a seeded stratified sample; 0 = all)
+          pyramid:
+            type: object
+            additionalProperties: false
+            default: {}
+            description: the Section 3.5 pyramid descriptor as a second retrieval row (one fixed setting; no labels to cross-validate on)
+            properties:
+              frames:
+                type: array
+                minItems: 1
+                items: {type: string, enum: [raw, translation, scale, rotation]}
+                default: [raw]
+                description: invariance frames of the descriptor (pipeline.experiments.descriptor)
+              grid:
+                type: array
+                minItems: 1
+                items: {type: integer, minimum: 1, maximum: 8}
+                default: [1, 2, 4, 7]
+                description: spatial pyramid levels
+              upper_weight: {type: number, minimum: 0, default: 0.5, description: weight of the blocks of layers above 2}
       classify:
         type: object
         additionalProperties: false
@@ -200,7 +219,7 @@ properties:
             oneOf:
               - {type: number, exclusiveMinimum: 0}
               - {type: array, minItems: 1, items: {type: number, exclusiveMinimum: 0}}
-            default: [0.01, 0.1, 1.0, 10.0]
+            default: [0.01, 0.1, 1.0]
             description: >-
               regularisation of the CHOP classifier and of the HOG linear SVM; a list is searched by 3-fold
               cross-validation on each training split (never on the test split), for both alike
