@@ -69,6 +69,18 @@ def main() -> None:
         real = inference.infer(l1, vocab)
         best = min(best, time.perf_counter() - t0)
     single = inference.timed(imgs[: args.single], ids[: args.single], ["test"] * min(args.single, len(ids)), vocab)
+    # the Section 3.5 descriptor of each image alone (every frame, the 1, 2, 4, 7 pyramid), after its inference
+    from pipeline.experiments import descriptor
+
+    ppl = vocab.parts.groupby("layer").size().to_dict()
+    desc_ms = []
+    for img, i in zip(imgs[: args.single], ids[: args.single]):
+        r1 = inference.infer(features.extract_with(img[None], [i], vocab.params), vocab, image_ids=[int(i)])
+        t0 = time.perf_counter()
+        b = descriptor.pyramid_blocks(r1, [int(i)], ppl, (28, 28), descriptor.FRAMES, (1, 2, 4, 7))
+        b.assemble(descriptor.FRAMES, (1, 2, 4, 7))
+        desc_ms.append(1e3 * (time.perf_counter() - t0))
+    desc_ms = np.asarray(desc_ms)
 
     print(
         f"dataset {args.dataset}: {len(ids)} test images 28x28, vocabulary {vocab.n_layers} layers, "
@@ -79,6 +91,11 @@ def main() -> None:
     print(
         f"one image at a time: mean {single.total_ms.mean():.2f} ms, median {single.total_ms.median():.2f} ms "
         f"(layer-1 extraction {single.extract_ms.mean():.2f} ms) over {len(single)} images"
+    )
+    both = single.total_ms.to_numpy() + desc_ms
+    print(
+        f"descriptor (4 frames, 1-2-4-7 pyramid) one image at a time: mean {desc_ms.mean():.2f} ms, median "
+        f"{np.median(desc_ms):.2f} ms; inference + descriptor: mean {both.mean():.2f} ms, median {np.median(both):.2f} ms"
     )
 
 

@@ -42,10 +42,10 @@ def _rotate(x, y, a):
 def test_blocks_are_square_rooted_and_unit_norm():
     x, y, part = _config()
     b = D.pyramid_blocks(_table(x + 14, y + 14, part), [0], {1: THETA, 2: 3}, (28, 28), ["raw"], (1, 2))
-    whole = b.blocks[("raw", 1, 1)].toarray()[0]
+    whole = b.block(("raw", 1, 1)).toarray()[0]
     counts = np.bincount(part, minlength=THETA)
     np.testing.assert_allclose(whole, np.sqrt(counts) / np.linalg.norm(np.sqrt(counts)))
-    quad = b.blocks[("raw", 1, 2)].toarray()[0].reshape(4, THETA)
+    quad = b.block(("raw", 1, 2)).toarray()[0].reshape(4, THETA)
     norms = np.linalg.norm(quad, axis=1)
     assert np.allclose(norms[norms > 0], 1.0) and (norms > 0).sum() >= 2
     # layer weights scale whole blocks; weight 0 drops them

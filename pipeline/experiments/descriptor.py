@@ -91,35 +91,44 @@ def frame_coordinates(
 
 @dataclass
 class PyramidBlocks:
-    """Normalised blocks, one sparse (N, g*g*n_parts) matrix per (frame, layer, g); rows follow `image_ids`."""
+    """Normalised blocks, per (frame, layer, g) the nonzeros (row, column, value) of an (N, g*g*n_parts) matrix;
+    rows follow `image_ids`. Kept as triplets so that one setting is one sparse matrix build (`assemble`)."""
 
     image_ids: np.ndarray
-    blocks: dict[tuple[str, int, int], sp.csr_matrix] = field(default_factory=dict)
+    blocks: dict[tuple[str, int, int], tuple[np.ndarray, np.ndarray, np.ndarray, int]] = field(default_factory=dict)
+
+    def block(self, key: tuple[str, int, int]) -> sp.csr_matrix:
+        r, c, v, width = self.blocks[key]
+        return sp.csr_matrix((v, (r, c)), shape=(len(self.image_ids), width))
 
     def assemble(
         self, frames: Sequence[str], grid: Sequence[int], layer_weight: Mapping[int, float] | None = None
     ) -> sp.csr_matrix:
         """The descriptor of one setting: the chosen blocks, each times its layer's weight, side by side."""
-        mats = [
-            m * float((layer_weight or {}).get(layer, 1.0))
-            for (f, layer, g), m in self.blocks.items()
-            if f in frames and g in grid and (layer_weight or {}).get(layer, 1.0) > 0
-        ]
-        if not mats:
-            return sp.csr_matrix((len(self.image_ids), 0))
-        return sp.hstack(mats, format="csr")
+        rows, cols, vals, off = [], [], [], 0
+        for (f, layer, g), (r, c, v, width) in self.blocks.items():
+            w = float((layer_weight or {}).get(layer, 1.0))
+            if f in frames and g in grid and w > 0:
+                rows.append(r)
+                cols.append(c + off)
+                vals.append(v * w)
+                off += width
+        n = len(self.image_ids)
+        if not rows:
+            return sp.csr_matrix((n, 0))
+        return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, off))
 
 
-def _normalised_block(row, col, val, n_rows, n_cols, block_of_col_width):
-    """Square-rooted counts, L2-normalised per (row, block of `block_of_col_width` columns); CSR."""
-    m = sp.coo_matrix((val, (row, col)), shape=(n_rows, n_cols)).tocsr()
-    m.sum_duplicates()
-    m.data = np.sqrt(m.data)
-    r = np.repeat(np.arange(n_rows), np.diff(m.indptr))
-    blk = r * (n_cols // block_of_col_width) + m.indices // block_of_col_width
-    norm = np.sqrt(np.bincount(blk, m.data**2, n_rows * (n_cols // block_of_col_width)))
-    m.data = m.data / np.maximum(norm[blk], 1e-12)
-    return m
+def _normalised_block(row, col, val, n_cols, n_parts):
+    """Summed counts per (row, col), square-rooted, L2-normalised per (row, cell of `n_parts` columns)."""
+    key = row * n_cols + col
+    uniq, inv = np.unique(key, return_inverse=True)
+    v = np.sqrt(np.bincount(inv, val, len(uniq)))
+    r, c = uniq // n_cols, uniq % n_cols
+    blk = r * (n_cols // n_parts) + c // n_parts
+    _, binv = np.unique(blk, return_inverse=True)
+    norm = np.sqrt(np.bincount(binv, v * v))
+    return r, c, v / np.maximum(norm[binv], 1e-12)
 
 
 def pyramid_blocks(
@@ -139,23 +148,27 @@ def pyramid_blocks(
     """
     image_ids = np.asarray(image_ids, dtype=np.int64)
     n = len(image_ids)
-    row_of = pd.Series(np.arange(n), index=image_ids)
-    real = realisations[realisations.image.isin(image_ids)]
-    l1 = real[real.layer == 1]
-    fr = image_frames(l1.x_img.to_numpy(), l1.y_img.to_numpy(), row_of[l1.image.to_numpy()].to_numpy(), n)
+    order = np.argsort(image_ids, kind="stable")
+    img = realisations.image.to_numpy()
+    pos = np.clip(np.searchsorted(image_ids, img, sorter=order), 0, max(n - 1, 0))
+    found = (image_ids[order[pos]] == img) if n else np.zeros(len(img), bool)
+    row_all = order[pos][found]
+    lay_all = realisations.layer.to_numpy()[found]
+    x_all = realisations.x_img.to_numpy(np.float64)[found]
+    y_all = realisations.y_img.to_numpy(np.float64)[found]
+    part_all = realisations.part.to_numpy().astype(np.int64)[found]
+    l1 = lay_all == 1
+    fr = image_frames(x_all[l1], y_all[l1], row_all[l1], n)
     theta = int(parts_per_layer.get(1, 1))
     out = PyramidBlocks(image_ids)
     for frame in frames:
         for layer, n_parts in sorted(parts_per_layer.items()):
             if frame == "rotation" and layer not in rotation_layers:
                 continue
-            r = real[real.layer == layer]
-            row = row_of[r.image.to_numpy()].to_numpy()
-            part = r.part.to_numpy().astype(np.int64)
-            weight = np.ones(len(r))
-            u, v = frame_coordinates(
-                frame, r.x_img.to_numpy(np.float64), r.y_img.to_numpy(np.float64), row, fr, image_size, box
-            )
+            sel = lay_all == layer
+            row, part = row_all[sel], part_all[sel]
+            weight = np.ones(len(row))
+            u, v = frame_coordinates(frame, x_all[sel], y_all[sel], row, fr, image_size, box)
             if frame == "rotation" and layer == 1:
                 b = np.mod(part - fr.angle[row] * theta / np.pi, theta)  # orientation bin in the turned frame
                 lo = np.floor(b).astype(np.int64)
@@ -166,10 +179,9 @@ def pyramid_blocks(
             for g in grids:
                 cx = np.clip(np.floor(u * g), 0, g - 1).astype(np.int64)
                 cy = np.clip(np.floor(v * g), 0, g - 1).astype(np.int64)
-                col = (cy * g + cx) * n_parts + part
-                out.blocks[(frame, int(layer), int(g))] = _normalised_block(
-                    row, col, weight, n, g * g * n_parts, n_parts
-                )
+                width = g * g * int(n_parts)
+                r, c, val = _normalised_block(row, (cy * g + cx) * n_parts + part, weight, width, int(n_parts))
+                out.blocks[(frame, int(layer), int(g))] = (r, c, val, width)
     return out
 
 
