@@ -30,7 +30,7 @@ class Params:
     theta: int = 6
     filter_size: int = 7
     filter_sigma: float = 1.0
-    nms_radius: float = 2.0
+    nms_radius: float = 1.0
     threshold: float = 0.15
     rad: int = 7
     downsampling: float = 0.5

@@ -81,7 +81,7 @@ properties:
       theta: {type: integer, minimum: 1, maximum: 36, default: 6, description: "polarised filter pairs (3.3.1)"}
       filter_size: {type: integer, minimum: 3, default: 7, description: side of the derivative-of-Gaussian filters}
       filter_sigma: {type: number, exclusiveMinimum: 0, default: 1.0, description: their Gaussian sigma (pixels)}
-      nms_radius: {type: number, minimum: 0, default: 2.0, description: "non-maxima suppression disk radius (pixels)"}
+      nms_radius: {type: number, minimum: 0, default: 1.0, description: "non-maxima suppression disk radius (pixels); 1 measured better than 2 for classification (docs/chop-descriptor.md: animals +8-11 points)"}
       threshold: {type: number, minimum: 0, maximum: 1, default: 0.15, description: "T as a fraction of the image's strongest response"}
       rad: {type: integer, minimum: 1, maximum: 30, default: 7, description: "receptive field radius (3.1), fixed per layer"}
       downsampling: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "position scale per layer (3.3.6)"}
