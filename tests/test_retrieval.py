@@ -145,3 +145,24 @@ def test_run_ranks_every_layer_alone_then_together():
     assert t[t.layers == "2"].correct.tolist() == [1, 2]  # all tied at layer 2: neighbours by query order
     assert t[t.layers == "1+2"].correct.tolist() == [4, 0] and len(logged) == 3
     assert run("toy", real, edges, queries, [2], 2, 2, 1).layers.tolist()[-2:] == ["2", "2"]
+
+
+def test_pyramid_retrieval_row_finds_the_same_class():
+    """The Section 3.5 descriptor as a retrieval row: two classes of layer-1 configurations (horizontal vs vertical
+    strokes of orientation labels 0 and 3), each query's nearest neighbours share its class."""
+    import pandas as pd
+
+    from pipeline.experiments.retrieval import pyramid_run
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for i in range(12):
+        c = i % 2
+        t = np.arange(8.0)
+        x, y = (4 + 2 * t, np.full(8, 10.0 + rng.integers(0, 6))) if c == 0 else (np.full(8, 12.0), 4 + 2 * t)
+        rows.append(pd.DataFrame({"layer": 1, "image": 100 + i, "x_img": x, "y_img": y, "part": 3 * c}))
+    real = pd.concat(rows, ignore_index=True)
+    queries = pd.DataFrame({"id": 100 + np.arange(12), "label": np.arange(12) % 2})
+    setting = {"frames": ["raw"], "grid": [1, 2], "upper_weight": 0.5}
+    t = pyramid_run("toy", real, queries, {1: 6}, (28, 28), setting, 2, 3)
+    assert t.layers.iloc[0] == "pyramid (raw)" and t.correct.tolist() == [12, 12] and t.bullseye.iloc[0] == 100.0
