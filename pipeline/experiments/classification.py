@@ -5,12 +5,15 @@ repeat fits on a stratified fraction of the dataset's train split and scores a s
 test split, so the CHOP vocabulary (learned, without labels, on the train split) never saw a test image.
 Every method sees exactly the same split in the same repeat:
 
-- `chop`: eigenvalue descriptors of each layer's image graph (Eq. 3.6, `pipeline.experiments.retrieval`) and a
-  bag-of-parts histogram per layer, standardised, into a scikit-learn classifier (Section 3.5 used a loss inside
-  inference [158]; that extension is out of the thesis's scope and not reproduced).
-- `pixels_knn`: raw-pixel k-nearest neighbours (Euclidean), the flat baseline.
-- `hog_svm`: OpenCV HOG (every constructor argument passed, see `hog_descriptor`) and a linear SVM.
-- `cnn`: a small PyTorch CNN trained on CPU from scratch, the "deep network" side of Chapter 6's comparison.
+- `chop`: the Section 3.5 pyramid bag of parts (`pipeline.experiments.descriptor`), its frames, grid and
+  upper-layer weight chosen with C by cross-validation inside each training split, into a linear SVM (Section 3.5
+  used a loss inside inference [158]; that extension is out of the thesis's scope and not reproduced). A fixed
+  feature matrix (`Inputs.chop_features`, standardised) is still accepted.
+- `pixels_knn`: raw-pixel k-nearest neighbours (Euclidean), the flat baseline; k by cross-validation.
+- `hog_svm`: OpenCV HOG (every constructor argument passed, see `hog_descriptor`) and a linear SVM; cell size
+  and C by cross-validation.
+- `cnn`: a small PyTorch CNN trained on CPU from scratch, the "deep network" side of Chapter 6's comparison;
+  early stopping on a validation split carved from the training images.
 """
 
 from __future__ import annotations

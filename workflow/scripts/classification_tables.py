@@ -11,8 +11,9 @@ stage = Stage(smk, "classification_tables")
 summary = pd.concat([read_parquet(f) for f in smk.input.summaries], ignore_index=True)
 stage.write_parquet(summary, smk.output.table, cl.SUMMARY_SCHEMA)
 notes = [
-    "chop: CHOP eigenvalue descriptors + bag of parts (spatial pyramid); pixels_knn: raw-pixel kNN; hog_svm: OpenCV HOG + linear "
-    "SVM; cnn: small PyTorch CNN (CPU). Same seeded splits for every method."
+    "chop: CHOP pyramid bag of parts per (frame, layer, cell), frames/grid/C by cross-validation (docs/chop-descriptor.md); "
+    "pixels_knn: raw-pixel kNN (k by CV); hog_svm: OpenCV HOG (cell size, C by CV) + linear SVM; cnn: small PyTorch "
+    "CNN (CPU, early stopping). Same seeded splits for every method; settings chosen inside each training split."
 ]
 write_markdown(
     to_markdown(cl.table_view(summary), "Classification accuracy % (mean ± std)", notes=notes), smk.output.view
