@@ -97,7 +97,9 @@ def hand_vocabulary() -> vocabulary.Vocabulary:
             dict(layer=3, part=0, label=0, centre=0, node_labels=[1], edge_labels=[0]),
         ]
     )
-    return vocabulary.Vocabulary(parts, modes, layers.Params())
+    return vocabulary.Vocabulary(
+        parts, modes, layers.Params(nms_radius=2.0)
+    )  # the expected realisations were counted at radius 2
 
 
 def drawn_image() -> np.ndarray:

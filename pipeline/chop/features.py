@@ -85,7 +85,7 @@ def extract(
     theta: int = 6,
     filter_size: int = 7,
     filter_sigma: float = 1.0,
-    nms_radius: float = 2.0,
+    nms_radius: float = 1.0,
     threshold: float = 0.15,
 ) -> pd.DataFrame:
     """Suppressed layer-1 features F-hat (Section 3.3.1) of (N, H, W) uint8 images.
