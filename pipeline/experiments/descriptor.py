@@ -126,9 +126,8 @@ def _normalised_block(row, col, val, n_cols, n_parts):
     v = np.sqrt(np.bincount(inv, val, len(uniq)))
     r, c = uniq // n_cols, uniq % n_cols
     blk = r * (n_cols // n_parts) + c // n_parts
-    _, binv = np.unique(blk, return_inverse=True)
-    norm = np.sqrt(np.bincount(binv, v * v))
-    return r, c, v / np.maximum(norm[binv], 1e-12)
+    norm = np.sqrt(np.bincount(blk, v * v))
+    return r, c, v / np.maximum(norm[blk], 1e-12)
 
 
 def pyramid_blocks(
