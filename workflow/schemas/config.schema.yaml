@@ -81,7 +81,7 @@ properties:
       theta: {type: integer, minimum: 1, maximum: 36, default: 6, description: "polarised filter pairs (3.3.1)"}
       filter_size: {type: integer, minimum: 3, default: 7, description: side of the derivative-of-Gaussian filters}
       filter_sigma: {type: number, exclusiveMinimum: 0, default: 1.0, description: their Gaussian sigma (pixels)}
-      nms_radius: {type: number, minimum: 0, default: 2.0, description: "non-maxima suppression disk radius (pixels)"}
+      nms_radius: {type: number, minimum: 0, default: 1.0, description: "non-maxima suppression disk radius (pixels); 1 measured better than 2 for classification (docs/chop-descriptor.md: animals +8-11 points)"}
       threshold: {type: number, minimum: 0, maximum: 1, default: 0.15, description: "T as a fraction of the image's strongest response"}
       rad: {type: integer, minimum: 1, maximum: 30, default: 7, description: "receptive field radius (3.1), fixed per layer"}
       downsampling: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "position scale per layer (3.3.6)"}
@@ -90,9 +90,10 @@ properties:
       bandwidth: {type: number, exclusiveMinimum: 0, default: 1.5, description: "MCEC Parzen window sigma (offset cells); 1.5 merges k-means clusters to about 5 modes per pair at layer 1 (1.0: about 9.6 of c0 = 10)"}
       beam: {type: integer, minimum: 1, default: 100, description: "beam width of Algorithm 3"}
       max_size: {type: integer, minimum: 2, maximum: 16, default: 10, description: "maxSize: most nodes in a part"}
-      num_best: {type: integer, minimum: 1, default: 100, description: "numBest: candidates passed to selection"}
+      num_best: {type: integer, minimum: 0, default: 100, description: "numBest: candidates passed to selection (0 = the whole candidate list that compresses)"}
       min_support: {type: integer, minimum: 1, default: 2, description: fewest instances of a candidate}
       coverage: {type: number, minimum: 0, maximum: 1, default: 0.95, description: "Algorithm 4 stops at this covered fraction of layer-1 realisations"}
+      selection_stop: {type: string, enum: [value, coverage], default: value, description: "value: Algorithm 4 also stops when no candidate compresses the pruned graph (value >= 1); coverage: only at the coverage target (step 5, 'until all training data is covered')"}
       or_grouping: {type: boolean, default: false, description: "OR-node grouping (3.3.5); off as in 3.4"}
       or_threshold: {type: number, exclusiveMinimum: 0, default: 0.15, description: shape-context distance cutting the agglomerative tree}
       max_layers: {type: integer, minimum: 2, default: 10, description: safety cap on layers (the data normally stops earlier)}
@@ -135,7 +136,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: the eigenvalue shape descriptor of Section 3.4.5 (Eq. 3.6)
+        description: the eigenvalue shape descriptor of Section 3.4.5 (Eq. 3.6), used for retrieval
         properties:
           eigenvalues:
             type: integer
@@ -167,6 +168,25 @@ properties:
             minimum: 0
             default: 0
             description: test images used as the retrieval set (a seeded stratified sample; 0 = all)
+          pyramid:
+            type: object
+            additionalProperties: false
+            default: {}
+            description: the Section 3.5 pyramid descriptor as a second retrieval row (one fixed setting; no labels to cross-validate on)
+            properties:
+              frames:
+                type: array
+                minItems: 1
+                items: {type: string, enum: [raw, translation, scale, rotation]}
+                default: [raw]
+                description: invariance frames of the descriptor (pipeline.experiments.descriptor)
+              grid:
+                type: array
+                minItems: 1
+                items: {type: integer, minimum: 1, maximum: 8}
+                default: [1, 2, 4, 7]
+                description: spatial pyramid levels
+              upper_weight: {type: number, minimum: 0, default: 0.5, description: weight of the blocks of layers above 2}
       classify:
         type: object
         additionalProperties: false
@@ -203,22 +223,62 @@ properties:
             description: >-
               regularisation of the CHOP classifier and of the HOG linear SVM; a list is searched by 3-fold
               cross-validation on each training split (never on the test split), for both alike
-          grid:
+          pyramid:
+            type: object
+            additionalProperties: false
+            default: {}
+            description: >-
+              the Section 3.5 descriptor (pipeline.experiments.descriptor): a bag of parts per (frame, layer,
+              pyramid cell), square-rooted and L2-normalised per block; frames, grids and the upper-layer weight
+              are chosen, with C, by 3-fold cross-validation inside each training split (never the test split)
+            properties:
+              frame_sets:
+                type: array
+                minItems: 1
+                items: {type: array, minItems: 1, items: {type: string, enum: [raw, translation, scale, rotation]}}
+                default: [[raw], [raw, rotation], [raw, scale, rotation]]
+                description: >-
+                  candidate sets of invariance frames (raw; translation; translation + scale; + rotation by the
+                  Procrustes frame of the image's layer-1 configuration), one chosen per training split
+              grids:
+                type: array
+                minItems: 1
+                items: {type: array, minItems: 1, items: {type: integer, minimum: 1, maximum: 8}}
+                default: [[1, 2, 4, 7]]
+                description: candidate spatial pyramids (g = g x g cells per level)
+              upper_weights:
+                type: array
+                minItems: 1
+                items: {type: number, minimum: 0}
+                default: [0.5]
+                description: candidate weights of the blocks of layers above 2 (layers 1-2 weigh 1)
+              rotation_layers:
+                type: array
+                items: {type: integer, minimum: 1}
+                default: [1]
+                description: layers whose blocks enter the rotation frame (layer 1's orientation labels turn with it)
+              box:
+                type: number
+                exclusiveMinimum: 0
+                default: 2.0
+                description: half-width, in RMS radii of the layer-1 configuration, of the scale and rotation frames
+          hog_cell_sizes:
             type: array
-            items: {type: integer, minimum: 1, maximum: 8}
             minItems: 1
-            default: [1, 2]
-            description: spatial pyramid of the CHOP bag of parts (1 = the plain per-layer histogram; 2 adds 2x2 cells)
+            items: {type: integer, minimum: 2}
+            default: [4, 7]
+            description: HOG cell sizes tried by cross-validation on each training split (blocks 2 x 2 cells, stride 1 cell)
           methods:
             type: array
             items: {type: string, enum: [chop, pixels_knn, hog_svm, cnn]}
             default: [chop, pixels_knn, hog_svm, cnn]
             description: methods compared on every split
           knn_k:
-            type: integer
-            minimum: 1
-            default: 1
-            description: neighbours of the raw-pixel kNN baseline
+            oneOf:
+              - {type: integer, minimum: 1}
+              - {type: array, minItems: 1, items: {type: integer, minimum: 1}}
+            default: [1, 3, 5, 7]
+            description: neighbours of the raw-pixel kNN baseline; a list is chosen by 3-fold cross-validation on each training split
           hog:
             type: object
             additionalProperties: false
@@ -245,7 +305,9 @@ properties:
             properties:
               channels: {type: array, items: {type: integer, minimum: 1}, default: [16, 32], description: conv widths}
               hidden: {type: integer, minimum: 1, default: 64, description: fully connected width}
-              epochs: {type: integer, minimum: 1, default: 15, description: training epochs}
+              epochs: {type: integer, minimum: 1, default: 60, description: most training epochs (early stopping ends sooner)}
+              val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "stratified validation share carved from the training images for early stopping (0 = train all epochs)"}
+              patience: {type: integer, minimum: 0, default: 6, description: "epochs without a better validation accuracy before stopping (0 = never stop early)"}
               batch_size: {type: integer, minimum: 1, default: 64, description: minibatch size}
               lr: {type: number, exclusiveMinimum: 0, default: 0.002, description: Adam learning rate}
               weight_decay: {type: number, minimum: 0, default: 0.0001, description: Adam weight decay}
