@@ -173,32 +173,32 @@ def test_external_good_and_repairable_meshes_import(tmp_path):
 
 
 def test_external_bad_meshes_are_rejected_with_reasons(tmp_path):
-    # non-manifold: two boxes sharing an edge-fan (three faces on one edge) -> not repairable
+    # (a non-manifold fin and a box in millimetres are now repaired: tests/test_robustness_meshes.py)
     a = trimesh.creation.box([0.05, 0.05, 0.05])
-    fin = trimesh.Trimesh(a.vertices, np.vstack([a.faces, [[0, 1, 2]]]), process=False)
     nan = trimesh.creation.box([0.05, 0.05, 0.05])
     lines = _obj(nan).splitlines()
     k = next(i for i, line in enumerate(lines) if line.startswith("v "))
     lines[k] = "v nan 0.0 0.0"
     nan_text = "\n".join(lines) + "\n"
-    mm = trimesh.creation.box([60.0, 50.0, 120.0])  # a box in millimetres
+    mm = trimesh.creation.box([6000.0, 5000.0, 12000.0])  # too large even in millimetres: rejected, with the hint
+    big = trimesh.creation.box([0.5, 0.4, 0.3])  # metres, but no hand grasps it
     tiny = trimesh.creation.box([0.004, 0.004, 0.004])
     open_sheet = trimesh.creation.box([0.05, 0.05, 0.05])
     open_sheet = trimesh.Trimesh(open_sheet.vertices, open_sheet.faces[:6], process=False)  # half the faces gone
-    out = _external(tmp_path, {"fin.obj": _obj(fin), "empty.obj": b"", "nan.obj": nan_text, "mm.obj": _obj(mm),
+    out = _external(tmp_path, {"big.obj": _obj(big), "empty.obj": b"", "nan.obj": nan_text, "mm.obj": _obj(mm),
                                "tiny.obj": _obj(tiny), "open.obj": _obj(open_sheet), "junk.stl": b"solid x\nnot stl",
                                "cls.obj": _obj(a)},
-                    [("fin.obj", "box", "train"), ("empty.obj", "box", "train"), ("nan.obj", "box", "train"),
+                    [("big.obj", "box", "train"), ("empty.obj", "box", "train"), ("nan.obj", "box", "train"),
                      ("mm.obj", "box", "train"), ("tiny.obj", "box", "train"), ("open.obj", "box", "train"),
                      ("junk.stl", "box", "train"), ("missing.obj", "box", "train"), ("cls.obj", "chair", "train")])  # fmt: skip
     reasons = {name: reason for name, (mesh, reason) in out.items()}
     assert all(out[n][0] is None for n in out), reasons
-    assert "non-manifold" in reasons["fin.obj"]
+    assert "too large" in reasons["big.obj"] and "millimetres" not in reasons["big.obj"]
     assert "empty" in reasons["empty.obj"]
     assert "NaN" in reasons["nan.obj"]
     assert "too large" in reasons["mm.obj"] and "millimetres" in reasons["mm.obj"]
     assert "too small" in reasons["tiny.obj"]
-    assert "watertight" in reasons["open.obj"]
+    assert "watertight" in reasons["open.obj"] and "not repairable" in reasons["open.obj"]
     assert reasons["junk.stl"]  # unreadable or empty, with a reason
     assert "not found" in reasons["missing.obj"]
     assert "unknown class" in reasons["cls.obj"]

@@ -2,7 +2,9 @@
 
 - Parquet is written atomically (temp file in the same folder, then `os.replace`) with an explicit
   pyarrow schema and key-value metadata: pipeline version, config hash, seed (docs/architecture.md
-  section 7). A job killed by SIGKILL leaves its hidden temp file `.<name>.partial-<random><suffix>`;
+  section 7). Every file carries Parquet page CRCs and a SHA-256 of its own bytes in the footer;
+  `read_parquet` checks both before it returns anything, and moves a corrupted file aside so that
+  the next `snakemake` run rebuilds it (docs/robustness.md). A job killed by SIGKILL leaves its hidden temp file `.<name>.partial-<random><suffix>`;
   the next write of the same path, or the next `Stage` whose outputs include it, removes it.
 - Seeds derive from (global seed, stage, shard...) through `numpy.random.SeedSequence`, never from
   worker order, so results do not depend on `--cores` or the executor (docs/architecture.md section 3).
@@ -13,6 +15,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import glob
 import hashlib
 import json
@@ -111,11 +114,14 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     the next write of the same path removes it first, so a rerun leaves only final names.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    remove_partials(path)
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{path.name}{PARTIAL_MARK}", suffix=suffix or path.suffix or ".tmp", dir=path.parent
-    )
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        remove_partials(path)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{path.name}{PARTIAL_MARK}", suffix=suffix or path.suffix or ".tmp", dir=path.parent
+        )
+    except OSError as err:
+        raise _write_error(path, err) from err
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -124,9 +130,31 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
             os.fsync(fh.fileno())
         os.chmod(tmp_path, 0o666 & ~_UMASK)  # mkstemp makes 0600; artifacts are for everyone to read
         os.replace(tmp_path, path)
+    except OSError as err:
+        if _is_write_failure(err):
+            raise _write_error(path, err) from err
+        raise
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+#: errno values that mean "this folder cannot take the file" (full disk, quota, permissions, read-only mount).
+_WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM, errno.EROFS, errno.EFBIG}
+
+
+def _is_write_failure(err: OSError) -> bool:
+    # pyarrow's own file writer raises a bare OSError whose text carries the strerror, not the errno
+    return err.errno in _WRITE_ERRNOS or any(os.strerror(e) in str(err) for e in _WRITE_ERRNOS)
+
+
+def _write_error(path: Path, err: OSError) -> OSError:
+    """The same OSError kind (errno kept), its message naming the final path and what to check."""
+    hint = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is exceeded"}.get(
+        err.errno or 0, "is the results folder writable and is there free space?"
+    )
+    out = OSError(err.errno, f"cannot write {path}: {err.strerror or err} ({hint}); no partial file is left", str(path))
+    return out if err.errno is not None else OSError(f"cannot write {path}: {err} ({hint}); no partial file is left")
 
 
 def _to_table(data: pd.DataFrame | pa.Table | Mapping[str, Any], schema: pa.Schema | None) -> pa.Table:
@@ -167,13 +195,136 @@ def write_parquet(
         meta[(META_PREFIX + key).encode()] = str(value).encode()
     table = table.replace_schema_metadata(meta)
     with atomic_path(path, suffix=".parquet") as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+        # Page CRCs (Parquet's own, verified by `read_parquet`), then the whole-file digest in the footer only
+        # (add_key_value_metadata keeps it out of the Arrow schema, so `read_metadata` and pandas never see it).
+        with pq.ParquetWriter(tmp, table.schema, compression="zstd", write_page_checksum=True) as writer:
+            writer.write_table(table)
+            writer.add_key_value_metadata({DIGEST_KEY: _DIGEST_PLACEHOLDER.decode()})
+        _seal(tmp)
     return Path(path)
 
 
+# ----------------------------------------------------------------------------------------------
+# Corruption: detected before anything is read
+# ----------------------------------------------------------------------------------------------
+#: Footer key holding the SHA-256 (hex) of the file's bytes, computed with this key's value as 64 zeros.
+DIGEST_KEY = META_PREFIX + "sha256"
+_DIGEST_PLACEHOLDER = b"0" * 64
+QUARANTINE_MARK = ".corrupt"
+
+
+class CorruptFileError(ValueError):
+    """A pipeline artifact that fails its checksums (truncated, bit-flipped, zeroed): never read it."""
+
+
+def _footer(data: bytes) -> tuple[int, bytes]:
+    """(offset, bytes) of the Parquet footer (FileMetaData) of a whole file held in memory."""
+    if len(data) < 12 or data[:4] != b"PAR1" or data[-4:] != b"PAR1":
+        raise CorruptFileError(f"not a complete Parquet file ({len(data)} bytes; truncated?)")
+    n = int.from_bytes(data[-8:-4], "little")
+    start = len(data) - 8 - n
+    if not 4 <= start < len(data) - 8:
+        raise CorruptFileError(f"footer length {n} does not fit a {len(data)}-byte file (truncated?)")
+    return start, data[start : len(data) - 8]
+
+
+def _digest_slot(data: bytes) -> int | None:
+    """Offset of the digest's 64 hex digits: the value right after the key in the footer's thrift."""
+    start, footer = _footer(data)
+    key = DIGEST_KEY.encode()
+    i = footer.rfind(key)
+    if i < 0:
+        return None
+    j = i + len(key) + 2  # thrift compact: field header 0x18, varint length 0x40, then the value
+    if footer[i + len(key) : j] != b"\x18\x40":
+        raise CorruptFileError("checksum entry of the footer is damaged")
+    return start + j
+
+
+def _file_digest(data: bytes, slot: int) -> str:
+    h = hashlib.sha256()
+    view = memoryview(data)
+    h.update(view[:slot])
+    h.update(_DIGEST_PLACEHOLDER)
+    h.update(view[slot + 64 :])
+    return h.hexdigest()
+
+
+def _seal(path: Path) -> None:
+    """Write the whole-file digest into the placeholder `write_parquet` left in the footer (same length)."""
+    data = path.read_bytes()
+    slot = _digest_slot(data)
+    if slot is None or data[slot : slot + 64] != _DIGEST_PLACEHOLDER:
+        raise RuntimeError(f"{path}: no checksum placeholder in the footer")  # a pyarrow change: fail loudly
+    with open(path, "r+b") as fh:
+        fh.seek(slot)
+        fh.write(_file_digest(data, slot).encode())
+
+
+def _verified_bytes(path: Path) -> tuple[bytes, bool]:
+    """(bytes, sealed) once the whole-file digest matches; raise CorruptFileError (reason only) otherwise.
+
+    Files written before the digest existed (no key) pass here and rely on the page CRCs and Parquet's own
+    structure checks alone."""
+    data = path.read_bytes()
+    slot = _digest_slot(data)
+    if slot is not None:
+        stored = data[slot : slot + 64].decode("ascii", "replace")
+        actual = _file_digest(data, slot)
+        if stored != actual:
+            raise CorruptFileError(f"SHA-256 mismatch (footer says {stored[:12]}..., bytes give {actual[:12]}...)")
+    return data, slot is not None
+
+
+def quarantine_path(path: str | os.PathLike) -> Path:
+    """Where `read_parquet` moves a corrupted file: hidden, beside it, never a declared output."""
+    path = Path(path)
+    return path.parent / f".{path.name}{QUARANTINE_MARK}"
+
+
+def _corrupt(path: Path, reason: str, quarantine: bool) -> CorruptFileError:
+    """The error for a corrupted artifact; with `quarantine` the file is first moved aside (so Snakemake sees
+    it missing and reruns the rule that writes it: it cannot rebuild a file that is there and newer than its
+    inputs), the bytes kept for inspection."""
+    moved = None
+    if quarantine:
+        with contextlib.suppress(OSError):  # a read-only folder, or another reader moved it first
+            os.replace(path, quarantine_path(path))
+            moved = quarantine_path(path)
+    if moved is not None:
+        todo = f"moved it to {moved}; run snakemake again and the rule that writes it rebuilds it"
+    else:
+        todo = "delete it and run snakemake again (or `snakemake --forcerun <the rule that writes it>`)"
+    return CorruptFileError(f"corrupted Parquet file {path}: {reason}; {todo}")
+
+
+def read_table(path: str | os.PathLike, columns: list[str] | None = None, *, quarantine: bool = True) -> pa.Table:
+    """Read a Parquet file as a pyarrow Table after checking it: the whole-file SHA-256 in its footer, then
+    Parquet's page CRCs while decoding. A truncated, bit-flipped or zeroed file raises `CorruptFileError`
+    naming it (and, with `quarantine`, moved aside to `quarantine_path`) before any of its rows is returned."""
+    path = Path(path)
+    try:
+        data, sealed = _verified_bytes(path)
+    except CorruptFileError as err:
+        raise _corrupt(path, str(err), quarantine) from None
+    try:
+        return pq.read_table(pa.BufferReader(data), columns=columns, page_checksum_verification=True)
+    except (pa.ArrowException, OSError, EOFError) as err:
+        if sealed and "checksum" not in str(err).lower():
+            raise  # the bytes are those written (digest matched): a wrong column name, not a corrupted file
+        if not sealed and columns and "No match for FieldRef" in str(err):
+            raise  # an older file without a digest, asked for a column it lacks
+        raise _corrupt(path, f"{type(err).__name__}: {err}", quarantine) from err
+
+
+def verify_parquet(path: str | os.PathLike, *, quarantine: bool = False) -> None:
+    """Check a Parquet file's checksums without keeping its rows (raises `CorruptFileError`)."""
+    read_table(path, quarantine=quarantine)
+
+
 def read_parquet(path: str | os.PathLike, columns: list[str] | None = None) -> pd.DataFrame:
-    """Read a table into pandas."""
-    return pq.read_table(path, columns=columns).to_pandas()
+    """Read a table into pandas, checked first (`read_table`: a corrupted file is never read)."""
+    return read_table(path, columns=columns).to_pandas()
 
 
 def read_metadata(path: str | os.PathLike) -> dict[str, str]:

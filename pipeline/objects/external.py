@@ -13,7 +13,7 @@ import pandas as pd
 import trimesh
 
 from pipeline.objects.classes import CLASSES
-from pipeline.objects.meshes import MeshError, check_mesh, load_mesh, to_object_frame
+from pipeline.objects.meshes import MeshError, check_as_loaded, check_mesh, load_mesh, to_object_frame
 
 
 def repair(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
@@ -38,6 +38,180 @@ def repair(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return mesh
 
 
+# ----------------------------------------------------------------------------------------------
+# Robust repair: units, a voxel remesh through manifold3d, one body
+# ----------------------------------------------------------------------------------------------
+REMESH_RESOLUTION = 96  # voxels along the largest extent: 1-2.5 mm for 0.1-0.225 m objects
+MAX_HOLE_FRACTION = 0.25  # a hole wider than this share of the largest extent is a missing side, not a hole
+DEBRIS_FRACTION = 0.02  # pieces under this share of the volume are scan debris, dropped
+
+
+def _is_valid(mesh: trimesh.Trimesh, max_extent: float) -> str:
+    """'' when the mesh passes `check_mesh` and is one body, else the reason."""
+    try:
+        check_mesh(mesh, max_extent, min_extent=0.0)
+    except MeshError as err:
+        return str(err)
+    return "" if mesh.body_count == 1 else f"{mesh.body_count} disconnected bodies"
+
+
+def guess_units(mesh: trimesh.Trimesh, max_extent: float, min_extent: float = 0.01) -> float:
+    """The factor to metres for a mesh far too large to be metres (> 10 x `max_extent`): millimetres, else
+    centimetres, whichever brings the largest extent inside [min_extent, max_extent]; 1.0 when none does."""
+    ext = float(np.max(mesh.extents))
+    if ext <= 10 * max_extent:
+        return 1.0
+    for factor in (0.001, 0.01):
+        if min_extent <= ext * factor <= max_extent:
+            return factor
+    return 1.0
+
+
+def largest_hole(mesh: trimesh.Trimesh) -> float:
+    """Largest span (m) of a boundary loop: the widest hole of an open mesh (0 when closed)."""
+    edges = mesh.edges_sorted
+    uniq, counts = np.unique(edges, axis=0, return_counts=True)
+    boundary = uniq[counts == 1]
+    if len(boundary) == 0:
+        return 0.0
+    import networkx as nx
+
+    graph = nx.Graph([tuple(e) for e in boundary])
+    span = 0.0
+    for comp in nx.connected_components(graph):
+        if len(comp) < 3:  # a stray edge of a non-manifold fan, not a hole's rim
+            continue
+        pts = mesh.vertices[list(comp)]
+        span = max(span, float(np.max(pts.max(axis=0) - pts.min(axis=0))))
+    return span
+
+
+def voxel_remesh(mesh: trimesh.Trimesh, resolution: int = REMESH_RESOLUTION, close: int = 1) -> trimesh.Trimesh:
+    """A watertight remesh of any triangle soup: voxelise the surface, close gaps of up to 2 x `close` voxels
+    (dilate, fill the inside, erode), smooth, marching cubes, then through manifold3d (which guarantees a
+    manifold result) with a simplification back to about the input's detail."""
+    import manifold3d
+    from scipy import ndimage
+    from skimage.measure import marching_cubes
+
+    pitch = float(np.max(mesh.extents)) / resolution
+    shell = mesh.voxelized(pitch)
+    pad = close + 3
+    grid = np.pad(shell.matrix, pad)
+    solid = ndimage.binary_fill_holes(ndimage.binary_dilation(grid, iterations=close)) if close else grid
+    if close:
+        solid = ndimage.binary_erosion(solid, iterations=close, border_value=0) | grid
+    solid = ndimage.binary_fill_holes(solid)
+    # the surface runs through the shell voxels' centres, not their outer faces (else +half a voxel all round)
+    weight = solid.astype(np.float32)
+    weight[grid & ~ndimage.binary_erosion(solid)] = 0.5
+    level = ndimage.gaussian_filter(weight, 0.7)
+    verts, faces, _, _ = marching_cubes(level, 0.5)
+    # index space -> metres: the shell's transform maps voxel indices (without the padding) to points
+    verts = trimesh.transform_points(verts - pad, np.asarray(shell.transform))
+    faces = faces[:, ::-1]  # skimage's winding points inwards for a solid above the level
+    man = manifold3d.Manifold(
+        manifold3d.Mesh(
+            vert_properties=np.ascontiguousarray(verts, dtype=np.float32),
+            tri_verts=np.ascontiguousarray(faces, dtype=np.uint32),
+        )
+    )
+    if man.status() != manifold3d.Error.NoError:
+        raise MeshError(f"voxel remesh did not give a manifold ({man.status().name})")
+    man = man.simplify(pitch * 0.3)
+    out = man.to_mesh()
+    result = trimesh.Trimesh(np.asarray(out.vert_properties)[:, :3], np.asarray(out.tri_verts), process=True)
+    if result.volume < 0:
+        result.invert()
+    return result
+
+
+def one_body(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, list[str]]:
+    """Overlapping pieces joined (exact union), debris under `DEBRIS_FRACTION` of the volume dropped; MeshError
+    when pieces of comparable size stay apart (two objects, not one)."""
+    notes: list[str] = []
+    if mesh.body_count == 1:
+        return mesh, notes
+    pieces = mesh.split(only_watertight=False)
+    if all(p.is_volume for p in pieces):
+        joined = trimesh.boolean.union(pieces, engine="manifold")
+        if joined.body_count < len(pieces):
+            notes.append(f"joined {len(pieces)} overlapping pieces into {joined.body_count}")
+        mesh = joined
+        if mesh.body_count == 1:
+            return mesh, notes
+        pieces = mesh.split(only_watertight=False)
+    vols = np.array([abs(p.volume) for p in pieces])
+    keep = vols >= DEBRIS_FRACTION * vols.sum()
+    if keep.sum() > 1:
+        raise MeshError(
+            f"{int(keep.sum())} separate bodies of comparable size ({', '.join(f'{v * 1e6:.1f}' for v in vols[keep])}"
+            " cm^3): not one object"
+        )
+    notes.append(f"dropped {int((~keep).sum())} debris piece(s) ({vols[~keep].sum() / vols.sum():.1%} of the volume)")
+    return pieces[int(np.argmax(vols))], notes
+
+
+def _trimesh_repairs(before: trimesh.Trimesh, after: trimesh.Trimesh) -> list[str]:
+    """What `repair` changed, in words (the input with its vertices merged, as a default load sees it)."""
+    notes = []
+    cleaned = before.copy()
+    cleaned.update_faces(cleaned.nondegenerate_faces())
+    cleaned.update_faces(cleaned.unique_faces())
+    dropped, added = len(before.faces) - len(cleaned.faces), len(after.faces) - len(cleaned.faces)
+    if dropped > 0:
+        notes.append(f"dropped {dropped} duplicate or degenerate faces")
+    if added > 0:
+        notes.append(f"filled small holes ({added} faces)")
+    if before.is_watertight and (not before.is_winding_consistent or before.volume < 0):
+        notes.append("fixed face winding / inside-out orientation")
+    return notes
+
+
+def robust_repair(mesh: trimesh.Trimesh, max_extent: float, scale: float | None = None) -> tuple[trimesh.Trimesh, str]:
+    """Make a user mesh a valid object or raise MeshError with the reason; returns (mesh, what was repaired).
+
+    Steps (docs/robustness.md): trimesh's own repairs (`repair`); units (`guess_units`, unless the CSV gives a
+    scale); when still open, non-manifold or inconsistently wound, a voxel remesh (`voxel_remesh`) that closes
+    holes up to `MAX_HOLE_FRACTION` of the object; one body (`one_body`). The note gives every change and the
+    volume before and after (before: the signed volume of the input after trimesh's repairs, approximate for
+    an open scan)."""
+    before = mesh.copy()
+    before.merge_vertices()
+    mesh = repair(mesh)
+    notes = _trimesh_repairs(before, mesh)
+    factor = guess_units(mesh, max_extent) if scale is None else scale
+    if factor != 1.0:
+        mesh.apply_scale(factor)
+        if scale is None:
+            notes.append(f"scaled x{factor:g} ({'millimetres' if factor == 0.001 else 'centimetres'} to metres)")
+    vol_before = abs(float(mesh.volume))
+    problem = _is_valid(mesh, max_extent)
+    if problem and "too large" not in problem and "bodies" not in problem:
+        hole = largest_hole(mesh)
+        ext = float(np.max(mesh.extents))
+        if hole > MAX_HOLE_FRACTION * ext:
+            raise MeshError(
+                f"{problem}; not repairable: a hole {hole * 1000:.0f} mm wide (> {MAX_HOLE_FRACTION:.0%} of the "
+                f"object's {ext * 1000:.0f} mm)"
+            )
+        pitch = ext / REMESH_RESOLUTION
+        close = int(np.ceil(hole / (2 * pitch))) + 1 if hole else 0
+        try:
+            mesh = voxel_remesh(mesh, REMESH_RESOLUTION, close)
+        except MeshError as err:
+            raise MeshError(f"{problem}; remesh failed: {err}") from None
+        notes.append(f"remeshed ({problem}; {pitch * 1000:.1f} mm voxels, holes up to {hole * 1000:.0f} mm closed)")
+    if mesh.body_count != 1:
+        mesh, more = one_body(mesh)
+        notes += more
+    if notes:
+        vol_after = float(mesh.volume)
+        change = (vol_after - vol_before) / vol_before if vol_before > 0 else float("nan")
+        notes.append(f"volume {vol_before * 1e6:.1f} -> {vol_after * 1e6:.1f} cm^3 ({change:+.1%})")
+    return mesh, "; ".join(notes)
+
+
 def read_external_csv(csv: str | Path) -> pd.DataFrame:
     """The external mesh table: columns file, class, split (optional: scale, a unit factor applied on import)."""
     table = pd.read_csv(csv, dtype=str).fillna("")
@@ -53,7 +227,8 @@ def external_id(file: str) -> str:
 
 
 def import_external(folder: str | Path, csv: str | Path, max_extent: float = 0.225):
-    """Import user meshes: yields (row, mesh or None, reason or ""). A bad row is a recorded rejection."""
+    """Import user meshes: yields (row, mesh or None, reason or ""). A bad row is a recorded rejection; a
+    repaired mesh's row carries `repair` (what changed, with the volume before and after, `robust_repair`)."""
     table = read_external_csv(csv)
     seen: set[str] = set()
     for row in table.to_dict("records"):
@@ -75,13 +250,12 @@ def import_external(folder: str | Path, csv: str | Path, max_extent: float = 0.2
                 mesh = load_mesh(path)
             except Exception as err:  # trimesh raises many kinds on garbage input
                 raise MeshError(f"unreadable: {type(err).__name__}: {err}") from None
-            mesh = repair(mesh)
-            scale = float(row.get("scale") or 1.0)
-            if scale != 1.0:
-                mesh.apply_scale(scale)
+            scale = float(row["scale"]) if str(row.get("scale") or "").strip() else None
+            mesh, note = robust_repair(mesh, max_extent, scale)
             mesh = to_object_frame(mesh)
             check_mesh(mesh, max_extent)
+            check_as_loaded(mesh)
             seen.add(oid)
-            yield {**row, "object_id": oid}, mesh, ""
+            yield {**row, "object_id": oid, "repair": note}, mesh, ""
         except MeshError as err:
             yield row, None, str(err)

@@ -3,6 +3,7 @@ imported), and mesh files (OBJ in metres, written only when their content change
 
 from __future__ import annotations
 
+import io
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -49,6 +50,28 @@ def check_mesh(mesh: trimesh.Trimesh, max_extent: float, min_extent: float = 0.0
         raise MeshError(f"too large: largest extent {ext:.4g} m > {max_extent} m{hint}")
     if ext < min_extent:
         raise MeshError(f"too small: largest extent {ext:.4g} m < {min_extent} m")
+
+
+def as_loaded(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """The mesh as a default `trimesh.load` of its written OBJ sees it (vertices merged by position)."""
+    return trimesh.load(io.StringIO(mesh_text(mesh)), file_type="obj")
+
+
+def check_as_loaded(mesh: trimesh.Trimesh) -> None:
+    """Raise MeshError unless the written file, loaded with trimesh's defaults, is one watertight body.
+
+    `check_mesh` sees the vertices as they are; a boolean can leave distinct vertices at identical coordinates
+    that a reader merges into edges of four faces (docs/robustness.md), so written meshes pass this too."""
+    loaded = as_loaded(mesh)
+    if not loaded.is_watertight:
+        edges = loaded.edges_sorted
+        _, counts = np.unique(edges, axis=0, return_counts=True)
+        raise MeshError(
+            f"not watertight once loaded (vertices merged by position): {int(np.sum(counts > 2))} edges of more "
+            f"than two faces, {int(np.sum(counts == 1))} boundary edges"
+        )
+    if loaded.body_count != 1:
+        raise MeshError(f"{loaded.body_count} disconnected bodies once loaded (vertices merged by position)")
 
 
 # ----------------------------------------------------------------------------------------------

@@ -49,6 +49,7 @@ CATALOG_SCHEMA = pa.schema(
         ("n_vertices", pa.int32()),
         ("n_faces", pa.int32()),
         ("seed", pa.int64()),
+        ("repair", pa.string()),  # external meshes: what robust_repair changed, volume before/after ("" if nothing)
     ]
 )
 
@@ -119,7 +120,7 @@ def plan(counts: Mapping[str, int], test_fraction: float, global_seed: int) -> l
 
 
 def catalog_row(spec_id: str, class_name: str, split: str, source: str, variant: str, mesh: trimesh.Trimesh,
-                results: str, seed: int) -> dict[str, Any]:  # fmt: skip
+                results: str, seed: int, repair: str = "") -> dict[str, Any]:  # fmt: skip
     lo_g, hi_g = WEIGHT_RANGES_G[class_name]
     ext = mesh.extents
     return {
@@ -128,7 +129,7 @@ def catalog_row(spec_id: str, class_name: str, split: str, source: str, variant:
         "dim_z": float(ext[2]), "volume": float(mesh.volume), "weight_min_g": float(lo_g),
         "weight_max_g": float(hi_g), "placement": placement_rule(class_name),
         "mesh_path": f"{results}/{spec_id}/mesh.obj", "model_path": f"{results}/{spec_id}/model.xml",
-        "n_vertices": len(mesh.vertices), "n_faces": len(mesh.faces), "seed": int(seed),
+        "n_vertices": len(mesh.vertices), "n_faces": len(mesh.faces), "seed": int(seed), "repair": repair,
     }  # fmt: skip
 
 
@@ -165,7 +166,9 @@ def make_objects(counts: Mapping[str, int], test_fraction: float, global_seed: i
                 continue
             oid = row["object_id"]
             rows.append(catalog_row(oid, row["class"].strip(), row["split"].strip(), "external", str(row["file"]),
-                                    mesh, results, 0))  # fmt: skip
+                                    mesh, results, 0, row.get("repair", "")))  # fmt: skip
+            if log is not None and row.get("repair"):
+                log.info("repaired external mesh %s: %s", row.get("file"), row["repair"])
             meshes[oid] = mesh
     catalog = pd.DataFrame(rows, columns=CATALOG_SCHEMA.names)
     return ObjectSet(catalog, pd.DataFrame(rejected, columns=REJECTED_SCHEMA.names), meshes)

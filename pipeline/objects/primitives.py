@@ -5,6 +5,8 @@ mesh booleans (manifold3d through trimesh) that join them.  Metres; z is up.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import trimesh
 from scipy.interpolate import PchipInterpolator
@@ -153,6 +155,19 @@ def difference(a: trimesh.Trimesh, *b: trimesh.Trimesh) -> trimesh.Trimesh:
 
 def intersection(*meshes: trimesh.Trimesh) -> trimesh.Trimesh:
     return trimesh.boolean.intersection(list(meshes), engine="manifold")
+
+
+def lip_ring(major: float, minor: float, z: float, sections: int, minor_sections: int = 8) -> trimesh.Trimesh:
+    """A rolled lip: a torus at height `z`, turned half a section about z.
+
+    Why turned: an unturned torus has its vertices on the same meridians as a solid of revolution with the same
+    `sections`, so some land exactly on the wall's edges. The boolean keeps them as distinct vertices at identical
+    coordinates; a default `trimesh.load` merges them into edges of four faces (not watertight, many pieces).
+    """
+    ring = trimesh.creation.torus(major, minor, major_sections=sections, minor_sections=minor_sections)
+    ring.apply_transform(rotation([0, 0, 1], math.pi / sections))
+    ring.apply_translation([0, 0, z])
+    return ring
 
 
 def rotation(axis, angle: float) -> np.ndarray:

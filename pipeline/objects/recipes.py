@@ -18,13 +18,14 @@ import numpy as np
 import trimesh
 
 from pipeline.objects.classes import CLASSES, THESIS_COUNTS, WEIGHT_RANGES_G
-from pipeline.objects.meshes import MeshError, check_mesh, to_object_frame
+from pipeline.objects.meshes import MeshError, check_as_loaded, check_mesh, to_object_frame
 from pipeline.objects.primitives import (
     SECTIONS,
     difference,
     ellipsoid,
     hull,
     intersection,
+    lip_ring,
     offset_inward,
     pour_lip,
     prism,
@@ -158,8 +159,7 @@ def _cup(rng, v):
         zs, rs, wall, bot = [0, 0.2 * H, 0.7 * H, H], [0.7 * rt, rt * 1.02, rt * 1.05, rt * 0.9], 0.003, 0.006
     z, r = smooth_profile(zs, rs, 32)
     outer, cavity = vessel(z, r, wall, bot)
-    lip = trimesh.creation.torus(rs[-1] - wall / 2, wall * 0.9, major_sections=SECTIONS, minor_sections=8)
-    lip.apply_translation([0, 0, H - wall])
+    lip = lip_ring(rs[-1] - wall / 2, wall * 0.9, H - wall, SECTIONS)
     return difference(union(outer, lip), cavity), kind
 
 
@@ -442,8 +442,7 @@ def _funnel(rng, v):
     zi = np.concatenate([[-0.01], zi[1:-1], [z[-1] + 0.01]])
     ri = np.concatenate([[ri[1]], ri[1:-1], [ri[-2]]])
     cavity = solid_of_revolution(zi, np.maximum(ri, 0.002))
-    lip = trimesh.creation.torus(Rm - wall / 2, wall * 1.2, major_sections=SECTIONS, minor_sections=8)
-    lip.apply_translation([0, 0, wall * 1.2])
+    lip = lip_ring(Rm - wall / 2, wall * 1.2, wall * 1.2, SECTIONS)
     mesh = difference(union(outer, lip), cavity)
     mesh.apply_translation([0, 0, -mesh.bounds[0, 2]])
     return mesh, kind
@@ -498,6 +497,7 @@ def generate(class_name: str, index: int, seed: int, max_extent: float = 0.225, 
             check_mesh(mesh, max_extent)
             if mesh.body_count != 1:
                 raise MeshError(f"{mesh.body_count} disconnected bodies")
+            check_as_loaded(mesh)  # what a reader of mesh.obj sees: one watertight body
             return mesh, variant
         except (MeshError, ValueError) as err:
             last = err

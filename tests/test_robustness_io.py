@@ -1,0 +1,184 @@
+"""Corrupted, truncated and unwritable artifacts (issue 14, item 3; docs/robustness.md).
+
+Every Parquet file carries Parquet page CRCs and a SHA-256 of its own bytes in the footer; `read_parquet` checks
+both before returning a row, names the file and moves it aside so the next `snakemake` run rebuilds it.
+"""
+
+import errno
+import os
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from pipeline.core import io
+from pipeline.core.io import (
+    CorruptFileError,
+    quarantine_path,
+    read_metadata,
+    read_parquet,
+    verify_parquet,
+    write_parquet,
+)
+
+SCHEMA = pa.schema([("scene", pa.int64()), ("waypoints", pa.list_(pa.float32())), ("name", pa.string())])
+
+
+def _table(n: int) -> pd.DataFrame:
+    rng = np.random.default_rng(0)
+    return pd.DataFrame(
+        {
+            "scene": np.arange(n),
+            "waypoints": list(rng.normal(size=(n, 21)).astype(np.float32)),  # like a candidates table
+            "name": [f"grasp_{i}" for i in range(n)],
+        }
+    )
+
+
+@pytest.fixture
+def written(tmp_path):
+    path = tmp_path / "candidates.parquet"
+    write_parquet(_table(20_000), path, SCHEMA, config={"k": 1}, seed=3)  # ~2 MB: several pages per column
+    return path
+
+
+def _assert_detected(path, what):
+    with pytest.raises(CorruptFileError) as err:
+        read_parquet(path)
+    msg = str(err.value)
+    assert str(path) in msg and "snakemake" in msg, msg
+    assert not path.exists() and quarantine_path(path).exists(), f"{what}: moved aside, so snakemake rebuilds it"
+
+
+def test_intact_file_reads_and_keeps_its_metadata(written):
+    df = read_parquet(written)
+    assert len(df) == 20_000 and df.waypoints[5].dtype == np.float32
+    assert read_metadata(written)["seed"] == "3" and "sha256" not in read_metadata(written)
+    assert pq.read_metadata(written).metadata[io.DIGEST_KEY.encode()] != b"0" * 64  # sealed
+    verify_parquet(written)
+    assert pq.read_table(written).num_rows == 20_000  # still a plain Parquet file for any reader
+
+
+def test_truncated_file_is_detected(written):
+    data = written.read_bytes()
+    written.write_bytes(data[: len(data) // 2])
+    _assert_detected(written, "truncated")
+
+
+@pytest.mark.parametrize("where", [0.1, 0.5, 0.9, -0.5])
+def test_one_flipped_bit_is_detected_anywhere(written, where):
+    """Data pages, page headers and the footer (where=-0.5: the middle of the footer) are all covered."""
+    data = bytearray(written.read_bytes())
+    if where < 0:
+        n = int.from_bytes(data[-8:-4], "little")
+        k = len(data) - 8 - n // 2
+    else:
+        k = int(len(data) * where)
+    data[k] ^= 0x10
+    written.write_bytes(bytes(data))
+    _assert_detected(written, f"bit flip at {k}")
+
+
+def test_64_zeroed_bytes_in_the_middle_are_detected(written):
+    """The case of issue 14: before, these were read without error and the rollouts ran on altered waypoints."""
+    data = bytearray(written.read_bytes())
+    mid = len(data) // 2
+    data[mid : mid + 64] = bytes(64)
+    written.write_bytes(bytes(data))
+    _assert_detected(written, "zeroed")
+
+
+def test_page_checksums_alone_catch_a_file_without_the_digest(tmp_path):
+    """Files from before the digest (or another writer) with page CRCs are still checked page by page."""
+    path = tmp_path / "old.parquet"
+    pq.write_table(pa.Table.from_pandas(_table(20_000), SCHEMA, preserve_index=False), path,
+                   compression="zstd", write_page_checksum=True)  # fmt: skip
+    assert len(read_parquet(path)) == 20_000
+    data = bytearray(path.read_bytes())
+    data[len(data) // 3 : len(data) // 3 + 64] = bytes(64)
+    path.write_bytes(bytes(data))
+    _assert_detected(path, "page CRC")
+
+
+def test_wrong_column_is_not_corruption(written):
+    with pytest.raises((KeyError, pa.ArrowInvalid)):
+        read_parquet(written, columns=["nope"])
+    assert written.exists()
+
+
+def test_read_only_folder_reports_without_moving(written, monkeypatch):
+    data = bytearray(written.read_bytes())
+    data[100] ^= 1
+    written.write_bytes(bytes(data))
+
+    def refuse(*args, **kwargs):
+        raise PermissionError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setattr(io.os, "replace", refuse)  # a read-only results folder (root ignores chmod)
+    with pytest.raises(CorruptFileError, match="delete it and run snakemake again"):
+        read_parquet(written)
+    assert written.exists()
+
+
+# ----------------------------------------------------------------------------------------------
+# Full disk, unwritable folder: the path named, no partial file left
+# ----------------------------------------------------------------------------------------------
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes anywhere")
+def test_unwritable_results_folder_names_the_path(tmp_path):
+    folder = tmp_path / "results"
+    folder.mkdir()
+    os.chmod(folder, 0o555)
+    try:
+        with pytest.raises(PermissionError) as err:
+            write_parquet(_table(10), folder / "t.parquet", SCHEMA)
+        assert str(folder / "t.parquet") in str(err.value) and "writable" in str(err.value)
+        with pytest.raises(PermissionError, match="cannot write"):
+            write_parquet(_table(10), folder / "sub" / "t.parquet", SCHEMA)  # mkdir of a missing folder
+    finally:
+        os.chmod(folder, 0o755)
+    assert list(folder.iterdir()) == []
+
+
+def test_unwritable_folder_even_as_root(tmp_path, monkeypatch):
+    def refuse(*args, **kwargs):
+        raise PermissionError(errno.EACCES, "Permission denied", str(kwargs.get("dir")))
+
+    monkeypatch.setattr(io.tempfile, "mkstemp", refuse)
+    with pytest.raises(PermissionError, match=r"cannot write .*t.parquet: Permission denied \(is the results folder"):
+        write_parquet(_table(10), tmp_path / "t.parquet", SCHEMA)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_full_disk_names_the_path_and_leaves_no_partial(tmp_path, monkeypatch):
+    real = pq.ParquetWriter.write_table
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(pq.ParquetWriter, "write_table", full)
+    with pytest.raises(OSError) as err:
+        write_parquet(_table(10), tmp_path / "t.parquet", SCHEMA)
+    assert err.value.errno == errno.ENOSPC and str(tmp_path / "t.parquet") in str(err.value)
+    assert "disk is full" in str(err.value)
+    assert list(tmp_path.iterdir()) == []
+    # pyarrow's own sink raises a bare OSError with the strerror in its text: recognised too
+    monkeypatch.setattr(pq.ParquetWriter, "write_table", lambda self, *a, **k: (_ for _ in ()).throw(
+        OSError("IOError: [Errno 28] No space left on device")))  # fmt: skip
+    with pytest.raises(OSError, match="cannot write .*t.parquet"):
+        write_parquet(_table(10), tmp_path / "t.parquet", SCHEMA)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(pq.ParquetWriter, "write_table", real)
+    write_parquet(_table(10), tmp_path / "t.parquet", SCHEMA)
+    assert [p.name for p in tmp_path.iterdir()] == ["t.parquet"]
+
+
+def test_full_disk_for_any_atomic_file(tmp_path):
+    with pytest.raises(OSError, match=r"cannot write .*fig.png"):
+        with io.atomic_path(tmp_path / "fig.png"):
+            raise OSError(errno.ENOSPC, "No space left on device")
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(FileNotFoundError):  # an unrelated error inside the block is not relabelled
+        with io.atomic_path(tmp_path / "fig.png"):
+            open(tmp_path / "missing-input.txt")
