@@ -91,7 +91,7 @@ def test_custom_dataset_and_its_errors(tmp_path):
     assert data.table["class_name"].tolist() == ["big", "small", "big", "small"]
     assert data.table["label"].tolist() == [0, 1, 0, 1]
     (tmp_path / "s2.png").unlink()
-    with pytest.raises(shapes.DataError, match="s2.png: missing or not an image"):
+    with pytest.raises(shapes.DataError, match=r"row 4 \(.s2.png.\): file not found"):
         shapes.custom(tmp_path, tmp_path / "shapes.csv", 28)
 
 

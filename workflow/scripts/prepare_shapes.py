@@ -9,7 +9,7 @@ stage = Stage(smk, "prepare_shapes", name)
 p = smk.params
 
 if p.custom is not None:
-    data = shapes.custom(p.custom["folder"], p.custom["csv"], p.size)
+    data = shapes.custom(p.custom["folder"], p.custom["csv"], p.size, log=stage.log)
 else:
     shapes.verify_checksums(p.resources, shapes.DATASET_FILES[name])
     data = shapes.build(name, p.resources, p.sizes["train"], p.sizes["test"], stage.rng(), p.size)

@@ -1,0 +1,96 @@
+"""Bad user input gets a clear message naming the row and file, or a counted conversion (issue 14, item 5;
+docs/robustness.md): the custom shape dataset's CSV."""
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline.shapes import datasets as shapes
+
+
+def _disc(r: int, size=(40, 40), colour=False, dtype=np.uint8) -> np.ndarray:
+    img = np.zeros(size, np.uint8)
+    cv2.circle(img, (size[1] // 2, size[0] // 2), r, 255, -1)
+    if colour:
+        img = np.dstack([img, img // 2, img])
+    return img.astype(dtype) * (257 if dtype == np.uint16 else 1)
+
+
+def _dataset(tmp_path, rows, files):
+    for name, content in files.items():
+        path = tmp_path / name
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            cv2.imwrite(str(path), content)
+    pd.DataFrame(rows, columns=["file", "label", "split"]).to_csv(tmp_path / "s.csv", index=False)
+    return tmp_path / "s.csv"
+
+
+GOOD = {f"s{i}.png": _disc(5 + 3 * i) for i in range(4)}
+ROWS = [("s0.png", "a", "train"), ("s1.png", "b", "train"), ("s2.png", "a", "test"), ("s3.png", "b", "test")]
+
+
+def test_missing_empty_and_non_image_files_are_all_named(tmp_path):
+    files = {**GOOD, "notes.png": b"this is text, not a png", "empty.png": b""}
+    rows = [*ROWS, ("gone.png", "a", "train"), ("notes.png", "b", "train"), ("empty.png", "a", "train")]
+    csv = _dataset(tmp_path, rows, files)
+    with pytest.raises(shapes.DataError) as err:
+        shapes.custom(tmp_path, csv, 28)
+    msg = str(err.value)
+    assert "3 unusable image rows" in msg
+    assert "row 6 ('gone.png'): file not found" in msg
+    assert "row 7 ('notes.png'): not an image OpenCV can read" in msg
+    assert "row 8 ('empty.png'): empty file" in msg
+
+
+@pytest.mark.parametrize(
+    ("labels", "match"),
+    [
+        (["1", "2", "2.5", "1"], r"row 4: label '2.5' is not an integer"),
+        (["1", "2", "", "1"], r"row 4: empty label"),
+        (["cat", "dog", "dog", "7"], r"row 5: label '7' mixes integers and class names"),
+    ],
+)
+def test_labels_that_are_not_integers_or_names(tmp_path, labels, match):
+    csv = _dataset(tmp_path, [(f, lab, s) for (f, _, s), lab in zip(ROWS, labels, strict=True)], GOOD)
+    with pytest.raises(shapes.DataError, match=match):
+        shapes.custom(tmp_path, csv, 28)
+
+
+def test_integer_labels_are_numbered_by_value(tmp_path):
+    csv = _dataset(tmp_path, [(f, lab, s) for (f, _, s), lab in zip(ROWS, ["10", "3", "10", "3"], strict=True)], GOOD)
+    data = shapes.custom(tmp_path, csv, 28)
+    assert data.table.label.tolist() == [1, 0, 1, 0] and data.table.class_name.tolist() == ["10", "3", "10", "3"]
+
+
+def test_grey_colour_16bit_odd_sizes_are_converted_and_counted(tmp_path):
+    files = {
+        "grey.png": _disc(8),
+        "colour.png": _disc(8, colour=True),
+        "deep.png": _disc(8, dtype=np.uint16),
+        "wide.png": _disc(8, size=(30, 50)),
+        "tiny.png": _disc(3, size=(9, 9)),
+        "exact.png": _disc(8, size=(28, 28)),
+        "inverted.png": 255 - _disc(8),
+    }
+    rows = [(f, "a" if k % 2 else "b", "train") for k, f in enumerate(files)]
+    data = shapes.custom(tmp_path, _dataset(tmp_path, rows, files), 28)
+    assert data.images.shape == (7, 28, 28) and data.images.dtype == np.uint8
+    assert data.notes["colour converted to grey"] == 1
+    assert data.notes["scaled to 8 bits"] == 1
+    assert data.notes["resized"] == 5 and data.notes["non-square, stretched to square"] == 1
+    assert data.notes["mostly white border (black on white? invert it)"] == 1
+    # the conversions keep the shape: the grey, colour and 16-bit discs come out the same
+    a, b, c = data.images[:3].astype(int)
+    assert np.abs(a - c).max() <= 1 and ((a > 127) == (b > 60)).mean() > 0.98
+
+
+def test_split_and_class_coverage(tmp_path):
+    csv = _dataset(tmp_path, [*ROWS[:3], ("s3.png", "b", "validation")], GOOD)
+    with pytest.raises(shapes.DataError, match=r"row 5: split 'validation'"):
+        shapes.custom(tmp_path, csv, 28)
+    csv = _dataset(tmp_path, [("s0.png", "a", "train"), ("s1.png", "a", "train"), ("s2.png", "c", "test")], GOOD)
+    with pytest.raises(shapes.DataError, match=r"class 'c': test images but no train image"):
+        shapes.custom(tmp_path, csv, 28)
