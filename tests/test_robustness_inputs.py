@@ -94,3 +94,52 @@ def test_split_and_class_coverage(tmp_path):
     csv = _dataset(tmp_path, [("s0.png", "a", "train"), ("s1.png", "a", "train"), ("s2.png", "c", "test")], GOOD)
     with pytest.raises(shapes.DataError, match=r"class 'c': test images but no train image"):
         shapes.custom(tmp_path, csv, 28)
+
+
+# ----------------------------------------------------------------------------------------------
+# Contradictory config settings fail at start-up, naming the key
+# ----------------------------------------------------------------------------------------------
+def _config(**sections):
+    import yaml
+
+    from tests.conftest import ROOT
+
+    cfg = yaml.safe_load((ROOT / "config.yaml").read_text())
+    for dotted, value in sections.items():
+        node = cfg
+        *head, last = dotted.split("__")
+        for part in head:
+            node = node.setdefault(part, {})
+        node[last] = value
+    return cfg
+
+
+NONE = {c: 0 for c in __import__("pipeline.objects.classes", fromlist=["CLASSES"]).CLASSES}
+
+
+@pytest.mark.parametrize(
+    ("settings", "match"),
+    [
+        ({"objects__counts": {**NONE, "box": 1, "cup": 1}, "objects__test_fraction": 0.3}, r"objects\.test_fraction: 0\.3 holds out no object"),
+        ({"objects__counts": {**NONE, "box": 2, "cup": 1}, "objects__test_fraction": 0.1}, r"objects\.test_fraction: 0\.1 of 3 objects rounds to no test"),
+        ({"grasping__gm__n_types": 7}, r"grasping\.gm\.n_types: 7 does not match the 10 demonstrated grasp types"),
+        ({"shapes__datasets": ["animals", "mnsit"]}, r"shapes\.datasets\[1\]: 'mnsit' is neither built in"),
+        ({"chop_eval__use_objects": True, "shapes__datasets": ["animals"]}, r"chop_eval\.use_objects: true"),
+        ({"sim__random__standoff": [0.02, 0.0]}, r"sim\.random\.standoff"),
+        ({"grasping__gm__prune_fraction": 0.0}, r"grasping\.gm\.prune_fraction: 0\.0 is not a fraction"),
+        ({"grasping__gm__temperature": [1.0]}, r"grasping\.gm\.temperature: needs 2 values"),
+    ],
+)  # fmt: skip
+def test_contradictory_settings_fail_naming_the_key(settings, match):
+    from pipeline.core.config import ConfigError, validate_config
+
+    with pytest.raises(ConfigError, match=match):
+        validate_config(_config(**settings))
+
+
+def test_objects_test_fraction_zero_and_custom_dataset_names_are_fine():
+    from pipeline.core.config import validate_config
+
+    cfg = _config(objects__counts={**NONE, "box": 1}, objects__test_fraction=0.0,
+                  shapes__custom={"mine": {"folder": "f", "csv": "f.csv"}}, shapes__datasets=["mine"])  # fmt: skip
+    validate_config(cfg)
