@@ -143,3 +143,51 @@ def test_objects_test_fraction_zero_and_custom_dataset_names_are_fine():
     cfg = _config(objects__counts={**NONE, "box": 1}, objects__test_fraction=0.0,
                   shapes__custom={"mine": {"folder": "f", "csv": "f.csv"}}, shapes__datasets=["mine"])  # fmt: skip
     validate_config(cfg)
+
+
+# ----------------------------------------------------------------------------------------------
+# Grasps whose waypoints leave the workspace; scenes whose reference view sees nothing
+# ----------------------------------------------------------------------------------------------
+def test_waypoints_outside_the_workspace_are_a_counted_outcome():
+    """A candidate wrist 3 m away, one below the table, one NaN and one zero quaternion: `invalid`, not counted,
+    not executed; the good grasp beside them still succeeds (rows keep their order)."""
+    from pipeline.grasping import candidates as K
+    from pipeline.sim import rollout as R
+    from pipeline.sim import scenes as S
+
+    row = dict(scene_id="t", placement="upright_turn", scale=1.0, mass_kg=0.3, friction=0.8, pos_x=0.0, pos_y=0.0,
+               quat=[1, 0, 0, 0])  # fmt: skip
+    sc = S.build_scene(row, S.primitive_object_xml("can", (0.033, 0.06)))
+    w, c = K.side_power_grasp((0, 0), 0.033, 0.095)
+    bad = np.repeat(w[None], 4, axis=0)
+    bad[0, 3, 20] = 3.0  # x of the wrist at waypoint 3
+    bad[1, -1, 22] = -0.2  # inside the table
+    bad[2, 5, 0] = np.nan
+    bad[3, :, 23:27] = 0.0
+    waypoints = np.concatenate([bad, w[None]])
+    assert R.valid_waypoints(waypoints, c).tolist() == [False, False, False, False, True]
+    with R.Executor(nthread=2) as ex:
+        res = ex.run(sc, waypoints, c).outcomes
+    assert res.outcome.tolist() == ["invalid"] * 4 + ["success"]
+    assert not res.counted[:4].any() and res.lift_gain_m[:4].isna().all()
+    summary = R.summarise(res)
+    assert summary["outcomes"]["invalid"] == 4 and summary["counted"] == 1 and summary["success_rate"] == 1.0
+
+
+def test_a_scene_whose_reference_view_sees_nothing_is_counted(monkeypatch):
+    """`random` aims it at the rest position, `gm` gives it no candidates; both name it in
+    `scenes_without_cloud` (the candidates table's metadata), neither crashes."""
+    from pipeline.grasping import gm_stages, sources
+
+    empty = (np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32))
+    monkeypatch.setattr(sources, "decode_cloud", lambda ref: empty)
+    monkeypatch.setattr(gm_stages, "decode_cloud", lambda ref: empty)
+    scenes = pd.DataFrame({"scene_id": ["a", "b"], "pos_x": [0.01, 0.0], "pos_y": [0.0, 0.02],
+                           "settled_pos": [None, None]})  # fmt: skip
+    views = pd.DataFrame({"scene_id": ["a", "b"], "reference": [True, True], "eye": [np.ones(3), np.ones(3)]})
+    sim = {"candidates_per_scene": 3, "views_per_scene": 1, "random": {"approach_distance": 0.15,
+           "direction_noise": 0.3, "standoff": [0.0, 0.015], "grasp_types": ["power"]}}  # fmt: skip
+    rnd = sources.generate_candidates(scenes, views, sim, np.random.default_rng(0), "random")
+    assert rnd.attrs[sources.BLIND_KEY] == ["a", "b"] and len(rnd) == 6
+    gm = sources.generate_candidates(scenes, views, sim, np.random.default_rng(0), "gm", models=["stand-in"])
+    assert gm.attrs[sources.BLIND_KEY] == ["a", "b"] and len(gm) == 0

@@ -210,7 +210,7 @@ def test_statistics_ignore_table_collisions_and_start_contacts():
     )
     s = R.summarise(o)
     assert s["counted"] == 3 and s["successes"] == 1 and s["success_rate"] == pytest.approx(1 / 3)
-    assert s["outcomes"] == {"success": 3, "failure": 2, "dropped": 1, "unstable": 1}
+    assert s["outcomes"] == {"success": 3, "failure": 2, "dropped": 1, "unstable": 1, "invalid": 0}
     assert s["table_collisions"] == 2 and s["start_contacts"] == 1
     lo, hi = s["wilson95"]
     assert 0.05 < lo < 1 / 3 < hi < 0.8

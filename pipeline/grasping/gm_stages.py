@@ -90,13 +90,14 @@ def generate_gm(
     params = G.GMParams.from_config(gm)
     n_select, n_views = int(sim["candidates_per_scene"]), int(sim["views_per_scene"])
     refs = views[views["reference"]].set_index("scene_id")
-    tables, times, cpus = [], [], []
+    tables, times, cpus, blind = [], [], [], []
     for _, row in scenes.iterrows():
         sid = str(row["scene_id"])
         ref = refs.loc[sid]
         pts, _ = decode_cloud(ref)
         if len(pts) < MIN_CLOUD_POINTS:
             log.warning("scene %s: %d points in the reference view, no GM candidates", sid, len(pts))
+            blind.append(sid)
             continue
         t0, c0 = time.perf_counter(), time.process_time()
         cloud = SF.surface_features(pts, eye=np.asarray(ref["eye"]), radius=params.feature_radius)
@@ -111,6 +112,12 @@ def generate_gm(
     if times:
         log.info("GM generation per scene (mean over %d): %.2f s wall, %.2f s CPU; %.1f s wall in all", len(times),
                  np.mean(times), np.mean(cpus), sum(times))  # fmt: skip
+    if blind:
+        log.warning("%d of %d scenes: reference view sees under %d points, no GM candidates (recorded as "
+                    "scenes_without_cloud)", len(blind), len(scenes), MIN_CLOUD_POINTS)  # fmt: skip
     if not tables:
-        return pd.DataFrame({f.name: pd.Series(dtype=object) for f in GN.GM_CANDIDATE_SCHEMA})
-    return pd.concat(tables, ignore_index=True)
+        out = pd.DataFrame({f.name: pd.Series(dtype=object) for f in GN.GM_CANDIDATE_SCHEMA})
+    else:
+        out = pd.concat(tables, ignore_index=True)
+    out.attrs["scenes_without_cloud"] = blind  # sources.BLIND_KEY (docs/robustness.md)
+    return out

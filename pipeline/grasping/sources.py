@@ -30,10 +30,11 @@ def generate_random(
     """The `random` candidate source over every scene's reference cloud."""
     rnd = sim["random"]
     refs = views[views["reference"]].set_index("scene_id")
-    tables = []
+    tables, blind = [], []
     for _, row in scenes.iterrows():
         pts, nrm = decode_cloud(refs.loc[row["scene_id"]])
-        if len(pts) == 0:  # the object is out of the reference view: approach where it rests instead
+        if len(pts) == 0:  # the object is out of the reference view: approach where it rests instead (counted)
+            blind.append(str(row["scene_id"]))
             rest = row.get("settled_pos")
             x, y = (rest[0], rest[1]) if rest is not None and len(rest) == 3 else (row["pos_x"], row["pos_y"])
             pts = np.array([[x, y, 0.05]], np.float32)
@@ -50,7 +51,14 @@ def generate_random(
             grasp_types=tuple(rnd["grasp_types"]),
         )
         tables.append(K.candidates_table(str(row["scene_id"]), cand, "random"))
-    return pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=K.CANDIDATE_SCHEMA.names)
+    out = pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=K.CANDIDATE_SCHEMA.names)
+    out.attrs[BLIND_KEY] = blind
+    return out
+
+
+#: `DataFrame.attrs` key (and candidates-table metadata key) of the scenes whose reference view saw no object
+#: (docs/robustness.md): `random` aims those at the object's rest position, `gm` gives them no candidates.
+BLIND_KEY = "scenes_without_cloud"
 
 
 SOURCES: dict[str, Source] = {

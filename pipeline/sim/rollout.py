@@ -19,8 +19,11 @@ object or drops it, the grasp is a failure"):
   edge); a floor 75 cm down (pipeline.sim.scenes.FLOOR_Z) stops it there.  A failed grasp; its motion columns are
   NaN, so averages of lift and slip stay meaningful;
 - `unstable`: a simulator blow-up (NaN, a reset, absurd velocities), recorded, never a crash; not a grasp outcome.
+- `invalid`: a candidate whose waypoints leave the hand's workspace (`WORKSPACE`: the wrist off the table's
+  surroundings, below the table top, or NaN/zero quaternions): not executed (the hand stays parked; its row keeps
+  its place), recorded, never a crash or a silent failure; not a grasp outcome (docs/robustness.md).
 
-Statistics count a grasp (`counted`) unless it is unstable, touched the table (`table_collision`: any hand-table
+Statistics count a grasp (`counted`) unless it is unstable or invalid, touched the table (`table_collision`: any hand-table
 contact from the placement at waypoint 0 through closing; Section 5.5 ignores such grasps) or started inside the
 object (`start_contact`: hand-object contact with the hand placed at waypoint 0).  Success rate = success /
 counted; `summarise` computes it, and every stage logs that one.
@@ -45,8 +48,26 @@ from pipeline.sim import sensors as SN
 from pipeline.sim.scenes import Scene, initial_state
 from pipeline.sim.sensors import HAND_OBJECT, HAND_TABLE, NET_FORCE, OBJECT_TABLE
 
-OUTCOMES = ("success", "failure", "dropped", "unstable")
+OUTCOMES = ("success", "failure", "dropped", "unstable", "invalid")
 NWAYPOINTS = 10
+#: Where a wrist waypoint may be (m, world frame; the table is 1 m square with its top at z = 0, objects stand in
+#: its middle 0.25 m, approaches start 0.15 m off them): x, y within 0.3 m of the table's edge, z from 5 cm below
+#: the table top (the wrist of a grasp low on a flat object) to 1 m up. The lift adds its 1 m after the waypoints.
+WORKSPACE = np.array([[-0.8, 0.8], [-0.8, 0.8], [-0.05, 1.0]])
+#: Where `Executor.run` parks the hand of an invalid candidate (`scenes.initial_state`'s parked pose).
+PARKED_POS, PARKED_QUAT = np.array([0.0, 0.0, 2.0]), np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def valid_waypoints(waypoints: np.ndarray, close_ctrl: np.ndarray) -> np.ndarray:
+    """(K,) True where every waypoint is finite, its wrist inside `WORKSPACE` and its quaternion non-zero, and the
+    closing targets are finite."""
+    w = np.asarray(waypoints, float).reshape(-1, NWAYPOINTS, H.NWAYPOINT)
+    c = np.broadcast_to(np.asarray(close_ctrl, float), (len(w), H.NCTRL))
+    with np.errstate(invalid="ignore"):
+        pos = w[..., H.POS]
+        inside = ((pos >= WORKSPACE[:, 0]) & (pos <= WORKSPACE[:, 1])).all(axis=(1, 2))
+        quat_ok = (np.linalg.norm(w[..., H.QUAT], axis=-1) > 1e-6).all(axis=1)
+    return np.isfinite(w).all(axis=(1, 2)) & np.isfinite(c).all(axis=1) & inside & quat_ok
 
 
 @dataclass(frozen=True)
@@ -203,6 +224,12 @@ class Executor:
         m = scene.model
         waypoints = np.asarray(waypoints, float).reshape(-1, NWAYPOINTS, H.NWAYPOINT)
         close_ctrl = np.broadcast_to(np.asarray(close_ctrl, float), (len(waypoints), H.NCTRL))
+        valid = valid_waypoints(waypoints, close_ctrl)
+        if not valid.all():  # park the hand of the invalid ones; their rows become `invalid` below
+            waypoints, close_ctrl = waypoints.copy(), close_ctrl.copy()
+            parked = np.concatenate([H.OPEN, PARKED_POS, PARKED_QUAT])
+            waypoints[~valid] = parked
+            close_ctrl[~valid] = H.OPEN
         base = base_state if base_state is not None else settled_state(scene, timing)
         init = initial_states(scene, base, waypoints[:, 0])
         rows, kept_state, kept_sens = [], [], []
@@ -215,6 +242,8 @@ class Executor:
                 kept_state.append(state[: keep - lo])
                 kept_sens.append(sens[: keep - lo])
         out = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=OUTCOME_SCHEMA.names)
+        if not valid.all():
+            mark_invalid(out, ~valid)
         out.insert(0, "candidate_id", np.arange(len(out), dtype=np.int32))
         out.insert(0, "scene_id", str(scene.row.get("scene_id", "")))
         return RolloutResult(
@@ -223,6 +252,16 @@ class Executor:
             np.concatenate(kept_sens) if kept_sens else None,
             m.opt.timestep,
         )
+
+
+def mark_invalid(outcomes: pd.DataFrame, invalid: np.ndarray) -> None:
+    """Rows of candidates that were not executed (`valid_waypoints`): outcome `invalid`, not counted, no motion."""
+    outcomes.loc[invalid, "outcome"] = "invalid"
+    outcomes.loc[invalid, ["success", "counted", "table_collision", "start_contact"]] = False
+    motion = ["lift_gain_m", "lift_slip_m", "hold_slip_m", "hold_trans_m", "hold_rot_rad", "hold_contact_frac",
+              "object_min_z_m"]  # fmt: skip
+    outcomes.loc[invalid, motion] = np.nan
+    outcomes.loc[invalid, "contacts_end"] = 0
 
 
 def settled_state(scene: Scene, timing: Timing | None = None) -> np.ndarray:

@@ -16,4 +16,6 @@ if source == "gm":
     stage.log.info("%d GM models from %s", len(context["models"]), smk.input.models)
 table = sources.generate_candidates(scenes, views, smk.params.sim, stage.rng(), source, split=split, **context)
 stage.log.info("%d candidates (%s) over %d scenes", len(table), table.grasp_type.value_counts().to_dict(), len(scenes))
-stage.write_parquet(table, smk.output.table, sources.SCHEMAS[source], source=source)
+blind = table.attrs.get(sources.BLIND_KEY, [])  # reference view saw no object: counted, in the metadata
+stage.log.info("%d of %d scenes without a reference cloud: %s", len(blind), len(scenes), blind[:10])
+stage.write_parquet(table, smk.output.table, sources.SCHEMAS[source], source=source, **{sources.BLIND_KEY: blind})
