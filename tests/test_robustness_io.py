@@ -182,3 +182,54 @@ def test_full_disk_for_any_atomic_file(tmp_path):
     with pytest.raises(FileNotFoundError):  # an unrelated error inside the block is not relabelled
         with io.atomic_path(tmp_path / "fig.png"):
             open(tmp_path / "missing-input.txt")
+
+
+# ----------------------------------------------------------------------------------------------
+# End to end: detected by the consumer, rebuilt by the next snakemake run
+# ----------------------------------------------------------------------------------------------
+SNAKEFILE = """
+rule all:
+    input: "b.txt"
+rule a:
+    output: "a.parquet"
+    run:
+        from pipeline.core.io import write_parquet
+        write_parquet({"x": list(range(20000))}, output[0])
+rule b:
+    input: "a.parquet"
+    output: "b.txt"
+    run:
+        from pipeline.core.io import read_parquet
+        open(output[0], "w").write(str(int(read_parquet(input[0]).x.sum())))
+"""
+
+
+def test_snakemake_rebuilds_a_corrupted_table(tmp_path):
+    """Bit rot (the mtime kept, so nothing looks out of date): the next job reading the table fails naming it and
+    moves it aside; the run after that rebuilds it and its consumers, with the right result."""
+    import subprocess
+
+    from tests.conftest import ROOT, SNAKEMAKE
+
+    (tmp_path / "Snakefile").write_text(SNAKEFILE)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+
+    def run(*args):
+        cmd = [*SNAKEMAKE, "-s", str(tmp_path / "Snakefile"), "-d", str(tmp_path), "--cores", "1", *args]
+        return subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+
+    assert run().returncode == 0
+    a = tmp_path / "a.parquet"
+    stat = a.stat()
+    data = bytearray(a.read_bytes())
+    data[len(data) // 2 : len(data) // 2 + 64] = bytes(64)
+    a.write_bytes(bytes(data))
+    os.utime(a, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    failed = run("--forcerun", "b")
+    assert failed.returncode != 0
+    out = failed.stdout + failed.stderr
+    assert "corrupted Parquet file" in out and "a.parquet" in out, out[-3000:]
+    assert not a.exists() and quarantine_path(a).exists()
+    assert run().returncode == 0  # a is missing: snakemake reruns a, then b
+    assert (tmp_path / "b.txt").read_text() == str(sum(range(20000)))
+    verify_parquet(a)
