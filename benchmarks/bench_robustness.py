@@ -42,8 +42,48 @@ def main() -> None:
         mb = ours.stat().st_size / 1e6
     print(f"table: {mb:.1f} MB on disk, {n} rows")
     print(f"write: checksummed {w_ours:.3f} s, plain {w_plain:.3f} s (+{(w_ours / w_plain - 1):.0%})")
-    print(f"read:  verified {r_ours:.3f} s ({mb / r_ours:.0f} MB/s), plain {r_plain:.3f} s (+{(r_ours / r_plain - 1):.0%})")
+    print(
+        f"read:  verified {r_ours:.3f} s ({mb / r_ours:.0f} MB/s), plain {r_plain:.3f} s (+{(r_ours / r_plain - 1):.0%})"
+    )
+
+
+def meshes(profile: str | None = "profiles/thesis.yaml") -> None:
+    """Every object of a profile generated: how many needed a retry because their written mesh would not load as
+    one watertight body (0 expected: the lips and caps are fixed at the source). About 40 s for the thesis's 294."""
+    import yaml
+    from snakemake.utils import update_config
+
+    from pipeline.core.config import validate_config
+    from pipeline.objects import recipes
+    from pipeline.objects.meshes import MeshError
+    from pipeline.objects.objectset import plan
+
+    cfg = yaml.safe_load(Path("config.yaml").read_text())
+    if profile:
+        update_config(cfg, yaml.safe_load(Path(profile).read_text()))
+    validate_config(cfg)
+    o = cfg["objects"]
+    failed, check = [], recipes.check_as_loaded
+
+    def spy(mesh):
+        try:
+            check(mesh)
+        except MeshError as err:
+            failed.append(str(err))
+            raise
+
+    recipes.check_as_loaded = spy
+    specs = plan(o["counts"], o["test_fraction"], int(cfg["seed"]))
+    t = time.perf_counter()
+    for s in specs:
+        recipes.generate(s.class_name, s.index, s.seed, o["max_extent"])
+    recipes.check_as_loaded = check
+    print(f"meshes ({profile}): {len(specs)} objects in {time.perf_counter() - t:.0f} s, {len(failed)} retried")
 
 
 if __name__ == "__main__":
+    import sys
+
     main()
+    if "--meshes" in sys.argv:
+        meshes()

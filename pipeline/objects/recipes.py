@@ -69,6 +69,7 @@ def _bottle(rng, v):
     z, r = smooth_profile(zs, rs, 48)
     body = solid_of_revolution(z, r)
     cap = solid_of_revolution(*smooth_profile([neck_top - 0.004, H], [rn + 0.0015, rn + 0.0012], 4))
+    cap.apply_transform(rotation([0, 0, 1], math.pi / SECTIONS))  # off the body's meridians (see lip_ring)
     mesh = union(body, cap)
     if kind == "flask":  # flattened section
         mesh.apply_scale([1.0, _u(rng, 0.55, 0.75), 1.0])
