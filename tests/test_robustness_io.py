@@ -90,6 +90,27 @@ def test_64_zeroed_bytes_in_the_middle_are_detected(written):
     _assert_detected(written, "zeroed")
 
 
+def test_zeroed_bytes_in_a_real_candidates_table(tmp_path):
+    """The same on a real candidates table (`candidates.CANDIDATE_SCHEMA`, random-source grasps around a can):
+    2,000 grasps of 10 x 27 waypoints."""
+    from pipeline.grasping import candidates as K
+
+    rng = np.random.default_rng(1)
+    theta, z = rng.uniform(0, 2 * np.pi, 500), rng.uniform(0.01, 0.12, 500)
+    pts = np.c_[0.033 * np.cos(theta), 0.033 * np.sin(theta), z]
+    nrm = np.c_[np.cos(theta), np.sin(theta), np.zeros(500)]
+    cand = K.random_candidates(pts, nrm, rng, 100)
+    tables = [K.candidates_table(f"s{i:03d}", cand) for i in range(20)]  # the same grasps in 20 scenes
+    path = tmp_path / "candidates.parquet"
+    write_parquet(pd.concat(tables, ignore_index=True), path, K.CANDIDATE_SCHEMA)
+    assert len(read_parquet(path)) == 2000
+    data = bytearray(path.read_bytes())
+    mid = len(data) // 2
+    data[mid : mid + 64] = bytes(64)
+    path.write_bytes(bytes(data))
+    _assert_detected(path, "zeroed candidates")
+
+
 def test_page_checksums_alone_catch_a_file_without_the_digest(tmp_path):
     """Files from before the digest (or another writer) with page CRCs are still checked page by page."""
     path = tmp_path / "old.parquet"

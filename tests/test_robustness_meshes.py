@@ -122,3 +122,10 @@ def test_import_records_the_repair(tmp_path):
     cat = objs.catalog.set_index("object_id")
     assert "remeshed" in cat.loc["ext_scan", "repair"] and "millimetres" in cat.loc["ext_mm", "repair"]
     assert (cat.loc[cat.source == "procedural", "repair"] == "").all() and objs.rejected.empty
+
+
+def test_a_remesh_that_reshapes_is_rejected(monkeypatch):
+    """A remesh is a repair only while it keeps the volume (within `MAX_VOLUME_CHANGE`); else the reason says so."""
+    monkeypatch.setattr(E, "voxel_remesh", lambda mesh, resolution, close: trimesh.creation.icosphere(3, 0.05))
+    with pytest.raises(MeshError, match=r"the remesh changed the volume by \+\d+%"):
+        E.robust_repair(_open(0.0395), MAX)

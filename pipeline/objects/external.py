@@ -41,7 +41,8 @@ def repair(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 # ----------------------------------------------------------------------------------------------
 # Robust repair: units, a voxel remesh through manifold3d, one body
 # ----------------------------------------------------------------------------------------------
-REMESH_RESOLUTION = 96  # voxels along the largest extent: 1-2.5 mm for 0.1-0.225 m objects
+REMESH_RESOLUTION = 128  # voxels along the largest extent: 0.8-1.8 mm for 0.1-0.225 m objects
+MAX_VOLUME_CHANGE = 0.3  # a remesh that changes the volume more than this did not repair, it reshaped
 MAX_HOLE_FRACTION = 0.25  # a hole wider than this share of the largest extent is a missing side, not a hole
 DEBRIS_FRACTION = 0.02  # pieces under this share of the volume are scan debris, dropped
 
@@ -86,6 +87,27 @@ def largest_hole(mesh: trimesh.Trimesh) -> float:
     return span
 
 
+def surface_voxels(mesh: trimesh.Trimesh, origin: np.ndarray, pitch: float) -> np.ndarray:
+    """Boolean grid of the voxels the surface passes through: every triangle sampled on a barycentric grid at
+    half a voxel (vectorised per subdivision count; trimesh's `voxelized` subdivides the mesh, far slower on big
+    flat triangles)."""
+    tri = mesh.triangles
+    longest = np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2).max(axis=1)
+    steps = np.maximum(1, np.ceil(longest / (0.5 * pitch)).astype(int))
+    points = [tri.reshape(-1, 3)]
+    for n in np.unique(steps):
+        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
+        keep = i + j <= n
+        u, v = i[keep] / n, j[keep] / n
+        t = tri[steps == n]
+        a, b, c = t[:, 0, None], t[:, 1, None], t[:, 2, None]
+        points.append((a + u[None, :, None] * (b - a) + v[None, :, None] * (c - a)).reshape(-1, 3))
+    idx = np.floor((np.concatenate(points) - origin) / pitch).astype(np.int64)
+    grid = np.zeros(idx.max(axis=0) + 2, bool)
+    grid[idx[:, 0], idx[:, 1], idx[:, 2]] = True
+    return grid
+
+
 def voxel_remesh(mesh: trimesh.Trimesh, resolution: int = REMESH_RESOLUTION, close: int = 1) -> trimesh.Trimesh:
     """A watertight remesh of any triangle soup: voxelise the surface, close gaps of up to 2 x `close` voxels
     (dilate, fill the inside, erode), smooth, marching cubes, then through manifold3d (which guarantees a
@@ -95,9 +117,9 @@ def voxel_remesh(mesh: trimesh.Trimesh, resolution: int = REMESH_RESOLUTION, clo
     from skimage.measure import marching_cubes
 
     pitch = float(np.max(mesh.extents)) / resolution
-    shell = mesh.voxelized(pitch)
+    origin = mesh.bounds[0] - pitch  # voxel i covers origin + [i, i + 1) * pitch
     pad = close + 3
-    grid = np.pad(shell.matrix, pad)
+    grid = np.pad(surface_voxels(mesh, origin, pitch), pad)
     solid = ndimage.binary_fill_holes(ndimage.binary_dilation(grid, iterations=close)) if close else grid
     if close:
         solid = ndimage.binary_erosion(solid, iterations=close, border_value=0) | grid
@@ -107,8 +129,7 @@ def voxel_remesh(mesh: trimesh.Trimesh, resolution: int = REMESH_RESOLUTION, clo
     weight[grid & ~ndimage.binary_erosion(solid)] = 0.5
     level = ndimage.gaussian_filter(weight, 0.7)
     verts, faces, _, _ = marching_cubes(level, 0.5)
-    # index space -> metres: the shell's transform maps voxel indices (without the padding) to points
-    verts = trimesh.transform_points(verts - pad, np.asarray(shell.transform))
+    verts = origin + (verts - pad + 0.5) * pitch  # index space (voxel centres) -> metres
     faces = faces[:, ::-1]  # skimage's winding points inwards for a solid above the level
     man = manifold3d.Manifold(
         manifold3d.Mesh(
@@ -150,6 +171,20 @@ def one_body(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, list[str]]:
         )
     notes.append(f"dropped {int((~keep).sum())} debris piece(s) ({vols[~keep].sum() / vols.sum():.1%} of the volume)")
     return pieces[int(np.argmax(vols))], notes
+
+
+def _remesh_until_it_loads(mesh: trimesh.Trimesh, close: int, problem: str) -> trimesh.Trimesh:
+    """`voxel_remesh` at `REMESH_RESOLUTION`, and on two slightly different grids when the result would not load
+    as one watertight body (a simplification can leave two vertices at one position)."""
+    last = ""
+    for resolution in (REMESH_RESOLUTION, REMESH_RESOLUTION + 5, REMESH_RESOLUTION + 11):
+        try:
+            out = voxel_remesh(mesh, resolution, close)
+            check_as_loaded(out)
+            return out
+        except MeshError as err:
+            last = str(err)
+    raise MeshError(f"{problem}; remesh failed: {last}")
 
 
 def _trimesh_repairs(before: trimesh.Trimesh, after: trimesh.Trimesh) -> list[str]:
@@ -197,10 +232,13 @@ def robust_repair(mesh: trimesh.Trimesh, max_extent: float, scale: float | None 
             )
         pitch = ext / REMESH_RESOLUTION
         close = int(np.ceil(hole / (2 * pitch))) + 1 if hole else 0
-        try:
-            mesh = voxel_remesh(mesh, REMESH_RESOLUTION, close)
-        except MeshError as err:
-            raise MeshError(f"{problem}; remesh failed: {err}") from None
+        mesh = _remesh_until_it_loads(mesh, close, problem)
+        change = float(mesh.volume) / vol_before - 1 if vol_before > 0 else 0.0
+        if abs(change) > MAX_VOLUME_CHANGE:
+            raise MeshError(
+                f"{problem}; the remesh changed the volume by {change:+.0%} (thin walls or wide holes): not a "
+                "faithful repair"
+            )
         notes.append(f"remeshed ({problem}; {pitch * 1000:.1f} mm voxels, holes up to {hole * 1000:.0f} mm closed)")
     if mesh.body_count != 1:
         mesh, more = one_body(mesh)
