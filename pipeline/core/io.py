@@ -213,8 +213,9 @@ _DIGEST_PLACEHOLDER = b"0" * 64
 QUARANTINE_MARK = ".corrupt"
 
 
-class CorruptFileError(ValueError):
-    """A pipeline artifact that fails its checksums (truncated, bit-flipped, zeroed): never read it."""
+class CorruptFileError(OSError):
+    """A pipeline artifact that fails its checksums (truncated, bit-flipped, zeroed): never read it. An OSError (a
+    file-level fault), so code that falls back on ValueError for a table of another shape does not swallow it."""
 
 
 def _footer(data: bytes) -> tuple[int, bytes]:
