@@ -21,6 +21,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipeline.chop import features, grouping, layers, mcec
+from pipeline.core.io import read_parquet
 
 LAYER1_SCHEMA = pa.schema(
     [
@@ -187,8 +188,8 @@ def load_vocabulary(folder: str | Path) -> Vocabulary:
     meta = pq.read_schema(folder / "parts.parquet").metadata or {}
     raw = json.loads(meta.get(b"pipeline.chop_params", b"{}"))  # written by pipeline.core.io.write_parquet
     params = layers.Params.from_dict(json.loads(raw) if isinstance(raw, str) else raw)
-    parts = pq.read_table(folder / "parts.parquet").to_pandas()
-    modes = pq.read_table(folder / "modes.parquet").to_pandas()
+    parts = read_parquet(folder / "parts.parquet")  # checked: a damaged table raises before a row is used
+    modes = read_parquet(folder / "modes.parquet")
     return Vocabulary(parts, modes, params)
 
 
