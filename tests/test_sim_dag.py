@@ -30,7 +30,8 @@ def test_killed_rollout_leaves_no_table_and_rerun_redoes_only_it(tmp_path):
 
     run_snakemake("--cores", "2", TRAIN, *SMOKE, cwd=tmp_path)
     table = read_parquet(tmp_path / TRAIN)
-    assert len(table) == 4 and set(table.outcome) <= {"success", "failure", "dropped", "unstable"}
+    # the smoke profile's training scenes execute sim.training_candidates_per_scene (8) grasps each
+    assert len(table) == 8 and set(table.outcome) <= {"success", "failure", "dropped", "unstable", "invalid"}
     assert read_metadata(tmp_path / TRAIN)["summary"]  # the success statistics over counted grasps
     assert read_metadata(tmp_path / TRAIN)["seed"]
     assert sum(mcap_summary(tmp_path / TRAIN.replace(".parquet", ".mcap")).values()) > 0
