@@ -31,7 +31,7 @@ from pipeline.grasping.grasp_types import hand_fk
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
-from pipeline.sim.stages import CAMERA_FIELDS, decode_cloud
+from pipeline.sim.stages import CAMERA_FIELDS, camera_record, decode_cloud
 
 
 def _f64(n: int) -> pa.DataType:
@@ -101,19 +101,16 @@ def render_views(
                         "scene_id": str(demo["scene_id"]),
                         "object_id": str(demo["object_id"]),
                         "view": v,
-                        "eye": [float(x) for x in eyes[v]],
-                        "quat": [float(x) for x in T.mat_to_quat(frame.rot)],
-                        "target": [float(x) for x in targets[v]],
-                        "azimuth": float(row["cam_azimuth"][v]),
-                        "elevation": float(row["cam_elevation"][v]),
-                        "distance": float(row["cam_distance"][v]),
-                        "fx": intr.f,
-                        "fy": intr.f,
-                        "cx": intr.cx,
-                        "cy": intr.cy,
-                        "width": intr.width,
-                        "height": intr.height,
-                        "backend": backend,
+                        **camera_record(
+                            eyes[v],
+                            frame.rot,
+                            targets[v],
+                            row["cam_azimuth"][v],
+                            row["cam_elevation"][v],
+                            row["cam_distance"][v],
+                            intr,
+                            backend,
+                        ),  # fmt: skip
                         "n_object_pixels": int(cloud["mask"].sum()),
                         "shift": [float(x) for x in cloud["shift"]],
                         "n_points": len(cloud["points"]),

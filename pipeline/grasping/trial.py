@@ -157,34 +157,11 @@ def render_reference(
         view = C.full_view(cam, eyes[0], targets[0], fields, noise, size, crop, depth_range)
         cloud = C.object_cloud(cam, view.frame, view.depth, fields, noise, int(cam_cfg["normal_neighbours"]))
     pts, nrm = cloud["points"], cloud["normals"]
-    n_seen = int(view.mask.sum())
-    out = {
-        "scene_id": row["scene_id"],
-        "view": -1,
-        "reference": True,
-        "eye": list(map(float, eyes[0])),
-        "quat": list(map(float, T.mat_to_quat(view.frame.rot))),
-        "target": list(map(float, targets[0])),
-        "azimuth": float(row["cam_azimuth"][0]),
-        "elevation": float(row["cam_elevation"][0]),
-        "distance": float(row["cam_distance"][0]),
-        "fx": intr.f,
-        "fy": intr.f,
-        "cx": intr.cx,
-        "cy": intr.cy,
-        "width": intr.width,
-        "height": intr.height,
-        "backend": backend,
-        "object_valid_fraction": n_seen / view.object_pixels if view.object_pixels else 0.0,
-        "n_object_pixels": n_seen,
-        "shift": list(map(float, fields.shift)),
-        "n_points": len(pts),
-        "points": np.ascontiguousarray(pts, np.float32).tobytes(),
-        "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
-        **ST.cloud_features(pts, eyes[0]),
-        "image_size": int(view.image.shape[0]),
-        "image": view.image.tobytes(),
-    }
+    camera = ST.camera_record(
+        eyes[0], view.frame.rot, targets[0], row["cam_azimuth"][0], row["cam_elevation"][0], row["cam_distance"][0],
+        intr, backend,
+    )  # fmt: skip
+    out = ST.view_record(row["scene_id"], -1, True, camera, view, fields, pts, nrm)
     return out, np.asarray(view.depth, np.float32)
 
 

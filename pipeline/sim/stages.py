@@ -84,6 +84,46 @@ def cloud_features(points: np.ndarray, eye: np.ndarray) -> dict[str, bytes]:
     return {"surface_normals": f32(nrm), "curvatures": f32(curv), "principal_dir": f32(d1)}
 
 
+def camera_record(eye, rot, target, azimuth, elevation, distance, intr: C.Intrinsics, backend: str) -> dict[str, Any]:
+    """The CAMERA_FIELDS of one view (scene and demonstration views alike)."""
+    return {
+        "eye": [float(x) for x in eye],
+        "quat": [float(x) for x in T.mat_to_quat(rot)],
+        "target": [float(x) for x in target],
+        "azimuth": float(azimuth),
+        "elevation": float(elevation),
+        "distance": float(distance),
+        "fx": intr.f,
+        "fy": intr.f,
+        "cx": intr.cx,
+        "cy": intr.cy,
+        "width": intr.width,
+        "height": intr.height,
+        "backend": backend,
+    }
+
+
+def view_record(scene_id, v: int, reference: bool, camera: dict[str, Any], view, fields, pts, nrm) -> dict[str, Any]:
+    """One VIEW_SCHEMA row: the camera (`camera_record`), the object's cloud with its surface features, the
+    colourised image."""
+    n_seen = int(view.mask.sum())
+    return {
+        "scene_id": scene_id,
+        "view": v,
+        "reference": reference,
+        **camera,
+        "object_valid_fraction": n_seen / view.object_pixels if view.object_pixels else 0.0,
+        "n_object_pixels": n_seen,
+        "shift": [float(x) for x in fields.shift],
+        "n_points": len(pts),
+        "points": np.ascontiguousarray(pts, np.float32).tobytes(),
+        "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
+        **cloud_features(pts, camera["eye"]),
+        "image_size": int(view.image.shape[0]),
+        "image": view.image.tobytes(),
+    }
+
+
 def decode_features(row: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(n, 3) surface normals, (n, 2) curvatures k1, k2 and (n, 3) principal directions of a VIEW_SCHEMA row."""
     n = int(row["n_points"])
@@ -272,37 +312,8 @@ def render_scene_views(
                 pts, nrm = cloud["points"], cloud["normals"]
             else:
                 pts = nrm = np.zeros((0, 3), np.float32)
-            feats = cloud_features(pts, eyes[i])
-            n_seen = int(view.mask.sum())
-            out.append(
-                {
-                    "scene_id": row["scene_id"],
-                    "view": v,
-                    "reference": v == ref,
-                    "eye": list(map(float, eyes[i])),
-                    "quat": list(map(float, T.mat_to_quat(view.frame.rot))),
-                    "target": list(map(float, targets[i])),
-                    "azimuth": float(az[i]),
-                    "elevation": float(el[i]),
-                    "distance": float(dist[i]),
-                    "fx": intr.f,
-                    "fy": intr.f,
-                    "cx": intr.cx,
-                    "cy": intr.cy,
-                    "width": intr.width,
-                    "height": intr.height,
-                    "backend": backend,
-                    "object_valid_fraction": n_seen / view.object_pixels if view.object_pixels else 0.0,
-                    "n_object_pixels": n_seen,
-                    "shift": list(map(float, fields.shift)),
-                    "n_points": len(pts),
-                    "points": np.ascontiguousarray(pts, np.float32).tobytes(),
-                    "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
-                    **feats,
-                    "image_size": int(view.image.shape[0]),
-                    "image": view.image.tobytes(),
-                }
-            )
+            camera = camera_record(eyes[i], view.frame.rot, targets[i], az[i], el[i], dist[i], intr, backend)
+            out.append(view_record(row["scene_id"], v, v == ref, camera, view, fields, pts, nrm))
     return out
 
 
