@@ -1,4 +1,5 @@
-"""Shared fixtures: the repository root and a helper that runs the Snakemake CLI."""
+"""Shared fixtures: the repository root, a helper that runs the Snakemake CLI, the workflow's `dag` module with
+stand-ins for Snakemake's `rules`, and a one-torch-thread fixture."""
 
 from __future__ import annotations
 
@@ -6,9 +7,11 @@ import os
 
 # Before anything imports mujoco: headless EGL, or MuJoCo picks GLFW and GL tests skip.
 os.environ.setdefault("MUJOCO_GL", "egl")
+import importlib
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType, SimpleNamespace
 
 import pytest
 
@@ -32,3 +35,33 @@ def run_snakemake(*args: str, cwd: Path = ROOT, check: bool = True, timeout: int
 @pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT
+
+
+def workflow_dag() -> ModuleType:
+    """workflow/rules/dag.py, the rules' helper functions (a plain module beside the rule files)."""
+    if str(ROOT / "workflow" / "rules") not in sys.path:
+        sys.path.insert(0, str(ROOT / "workflow" / "rules"))
+    return importlib.import_module("dag")
+
+
+class Output(SimpleNamespace):
+    """A rule's named outputs: attributes, and iterable like Snakemake's."""
+
+    def __iter__(self):
+        return iter(vars(self).values())
+
+
+def rule(**output) -> SimpleNamespace:
+    """A stand-in for `rules.<name>` with these named outputs."""
+    return SimpleNamespace(output=Output(**output))
+
+
+@pytest.fixture
+def one_torch_thread():
+    """One torch thread: on a shared 2-core machine more threads contend and make these tests slower."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

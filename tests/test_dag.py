@@ -7,10 +7,8 @@ with 2 cores, checks every rule's artifacts, reruns (nothing to do), and compare
 
 from __future__ import annotations
 
-import importlib
 import json
 import re
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -22,11 +20,9 @@ from snakemake.utils import update_config
 from pipeline import __version__
 from pipeline.core.config import validate_config
 from pipeline.core.io import read_metadata
-from tests.conftest import ROOT, run_snakemake
+from tests.conftest import ROOT, run_snakemake, workflow_dag
 
-if str(ROOT / "workflow" / "rules") not in sys.path:
-    sys.path.insert(0, str(ROOT / "workflow" / "rules"))
-dag = importlib.import_module("dag")  # workflow/rules/dag.py, the rules' helper functions
+dag = workflow_dag()  # workflow/rules/dag.py, the rules' helper functions
 
 pytestmark = pytest.mark.dag
 SMOKE = str(ROOT / "profiles" / "smoke.yaml")

@@ -31,13 +31,7 @@ LAYOUT = json.loads((Path(__file__).parent / "data" / "torchvision_layout.json")
 DTYPES = {"float32": torch.float32, "int64": torch.int64}
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One torch thread: on a shared 2-core machine more threads contend and make these tests slower."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 
 def torchvision_state_dict(arch: str, seed: int = 0) -> dict[str, torch.Tensor]:

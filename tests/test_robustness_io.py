@@ -81,12 +81,17 @@ def test_one_flipped_bit_is_detected_anywhere(written, where):
     _assert_detected(written, f"bit flip at {k}")
 
 
+def _zero_middle(path, n: int = 64) -> None:
+    """Zero `n` bytes in the middle of a file, in place."""
+    data = bytearray(path.read_bytes())
+    mid = len(data) // 2
+    data[mid : mid + n] = bytes(n)
+    path.write_bytes(bytes(data))
+
+
 def test_64_zeroed_bytes_in_the_middle_are_detected(written):
     """The case of issue 14: before, these were read without error and the rollouts ran on altered waypoints."""
-    data = bytearray(written.read_bytes())
-    mid = len(data) // 2
-    data[mid : mid + 64] = bytes(64)
-    written.write_bytes(bytes(data))
+    _zero_middle(written)
     _assert_detected(written, "zeroed")
 
 
@@ -104,10 +109,7 @@ def test_zeroed_bytes_in_a_real_candidates_table(tmp_path):
     path = tmp_path / "candidates.parquet"
     write_parquet(pd.concat(tables, ignore_index=True), path, K.CANDIDATE_SCHEMA)
     assert len(read_parquet(path)) == 2000
-    data = bytearray(path.read_bytes())
-    mid = len(data) // 2
-    data[mid : mid + 64] = bytes(64)
-    path.write_bytes(bytes(data))
+    _zero_middle(path)
     _assert_detected(path, "zeroed candidates")
 
 

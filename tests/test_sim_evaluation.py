@@ -80,22 +80,11 @@ def test_thesis_tables_agree_with_their_printed_percentages():
 
 # ---------------------------------------------------------------- workflow/rules/dag.py, the evaluative family
 def _dag_and_rules():
-    import importlib
-    import sys
     from types import SimpleNamespace
 
-    from tests.conftest import ROOT
+    from tests.conftest import rule, workflow_dag
 
-    if str(ROOT / "workflow" / "rules") not in sys.path:
-        sys.path.insert(0, str(ROOT / "workflow" / "rules"))
-    dag = importlib.import_module("dag")
-
-    class Output(SimpleNamespace):
-        def __iter__(self):
-            return iter(vars(self).values())
-
-    def rule(**output):
-        return SimpleNamespace(output=Output(**output))
+    dag = workflow_dag()
 
     rules = SimpleNamespace(
         has=lambda name: name in ("make_objects", "collect_decompositions"),

@@ -34,13 +34,7 @@ SMALL = dict(width=0.125, image_size=32)
 TIMING = ["images_per_s", "seconds"]
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One torch thread: on a shared 2-core machine more threads contend and make these tests slower."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 
 def small_model(name: str, init: str = "scratch", seed: int = 0, **kw):

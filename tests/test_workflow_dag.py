@@ -3,8 +3,6 @@ inputs, what `all` builds per family, and the config slice each rule's `params:`
 
 import copy
 import dataclasses
-import importlib
-import sys
 from types import SimpleNamespace
 
 import pytest
@@ -12,11 +10,9 @@ import yaml
 
 from pipeline.chop.layers import Params
 from pipeline.core.config import validate_config
-from tests.conftest import ROOT
+from tests.conftest import ROOT, rule, workflow_dag
 
-if str(ROOT / "workflow" / "rules") not in sys.path:
-    sys.path.insert(0, str(ROOT / "workflow" / "rules"))
-dag = importlib.import_module("dag")
+dag = workflow_dag()
 
 
 def config(**chop_eval):
@@ -25,22 +21,11 @@ def config(**chop_eval):
     return validate_config(copy.deepcopy(c))
 
 
-class Output(SimpleNamespace):
-    """A rule's named outputs: attributes, and iterable like Snakemake's."""
-
-    def __iter__(self):
-        return iter(vars(self).values())
-
-
 class Rules(SimpleNamespace):
     """Snakemake's `rules` namespace, as far as dag.py uses it."""
 
     def has(self, name):
         return hasattr(self, name)
-
-
-def rule(**output):
-    return SimpleNamespace(output=Output(**output))
 
 
 RULES = Rules(

@@ -2,25 +2,12 @@
 the evaluation reads the test shards of GM and of the random baseline, and the targets follow the config."""
 
 import copy
-import importlib
-import sys
 from types import SimpleNamespace
 
 from pipeline.core.config import validate_config
-from tests.conftest import ROOT
+from tests.conftest import rule, workflow_dag
 
-if str(ROOT / "workflow" / "rules") not in sys.path:
-    sys.path.insert(0, str(ROOT / "workflow" / "rules"))
-dag = importlib.import_module("dag")
-
-
-class Output(SimpleNamespace):
-    def __iter__(self):
-        return iter(vars(self).values())
-
-
-def rule(**output):
-    return SimpleNamespace(output=Output(**output))
+dag = workflow_dag()
 
 
 RULES = SimpleNamespace(
