@@ -256,15 +256,11 @@ def test_silhouette_dataset_table(tmp_path):
 
 
 def test_dag_helpers_read_the_checkpoint(tmp_path):
-    import importlib
-    import sys
     from types import SimpleNamespace
 
-    from tests.conftest import ROOT
+    from tests.conftest import workflow_dag
 
-    if str(ROOT / "workflow" / "rules") not in sys.path:
-        sys.path.insert(0, str(ROOT / "workflow" / "rules"))
-    dag = importlib.import_module("dag")  # workflow/rules/dag.py
+    dag = workflow_dag()  # workflow/rules/dag.py
 
     objs = po.make_objects({"can": 2}, 0.5, 1)
     path = write_parquet(objs.catalog, tmp_path / "objects.parquet", po.CATALOG_SCHEMA)
