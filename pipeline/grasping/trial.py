@@ -145,23 +145,12 @@ def render_reference(
     row: Mapping[str, Any], sim: Mapping[str, Any], rng: np.random.Generator, backend: str = "ray", root: str = "."
 ) -> tuple[dict[str, Any], np.ndarray]:
     """The robot camera's view of a settled scene: a VIEW_SCHEMA row (view -1, reference) and the noisy depth (m)."""
-    cam_cfg, noise = sim["camera"], C.NoiseModel.from_config(sim["noise"])
-    intr = C.Intrinsics.from_config(cam_cfg)
-    scene = S.build_scene(row, ST.object_source(row, root), with_hand=False, physics=ST.physics_kwargs(sim),
-                          offscreen=(intr.width, intr.height), camera_fovy=intr.fovy_deg)  # fmt: skip
+    scene, intr, _ = ST.camera_scene(row, sim, root)
     eyes, targets = C.view_poses(row)
-    size, crop, depth_range = int(cam_cfg["image_size"]), int(cam_cfg["crop"]), tuple(cam_cfg["depth_range"])
     with C.DepthCamera(scene, intr, backend) as cam:
         cam.set_state(S.settled_qpos(scene))
-        fields = C.noise_fields(rng, (intr.height, intr.width), noise)
-        view = C.full_view(cam, eyes[0], targets[0], fields, noise, size, crop, depth_range)
-        cloud = C.object_cloud(cam, view.frame, view.depth, fields, noise, int(cam_cfg["normal_neighbours"]))
-    pts, nrm = cloud["points"], cloud["normals"]
-    camera = ST.camera_record(
-        eyes[0], view.frame.rot, targets[0], row["cam_azimuth"][0], row["cam_elevation"][0], row["cam_distance"][0],
-        intr, backend,
-    )  # fmt: skip
-    out = ST.view_record(row["scene_id"], -1, True, camera, view, fields, pts, nrm)
+        out, view = ST.render_view(cam, sim, rng, row["scene_id"], -1, True, eyes[0], targets[0],
+                                   row["cam_azimuth"][0], row["cam_elevation"][0], row["cam_distance"][0])  # fmt: skip
     return out, np.asarray(view.depth, np.float32)
 
 

@@ -267,6 +267,36 @@ def _gl_works() -> bool:
         return False
 
 
+def camera_scene(row: Mapping[str, Any], sim: Mapping[str, Any], root: str | Path = "."):
+    """The scene without the hand, built for the configured camera: (scene, intrinsics, noise model)."""
+    intr = C.Intrinsics.from_config(sim["camera"])
+    scene = S.build_scene(
+        row,
+        object_source(row, root),
+        with_hand=False,
+        physics=physics_kwargs(sim),
+        offscreen=(intr.width, intr.height),
+        camera_fovy=intr.fovy_deg,
+    )
+    return scene, intr, C.NoiseModel.from_config(sim["noise"])
+
+
+def render_view(cam, sim, rng, scene_id, v, reference, eye, target, az, el, dist, with_cloud=True):
+    """One view of the camera's scene: noise draws (the same for every backend), the full view, the object cloud
+    with its PCA normals where `with_cloud`; (VIEW_SCHEMA row, the view)."""
+    cam_cfg, intr, noise = sim["camera"], cam.intr, C.NoiseModel.from_config(sim["noise"])
+    size, crop, depth_range = int(cam_cfg["image_size"]), int(cam_cfg["crop"]), tuple(cam_cfg["depth_range"])
+    fields = C.noise_fields(rng, (intr.height, intr.width), noise)
+    view = C.full_view(cam, eye, target, fields, noise, size, crop, depth_range)
+    if with_cloud:
+        cloud = C.object_cloud(cam, view.frame, view.depth, fields, noise, int(cam_cfg["normal_neighbours"]))
+        pts, nrm = cloud["points"], cloud["normals"]
+    else:
+        pts = nrm = np.zeros((0, 3), np.float32)
+    camera = camera_record(eye, view.frame.rot, target, az, el, dist, intr, cam.backend)
+    return view_record(scene_id, v, reference, camera, view, fields, pts, nrm), view
+
+
 def render_scene_views(
     row: Mapping[str, Any],
     sim: Mapping[str, Any],
@@ -276,16 +306,7 @@ def render_scene_views(
     robot_view: bool = False,
 ) -> list[dict]:
     """All views of one scene: noisy depth -> object cloud (+ normals) and colourised image."""
-    cam_cfg, noise = sim["camera"], C.NoiseModel.from_config(sim["noise"])
-    intr = C.Intrinsics.from_config(cam_cfg)
-    scene = S.build_scene(
-        row,
-        object_source(row, root),
-        with_hand=False,
-        physics=physics_kwargs(sim),
-        offscreen=(intr.width, intr.height),
-        camera_fovy=intr.fovy_deg,
-    )
+    scene, intr, _ = camera_scene(row, sim, root)
     eyes, targets = C.view_poses(row)
     az, el, dist = (list(row[k]) for k in ("cam_azimuth", "cam_elevation", "cam_distance"))
     views = list(range(len(eyes)))
@@ -301,19 +322,14 @@ def render_scene_views(
         views.append(-1)
     ref = int(row["reference_view"])
     out = []
-    size, crop, depth_range = int(cam_cfg["image_size"]), int(cam_cfg["crop"]), tuple(cam_cfg["depth_range"])
     with C.DepthCamera(scene, intr, backend) as cam:
         cam.set_state(S.settled_qpos(scene))  # the settled state the grasps run on
         for i, v in enumerate(views):
-            fields = C.noise_fields(rng, (intr.height, intr.width), noise)  # the same draws for every backend
-            view = C.full_view(cam, eyes[i], targets[i], fields, noise, size, crop, depth_range)
-            if cam_cfg["clouds"] == "all" or v == ref:  # clouds (and their PCA normals) only where they are stored
-                cloud = C.object_cloud(cam, view.frame, view.depth, fields, noise, int(cam_cfg["normal_neighbours"]))
-                pts, nrm = cloud["points"], cloud["normals"]
-            else:
-                pts = nrm = np.zeros((0, 3), np.float32)
-            camera = camera_record(eyes[i], view.frame.rot, targets[i], az[i], el[i], dist[i], intr, backend)
-            out.append(view_record(row["scene_id"], v, v == ref, camera, view, fields, pts, nrm))
+            # clouds (and their PCA normals) only where they are stored
+            with_cloud = sim["camera"]["clouds"] == "all" or v == ref
+            rec, _ = render_view(cam, sim, rng, row["scene_id"], v, v == ref, eyes[i], targets[i], az[i], el[i],
+                                 dist[i], with_cloud)  # fmt: skip
+            out.append(rec)
     return out
 
 
