@@ -18,10 +18,9 @@ import cv2
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from pipeline.chop import features, grouping, layers, mcec
-from pipeline.core.io import read_parquet
+from pipeline.core.io import read_parquet, read_table
 
 LAYER1_SCHEMA = pa.schema(
     [
@@ -185,10 +184,12 @@ class Vocabulary:
 def load_vocabulary(folder: str | Path) -> Vocabulary:
     """Read `results/chop/{dataset}/vocabulary/` (parts.parquet carries the learning parameters as metadata)."""
     folder = Path(folder)
-    meta = pq.read_schema(folder / "parts.parquet").metadata or {}
+    # checked (pipeline.core.io.read_table): a damaged table raises before a row or its metadata is used
+    table = read_table(folder / "parts.parquet")
+    meta = table.schema.metadata or {}
     raw = json.loads(meta.get(b"pipeline.chop_params", b"{}"))  # written by pipeline.core.io.write_parquet
     params = layers.Params.from_dict(json.loads(raw) if isinstance(raw, str) else raw)
-    parts = read_parquet(folder / "parts.parquet")  # checked: a damaged table raises before a row is used
+    parts = table.to_pandas()
     modes = read_parquet(folder / "modes.parquet")
     return Vocabulary(parts, modes, params)
 

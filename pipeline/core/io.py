@@ -25,6 +25,7 @@ import signal
 import sys
 import tempfile
 import time
+import zipfile
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -207,10 +208,18 @@ def write_parquet(
 # ----------------------------------------------------------------------------------------------
 # Corruption: detected before anything is read
 # ----------------------------------------------------------------------------------------------
-#: Footer key holding the SHA-256 (hex) of the file's bytes, computed with this key's value as 64 zeros.
+#: The one mechanism for every artifact kind: a slot of 64 hex digits inside the file holds the SHA-256 of the
+#: file's bytes computed with that slot as 64 zeros. Where the slot sits is the only thing a format decides
+#: (`_SLOT_FINDERS`): Parquet, a footer key-value entry; npz and PyTorch files (zip archives), the archive comment;
+#: MCAP, an entry of the file's `pipeline` Metadata record. Each is a place every reader of the format ignores.
 DIGEST_KEY = META_PREFIX + "sha256"
 _DIGEST_PLACEHOLDER = b"0" * 64
 QUARANTINE_MARK = ".corrupt"
+_ZIP_EOCD = b"PK\x05\x06"
+_ZIP_COMMENT = DIGEST_KEY.encode() + b"="  # the archive comment of a sealed zip: key, '=', 64 hex digits
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: Kind of each sealed suffix, as messages name it.
+KINDS = {".parquet": "Parquet", ".npz": "npz", ".pt": "PyTorch", ".mcap": "MCAP"}
 
 
 class CorruptFileError(OSError):
@@ -229,7 +238,7 @@ def _footer(data: bytes) -> tuple[int, bytes]:
     return start, data[start : len(data) - 8]
 
 
-def _digest_slot(data: bytes) -> int | None:
+def _parquet_slot(data: bytes) -> int | None:
     """Offset of the digest's 64 hex digits: the value right after the key in the footer's thrift."""
     start, footer = _footer(data)
     key = DIGEST_KEY.encode()
@@ -242,6 +251,44 @@ def _digest_slot(data: bytes) -> int | None:
     return start + j
 
 
+def _zip_eocd(data: bytes) -> int:
+    """Offset of a zip archive's end-of-central-directory record, which must end the file with its comment."""
+    i = data.rfind(_ZIP_EOCD, max(0, len(data) - 22 - 0xFFFF))
+    while i >= 0 and i + 22 + int.from_bytes(data[i + 20 : i + 22], "little") != len(data):
+        i = data.rfind(_ZIP_EOCD, max(0, len(data) - 22 - 0xFFFF), i)  # a match inside the comment or data
+    if i < 0:
+        raise CorruptFileError(f"not a complete zip archive ({len(data)} bytes; truncated?)")
+    return i
+
+
+def _zip_slot(data: bytes) -> int | None:
+    """npz and PyTorch files are zip archives: the digest is the archive comment (`_ZIP_COMMENT` + 64 hex)."""
+    comment = data[_zip_eocd(data) + 22 :]
+    if len(comment) != len(_ZIP_COMMENT) + 64 or not comment.startswith(_ZIP_COMMENT):
+        return None
+    return len(data) - 64
+
+
+def _mcap_slot(data: bytes) -> int | None:
+    """The value of the `pipeline.sha256` entry of the `pipeline` Metadata record (written by `McapLog`); the data
+    section CRC is not written (mcap's default), and the summary CRC covers the metadata index, not the values."""
+    if len(data) < 2 * len(_MCAP_MAGIC) or not data.startswith(_MCAP_MAGIC) or not data.endswith(_MCAP_MAGIC):
+        raise CorruptFileError(f"not a complete MCAP file ({len(data)} bytes; truncated?)")
+    key = len(DIGEST_KEY).to_bytes(4, "little") + DIGEST_KEY.encode() + (64).to_bytes(4, "little")
+    i = data.find(key)
+    return None if i < 0 else i + len(key)
+
+
+_SLOT_FINDERS = {".parquet": _parquet_slot, ".npz": _zip_slot, ".pt": _zip_slot, ".mcap": _mcap_slot}
+
+
+def _kind(path: Path) -> str:
+    suffix = path.suffix if path.suffix in KINDS else Path(path.name.split(PARTIAL_MARK)[-1]).suffix
+    if suffix not in KINDS:
+        raise ValueError(f"{path}: no checksum slot for {suffix or 'files without a suffix'} (kinds: {sorted(KINDS)})")
+    return suffix
+
+
 def _file_digest(data: bytes, slot: int) -> str:
     h = hashlib.sha256()
     view = memoryview(data)
@@ -251,29 +298,45 @@ def _file_digest(data: bytes, slot: int) -> str:
     return h.hexdigest()
 
 
-def _seal(path: Path) -> None:
-    """Write the whole-file digest into the placeholder `write_parquet` left in the footer (same length)."""
+def seal_file(path: str | os.PathLike, kind: str | None = None) -> None:
+    """Write the whole-file digest into the file's slot (`kind` a suffix of `KINDS`; by default the path's).
+
+    Parquet and MCAP writers leave a placeholder of 64 zeros (`write_parquet`, `McapLog`); a zip archive (npz,
+    PyTorch) gets its comment here. Called on the temp file inside `atomic_path`, so only sealed files get their
+    final name."""
+    path = Path(path)
+    kind = kind or _kind(path)
     data = path.read_bytes()
-    slot = _digest_slot(data)
+    if _SLOT_FINDERS[kind] is _zip_slot and _zip_slot(data) is None:
+        eocd = _zip_eocd(data)
+        if eocd + 22 != len(data):
+            raise RuntimeError(f"{path}: the zip archive has a comment already")
+        comment = _ZIP_COMMENT + _DIGEST_PLACEHOLDER
+        data = data[: eocd + 20] + len(comment).to_bytes(2, "little") + comment
+        path.write_bytes(data)
+    slot = _SLOT_FINDERS[kind](data)
     if slot is None or data[slot : slot + 64] != _DIGEST_PLACEHOLDER:
-        raise RuntimeError(f"{path}: no checksum placeholder in the footer")  # a pyarrow change: fail loudly
+        raise RuntimeError(f"{path}: no checksum placeholder in the file")  # a library change: fail loudly
     with open(path, "r+b") as fh:
         fh.seek(slot)
         fh.write(_file_digest(data, slot).encode())
 
 
-def _verified_bytes(path: Path) -> tuple[bytes, bool]:
+_seal = seal_file  # the Parquet writer's name for it
+
+
+def _verified_bytes(path: Path, kind: str | None = None) -> tuple[bytes, bool]:
     """(bytes, sealed) once the whole-file digest matches; raise CorruptFileError (reason only) otherwise.
 
-    Files written before the digest existed (no key) pass here and rely on the page CRCs and Parquet's own
-    structure checks alone."""
+    Files written before the digest existed (no slot) pass here: Parquet then relies on its page CRCs and
+    structure checks, the other kinds on their own format's checks."""
     data = path.read_bytes()
-    slot = _digest_slot(data)
+    slot = _SLOT_FINDERS[kind or _kind(path)](data)
     if slot is not None:
         stored = data[slot : slot + 64].decode("ascii", "replace")
         actual = _file_digest(data, slot)
         if stored != actual:
-            raise CorruptFileError(f"SHA-256 mismatch (footer says {stored[:12]}..., bytes give {actual[:12]}...)")
+            raise CorruptFileError(f"SHA-256 mismatch (file says {stored[:12]}..., bytes give {actual[:12]}...)")
     return data, slot is not None
 
 
@@ -296,7 +359,71 @@ def _corrupt(path: Path, reason: str, quarantine: bool) -> CorruptFileError:
         todo = f"moved it to {moved}; run snakemake again and the rule that writes it rebuilds it"
     else:
         todo = "delete it and run snakemake again (or `snakemake --forcerun <the rule that writes it>`)"
-    return CorruptFileError(f"corrupted Parquet file {path}: {reason}; {todo}")
+    kind = KINDS.get(path.suffix, path.suffix.lstrip(".") or "")
+    return CorruptFileError(f"corrupted {kind} file {path}: {reason}; {todo}")
+
+
+def read_verified(path: str | os.PathLike, kind: str | None = None, *, quarantine: bool = True) -> bytes:
+    """The bytes of a sealed artifact (Parquet, npz, PyTorch, MCAP: `KINDS`) once its SHA-256 matches; otherwise
+    `CorruptFileError` naming the file (moved aside with `quarantine`, so the next run rebuilds it). Unsealed files
+    (older ones, a user's weights) are returned as they are."""
+    path = Path(path)
+    try:
+        return _verified_bytes(path, kind)[0]
+    except CorruptFileError as err:
+        raise _corrupt(path, str(err), quarantine) from None
+
+
+def verify_file(path: str | os.PathLike, *, quarantine: bool = False) -> None:
+    """Check any sealed artifact without keeping it: Parquet fully (`verify_parquet`), the others by digest."""
+    if _kind(Path(path)) == ".parquet":
+        verify_parquet(path, quarantine=quarantine)
+    else:
+        read_verified(path, quarantine=quarantine)
+
+
+def save_npz(path: str | os.PathLike, arrays: Mapping[str, np.ndarray], compressed: bool = True) -> Path:
+    """Write plain arrays as an .npz atomically, sealed (its SHA-256 in the archive comment)."""
+    path = Path(path)
+    with atomic_path(path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as fh:
+            (np.savez_compressed if compressed else np.savez)(fh, **arrays)
+        seal_file(tmp, ".npz")
+    return path
+
+
+def load_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The arrays of an .npz, checked first (`read_verified`); no pickle."""
+    import io
+
+    path = Path(path)
+    data = read_verified(path, ".npz")
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as err:  # an unsealed damaged file
+        raise _corrupt(path, f"{type(err).__name__}: {err}", True) from err
+
+
+def save_torch(path: str | os.PathLike, obj: Any) -> Path:
+    """`torch.save` atomically, sealed (its SHA-256 in the zip archive's comment); tensors and plain data only."""
+    import torch
+
+    path = Path(path)
+    with atomic_path(path, suffix=".pt") as tmp:
+        torch.save(obj, tmp)
+        seal_file(tmp, ".pt")
+    return path
+
+
+def load_torch(path: str | os.PathLike, map_location: Any = "cpu") -> Any:
+    """`torch.load(..., weights_only=True)` of a file checked first (`read_verified`); a user's unsealed file
+    is loaded as it is."""
+    import io
+
+    import torch
+
+    return torch.load(io.BytesIO(read_verified(path, ".pt")), map_location=map_location, weights_only=True)
 
 
 def read_table(path: str | os.PathLike, columns: list[str] | None = None, *, quarantine: bool = True) -> pa.Table:
@@ -305,7 +432,7 @@ def read_table(path: str | os.PathLike, columns: list[str] | None = None, *, qua
     naming it (and, with `quarantine`, moved aside to `quarantine_path`) before any of its rows is returned."""
     path = Path(path)
     try:
-        data, sealed = _verified_bytes(path)
+        data, sealed = _verified_bytes(path, ".parquet")
     except CorruptFileError as err:
         raise _corrupt(path, str(err), quarantine) from None
     try:
@@ -374,12 +501,13 @@ class McapLog:
 
         self._stack = contextlib.ExitStack()
         try:
-            tmp = self._stack.enter_context(atomic_path(self.path, suffix=".mcap"))
-            self._fh = self._stack.enter_context(open(tmp, "wb"))
+            self._tmp = self._stack.enter_context(atomic_path(self.path, suffix=".mcap"))
+            self._fh = self._stack.enter_context(open(self._tmp, "wb"))
             self._writer = Writer(self._fh)
             self._writer.start(profile="", library=f"pipeline {__version__}")
-            if self.metadata:
-                self._writer.add_metadata("pipeline", {"version": __version__, **self.metadata})
+            # the digest's slot (`seal_file` fills it in once the file is complete)
+            meta = {"version": __version__, **self.metadata, DIGEST_KEY: _DIGEST_PLACEHOLDER.decode()}
+            self._writer.add_metadata("pipeline", meta)
         except BaseException:
             self._stack.__exit__(*sys.exc_info())  # the temp file goes with it
             raise
@@ -410,8 +538,10 @@ class McapLog:
         if exc_type is not None:  # close the file and remove the temp file; the exception propagates
             self._stack.__exit__(exc_type, exc, tb)
             return
-        with self._stack:  # summary and footer, then close and move into place (or remove, if finish raises)
+        with self._stack:  # summary and footer, seal, then move into place (or remove, if finish raises)
             self._writer.finish()
+            self._fh.close()
+            seal_file(self._tmp, ".mcap")
 
 
 def _json_default(obj: Any) -> Any:
@@ -423,20 +553,24 @@ def _json_default(obj: Any) -> Any:
 
 
 def read_mcap(path: str | os.PathLike, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, dict]]:
-    """Yield (topic, log_time_ns, message) from an MCAP file written by `McapLog`."""
+    """Yield (topic, log_time_ns, message) from an MCAP file written by `McapLog`, checked first (`read_verified`)."""
+    import io
+
     from mcap.reader import make_reader
 
-    with open(path, "rb") as fh:
+    with io.BytesIO(read_verified(path, ".mcap")) as fh:  # checked before any message is yielded
         reader = make_reader(fh)
         for _schema, channel, message in reader.iter_messages(topics=list(topics) if topics else None):
             yield channel.topic, message.log_time, json.loads(message.data)
 
 
 def mcap_summary(path: str | os.PathLike) -> dict[str, int]:
-    """Messages per topic, from the file's summary section."""
+    """Messages per topic, from the file's summary section (the file checked first)."""
+    import io
+
     from mcap.reader import make_reader
 
-    with open(path, "rb") as fh:
+    with io.BytesIO(read_verified(path, ".mcap")) as fh:
         summary = make_reader(fh).get_summary()
     if summary is None or summary.statistics is None:
         return {}

@@ -418,7 +418,9 @@ def load_backbone_state_dict(model: EvaluativeNet, source: str | os.PathLike | M
         where = str(source)
         if not os.path.exists(where):
             raise FileNotFoundError(_missing_file_message(where, model.spec.name))
-        source = torch.load(where, map_location="cpu", weights_only=True)
+        from pipeline.core.io import load_torch  # checked first when sealed (ours); a user's file as it is
+
+        source = load_torch(where)
         if isinstance(source, Mapping) and "state_dict" in source and isinstance(source["state_dict"], Mapping):
             source = source["state_dict"]  # a file written by training.save_state
     own = {k: v for k, v in model.state_dict().items() if k.startswith(model.backbone_prefixes)}

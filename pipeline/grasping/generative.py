@@ -648,19 +648,17 @@ def model_from_arrays(a: Mapping[str, np.ndarray]) -> GraspModel:
 
 
 def save_model(model: GraspModel, path: str | Path) -> Path:
-    """Write a model as an .npz of plain arrays (atomically; readable with allow_pickle=False)."""
-    from pipeline.core.io import atomic_path
+    """Write a model as an .npz of plain arrays (atomically, sealed with its SHA-256; no pickle)."""
+    from pipeline.core.io import save_npz
 
-    path = Path(path)
-    with atomic_path(path, suffix=".npz") as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **model_arrays(model))
-    return path
+    return save_npz(path, model_arrays(model))
 
 
 def load_model(path: str | Path) -> GraspModel:
-    with np.load(path, allow_pickle=False) as z:
-        return model_from_arrays({k: z[k] for k in z.files})
+    """A model written by `save_model`, checked first (a corrupted file raises CorruptFileError, moved aside)."""
+    from pipeline.core.io import load_npz
+
+    return model_from_arrays(load_npz(path))
 
 
 def models_summary(models: Sequence[GraspModel]) -> pd.DataFrame:

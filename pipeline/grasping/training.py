@@ -16,7 +16,7 @@ Public API (everything a workflow script needs):
         -> (backbone_state_dict, metrics: DataFrame[epoch, train_loss, train_acc, val_loss, val_acc,
                                                     images_per_s, seconds, device])
     save_state(path, state_dict, meta) -> Path          # atomic; meta is JSON-able (spec, config, ...)
-    load_state(path) -> (state_dict, meta)              # torch.load(weights_only=True)
+    load_state(path) -> (state_dict, meta)              # checked, then torch.load(weights_only=True)
     save_model(path, model, **meta) -> Path             # save_state with meta["spec"] = model.spec
     load_model(path, device=None) -> EvaluativeNet      # rebuilt from the file alone (eval mode)
     preprocess(images_uint8, image_size, device=None) -> Tensor   # (U,S,S,3) uint8 -> (U,3,s,s) normalised
@@ -56,7 +56,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from pipeline.core.io import atomic_path
+from pipeline.core.io import CorruptFileError, load_torch, save_torch
 from pipeline.grasping.dataset import GraspData
 from pipeline.grasping.evaluative import (
     ARCH,
@@ -218,10 +218,8 @@ def _cpu(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
 
 
 def _torch_save(path: str | os.PathLike, obj: object) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        torch.save(obj, tmp)
-    return path
+    # atomic and sealed: its SHA-256 in the zip comment, checked by `load_torch` before anything is unpickled
+    return save_torch(path, obj)
 
 
 def save_state(path: str | os.PathLike, state_dict: Mapping[str, torch.Tensor], meta: Mapping | None = None) -> Path:
@@ -230,8 +228,9 @@ def save_state(path: str | os.PathLike, state_dict: Mapping[str, torch.Tensor], 
 
 
 def load_state(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict]:
-    """(state_dict, meta) from a `save_state` file; a bare state dict gives meta {}."""
-    obj = torch.load(path, map_location="cpu", weights_only=True)
+    """(state_dict, meta) from a `save_state` file; a bare state dict gives meta {}. The file is checked first
+    (`pipeline.core.io.load_torch`: a corrupted one raises CorruptFileError and is moved aside)."""
+    obj = load_torch(path)
     if isinstance(obj, Mapping) and "state_dict" in obj:
         return dict(obj["state_dict"]), json.loads(obj.get("meta") or "{}")
     return dict(obj), {}
@@ -279,10 +278,17 @@ def _checkpoint_key(what: str, config: TrainConfig, meta: dict) -> dict:
 
 
 def _read_checkpoint(ckpt: Path | None, key: dict) -> dict | None:
-    """The checkpoint at `ckpt` when there is one (weights_only), after checking it belongs to this run."""
+    """The checkpoint at `ckpt` when there is one (weights_only), after checking it belongs to this run.
+
+    A corrupted checkpoint is a lost cache, not a failure: it is moved aside (`load_torch`) and training starts
+    from epoch 1."""
     if ckpt is None or not ckpt.exists():
         return None
-    c = torch.load(ckpt, map_location="cpu", weights_only=True)
+    try:
+        c = load_torch(ckpt)
+    except CorruptFileError as err:
+        LOG.warning("%s; training starts from the first epoch", err)
+        return None
     saved = json.loads(c["key"])
     if saved != key:
         raise ValueError(f"checkpoint {ckpt} was written for another run: {saved} != {key}; delete it to restart")
