@@ -21,6 +21,7 @@ import hashlib
 import json
 import logging
 import os
+import re
 import signal
 import sys
 import tempfile
@@ -264,8 +265,10 @@ def _zip_eocd(data: bytes) -> int:
 def _zip_slot(data: bytes) -> int | None:
     """npz and PyTorch files are zip archives: the digest is the archive comment (`_ZIP_COMMENT` + 64 hex)."""
     comment = data[_zip_eocd(data) + 22 :]
-    if len(comment) != len(_ZIP_COMMENT) + 64 or not comment.startswith(_ZIP_COMMENT):
-        return None
+    if len(comment) != len(_ZIP_COMMENT) + 64:
+        return None  # no comment (an older file, a user's file), or another one
+    if not comment.startswith(_ZIP_COMMENT):  # a seal's length but not its key: a damaged seal
+        raise CorruptFileError("checksum comment of the zip archive is damaged")
     return len(data) - 64
 
 
@@ -276,7 +279,13 @@ def _mcap_slot(data: bytes) -> int | None:
         raise CorruptFileError(f"not a complete MCAP file ({len(data)} bytes; truncated?)")
     key = len(DIGEST_KEY).to_bytes(4, "little") + DIGEST_KEY.encode() + (64).to_bytes(4, "little")
     i = data.find(key)
-    return None if i < 0 else i + len(key)
+    if i >= 0:
+        return i + len(key)
+    # an entry of the seal's shape (key of the same length, 64 hex digits) under another key: a damaged seal
+    shape = re.escape(key[:4]) + rb".{%d}" % len(DIGEST_KEY) + re.escape(key[-4:]) + rb"[0-9a-f]{64}"
+    if re.search(shape, data[:4096], re.S):  # McapLog writes it right after the header
+        raise CorruptFileError("checksum entry of the MCAP metadata is damaged")
+    return None
 
 
 _SLOT_FINDERS = {".parquet": _parquet_slot, ".npz": _zip_slot, ".pt": _zip_slot, ".mcap": _mcap_slot}
@@ -346,7 +355,7 @@ def quarantine_path(path: str | os.PathLike) -> Path:
     return path.parent / f".{path.name}{QUARANTINE_MARK}"
 
 
-def _corrupt(path: Path, reason: str, quarantine: bool) -> CorruptFileError:
+def _corrupt(path: Path, reason: str, quarantine: bool, kind: str | None = None) -> CorruptFileError:
     """The error for a corrupted artifact; with `quarantine` the file is first moved aside (so Snakemake sees
     it missing and reruns the rule that writes it: it cannot rebuild a file that is there and newer than its
     inputs), the bytes kept for inspection."""
@@ -359,8 +368,8 @@ def _corrupt(path: Path, reason: str, quarantine: bool) -> CorruptFileError:
         todo = f"moved it to {moved}; run snakemake again and the rule that writes it rebuilds it"
     else:
         todo = "delete it and run snakemake again (or `snakemake --forcerun <the rule that writes it>`)"
-    kind = KINDS.get(path.suffix, path.suffix.lstrip(".") or "")
-    return CorruptFileError(f"corrupted {kind} file {path}: {reason}; {todo}")
+    name = KINDS.get(kind or path.suffix, path.suffix.lstrip("."))
+    return CorruptFileError(f"corrupted {name} file {path}: {reason}; {todo}")
 
 
 def read_verified(path: str | os.PathLike, kind: str | None = None, *, quarantine: bool = True) -> bytes:
@@ -371,7 +380,7 @@ def read_verified(path: str | os.PathLike, kind: str | None = None, *, quarantin
     try:
         return _verified_bytes(path, kind)[0]
     except CorruptFileError as err:
-        raise _corrupt(path, str(err), quarantine) from None
+        raise _corrupt(path, str(err), quarantine, kind) from None
 
 
 def verify_file(path: str | os.PathLike, *, quarantine: bool = False) -> None:
@@ -402,7 +411,7 @@ def load_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
             return {k: z[k] for k in z.files}
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as err:  # an unsealed damaged file
-        raise _corrupt(path, f"{type(err).__name__}: {err}", True) from err
+        raise _corrupt(path, f"{type(err).__name__}: {err}", True, ".npz") from err
 
 
 def save_torch(path: str | os.PathLike, obj: Any) -> Path:

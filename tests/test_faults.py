@@ -1,0 +1,272 @@
+"""Faults (issue 14, item 3; docs/robustness.md): jobs killed with SIGKILL midway and rerun with
+`--rerun-incomplete` end with the artifacts of an uninterrupted run (training resumes from its checkpoint), and
+every non-Parquet artifact (npz, PyTorch, MCAP) carries a SHA-256 that its readers check before they use a byte.
+
+The DAG test runs one upstream (the smoke profile, random candidates, two test scenes, 80 training epochs) and copies
+it: one copy runs `rollout` and `train` uninterrupted, the other has each job killed midway (the whole process
+group, SIGKILL: no Python cleanup) and then runs `snakemake --rerun-incomplete` to the same targets.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+from mcap.reader import make_reader
+
+from pipeline.core import io as IO
+from pipeline.core.io import CorruptFileError, partial_files, quarantine_path, read_metadata, read_parquet
+from tests.conftest import ROOT, SNAKEMAKE, run_snakemake
+from tests.test_dag import TIMING
+
+SMOKE = str(ROOT / "profiles" / "smoke.yaml")
+EPOCHS = 80  # about 30 ms each on the loaded machine: the kill at epoch 3 lands well before the end
+OVERLAY = {
+    "sim": {"candidate_source": "random", "scenes_per_shard": 2, "candidates_per_scene": 8},
+    "evaluative": {"epochs": EPOCHS, "patience": EPOCHS},
+}
+ROLL = "results/grasping/rollouts/test/0.parquet"
+MCAP = "results/grasping/rollouts/test/0.mcap"
+WEIGHTS = "results/grasping/models/em1.pt"
+TRAIN_LOG = "results/grasping/models/em1_log.parquet"
+CKPT = WEIGHTS + ".checkpoint"
+UPSTREAM = [
+    "results/grasping/candidates/test/0.parquet",
+    "results/grasping/dataset/train.parquet",
+    "results/grasping/models/em1_backbone.pt",
+]
+
+
+# ----------------------------------------------------------------------------------------------
+# Checksums of npz, PyTorch and MCAP files (one mechanism: pipeline.core.io.seal_file / read_verified)
+# ----------------------------------------------------------------------------------------------
+def _npz(path: Path) -> None:
+    IO.save_npz(path, {"x": np.arange(2000, dtype=np.float64), "n": np.array(3)})
+
+
+def _pt(path: Path) -> None:
+    IO.save_torch(path, {"state_dict": {"w": torch.arange(2000, dtype=torch.float32)}, "meta": "{}"})
+
+
+def _mcap(path: Path) -> None:
+    with IO.McapLog(path, metadata={"seed": "7"}) as log:
+        log.channel("/t", "t", {"type": "object"})
+        for i in range(50):
+            log.write("/t", i, {"i": i, "pad": "x" * 40})
+
+
+WRITERS = {"npz": _npz, "pt": _pt, "mcap": _mcap}
+
+
+def _flip(path: Path, at: int) -> None:
+    data = bytearray(path.read_bytes())
+    data[at] ^= 0x10
+    path.write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("kind", sorted(WRITERS))
+def test_sealed_files_still_read_with_their_formats_own_readers(kind, tmp_path):
+    path = tmp_path / f"a.{kind}"
+    WRITERS[kind](path)
+    if kind == "npz":
+        assert np.load(path, allow_pickle=False)["x"].sum() == np.arange(2000).sum()
+        assert zipfile.ZipFile(path).comment.startswith(b"pipeline.sha256=")
+    elif kind == "pt":
+        assert torch.load(path, weights_only=True)["state_dict"]["w"].shape == (2000,)
+    else:
+        with open(path, "rb") as fh:
+            reader = make_reader(fh, validate_crcs=True)
+            assert sum(1 for _ in reader.iter_messages()) == 50
+            meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        assert meta["pipeline"]["seed"] == "7" and len(meta["pipeline"][IO.DIGEST_KEY]) == 64
+    IO.verify_file(path)  # intact: no error, nothing moved
+    assert path.exists()
+
+
+@pytest.mark.parametrize("kind", sorted(WRITERS))
+def test_a_flipped_bit_anywhere_is_detected_and_the_file_moved_aside(kind, tmp_path):
+    reference = tmp_path / f"ref.{kind}"
+    WRITERS[kind](reference)
+    size = reference.stat().st_size
+    seal = reference.read_bytes().find(IO.DIGEST_KEY.encode())  # the seal's own key, too
+    for at in sorted({0, 9, size // 3, size // 2, size - 70, size - 30, size - 1, seal, seal + 5}):
+        path = tmp_path / f"a.{kind}"
+        shutil.copyfile(reference, path)
+        _flip(path, at)
+        with pytest.raises(CorruptFileError, match=rf"corrupted \w+ file .*a\.{kind}: .*moved it to"):
+            IO.read_verified(path)
+        assert not path.exists() and quarantine_path(path).exists(), at
+        quarantine_path(path).unlink()
+
+
+@pytest.mark.parametrize("kind", sorted(WRITERS))
+@pytest.mark.parametrize("keep", [0.5, -1, -40])
+def test_a_truncated_file_is_detected(kind, keep, tmp_path):
+    path = tmp_path / f"a.{kind}"
+    WRITERS[kind](path)
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)] if keep > 0 else data[:keep])
+    with pytest.raises(CorruptFileError, match="truncated|SHA-256 mismatch"):
+        IO.verify_file(path, quarantine=True)
+    assert quarantine_path(path).exists()
+
+
+def test_unsealed_files_of_older_runs_or_users_still_load(tmp_path):
+    np.savez(tmp_path / "old.npz", x=np.ones(3))
+    torch.save({"w": torch.ones(2)}, tmp_path / "user.pt")
+    assert IO.load_npz(tmp_path / "old.npz")["x"].tolist() == [1, 1, 1]
+    assert IO.load_torch(tmp_path / "user.pt")["w"].tolist() == [1, 1]
+
+
+def test_pipeline_readers_check_models_weights_and_logs(tmp_path):
+    """The readers that matter: GM models (generative.load_model), EM weights (training.load_model / load_state,
+    evaluative.load_backbone_state_dict) and the MCAP readers; each refuses a damaged file, naming it."""
+    from pipeline.grasping import evaluative as EV
+    from pipeline.grasping import generative as G
+    from pipeline.grasping import training as TR
+
+    # the digest is checked before the arrays are read, so any sealed npz shows the GM reader's check
+    gm = tmp_path / "gm.npz"
+    IO.save_npz(gm, {"x": np.ones(4)})
+    _flip(gm, gm.stat().st_size // 2)
+    with pytest.raises(CorruptFileError, match="gm.npz"):
+        G.load_model(gm)
+
+    spec = EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch")
+    model = EV.build_model(spec, seed=0)
+    weights = tmp_path / "em1.pt"
+    TR.save_model(weights, model)
+    loaded = TR.load_model(weights).state_dict()
+    assert all(torch.equal(loaded[k], v) for k, v in model.state_dict().items())
+    for reader in (TR.load_model, TR.load_state, lambda p: EV.load_backbone_state_dict(model, p)):
+        TR.save_model(weights, model)
+        _flip(weights, weights.stat().st_size // 2)
+        with pytest.raises(CorruptFileError, match="corrupted PyTorch file .*em1.pt"):
+            reader(weights)
+        assert quarantine_path(weights).exists() and not weights.exists()
+
+    log = tmp_path / "r.mcap"
+    for reader in (lambda p: list(IO.read_mcap(p)), IO.mcap_summary):
+        _mcap(log)
+        _flip(log, log.stat().st_size // 2)
+        with pytest.raises(CorruptFileError, match="corrupted MCAP file"):
+            reader(log)
+
+
+def test_a_corrupted_checkpoint_restarts_training_from_the_first_epoch(tmp_path, caplog, one_torch_thread):
+    from pipeline.grasping import evaluative as EV
+    from pipeline.grasping import training as TR
+
+    data = TR.synthetic_grasp_data(n_views=8, grasps_per_view=4, size=32)
+    spec = EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch")
+    cfg = TR.TrainConfig(epochs=2, batch_size=8)
+    ckpt = tmp_path / "em1.pt.checkpoint"
+    ref, _ = TR.train(EV.build_model(spec, seed=0), data, None, cfg)
+    TR.train(EV.build_model(spec, seed=0), data, None, TR.TrainConfig(epochs=1, batch_size=8), checkpoint=ckpt)
+    _flip(ckpt, ckpt.stat().st_size // 2)
+    state, metrics = TR.train(EV.build_model(spec, seed=0), data, None, cfg, checkpoint=ckpt)
+    assert "corrupted PyTorch file" in caplog.text and "starts from the first epoch" in caplog.text
+    assert metrics["epoch"].tolist() == [1, 2] and quarantine_path(ckpt).exists()
+    assert all(torch.equal(ref[k], state[k]) for k in ref)
+
+
+# ----------------------------------------------------------------------------------------------
+# SIGKILL midway, then --rerun-incomplete
+# ----------------------------------------------------------------------------------------------
+def _args(folder: Path) -> list[str]:
+    return ["--configfile", SMOKE, str(folder / "faults.yaml")]
+
+
+def _kill_midway(folder: Path, target: str, ready) -> None:
+    """Start `snakemake <target>` in its own process group; SIGKILL the whole group once `ready()` holds."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    cmd = [*SNAKEMAKE, "-s", str(ROOT / "Snakefile"), "-d", str(folder), "--cores", "2", target, *_args(folder)]
+    proc = subprocess.Popen(
+        cmd, cwd=folder, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    deadline = time.time() + 180
+    try:
+        while not ready():
+            assert proc.poll() is None, f"{target}: the job ended before it could be killed midway"
+            assert time.time() < deadline, f"{target}: no progress in 180 s"
+            time.sleep(0.01)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert not (folder / target).exists(), f"{target}: finished before the kill"
+    run_snakemake("--unlock", *_args(folder), cwd=folder)  # the killed run's lock, as after any crash
+
+
+def _epochs_logged(folder: Path) -> int:
+    log = folder / "logs" / "train" / "em1.log"
+    return log.read_text().count(f"/{EPOCHS}: train loss") if log.exists() else 0
+
+
+@pytest.fixture(scope="module")
+def killed_and_whole(tmp_path_factory):
+    whole = tmp_path_factory.mktemp("whole")
+    (whole / "faults.yaml").write_text(yaml.safe_dump(OVERLAY))
+    run_snakemake("--cores", "2", *UPSTREAM, *_args(whole), cwd=whole)
+    killed = tmp_path_factory.mktemp("killed") / "run"
+    shutil.copytree(whole, killed, symlinks=True)
+
+    rollout_mcap = killed / MCAP
+    _kill_midway(killed, ROLL, lambda: bool(partial_files(rollout_mcap)))
+    assert partial_files(rollout_mcap), "the killed rollout left its temp file"
+    run_snakemake("--cores", "2", "--rerun-incomplete", ROLL, *_args(killed), cwd=killed)
+
+    _kill_midway(killed, WEIGHTS, lambda: _epochs_logged(killed) >= 3)
+    after = IO.load_torch(killed / CKPT)["epoch"]
+    assert 1 <= after < EPOCHS, after
+    run_snakemake("--cores", "2", "--rerun-incomplete", WEIGHTS, *_args(killed), cwd=killed)
+    resumed_log = (killed / "logs" / "train" / "em1.log").read_text()
+
+    run_snakemake("--cores", "2", ROLL, WEIGHTS, *_args(whole), cwd=whole)
+    return killed, whole, after, resumed_log
+
+
+def _same_table(a: Path, b: Path) -> None:
+    ta, tb = read_parquet(a), read_parquet(b)
+    keep = [c for c in ta.columns if not TIMING.search(c)]
+    assert len(keep) < len(ta.columns), "a timing column is excepted, not every column"
+    pd.testing.assert_frame_equal(ta[keep], tb[keep], check_exact=True, obj=str(a))
+    ma, mb = read_metadata(a), read_metadata(b)
+    assert (ma["seed"], ma["config_hash"]) == (mb["seed"], mb["config_hash"]), a
+
+
+@pytest.mark.dag
+def test_killed_rollout_rerun_equals_an_uninterrupted_run(killed_and_whole):
+    killed, whole, _, _ = killed_and_whole
+    _same_table(killed / ROLL, whole / ROLL)
+    assert len(read_parquet(whole / ROLL)) == 16  # two test scenes, eight candidates each
+    assert list(IO.read_mcap(killed / MCAP)) == list(IO.read_mcap(whole / MCAP))
+    assert not [p for p in (killed / "results").rglob("*") if ".partial-" in p.name], "temp files removed"
+
+
+@pytest.mark.dag
+def test_killed_training_resumes_from_its_checkpoint_and_equals_an_uninterrupted_run(killed_and_whole):
+    from pipeline.grasping import dataset as D
+    from pipeline.grasping import training as TR
+
+    killed, whole, after, resumed_log = killed_and_whole
+    assert f"em1: resuming from {CKPT} after epoch {after}" in resumed_log, resumed_log[-2000:]
+    assert f"em1 epoch {after}/{EPOCHS}" not in resumed_log and f"em1 epoch {after + 1}/{EPOCHS}" in resumed_log
+    _same_table(killed / TRAIN_LOG, whole / TRAIN_LOG)
+    sk, mk = TR.load_state(killed / WEIGHTS)
+    sw, mw = TR.load_state(whole / WEIGHTS)
+    assert sk.keys() == sw.keys() and mk == mw
+    assert all(torch.equal(sk[k], sw[k]) for k in sk), "final weights differ after the resume"
+    data = D.load_grasp_data(whole / UPSTREAM[1], whole / "results/grasping/dataset/train_views.parquet", "train")
+    pk, pw = TR.predict(TR.load_model(killed / WEIGHTS), data), TR.predict(TR.load_model(whole / WEIGHTS), data)
+    np.testing.assert_array_equal(pk, pw)
+    assert not (killed / CKPT).exists() and not (whole / CKPT).exists(), "the finished job removes its checkpoint"
