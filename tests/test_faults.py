@@ -30,8 +30,9 @@ from tests.conftest import ROOT, SNAKEMAKE, run_snakemake
 from tests.test_dag import TIMING
 
 SMOKE = str(ROOT / "profiles" / "smoke.yaml")
-EPOCHS = 80  # about 30 ms each on the loaded machine: the kill at epoch 3 lands well before the end
-OVERLAY = {
+EPOCHS = 40  # 30-200 ms each on the loaded machine: the kill at epoch 3 lands well before the end
+OVERLAY = {  # two bottles (one for training, one for testing) instead of the smoke profile's seven objects
+    "objects": {"counts": {"bottle": 2, "can": 0, "box": 0, "mug": 0, "fork": 0, "teapot": 0}, "test_fraction": 0.5},
     "sim": {"candidate_source": "random", "scenes_per_shard": 2, "candidates_per_scene": 8},
     "evaluative": {"epochs": EPOCHS, "patience": EPOCHS},
 }
@@ -223,12 +224,10 @@ def killed_and_whole(tmp_path_factory):
     rollout_mcap = killed / MCAP
     _kill_midway(killed, ROLL, lambda: bool(partial_files(rollout_mcap)))
     assert partial_files(rollout_mcap), "the killed rollout left its temp file"
-    run_snakemake("--cores", "2", "--rerun-incomplete", ROLL, *_args(killed), cwd=killed)
-
     _kill_midway(killed, WEIGHTS, lambda: _epochs_logged(killed) >= 3)
     after = IO.load_torch(killed / CKPT)["epoch"]
     assert 1 <= after < EPOCHS, after
-    run_snakemake("--cores", "2", "--rerun-incomplete", WEIGHTS, *_args(killed), cwd=killed)
+    run_snakemake("--cores", "2", "--rerun-incomplete", ROLL, WEIGHTS, *_args(killed), cwd=killed)
     resumed_log = (killed / "logs" / "train" / "em1.log").read_text()
 
     run_snakemake("--cores", "2", ROLL, WEIGHTS, *_args(whole), cwd=whole)
