@@ -4,8 +4,10 @@
   pyarrow schema and key-value metadata: pipeline version, config hash, seed (docs/architecture.md
   section 7). Every file carries Parquet page CRCs and a SHA-256 of its own bytes in the footer;
   `read_parquet` checks both before it returns anything, and moves a corrupted file aside so that
-  the next `snakemake` run rebuilds it (docs/robustness.md). A job killed by SIGKILL leaves its hidden temp file `.<name>.partial-<random><suffix>`;
-  the next write of the same path, or the next `Stage` whose outputs include it, removes it.
+  the next `snakemake` run rebuilds it (docs/robustness.md). npz, PyTorch and MCAP files carry the same
+  SHA-256 (`seal_file`; `save_npz`/`load_npz`, `save_torch`/`load_torch`, `McapLog`/`read_mcap`).
+- A job killed by SIGKILL leaves its hidden temp file `.<name>.partial-<random><suffix>`; the next write
+  of the same path, or the next `Stage` whose outputs include it, removes it.
 - Seeds derive from (global seed, stage, shard...) through `numpy.random.SeedSequence`, never from
   worker order, so results do not depend on `--cores` or the executor (docs/architecture.md section 3).
 - MCAP logs use JSON-schema channels, which Foxglove and the `mcap` CLI read as they are.
@@ -320,9 +322,14 @@ def seal_file(path: str | os.PathLike, kind: str | None = None) -> None:
         eocd = _zip_eocd(data)
         if eocd + 22 != len(data):
             raise RuntimeError(f"{path}: the zip archive has a comment already")
-        comment = _ZIP_COMMENT + _DIGEST_PLACEHOLDER
-        data = data[: eocd + 20] + len(comment).to_bytes(2, "little") + comment
-        path.write_bytes(data)
+        # the comment's length (the EOCD's last field) and the comment itself, in place: no rewrite of the file
+        tail = (len(_ZIP_COMMENT) + 64).to_bytes(2, "little") + _ZIP_COMMENT
+        h = hashlib.sha256(memoryview(data)[: eocd + 20])
+        h.update(tail + _DIGEST_PLACEHOLDER)
+        with open(path, "r+b") as fh:
+            fh.seek(eocd + 20)
+            fh.write(tail + h.hexdigest().encode())
+        return
     slot = _SLOT_FINDERS[kind](data)
     if slot is None or data[slot : slot + 64] != _DIGEST_PLACEHOLDER:
         raise RuntimeError(f"{path}: no checksum placeholder in the file")  # a library change: fail loudly
