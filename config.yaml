@@ -41,7 +41,8 @@ sim:                                  # Sections 5.3.3, 5.4; every key in workfl
 
 grasping:                             # the generative model GM (5.2, 5.5); every key in workflow/schemas/config.schema.yaml
   # GM generation scaled to ~4-5 s per scene on one core (docs/generative.md, "Stages"): 240 scenes and the trial's
-  # 96 within the default DAG's hour; 30,000 seeds and 10 + 90 steps did better than 10,000 and 5 + 30 (the A/B there). The notes' values (100,000 seeds, 5,000 query kernels, 30 + 470 steps): profiles/thesis.yaml
+  # 96 within the default DAG's hour; 30,000 seeds and 10 + 90 steps did better than 10,000 and 5 + 30 (the A/B
+  # there). The notes' values (100,000 seeds, 5,000 query kernels, 30 + 470 steps): profiles/thesis.yaml
   gm: {n_seeds: 30000, query_kernels: 500, anneal_steps: [10, 90]}
 
 evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in workflow/schemas/config.schema.yaml (docs/evaluative.md)
