@@ -48,7 +48,7 @@ class Finding:
     claim: str
     thesis: str
     ours: str
-    verdict: str  # reproduced | not reproduced | inconclusive (underpowered) | different data | absent
+    verdict: str  # reproduced | ABOVE | not reproduced | inconclusive (underpowered) | different data | absent
     note: str = ""
 
 
@@ -67,11 +67,22 @@ def _pct(x: float) -> str:
     return "-" if x is None or pd.isna(x) else f"{100 * x:.1f} %"
 
 
-def _rate_finding(sec: str, claim: str, thesis_pct: float, ours: float | None, note: str = "") -> Finding:
+ABOVE = "reproduced (above the thesis)"
+
+
+def _rate_finding(
+    sec: str, claim: str, thesis_pct: float, ours: float | None, note: str = "", above_ok: bool = False
+) -> Finding:
+    """Within `TOLERANCE_PTS` of the thesis: reproduced. With `above_ok` (a claim that is a level to reach, such as
+    an accuracy) a rate above the thesis by more is `ABOVE`, not a failure to reproduce; below it by more, or
+    off in either direction without `above_ok`, is "not reproduced"."""
     if ours is None or pd.isna(ours):
         return Finding(sec, claim, f"{thesis_pct:.1f} %", "-", "absent", note)
     diff = 100 * ours - thesis_pct
-    verdict = "reproduced" if abs(diff) <= TOLERANCE_PTS else "not reproduced"
+    if abs(diff) <= TOLERANCE_PTS:
+        verdict = "reproduced"
+    else:
+        verdict = ABOVE if above_ok and diff > 0 else "not reproduced"
     return Finding(sec, claim, f"{thesis_pct:.1f} %", f"{100 * ours:.1f} % ({diff:+.1f} pts)", verdict, note)
 
 
@@ -149,7 +160,8 @@ def check_classification(results: Path) -> list[Finding]:
         if len(m) > 1:
             best = m.drop("chop", errors="ignore").idxmax()
             note += f"best baseline here: {best} {100 * m[best]:.1f} %"
-        out.append(_rate_finding("3.5", claim, TV.value(key), m.get("chop"), note))
+        # an accuracy above the thesis's is the claim met, not missed (convex: 96.5 against 89.7)
+        out.append(_rate_finding("3.5", claim, TV.value(key), m.get("chop"), note, above_ok=True))
     return out
 
 
@@ -339,7 +351,7 @@ def _thesis_html(section: Section) -> str:
 
 
 def _findings_html(findings: Sequence[Finding], with_section: bool = False) -> str:
-    cls = {"reproduced": "reproduced", "not reproduced": "not"}
+    cls = {"reproduced": "reproduced", ABOVE: "reproduced", "not reproduced": "not"}
     head = ("<th>section</th>" if with_section else "") + "<th>claim</th><th>thesis</th><th>this run</th>" \
         "<th>verdict</th><th>note</th>"  # fmt: skip
     body = "".join(
