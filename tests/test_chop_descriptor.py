@@ -99,3 +99,94 @@ def test_settings_grid():
     s = D.settings({"frame_sets": [["raw"], ["raw", "rotation"]], "grids": [[1, 2]], "upper_weights": [0.25, 1]})
     assert len(s) == 4 and s[1] == {"frames": ["raw"], "grid": [1, 2], "upper_weight": 1.0}
     assert D.layer_weights([1, 2, 3, 4], 0.5) == {1: 1.0, 2: 1.0, 3: 0.5, 4: 0.5}
+
+
+# ----------------------------------------------------------------------------------------------
+# Per-part shape spaces (after [158]): leaf configurations, Procrustes mean, four distances, soft counts
+# ----------------------------------------------------------------------------------------------
+def _similar(z, scale=1.0, angle=0.0, shift=0j):
+    return scale * np.exp(1j * angle) * z + shift
+
+
+def _shapes(seed=0, n=30, m=5):
+    """Noisy copies of one asymmetric m-point shape, each placed, sized and turned at random."""
+    rng = np.random.default_rng(seed)
+    base = np.array([0, 3, 2 + 2j, -1 + 3j, -2 - 1j, 1 - 2j][:m])
+    z = base + 0.2 * (rng.normal(size=(n, m)) + 1j * rng.normal(size=(n, m)))
+    return _similar(z, rng.uniform(0.5, 2, (n, 1)), rng.uniform(0, 2 * np.pi, (n, 1)), rng.normal(0, 9, (n, 1)))
+
+
+def test_shape_distances_are_invariant_to_their_transformations_and_zero_at_the_mean():
+    mu, size = D.procrustes_mean(_shapes())
+    assert np.isclose(np.linalg.norm(mu), 1) and np.isclose(mu.sum(), 0)
+    z = _shapes(1, 12)
+    ref = D.shape_distances(z, mu, size)
+    assert (ref > 1e-3).all()
+    kinds = {k: i for i, k in enumerate(D.SHAPE_KINDS)}
+    invariant = {  # transformation -> the kinds that must not change
+        "translation": ("euclidean", "preshape", "partial", "full"),
+        "scale": ("preshape", "full"),
+        "rotation": ("partial", "full"),
+    }
+    moved = {
+        "translation": _similar(z, shift=4.5 - 7j),
+        "scale": _similar(z, scale=1.8, shift=2j),
+        "rotation": _similar(z, angle=1.1, shift=-3),
+    }
+    for t, zt in moved.items():
+        d = D.shape_distances(zt, mu, size)
+        for k, i in kinds.items():
+            if k in invariant[t]:
+                np.testing.assert_allclose(d[:, i], ref[:, i], atol=1e-12, err_msg=f"{k} under {t}")
+            else:
+                assert np.abs(d[:, i] - ref[:, i]).max() > 1e-3, f"{k} should change under {t}"
+    # the mean shape itself (at the mean size): every distance 0; moved by what each ignores, still 0
+    at_mean = (size * mu)[None]
+    np.testing.assert_allclose(D.shape_distances(at_mean, mu, size), 0, atol=1e-7)
+    np.testing.assert_allclose(D.shape_distances(_similar(at_mean, 2.0, 0.0, 5), mu, size)[0, [1, 3]], 0, atol=1e-7)
+    np.testing.assert_allclose(D.shape_distances(_similar(at_mean, 1.0, 2.0, 5), mu, size)[0, [2, 3]], 0, atol=1e-7)
+
+
+def test_procrustes_mean_of_similar_copies_is_their_shape():
+    base = np.array([0, 3, 2 + 2j, -1 + 3j, -2 - 1j])
+    rng = np.random.default_rng(4)
+    copies = _similar(base[None], rng.uniform(0.5, 2, (8, 1)), rng.uniform(0, 6, (8, 1)), rng.normal(0, 5, (8, 1)))
+    mu, _ = D.procrustes_mean(copies)
+    np.testing.assert_allclose(D.shape_distances(base[None], mu, 1.0)[0, 3], 0, atol=1e-7)  # full Procrustes
+    np.testing.assert_allclose(D.shape_distances(copies, mu, 1.0)[:, 3], 0, atol=1e-7)
+
+
+def _hierarchy(z):
+    """Realisations of one layer-2 part (3 leaves each) and one layer-3 part over two of them, per image."""
+    rows, n = [], len(z)
+    for i in range(n):
+        for j in range(3):
+            rows.append((1, 3 * i + j, i, z[i, j], j, []))
+    for i in range(n):
+        rows.append((2, 2 * i, i, z[i].mean(), 0, [3 * i, 3 * i + 1, 3 * i + 2]))
+        rows.append((2, 2 * i + 1, i, z[i, :2].mean(), 1, [3 * i + 1, 3 * i]))
+    for i in range(n):
+        rows.append((3, i, i, 0j, 0, [2 * i + 1, 2 * i]))
+    t = pd.DataFrame(rows, columns=["layer", "rid", "image", "p", "part", "children"])
+    return t.assign(x_img=np.real(t.p), y_img=np.imag(t.p)).drop(columns="p")
+
+
+def test_leaf_configurations_follow_children_order_and_soft_counts_are_exp_weights():
+    z = _shapes(2, 6, 3)
+    t = _hierarchy(z)
+    conf = D.leaf_configurations(t)
+    assert set(conf) == {(2, 0, 3), (2, 1, 2), (3, 0, 5)}
+    rows, leaves = conf[(3, 0, 5)]
+    assert (t.layer.to_numpy()[rows] == 3).all()
+    np.testing.assert_allclose(leaves, np.c_[z[:, 1], z[:, 0], z[:, 0], z[:, 1], z[:, 2]])
+    np.testing.assert_allclose(conf[(2, 0, 3)][1], z)
+    model = D.fit_shape_model(t)
+    w = D.soft_counts(t, model)
+    assert w.shape == (len(t), 4) and (w[t.layer == 1] == 1).all() and (w > 0).all() and (w <= 1).all()
+    mu, size, s2 = model.means[(2, 0, 3)]
+    d = D.shape_distances(z, mu, size)
+    np.testing.assert_allclose(w[conf[(2, 0, 3)][0]], np.exp(-(d**2) / s2))
+    # a soft-count pseudo-frame: layers >= 2 only, raw positions, per-block unit norm
+    b = D.pyramid_blocks(t, np.arange(6), {1: 3, 2: 2, 3: 1}, (28, 28), ["full"], (1,), shape_model=model)
+    assert set(b.blocks) == {("full", 2, 1), ("full", 3, 1)}
+    np.testing.assert_allclose(np.linalg.norm(b.block(("full", 2, 1)).toarray(), axis=1), 1)

@@ -22,8 +22,25 @@ and noisy). No StandardScaler: it would undo the per-block normalisation. The bl
 (`PyramidBlocks`) so that cross-validation inside a training split can choose the frames, grids and layer weights
 cheaply (`assemble`). Eq. 3.6's eigenvalues stay with retrieval (Section 3.4.5), where the thesis uses them.
 
-What this is not: [158] learns per-part distances (Euclidean, pre-shape, full and partial Procrustes) inside
-inference; here the frames are fixed normalisations of the whole image's layer-1 configuration, not of each part.
+Per-part shape subspaces (after [158]'s "four distance functions to embed object parts in shape subspaces having
+different invariance features"): each realisation of a part of layer >= 2 has a leaf configuration, the positions
+of its layer-1 leaves in the part's node order (the children's leaves, concatenated). `fit_shape_model` gives each
+part its full Procrustes mean shape (Kendall pre-shape space, complex notation, Dryden & Mardia ch. 3-4), and
+`shape_distances` each realisation's distance to it in four spaces with different invariance:
+
+- `euclidean`: centred configuration to the mean (mean size times mean pre-shape): translation only;
+- `preshape`: pre-shape (centred, unit centroid size) to the mean pre-shape: translation + scale;
+- `partial`: partial Procrustes, min over rotations of the centred configuration to the sized mean: translation +
+  rotation (size-and-shape);
+- `full`: full Procrustes, sqrt(1 - |<mu, w>|^2) on pre-shapes: translation + scale + rotation (similarity).
+
+A distance kind enters the descriptor as a pseudo-frame of the same name: the parts' raw-frame pyramid with soft
+counts exp(-d^2 / s^2) (s^2 the part's mean d^2 over the realisations the model was fitted on) instead of 0/1,
+so a realisation close to its part's mean shape counts more. Like the frames, a kind enters only when
+cross-validation inside the training split picks a frame set holding it.
+
+What this is not: [158] puts a loss inside inference and learns its embedding; here the frames are fixed
+normalisations of the whole image's layer-1 configuration and the shape distances re-weight counts after inference.
 """
 
 from __future__ import annotations
@@ -36,6 +53,7 @@ import pandas as pd
 import scipy.sparse as sp
 
 FRAMES = ("raw", "translation", "scale", "rotation")
+SHAPE_KINDS = ("euclidean", "preshape", "partial", "full")
 
 
 @dataclass
@@ -89,6 +107,126 @@ def frame_coordinates(
     return dx / (2 * box) + 0.5, dy / (2 * box) + 0.5
 
 
+# ----------------------------------------------------------------------------------------------
+# Per-part shape spaces: leaf configurations, Procrustes means, four distances
+# ----------------------------------------------------------------------------------------------
+def _ragged_take(off: np.ndarray, flat: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows `idx` of a ragged array (offsets `off`, values `flat`), concatenated: (new offsets, new values)."""
+    lens = off[idx + 1] - off[idx]
+    new_off = np.r_[0, np.cumsum(lens)].astype(np.int64)
+    return new_off, flat[np.repeat(off[idx] - new_off[:-1], lens) + np.arange(new_off[-1])]
+
+
+def leaf_configurations(realisations: pd.DataFrame) -> dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]]:
+    """Per (layer, part, m) of layers >= 2: (rows of `realisations`, complex (n, m) leaf positions x + iy).
+
+    A realisation's leaves are its children's leaves concatenated in the part's node order (layer 2: its
+    layer-1 children themselves), found through `rid` / `children` (per-layer realisation ids). Parts whose
+    realisations differ in leaf count are split by m; a realisation with a child id missing from the table is
+    left out.
+    """
+    lay = realisations.layer.to_numpy()
+    rid = realisations.rid.to_numpy().astype(np.int64)
+    pos = realisations.x_img.to_numpy(np.float64) + 1j * realisations.y_img.to_numpy(np.float64)
+    part = realisations.part.to_numpy().astype(np.int64)
+    children = realisations.children.to_numpy()
+    out: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
+    prev = None  # the layer below, in rid order: (rids, leaf offsets, leaf rows of `realisations`)
+    for layer in np.unique(lay):
+        rows = np.flatnonzero(lay == layer)
+        rows = rows[np.argsort(rid[rows], kind="stable")]
+        if prev is None:  # the lowest layer present: each realisation is its own leaf
+            prev = (rid[rows], np.arange(len(rows) + 1), rows)
+            continue
+        p_rid, p_off, p_leaf = prev
+        n_ch = np.fromiter((len(c) for c in children[rows]), np.int64, len(rows))
+        flat = np.concatenate([np.asarray(c, np.int64) for c in children[rows]]) if n_ch.sum() else np.zeros(0, int)
+        parent = np.repeat(np.arange(len(rows)), n_ch)
+        at = np.clip(np.searchsorted(p_rid, flat), 0, max(len(p_rid) - 1, 0))
+        ok = (p_rid[at] == flat) if len(p_rid) else np.zeros(len(flat), bool)
+        good = np.ones(len(rows), bool)
+        good[parent[~ok]] = False
+        rows, n_ch = rows[good], n_ch[good]
+        at = at[good[parent]]
+        c_off, leaf = _ragged_take(p_off, p_leaf, at)  # children's leaves, children in order, parents in order
+        off = c_off[np.r_[0, np.cumsum(n_ch)]]
+        n_leaf = np.diff(off)
+        for pt, m in set(zip(part[rows].tolist(), n_leaf.tolist())):
+            sel = np.flatnonzero((part[rows] == pt) & (n_leaf == m))
+            if m > 0:
+                out[(int(layer), int(pt), int(m))] = (rows[sel], pos[leaf[off[sel][:, None] + np.arange(m)]])
+        prev = (rid[rows], off, leaf)
+    return out
+
+
+def _preshape(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(centred configurations, centroid sizes, pre-shapes) of complex (n, m) configurations."""
+    zc = z - z.mean(axis=1, keepdims=True)
+    size = np.sqrt(np.sum(np.abs(zc) ** 2, axis=1))
+    return zc, size, zc / np.where(size > 1e-12, size, np.inf)[:, None]
+
+
+def procrustes_mean(z: np.ndarray) -> tuple[np.ndarray, float]:
+    """Full Procrustes mean pre-shape (unit complex m-vector) and mean centroid size of configurations (n, m).
+
+    The mean is the leading eigenvector of sum_i w_i w_i^* over the pre-shapes w_i (Kent 1994; Dryden & Mardia
+    Result 3.2); its free rotation is fixed to face the plain average of the pre-shapes, so that the distances
+    without rotation invariance (euclidean, preshape) are measured to a mean in the data's own orientation.
+    """
+    _, size, w = _preshape(np.asarray(z, np.complex128))
+    _, vec = np.linalg.eigh(w.T @ w.conj())  # sum_i w_i w_i^* (rows of w are the w_i)
+    mu = vec[:, -1]
+    phase = np.vdot(mu, w.mean(axis=0))
+    if abs(phase) > 1e-12:
+        mu = mu * phase / abs(phase)
+    return mu, float(size.mean())
+
+
+def shape_distances(z: np.ndarray, mu: np.ndarray, size: float) -> np.ndarray:
+    """(n, 4) distances of configurations z (n, m) to the mean (pre-shape mu, centroid size `size`), columns in
+    SHAPE_KINDS order: euclidean (translation-invariant), preshape (+ scale), partial Procrustes (translation +
+    rotation), full Procrustes (similarity). All are 0 for z = size * mu up to the transformations each ignores."""
+    zc, s, w = _preshape(np.asarray(z, np.complex128))
+    mean = size * mu
+    euclid = np.sqrt(np.sum(np.abs(zc - mean) ** 2, axis=1))
+    pre = np.sqrt(np.sum(np.abs(w - mu) ** 2, axis=1))
+    inner = np.abs(zc @ mu.conj())  # |<mu, zc>|: the best rotation aligns the two
+    partial = np.sqrt(np.maximum(s**2 + size**2 - 2 * size * inner, 0.0))
+    full = np.sqrt(np.maximum(1.0 - np.abs(w @ mu.conj()) ** 2, 0.0))
+    return np.stack([euclid, pre, partial, full], axis=1)
+
+
+@dataclass
+class ShapeModel:
+    """Per (layer, part, m): mean pre-shape, mean centroid size and per-kind mean squared distance (s^2)."""
+
+    means: dict[tuple[int, int, int], tuple[np.ndarray, float, np.ndarray]] = field(default_factory=dict)
+
+
+def fit_shape_model(realisations: pd.DataFrame) -> ShapeModel:
+    """Each part's Procrustes mean shape and distance scales from these realisations (e.g. the training split's:
+    no labels are used, but no test image should shape the model)."""
+    model = ShapeModel()
+    for key, (_, z) in leaf_configurations(realisations).items():
+        mu, size = procrustes_mean(z)
+        model.means[key] = (mu, size, np.mean(shape_distances(z, mu, size) ** 2, axis=0))
+    return model
+
+
+def soft_counts(realisations: pd.DataFrame, model: ShapeModel, kinds: Sequence[str] = SHAPE_KINDS) -> np.ndarray:
+    """(len(realisations), len(kinds)) weights exp(-d^2 / s^2) of each realisation in each shape space; 1 where
+    no distance is defined (layer 1, parts the model has not seen, a part whose fitted s^2 is 0)."""
+    col = [SHAPE_KINDS.index(k) for k in kinds]
+    out = np.ones((len(realisations), len(kinds)))
+    for key, (rows, z) in leaf_configurations(realisations).items():
+        if key in model.means:
+            mu, size, s2 = model.means[key]
+            d2 = shape_distances(z, mu, size)[:, col] ** 2
+            s2 = s2[col]
+            out[rows] = np.where(s2 > 1e-12, np.exp(-d2 / np.where(s2 > 1e-12, s2, 1.0)), 1.0)
+    return out
+
+
 @dataclass
 class PyramidBlocks:
     """Normalised blocks, per (frame, layer, g) the nonzeros (row, column, value) of an (N, g*g*n_parts) matrix;
@@ -139,11 +277,14 @@ def pyramid_blocks(
     grids: Sequence[int] = (1, 2, 4, 7),
     rotation_layers: Sequence[int] = (1,),
     box: float = 2.0,
+    shape_model: ShapeModel | None = None,
 ) -> PyramidBlocks:
     """Every (frame, layer, g) block of `image_ids` from inference realisations (layer, image, x_img, y_img, part).
 
     The frame of an image is that of its layer-1 realisations (`image_frames`); layer-1 parts are theta =
-    parts_per_layer[1] orientation bins over pi, turned with the rotation frame (soft, two bins).
+    parts_per_layer[1] orientation bins over pi, turned with the rotation frame (soft, two bins). A shape kind
+    among `frames` (SHAPE_KINDS; the realisations then need `rid` and `children`) gives the layers >= 2 in raw
+    positions with soft counts from `shape_model` (`soft_counts`; fitted on these realisations when None).
     """
     image_ids = np.asarray(image_ids, dtype=np.int64)
     n = len(image_ids)
@@ -159,15 +300,24 @@ def pyramid_blocks(
     l1 = lay_all == 1
     fr = image_frames(x_all[l1], y_all[l1], row_all[l1], n)
     theta = int(parts_per_layer.get(1, 1))
+    kinds = [f for f in frames if f in SHAPE_KINDS]
+    soft = None
+    if kinds:
+        model = shape_model if shape_model is not None else fit_shape_model(realisations)
+        soft = soft_counts(realisations, model, kinds)[found]
     out = PyramidBlocks(image_ids)
     for frame in frames:
         for layer, n_parts in sorted(parts_per_layer.items()):
-            if frame == "rotation" and layer not in rotation_layers:
+            if (frame == "rotation" and layer not in rotation_layers) or (frame in kinds and layer < 2):
                 continue
             sel = lay_all == layer
             row, part = row_all[sel], part_all[sel]
-            weight = np.ones(len(row))
-            u, v = frame_coordinates(frame, x_all[sel], y_all[sel], row, fr, image_size, box)
+            if frame in kinds:  # soft counts, raw positions
+                weight = soft[sel, kinds.index(frame)]
+                u, v = frame_coordinates("raw", x_all[sel], y_all[sel], row, fr, image_size, box)
+            else:
+                weight = np.ones(len(row))
+                u, v = frame_coordinates(frame, x_all[sel], y_all[sel], row, fr, image_size, box)
             if frame == "rotation" and layer == 1:
                 b = np.mod(part - fr.angle[row] * theta / np.pi, theta)  # orientation bin in the turned frame
                 lo = np.floor(b).astype(np.int64)
