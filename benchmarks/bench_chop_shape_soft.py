@@ -38,6 +38,7 @@ def main() -> None:
     ap.add_argument("--dataset", default="mnist_rbi")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--variants", nargs="+", default=None, help="subset of the variant names (default: all)")
+    ap.add_argument("--hog", action=argparse.BooleanOptionalAction, default=True)
     args = ap.parse_args()
 
     import pyarrow.parquet as pq
@@ -86,7 +87,7 @@ def main() -> None:
             ("chop", p_chop, cl.Inputs(images, labels, split, chop_blocks=blocks)),
             ("hog_svm", p_hog, cl.Inputs(images, labels, split)),
         ):
-            if p is None:
+            if p is None or (method == "hog_svm" and not args.hog):
                 continue
             t0 = time.perf_counter()
             res = cl.compare(ds, inputs, {**p, "methods": [method]}, seed)

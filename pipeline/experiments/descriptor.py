@@ -278,6 +278,7 @@ def pyramid_blocks(
     rotation_layers: Sequence[int] = (1,),
     box: float = 2.0,
     shape_model: ShapeModel | None = None,
+    shape_frame: str = "raw",
 ) -> PyramidBlocks:
     """Every (frame, layer, g) block of `image_ids` from inference realisations (layer, image, x_img, y_img, part).
 
@@ -312,9 +313,9 @@ def pyramid_blocks(
                 continue
             sel = lay_all == layer
             row, part = row_all[sel], part_all[sel]
-            if frame in kinds:  # soft counts, raw positions
+            if frame in kinds:  # soft counts, positions in `shape_frame`
                 weight = soft[sel, kinds.index(frame)]
-                u, v = frame_coordinates("raw", x_all[sel], y_all[sel], row, fr, image_size, box)
+                u, v = frame_coordinates(shape_frame, x_all[sel], y_all[sel], row, fr, image_size, box)
             else:
                 weight = np.ones(len(row))
                 u, v = frame_coordinates(frame, x_all[sel], y_all[sel], row, fr, image_size, box)
@@ -332,6 +333,30 @@ def pyramid_blocks(
                 r, c, val = _normalised_block(row, (cy * g + cx) * n_parts + part, weight, width, int(n_parts))
                 out.blocks[(frame, int(layer), int(g))] = (r, c, val, width)
     return out
+
+
+def config_blocks(
+    realisations: pd.DataFrame,
+    image_ids: Sequence[int],
+    train_ids: Sequence[int],
+    parts_per_layer: Mapping[int, int],
+    image_size: tuple[int, int],
+    pyramid: Mapping,
+) -> tuple[PyramidBlocks, list[str], list[int]]:
+    """(blocks, frames, grid levels) for every setting of the `chop_eval.classify.pyramid` config section: the
+    union of its frame sets and grids; a shape kind among them gets its parts' mean shapes from the realisations
+    of `train_ids` alone (no labels are used, but no test image should shape the model)."""
+    grids = sorted({int(g) for grid in pyramid["grids"] for g in grid})
+    order = FRAMES + SHAPE_KINDS
+    frames = sorted({f for fs in pyramid["frame_sets"] for f in fs}, key=order.index)
+    model = None
+    if set(frames) & set(SHAPE_KINDS):
+        model = fit_shape_model(realisations[realisations.image.isin(np.asarray(train_ids))])
+    blocks = pyramid_blocks(
+        realisations, image_ids, parts_per_layer, image_size, frames, grids, pyramid["rotation_layers"],
+        pyramid["box"], model,
+    )  # fmt: skip
+    return blocks, frames, grids
 
 
 def layer_weights(layers: Sequence[int], upper_weight: float) -> dict[int, float]:

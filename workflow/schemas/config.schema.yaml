@@ -235,11 +235,19 @@ properties:
               frame_sets:
                 type: array
                 minItems: 1
-                items: {type: array, minItems: 1, items: {type: string, enum: [raw, translation, scale, rotation]}}
+                items:
+                  type: array
+                  minItems: 1
+                  items:
+                    type: string
+                    enum: [raw, translation, scale, rotation, euclidean, preshape, partial, full]
                 default: [[raw], [raw, rotation], [raw, scale, rotation]]
                 description: >-
                   candidate sets of invariance frames (raw; translation; translation + scale; + rotation by the
-                  Procrustes frame of the image's layer-1 configuration), one chosen per training split
+                  Procrustes frame of the image's layer-1 configuration) and per-part shape spaces (euclidean,
+                  preshape, partial, full: layers >= 2 in raw positions with soft counts exp(-d^2/s^2) of each
+                  realisation's distance to its part's Procrustes mean shape, fitted on the training split), one
+                  set chosen per training split
               grids:
                 type: array
                 minItems: 1

@@ -18,11 +18,8 @@ real, parts = read_parquet(smk.input.table), read_parquet(smk.input.parts)
 ids = meta.id.to_numpy()
 parts_per_layer = parts.groupby("layer").size().to_dict()
 pyr = p["pyramid"]
-grids = sorted({g for grid in pyr["grids"] for g in grid})
-frames = sorted({f for fs in pyr["frame_sets"] for f in fs}, key=descriptor.FRAMES.index)
-blocks = descriptor.pyramid_blocks(
-    real, ids, parts_per_layer, images.shape[1:], frames, grids, pyr["rotation_layers"], pyr["box"]
-)
+train_ids = ids[meta.split.to_numpy() == "train"]  # the parts' mean shapes: training images only
+blocks, frames, grids = descriptor.config_blocks(real, ids, train_ids, parts_per_layer, images.shape[1:], pyr)
 stage.log.info(
     "CHOP pyramid blocks: %d (frames %s, grids %s, parts per layer %s)",
     len(blocks.blocks),
