@@ -69,17 +69,30 @@ def main() -> None:
         real = inference.infer(l1, vocab)
         best = min(best, time.perf_counter() - t0)
     single = inference.timed(imgs[: args.single], ids[: args.single], ["test"] * min(args.single, len(ids)), vocab)
-    # the Section 3.5 descriptor of each image alone (every frame, the 1, 2, 4, 7 pyramid), after its inference
+    # the Section 3.5 descriptor of each image alone, after its inference: every frame and pyramid level the
+    # default config's settings use (what the classify stage builds), and again with the four shape kinds added
+    # (their mean shapes fitted, for timing only, on the batched realisations above)
+    import yaml
+
+    from pipeline.core.config import validate_config
     from pipeline.experiments import descriptor
 
+    pyr = validate_config(yaml.safe_load((ROOT / "config.yaml").read_text()))["chop_eval"]["classify"]["pyramid"]
+    grid = sorted({g for gs in pyr["grids"] for g in gs})
+    frames = list(descriptor.FRAMES)
+    with_kinds = frames + list(descriptor.SHAPE_KINDS)
+    model = descriptor.fit_shape_model(real)
     ppl = vocab.parts.groupby("layer").size().to_dict()
-    desc_ms = []
+    desc_ms, kinds_ms = [], []
     for img, i in zip(imgs[: args.single], ids[: args.single]):
         r1 = inference.infer(features.extract_with(img[None], [i], vocab.params), vocab, image_ids=[int(i)])
-        t0 = time.perf_counter()
-        b = descriptor.pyramid_blocks(r1, [int(i)], ppl, (28, 28), descriptor.FRAMES, (1, 2, 4, 7))
-        b.assemble(descriptor.FRAMES, (1, 2, 4, 7))
-        desc_ms.append(1e3 * (time.perf_counter() - t0))
+        for fr, out in ((frames, desc_ms), (with_kinds, kinds_ms)):
+            t0 = time.perf_counter()
+            b = descriptor.pyramid_blocks(r1, [int(i)], ppl, (28, 28), fr, grid, pyr["rotation_layers"], pyr["box"],
+                                          model)  # fmt: skip
+            b.assemble(fr, grid)
+            out.append(1e3 * (time.perf_counter() - t0))
+    kinds_ms = np.asarray(kinds_ms)
     desc_ms = np.asarray(desc_ms)
 
     print(
@@ -94,8 +107,13 @@ def main() -> None:
     )
     both = single.total_ms.to_numpy() + desc_ms
     print(
-        f"descriptor (4 frames, 1-2-4-7 pyramid) one image at a time: mean {desc_ms.mean():.2f} ms, median "
+        f"descriptor (4 frames, pyramid {grid}) one image at a time: mean {desc_ms.mean():.2f} ms, median "
         f"{np.median(desc_ms):.2f} ms; inference + descriptor: mean {both.mean():.2f} ms, median {np.median(both):.2f} ms"
+    )
+    both = single.total_ms.to_numpy() + kinds_ms
+    print(
+        f"descriptor + 4 shape kinds one image at a time: mean {kinds_ms.mean():.2f} ms, median "
+        f"{np.median(kinds_ms):.2f} ms; inference + descriptor: mean {both.mean():.2f} ms, median {np.median(both):.2f} ms"
     )
 
 

@@ -252,8 +252,10 @@ properties:
                 type: array
                 minItems: 1
                 items: {type: array, minItems: 1, items: {type: integer, minimum: 1, maximum: 8}}
-                default: [[1, 2, 4, 7]]
-                description: candidate spatial pyramids (g = g x g cells per level)
+                default: [[1, 2, 4, 7], [1, 2, 4, 7, 8]]
+                description: >-
+                  candidate spatial pyramids (g = g x g cells per level); the 8 x 8 level as a candidate: +0.5 on
+                  mnist_rbi, +0.9 on mnist_rot (docs/chop-descriptor.md)
               upper_weights:
                 type: array
                 minItems: 1
