@@ -3,9 +3,9 @@
 On one dataset's default-profile results (the learned vocabulary and inference of a finished run), on the DAG's
 own seeded splits (the seed is read from that run's `classification.parquet`, so the splits are the `classify`
 stage's), each change alone and together, every setting chosen by 3-fold cross-validation inside each training
-split: the default descriptor; + soft counts (the frame sets of `chop_eval.classify.pyramid` plus raw + rotation
+split: the descriptor before these changes (pyramid 1, 2, 4, 7 only); + soft counts (the frame sets of `chop_eval.classify.pyramid` plus raw + rotation
 with each shape kind and with all four); + a wider C grid (also given to HOG, the grid is shared); + the pyramid
-levels 1, 2, 4, 7, 8 as a second grid candidate. Prints one markdown table, accuracy % mean +- std.
+levels 1, 2, 4, 7, 8 as a second grid candidate (today's default). Prints one markdown table, accuracy % mean +- std.
 
     .venv/bin/python benchmarks/bench_chop_shape_soft.py --results /work/fullrun/results --dataset mnist_rbi
 """
@@ -52,7 +52,8 @@ def main() -> None:
 
     config = validate_config(yaml.safe_load((ROOT / "config.yaml").read_text()))
     base = {**copy.deepcopy(config["chop_eval"]["classify"]), "repeats": args.repeats}
-    pyr = base["pyramid"]
+    pyr = {**base["pyramid"], "grids": [[1, 2, 4, 7]]}  # the pyramid before the 8 x 8 candidate
+    base["pyramid"] = pyr
     res_dir, ds = Path(args.results), args.dataset
     d = res_dir / "chop" / ds
     seed = int(pq.read_schema(d / "classification.parquet").metadata[b"pipeline.seed"])
@@ -70,13 +71,14 @@ def main() -> None:
 
     soft_sets = [["raw", "rotation", k] for k in D.SHAPE_KINDS] + [["raw", "rotation", *D.SHAPE_KINDS]]
     soft = {**pyr, "frame_sets": pyr["frame_sets"] + soft_sets}
-    grid8 = {"grids": pyr["grids"] + [[1, 2, 4, 7, 8]]}
+    grid8 = {"grids": [[1, 2, 4, 7], [1, 2, 4, 7, 8]]}  # today's default
     variants = {
-        "default": (base, base),
+        "before": (base, base),
         "soft counts": ({**base, "pyramid": soft}, None),
         "wide C": ({**base, "C": WIDE_C}, {**base, "C": WIDE_C}),
         "8x8 level": ({**base, "pyramid": {**pyr, **grid8}}, None),
         "soft + wide C": ({**base, "C": WIDE_C, "pyramid": soft}, None),
+        "8x8 + wide C": ({**base, "C": WIDE_C, "pyramid": {**pyr, **grid8}}, None),
         "all together": ({**base, "C": WIDE_C, "pyramid": {**soft, **grid8}}, None),
     }
     rows = []
