@@ -190,3 +190,17 @@ def test_leaf_configurations_follow_children_order_and_soft_counts_are_exp_weigh
     b = D.pyramid_blocks(t, np.arange(6), {1: 3, 2: 2, 3: 1}, (28, 28), ["full"], (1,), shape_model=model)
     assert set(b.blocks) == {("full", 2, 1), ("full", 3, 1)}
     np.testing.assert_allclose(np.linalg.norm(b.block(("full", 2, 1)).toarray(), axis=1), 1)
+
+
+def test_config_blocks_fit_the_mean_shapes_on_the_training_images_only():
+    t = _hierarchy(_shapes(5, 6, 3))
+    pyr = {"frame_sets": [["raw"], ["raw", "partial"]], "grids": [[1], [1, 2]], "rotation_layers": [1], "box": 2.0}
+    ppl = {1: 3, 2: 2, 3: 1}
+    blocks, frames, grids = D.config_blocks(t, np.arange(6), [0, 1, 2], ppl, (28, 28), pyr)
+    assert frames == ["raw", "partial"] and grids == [1, 2]
+    train = D.fit_shape_model(t[t.image < 3])
+    ref = D.pyramid_blocks(t, np.arange(6), ppl, (28, 28), frames, grids, shape_model=train)
+    every = D.pyramid_blocks(t, np.arange(6), ppl, (28, 28), frames, grids)  # fitted on all six images
+    key = ("partial", 2, 1)
+    np.testing.assert_allclose(blocks.block(key).toarray(), ref.block(key).toarray())
+    assert np.abs(blocks.block(key).toarray() - every.block(key).toarray()).max() > 1e-6
