@@ -31,7 +31,8 @@ part its full Procrustes mean shape (Kendall pre-shape space, complex notation, 
 - `euclidean`: centred configuration to the mean (mean size times mean pre-shape): translation only;
 - `preshape`: pre-shape (centred, unit centroid size) to the mean pre-shape: translation + scale;
 - `partial`: partial Procrustes, min over rotations of the centred configuration to the sized mean: translation +
-  rotation (size-and-shape);
+  rotation (size-and-shape; Dryden & Mardia's partial Procrustes distance compares pre-shapes, which would make it
+  scale-invariant like `full`);
 - `full`: full Procrustes, sqrt(1 - |<mu, w>|^2) on pre-shapes: translation + scale + rotation (similarity).
 
 A distance kind enters the descriptor as a pseudo-frame of the same name: the parts' raw-frame pyramid with soft
