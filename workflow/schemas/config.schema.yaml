@@ -235,17 +235,27 @@ properties:
               frame_sets:
                 type: array
                 minItems: 1
-                items: {type: array, minItems: 1, items: {type: string, enum: [raw, translation, scale, rotation]}}
+                items:
+                  type: array
+                  minItems: 1
+                  items:
+                    type: string
+                    enum: [raw, translation, scale, rotation, euclidean, preshape, partial, full]
                 default: [[raw], [raw, rotation], [raw, scale, rotation]]
                 description: >-
                   candidate sets of invariance frames (raw; translation; translation + scale; + rotation by the
-                  Procrustes frame of the image's layer-1 configuration), one chosen per training split
+                  Procrustes frame of the image's layer-1 configuration) and per-part shape spaces (euclidean,
+                  preshape, partial, full: layers >= 2 in raw positions with soft counts exp(-d^2/s^2) of each
+                  realisation's distance to its part's Procrustes mean shape, fitted on the training split), one
+                  set chosen per training split
               grids:
                 type: array
                 minItems: 1
                 items: {type: array, minItems: 1, items: {type: integer, minimum: 1, maximum: 8}}
-                default: [[1, 2, 4, 7]]
-                description: candidate spatial pyramids (g = g x g cells per level)
+                default: [[1, 2, 4, 7], [1, 2, 4, 7, 8]]
+                description: >-
+                  candidate spatial pyramids (g = g x g cells per level); the 8 x 8 level as a candidate: +0.5 on
+                  mnist_rbi, +0.9 on mnist_rot (docs/chop-descriptor.md)
               upper_weights:
                 type: array
                 minItems: 1
