@@ -258,17 +258,6 @@ class PyramidBlocks:
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, off))
 
 
-def _normalised_block(row, col, val, n_cols, n_parts):
-    """Summed counts per (row, col), square-rooted, L2-normalised per (row, cell of `n_parts` columns)."""
-    key = row * n_cols + col
-    uniq, inv = np.unique(key, return_inverse=True)
-    v = np.sqrt(np.bincount(inv, val, len(uniq)))
-    r, c = uniq // n_cols, uniq % n_cols
-    blk = r * (n_cols // n_parts) + c // n_parts
-    norm = np.sqrt(np.bincount(blk, v * v))
-    return r, c, v / np.maximum(norm[blk], 1e-12)
-
-
 def pyramid_blocks(
     realisations: pd.DataFrame,
     image_ids: Sequence[int],
@@ -308,6 +297,7 @@ def pyramid_blocks(
         model = shape_model if shape_model is not None else fit_shape_model(realisations)
         soft = soft_counts(realisations, model, kinds)[found]
     out = PyramidBlocks(image_ids)
+    pending = []
     for frame in frames:
         for layer, n_parts in sorted(parts_per_layer.items()):
             if (frame == "rotation" and layer not in rotation_layers) or (frame in kinds and layer < 2):
@@ -330,9 +320,44 @@ def pyramid_blocks(
             for g in grids:
                 cx = np.clip(np.floor(u * g), 0, g - 1).astype(np.int64)
                 cy = np.clip(np.floor(v * g), 0, g - 1).astype(np.int64)
-                width = g * g * int(n_parts)
-                r, c, val = _normalised_block(row, (cy * g + cx) * n_parts + part, weight, width, int(n_parts))
-                out.blocks[(frame, int(layer), int(g))] = (r, c, val, width)
+                pending.append(((frame, int(layer), int(g)), row, (cy * g + cx) * n_parts + part, weight,
+                                g * g * int(n_parts), int(n_parts)))  # fmt: skip
+    for key, r, c, val, width in _normalised_blocks(pending, n):
+        out.blocks[key] = (r, c, val, width)
+    return out
+
+
+def _normalised_blocks(pending, n_rows):
+    """Per block (key, row, col, val, width, n_parts): counts summed per (row, col), square-rooted, L2-normalised
+    per (row, cell of `n_parts` columns); [(key, row, col, value, width)].  All blocks at once, side by side: one
+    np.unique and two bincounts (one image at a time, the overhead of ~65 small calls dominated).  Entries keep
+    their order within a block, so the values are those of block-by-block sums, bit for bit."""
+    if not pending:
+        return []
+    widths = np.array([p[4] for p in pending], np.int64)
+    col_off = np.concatenate([[0], np.cumsum(widths)[:-1]])
+    cells = widths // np.array([p[5] for p in pending], np.int64)
+    cell_off = np.concatenate([[0], np.cumsum(cells)[:-1]])
+    n_cols, n_cells = int(widths.sum()), int(cells.sum())
+    counts = [len(p[1]) for p in pending]
+    which = np.repeat(np.arange(len(pending)), counts)
+    row = np.concatenate([p[1] for p in pending]).astype(np.int64)
+    col = np.concatenate([p[2] for p in pending]).astype(np.int64) + col_off[which]
+    val = np.concatenate([p[3] for p in pending]).astype(np.float64)
+    uniq, inv = np.unique(row * n_cols + col, return_inverse=True)
+    v = np.sqrt(np.bincount(inv, val, len(uniq)))
+    r, cg = uniq // n_cols, uniq % n_cols
+    b = np.searchsorted(col_off, cg, side="right") - 1
+    c = cg - col_off[b]
+    cell = r * n_cells + cell_off[b] + c // (widths[b] // cells[b])
+    norm = np.sqrt(np.bincount(cell, v * v))
+    v = v / np.maximum(norm[cell], 1e-12)
+    order = np.argsort(b, kind="stable")  # per block, in (row, column) order as np.unique left them
+    bounds = np.searchsorted(b[order], np.arange(len(pending) + 1))
+    out = []
+    for i, p in enumerate(pending):
+        sl = order[bounds[i] : bounds[i + 1]]
+        out.append((p[0], r[sl], c[sl], v[sl], int(p[4])))
     return out
 
 
