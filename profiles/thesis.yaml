@@ -17,12 +17,15 @@ chop_eval:
   growth: {units: [1, 2, 3, 4, 5, 10, 15, 20, 25, 30], test_images: 200}
   or_ablation: {train_images: 20000, test_images: 2000}
 sim:
-  shards: {train: 400, test: 80}      # 5.3.3: 20,025 training scenes, ~1.08 M grasps in all
-  scenes_per_shard: 50
+  # 5.3.3: 20,025 training scenes, ~1.08 M grasps in all. 25 scenes per shard: at the thesis's GM settings a
+  # generate_grasps job is 45-80 min on one core and a rollout job (2,500 rollouts) 2-4 min on 2 threads
+  # (docs/scale.md: scripts/cost_thesis.py projects every stage from the default run's benchmarks).
+  shards: {train: 800, test: 160}
+  scenes_per_shard: 25
   views_per_scene: 20
   candidates_per_scene: 100
   training_candidates_per_scene: 100
-  threads: 8
+  threads: 2                          # rollout jobs: many small jobs pack a cluster better than few wide ones
 grasping:                             # the notes' generation (spec/grasp-generator-notes.md): 100k seeds, 30 + 470 steps
   gm: {n_seeds: 100000, query_kernels: 5000, anneal_steps: [30, 470], min_contact_points: 50}
 objects:                              # Section 5.4: 294 objects, 250 train over 20 classes, 44 test over 19

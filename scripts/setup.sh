@@ -20,12 +20,13 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
 fi
 
 stamp=.venv/.installed
-want=$(cat requirements.txt constraints.txt | sha256sum | cut -c1-16)
+want=$(cat requirements.txt requirements-cluster.txt constraints.txt | sha256sum | cut -c1-16)
 if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
   exit 0
 fi
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -r requirements.txt -c constraints.txt
+# requirements-cluster.txt: the cluster profiles' plugins (optional for a user, installed here so their dry runs are tested)
+.venv/bin/python -m pip install -q -r requirements.txt -r requirements-cluster.txt -c constraints.txt
 echo "$want" > "$stamp"
 echo "setup: .venv ready ($(.venv/bin/python --version))"

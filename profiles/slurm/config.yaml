@@ -1,19 +1,29 @@
-# Snakemake profile for a SLURM cluster (needs `pip install snakemake-executor-plugin-slurm`):
-#   snakemake --profile profiles/slurm all --configfile profiles/thesis.yaml
-# Per-rule threads, mem_mb and runtime come from the rules themselves; these are the fallbacks.
+# Snakemake profile for a SLURM cluster with a shared filesystem. Needs the pinned plugin:
+#   .venv/bin/pip install -r requirements-cluster.txt -c constraints.txt
+#   .venv/bin/snakemake --profile profiles/slurm all --configfile profiles/thesis.yaml
+# Per-rule threads, mem_mb and runtime (minutes) come from the rules (workflow/rules/*.smk: mem_mb from the peak
+# RSS measured in the default run's benchmarks, runtime from the thesis profile's projected job length; docs/scale.md);
+# these are the fallbacks. A retried job asks for twice the memory (`attempt` in the rules' mem_mb).
 executor: slurm
-jobs: 200
+jobs: 500
 latency-wait: 60
 retries: 1
 rerun-incomplete: true
 keep-going: true
 printshellcmds: true
+max-jobs-per-second: 10
 default-resources:
   mem_mb: 4000
   runtime: 60
   slurm_partition: "compute"
-# A rule that needs other resources gets an entry of its own, e.g. a GPU rule:
-# set-resources:
-#   <rule>:
-#     slurm_partition: "gpu"
-#     slurm_extra: "'--gres=gpu:1'"
+# The evaluative networks (Section 5.3): one GPU each on the GPU partition (pipeline picks CUDA automatically).
+set-resources:
+  pretrain_backbone:
+    slurm_partition: "gpu"
+    gres: "gpu:1"
+  train:
+    slurm_partition: "gpu"
+    gres: "gpu:1"
+  predict:
+    slurm_partition: "gpu"
+    gres: "gpu:1"

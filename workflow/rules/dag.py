@@ -280,6 +280,18 @@ def sim_object_inputs(rules: Any) -> dict[str, str]:
     return {"catalog": rules.make_objects.output.table, "models": rules.collect_decompositions.output.table}
 
 
+def object_model_inputs(rules: Any, checkpoints: Any) -> dict[str, Callable[[Any], list[str]]]:
+    """Every object's MuJoCo model and convex parts, which the simulation stages read through the catalogue's
+    paths: declared, so a job run away from a shared filesystem gets them (docs/scale.md). Empty without the
+    objects rules."""
+    if not sim_object_inputs(rules):
+        return {}
+    return {
+        "model_files": per_object(checkpoints, rules.decompose_mesh.output.model),
+        "convex_parts": per_object(checkpoints, rules.decompose_mesh.output.convex),
+    }
+
+
 def sim_shards(config: Mapping[str, Any]) -> list[tuple[str, int]]:
     """(split, shard) pairs of the active profile."""
     counts = get(config, "sim.shards")
@@ -493,9 +505,12 @@ def trial_sim_params(config: Mapping[str, Any]) -> dict[str, Any]:
     return pick(config, "sim", TRIAL_SIM_KEYS)
 
 
-def trial_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
-    """A trial shard's inputs: the object set, the GM models, and the weights of each configured network."""
+def trial_inputs(config: Mapping[str, Any], rules: Any, checkpoints: Any = None) -> dict[str, Any]:
+    """A trial shard's inputs: the object set (with every object's model files when `checkpoints` is given), the
+    GM models, and the weights of each configured network."""
     out: dict[str, Any] = dict(sim_object_inputs(rules))
+    if out and checkpoints is not None:
+        out |= {key: files(None) for key, files in object_model_inputs(rules, checkpoints).items()}
     if not out and rules.has("sim_primitive_objects"):
         out["catalog"] = rules.sim_primitive_objects.output.catalog
     out["gm_models"] = rules.learn_generative.output.models

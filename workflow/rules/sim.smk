@@ -7,6 +7,7 @@
 SIM = f"{RESULTS}/grasping"
 SIM_SHARD = "{split}/{shard}"
 SIM_OBJECTS = dag.sim_object_inputs(rules)
+SIM_OBJECTS |= dag.object_model_inputs(rules, checkpoints)  # model.xml + convex/ of every object: read by paths
 
 
 if not SIM_OBJECTS:

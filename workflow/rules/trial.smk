@@ -9,7 +9,7 @@ PAIRED = f"{RESULTS}/grasping/paired"
 
 rule paired_trial:
     input:
-        unpack(lambda wc: dag.trial_inputs(config, rules)),
+        unpack(lambda wc: dag.trial_inputs(config, rules, checkpoints)),
     output:
         outcomes=f"{PAIRED}/shards/{{shard}}.parquet",
         scenes=f"{PAIRED}/shards/{{shard}}_scenes.parquet",

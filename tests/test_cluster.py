@@ -1,0 +1,119 @@
+"""Cluster execution (issue 14, item 1): the smoke DAG's Part I and Part II chains through
+snakemake-executor-plugin-cluster-generic with scripts/local_cluster.py, which runs every job as its own process in
+a fresh copy of the workflow code plus the job's declared inputs and copies back only its declared outputs; a job
+that reads an undeclared input or writes an undeclared output fails. And the SLURM and Kubernetes profiles dry-run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import ROOT, run_snakemake
+
+pytestmark = pytest.mark.dag
+SMOKE = str(ROOT / "profiles" / "smoke.yaml")
+SCRIPT = f"{sys.executable} {ROOT / 'scripts' / 'local_cluster.py'}"
+LOCAL = ["--profile", str(ROOT / "profiles" / "cluster-generic-local"), "--cluster-generic-submit-cmd",
+         f"{SCRIPT} submit", "--cluster-generic-status-cmd", f"{SCRIPT} status"]  # fmt: skip
+# Crosses shapes -> chop (checkpoints per layer) and objects (checkpoint) -> decompositions -> scenes -> views ->
+# candidates -> rollouts; the random candidate source and two CHOP layers keep it within a few minutes.
+TARGETS = ["results/chop/animals/vocabulary/parts.parquet", "results/grasping/rollouts/test/0.parquet"]
+OVERLAY = "chop: {max_layers: 2}\nsim: {candidate_source: random}\n"
+
+
+@pytest.fixture(scope="module")
+def cluster_run(tmp_path_factory):
+    work = tmp_path_factory.mktemp("cluster")
+    (work / "overlay.yaml").write_text(OVERLAY)
+    configs = ["--configfile", SMOKE, str(work / "overlay.yaml")]
+    proc = run_snakemake(*LOCAL, "-j", "3", *configs, *TARGETS, cwd=work, timeout=900)
+    again = run_snakemake("-n", "--cores", "1", *configs, *TARGETS, cwd=work)
+    return work, proc, again
+
+
+def test_every_job_ran_in_its_own_copy_and_declared_all_it_wrote(cluster_run):
+    work, proc, _ = cluster_run
+    out = proc.stdout + proc.stderr
+    submitted = re.findall(r"Submitted job \d+ with external jobid '([^']+)'", out)
+    jobs = sorted(Path(j) for j in submitted)
+    rules = {j.name.rsplit("-", 2)[0] for j in jobs}
+    assert {"prepare_shapes", "mine_layer", "vocabulary", "make_objects", "decompose_mesh", "sample_scenes"} <= rules
+    assert {"render_views", "generate_grasps", "rollout"} <= rules
+    for job in jobs:
+        assert (job / "status").read_text().strip() == "success", job.name
+        assert json.loads((job / "undeclared.json").read_text()) == [], job.name
+        assert not (job / "work").exists(), f"{job.name}: its copy is removed after success"
+        script = (job / "jobscript.run.sh").read_text()
+        assert f"cd {job / 'work'}" in script and str(ROOT / "Snakefile") not in script, job.name
+    for target in TARGETS:
+        assert (work / target).stat().st_size > 0, target
+
+
+def test_the_outputs_brought_back_are_complete_for_a_local_scheduler(cluster_run):
+    _, _, again = cluster_run
+    assert "Nothing to be done" in again.stdout + again.stderr
+
+
+MINI = """rule all:
+    input: "b.txt", "c.txt"
+
+rule a:
+    output: "a.txt"
+    shell: "echo a > {output}"
+
+rule b:  # reads side.txt, which it does not declare
+    input: "a.txt"
+    output: "b.txt"
+    shell: "cat {input} side.txt > {output}"
+
+rule c:  # writes extra.txt, which it does not declare
+    input: "a.txt"
+    output: "c.txt"
+    shell: "cat {input} > {output}; echo extra > extra.txt"
+"""
+
+
+def test_an_undeclared_input_or_output_fails_the_job(tmp_path):
+    (tmp_path / "Snakefile").write_text(MINI)
+    (tmp_path / "side.txt").write_text("in the working directory, declared by no rule\n")
+    cmd = ["--executor", "cluster-generic", "--cluster-generic-submit-cmd", f"{SCRIPT} submit",
+           "--cluster-generic-status-cmd", f"{SCRIPT} status", "-j", "2", "-k", "--latency-wait", "1"]  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-s", str(tmp_path / "Snakefile"), "-d", str(tmp_path), *cmd],
+        cwd=tmp_path, capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )  # fmt: skip
+    assert proc.returncode != 0
+
+    def undeclared(rule: str) -> list[list[str]]:
+        return [json.loads(p.read_text()) for p in tmp_path.glob(f".snakemake/local-cluster/{rule}-*/undeclared.json")]
+
+    assert (tmp_path / "a.txt").exists() and undeclared("a") == [[]], "a is self-contained"
+    assert not (tmp_path / "b.txt").exists(), "b's copy had no side.txt"
+    assert not (tmp_path / "c.txt").exists() and not (tmp_path / "extra.txt").exists()
+    assert undeclared("c") == [["extra.txt"]], "undeclared files stay in the job's copy and fail the job"
+
+
+# The Kubernetes profile's storage plugin wraps every rule output in a storage flag, and the workflow's target
+# helpers pass rule outputs to expand(), which refuses flagged patterns (docs/scale.md, "Known gaps").
+KUBERNETES_GAP = pytest.mark.xfail(strict=True, reason="expand() over storage-flagged rule outputs (docs/scale.md)")
+
+
+@pytest.mark.parametrize(
+    "profile,plugin",
+    [("slurm", "slurm"), pytest.param("kubernetes", "kubernetes", marks=KUBERNETES_GAP)],
+)
+def test_cluster_profiles_dry_run_the_thesis_dag(tmp_path, profile, plugin):
+    pytest.importorskip(f"snakemake_executor_plugin_{plugin}", reason="pip install -r requirements-cluster.txt")
+    thesis = str(ROOT / "profiles" / "thesis.yaml")
+    proc = run_snakemake(
+        "-n", "all", "--profile", str(ROOT / "profiles" / profile), "--configfile", thesis, cwd=tmp_path
+    )
+    out = proc.stdout + proc.stderr
+    assert "rollout" in out and "pretrain_backbone" in out
