@@ -33,8 +33,8 @@ def cluster_run(tmp_path_factory):
     work = tmp_path_factory.mktemp("cluster")
     (work / "overlay.yaml").write_text(OVERLAY)
     configs = ["--configfile", SMOKE, str(work / "overlay.yaml")]
-    proc = run_snakemake(*LOCAL, "-j", "3", *configs, *TARGETS, cwd=work, timeout=900)
-    again = run_snakemake("-n", "--cores", "1", *configs, *TARGETS, cwd=work)
+    proc = run_snakemake(*TARGETS, *LOCAL, "-j", "3", *configs, cwd=work, timeout=900)
+    again = run_snakemake(*TARGETS, "-n", "--cores", "1", *configs, cwd=work)
     return work, proc, again
 
 

@@ -158,8 +158,8 @@ STAGES: tuple[Stage, ...] = (
     Stage(
         "decompose_mesh",
         "object",
-        lambda c: ["decompose"],
-        lambda c, k: sum(c["objects"]["counts"].values()),
+        lambda c: [f"object{i}" for i in range(sum(c["objects"]["counts"].values()))],
+        lambda c, k: 1.0,
         cost=coacd_cost,
         outputs=("objects/*/convex/*", "objects/*/model.xml", "objects/*/decomposition.json"),
         note="one job per object; CoACD settings: estimated factor",
@@ -277,7 +277,7 @@ BENCH_FILES = {
     "learn_generative": "learn_generative.tsv",
     "or_ablation": "or_ablation.tsv",
     "make_objects": "objects/make_objects.tsv",
-    "decompose_mesh": "objects/decompose/*.tsv",
+    "decompose_mesh": "objects/decompose/*.tsv",  # one file per object id
     "object_silhouettes": "shapes/objects.tsv",
 }
 LOG_FILES = {"sample_scenes", "generate_grasps", "generate_baseline", "predict"}
@@ -301,10 +301,11 @@ def log_seconds(path: Path) -> float:
 
 def measure(stage: Stage, bench: Path, logs: Path, keys: list[str]) -> dict[str, float] | None:
     """CPU and wall seconds summed over the measured run's jobs of `stage`, the largest peak RSS; None if unmeasured."""
-    rows = []
+    files: set[Path] = set()  # a pattern may match every job's file (one per object id)
     for key in keys:
-        pattern = BENCH_FILES.get(stage.rule, f"{stage.rule}/{key}.tsv").format(key=key)
-        rows += [read_benchmark(p) for p in sorted(bench.glob(pattern))]
+        files |= set(bench.glob(BENCH_FILES.get(stage.rule, f"{stage.rule}/{key}.tsv").format(key=key)))
+    rows = [read_benchmark(p) for p in sorted(files)]
+    for key in keys:
         if stage.rule in LOG_FILES and (logs / stage.rule / f"{key}.log").exists():
             s = log_seconds(logs / stage.rule / f"{key}.log")
             rows.append({"wall_s": s, "cpu_s": s, "max_rss_mb": float("nan")})

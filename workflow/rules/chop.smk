@@ -20,7 +20,7 @@ rule extract_features:
         ENV
     threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=dag.mem_mb(254, 2),
         runtime=10,
     params:
         chop=dag.chop_params(config),
@@ -47,8 +47,8 @@ checkpoint mine_layer:
         ENV
     threads: 1
     resources:
-        mem_mb=8000,
-        runtime=30,
+        mem_mb=dag.mem_mb(537, 4),
+        runtime=240,
     params:
         chop=dag.chop_params(config),
     message:

@@ -26,7 +26,7 @@ rule infer:
         ENV
     threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=dag.mem_mb(1512, 4),
         runtime=30,
     params:
         timing_images=cfg("chop_eval.timing_images"),
@@ -83,8 +83,8 @@ rule classify:
         ENV
     threads: 1
     resources:
-        mem_mb=4000,
-        runtime=60,
+        mem_mb=dag.mem_mb(803, 2),
+        runtime=240,
     params:
         classify=cfg("chop_eval.classify"),
     message:
@@ -139,7 +139,7 @@ rule growth:
         ENV
     threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=dag.mem_mb(365),
         runtime=60,
     params:
         growth=dag.growth_params(config),
@@ -169,7 +169,7 @@ rule or_ablation:
         ENV
     threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=dag.mem_mb(323),
         runtime=60,
     params:
         ablation=cfg("chop_eval.or_ablation"),

@@ -22,8 +22,8 @@ rule build_dataset:
         ENV
     threads: 1
     resources:
-        mem_mb=4000,
-        runtime=20,
+        mem_mb=dag.mem_mb(1277, 3),
+        runtime=120,
     params:
         evaluative=dag.evaluative_params(config, "build_dataset"),
     message:
@@ -49,8 +49,8 @@ rule pretrain_backbone:
         ENV
     threads: cfg("evaluative.threads")
     resources:
-        mem_mb=6000,
-        runtime=60,
+        mem_mb=dag.mem_mb(795, 2),
+        runtime=720,
     params:
         evaluative=dag.evaluative_params(config, "pretrain_backbone"),
         # outside the outputs, so a killed job's checkpoint survives Snakemake's cleanup and the rerun resumes
@@ -78,8 +78,8 @@ rule train:
         ENV
     threads: cfg("evaluative.threads")
     resources:
-        mem_mb=6000,
-        runtime=120,
+        mem_mb=dag.mem_mb(772, 2),
+        runtime=720,
     params:
         evaluative=dag.evaluative_params(config, "train"),
         # outside the outputs: Snakemake deletes an incomplete job's outputs, not this; the rerun

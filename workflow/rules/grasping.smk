@@ -27,7 +27,7 @@ rule demonstrate:
         ENV
     threads: cfg("grasping.demonstrate.threads")
     resources:
-        mem_mb=3000,
+        mem_mb=dag.mem_mb(605),
         runtime=30,
     params:
         sim=dag.grasping_sim_params(config, "demonstrate"),
@@ -54,7 +54,7 @@ rule learn_generative:
         ENV
     threads: 1
     resources:
-        mem_mb=3000,
+        mem_mb=dag.mem_mb(513),
         runtime=20,
     params:
         gm=dag.grasping_params(config, "learn_generative"),

@@ -20,7 +20,7 @@ checkpoint make_objects:
         ENV
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=dag.mem_mb(346),
         runtime=20,
     params:
         counts=cfg("objects.counts"),
@@ -49,7 +49,7 @@ rule decompose_mesh:
         ENV
     threads: 1
     resources:
-        mem_mb=2000,
+        mem_mb=dag.mem_mb(339),
         runtime=30,
     params:
         coacd=cfg("objects.coacd"),
@@ -136,7 +136,7 @@ rule object_silhouettes:
         ENV
     threads: 1
     resources:
-        mem_mb=3000,
+        mem_mb=dag.mem_mb(307),
         runtime=20,
     params:
         silhouettes=cfg("objects.silhouettes"),

@@ -7,7 +7,8 @@
 SIM = f"{RESULTS}/grasping"
 SIM_SHARD = "{split}/{shard}"
 SIM_OBJECTS = dag.sim_object_inputs(rules)
-SIM_OBJECTS |= dag.object_model_inputs(rules, checkpoints)  # model.xml + convex/ of every object: read by paths
+# the model.xml and convex/ of every object, which the simulation reads by the catalogue's paths
+SIM_OBJECTS |= dag.object_model_inputs(rules, checkpoints)
 
 
 if not SIM_OBJECTS:
@@ -46,7 +47,7 @@ rule sample_scenes:
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=5,
+        runtime=dag.sim_runtime(config, "sample_scenes"),
     params:
         sim=dag.sim_params(config, "sample_scenes"),
     message:
@@ -71,8 +72,8 @@ rule render_views:
         ENV
     threads: 1
     resources:
-        mem_mb=3000,
-        runtime=60,
+        mem_mb=dag.mem_mb(737),
+        runtime=dag.sim_runtime(config, "render_views"),
     params:
         sim=dag.sim_params(config, "render_views"),
     message:
@@ -93,7 +94,7 @@ rule generate_grasps:
     threads: 1
     resources:
         mem_mb=2000,
-        runtime=10,
+        runtime=dag.sim_runtime(config, "generate_grasps"),
     params:
         sim=dag.sim_params(config, "generate_grasps"),
         source=cfg("sim.candidate_source"),
@@ -120,8 +121,8 @@ rule rollout:
         ENV
     threads: cfg("sim.threads")
     resources:
-        mem_mb=4000,
-        runtime=60,
+        mem_mb=dag.mem_mb(481, 2),
+        runtime=dag.sim_runtime(config, "rollout"),
     params:
         sim=dag.sim_params(config, "rollout"),
     message:

@@ -24,8 +24,8 @@ rule paired_trial:
         ENV
     threads: cfg("trial.threads")
     resources:
-        mem_mb=4000,
-        runtime=60,
+        mem_mb=dag.mem_mb(782),
+        runtime=dag.sim_runtime(config, "paired_trial"),
     params:
         trial=dag.trial_params(config),
         sim=dag.trial_sim_params(config),
