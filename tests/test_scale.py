@@ -31,7 +31,7 @@ def profile(*overlays: dict) -> dict:
 
 @pytest.mark.dag
 def test_thesis_dag_dry_run_takes_at_most_30_seconds(tmp_path):
-    """`snakemake -n --configfile profiles/thesis.yaml all`: the whole DAG up to the checkpoints (about 4,300 jobs).
+    """`snakemake -n --configfile profiles/thesis.yaml all`: the whole DAG up to the checkpoints (about 4,200 jobs).
     The limit holds on the CPU time of the Snakemake process; wall time is checked against it scaled by the load of
     this shared machine (other jobs running beside the suite)."""
     before, start = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
@@ -115,3 +115,28 @@ def test_cost_script_runs_on_a_measured_folder(tmp_path):
     assert "| render_views | view |" in out and "**total**" in out
     table = pd.read_csv(tmp_path / "c.csv").set_index("stage")
     assert table.loc["render_views", "target_jobs"] == sum(yaml.safe_load(THESIS.read_text())["sim"]["shards"].values())
+
+
+def test_rule_memory_is_twice_the_measured_peak_plus_input_and_grows_per_attempt():
+    from types import SimpleNamespace
+
+    from tests.conftest import workflow_dag
+
+    dag = workflow_dag()
+    mem = dag.mem_mb(737)
+    assert mem(None, SimpleNamespace(size_mb=0), 1) == 1500
+    assert mem(None, SimpleNamespace(size_mb=0), 2) == 3000
+    assert dag.mem_mb(100)(None, SimpleNamespace(size_mb=0), 1) == 1000  # at least 1 GB
+    assert dag.mem_mb(1277, 3)(None, SimpleNamespace(size_mb=1000), 1) == 5600  # 2554 + 3000, up to 500 MB steps
+
+
+def test_sim_runtime_follows_the_profile():
+    from tests.conftest import workflow_dag
+
+    dag = workflow_dag()
+    d, t = profile(), profile(yaml.safe_load(THESIS.read_text()))
+    assert dag.sim_runtime(d, "render_views") == 5  # the floor
+    # GM at the thesis's settings: 25 scenes x 2 x gm_cpu_s, three times over
+    assert dag.sim_runtime(t, "generate_grasps") == pytest.approx(3 * 25 * 2 * scale.gm_cpu_s(t) / 60, abs=1)
+    rollouts = 25 * 100 * dag.SIM_CPU_S["rollout"] / t["sim"]["threads"]
+    assert dag.sim_runtime(t, "rollout") == max(5, -(-3 * rollouts // 60))

@@ -505,12 +505,10 @@ def trial_sim_params(config: Mapping[str, Any]) -> dict[str, Any]:
     return pick(config, "sim", TRIAL_SIM_KEYS)
 
 
-def trial_inputs(config: Mapping[str, Any], rules: Any, checkpoints: Any = None) -> dict[str, Any]:
-    """A trial shard's inputs: the object set (with every object's model files when `checkpoints` is given), the
-    GM models, and the weights of each configured network."""
+def trial_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
+    """A trial shard's inputs: the object set, the GM models, and the weights of each configured network (the
+    objects' model files come beside them: `object_model_inputs`)."""
     out: dict[str, Any] = dict(sim_object_inputs(rules))
-    if out and checkpoints is not None:
-        out |= {key: files(None) for key, files in object_model_inputs(rules, checkpoints).items()}
     if not out and rules.has("sim_primitive_objects"):
         out["catalog"] = rules.sim_primitive_objects.output.catalog
     out["gm_models"] = rules.learn_generative.output.models

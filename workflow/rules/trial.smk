@@ -9,7 +9,8 @@ PAIRED = f"{RESULTS}/grasping/paired"
 
 rule paired_trial:
     input:
-        unpack(lambda wc: dag.trial_inputs(config, rules, checkpoints)),
+        unpack(lambda wc: dag.trial_inputs(config, rules)),
+        **dag.object_model_inputs(rules, checkpoints),
     output:
         outcomes=f"{PAIRED}/shards/{{shard}}.parquet",
         scenes=f"{PAIRED}/shards/{{shard}}_scenes.parquet",
