@@ -127,7 +127,7 @@ def test_rule_memory_is_twice_the_measured_peak_plus_input_and_grows_per_attempt
     assert mem(None, SimpleNamespace(size_mb=0), 1) == 1500
     assert mem(None, SimpleNamespace(size_mb=0), 2) == 3000
     assert dag.mem_mb(100)(None, SimpleNamespace(size_mb=0), 1) == 1000  # at least 1 GB
-    assert dag.mem_mb(1277, 3)(None, SimpleNamespace(size_mb=1000), 1) == 5600  # 2554 + 3000, up to 500 MB steps
+    assert dag.mem_mb(1277, 3)(None, SimpleNamespace(size_mb=1000), 1) == 6000  # 2554 + 3000, up in 500 MB steps
 
 
 def test_sim_runtime_follows_the_profile():
