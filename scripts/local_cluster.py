@@ -161,10 +161,11 @@ def run(args: list[str]) -> None:
         )
         if undeclared:
             print(f"local_cluster: undeclared outputs of {props['rule']}: {undeclared}", flush=True)
-        for f in sorted(written - set(undeclared)):  # the declared outputs, logs, benchmark and metadata
+        ok = rc == 0 and not undeclared
+        # back: the declared outputs, logs, benchmark and metadata of a job that succeeded; the log of one that failed
+        for f in sorted(written if ok else written & {str(p) for p in declared[len(props["output"]) :]}):
             if not f.startswith(".snakemake/") or f.startswith(".snakemake/metadata/"):
                 _copy(work / f, workdir / f)
-        ok = rc == 0 and not undeclared
         (jobdir / "undeclared.json").write_text(json.dumps(undeclared))
     finally:
         if ok and not os.environ.get("LOCAL_CLUSTER_KEEP"):

@@ -13,12 +13,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
+from pipeline.core.io import read_parquet
 from tests.conftest import ROOT, run_snakemake
 
 pytestmark = pytest.mark.dag
 SMOKE = str(ROOT / "profiles" / "smoke.yaml")
+TIMING = re.compile(r"(time|seconds|_s$|_ms$|wall|elapsed|duration)")  # as tests/test_dag.py
 SCRIPT = f"{sys.executable} {ROOT / 'scripts' / 'local_cluster.py'}"
 LOCAL = ["--profile", str(ROOT / "profiles" / "cluster-generic-local"), "--cluster-generic-submit-cmd",
          f"{SCRIPT} submit", "--cluster-generic-status-cmd", f"{SCRIPT} status"]  # fmt: skip
@@ -35,11 +38,13 @@ def cluster_run(tmp_path_factory):
     configs = ["--configfile", SMOKE, str(work / "overlay.yaml")]
     proc = run_snakemake(*TARGETS, *LOCAL, "-j", "3", *configs, cwd=work, timeout=900)
     again = run_snakemake(*TARGETS, "-n", "--cores", "1", *configs, cwd=work)
-    return work, proc, again
+    local = tmp_path_factory.mktemp("local")
+    run_snakemake(*TARGETS, "--cores", "2", *configs, cwd=local)
+    return work, proc, again, local
 
 
 def test_every_job_ran_in_its_own_copy_and_declared_all_it_wrote(cluster_run):
-    work, proc, _ = cluster_run
+    work, proc, _, _ = cluster_run
     out = proc.stdout + proc.stderr
     submitted = re.findall(r"Submitted job \d+ with external jobid '([^']+)'", out)
     jobs = sorted(Path(j) for j in submitted)
@@ -57,8 +62,20 @@ def test_every_job_ran_in_its_own_copy_and_declared_all_it_wrote(cluster_run):
 
 
 def test_the_outputs_brought_back_are_complete_for_a_local_scheduler(cluster_run):
-    _, _, again = cluster_run
+    _, _, again, _ = cluster_run
     assert "Nothing to be done" in again.stdout + again.stderr
+
+
+def test_tables_equal_a_local_run(cluster_run):
+    """The same targets with the local executor: every Parquet table equal (timing columns excepted)."""
+    work, _, _, local = cluster_run
+    tables = {str(p.relative_to(work)) for p in (work / "results").rglob("*.parquet")}
+    assert tables == {str(p.relative_to(local)) for p in (local / "results").rglob("*.parquet")}
+    assert len(tables) >= 15
+    for name in sorted(tables):
+        a, b = read_parquet(work / name), read_parquet(local / name)
+        keep = [c for c in a.columns if not TIMING.search(c)]
+        pd.testing.assert_frame_equal(a[keep], b[keep], check_exact=True, obj=name)
 
 
 MINI = """rule all:

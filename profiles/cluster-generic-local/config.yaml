@@ -10,5 +10,6 @@ cluster-generic-submit-cmd: ".venv/bin/python scripts/local_cluster.py submit"
 cluster-generic-status-cmd: ".venv/bin/python scripts/local_cluster.py status"
 jobs: 2
 latency-wait: 5
-max-status-checks-per-second: 2
+max-status-checks-per-second: 10
+seconds-between-status-checks: 1  # a local "cluster": jobs of seconds, so poll often
 rerun-incomplete: true
