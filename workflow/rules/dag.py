@@ -280,6 +280,18 @@ def sim_object_inputs(rules: Any) -> dict[str, str]:
     return {"catalog": rules.make_objects.output.table, "models": rules.collect_decompositions.output.table}
 
 
+def object_model_inputs(rules: Any, checkpoints: Any) -> dict[str, Callable[[Any], list[str]]]:
+    """Every object's MuJoCo model and convex parts, which the simulation stages read through the catalogue's
+    paths: declared, so a job run away from a shared filesystem gets them (docs/scale.md). Empty without the
+    objects rules."""
+    if not sim_object_inputs(rules):
+        return {}
+    return {
+        "model_files": per_object(checkpoints, rules.decompose_mesh.output.model),
+        "convex_parts": per_object(checkpoints, rules.decompose_mesh.output.convex),
+    }
+
+
 def sim_shards(config: Mapping[str, Any]) -> list[tuple[str, int]]:
     """(split, shard) pairs of the active profile."""
     counts = get(config, "sim.shards")
@@ -494,7 +506,8 @@ def trial_sim_params(config: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def trial_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
-    """A trial shard's inputs: the object set, the GM models, and the weights of each configured network."""
+    """A trial shard's inputs: the object set, the GM models, and the weights of each configured network (the
+    objects' model files come beside them: `object_model_inputs`)."""
     out: dict[str, Any] = dict(sim_object_inputs(rules))
     if not out and rules.has("sim_primitive_objects"):
         out["catalog"] = rules.sim_primitive_objects.output.catalog
@@ -517,3 +530,43 @@ def trial_collect_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, lis
 def trial_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
     """The paired outcomes, the McNemar tables, the Figure 5.14 counterpart and every shard's MCAP."""
     return [*rules.collect_trial.output, *trial_shard_files(config, rules, "mcap")]
+
+
+# ------------------------------------------------------------------ resources (docs/scale.md, section 4)
+# CPU seconds per unit measured in the default run (benchmarks/results, loaded 2-core machine; docs/scale.md):
+# the rates scripts/cost_thesis.py reports, used to size a job's `runtime` for the active profile.
+SIM_CPU_S = {"sample_scenes": 1 / 26.7, "render_views": 1 / 29.7, "rollout": 1 / 11.8}
+RUNTIME_MARGIN = 3  # a cluster's time limit: three times the projected CPU time, at least 5 min
+
+
+def mem_mb(peak_mb: float, per_input_mb: float = 0.0) -> Callable[..., int]:
+    """A rule's `mem_mb`: twice the peak RSS its benchmark measured in the default run (at least 1 GB) plus
+    `per_input_mb` MB per MB of input (stages whose tables grow with the profile), rounded up to 500 MB, times the
+    attempt, so a job retried by a cluster profile asks for more."""
+
+    def mem(wildcards: Any, input: Any, attempt: int) -> int:
+        need = 2 * peak_mb + per_input_mb * float(input.size_mb)
+        return max(1000, int(-(-need // 500) * 500)) * attempt
+
+    return mem
+
+
+def sim_runtime(config: Mapping[str, Any], rule: str) -> int:
+    """Minutes a shard of `rule` may run under `config`: its units (scenes, views, rollouts; GM generation by the
+    cost model of pipeline.core.scale) at the measured rates, on the rule's threads, with RUNTIME_MARGIN."""
+    from pipeline.core.scale import gm_cpu_s
+
+    sim = get(config, "sim")
+    scenes, threads = sim["scenes_per_shard"], 1
+    if rule in ("generate_grasps", "paired_trial"):
+        scenes = get(config, "trial.scenes_per_shard") if rule == "paired_trial" else scenes
+        cpu = scenes * 2 * gm_cpu_s(config)  # x2: surface features and the load the rates were measured under
+        threads = get(config, "trial.threads") if rule == "paired_trial" else 1
+    elif rule == "render_views":
+        cpu = scenes * sim["views_per_scene"] * SIM_CPU_S[rule]
+    elif rule in ("rollout", "rollout_baseline"):
+        per_scene = max(sim["candidates_per_scene"], sim["training_candidates_per_scene"])
+        cpu, threads = scenes * per_scene * SIM_CPU_S["rollout"], sim["threads"]
+    else:
+        cpu = scenes * SIM_CPU_S[rule]
+    return max(5, int(-(-RUNTIME_MARGIN * cpu / max(1, threads) // 60)))

@@ -10,6 +10,7 @@ PAIRED = f"{RESULTS}/grasping/paired"
 rule paired_trial:
     input:
         unpack(lambda wc: dag.trial_inputs(config, rules)),
+        **dag.object_model_inputs(rules, checkpoints),
     output:
         outcomes=f"{PAIRED}/shards/{{shard}}.parquet",
         scenes=f"{PAIRED}/shards/{{shard}}_scenes.parquet",
@@ -24,8 +25,8 @@ rule paired_trial:
         ENV
     threads: cfg("trial.threads")
     resources:
-        mem_mb=4000,
-        runtime=60,
+        mem_mb=dag.mem_mb(782),
+        runtime=dag.sim_runtime(config, "paired_trial"),
     params:
         trial=dag.trial_params(config),
         sim=dag.trial_sim_params(config),
