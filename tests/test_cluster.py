@@ -117,14 +117,9 @@ def test_an_undeclared_input_or_output_fails_the_job(tmp_path):
     assert undeclared("c") == [["extra.txt"]], "undeclared files stay in the job's copy and fail the job"
 
 
-# The Kubernetes profile's storage plugin wraps every rule output in a storage flag, and the workflow's target
-# helpers pass rule outputs to expand(), which refuses flagged patterns (docs/scale.md, "Known gaps").
-KUBERNETES_GAP = pytest.mark.xfail(strict=True, reason="expand() over storage-flagged rule outputs (docs/scale.md)")
-
-
 @pytest.mark.parametrize(
     "profile,plugin",
-    [("slurm", "slurm"), pytest.param("kubernetes", "kubernetes", marks=KUBERNETES_GAP)],
+    [("slurm", "slurm"), ("kubernetes", "kubernetes")],
 )
 def test_cluster_profiles_dry_run_the_thesis_dag(tmp_path, profile, plugin):
     pytest.importorskip(f"snakemake_executor_plugin_{plugin}", reason="pip install -r requirements-cluster.txt")

@@ -95,7 +95,7 @@ rule classify:
 
 rule classification_tables:
     input:
-        summaries=expand(
+        summaries=dag.expand(
             rules.classify.output.summary,
             dataset=dag.chop_eval_datasets(config, "classify_datasets"),
         ),

@@ -12,6 +12,10 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "rules"))  # dag.py
 import dag
 from pipeline.core.config import ConfigError, get, validate_config
 
+# With a default storage provider rule outputs are storage-flagged: dag.plain strips the flag.
+if workflow.storage_settings.default_storage_provider:
+    dag.STORAGE_PREFIX = workflow.storage_settings.default_storage_prefix
+
 try:
     validate_config(config)
 except ConfigError as err:

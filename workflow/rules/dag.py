@@ -22,9 +22,34 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from snakemake.io import expand
+from snakemake.io import expand as _expand
 
 from pipeline.core.config import get
+
+#: The run's `--default-storage-prefix` when a default storage provider is set (common.smk sets it; e.g. the
+#: Kubernetes profile), else None. Rule outputs are then storage-flagged; the targets and input functions below
+#: work on the plain patterns, and Snakemake maps plain paths to the default storage again.
+STORAGE_PREFIX: str | None = None
+
+
+def plain(pattern: Any) -> Any:
+    """A rule output's pattern without a default-storage flag (the path as the rule file writes it)."""
+    obj = getattr(pattern, "flags", {}).get("storage_object")
+    if obj is None:
+        return pattern
+    query, prefix = str(obj.query), (STORAGE_PREFIX or "").rstrip("/")
+    return query[len(prefix) + 1 :] if prefix and query.startswith(prefix + "/") else query
+
+
+def expand(patterns: Any, **wildcards: Any) -> list[str]:
+    """snakemake.io.expand over `plain` patterns (expand refuses flagged ones)."""
+    many = isinstance(patterns, (list, tuple))
+    return _expand([plain(p) for p in patterns] if many else plain(patterns), **wildcards)
+
+
+def fmt(pattern: Any, **wildcards: Any) -> str:
+    """One rule output with its wildcards filled (`str.format` of the plain pattern)."""
+    return str(plain(pattern)).format(**wildcards)
 
 
 def pick(config: Mapping[str, Any], section: str, keys: Iterable[str]) -> dict[str, Any]:
@@ -90,10 +115,10 @@ def mine_inputs(rules: Any, wildcards: Any) -> dict[str, str]:
     projections and status (which records |R^1|, the width of the supports)."""
     layer = int(wildcards.layer)
     if layer == 1:
-        return {"layer1": rules.extract_features.output.table.format(dataset=wildcards.dataset)}
+        return {"layer1": fmt(rules.extract_features.output.table, dataset=wildcards.dataset)}
     prev = rules.mine_layer.output
     return {
-        key: getattr(prev, key).format(dataset=wildcards.dataset, layer=layer - 1)
+        key: fmt(getattr(prev, key), dataset=wildcards.dataset, layer=layer - 1)
         for key in ("realisations", "projections", "status")
     }
 
@@ -124,7 +149,7 @@ def vocabulary_figures(checkpoints: Any, rules: Any, wildcards: Any) -> list[str
     """One `draw_vocabulary_layer` figure per layer of the dataset's vocabulary (Figure 3.1)."""
     figure = rules.draw_vocabulary_layer.output.figure
     return [
-        figure.format(dataset=wildcards.dataset, layer=layer)
+        fmt(figure, dataset=wildcards.dataset, layer=layer)
         for layer in range(1, n_layers(checkpoints, wildcards.dataset) + 1)
     ]
 
@@ -160,7 +185,7 @@ def chop_eval_datasets(config: Mapping[str, Any], key: str) -> list[str]:
 
 def growth_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, str]:
     """The shape tables a growth / OR experiment reads: animals always, object silhouettes when used."""
-    out = {"animals": rules.prepare_shapes.output.table.format(dataset="animals")}
+    out = {"animals": fmt(rules.prepare_shapes.output.table, dataset="animals")}
     if use_objects(config):
         out["objects"] = rules.object_silhouettes.output.table
     return out
@@ -211,7 +236,7 @@ def per_object(checkpoints: Any, pattern: str) -> Callable[[Any], list[str]]:
     """An input function: `pattern` (with {object_id}) for every object of the catalogue."""
 
     def inputs(wildcards: Any) -> list[str]:
-        return [pattern.format(object_id=oid) for oid in object_ids(checkpoints)]
+        return [fmt(pattern, object_id=oid) for oid in object_ids(checkpoints)]
 
     return inputs
 
@@ -303,9 +328,9 @@ def sim_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
     out: list[str] = []
     for split, shard in sim_shards(config):
         wc = {"split": split, "shard": shard}
-        out += [rules.rollout.output.table.format(**wc), rules.rollout.output.mcap.format(**wc)]
+        out += [fmt(rules.rollout.output.table, **wc), fmt(rules.rollout.output.mcap, **wc)]
         if shard == 0:
-            out += [rules.render_views.output.colourised.format(**wc), rules.render_views.output.cameras.format(**wc)]
+            out += [fmt(rules.render_views.output.colourised, **wc), fmt(rules.render_views.output.cameras, **wc)]
     return out
 
 
@@ -366,8 +391,8 @@ def evaluate_generative_inputs(config: Mapping[str, Any], rules: Any) -> dict[st
         pairs.append(("random", rules.generate_baseline, rules.rollout_baseline))
     out: dict[str, list[str]] = {}
     for name, gen, roll in pairs:
-        out[f"{name}_candidates"] = [gen.output.table.format(split="test", shard=s) for s in shards]
-        out[f"{name}_rollouts"] = [roll.output.table.format(split="test", shard=s) for s in shards]
+        out[f"{name}_candidates"] = [fmt(gen.output.table, split="test", shard=s) for s in shards]
+        out[f"{name}_rollouts"] = [fmt(roll.output.table, split="test", shard=s) for s in shards]
     return out
 
 
@@ -379,7 +404,7 @@ def grasping_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
         out += list(rules.evaluate_generative.output)
         if baseline_enabled(config):
             out += [
-                f.format(split="test", shard=s)
+                fmt(f, split="test", shard=s)
                 for split, s in sim_shards(config)
                 if split == "test"
                 for f in (rules.rollout_baseline.output.table, rules.rollout_baseline.output.mcap)
@@ -415,7 +440,7 @@ def dataset_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[st
     catalogue (its `split` column: test scenes must use test objects only)."""
     shards = [s for sp, s in sim_shards(config) if sp == split]
     out: dict[str, Any] = {
-        key: [rule.output.table.format(split=split, shard=s) for s in shards]
+        key: [fmt(rule.output.table, split=split, shard=s) for s in shards]
         for key, rule in (
             ("scenes", rules.sample_scenes),
             ("views", rules.render_views),
@@ -431,11 +456,11 @@ def dataset_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[st
 def train_inputs(config: Mapping[str, Any], rules: Any, model: str) -> dict[str, str]:
     """train[model]'s inputs: the training split (grasps, views) and the backbone weights of the init: the
     pretraining's for `pretrain`, the user's file (evaluative.imagenet_weights.<model>) for `imagenet`."""
-    out = {"grasps": rules.build_dataset.output.grasps.format(split="train"),
-           "views": rules.build_dataset.output.views.format(split="train")}  # fmt: skip
+    out = {"grasps": fmt(rules.build_dataset.output.grasps, split="train"),
+           "views": fmt(rules.build_dataset.output.views, split="train")}  # fmt: skip
     init = get(config, "evaluative.init")
     if init == "pretrain":
-        out["backbone"] = rules.pretrain_backbone.output.weights.format(model=model)
+        out["backbone"] = fmt(rules.pretrain_backbone.output.weights, model=model)
     elif init == "imagenet":
         path = get(config, "evaluative.imagenet_weights").get(model, "")
         if not path:
@@ -456,21 +481,21 @@ def evaluative_models(config: Mapping[str, Any]) -> list[str]:
 def evaluate_simulation_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
     """The test split's grasps, each model's predictions on it (`pred_<model>`) and, with the random baseline, its
     test rollouts and candidates."""
-    out: dict[str, Any] = {"grasps": rules.build_dataset.output.grasps.format(split="test")}
+    out: dict[str, Any] = {"grasps": fmt(rules.build_dataset.output.grasps, split="test")}
     for m in evaluative_models(config):
-        out[f"pred_{m}"] = rules.predict.output.table.format(model=m, split="test")
+        out[f"pred_{m}"] = fmt(rules.predict.output.table, model=m, split="test")
     if baseline_enabled(config):
         shards = [s for split, s in sim_shards(config) if split == "test"]
-        out["random_rollouts"] = [rules.rollout_baseline.output.table.format(split="test", shard=s) for s in shards]
-        out["random_candidates"] = [rules.generate_baseline.output.table.format(split="test", shard=s) for s in shards]
+        out["random_rollouts"] = [fmt(rules.rollout_baseline.output.table, split="test", shard=s) for s in shards]
+        out["random_candidates"] = [fmt(rules.generate_baseline.output.table, split="test", shard=s) for s in shards]
     return out
 
 
 def evaluative_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
     """Both dataset splits, every model's weights, log and learning curve, and the simulated evaluation."""
-    out = [f.format(split=s) for s in SIM_SPLITS for f in rules.build_dataset.output]
+    out = [fmt(f, split=s) for s in SIM_SPLITS for f in rules.build_dataset.output]
     for m in evaluative_models(config):
-        out += [f.format(model=m) for f in rules.train.output]
+        out += [fmt(f, model=m) for f in rules.train.output]
     return out + list(rules.evaluate_simulation.output)
 
 
@@ -515,12 +540,12 @@ def trial_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
     out["gm_summary"] = rules.learn_generative.output.summary
     for method in trial_methods(config, rules):
         if method in TRIAL_NETWORKS:
-            out[method] = rules.train.output.weights.format(model=TRIAL_NETWORKS[method])
+            out[method] = fmt(rules.train.output.weights, model=TRIAL_NETWORKS[method])
     return out
 
 
 def trial_shard_files(config: Mapping[str, Any], rules: Any, key: str) -> list[str]:
-    return [getattr(rules.paired_trial.output, key).format(shard=s) for s in range(int(get(config, "trial.shards")))]
+    return [fmt(getattr(rules.paired_trial.output, key), shard=s) for s in range(int(get(config, "trial.shards")))]
 
 
 def trial_collect_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, list[str]]:

@@ -34,8 +34,8 @@ rule build_dataset:
 
 rule pretrain_backbone:
     input:
-        grasps=rules.build_dataset.output.grasps.format(split="train"),
-        views=rules.build_dataset.output.views.format(split="train"),
+        grasps=dag.fmt(rules.build_dataset.output.grasps, split="train"),
+        views=dag.fmt(rules.build_dataset.output.views, split="train"),
     output:
         weights=f"{EM}/models/{{model}}_backbone.pt",
         table=f"{EM}/models/{{model}}_pretrain_log.parquet",

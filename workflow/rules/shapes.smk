@@ -5,8 +5,11 @@
 
 rule prepare_shapes:
     input:
-        data=lambda wc: dag.shape_inputs(config, RESOURCES, wc.dataset),
-        sums=f"{RESOURCES}/SHA256SUMS",
+        # vendored files ship with the workflow's source: local() keeps them out of a default storage provider
+        data=lambda wc: [
+            local(f) for f in dag.shape_inputs(config, RESOURCES, wc.dataset)
+        ],
+        sums=local(f"{RESOURCES}/SHA256SUMS"),
     output:
         table=f"{RESULTS}/shapes/{{dataset}}/images.parquet",
         sheet=f"{RESULTS}/shapes/{{dataset}}/contact_sheet.png",
