@@ -95,7 +95,7 @@ def test_lint_is_clean(tmp_path):
     assert "Congratulations" in proc.stdout + proc.stderr
 
 
-@pytest.mark.parametrize("profile", [None, "smoke.yaml", "thesis.yaml"])
+@pytest.mark.parametrize("profile", [None, "smoke.yaml"])  # thesis.yaml: tests/test_scale.py, test_cluster.py
 def test_dry_run_builds_the_dag(tmp_path, profile):
     args = ["-n", "--cores", "2", "all"]
     if profile:
