@@ -18,5 +18,6 @@ chop_eval:
   retrieve_datasets: [mnist_rot]
   classify_datasets: [mnist_rot, mnist_rbi, convex]
   retrieve: {max_queries: 2000}    # a 50,000 x 50,000 distance matrix would not fit in memory
-  classify: {repeats: 1, train_fraction: 1.0, test_fraction: 1.0}
+  # cross-validation of every method's settings on 3,000 of the 12,000 training images; the final fit uses all
+  classify: {repeats: 1, train_fraction: 1.0, test_fraction: 1.0, cv_max_train: 3000}
   growth: {experiments: []}

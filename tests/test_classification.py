@@ -292,6 +292,53 @@ def test_chop_pyramid_settings_hog_cells_and_knn_k_are_chosen_inside_the_trainin
     assert json.loads(res.setting[res.method == "pixels_knn"].iloc[0])["k"] in (1, 3)
 
 
+def test_cv_max_train_cross_validates_on_a_stratified_subsample_and_fits_on_all(monkeypatch):
+    """`cv_max_train`: the choices see a seeded, stratified subsample of the training rows; the final model, and
+    so the accuracy, is fitted on all of them (a subsample as large as the split changes nothing)."""
+    from pipeline.experiments import classification as cl
+
+    y = np.repeat([0, 1, 2], [60, 30, 10])
+    tr = np.arange(100)
+    sub = cl.cv_rows(tr, y, 50, seed=3)
+    assert len(sub) == 50 and np.all(np.diff(sub) > 0) and set(sub) <= set(tr)
+    assert np.bincount(y[sub]).tolist() == [30, 15, 5]  # every class keeps its share
+    assert np.array_equal(sub, cl.cv_rows(tr, y, 50, seed=3)) and not np.array_equal(sub, cl.cv_rows(tr, y, 50, 4))
+    assert np.array_equal(cl.cv_rows(tr, y, None, 3), tr) and np.array_equal(cl.cv_rows(tr, y, 100, 3), tr)
+
+    imgs, labels = bars(20)
+    split = np.where(np.arange(40) % 4 == 0, "test", "train")
+    seen, fitted = [], []
+    real_cv, real_svm = cl.cv_select, cl._linear_svm
+
+    def spy(candidates, yy, *a, **kw):
+        seen.append(len(yy))
+        return real_cv(candidates, yy, *a, **kw)
+
+    class Spy:
+        def __init__(self, *a):
+            self.m = real_svm(*a)
+
+        def fit(self, x, yy):
+            fitted.append(len(yy))
+            self.m.fit(x, yy)
+            return self
+
+        def predict(self, x):
+            return self.m.predict(x)
+
+    monkeypatch.setattr(cl, "cv_select", spy)
+    params = dict(methods=["hog_svm"], repeats=1, train_fraction=1.0, test_fraction=1.0, classifier="linear_svm",
+                  C=[0.1, 1.0], knn_k=[1], hog=HOG, hog_cell_sizes=[4, 7], cnn=CNN, cv_max_train=12)  # fmt: skip
+    res = compare("bars", Inputs(imgs, labels, split), params, seed=0)
+    assert seen == [12]  # cross-validation on 12 of the 30 training rows
+    monkeypatch.setattr(cl, "_linear_svm", lambda *a: Spy(*a))
+    compare("bars", Inputs(imgs, labels, split), params, seed=0)
+    assert fitted[-1] == 30  # the final model: every training row
+    full = compare("bars", Inputs(imgs, labels, split), {**params, "cv_max_train": 30}, seed=0)
+    none = compare("bars", Inputs(imgs, labels, split), {**params, "cv_max_train": None}, seed=0)
+    assert full.accuracy.tolist() == none.accuracy.tolist() and (res.accuracy >= 0.9).all()
+
+
 def test_cnn_early_stopping_keeps_a_working_network():
     from pipeline.experiments.classification import cnn_predict, cnn_train
 

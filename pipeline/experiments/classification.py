@@ -321,6 +321,18 @@ def cv_select(
     return best[1], best[2], best[0]
 
 
+def cv_rows(train: np.ndarray, y: np.ndarray, max_rows: int | None, seed: int) -> np.ndarray:
+    """The training rows cross-validation runs on: all of `train`, or a stratified, seeded subsample of at most
+    `max_rows` of them (every class keeps its share), in their original order."""
+    train = np.asarray(train)
+    if not max_rows or len(train) <= max_rows:
+        return train
+    from sklearn.model_selection import train_test_split
+
+    keep, _ = train_test_split(train, train_size=int(max_rows), stratify=y[train], random_state=seed % 2**32)
+    return np.sort(keep)
+
+
 def cv_knn(x: np.ndarray, y: np.ndarray, ks: Sequence[int], seed: int, folds: int = 3) -> int:
     """The kNN's k chosen by stratified k-fold accuracy on the training rows (ties: the smaller k)."""
     from sklearn.model_selection import StratifiedKFold
@@ -370,7 +382,8 @@ def compare(
     training split by 3-fold cross-validation: CHOP's frames, pyramid grid and upper-layer weight with C
     (`params["pyramid"]`), HOG's cell size with C (`hog_cell_sizes`), the kNN's k (`knn_k` as a list), and the
     CNN stops early on a validation split carved from the training images (`cnn.val_fraction`, `cnn.patience`).
-    The chosen setting is the `setting` column.
+    The chosen setting is the `setting` column. `cv_max_train` runs those choices on a stratified subsample of
+    each training split (`cv_rows`), as a thesis-size split needs; the final model still fits every training row.
     """
     import json
 
@@ -402,6 +415,7 @@ def compare(
     y = np.asarray(data.labels)
     for r, (tr, te) in enumerate(splits):
         rseed = (seed + r) % 2**32
+        cv = cv_rows(tr, y, params.get("cv_max_train"), rseed)  # the rows every choice is cross-validated on
         for method in methods:
             t0 = time.perf_counter()
             setting = ""
@@ -412,7 +426,7 @@ def compare(
             elif method == "pixels_knn":
                 x = cached("pixels", lambda: pixel_features(data.images))
                 n_feat = x.shape[1]
-                k = cv_knn(x[tr], y[tr], params["knn_k"], rseed)
+                k = cv_knn(x[cv], y[cv], params["knn_k"], rseed)
                 setting = json.dumps({"k": k})
                 t1 = time.perf_counter()
                 pred = knn_predict(x[tr], y[tr], x[te], k)
@@ -422,7 +436,7 @@ def compare(
                     cached(("hog", c), lambda c=c: hog_features(data.images, hog_params(params["hog"], c)))
                     for c in cells
                 ]
-                i, C, score = cv_select([x[tr] for x in xs], y[tr], params["C"], rseed, scale=True)
+                i, C, score = cv_select([x[cv] for x in xs], y[cv], params["C"], rseed, scale=True)
                 x = xs[i]
                 n_feat = x.shape[1]
                 setting = json.dumps({"cell_size": cells[i], "C": C, "cv": round(score, 4)})
@@ -440,7 +454,7 @@ def compare(
                     )
                     for i, s in enumerate(chop_settings)
                 ]
-                i, C, score = cv_select([x[tr] for x in xs], y[tr], params["C"], rseed, scale=False)
+                i, C, score = cv_select([x[cv] for x in xs], y[cv], params["C"], rseed, scale=False)
                 x = xs[i]
                 n_feat = x.shape[1]
                 setting = json.dumps({**chop_settings[i], "C": C, "cv": round(score, 4)})

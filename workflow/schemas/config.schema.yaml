@@ -278,6 +278,11 @@ properties:
             items: {type: integer, minimum: 2}
             default: [4, 7]
             description: HOG cell sizes tried by cross-validation on each training split (blocks 2 x 2 cells, stride 1 cell)
+          cv_max_train:
+            type: [integer, "null"]
+            minimum: 30
+            default: null
+            description: "cross-validation (CHOP's settings, HOG's cell size, C, the kNN's k) on a stratified, seeded subsample of at most this many training images; the final model fits them all (null: all; the thesis-scale overlay)"
           methods:
             type: array
             items: {type: string, enum: [chop, pixels_knn, hog_svm, cnn]}
