@@ -58,14 +58,18 @@ def test_thesis_shards_make_jobs_of_minutes():
 
 
 def test_gm_cost_model_matches_the_measured_phases():
-    """At the benchmark's settings the model returns the benchmark's phases; at the default profile's, 2.3 s."""
+    """At the benchmark's settings the model returns the benchmark's phases; at 10,000 seeds, 500 query kernels and
+    5 + 30 steps (the run whose logs measured 2.3-2.5 s per scene), 2.3 s; the thesis's settings cost ten times the
+    default profile's and more."""
     ref = scale.GM_REFERENCE
     cfg = {
         "grasping": {"gm": {"query_kernels": ref["query_kernels"], "n_seeds": ref["n_seeds"], "anneal_steps": [10, 60]}}
     }
     assert scale.gm_cpu_s(cfg) == pytest.approx(sum(scale.GM_PHASES.values()))
-    assert scale.gm_cpu_s(profile()) == pytest.approx(2.3, abs=0.1)
-    assert scale.gm_cpu_s(profile(yaml.safe_load(THESIS.read_text()))) > 40 * scale.gm_cpu_s(profile())
+    small = {"grasping": {"gm": {"n_seeds": 10_000, "query_kernels": 500, "anneal_steps": [5, 30]}}}
+    assert scale.gm_cpu_s(profile(small)) == pytest.approx(2.3, abs=0.1)
+    thesis = scale.gm_cpu_s(profile(yaml.safe_load(THESIS.read_text())))
+    assert thesis > 40 * scale.gm_cpu_s(profile(small)) and thesis > 10 * scale.gm_cpu_s(profile())
 
 
 def test_log_seconds_reads_first_and_last_stamp(tmp_path):
