@@ -9,8 +9,8 @@ and imports it as `dag`.
 Conventions:
 - every stage family has `<family>_targets(config, rules) -> list[str]`, called at the end of its rule file as
   `TARGETS["<family>"] = dag.<family>_targets(config, rules)`;
-- paths come from `rules.<name>.output.<key>` (wildcards filled with `fmt` or `expand` below, which take storage-flagged outputs too), never from strings
-  repeated here;
+- paths come from `rules.<name>.output.<key>` (wildcards filled with `fmt` or `expand` below, which take
+  storage-flagged outputs too), never from strings repeated here;
 - `params:` get only the config keys their script reads (see `pick`): Snakemake reruns a job when its params change,
   so a whole section would rerun it whenever any key of that section changed.
 """
