@@ -119,8 +119,8 @@ def run(args: list[str]) -> None:
     text = (jobdir / "jobscript.sh").read_text()
     props = read_properties(jobdir / "jobscript.sh")
     cd = next(line for line in text.splitlines() if line.startswith("cd ") and "snakemake" in line)
-    workdir = Path(shlex.split(cd)[1])
-    snakefile = Path(shlex.split(cd)[shlex.split(cd).index("--snakefile") + 1])
+    words = shlex.split(cd)
+    workdir, snakefile = Path(words[1]), Path(words[words.index("--snakefile") + 1])
     code, work = snakefile.parent, jobdir / "work"
     ok = False
     try:

@@ -204,7 +204,7 @@ def write_parquet(
         with pq.ParquetWriter(tmp, table.schema, compression="zstd", write_page_checksum=True) as writer:
             writer.write_table(table)
             writer.add_key_value_metadata({DIGEST_KEY: _DIGEST_PLACEHOLDER.decode()})
-        _seal(tmp)
+        seal_file(tmp, ".parquet")
     return Path(path)
 
 
@@ -336,9 +336,6 @@ def seal_file(path: str | os.PathLike, kind: str | None = None) -> None:
     with open(path, "r+b") as fh:
         fh.seek(slot)
         fh.write(_file_digest(data, slot).encode())
-
-
-_seal = seal_file  # the Parquet writer's name for it
 
 
 def _verified_bytes(path: Path, kind: str | None = None) -> tuple[bytes, bool]:

@@ -28,7 +28,8 @@ SPLITS = ("train", "test")
 # GM generation, CPU seconds per reference cloud, split by phase as measured by benchmarks/bench_generative.py at the
 # notes' settings (100,000 seeds, 5,000 query kernels, 10 + 60 annealing steps; README "Measured figures"): query
 # densities scale with the query kernels, seed evaluation with the seeds, annealing with the survivors (seeds / 100
-# after the two prunings) times the steps. At the default profile's settings this gives 2.3 s, as measured there.
+# after the two prunings) times the steps. At 10,000 seeds, 500 query kernels and 5 + 30 steps this gives 2.3 s, as
+# measured there; at the default profile's 30,000 seeds and 10 + 90 steps 8.9 s (measured: 6.3 s at load about 3).
 GM_PHASES = {"densities": 6.3, "seeds": 10.4, "annealing": 12.1}
 GM_REFERENCE = {"query_kernels": 5000, "n_seeds": 100_000, "steps": 70}
 # CoACD at its own defaults (the thesis profile's) against the default profile's coarser settings: docs/objects.md
@@ -61,10 +62,14 @@ def _shards(c: Mapping[str, Any]) -> list[str]:
     return [f"{s}_{i}" for s in SPLITS for i in range(int(c["sim"]["shards"][s]))]
 
 
-def _candidates(c: Mapping[str, Any], key: str) -> int:
+def _per_scene(c: Mapping[str, Any], split: str) -> int:
+    """Grasps executed per scene of `split` (training scenes: `sim.training_candidates_per_scene`)."""
     sim = c["sim"]
-    per_scene = sim["training_candidates_per_scene"] if key.startswith("train") else sim["candidates_per_scene"]
-    return sim["scenes_per_shard"] * per_scene
+    return sim["training_candidates_per_scene"] if split == "train" else sim["candidates_per_scene"]
+
+
+def _candidates(c: Mapping[str, Any], key: str) -> int:
+    return c["sim"]["scenes_per_shard"] * _per_scene(c, "train" if key.startswith("train") else "test")
 
 
 def _scenes(c: Mapping[str, Any], split: str) -> int:
@@ -81,8 +86,7 @@ def _test_shards(c: Mapping[str, Any]) -> list[str]:
 
 
 def _grasps(c: Mapping[str, Any], split: str) -> int:
-    n = c["sim"]["training_candidates_per_scene"] if split == "train" else c["sim"]["candidates_per_scene"]
-    return _scenes(c, split) * n
+    return _scenes(c, split) * _per_scene(c, split)
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,10 @@ class Stage:
 
 def _datasets(key: str) -> Callable[[Mapping[str, Any]], list[str]]:
     return lambda c: list(c["chop_eval"][key])
+
+
+# the evaluative networks' stages: one job per network, a unit costs `network_cost`, on the networks' threads
+_NETWORK = {"cost": network_cost, "threads": lambda c: c["evaluative"]["threads"]}
 
 
 STAGES: tuple[Stage, ...] = (
@@ -235,8 +243,7 @@ STAGES: tuple[Stage, ...] = (
             (c["evaluative"]["pretrain"]["max_views"] or _scenes(c, "train") * c["sim"]["views_per_scene"])
             * c["evaluative"]["pretrain"]["epochs"]
         ),
-        cost=network_cost,
-        threads=lambda c: c["evaluative"]["threads"],
+        **_NETWORK,
         outputs=("grasping/models/*_backbone*",),
         note="CPU figure; the thesis profile is meant for a GPU",
     ),
@@ -245,8 +252,7 @@ STAGES: tuple[Stage, ...] = (
         "grasp-epoch x network cost",
         lambda c: list(c["evaluative"]["models"]),
         lambda c, m: _grasps(c, "train") * c["evaluative"]["epochs"],
-        cost=network_cost,
-        threads=lambda c: c["evaluative"]["threads"],
+        **_NETWORK,
         outputs=("grasping/models/*",),
         note="upper bound (early stopping, cached image pathway); CPU figure, meant for a GPU",
     ),
@@ -255,8 +261,7 @@ STAGES: tuple[Stage, ...] = (
         "grasp x network cost",
         lambda c: [f"{m}_test" for m in c["evaluative"]["models"]],
         lambda c, m: _grasps(c, "test"),
-        cost=network_cost,
-        threads=lambda c: c["evaluative"]["threads"],
+        **_NETWORK,
         outputs=("grasping/predictions/*/*",),
     ),
     Stage(

@@ -322,12 +322,12 @@ def pyramid_blocks(
                 cy = np.clip(np.floor(v * g), 0, g - 1).astype(np.int64)
                 pending.append(((frame, int(layer), int(g)), row, (cy * g + cx) * n_parts + part, weight,
                                 g * g * int(n_parts), int(n_parts)))  # fmt: skip
-    for key, r, c, val, width in _normalised_blocks(pending, n):
+    for key, r, c, val, width in _normalised_blocks(pending):
         out.blocks[key] = (r, c, val, width)
     return out
 
 
-def _normalised_blocks(pending, n_rows):
+def _normalised_blocks(pending):
     """Per block (key, row, col, val, width, n_parts): counts summed per (row, col), square-rooted, L2-normalised
     per (row, cell of `n_parts` columns); [(key, row, col, value, width)].  All blocks at once, side by side: one
     np.unique and two bincounts (one image at a time, the overhead of ~65 small calls dominated).  Entries keep
@@ -335,8 +335,9 @@ def _normalised_blocks(pending, n_rows):
     if not pending:
         return []
     widths = np.array([p[4] for p in pending], np.int64)
+    n_parts = np.array([p[5] for p in pending], np.int64)
     col_off = np.concatenate([[0], np.cumsum(widths)[:-1]])
-    cells = widths // np.array([p[5] for p in pending], np.int64)
+    cells = widths // n_parts
     cell_off = np.concatenate([[0], np.cumsum(cells)[:-1]])
     n_cols, n_cells = int(widths.sum()), int(cells.sum())
     counts = [len(p[1]) for p in pending]
@@ -349,7 +350,7 @@ def _normalised_blocks(pending, n_rows):
     r, cg = uniq // n_cols, uniq % n_cols
     b = np.searchsorted(col_off, cg, side="right") - 1
     c = cg - col_off[b]
-    cell = r * n_cells + cell_off[b] + c // (widths[b] // cells[b])
+    cell = r * n_cells + cell_off[b] + c // n_parts[b]
     norm = np.sqrt(np.bincount(cell, v * v))
     v = v / np.maximum(norm[cell], 1e-12)
     order = np.argsort(b, kind="stable")  # per block, in (row, column) order as np.unique left them

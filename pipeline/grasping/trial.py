@@ -145,7 +145,7 @@ def render_reference(
     row: Mapping[str, Any], sim: Mapping[str, Any], rng: np.random.Generator, backend: str = "ray", root: str = "."
 ) -> tuple[dict[str, Any], np.ndarray]:
     """The robot camera's view of a settled scene: a VIEW_SCHEMA row (view -1, reference) and the noisy depth (m)."""
-    scene, intr, _ = ST.camera_scene(row, sim, root)
+    scene, intr = ST.camera_scene(row, sim, root)
     eyes, targets = C.view_poses(row)
     with C.DepthCamera(scene, intr, backend) as cam:
         cam.set_state(S.settled_qpos(scene))

@@ -268,7 +268,7 @@ def _gl_works() -> bool:
 
 
 def camera_scene(row: Mapping[str, Any], sim: Mapping[str, Any], root: str | Path = "."):
-    """The scene without the hand, built for the configured camera: (scene, intrinsics, noise model)."""
+    """The scene without the hand, built for the configured camera: (scene, intrinsics)."""
     intr = C.Intrinsics.from_config(sim["camera"])
     scene = S.build_scene(
         row,
@@ -278,7 +278,7 @@ def camera_scene(row: Mapping[str, Any], sim: Mapping[str, Any], root: str | Pat
         offscreen=(intr.width, intr.height),
         camera_fovy=intr.fovy_deg,
     )
-    return scene, intr, C.NoiseModel.from_config(sim["noise"])
+    return scene, intr
 
 
 def render_view(cam, sim, rng, scene_id, v, reference, eye, target, az, el, dist, with_cloud=True):
@@ -306,7 +306,7 @@ def render_scene_views(
     robot_view: bool = False,
 ) -> list[dict]:
     """All views of one scene: noisy depth -> object cloud (+ normals) and colourised image."""
-    scene, intr, _ = camera_scene(row, sim, root)
+    scene, intr = camera_scene(row, sim, root)
     eyes, targets = C.view_poses(row)
     az, el, dist = (list(row[k]) for k in ("cam_azimuth", "cam_elevation", "cam_distance"))
     views = list(range(len(eyes)))
