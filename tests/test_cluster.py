@@ -27,7 +27,11 @@ LOCAL = ["--profile", str(ROOT / "profiles" / "cluster-generic-local"), "--clust
          f"{SCRIPT} submit", "--cluster-generic-status-cmd", f"{SCRIPT} status"]  # fmt: skip
 # Crosses shapes -> chop (checkpoints per layer) and objects (checkpoint) -> decompositions -> scenes -> views ->
 # candidates -> rollouts; the random candidate source and two CHOP layers keep it within a few minutes.
-TARGETS = ["results/chop/animals/vocabulary/parts.parquet", "results/grasping/rollouts/test/0.parquet"]
+TARGETS = [
+    "results/chop/animals/vocabulary/parts.parquet",
+    "results/grasping/rollouts/test/0.parquet",
+    "results/objects/gallery.png",
+]  # reads every mesh through the declared bundle
 OVERLAY = "chop: {max_layers: 2}\nsim: {candidate_source: random}\n"
 
 
@@ -50,7 +54,7 @@ def test_every_job_ran_in_its_own_copy_and_declared_all_it_wrote(cluster_run):
     jobs = sorted(Path(j) for j in submitted)
     rules = {j.name.rsplit("-", 2)[0] for j in jobs}
     assert {"prepare_shapes", "mine_layer", "vocabulary", "make_objects", "decompose_mesh", "sample_scenes"} <= rules
-    assert {"render_views", "generate_grasps", "rollout"} <= rules
+    assert {"render_views", "generate_grasps", "rollout", "gallery_objects"} <= rules
     for job in jobs:
         assert (job / "status").read_text().strip() == "success", job.name
         assert json.loads((job / "undeclared.json").read_text()) == [], job.name

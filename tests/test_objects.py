@@ -269,3 +269,95 @@ def test_dag_helpers_read_the_checkpoint(tmp_path):
     fn = dag.per_object(checkpoints, "results/objects/{object_id}/model.xml")
     assert fn(None) == ["results/objects/can_00/model.xml", "results/objects/can_01/model.xml"]
     assert dag.external_inputs({"objects": {"external": {"csv": None}}}) == []
+
+
+def test_mesh_bundle_is_what_a_reader_of_the_written_file_sees(tmp_path):
+    """meshes.parquet carries each object's OBJ text from the checkpoint to its decomposition: the mesh read from
+    it is the mesh read from the mesh.obj written from it, its digest is the catalogue's, and a changed text is an
+    error naming the object."""
+    from pipeline.objects.meshes import load_mesh, text_digest, write_mesh_text
+
+    objs = po.make_objects({"mug": 1, "can": 1}, 0.0, 3)
+    path = write_parquet(po.mesh_bundle(objs), tmp_path / "meshes.parquet", po.MESHES_SCHEMA)
+    rows = po.load_bundle(path, ["can_00"])
+    assert rows.object_id.tolist() == ["can_00"] and rows.class_name.tolist() == ["can"]
+    assert rows.mesh_sha256[0] == objs.catalog.set_index("object_id").loc["can_00", "mesh_sha256"]
+    assert rows.mesh_sha256[0] == text_digest(rows.obj[0])
+    for oid, mesh in po.bundle_meshes(path).items():
+        written = load_mesh(write_mesh_text(objs.texts[oid], tmp_path / f"{oid}.obj"))
+        np.testing.assert_array_equal(mesh.vertices, written.vertices)
+        np.testing.assert_array_equal(mesh.faces, written.faces)
+        assert written.is_watertight
+    with pytest.raises(ValueError, match=r"no mesh for \['box_00'\]"):
+        po.load_bundle(path, ["box_00"])
+    bad = po.mesh_bundle(objs)
+    bad.loc[bad.object_id == "mug_00", "obj"] = bad.loc[bad.object_id == "mug_00", "obj"].str.replace("v 0", "v 1", n=1)
+    with pytest.raises(ValueError, match="mesh of mug_00 does not match its digest"):
+        po.load_bundle(write_parquet(bad, tmp_path / "bad.parquet", po.MESHES_SCHEMA))
+
+
+def test_dag_catalog_value_and_external_inputs(tmp_path):
+    """The decomposition's rerun key is the catalogue's digest ("" before the checkpoint ran); the external mesh
+    files that exist are make_objects's inputs, a missing one is left to its recorded rejection."""
+    from types import SimpleNamespace
+
+    from snakemake.exceptions import IncompleteCheckpointException
+
+    from tests.conftest import workflow_dag
+
+    dag = workflow_dag()
+    objs = po.make_objects({"can": 2}, 0.5, 1)
+    path = write_parquet(objs.catalog, tmp_path / "objects.parquet", po.CATALOG_SCHEMA)
+    done = SimpleNamespace(make_objects=SimpleNamespace(get=lambda: SimpleNamespace(
+        output=SimpleNamespace(table=str(path)))))  # fmt: skip
+    value = dag.catalog_value(done, "mesh_sha256")
+    digests = objs.catalog.set_index("object_id")["mesh_sha256"]
+    assert value(SimpleNamespace(object_id="can_01")) == digests["can_01"] != digests["can_00"]
+    assert len(digests["can_01"]) == 64
+
+    def incomplete():
+        raise IncompleteCheckpointException(None, str(path))
+
+    assert dag.catalog_value(SimpleNamespace(make_objects=SimpleNamespace(get=incomplete)), "mesh_sha256")(
+        SimpleNamespace(object_id="can_01")) == ""  # fmt: skip
+    (tmp_path / "a.obj").write_text(_obj(trimesh.creation.box([0.05, 0.05, 0.05])))
+    csv = tmp_path / "ext.csv"
+    csv.write_text("file,class,split\na.obj,box,train\nmissing.obj,box,test\n")
+    ext = {"objects": {"external": {"csv": str(csv), "folder": str(tmp_path)}}}
+    assert dag.external_inputs(ext) == [str(csv), str(tmp_path / "a.obj")]
+
+
+@pytest.mark.dag
+def test_only_changed_or_new_objects_are_decomposed_again(tmp_path):
+    """A rerun of the checkpoint rewrites meshes.parquet, yet only an object whose mesh changed (here an external
+    mesh edited in place) or that is new is decomposed again; the others keep their files and mtimes."""
+    from tests.conftest import ROOT, run_snakemake
+
+    box = trimesh.creation.box([0.05, 0.05, 0.08])
+    (tmp_path / "ext").mkdir()
+    (tmp_path / "ext" / "block.obj").write_text(_obj(box))
+    (tmp_path / "ext" / "objects.csv").write_text("file,class,split\nblock.obj,box,train\n")
+    counts = {c: 0 for c in C.CLASSES} | {"can": 1, "bottle": 1}
+    overlay = {"objects": {"counts": counts, "test_fraction": 0.0,
+                           "external": {"folder": "ext", "csv": "ext/objects.csv"}}}  # fmt: skip
+    (tmp_path / "overlay.yaml").write_text(yaml.safe_dump(overlay))
+    args = ["results/objects/decomposition.parquet", "--cores", "2", "--configfile",
+            str(ROOT / "profiles" / "smoke.yaml"), str(tmp_path / "overlay.yaml")]  # fmt: skip
+
+    def decomposed(proc) -> list[str]:
+        import re
+
+        return sorted(re.findall(r"Finished jobid: \d+ \(Rule: decompose_mesh\)", proc.stdout + proc.stderr))
+
+    first = run_snakemake(*args, cwd=tmp_path)
+    assert len(decomposed(first)) == 3
+    objects = tmp_path / "results" / "objects"
+    mtimes = {p: p.stat().st_mtime_ns for p in objects.glob("*/model.xml")}
+    (tmp_path / "ext" / "block.obj").write_text(_obj(box.apply_scale(1.2)))  # the user edits one mesh
+    second = run_snakemake(*args, cwd=tmp_path)
+    assert len(decomposed(second)) == 1, second.stderr[-3000:]
+    changed = {p.parent.name for p, t in mtimes.items() if p.stat().st_mtime_ns != t}
+    assert changed == {"ext_block"}
+    cat = po.load_catalog(objects / "objects.parquet").set_index("object_id")
+    assert cat.loc["ext_block", "dim_z"] == pytest.approx(0.096)
+    assert "Nothing to be done" in run_snakemake(*args, "-n", cwd=tmp_path).stdout

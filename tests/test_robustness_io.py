@@ -256,3 +256,23 @@ def test_snakemake_rebuilds_a_corrupted_table(tmp_path):
     assert run().returncode == 0  # a is missing: snakemake reruns a, then b
     assert (tmp_path / "b.txt").read_text() == str(sum(range(20000)))
     verify_parquet(a)
+
+
+def test_json_artifacts_are_sealed_and_checked(tmp_path):
+    """decomposition.json and the CHOP layers' status.json (read by later jobs and by the DAG itself) carry their
+    SHA-256 like the binary artifacts: a changed digit is an error naming the file, never a silently wrong number;
+    the seal is removed on reading, and numpy scalars go through `default`."""
+    from pipeline.core.io import JSON_DIGEST_KEY, CorruptFileError, read_json, write_json
+
+    path = write_json({"n_parts": np.int64(7), "seconds": 1.25, "nested": {"b": [1, 2], "a": None}}, tmp_path / "s.json",
+                      default=float)  # fmt: skip
+    assert JSON_DIGEST_KEY in path.read_text()
+    assert read_json(path) == {"n_parts": 7.0, "seconds": 1.25, "nested": {"a": None, "b": [1, 2]}}
+    path.write_text(path.read_text().replace("1.25", "1.26"))
+    with pytest.raises(CorruptFileError, match=r"corrupted json file .*s\.json: SHA-256 mismatch"):
+        read_json(path)
+    path.write_text('{"n_parts": 3')  # truncated
+    with pytest.raises(CorruptFileError, match="not JSON"):
+        read_json(path)
+    (tmp_path / "user.json").write_text('{"a": 1}')  # unsealed: as it is
+    assert read_json(tmp_path / "user.json") == {"a": 1}

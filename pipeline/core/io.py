@@ -29,7 +29,7 @@ import sys
 import tempfile
 import time
 import zipfile
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -474,10 +474,42 @@ def read_metadata(path: str | os.PathLike) -> dict[str, str]:
     return {k.decode()[len(META_PREFIX) :]: v.decode() for k, v in meta.items() if k.decode().startswith(META_PREFIX)}
 
 
-def write_json(obj: Any, path: str | os.PathLike) -> Path:
+#: The key of a JSON artifact's seal: the SHA-256 of the object's canonical text without it (`write_json`).
+JSON_DIGEST_KEY = "_sha256"
+
+
+def _json_text(obj: Any) -> str:
+    return json.dumps(obj, indent=2, sort_keys=True, allow_nan=True)
+
+
+def write_json(obj: Mapping[str, Any], path: str | os.PathLike, default: Callable[[Any], Any] = str) -> Path:
+    """Write a JSON object atomically, sealed like the binary artifacts: `_sha256` holds the SHA-256 of its
+    canonical text (sorted keys, 2-space indent) without that key; `read_json` checks it. `default` converts
+    what JSON cannot hold (numpy integers, paths)."""
+    body = json.loads(json.dumps({k: v for k, v in obj.items() if k != JSON_DIGEST_KEY}, default=default))
+    digest = hashlib.sha256(_json_text(body).encode()).hexdigest()
     with atomic_path(path, suffix=".json") as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+        tmp.write_text(_json_text({**body, JSON_DIGEST_KEY: digest}) + "\n")
     return Path(path)
+
+
+def read_json(path: str | os.PathLike) -> dict[str, Any]:
+    """A JSON artifact of `write_json`, its seal checked and removed; a damaged one is `CorruptFileError` naming
+    the file (left in place: the JSON artifacts are checkpoint outputs, which Snakemake must see). Unsealed JSON
+    (a user's, an older run's) is returned as it is."""
+    path = Path(path)
+    try:
+        obj = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise _corrupt(path, f"not JSON ({err})", False, ".json") from None
+    if not isinstance(obj, dict) or JSON_DIGEST_KEY not in obj:
+        return obj
+    stored = obj.pop(JSON_DIGEST_KEY)
+    actual = hashlib.sha256(_json_text(obj).encode()).hexdigest()
+    if stored != actual:
+        raise _corrupt(path, f"SHA-256 mismatch (file says {str(stored)[:12]}..., content gives {actual[:12]}...)",
+                       False, ".json")  # fmt: skip
+    return obj
 
 
 def save_figure(fig: Any, path: str | os.PathLike, **kwargs: Any) -> Path:

@@ -161,7 +161,7 @@ STAGES: tuple[Stage, ...] = (
         "object",
         lambda c: ["make_objects"],
         lambda c, k: sum(c["objects"]["counts"].values()),
-        outputs=("objects/objects.parquet", "objects/*/mesh.obj", "objects/*/object.json"),
+        outputs=("objects/objects.parquet", "objects/meshes.parquet"),
     ),
     Stage(
         "decompose_mesh",
@@ -169,7 +169,7 @@ STAGES: tuple[Stage, ...] = (
         lambda c: [f"object{i}" for i in range(sum(c["objects"]["counts"].values()))],
         lambda c, k: 1.0,
         cost=coacd_cost,
-        outputs=("objects/*/convex/*", "objects/*/model.xml", "objects/*/decomposition.json"),
+        outputs=("objects/*/mesh.obj", "objects/*/convex/*", "objects/*/model.xml", "objects/*/decomposition.json"),
         note="one job per object; CoACD settings: estimated factor",
     ),
     Stage(

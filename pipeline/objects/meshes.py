@@ -3,11 +3,9 @@ imported), and mesh files (OBJ in metres, written only when their content change
 
 from __future__ import annotations
 
+import hashlib
 import io
-import json
-from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import trimesh
@@ -96,14 +94,28 @@ def mesh_text(mesh: trimesh.Trimesh) -> str:
 
 def write_mesh(mesh: trimesh.Trimesh, path: str | Path) -> Path:
     """Write an OBJ atomically, leaving an identical existing file untouched."""
-    write_if_changed(mesh_text(mesh), path)
+    return write_mesh_text(mesh_text(mesh), path)
+
+
+def write_mesh_text(text: str, path: str | Path) -> Path:
+    """Write OBJ text (`mesh_text`) atomically, leaving an identical existing file untouched."""
+    write_if_changed(text, path)
     return Path(path)
 
 
-def write_object_info(row: Mapping[str, Any], path: str | Path) -> Path:
-    """What `decompose_mesh` needs of the catalogue (the class, for the mass) as JSON beside the mesh."""
-    write_if_changed(json.dumps(dict(row), indent=2, sort_keys=True, default=str) + "\n", path)
-    return Path(path)
+def text_digest(text: str) -> str:
+    """SHA-256 of a mesh's OBJ text: the catalogue's `mesh_sha256`, whose change alone reruns that object's
+    decomposition (docs/objects.md)."""
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def mesh_from_text(text: str) -> trimesh.Trimesh:
+    """An OBJ text as `load_mesh` reads the same file (no automatic processing)."""
+    loaded = trimesh.load(io.StringIO(text), file_type="obj", force="mesh", process=False)
+    if isinstance(loaded, trimesh.Scene):
+        geoms = list(loaded.geometry.values())
+        loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
+    return loaded
 
 
 def load_mesh(path: str | Path) -> trimesh.Trimesh:

@@ -27,6 +27,7 @@ import trimesh
 from pipeline.core.io import derive_seed, read_parquet
 from pipeline.objects.classes import CLASSES, WEIGHT_RANGES_G, placement_rule
 from pipeline.objects.external import import_external
+from pipeline.objects.meshes import mesh_from_text, mesh_text, text_digest
 from pipeline.objects.recipes import generate
 
 CATALOG_SCHEMA = pa.schema(
@@ -45,12 +46,19 @@ CATALOG_SCHEMA = pa.schema(
         ("weight_max_g", pa.float64()),
         ("placement", pa.string()),
         ("mesh_path", pa.string()),
+        ("mesh_sha256", pa.string()),  # of the OBJ text in meshes.parquet (a change reruns that decomposition)
         ("model_path", pa.string()),
         ("n_vertices", pa.int32()),
         ("n_faces", pa.int32()),
         ("seed", pa.int64()),
         ("repair", pa.string()),  # external meshes: what robust_repair changed, volume before/after ("" if nothing)
     ]
+)
+
+#: `meshes.parquet`: every object's OBJ text, the one declared file that carries the meshes from `make_objects` (a
+#: checkpoint, which cannot declare per-object files) to `decompose_mesh[object_id]`, which writes `mesh.obj`.
+MESHES_SCHEMA = pa.schema(
+    [("object_id", pa.string()), ("class_name", pa.string()), ("mesh_sha256", pa.string()), ("obj", pa.large_string())]
 )
 
 REJECTED_SCHEMA = pa.schema(
@@ -128,7 +136,7 @@ def catalog_row(spec_id: str, class_name: str, split: str, source: str, variant:
         "source": source, "variant": variant, "dim_x": float(ext[0]), "dim_y": float(ext[1]),
         "dim_z": float(ext[2]), "volume": float(mesh.volume), "weight_min_g": float(lo_g),
         "weight_max_g": float(hi_g), "placement": placement_rule(class_name),
-        "mesh_path": f"{results}/{spec_id}/mesh.obj", "model_path": f"{results}/{spec_id}/model.xml",
+        "mesh_path": f"{results}/{spec_id}/mesh.obj", "mesh_sha256": "", "model_path": f"{results}/{spec_id}/model.xml",
         "n_vertices": len(mesh.vertices), "n_faces": len(mesh.faces), "seed": int(seed), "repair": repair,
     }  # fmt: skip
 
@@ -141,6 +149,7 @@ class ObjectSet:
     catalog: pd.DataFrame
     rejected: pd.DataFrame
     meshes: dict[str, trimesh.Trimesh] = field(repr=False, default_factory=dict)
+    texts: dict[str, str] = field(repr=False, default_factory=dict)  # object_id -> OBJ text (`mesh_text`)
 
 
 def make_objects(counts: Mapping[str, int], test_fraction: float, global_seed: int, max_extent: float = 0.225,
@@ -171,7 +180,37 @@ def make_objects(counts: Mapping[str, int], test_fraction: float, global_seed: i
                 log.info("repaired external mesh %s: %s", row.get("file"), row["repair"])
             meshes[oid] = mesh
     catalog = pd.DataFrame(rows, columns=CATALOG_SCHEMA.names)
-    return ObjectSet(catalog, pd.DataFrame(rejected, columns=REJECTED_SCHEMA.names), meshes)
+    texts = {oid: mesh_text(m) for oid, m in meshes.items()}
+    catalog["mesh_sha256"] = [text_digest(texts[oid]) for oid in catalog["object_id"]]
+    return ObjectSet(catalog, pd.DataFrame(rejected, columns=REJECTED_SCHEMA.names), meshes, texts)
+
+
+def mesh_bundle(objects: ObjectSet) -> pd.DataFrame:
+    """The `meshes.parquet` rows (schema `MESHES_SCHEMA`), in catalogue order."""
+    cat = objects.catalog
+    return pd.DataFrame({"object_id": cat["object_id"], "class_name": cat["class_name"],
+                         "mesh_sha256": cat["mesh_sha256"], "obj": [objects.texts[o] for o in cat["object_id"]]})  # fmt: skip
+
+
+def load_bundle(path: str | Path, object_ids: list[str] | None = None) -> pd.DataFrame:
+    """Rows of `meshes.parquet` (all, or those of `object_ids`, each required), each text checked against its
+    digest so a mesh that differs from the catalogue's is an error, never a silently different object."""
+    df = read_parquet(path)
+    if object_ids is not None:
+        missing = sorted(set(object_ids) - set(df["object_id"]))
+        if missing:
+            raise ValueError(f"{path}: no mesh for {missing}")
+        df = df.set_index("object_id").loc[list(object_ids)].reset_index()
+    for oid, text, digest in zip(df["object_id"], df["obj"], df["mesh_sha256"], strict=True):
+        if text_digest(text) != digest:
+            raise ValueError(f"{path}: the mesh of {oid} does not match its digest")
+    return df
+
+
+def bundle_meshes(path: str | Path, object_ids: list[str] | None = None) -> dict[str, trimesh.Trimesh]:
+    """object_id -> mesh, read from `meshes.parquet` as `load_mesh` reads the written `mesh.obj`."""
+    df = load_bundle(path, object_ids)
+    return {oid: mesh_from_text(t) for oid, t in zip(df["object_id"], df["obj"], strict=True)}
 
 
 def load_catalog(path: str | Path) -> pd.DataFrame:

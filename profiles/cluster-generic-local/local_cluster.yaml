@@ -6,9 +6,6 @@ share:
   - "results/chop/*/layers/*/*"        # mine_layer (a checkpoint per layer)
   - "results/objects/objects.parquet"  # make_objects
   - "results/objects/rejected.parquet"
-# allow: RULE=GLOB, files RULE writes without declaring them. make_objects writes each object's mesh.obj and
-#   object.json beside the catalogue (read by decompose_mesh[object_id]); a checkpoint cannot declare per-object
-#   files, and on a cluster without a shared filesystem they would be lost (docs/scale.md, "Known gaps").
-allow:
-  - "make_objects=results/objects/*/mesh.obj"
-  - "make_objects=results/objects/*/object.json"
+  - "results/objects/meshes.parquet"
+# allow: RULE=GLOB, files RULE may write without declaring them: none (every rule declares what it writes).
+allow: []

@@ -17,7 +17,8 @@ Conventions:
 
 from __future__ import annotations
 
-import json
+import functools
+import os
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,7 @@ from typing import Any
 from snakemake.io import expand as _expand
 
 from pipeline.core.config import get
+from pipeline.core.io import read_json
 
 #: The run's `--default-storage-prefix` when a default storage provider is set (common.smk sets it; e.g. the
 #: Kubernetes profile), else None. Rule outputs are then storage-flagged; the targets and input functions below
@@ -129,7 +131,7 @@ def mined_layers(checkpoints: Any, dataset: str) -> list[Any]:
     while True:
         out = checkpoints.mine_layer.get(dataset=dataset, layer=str(layer)).output
         outs.append(out)
-        if not json.loads(Path(out.status).read_text()).get("continue", False):
+        if not read_json(out.status).get("continue", False):
             return outs
         layer += 1
 
@@ -137,7 +139,7 @@ def mined_layers(checkpoints: Any, dataset: str) -> list[Any]:
 def n_layers(checkpoints: Any, dataset: str) -> int:
     """L: layer 1 plus one layer per mining step that found parts."""
     steps = mined_layers(checkpoints, dataset)
-    return 1 + sum(json.loads(Path(o.status).read_text()).get("n_parts", 0) > 0 for o in steps)
+    return 1 + sum(read_json(o.status).get("n_parts", 0) > 0 for o in steps)
 
 
 def layer_files(checkpoints: Any, key: str, wildcards: Any) -> list[str]:
@@ -220,16 +222,58 @@ def chop_eval_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
 
 
 def external_inputs(config: Mapping[str, Any]) -> list[str]:
-    """The external mesh CSV when one is configured (a changed CSV reruns `make_objects`)."""
+    """The external mesh CSV when one is configured and every mesh file it names that exists (a changed CSV or
+    mesh reruns `make_objects`; a missing or unreadable one is its recorded rejection, not a missing input)."""
     csv = get(config, "objects.external.csv")
-    return [csv] if csv else []
+    if not csv:
+        return []
+    try:
+        from pipeline.objects.external import read_external_csv
+
+        files = read_external_csv(csv)["file"]
+    except (OSError, ValueError):  # make_objects reports it
+        return [csv]
+    folder = Path(get(config, "objects.external.folder") or ".")
+    return [csv, *sorted({str(folder / f) for f in files if f and (folder / f).is_file()})]
+
+
+def _catalog(path: str) -> Any:
+    """The object catalogue, read (and its seal checked) once per version of the file in this process: every
+    per-object input and params function asks for it while the DAG is built."""
+    st = os.stat(path)
+    return _catalog_version(str(path), st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=4)
+def _catalog_version(path: str, mtime_ns: int, size: int) -> Any:
+    from pipeline.objects.objectset import load_catalog
+
+    return load_catalog(path)
 
 
 def object_ids(checkpoints: Any) -> list[str]:
     """Every object id of the catalogue (raises Snakemake's IncompleteCheckpointException before it exists)."""
-    from pipeline.objects.objectset import load_catalog
+    return _catalog(checkpoints.make_objects.get().output.table)["object_id"].tolist()
 
-    return load_catalog(checkpoints.make_objects.get().output.table)["object_id"].tolist()
+
+def catalog_value(checkpoints: Any, column: str) -> Callable[[Any], str]:
+    """A params function: the catalogue's `column` for the job's object, "" while the catalogue does not exist.
+
+    Snakemake records params and reruns a job whose params changed, so `decompose_mesh`'s `mesh_sha256` reruns
+    exactly the objects whose mesh changed although its (ancient) bundle input is rewritten with every catalogue.
+    """
+    from snakemake.exceptions import IncompleteCheckpointException
+
+    def value(wildcards: Any) -> str:
+        try:
+            table = checkpoints.make_objects.get().output.table
+        except IncompleteCheckpointException:  # asked for before make_objects ran: the job is planned again after
+            return ""
+        cat = _catalog(table)
+        hit = cat.loc[cat["object_id"] == wildcards.object_id, column]
+        return str(hit.iloc[0]) if len(hit) else ""
+
+    return value
 
 
 def per_object(checkpoints: Any, pattern: str) -> Callable[[Any], list[str]]:

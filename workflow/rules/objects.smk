@@ -12,6 +12,7 @@ checkpoint make_objects:
     output:
         table=f"{OBJ}/objects.parquet",
         rejected=f"{OBJ}/rejected.parquet",
+        meshes=f"{OBJ}/meshes.parquet",
     log:
         f"{LOGS}/objects/make_objects.log",
     benchmark:
@@ -33,11 +34,13 @@ checkpoint make_objects:
         "../scripts/make_objects.py"
 
 
+# The bundle is ancient: a rerun of make_objects rewrites it, yet only an object whose mesh digest (a param read
+# from the catalogue) changed is decomposed again (docs/objects.md, "Reruns").
 rule decompose_mesh:
     input:
-        mesh=f"{OBJ}/{{object_id}}/mesh.obj",
-        info=f"{OBJ}/{{object_id}}/object.json",
+        meshes=ancient(rules.make_objects.output.meshes),
     output:
+        mesh=f"{OBJ}/{{object_id}}/mesh.obj",
         convex=directory(f"{OBJ}/{{object_id}}/convex"),
         model=f"{OBJ}/{{object_id}}/model.xml",
         stats=f"{OBJ}/{{object_id}}/decomposition.json",
@@ -53,6 +56,7 @@ rule decompose_mesh:
         runtime=30,
     params:
         coacd=cfg("objects.coacd"),
+        mesh_sha256=dag.catalog_value(checkpoints, "mesh_sha256"),
     message:
         "objects: convex decomposition of {wildcards.object_id} (CoACD, 5.4)"
     script:
@@ -83,6 +87,7 @@ rule collect_decompositions:
 rule gallery_objects:
     input:
         catalog=rules.make_objects.output.table,
+        meshes=rules.make_objects.output.meshes,
     output:
         png=f"{OBJ}/gallery.png",
     log:
@@ -124,6 +129,7 @@ rule gallery_decompositions:
 rule object_silhouettes:
     input:
         catalog=rules.make_objects.output.table,
+        meshes=rules.make_objects.output.meshes,
     output:
         table=f"{RESULTS}/shapes/objects/images.parquet",
         large=f"{RESULTS}/shapes/objects/images_large.parquet",

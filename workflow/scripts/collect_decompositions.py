@@ -1,13 +1,12 @@
 # collect_decompositions: every object's part count and decomposition time as one table.
-import json
 
 import pandas as pd
 
-from pipeline.core.io import Stage
+from pipeline.core.io import Stage, read_json
 from pipeline.objects.decompose import DECOMPOSITION_SCHEMA, stats_row
 
 stage = Stage(snakemake, "collect_decompositions")
-rows = [stats_row(json.loads(open(path).read())) for path in snakemake.input.stats]
+rows = [stats_row(read_json(path)) for path in snakemake.input.stats]
 table = pd.DataFrame(rows, columns=DECOMPOSITION_SCHEMA.names)
 by_class = table.groupby("class_name").agg(parts=("n_parts", "mean"), seconds=("seconds", "mean"))
 stage.log.info("%d objects, %d-%d parts, %.1f s in all\n%s", len(table), table.n_parts.min(), table.n_parts.max(),

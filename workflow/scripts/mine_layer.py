@@ -1,12 +1,10 @@
 """mine_layer[dataset, layer]: one step of Algorithm 1 (Sections 3.3.2-3.3.6, pipeline.chop.layers.learn_layer)
 on R^layer, read from layer1.parquet or the previous step's outputs; a checkpoint, see chop.smk."""
 
-import json
-
 import numpy as np
 
 from pipeline.chop import grouping, layers, vocabulary
-from pipeline.core.io import Stage, atomic_path, read_parquet
+from pipeline.core.io import Stage, read_json, read_parquet, write_json
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset, layer = smk.wildcards.dataset, int(smk.wildcards.layer)
@@ -20,7 +18,7 @@ if layer == 1:
     if len(r) == 0:
         stage.log.warning("%s: no layer-1 features in any training image (blank images?)", dataset)
 else:
-    n1 = json.loads(open(smk.input.status).read())["n_layer1"]
+    n1 = read_json(smk.input.status)["n_layer1"]
     r = layers.realisations_from_table(read_parquet(smk.input.realisations), p.max_size, n1)
     proj = vocabulary.projections_from_frame(read_parquet(smk.input.projections))
 
@@ -31,6 +29,5 @@ if status["continue"] and layer + 1 >= p.max_layers:
 nxt = res.next if res.next is not None else layers.next_layer(r, None, [], [], p, layer)
 for name, (data, schema) in vocabulary.layer_tables(res, nxt, layer).items():
     stage.write_parquet(data, smk.output[name], schema)
-with atomic_path(smk.output.status) as tmp:
-    tmp.write_text(json.dumps(status, indent=1, default=float))
+write_json(status, smk.output.status, default=float)
 stage.log.info("status: %s", status.get("reason"))

@@ -1,7 +1,6 @@
 # object_silhouettes: the `objects` shape dataset (Part I): binary silhouettes of every object from many views.
 from pipeline.core.io import Stage, save_figure
-from pipeline.objects.meshes import load_mesh
-from pipeline.objects.objectset import load_catalog
+from pipeline.objects.objectset import bundle_meshes, load_catalog
 from pipeline.objects.silhouettes import silhouette_dataset, silhouette_views
 from pipeline.shapes.datasets import contact_sheet, to_table
 
@@ -9,7 +8,7 @@ from pipeline.shapes.datasets import contact_sheet, to_table
 stage = Stage(snakemake, "object_silhouettes")
 s = snakemake.params.silhouettes
 catalog = load_catalog(snakemake.input.catalog)
-meshes = {r.object_id: load_mesh(r.mesh_path) for r in catalog.itertuples()}
+meshes = bundle_meshes(snakemake.input.meshes, catalog["object_id"].tolist())
 views = silhouette_views(s["n_azimuth"], s["elevations"])
 stage.log.info("%d objects x %d views at %d and %d px", len(catalog), len(views), s["size"], s["large_size"])
 small, large = silhouette_dataset(catalog, meshes, views, [s["size"], s["large_size"]])

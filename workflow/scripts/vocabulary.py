@@ -1,13 +1,11 @@
 """vocabulary[dataset]: the whole vocabulary Omega as tables (Section 3.1; docs/chop-format.md), assembled from
 the per-layer mine_layer outputs by pipeline.chop.vocabulary.assemble, plus its summary."""
 
-import json
 from dataclasses import asdict
-from pathlib import Path
 
 from pipeline.chop import vocabulary
 from pipeline.chop.layers import Params
-from pipeline.core.io import Stage, atomic_path, derive_seed, read_parquet
+from pipeline.core.io import Stage, atomic_path, derive_seed, read_json, read_parquet
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset = smk.wildcards.dataset
@@ -27,7 +25,7 @@ stage.write_parquet(omega["modes"], smk.output.modes)
 stage.write_parquet(omega["realisations"], smk.output.realisations, vocabulary.REALISATIONS_SCHEMA)
 stage.write_parquet(omega["or_groups"], smk.output.or_groups)
 
-status = [json.loads(Path(f).read_text()) for f in smk.input.status]
+status = [read_json(f) for f in smk.input.status]
 lines = vocabulary.summary(dataset, omega["parts"], status, p)
 with atomic_path(smk.output.summary) as tmp:
     tmp.write_text("\n".join(lines) + "\n")
