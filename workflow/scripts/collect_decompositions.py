@@ -1,5 +1,4 @@
 # collect_decompositions: every object's part count and decomposition time as one table.
-
 import pandas as pd
 
 from pipeline.core.io import Stage, read_json
