@@ -161,6 +161,25 @@ def test_configuration_model(model):
     assert cfg.ctrl[-1, flex] > model.grip_ctrl[flex]  # t > 0 closes further than the grip (beta)
 
 
+def test_configuration_model_beta_bounds_both_sides(model):
+    """Eq. 5.5: gamma in [-beta, beta], so beta < 1 keeps the kernels near the grip on the approach side too (the
+    open configurations of the approach's start, t = -1, are left out) and beta = 1 is the notes' [-1, 1]."""
+    ctrl = model.approach[:, H.CTRL]
+    full = G.learn_config(ctrl, model.grip_ctrl, G.GMParams(config_beta=1.0))
+    near = G.learn_config(ctrl, model.grip_ctrl, G.GMParams(config_beta=0.3))
+    assert full.t.min() == -1.0 and near.t.min() == -0.3 and near.t.max() == 0.3
+    f = G.FINGER_CTRL
+    path = np.vstack([ctrl, model.grip_ctrl[None]])[:, f]
+    length = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()  # t is path distance / this
+    start = np.linalg.norm(ctrl[0, f] - model.grip_ctrl[f])
+    reach = np.linalg.norm(near.ctrl[:, f] - model.grip_ctrl[f], axis=1).max()
+    assert np.linalg.norm(full.ctrl[0, f] - model.grip_ctrl[f]) == pytest.approx(start)
+    assert reach <= 0.3 * max(length, start) + 1e-9 < start  # no kernel opens the hand back towards the start
+    i0 = np.argmin(np.abs(near.t))
+    assert np.allclose(near.ctrl[i0, f], model.grip_ctrl[f], atol=0.02)
+    assert np.allclose(near.weights, np.exp(-np.abs(near.t)) / np.exp(-np.abs(near.t)).sum())
+
+
 def test_model_round_trip(tmp_path, model):
     path = G.save_model(model, tmp_path / "m.npz")
     back = G.load_model(path)

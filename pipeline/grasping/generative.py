@@ -85,8 +85,8 @@ class GMParams:
     feature_bandwidth_floor: float = 4.0  # 1/m; the prototype's floor so a single-shape model does not collapse
     feature_scott: bool = True  # bandwidth = std * n^(-1/6) (Scott, d = 2), floored
     # Hand configuration model (Eq. 5.5-5.6)
-    config_kernels: int = 1000  # kernels spread along t in [-1, beta]
-    config_beta: float = 1.0  # t > 0 extrapolates past the grip (Eq. 5.5's beta)
+    config_kernels: int = 1000  # kernels spread along t in [-beta, beta] (Eq. 5.5's gamma range)
+    config_beta: float = 1.0  # Eq. 5.5: gamma in [-beta, beta]; t > 0 extrapolates past the grip, t < 0 goes back
     config_bandwidth: float = 0.0157  # rad, finger joints only (0.9 deg)
     # Closing targets: the grip configuration moved this far along each flexed joint's demonstrated closing
     # direction (the notes: an extra closing waypoint up to ~30 deg further).  The position servos' force grows
@@ -499,16 +499,17 @@ def learn_contacts(
 def learn_config(approach_ctrl: np.ndarray, grip_ctrl: np.ndarray, params: GMParams = GMParams()) -> ConfigModel:
     """Eq. 5.5-5.6.  The demonstrated configurations c_0..c_W (the approach's targets, then the grip) are
     parameterised by finger-joint path distance: t = -1 at the start, 0 at the grip; t < 0 interpolates back along
-    the path, t in (0, beta] extrapolates past the grip as Eq. 5.6 does with gamma = -t:
-    h(t) = h_g + t (h_g - h_start).  `config_kernels` kernels evenly over [-1, beta], weights exp(-|t|), clipped
-    to the control ranges."""
+    the path, t > 0 extrapolates past the grip as Eq. 5.6 does with gamma = -t: h(t) = h_g + t (h_g - h_start).
+    `config_kernels` kernels evenly over Eq. 5.5's gamma range [-beta, beta] (beta <= 1: the notes' [-1, 1] at
+    beta = 1; a smaller beta keeps the kernels near the grip on both sides), weights exp(-|t|), clipped to the
+    control ranges."""
     c = np.vstack([np.asarray(approach_ctrl, float).reshape(-1, H.NCTRL), np.asarray(grip_ctrl, float)[None]])
     seg = np.linalg.norm(np.diff(c[:, FINGER_CTRL], axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     total = s[-1]
     t_nodes = (s - total) / total if total > 1e-9 else np.linspace(-1, 0, len(c))
     t_nodes[-1] = 0.0
-    t = np.linspace(-1.0, params.config_beta, params.config_kernels)
+    t = np.linspace(-min(params.config_beta, 1.0), params.config_beta, params.config_kernels)
     kern = np.empty((len(t), H.NCTRL))
     back = t <= 0
     for j in range(H.NCTRL):
