@@ -43,7 +43,10 @@ grasping:                             # the generative model GM (5.2, 5.5); ever
   # GM generation scaled to ~4-5 s per scene on one core (docs/generative.md, "Stages"): 240 scenes and the trial's
   # 96 within the default DAG's hour; 30,000 seeds and 10 + 90 steps did better than 10,000 and 5 + 30 (the A/B
   # there). The notes' values (100,000 seeds, 5,000 query kernels, 30 + 470 steps): profiles/thesis.yaml
-  gm: {n_seeds: 30000, query_kernels: 500, anneal_steps: [10, 90]}
+  # config_beta 0.3: Eq. 5.5's range [-beta, beta] kept near the grip (the notes' [-1, 1] starts many grasps from an
+  # open hand whose visible-side fingers push the object away); paired on the 80 test scenes: average 27.6 -> 35.7 %,
+  # top-ranked 28 -> 36 of 80 (docs/generative.md, "The configuration model's range")
+  gm: {n_seeds: 30000, query_kernels: 500, anneal_steps: [10, 90], config_beta: 0.3}
 
 evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in workflow/schemas/config.schema.yaml (docs/evaluative.md)
   # Scaled so the chain (2 pretrainings, 2 trainings, predictions, evaluation) stays well within 15 min on 2 cores:

@@ -664,8 +664,8 @@ properties:
           min_contact_points: {type: integer, default: 20, description: "a link's contact model needs this many points (notes 50; single views leave finger links 20-50, and 20 still gives a feature variance)"}
           feature_bandwidth_floor: {type: number, default: 4.0, description: "1/m; the prototype's floor so a single-shape model does not collapse"}
           feature_scott: {type: boolean, default: true, description: "bandwidth = std * n^(-1/6) (Scott, d = 2), floored"}
-          config_kernels: {type: integer, default: 1000, description: "kernels spread along t in [-1, beta]"}
-          config_beta: {type: number, default: 1.0, description: "t > 0 extrapolates past the grip (Eq. 5.5's beta)"}
+          config_kernels: {type: integer, default: 1000, description: "kernels spread along Eq. 5.5's gamma range [-beta, beta]"}
+          config_beta: {type: number, default: 1.0, description: "Eq. 5.5: kernels over gamma in [-beta, beta], back along the approach and past the grip; 1 = the notes' [-1, 1]"}
           config_bandwidth: {type: number, default: 0.0157, description: "rad, finger joints only (0.9 deg)"}
           squeeze_rad: {type: number, default: 1.0, description: "closing targets: the grip configuration moved this far (rad) along each flexed joint's demonstrated closing direction, so the servos press (docs/generative.md)"}
           squeeze_min_travel: {type: number, minimum: 0, default: 0.02, description: "joints the demonstration moved less than this (rad) are not squeezed"}
