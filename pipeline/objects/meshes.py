@@ -111,17 +111,17 @@ def text_digest(text: str) -> str:
 
 def mesh_from_text(text: str) -> trimesh.Trimesh:
     """An OBJ text as `load_mesh` reads the same file (no automatic processing)."""
-    loaded = trimesh.load(io.StringIO(text), file_type="obj", force="mesh", process=False)
-    if isinstance(loaded, trimesh.Scene):
-        geoms = list(loaded.geometry.values())
-        loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
-    return loaded
+    return _one_mesh(trimesh.load(io.StringIO(text), file_type="obj", force="mesh", process=False))
 
 
 def load_mesh(path: str | Path) -> trimesh.Trimesh:
     """Read an OBJ/STL as one mesh without trimesh's automatic processing (so problems stay visible)."""
-    loaded = trimesh.load(str(path), force="mesh", process=False)
-    if isinstance(loaded, trimesh.Scene):  # an empty file gives an empty scene
+    return _one_mesh(trimesh.load(str(path), force="mesh", process=False))
+
+
+def _one_mesh(loaded: trimesh.Trimesh | trimesh.Scene) -> trimesh.Trimesh:
+    """What `trimesh.load(..., force="mesh")` returned, as one mesh: an empty file gives an empty scene."""
+    if isinstance(loaded, trimesh.Scene):
         geoms = list(loaded.geometry.values())
         loaded = trimesh.util.concatenate(geoms) if geoms else trimesh.Trimesh()
     return loaded

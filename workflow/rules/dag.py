@@ -26,7 +26,6 @@ from typing import Any
 from snakemake.io import expand as _expand
 
 from pipeline.core.config import get
-from pipeline.core.io import read_json
 
 #: The run's `--default-storage-prefix` when a default storage provider is set (common.smk sets it; e.g. the
 #: Kubernetes profile), else None. Rule outputs are then storage-flagged; the targets and input functions below
@@ -125,13 +124,20 @@ def mine_inputs(rules: Any, wildcards: Any) -> dict[str, str]:
     }
 
 
+def _status(path: str) -> dict[str, Any]:
+    """A mining step's status.json, its seal checked (imported here: pipeline.core.io is heavy for DAG start-up)."""
+    from pipeline.core.io import read_json
+
+    return read_json(path)
+
+
 def mined_layers(checkpoints: Any, dataset: str) -> list[Any]:
     """The outputs of every mining step that ran (layer 1, 2, ...), resolving the checkpoints in order."""
     outs, layer = [], 1
     while True:
         out = checkpoints.mine_layer.get(dataset=dataset, layer=str(layer)).output
         outs.append(out)
-        if not read_json(out.status).get("continue", False):
+        if not _status(out.status).get("continue", False):
             return outs
         layer += 1
 
@@ -139,7 +145,7 @@ def mined_layers(checkpoints: Any, dataset: str) -> list[Any]:
 def n_layers(checkpoints: Any, dataset: str) -> int:
     """L: layer 1 plus one layer per mining step that found parts."""
     steps = mined_layers(checkpoints, dataset)
-    return 1 + sum(read_json(o.status).get("n_parts", 0) > 0 for o in steps)
+    return 1 + sum(_status(o.status).get("n_parts", 0) > 0 for o in steps)
 
 
 def layer_files(checkpoints: Any, key: str, wildcards: Any) -> list[str]:
