@@ -51,19 +51,26 @@ def same_state(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
 
 
-@pytest.mark.parametrize("name", ["em1", "em2"])
-def test_learns_image_and_grasp_interaction(name):
+# Each arch's budget learns the rule on every one of 12 seeds measured (val acc >= 0.98; pretraining's
+# brightness 1.0 on 19 of 20): the median of three seeds keeps the bound far from one trajectory's rounding,
+# which differs between machines of one kind.
+@pytest.mark.parametrize("name,lr,epochs", [("em1", 3e-3, 12), ("em2", 1e-3, 10)])
+def test_learns_image_and_grasp_interaction(name, lr, epochs):
     """success iff (bright view) XOR (h_0 > 0): needs both pathways; chance is 50 %."""
     tr = synthetic_grasp_data(n_views=64, grasps_per_view=16, size=64, seed=0)
     va = synthetic_grasp_data(n_views=16, grasps_per_view=16, size=64, seed=1)
-    cfg = TrainConfig(epochs=2, batch_size=16, lr=1e-3, seed=0)
-    backbone, pm = pretrain_backbone(name, 0.125, 64, tr, va, cfg)  # view class = brightness
-    assert pm["val_acc"].iloc[-1] > 0.7
-    model = build_model(ModelSpec(name, 0.125, 64, "pretrain"), backbone)
-    _, metrics = train(model, tr, va, TrainConfig(epochs=6, batch_size=32, lr=1e-3, patience=0))
-    assert metrics["val_acc"].max() > 0.85
-    p = predict(model, va)
-    assert ((p > 0.5) == va.label.astype(bool)).mean() > 0.85
+    pretrain_acc, val_acc, predict_acc = [], [], []
+    for seed in range(3):
+        cfg = TrainConfig(epochs=4, batch_size=8, lr=3e-3, seed=seed)
+        backbone, pm = pretrain_backbone(name, 0.125, 64, tr, va, cfg)  # view class = brightness
+        pretrain_acc.append(pm["val_acc"].iloc[-1])
+        model = build_model(ModelSpec(name, 0.125, 64, "pretrain"), backbone, seed=seed)
+        _, metrics = train(model, tr, va, TrainConfig(epochs=epochs, batch_size=32, lr=lr, patience=0, seed=seed))
+        val_acc.append(metrics["val_acc"].max())
+        predict_acc.append(((predict(model, va) > 0.5) == va.label.astype(bool)).mean())
+    assert np.median(pretrain_acc) > 0.9, pretrain_acc
+    assert np.median(val_acc) > 0.95, val_acc
+    assert np.median(predict_acc) > 0.95, predict_acc
 
 
 def test_metrics_table_and_logging(caplog):
