@@ -1,7 +1,7 @@
 # Default profile: the whole thesis, scaled to finish on a 2-core laptop (docs/architecture.md section 4).
 # Overlays: profiles/smoke.yaml (tests, minutes) and profiles/thesis.yaml (full scale):
 #   snakemake --cores 2 all --configfile profiles/smoke.yaml
-# Every key is documented, with its default, in workflow/schemas/config.schema.yaml.
+# Every key is documented, with its default, in pipeline/schemas/config.schema.yaml.
 seed: 20190101
 profile: default
 
@@ -25,13 +25,13 @@ chop_eval:                     # Algorithm 2, retrieval (3.4.5), classification 
   classify: {repeats: 5}       # the thesis used 10 (profiles/thesis.yaml)
   growth: {units: [1, 2, 3, 5, 8, 10]}
 
-objects:                              # Section 5.4; every key in workflow/schemas/config.schema.yaml (docs/objects.md)
+objects:                              # Section 5.4; every key in pipeline/schemas/config.schema.yaml (docs/objects.md)
   # 108 objects (89 train over 20 classes, 19 test over 19), about a third of Section 5.4's 294
   counts: {bottle: 9, bowl: 7, can: 7, box: 8, cup: 6, mug: 10, pan: 5, shaker: 5, plate: 6, fork: 5, spoon: 6,
            spatula: 4, knife: 5, teapot: 4, teacup: 5, ball: 4, dustpan: 1, scissors: 3, funnel: 3, jug: 5}
   coacd: {threshold: 0.08, mcts_iterations: 60, mcts_max_depth: 2, mcts_nodes: 12, resolution: 1000}
 
-sim:                                  # Sections 5.3.3, 5.4; every key in workflow/schemas/config.schema.yaml
+sim:                                  # Sections 5.3.3, 5.4; every key in pipeline/schemas/config.schema.yaml
   shards: {train: 4, test: 2}         # 240 scenes: 160 training, 80 test
   scenes_per_shard: 40
   views_per_scene: 20                 # 5.3.3 step 4
@@ -39,7 +39,7 @@ sim:                                  # Sections 5.3.3, 5.4; every key in workfl
   training_candidates_per_scene: 30   # 5.3.3 step 3: 3 per grasp type (the thesis: 10); 4,800 training grasps
   candidate_source: gm                # the generative model (5.2); `random` is the baseline (grasping.baseline)
 
-grasping:                             # the generative model GM (5.2, 5.5); every key in workflow/schemas/config.schema.yaml
+grasping:                             # the generative model GM (5.2, 5.5); every key in pipeline/schemas/config.schema.yaml
   # GM generation scaled to ~4-5 s per scene on one core (docs/generative.md, "Stages"): 240 scenes and the trial's
   # 96 within the default DAG's hour; 30,000 seeds and 10 + 90 steps did better than 10,000 and 5 + 30 (the A/B
   # there). The notes' values (100,000 seeds, 5,000 query kernels, 30 + 470 steps): profiles/thesis.yaml
@@ -48,7 +48,7 @@ grasping:                             # the generative model GM (5.2, 5.5); ever
   # top-ranked 28 -> 36 of 80 (docs/generative.md, "The configuration model's range")
   gm: {n_seeds: 30000, query_kernels: 500, anneal_steps: [10, 90], config_beta: 0.3}
 
-evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in workflow/schemas/config.schema.yaml (docs/evaluative.md)
+evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in pipeline/schemas/config.schema.yaml (docs/evaluative.md)
   # Scaled so the chain (2 pretrainings, 2 trainings, predictions, evaluation) stays well within 15 min on 2 cores:
   # 1/8 of the channels, 64 x 64 images (docs/evaluative.md, "Measured"). The thesis's networks (width 1,
   # 224 x 224): profiles/thesis.yaml

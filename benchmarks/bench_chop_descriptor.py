@@ -41,8 +41,8 @@ def main() -> None:
 
     import yaml
 
-    from pipeline.core.config import validate_config
-    from pipeline.core.io import read_parquet
+    from pipeline.config import validate_config
+    from pipeline.core.formats import read_parquet
     from pipeline.experiments import classification as cl
     from pipeline.experiments import descriptor, retrieval
     from pipeline.shapes.datasets import load_images

@@ -74,7 +74,7 @@ def main() -> None:
     # (their mean shapes fitted, for timing only, on the batched realisations above)
     import yaml
 
-    from pipeline.core.config import validate_config
+    from pipeline.config import validate_config
     from pipeline.experiments import descriptor
 
     pyr = validate_config(yaml.safe_load((ROOT / "config.yaml").read_text()))["chop_eval"]["classify"]["pyramid"]

@@ -34,7 +34,7 @@ def main() -> None:
     from scipy.stats import spearmanr
 
     from pipeline.chop import layers, mdl, mining
-    from pipeline.core.io import read_parquet
+    from pipeline.core.formats import read_parquet
 
     d = Path(args.results) / "chop" / args.dataset
     l1 = read_parquet(d / "layer1.parquet")

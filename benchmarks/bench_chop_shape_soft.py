@@ -44,10 +44,10 @@ def main() -> None:
     import pyarrow.parquet as pq
     import yaml
 
-    from pipeline.core.config import validate_config
-    from pipeline.core.io import read_parquet
+    from pipeline.config import validate_config
+    from pipeline.core.formats import read_parquet
     from pipeline.experiments import classification as cl
-    from pipeline.experiments import descriptor as D
+    from pipeline.experiments import descriptor as DESC
     from pipeline.shapes.datasets import load_images
 
     config = validate_config(yaml.safe_load((ROOT / "config.yaml").read_text()))
@@ -63,13 +63,13 @@ def main() -> None:
     ids, labels, split = meta.id.to_numpy(), meta.label.to_numpy(), meta.split.to_numpy()
 
     t0 = time.perf_counter()
-    model = D.fit_shape_model(real[real.image.isin(ids[split == "train"])])  # training images only
-    frames = list(D.FRAMES) + list(D.SHAPE_KINDS)
-    blocks = D.pyramid_blocks(real, ids, ppl, images.shape[1:], frames, (1, 2, 4, 7, 8), pyr["rotation_layers"],
+    model = DESC.fit_shape_model(real[real.image.isin(ids[split == "train"])])  # training images only
+    frames = list(DESC.FRAMES) + list(DESC.SHAPE_KINDS)
+    blocks = DESC.pyramid_blocks(real, ids, ppl, images.shape[1:], frames, (1, 2, 4, 7, 8), pyr["rotation_layers"],
                               pyr["box"], model)  # fmt: skip
     print(f"shape model + blocks: {time.perf_counter() - t0:.1f} s", file=sys.stderr)
 
-    soft_sets = [["raw", "rotation", k] for k in D.SHAPE_KINDS] + [["raw", "rotation", *D.SHAPE_KINDS]]
+    soft_sets = [["raw", "rotation", k] for k in DESC.SHAPE_KINDS] + [["raw", "rotation", *DESC.SHAPE_KINDS]]
     soft = {**pyr, "frame_sets": pyr["frame_sets"] + soft_sets}
     grid8 = {"grids": [[1, 2, 4, 7], [1, 2, 4, 7, 8]]}  # today's default
     variants = {

@@ -27,7 +27,7 @@ def profile_config(name: str) -> dict:
     import yaml
     from snakemake.utils import update_config
 
-    from pipeline.core.config import validate_config
+    from pipeline.config import validate_config
 
     config = yaml.safe_load(open(ROOT / "config.yaml"))
     if name != "default":

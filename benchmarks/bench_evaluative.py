@@ -29,14 +29,9 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 import torch.nn.functional as F  # noqa: E402
 
-from pipeline.grasping.evaluative import ModelSpec, network  # noqa: E402
-from pipeline.grasping.training import (  # noqa: E402
-    TrainConfig,
-    _order,
-    stem_features,
-    synthetic_grasp_data,
-    train,
-)
+from pipeline.grasping.evaluative.networks import ModelSpec, network  # noqa: E402
+from pipeline.grasping.evaluative.training import TrainConfig, epoch_order, stem_features, train
+from tests.helpers.grasp_data import synthetic_grasp_data
 
 
 def in_memory_rate(model, data, cache: torch.Tensor, cfg: TrainConfig) -> float:
@@ -44,7 +39,7 @@ def in_memory_rate(model, data, cache: torch.Tensor, cfg: TrainConfig) -> float:
     vi = np.asarray(data.view_index)
     batches = []
     for i in range(0, len(data), cfg.batch_size):
-        idx = _order(cfg.seed, 1, len(data))[i : i + cfg.batch_size]
+        idx = epoch_order(cfg.seed, 1, len(data))[i : i + cfg.batch_size]
         uniq, inv = np.unique(vi[idx], return_inverse=True)
         batches.append(
             (
@@ -72,7 +67,7 @@ def loader_seconds_per_batch(data, cache: torch.Tensor, cfg: TrainConfig, repeat
     vi = np.asarray(data.view_index)
     grasp, label = torch.as_tensor(data.grasp), torch.as_tensor(data.label)
     weight = torch.as_tensor(data.weight)
-    order = _order(cfg.seed, 1, len(data))
+    order = epoch_order(cfg.seed, 1, len(data))
     n = 0
     c0 = time.process_time()
     for _ in range(repeats):
@@ -158,7 +153,7 @@ def main() -> None:
     ap.add_argument("--no-scratch", action="store_true")
     ap.add_argument("--repeats", type=int, default=3, help="best of this many epochs (1 at width 1)")
     args = ap.parse_args()
-    logging.getLogger("pipeline.grasping.training").setLevel(logging.WARNING)
+    logging.getLogger("pipeline.grasping.evaluative.training").setLevel(logging.WARNING)
     rows = []
     for prof in args.profiles:
         w, s = prof.split("x")

@@ -21,12 +21,12 @@ sys.path.insert(0, str(ROOT))
 import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
-from pipeline.core.config import validate_config  # noqa: E402
+from pipeline.config import validate_config  # noqa: E402
 from pipeline.core.tables import to_markdown  # noqa: E402
-from pipeline.grasping import dataset as D  # noqa: E402
-from pipeline.grasping import evaluative as EV  # noqa: E402
-from pipeline.grasping import sim_evaluation as SE  # noqa: E402
-from pipeline.grasping import training as TR  # noqa: E402
+from pipeline.grasping.evaluation import simulated as SE  # noqa: E402
+from pipeline.grasping.evaluative import dataset as DS  # noqa: E402
+from pipeline.grasping.evaluative import networks as EV  # noqa: E402
+from pipeline.grasping.evaluative import training as TRN  # noqa: E402
 
 
 def main() -> None:
@@ -41,10 +41,10 @@ def main() -> None:
     a = ap.parse_args()
     p = validate_config(yaml.safe_load((ROOT / "config.yaml").read_text()))["evaluative"]
     ds = Path(a.results) / "dataset"
-    train = D.load_grasp_data(ds / "train.parquet", ds / "train_views.parquet", "train")
-    val = D.load_grasp_data(ds / "train.parquet", ds / "train_views.parquet", "val")
-    test = D.load_grasp_data(ds / "test.parquet", ds / "test_views.parquet")
-    config = TR.TrainConfig(epochs=a.epochs or p["epochs"], batch_size=p["batch_size"], lr=p["lr"],
+    train = DS.load_grasp_data(ds / "train.parquet", ds / "train_views.parquet", "train")
+    val = DS.load_grasp_data(ds / "train.parquet", ds / "train_views.parquet", "val")
+    test = DS.load_grasp_data(ds / "test.parquet", ds / "test_views.parquet")
+    config = TRN.TrainConfig(epochs=a.epochs or p["epochs"], batch_size=p["batch_size"], lr=p["lr"],
                             weight_decay=p["weight_decay"], patience=p["patience"], seed=a.seed, threads=p["threads"])  # fmt: skip
     rows = []
     for init in a.inits:
@@ -57,9 +57,9 @@ def main() -> None:
             spec = EV.ModelSpec(name=m, width=p["width"], image_size=p["image_size"], init=init)
             net = EV.build_model(spec, backbone=backbone, seed=a.seed)
             t = time.perf_counter()
-            _, metrics = TR.train(net, train, val, config)
+            _, metrics = TRN.train(net, train, val, config)
             seconds = time.perf_counter() - t
-            pred = test.rows[["scene_id", "candidate_id"]].assign(p_success=TR.predict(net, test))
+            pred = test.rows[["scene_id", "candidate_id"]].assign(p_success=TRN.predict(net, test))
             out = SE.evaluate(test.rows, {m: pred})
             conf = out["confusion"].iloc[0]
             top = out["top_grasp"].set_index("method")

@@ -23,11 +23,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
-from pipeline.grasping import candidates as K  # noqa: E402
-from pipeline.grasping import generation as GN  # noqa: E402
-from pipeline.grasping import generative as G  # noqa: E402
-from pipeline.grasping import gm_testing as T  # noqa: E402
+from pipeline.grasping.generative import generation as GN  # noqa: E402
+from pipeline.grasping.generative import model as G  # noqa: E402
+from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
+from tests.helpers import gm as GMH  # noqa: E402
 
 CAN = (0.033, 0.06)
 BOX = (0.015, 0.02, 0.04)
@@ -47,20 +47,20 @@ def build_models(n_grasps: int, n_views: int, seed: int = 0) -> list[G.GraspMode
     demos = []
     with R.Executor(nthread=2) as ex:
         w, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
-        d, ok = T.record_demonstration(T.primitive_scene("can", CAN), w, c, ex, "power_wrap")
+        d, ok = GMH.record_demonstration(GMH.primitive_scene("can", CAN), w, c, ex, "power_wrap")
         demos.append(("can", CAN, d, ok))
         w, c = K.top_pinch_grasp((0.0, 0.0, 0.06))
-        d, ok = T.record_demonstration(T.primitive_scene("box", BOX, mass=0.05, friction=1.0), w, c, ex, "pinch")
+        d, ok = GMH.record_demonstration(GMH.primitive_scene("box", BOX, mass=0.05, friction=1.0), w, c, ex, "pinch")
         demos.append(("box", BOX, d, ok))
     print("demonstrations: " + ", ".join(f"{k} {'lifted' if ok else 'FAILED'}" for k, _, _, ok in demos))
     models = []
     for g in range(n_grasps):
         kind, size, d, _ = demos[g % len(demos)]
         d = G.Demonstration(**{**d.__dict__, "grasp_type": G.GRASP_TYPES[g], "grasp_type_index": g})
-        scene = T.primitive_scene(kind, size, with_hand=False)
+        scene = GMH.primitive_scene(kind, size, with_hand=False)
         for v, eye in enumerate(views(n_views, rng)):
             target = (0.0, 0.0, 0.05 if kind == "can" else 0.04)
-            cloud = T.view_cloud(scene, eye, target, rng=np.random.default_rng(rng.integers(1 << 31)))
+            cloud = GMH.view_cloud(scene, eye, target, rng=np.random.default_rng(rng.integers(1 << 31)))
             models.append(G.learn_model(d, cloud, view=v, model_id=f"{G.GRASP_TYPES[g]}-v{v}"))
     return models
 
@@ -91,7 +91,7 @@ def main() -> None:
     print(
         f"{len(models)} models, {links} contact models ({links / len(models):.1f} links per model), setup {time.perf_counter() - t:.0f} s"
     )
-    cloud = T.view_cloud(T.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False), (0.45, -0.35, 0.5),
+    cloud = GMH.view_cloud(GMH.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False), (0.45, -0.35, 0.5),
                          rng=np.random.default_rng(5))  # fmt: skip
     print(f"reference cloud: {len(cloud)} points")
     params = G.GMParams(

@@ -10,7 +10,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from pipeline.core.io import atomic_path, read_parquet, write_parquet
+from pipeline.core.atomic import atomic_path
+from pipeline.core.formats import read_parquet, write_parquet
 
 
 def best(fn, repeats=3):
@@ -53,7 +54,7 @@ def meshes(profile: str | None = "profiles/thesis.yaml") -> None:
     import yaml
     from snakemake.utils import update_config
 
-    from pipeline.core.config import validate_config
+    from pipeline.config import validate_config
     from pipeline.objects import recipes
     from pipeline.objects.meshes import MeshError
     from pipeline.objects.objectset import plan

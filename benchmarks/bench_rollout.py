@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np  # noqa: E402
 
-from pipeline.grasping import candidates as K  # noqa: E402
+from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
@@ -34,7 +34,7 @@ def main() -> None:
     if args.timestep is None:
         import yaml
 
-        from pipeline.core.config import validate_config
+        from pipeline.config import validate_config
 
         cfg = validate_config(yaml.safe_load((Path(__file__).resolve().parent.parent / "config.yaml").read_text()))
         args.timestep = float(cfg["sim"]["physics"]["timestep"])

@@ -20,8 +20,8 @@ sys.path.insert(0, str(ROOT))
 
 from snakemake.utils import update_config  # noqa: E402
 
-from pipeline.core.config import validate_config  # noqa: E402
-from pipeline.core.scale import markdown, project  # noqa: E402
+from pipeline.config import validate_config  # noqa: E402
+from pipeline.reporting.scale import markdown, project  # noqa: E402
 
 
 def profile(*overlays: Path) -> dict:

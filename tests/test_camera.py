@@ -314,7 +314,7 @@ def _ball_mesh(r=0.035, n=400):
 
 
 def _render_both(src, seed=5):
-    from pipeline.core.config import validate_config
+    from pipeline.config import validate_config
     from pipeline.sim import stages as SS
 
     sim = validate_config({})["sim"]
@@ -374,9 +374,9 @@ def test_primitives_differ_only_by_their_polygonised_rendering(kind, size):
 
 
 def SS_decode(row):
-    from pipeline.sim import stages as SS
+    from pipeline.sim import views as SV
 
-    return SS.decode_image(row).astype(int)
+    return SV.decode_image(row).astype(int)
 
 
 @pytest.mark.skipif(not GL, reason="no EGL/OSMesa here")

@@ -110,7 +110,7 @@ def test_inference_on_training_images_reproduces_learning(mnist_small, tmp_path)
 def test_vocabulary_round_trip_through_parquet(mnist_small, tmp_path):
     from dataclasses import asdict
 
-    from pipeline.core.io import write_parquet
+    from pipeline.core.formats import write_parquet
 
     params = layers.Params(seed=3)
     learned, parts, modes, _ = layers.learn(mnist_small, params)
@@ -154,7 +154,7 @@ def test_mining_steps_assemble_into_the_vocabulary_learned_in_memory(mnist_small
     """The per-layer outputs of the mine_layer jobs, through Parquet, then `vocabulary.assemble` (the vocabulary
     stage) give the Omega that `layers.learn` builds in one call."""
     from pipeline.chop import grouping
-    from pipeline.core.io import read_parquet, write_parquet
+    from pipeline.core.formats import read_parquet, write_parquet
 
     params = layers.Params(seed=4, max_layers=4)
     stack, parts, modes, status = layers.learn(mnist_small, params)

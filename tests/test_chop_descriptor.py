@@ -5,7 +5,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.experiments import descriptor as D
+from pipeline.experiments import descriptor as DESC
 
 THETA = 6
 GRIDS = (1, 2, 4, 7)
@@ -30,7 +30,7 @@ def _table(x, y, part, image=0):
 
 
 def _descriptor(table, frames, rotation_layers=(1, 2)):
-    b = D.pyramid_blocks(table, [0], {1: THETA, 2: 3}, (28, 28), frames, GRIDS, rotation_layers)
+    b = DESC.pyramid_blocks(table, [0], {1: THETA, 2: 3}, (28, 28), frames, GRIDS, rotation_layers)
     return b.assemble(frames, GRIDS).toarray()[0]
 
 
@@ -41,7 +41,7 @@ def _rotate(x, y, a):
 
 def test_blocks_are_square_rooted_and_unit_norm():
     x, y, part = _config()
-    b = D.pyramid_blocks(_table(x + 14, y + 14, part), [0], {1: THETA, 2: 3}, (28, 28), ["raw"], (1, 2))
+    b = DESC.pyramid_blocks(_table(x + 14, y + 14, part), [0], {1: THETA, 2: 3}, (28, 28), ["raw"], (1, 2))
     whole = b.block(("raw", 1, 1)).toarray()[0]
     counts = np.bincount(part, minlength=THETA)
     np.testing.assert_allclose(whole, np.sqrt(counts) / np.linalg.norm(np.sqrt(counts)))
@@ -74,7 +74,7 @@ def test_each_frame_is_invariant_to_what_it_normalises(frame):
 
 def test_frames_are_not_invariant_beyond_their_own_transformations():
     x, y, part = _config()
-    ref = {f: _descriptor(_table(x + 14, y + 14, part), [f]) for f in D.FRAMES}
+    ref = {f: _descriptor(_table(x + 14, y + 14, part), [f]) for f in DESC.FRAMES}
     moved = _descriptor(_table(x + 9, y + 16, part), ["raw"])
     assert np.abs(moved - ref["raw"]).max() > 0.1
     scaled = _descriptor(_table(1.7 * x + 14, 1.7 * y + 14, part), ["translation"])
@@ -86,19 +86,19 @@ def test_frames_are_not_invariant_beyond_their_own_transformations():
 
 def test_image_frames_track_a_rotation_and_skip_empty_images():
     x, y, _ = _config(3)
-    fr = D.image_frames(np.r_[x, x], np.r_[y, y], np.repeat([0, 2], len(x)), 3)
+    fr = DESC.image_frames(np.r_[x, x], np.r_[y, y], np.repeat([0, 2], len(x)), 3)
     assert fr.scale[1] == 1.0 and fr.angle[1] == 0.0  # image 1 has no points
     for a in (0.3, 2.0, 4.0):
         xr, yr = _rotate(x, y, a)
-        fa = D.image_frames(xr + 5, yr - 2, np.zeros(len(x), int), 1)
+        fa = DESC.image_frames(xr + 5, yr - 2, np.zeros(len(x), int), 1)
         assert np.isclose(np.mod(fa.angle[0] - fr.angle[0] - a + np.pi, 2 * np.pi), np.pi)
         np.testing.assert_allclose(fa.scale[0], fr.scale[0])
 
 
 def test_settings_grid():
-    s = D.settings({"frame_sets": [["raw"], ["raw", "rotation"]], "grids": [[1, 2]], "upper_weights": [0.25, 1]})
+    s = DESC.settings({"frame_sets": [["raw"], ["raw", "rotation"]], "grids": [[1, 2]], "upper_weights": [0.25, 1]})
     assert len(s) == 4 and s[1] == {"frames": ["raw"], "grid": [1, 2], "upper_weight": 1.0}
-    assert D.layer_weights([1, 2, 3, 4], 0.5) == {1: 1.0, 2: 1.0, 3: 0.5, 4: 0.5}
+    assert DESC.layer_weights([1, 2, 3, 4], 0.5) == {1: 1.0, 2: 1.0, 3: 0.5, 4: 0.5}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -117,12 +117,12 @@ def _shapes(seed=0, n=30, m=5):
 
 
 def test_shape_distances_are_invariant_to_their_transformations_and_zero_at_the_mean():
-    mu, size = D.procrustes_mean(_shapes())
+    mu, size = DESC.procrustes_mean(_shapes())
     assert np.isclose(np.linalg.norm(mu), 1) and np.isclose(mu.sum(), 0)
     z = _shapes(1, 12)
-    ref = D.shape_distances(z, mu, size)
+    ref = DESC.shape_distances(z, mu, size)
     assert (ref > 1e-3).all()
-    kinds = {k: i for i, k in enumerate(D.SHAPE_KINDS)}
+    kinds = {k: i for i, k in enumerate(DESC.SHAPE_KINDS)}
     invariant = {  # transformation -> the kinds that must not change
         "translation": ("euclidean", "preshape", "partial", "full"),
         "scale": ("preshape", "full"),
@@ -134,7 +134,7 @@ def test_shape_distances_are_invariant_to_their_transformations_and_zero_at_the_
         "rotation": _similar(z, angle=1.1, shift=-3),
     }
     for t, zt in moved.items():
-        d = D.shape_distances(zt, mu, size)
+        d = DESC.shape_distances(zt, mu, size)
         for k, i in kinds.items():
             if k in invariant[t]:
                 np.testing.assert_allclose(d[:, i], ref[:, i], atol=1e-12, err_msg=f"{k} under {t}")
@@ -142,18 +142,18 @@ def test_shape_distances_are_invariant_to_their_transformations_and_zero_at_the_
                 assert np.abs(d[:, i] - ref[:, i]).max() > 1e-3, f"{k} should change under {t}"
     # the mean shape itself (at the mean size): every distance 0; moved by what each ignores, still 0
     at_mean = (size * mu)[None]
-    np.testing.assert_allclose(D.shape_distances(at_mean, mu, size), 0, atol=1e-7)
-    np.testing.assert_allclose(D.shape_distances(_similar(at_mean, 2.0, 0.0, 5), mu, size)[0, [1, 3]], 0, atol=1e-7)
-    np.testing.assert_allclose(D.shape_distances(_similar(at_mean, 1.0, 2.0, 5), mu, size)[0, [2, 3]], 0, atol=1e-7)
+    np.testing.assert_allclose(DESC.shape_distances(at_mean, mu, size), 0, atol=1e-7)
+    np.testing.assert_allclose(DESC.shape_distances(_similar(at_mean, 2.0, 0.0, 5), mu, size)[0, [1, 3]], 0, atol=1e-7)
+    np.testing.assert_allclose(DESC.shape_distances(_similar(at_mean, 1.0, 2.0, 5), mu, size)[0, [2, 3]], 0, atol=1e-7)
 
 
 def test_procrustes_mean_of_similar_copies_is_their_shape():
     base = np.array([0, 3, 2 + 2j, -1 + 3j, -2 - 1j])
     rng = np.random.default_rng(4)
     copies = _similar(base[None], rng.uniform(0.5, 2, (8, 1)), rng.uniform(0, 6, (8, 1)), rng.normal(0, 5, (8, 1)))
-    mu, _ = D.procrustes_mean(copies)
-    np.testing.assert_allclose(D.shape_distances(base[None], mu, 1.0)[0, 3], 0, atol=1e-7)  # full Procrustes
-    np.testing.assert_allclose(D.shape_distances(copies, mu, 1.0)[:, 3], 0, atol=1e-7)
+    mu, _ = DESC.procrustes_mean(copies)
+    np.testing.assert_allclose(DESC.shape_distances(base[None], mu, 1.0)[0, 3], 0, atol=1e-7)  # full Procrustes
+    np.testing.assert_allclose(DESC.shape_distances(copies, mu, 1.0)[:, 3], 0, atol=1e-7)
 
 
 def _hierarchy(z):
@@ -174,20 +174,20 @@ def _hierarchy(z):
 def test_leaf_configurations_follow_children_order_and_soft_counts_are_exp_weights():
     z = _shapes(2, 6, 3)
     t = _hierarchy(z)
-    conf = D.leaf_configurations(t)
+    conf = DESC.leaf_configurations(t)
     assert set(conf) == {(2, 0, 3), (2, 1, 2), (3, 0, 5)}
     rows, leaves = conf[(3, 0, 5)]
     assert (t.layer.to_numpy()[rows] == 3).all()
     np.testing.assert_allclose(leaves, np.c_[z[:, 1], z[:, 0], z[:, 0], z[:, 1], z[:, 2]])
     np.testing.assert_allclose(conf[(2, 0, 3)][1], z)
-    model = D.fit_shape_model(t)
-    w = D.soft_counts(t, model)
+    model = DESC.fit_shape_model(t)
+    w = DESC.soft_counts(t, model)
     assert w.shape == (len(t), 4) and (w[t.layer == 1] == 1).all() and (w > 0).all() and (w <= 1).all()
     mu, size, s2 = model.means[(2, 0, 3)]
-    d = D.shape_distances(z, mu, size)
+    d = DESC.shape_distances(z, mu, size)
     np.testing.assert_allclose(w[conf[(2, 0, 3)][0]], np.exp(-(d**2) / s2))
     # a soft-count pseudo-frame: layers >= 2 only, raw positions, per-block unit norm
-    b = D.pyramid_blocks(t, np.arange(6), {1: 3, 2: 2, 3: 1}, (28, 28), ["full"], (1,), shape_model=model)
+    b = DESC.pyramid_blocks(t, np.arange(6), {1: 3, 2: 2, 3: 1}, (28, 28), ["full"], (1,), shape_model=model)
     assert set(b.blocks) == {("full", 2, 1), ("full", 3, 1)}
     np.testing.assert_allclose(np.linalg.norm(b.block(("full", 2, 1)).toarray(), axis=1), 1)
 
@@ -196,11 +196,11 @@ def test_config_blocks_fit_the_mean_shapes_on_the_training_images_only():
     t = _hierarchy(_shapes(5, 6, 3))
     pyr = {"frame_sets": [["raw"], ["raw", "partial"]], "grids": [[1], [1, 2]], "rotation_layers": [1], "box": 2.0}
     ppl = {1: 3, 2: 2, 3: 1}
-    blocks, frames, grids = D.config_blocks(t, np.arange(6), [0, 1, 2], ppl, (28, 28), pyr)
+    blocks, frames, grids = DESC.config_blocks(t, np.arange(6), [0, 1, 2], ppl, (28, 28), pyr)
     assert frames == ["raw", "partial"] and grids == [1, 2]
-    train = D.fit_shape_model(t[t.image < 3])
-    ref = D.pyramid_blocks(t, np.arange(6), ppl, (28, 28), frames, grids, shape_model=train)
-    every = D.pyramid_blocks(t, np.arange(6), ppl, (28, 28), frames, grids)  # fitted on all six images
+    train = DESC.fit_shape_model(t[t.image < 3])
+    ref = DESC.pyramid_blocks(t, np.arange(6), ppl, (28, 28), frames, grids, shape_model=train)
+    every = DESC.pyramid_blocks(t, np.arange(6), ppl, (28, 28), frames, grids)  # fitted on all six images
     key = ("partial", 2, 1)
     np.testing.assert_allclose(blocks.block(key).toarray(), ref.block(key).toarray())
     assert np.abs(blocks.block(key).toarray() - every.block(key).toarray()).max() > 1e-6

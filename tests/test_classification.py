@@ -350,8 +350,8 @@ def test_cnn_early_stopping_keeps_a_working_network():
 def test_report_verdict_above_the_thesis_is_not_a_failure(tmp_path):
     """Section 3.5's check: an accuracy more than the tolerance above the thesis's is 'reproduced (above the
     thesis)', more than the tolerance below is 'not reproduced', within it 'reproduced'."""
-    from pipeline.core import report as R
-    from pipeline.core.io import write_parquet
+    from pipeline.core.formats import write_parquet
+    from pipeline.reporting import report as REPORT
 
     ours = {"convex": 0.965, "mnist_rbi": 0.488, "mnist_rot": 0.88}  # thesis: 84.15, 77.15, 90.16
     for ds, acc in ours.items():
@@ -359,10 +359,15 @@ def test_report_verdict_above_the_thesis_is_not_a_failure(tmp_path):
         summary = pd.DataFrame({"dataset": ds, "method": ["chop", "hog_svm"], "accuracy_mean": [acc, 0.5],
                                 "accuracy_std": 0.01, "repeats": 5, "n_train": 959, "n_test": 1600})  # fmt: skip
         write_parquet(summary, tmp_path / "chop" / ds / "classification_summary.parquet")
-    got = {f.claim.split(" on ")[1].split(" ")[0]: f.verdict for f in R.check_classification(tmp_path)}
-    assert got == {"convex": R.ABOVE, "mnist_rbi": "not reproduced", "mnist_rot": "reproduced", "animals": "absent"}
+    got = {f.claim.split(" on ")[1].split(" ")[0]: f.verdict for f in REPORT.check_classification(tmp_path)}
+    assert got == {
+        "convex": REPORT.ABOVE,
+        "mnist_rbi": "not reproduced",
+        "mnist_rot": "reproduced",
+        "animals": "absent",
+    }
     # a rate check without above_ok (e.g. grasp success) keeps both directions
-    assert R._rate_finding("5.2", "x", 45.8, 0.60).verdict == "not reproduced"
-    assert R._rate_finding("5.2", "x", 45.8, 0.30).verdict == "not reproduced"
-    assert R._rate_finding("3.5", "x", 84.15, 0.965, above_ok=True).verdict == R.ABOVE
-    assert "class=reproduced" in R._findings_html([R._rate_finding("3.5", "x", 84.15, 0.965, above_ok=True)])
+    assert REPORT._rate_finding("5.2", "x", 45.8, 0.60).verdict == "not reproduced"
+    assert REPORT._rate_finding("5.2", "x", 45.8, 0.30).verdict == "not reproduced"
+    assert REPORT._rate_finding("3.5", "x", 84.15, 0.965, above_ok=True).verdict == REPORT.ABOVE
+    assert "class=reproduced" in REPORT._findings_html([REPORT._rate_finding("3.5", "x", 84.15, 0.965, above_ok=True)])

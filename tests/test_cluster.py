@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from pipeline.core.io import read_parquet
+from pipeline.core.formats import read_parquet
 from tests.conftest import ROOT, run_snakemake
 
 pytestmark = pytest.mark.dag

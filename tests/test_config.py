@@ -5,7 +5,8 @@ import copy
 import pytest
 import yaml
 
-from pipeline.core.config import ConfigError, get, validate_config
+from pipeline.config import validate_config
+from pipeline.core.config import ConfigError, get
 from tests.conftest import ROOT, run_snakemake
 
 PROFILES = [None, "profiles/smoke.yaml", "profiles/thesis.yaml"]

@@ -18,8 +18,8 @@ import yaml
 from snakemake.utils import update_config
 
 from pipeline import __version__
-from pipeline.core.config import validate_config
-from pipeline.core.io import read_metadata
+from pipeline.config import validate_config
+from pipeline.core.formats import read_metadata
 from tests.conftest import ROOT, run_snakemake, workflow_dag
 
 dag = workflow_dag()  # workflow/rules/dag.py, the rules' helper functions

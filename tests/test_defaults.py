@@ -1,4 +1,4 @@
-"""One source of truth for Part II's defaults: every default the code holds beside workflow/schemas/config.schema.yaml
+"""One source of truth for Part II's defaults: every default the code holds beside pipeline/schemas/config.schema.yaml
 (dataclass fields, keyword defaults of the functions the stages call with config values) equals the schema's.
 
 The stages build these objects from the validated config (`Timing.from_config`, `SceneRanges.from_config`,
@@ -15,15 +15,16 @@ import re
 import pytest
 import yaml
 
-from pipeline.core.config import SCHEMA_PATH, get, validate_config
-from pipeline.grasping import candidates as K
-from pipeline.grasping import sources as G
+from pipeline.config import validate_config
+from pipeline.core.config import SCHEMA_PATH, get
+from pipeline.grasping.generative import sources as SRC
 from pipeline.objects import classes as OC
-from pipeline.objects import decompose as D
-from pipeline.objects import external as E
+from pipeline.objects import decompose as DEC
+from pipeline.objects import external as EXT
 from pipeline.objects import objectset as OS
-from pipeline.objects import recipes as OR
+from pipeline.objects import recipes as REC
 from pipeline.sim import camera as C
+from pipeline.sim import candidates as K
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
@@ -73,9 +74,9 @@ FUNCTIONS = {
     (K.random_candidates, "direction_noise"): "sim.random.direction_noise",
     (K.random_candidates, "standoff"): "sim.random.standoff",
     (K.random_candidates, "grasp_types"): "sim.random.grasp_types",
-    (G.generate_candidates, "source"): "sim.candidate_source",
-    (OR.generate, "max_extent"): "objects.max_extent",
-    (E.import_external, "max_extent"): "objects.max_extent",
+    (SRC.generate_candidates, "source"): "sim.candidate_source",
+    (REC.generate, "max_extent"): "objects.max_extent",
+    (EXT.import_external, "max_extent"): "objects.max_extent",
     (OS.make_objects, "max_extent"): "objects.max_extent",
 }
 
@@ -140,7 +141,7 @@ def test_build_scene_offscreen_default_is_the_camera_size():
 
 def test_candidate_sources_are_the_schema_enum():
     enum = SCHEMA["properties"]["sim"]["properties"]["candidate_source"]["enum"]
-    assert sorted(G.SOURCES) == sorted(enum)
+    assert sorted(SRC.SOURCES) == sorted(enum)
 
 
 def test_object_classes_are_the_schema_counts_keys():
@@ -156,11 +157,11 @@ def test_coacd_defaults_are_the_ones_the_schema_names():
     """The schema's coacd descriptions quote CoACD's own defaults ("CoACD default 0.05"): the same numbers as
     decompose.COACD_DEFAULTS, which fills the keys a config leaves out."""
     props = SCHEMA["properties"]["objects"]["properties"]["coacd"]["properties"]
-    assert set(props) == set(D.COACD_DEFAULTS)
+    assert set(props) == set(DEC.COACD_DEFAULTS)
     quoted = 0
     for key, prop in props.items():
         m = re.search(r"CoACD default ([-\d.]+)", prop.get("description", ""))
         if m:
-            assert float(m.group(1)) == D.COACD_DEFAULTS[key], key
+            assert float(m.group(1)) == DEC.COACD_DEFAULTS[key], key
             quoted += 1
     assert quoted >= 5

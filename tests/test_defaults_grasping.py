@@ -7,13 +7,14 @@ import dataclasses
 import pytest
 import yaml
 
-from pipeline.core.config import SCHEMA_PATH, validate_config
-from pipeline.grasping import demonstration as D
-from pipeline.grasping import generative as G
+from pipeline.config import validate_config
+from pipeline.core.config import SCHEMA_PATH
+from pipeline.grasping.generative import demonstration as DEMO
+from pipeline.grasping.generative import model as G
 
 SCHEMA_DEFAULTS = validate_config({})
 SCHEMA = yaml.safe_load(SCHEMA_PATH.read_text())
-SECTIONS = {G.GMParams: "gm", D.DemoConfig: "demonstrate"}
+SECTIONS = {G.GMParams: "gm", DEMO.DemoConfig: "demonstrate"}
 ROOT = SCHEMA_PATH.parents[2]
 
 
@@ -53,4 +54,4 @@ def test_from_config_of_the_schema_defaults_is_the_default_object(cls):
 def test_profile_overlays_build_the_objects(profile):
     cfg = validate_config(yaml.safe_load((ROOT / profile).read_text()))["grasping"]
     G.GMParams.from_config(cfg["gm"])
-    D.DemoConfig.from_config(cfg["demonstrate"])
+    DEMO.DemoConfig.from_config(cfg["demonstrate"])

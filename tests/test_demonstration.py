@@ -16,30 +16,31 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from pipeline.core import transforms as T  # noqa: E402
-from pipeline.core.io import mcap_summary, read_mcap, read_parquet, write_parquet  # noqa: E402
-from pipeline.grasping import demo_recording as DR  # noqa: E402
-from pipeline.grasping import demo_views as DV  # noqa: E402
-from pipeline.grasping import demonstration as D  # noqa: E402
-from pipeline.grasping import grasp_strategy as GS  # noqa: E402
-from pipeline.grasping import grasp_types as GT  # noqa: E402
+from pipeline.core.formats import read_parquet, write_parquet  # noqa: E402
+from pipeline.core.mcap import mcap_summary, read_mcap  # noqa: E402
+from pipeline.grasping.generative import demo_recording as DR  # noqa: E402
+from pipeline.grasping.generative import demo_views as DV  # noqa: E402
+from pipeline.grasping.generative import demonstration as DEMO  # noqa: E402
+from pipeline.grasping.generative import grasp_strategy as GS  # noqa: E402
+from pipeline.grasping.generative import grasp_types as GT  # noqa: E402
 from pipeline.objects.classes import CLASSES  # noqa: E402
+from pipeline.sim import catalog as CAT
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
-from pipeline.sim import stages as SS  # noqa: E402
 
 SEED = 7
 FOUND = ("power_wrap", "palm_down_cylindrical", "spherical")  # on the primitive can, box and ball
-CFG = D.DemoConfig(max_tries=32, batch=16, objects_per_type=1)
+CFG = DEMO.DemoConfig(max_tries=32, batch=16, objects_per_type=1)
 
 
 @pytest.fixture(scope="module")
 def catalog(tmp_path_factory):
-    return SS.write_primitive_objects(tmp_path_factory.mktemp("prims"))
+    return CAT.write_primitive_objects(tmp_path_factory.mktemp("prims"))
 
 
 @pytest.fixture(scope="module")
 def demos(catalog):
-    return D.demonstrate(catalog, SEED, CFG, types=FOUND)
+    return DEMO.demonstrate(catalog, SEED, CFG, types=FOUND)
 
 
 def test_grasp_type_table_is_complete_and_consistent():
@@ -83,8 +84,8 @@ def test_choose_objects_is_seeded_and_respects_classes_and_sizes():
         }
     )
     gt = GT.grasp_type("power_wrap")  # classes can, bottle, ...; fits width <= 8 cm
-    a = [o["object_id"] for o in D.choose_objects(cat, gt, np.random.default_rng(1))]
-    b = [o["object_id"] for o in D.choose_objects(cat, gt, np.random.default_rng(1))]
+    a = [o["object_id"] for o in DEMO.choose_objects(cat, gt, np.random.default_rng(1))]
+    b = [o["object_id"] for o in DEMO.choose_objects(cat, gt, np.random.default_rng(1))]
     assert a == b and "can_t" not in a and "can_fat" not in a
     assert a[1] == "bottle_a" and set(a) == {"can_a", "can_b", "can_c", "bottle_a"}  # round robin over classes
 
@@ -158,7 +159,7 @@ def test_demonstrations_found_recorded_and_replayed(demos):
         )
         assert np.allclose(rel_settled, rel_grip, atol=1e-9)
         # the scene row rebuilds the scene; replaying the recorded grasp succeeds again (same outcome)
-        res = D.replay(d)
+        res = DEMO.replay(d)
         o = res.outcomes.iloc[0]
         assert o.success and not o.table_collision
         assert o.lift_gain_m == pytest.approx(d.lift_gain_m, abs=1e-6)
@@ -168,15 +169,15 @@ def test_demonstrations_found_recorded_and_replayed(demos):
 
 @pytest.mark.slow
 def test_demo_table_round_trips(demos, tmp_path):
-    write_parquet(demos.demos, tmp_path / "demos.parquet", D.DEMO_SCHEMA)
+    write_parquet(demos.demos, tmp_path / "demos.parquet", DEMO.DEMO_SCHEMA)
     back = read_parquet(tmp_path / "demos.parquet")
     assert len(back) == 3 and np.allclose(np.stack(back.waypoints), np.stack(demos.demos.waypoints))
-    assert S.build_scene(D.scene_of(back.iloc[0]), with_hand=False).model.nbody >= 2
+    assert S.build_scene(DEMO.scene_of(back.iloc[0]), with_hand=False).model.nbody >= 2
 
 
 def test_not_found_is_recorded_not_faked(catalog):
-    cfg = D.DemoConfig(max_tries=8, batch=8, objects_per_type=1)
-    res = D.demonstrate(catalog, SEED, cfg, types=["precision"])  # five fingertips on a 6 x 8 cm box: too big
+    cfg = DEMO.DemoConfig(max_tries=8, batch=8, objects_per_type=1)
+    res = DEMO.demonstrate(catalog, SEED, cfg, types=["precision"])  # five fingertips on a 6 x 8 cm box: too big
     row = res.demos.iloc[0]
     assert not row.found and row.tries == 8 and row.qualified == 0 and row.waypoints is None
     assert row.objects_tried == ["box_prim_00"] and len(res.attempts) == 8 and not res.attempts.qualified.any()
@@ -185,11 +186,11 @@ def test_not_found_is_recorded_not_faked(catalog):
 
 def test_same_seed_same_search(catalog):
     gt = GT.grasp_type("power_wrap")
-    cfg = D.DemoConfig(max_tries=8, batch=8, objects_per_type=1)
+    cfg = DEMO.DemoConfig(max_tries=8, batch=8, objects_per_type=1)
     runs = []
     for _ in range(2):
         rng = np.random.default_rng(11)
-        runs.append(D.search(gt, D.choose_objects(catalog, gt, rng), rng, cfg))
+        runs.append(DEMO.search(gt, DEMO.choose_objects(catalog, gt, rng), rng, cfg))
     a, b = (r.attempts.drop(columns=["grip_links"]) for r in runs)
     pd.testing.assert_frame_equal(a, b)
     if runs[0].best is not None:

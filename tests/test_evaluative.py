@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from tests.helpers.grasp_data import synthetic_grasp_data
 
-from pipeline.grasping.evaluative import (
+from pipeline.grasping.evaluative.networks import (
     EM1,
     EM2,
     VGG16_FROZEN,
@@ -25,7 +26,7 @@ from pipeline.grasping.evaluative import (
     load_backbone_state_dict,
     network,
 )
-from pipeline.grasping.training import predict, preprocess, save_state, synthetic_grasp_data
+from pipeline.grasping.evaluative.training import predict, preprocess, save_state
 
 LAYOUT = json.loads((Path(__file__).parent / "data" / "torchvision_layout.json").read_text())["models"]
 DTYPES = {"float32": torch.float32, "int64": torch.int64}

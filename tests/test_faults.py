@@ -24,8 +24,10 @@ import torch
 import yaml
 from mcap.reader import make_reader
 
-from pipeline.core import io as IO
-from pipeline.core.io import CorruptFileError, partial_files, quarantine_path, read_metadata, read_parquet
+from pipeline.core.atomic import partial_files
+from pipeline.core.formats import load_npz, load_torch, read_metadata, read_parquet, save_npz, save_torch, verify_file
+from pipeline.core.mcap import McapLog, mcap_summary, read_mcap
+from pipeline.core.sealing import DIGEST_KEY, CorruptFileError, quarantine_path, read_verified
 from tests.conftest import ROOT, SNAKEMAKE, run_snakemake
 from tests.test_dag import TIMING
 
@@ -49,18 +51,18 @@ UPSTREAM = [
 
 
 # ----------------------------------------------------------------------------------------------
-# Checksums of npz, PyTorch and MCAP files (one mechanism: pipeline.core.io.seal_file / read_verified)
+# Checksums of npz, PyTorch and MCAP files (one mechanism: pipeline.core.sealing.seal_file / read_verified)
 # ----------------------------------------------------------------------------------------------
 def _npz(path: Path) -> None:
-    IO.save_npz(path, {"x": np.arange(2000, dtype=np.float64), "n": np.array(3)})
+    save_npz(path, {"x": np.arange(2000, dtype=np.float64), "n": np.array(3)})
 
 
 def _pt(path: Path) -> None:
-    IO.save_torch(path, {"state_dict": {"w": torch.arange(2000, dtype=torch.float32)}, "meta": "{}"})
+    save_torch(path, {"state_dict": {"w": torch.arange(2000, dtype=torch.float32)}, "meta": "{}"})
 
 
 def _mcap(path: Path) -> None:
-    with IO.McapLog(path, metadata={"seed": "7"}) as log:
+    with McapLog(path, metadata={"seed": "7"}) as log:
         log.channel("/t", "t", {"type": "object"})
         for i in range(50):
             log.write("/t", i, {"i": i, "pad": "x" * 40})
@@ -89,8 +91,8 @@ def test_sealed_files_still_read_with_their_formats_own_readers(kind, tmp_path):
             reader = make_reader(fh, validate_crcs=True)
             assert sum(1 for _ in reader.iter_messages()) == 50
             meta = {m.name: m.metadata for m in reader.iter_metadata()}
-        assert meta["pipeline"]["seed"] == "7" and len(meta["pipeline"][IO.DIGEST_KEY]) == 64
-    IO.verify_file(path)  # intact: no error, nothing moved
+        assert meta["pipeline"]["seed"] == "7" and len(meta["pipeline"][DIGEST_KEY]) == 64
+    verify_file(path)  # intact: no error, nothing moved
     assert path.exists()
 
 
@@ -99,13 +101,13 @@ def test_a_flipped_bit_anywhere_is_detected_and_the_file_moved_aside(kind, tmp_p
     reference = tmp_path / f"ref.{kind}"
     WRITERS[kind](reference)
     size = reference.stat().st_size
-    seal = reference.read_bytes().find(IO.DIGEST_KEY.encode())  # the seal's own key, too
+    seal = reference.read_bytes().find(DIGEST_KEY.encode())  # the seal's own key, too
     for at in sorted({0, 9, size // 3, size // 2, size - 70, size - 30, size - 1, seal, seal + 5}):
         path = tmp_path / f"a.{kind}"
         shutil.copyfile(reference, path)
         _flip(path, at)
         with pytest.raises(CorruptFileError, match=rf"corrupted \w+ file .*a\.{kind}: .*moved it to"):
-            IO.read_verified(path)
+            read_verified(path)
         assert not path.exists() and quarantine_path(path).exists(), at
         quarantine_path(path).unlink()
 
@@ -118,27 +120,27 @@ def test_a_truncated_file_is_detected(kind, keep, tmp_path):
     data = path.read_bytes()
     path.write_bytes(data[: int(len(data) * keep)] if keep > 0 else data[:keep])
     with pytest.raises(CorruptFileError, match="truncated|SHA-256 mismatch"):
-        IO.verify_file(path, quarantine=True)
+        verify_file(path, quarantine=True)
     assert quarantine_path(path).exists()
 
 
 def test_unsealed_files_of_older_runs_or_users_still_load(tmp_path):
     np.savez(tmp_path / "old.npz", x=np.ones(3))
     torch.save({"w": torch.ones(2)}, tmp_path / "user.pt")
-    assert IO.load_npz(tmp_path / "old.npz")["x"].tolist() == [1, 1, 1]
-    assert IO.load_torch(tmp_path / "user.pt")["w"].tolist() == [1, 1]
+    assert load_npz(tmp_path / "old.npz")["x"].tolist() == [1, 1, 1]
+    assert load_torch(tmp_path / "user.pt")["w"].tolist() == [1, 1]
 
 
 def test_pipeline_readers_check_models_weights_and_logs(tmp_path):
     """The readers that matter: GM models (generative.load_model), EM weights (training.load_model / load_state,
     evaluative.load_backbone_state_dict) and the MCAP readers; each refuses a damaged file, naming it."""
-    from pipeline.grasping import evaluative as EV
-    from pipeline.grasping import generative as G
-    from pipeline.grasping import training as TR
+    from pipeline.grasping.evaluative import networks as EV
+    from pipeline.grasping.evaluative import training as TRN
+    from pipeline.grasping.generative import model as G
 
     # the digest is checked before the arrays are read, so any sealed npz shows the GM reader's check
     gm = tmp_path / "gm.npz"
-    IO.save_npz(gm, {"x": np.ones(4)})
+    save_npz(gm, {"x": np.ones(4)})
     _flip(gm, gm.stat().st_size // 2)
     with pytest.raises(CorruptFileError, match="gm.npz"):
         G.load_model(gm)
@@ -146,18 +148,18 @@ def test_pipeline_readers_check_models_weights_and_logs(tmp_path):
     spec = EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch")
     model = EV.build_model(spec, seed=0)
     weights = tmp_path / "em1.pt"
-    TR.save_model(weights, model)
-    loaded = TR.load_model(weights).state_dict()
+    TRN.save_model(weights, model)
+    loaded = TRN.load_model(weights).state_dict()
     assert all(torch.equal(loaded[k], v) for k, v in model.state_dict().items())
-    for reader in (TR.load_model, TR.load_state, lambda p: EV.load_backbone_state_dict(model, p)):
-        TR.save_model(weights, model)
+    for reader in (TRN.load_model, TRN.load_state, lambda p: EV.load_backbone_state_dict(model, p)):
+        TRN.save_model(weights, model)
         _flip(weights, weights.stat().st_size // 2)
         with pytest.raises(CorruptFileError, match="corrupted PyTorch file .*em1.pt"):
             reader(weights)
         assert quarantine_path(weights).exists() and not weights.exists()
 
     log = tmp_path / "r.mcap"
-    for reader in (lambda p: list(IO.read_mcap(p)), IO.mcap_summary):
+    for reader in (lambda p: list(read_mcap(p)), mcap_summary):
         _mcap(log)
         _flip(log, log.stat().st_size // 2)
         with pytest.raises(CorruptFileError, match="corrupted MCAP file"):
@@ -165,17 +167,18 @@ def test_pipeline_readers_check_models_weights_and_logs(tmp_path):
 
 
 def test_a_corrupted_checkpoint_restarts_training_from_the_first_epoch(tmp_path, caplog, one_torch_thread):
-    from pipeline.grasping import evaluative as EV
-    from pipeline.grasping import training as TR
+    from pipeline.grasping.evaluative import networks as EV
+    from pipeline.grasping.evaluative import training as TRN
+    from tests.helpers.grasp_data import synthetic_grasp_data
 
-    data = TR.synthetic_grasp_data(n_views=8, grasps_per_view=4, size=32)
+    data = synthetic_grasp_data(n_views=8, grasps_per_view=4, size=32)
     spec = EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch")
-    cfg = TR.TrainConfig(epochs=2, batch_size=8)
+    cfg = TRN.TrainConfig(epochs=2, batch_size=8)
     ckpt = tmp_path / "em1.pt.checkpoint"
-    ref, _ = TR.train(EV.build_model(spec, seed=0), data, None, cfg)
-    TR.train(EV.build_model(spec, seed=0), data, None, TR.TrainConfig(epochs=1, batch_size=8), checkpoint=ckpt)
+    ref, _ = TRN.train(EV.build_model(spec, seed=0), data, None, cfg)
+    TRN.train(EV.build_model(spec, seed=0), data, None, TRN.TrainConfig(epochs=1, batch_size=8), checkpoint=ckpt)
     _flip(ckpt, ckpt.stat().st_size // 2)
-    state, metrics = TR.train(EV.build_model(spec, seed=0), data, None, cfg, checkpoint=ckpt)
+    state, metrics = TRN.train(EV.build_model(spec, seed=0), data, None, cfg, checkpoint=ckpt)
     assert "corrupted PyTorch file" in caplog.text and "starts from the first epoch" in caplog.text
     assert metrics["epoch"].tolist() == [1, 2] and quarantine_path(ckpt).exists()
     assert all(torch.equal(ref[k], state[k]) for k in ref)
@@ -225,7 +228,7 @@ def killed_and_whole(tmp_path_factory):
     _kill_midway(killed, ROLL, lambda: bool(partial_files(rollout_mcap)))
     assert partial_files(rollout_mcap), "the killed rollout left its temp file"
     _kill_midway(killed, WEIGHTS, lambda: _epochs_logged(killed) >= 3)
-    after = IO.load_torch(killed / CKPT)["epoch"]
+    after = load_torch(killed / CKPT)["epoch"]
     assert 1 <= after < EPOCHS, after
     run_snakemake("--cores", "2", "--rerun-incomplete", ROLL, WEIGHTS, *_args(killed), cwd=killed)
     resumed_log = (killed / "logs" / "train" / "em1.log").read_text()
@@ -248,24 +251,24 @@ def test_killed_rollout_rerun_equals_an_uninterrupted_run(killed_and_whole):
     killed, whole, _, _ = killed_and_whole
     _same_table(killed / ROLL, whole / ROLL)
     assert len(read_parquet(whole / ROLL)) == 16  # two test scenes, eight candidates each
-    assert list(IO.read_mcap(killed / MCAP)) == list(IO.read_mcap(whole / MCAP))
+    assert list(read_mcap(killed / MCAP)) == list(read_mcap(whole / MCAP))
     assert not [p for p in (killed / "results").rglob("*") if ".partial-" in p.name], "temp files removed"
 
 
 @pytest.mark.dag
 def test_killed_training_resumes_from_its_checkpoint_and_equals_an_uninterrupted_run(killed_and_whole):
-    from pipeline.grasping import dataset as D
-    from pipeline.grasping import training as TR
+    from pipeline.grasping.evaluative import dataset as DS
+    from pipeline.grasping.evaluative import training as TRN
 
     killed, whole, after, resumed_log = killed_and_whole
     assert f"em1: resuming from {CKPT} after epoch {after}" in resumed_log, resumed_log[-2000:]
     assert f"em1 epoch {after}/{EPOCHS}" not in resumed_log and f"em1 epoch {after + 1}/{EPOCHS}" in resumed_log
     _same_table(killed / TRAIN_LOG, whole / TRAIN_LOG)
-    sk, mk = TR.load_state(killed / WEIGHTS)
-    sw, mw = TR.load_state(whole / WEIGHTS)
+    sk, mk = TRN.load_state(killed / WEIGHTS)
+    sw, mw = TRN.load_state(whole / WEIGHTS)
     assert sk.keys() == sw.keys() and mk == mw
     assert all(torch.equal(sk[k], sw[k]) for k in sk), "final weights differ after the resume"
-    data = D.load_grasp_data(whole / UPSTREAM[1], whole / "results/grasping/dataset/train_views.parquet", "train")
-    pk, pw = TR.predict(TR.load_model(killed / WEIGHTS), data), TR.predict(TR.load_model(whole / WEIGHTS), data)
+    data = DS.load_grasp_data(whole / UPSTREAM[1], whole / "results/grasping/dataset/train_views.parquet", "train")
+    pk, pw = TRN.predict(TRN.load_model(killed / WEIGHTS), data), TRN.predict(TRN.load_model(whole / WEIGHTS), data)
     np.testing.assert_array_equal(pk, pw)
     assert not (killed / CKPT).exists() and not (whole / CKPT).exists(), "the finished job removes its checkpoint"

@@ -10,15 +10,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from pipeline.core import transforms as TF  # noqa: E402
-from pipeline.core.io import read_parquet, write_parquet  # noqa: E402
-from pipeline.grasping import candidates as K  # noqa: E402
-from pipeline.grasping import generation as GN  # noqa: E402
-from pipeline.grasping import generative as G  # noqa: E402
-from pipeline.grasping import gm_testing as T  # noqa: E402
-from pipeline.grasping.surface import SurfaceCloud  # noqa: E402
+from pipeline.core import transforms as T  # noqa: E402
+from pipeline.core.formats import read_parquet, write_parquet  # noqa: E402
+from pipeline.grasping.generative import generation as GN  # noqa: E402
+from pipeline.grasping.generative import model as G  # noqa: E402
+from pipeline.grasping.generative.surface import SurfaceCloud  # noqa: E402
+from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
+from tests.helpers import gm as GMH  # noqa: E402
 
 CAN = (0.033, 0.06)
 BIG = (0.033 * 1.1, 0.06 * 1.1)  # 10 % larger in every dimension
@@ -36,9 +36,9 @@ def executor():
 def demo(executor):
     """A scripted side power grasp of a can, recorded as a demonstration, and the can's cloud from one view."""
     w, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
-    d, ok = T.record_demonstration(T.primitive_scene("can", CAN), w, c, executor, "power_wrap")
+    d, ok = GMH.record_demonstration(GMH.primitive_scene("can", CAN), w, c, executor, "power_wrap")
     assert ok, "the scripted demonstration must lift the can"
-    cloud = T.view_cloud(T.primitive_scene("can", CAN, with_hand=False), DEMO_EYE, rng=np.random.default_rng(0))
+    cloud = GMH.view_cloud(GMH.primitive_scene("can", CAN, with_hand=False), DEMO_EYE, rng=np.random.default_rng(0))
     return d, cloud
 
 
@@ -78,7 +78,7 @@ def test_demonstration_from_a_demonstrator_record(demo):
 
 
 def test_link_surface_distances_are_analytic():
-    geo = G._geometry()
+    geo = G.hand_geometry()
     fk = geo.fk
     cap = next(p for p in geo.prims if p.body == fk.index("ffdistal"))
     r, half = cap.size[0], cap.size[1]
@@ -110,12 +110,12 @@ def test_contact_model_of_the_demonstration(demo, model):
         assert np.allclose(np.linalg.norm(c.pose_quat, axis=1), 1)
         assert np.all(c.bandwidth >= G.GMParams().feature_bandwidth_floor)
     # Kernels reproduce the link pose: point frame x stored pose = the demonstrated link pose.
-    xpos, xmat = G._geometry().fk(d.grip_pos, d.grip_quat, d.grip_joints[None])
+    xpos, xmat = G.hand_geometry().fk(d.grip_pos, d.grip_quat, d.grip_joints[None])
     palm = next(c for c in model.contacts if c.link == "palm")
-    b = G._geometry().fk.index("palm")
+    b = G.hand_geometry().fk.index("palm")
     frames = cloud.frames
     # find the kernels' points: those within delta of the palm, in cloud order
-    sdf, _ = G._geometry().link_sdf("palm", (cloud.points - xpos[0, b]) @ xmat[0, b])
+    sdf, _ = G.hand_geometry().link_sdf("palm", (cloud.points - xpos[0, b]) @ xmat[0, b])
     near = np.flatnonzero(np.abs(sdf) < 0.01)
     f = frames[near[0]]
     p = cloud.points[near[0]] + f @ palm.pose_pos[0]
@@ -129,7 +129,7 @@ def test_contact_model_of_the_demonstration(demo, model):
 
 def test_normal_filter_drops_points_facing_away():
     """5.2.5: points whose normals do not face the link (e.g. the far side of a thin object) are dropped."""
-    geo = G._geometry()
+    geo = G.hand_geometry()
     fk = geo.fk
     xpos, xmat = fk(np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(24))
     b = fk.index("palm")
@@ -201,12 +201,12 @@ def test_query_density_peaks_at_the_demonstrated_pose(demo, model):
     d, cloud = demo
     dens = GN.build_query_densities([model], cloud, np.random.default_rng(0), G.GMParams())
     li = [ld.link for ld in dens.links].index("palm")
-    geo = G._geometry()
+    geo = G.hand_geometry()
     xpos, xmat = geo.fk(d.grip_pos, d.grip_quat, d.grip_joints[None])
     b = geo.fk.index("palm")
     pos = np.stack([xpos[0, b], xpos[0, b] + [0.05, 0, 0], xpos[0, b]])
-    turn = TF.rot_to_quat(xmat[0, b] @ TF.axis_angle_mat(np.array([0, 0, 1.0]), np.pi / 2))
-    quat = np.stack([TF.rot_to_quat(xmat[0, b]), TF.rot_to_quat(xmat[0, b]), turn])
+    turn = T.rot_to_quat(xmat[0, b] @ T.axis_angle_mat(np.array([0, 0, 1.0]), np.pi / 2))
+    quat = np.stack([T.rot_to_quat(xmat[0, b]), T.rot_to_quat(xmat[0, b]), turn])
     m = np.zeros(3, int)
     q = dens.density(li, dens.neighbours(li, m, pos, quat, 16), pos, quat)
     assert q[0] > 0.5 and q[1] < 0.01 * q[0] and q[2] < 0.01 * q[0]
@@ -250,8 +250,8 @@ def test_same_seed_same_candidates(demo, model):
 
     # The demonstrated approach, moved rigidly onto each new grip: waypoints relative to the last are the demo's.
     def relative(w):
-        inv = np.broadcast_to(TF.quat_conj(w[-1, 23:27]), (len(w), 4))
-        return TF.quat_rotate(inv, w[:, 20:23] - w[-1, 20:23]), TF.quat_mul(inv, w[:, 23:27])
+        inv = np.broadcast_to(T.quat_conj(w[-1, 23:27]), (len(w), 4))
+        return T.quat_rotate(inv, w[:, 20:23] - w[-1, 20:23]), T.quat_mul(inv, w[:, 23:27])
 
     (dp, dq), (gp, gq) = relative(model.approach), relative(a.waypoints[0])
     assert np.allclose(gp, dp, atol=1e-9) and np.allclose(np.abs(np.sum(gq * dq, axis=1)), 1, atol=1e-9)
@@ -308,11 +308,11 @@ def test_candidates_table_schema(tmp_path, demo, model):
 def test_transfer_to_a_larger_can_lifts_it(model, executor):
     """Acceptance (issue 10): learned on a demonstrated can grasp, transferred to a 10 % larger can seen from
     another side (a single noisy view, no calibration shift), the top-ranked grasp lifts it in simulation."""
-    cloud = T.view_cloud(
-        T.primitive_scene("can", BIG, with_hand=False), (0.45, -0.35, 0.5), rng=np.random.default_rng(5)
+    cloud = GMH.view_cloud(
+        GMH.primitive_scene("can", BIG, with_hand=False), (0.45, -0.35, 0.5), rng=np.random.default_rng(5)
     )
     p = G.GMParams(n_seeds=10000, anneal_steps=(10, 40))
     g = GN.generate([model], cloud, np.random.default_rng(0), p, n_select=10)
-    o = executor.run(T.primitive_scene("can", BIG), g.waypoints[:3], g.close_ctrl[:3]).outcomes
+    o = executor.run(GMH.primitive_scene("can", BIG), g.waypoints[:3], g.close_ctrl[:3]).outcomes
     assert o.success.iloc[0], o
     assert not o.table_collision.iloc[0]

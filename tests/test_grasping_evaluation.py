@@ -1,4 +1,4 @@
-"""The Table 5.2 counterpart (pipeline.grasping.evaluation): known counts give known rates and Wilson intervals;
+"""The Table 5.2 counterpart (pipeline.grasping.evaluation.generative): known counts give known rates and Wilson intervals;
 table collisions and contact at waypoint 0 are left out; the top-ranked grasp is the best-ranked counted one."""
 
 import math
@@ -7,8 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.grasping import evaluation as E
-from pipeline.grasping import thesis_values as TV
+from pipeline.grasping.evaluation import generative as GE
+from pipeline.reporting import thesis_values as TV
 
 
 def _source(spec, ranked=True):
@@ -42,7 +42,7 @@ RANDOM = {
 
 @pytest.fixture(scope="module")
 def table():
-    return E.evaluate({"gm": _source(GM), "random": _source(RANDOM, ranked=False)}).set_index("class_name")
+    return GE.evaluate({"gm": _source(GM), "random": _source(RANDOM, ranked=False)}).set_index("class_name")
 
 
 def test_known_counts_give_known_rates(table):
@@ -72,23 +72,23 @@ def test_wilson_intervals_are_the_known_values(table):
 
 
 def test_collisions_never_count(table):
-    ex = E.executed(*_source(GM))
+    ex = GE.executed(*_source(GM))
     assert not ex.loc[ex.table_collision | ex.start_contact | (ex.outcome == "unstable"), "counted"].any()
     # a rollout table with the simulator's own `counted` column is taken as it is
     r, c = _source(GM)
     r["counted"] = True
-    assert E.executed(r, c)["counted"].all()
+    assert GE.executed(r, c)["counted"].all()
 
 
 def test_thesis_values_beside_and_empty_classes():
     assert TV.TABLE_5_2["Total"] == (45.8, 63.2) and len(TV.TABLE_5_2) == 21
-    t = E.evaluate({"gm": _source({"x": ("can", [COLL_S])})}).set_index("class_name")
+    t = GE.evaluate({"gm": _source({"x": ("can", [COLL_S])})}, thesis=TV.table_5_2()).set_index("class_name")
     assert t.loc["can", "gm_counted"] == 0 and np.isnan(t.loc["can", "gm_average"])
     assert t.loc["can", "thesis_top"] == pytest.approx(0.926)
-    assert "gm average % (95 % CI)" in E.markdown_view(t.reset_index(), ("gm",)).columns
+    assert "gm average % (95 % CI)" in GE.markdown_view(t.reset_index(), ("gm",)).columns
 
 
 def test_same_scenes_only():
     extra = {**RANDOM, "d": ("ball", [S])}
-    t = E.evaluate({"gm": _source(GM), "random": _source(extra, ranked=False)}).set_index("class_name")
+    t = GE.evaluate({"gm": _source(GM), "random": _source(extra, ranked=False)}).set_index("class_name")
     assert "ball" not in t.index and t.loc["Total", "random_counted"] == 11

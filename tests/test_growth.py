@@ -78,7 +78,7 @@ def test_run_table_and_plot(tmp_path):
     np.testing.assert_allclose(per_unit.inference_baseline_ms, [1, 2, 3])
     assert per_unit.mdl_top.iloc[0] == pytest.approx(0.7)  # mean of the two best of (0.5, 0.9)
     np.testing.assert_allclose(per_unit.mdl_top_baseline, 0.7 * np.arange(1, 4))
-    from pipeline.core.io import save_figure
+    from pipeline.core.formats import save_figure
 
     save_figure(growth.plot(df, "toy"), tmp_path / "g.png")
     assert (tmp_path / "g.png").stat().st_size > 1000

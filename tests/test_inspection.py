@@ -28,7 +28,7 @@ def test_projection_follows_children_down():
 
 def test_render_colours_the_support(tmp_path):
     from pipeline.chop.features import gabor_filters
-    from pipeline.core.io import save_figure
+    from pipeline.core.formats import save_figure
 
     img = np.zeros((28, 28), np.uint8)
     sup = project_to_layer1(tables(), 3, [0])

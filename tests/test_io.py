@@ -1,4 +1,4 @@
-"""pipeline.core.io: atomic Parquet with schema and metadata, seeds, MCAP round trips, logging."""
+"""pipeline.core (seeds, atomic, sealing, formats, mcap, stage): atomic Parquet with schema and metadata, seeds, MCAP round trips, logging."""
 
 import os
 
@@ -8,22 +8,11 @@ import pyarrow as pa
 import pytest
 
 from pipeline import __version__
-from pipeline.core.io import (
-    FRAME_TRANSFORM_SCHEMA,
-    McapLog,
-    atomic_path,
-    config_hash,
-    derive_seed,
-    frame_transform,
-    mcap_summary,
-    progress,
-    read_mcap,
-    read_metadata,
-    read_parquet,
-    rng_for,
-    stage_logger,
-    write_parquet,
-)
+from pipeline.core.atomic import atomic_path
+from pipeline.core.formats import read_metadata, read_parquet, write_parquet
+from pipeline.core.mcap import FRAME_TRANSFORM_SCHEMA, McapLog, frame_transform, mcap_summary, read_mcap
+from pipeline.core.seeds import config_hash, derive_seed, rng_for
+from pipeline.core.stage import progress, stage_logger
 
 SCHEMA = pa.schema([("a", pa.int64()), ("b", pa.string())])
 
@@ -111,7 +100,7 @@ def test_seed_does_not_depend_on_python_hash_seed(tmp_path):
     import subprocess
     import sys
 
-    code = "from pipeline.core.io import derive_seed; print(derive_seed(9, 'stage', 'shard', 2))"
+    code = "from pipeline.core.seeds import derive_seed; print(derive_seed(9, 'stage', 'shard', 2))"
     outs = {
         subprocess.run(
             [sys.executable, "-c", code],
@@ -173,14 +162,14 @@ def _killed_writer(code, tmp_path):
 
     from conftest import ROOT
 
-    script = f"import os, signal\nfrom pipeline.core.io import McapLog, atomic_path\n{code}\nos.kill(os.getpid(), signal.SIGKILL)\n"
+    script = f"import os, signal\nfrom pipeline.core.atomic import atomic_path\nfrom pipeline.core.mcap import McapLog\n{code}\nos.kill(os.getpid(), signal.SIGKILL)\n"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert proc.returncode == -9, proc.stderr
 
 
 def test_killed_mcap_leaves_a_hidden_partial_that_the_next_write_removes(tmp_path):
-    from pipeline.core.io import partial_files
+    from pipeline.core.atomic import partial_files
 
     out = tmp_path / "run"
     out.mkdir()
@@ -214,7 +203,7 @@ def test_killed_parquet_write_is_removed_by_the_next_write(tmp_path):
 
 
 def test_partials_of_a_name_are_not_those_of_a_longer_name(tmp_path):
-    from pipeline.core.io import partial_files, remove_partials
+    from pipeline.core.atomic import partial_files, remove_partials
 
     for name in (".a.partial-1.txt", ".a.b.partial-1.txt", ".ab.partial-1.txt", "a.partial-1.txt"):
         (tmp_path / name).write_text("")
@@ -250,7 +239,7 @@ def test_stage_removes_partials_of_its_outputs(tmp_path):
     import sys
     from types import SimpleNamespace
 
-    from pipeline.core.io import Stage
+    from pipeline.core.stage import Stage
 
     mine, theirs = tmp_path / "0.parquet", tmp_path / "1.parquet"
     (tmp_path / ".0.parquet.partial-abcdefgh.parquet").write_bytes(b"")

@@ -4,7 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.grasping import mcnemar as M
+from pipeline.grasping.evaluation import mcnemar as MC
+from pipeline.reporting import thesis_values as TV
 
 
 @pytest.mark.parametrize(
@@ -12,68 +13,74 @@ from pipeline.grasping import mcnemar as M
     [(("gea1", "gm"), 0.0442, 0.0414), (("gea2", "gm"), 0.0665, 0.0636)],
 )
 def test_table_5_5_known_answers(pair, p_cc, p_exact):
-    res = M.test(np.array(M.TABLE_5_5[pair]))
+    res = MC.test(np.array(TV.TABLE_5_5[pair]))
     assert res["p_chi2_cc"] == pytest.approx(p_cc, abs=5e-5)
     assert res["p_exact"] == pytest.approx(p_exact, abs=5e-5)
-    assert res["p_chi2_cc"] == pytest.approx(M.TABLE_5_5_P[pair], abs=5e-5)
+    assert res["p_chi2_cc"] == pytest.approx(TV.TABLE_5_5_P[pair], abs=5e-5)
 
 
 def test_table_5_5_rates_reproduce_the_printed_percentages():
-    for (first, second), t in M.TABLE_5_5.items():
+    for (first, second), t in TV.TABLE_5_5.items():
         t = np.array(t)
-        assert t.sum() == M.TABLE_5_5_SCENES
-        assert t[0].sum() / t.sum() == pytest.approx(M.TABLE_5_5_RATES[first], abs=5e-4)
-        assert t[:, 0].sum() / t.sum() == pytest.approx(M.TABLE_5_5_RATES[second], abs=5e-4)
+        assert t.sum() == TV.TABLE_5_5_SCENES
+        assert t[0].sum() / t.sum() == pytest.approx(TV.TABLE_5_5_RATES[first], abs=5e-4)
+        assert t[:, 0].sum() / t.sum() == pytest.approx(TV.TABLE_5_5_RATES[second], abs=5e-4)
 
 
 def test_table_2x2_and_swap_symmetry():
     rng = np.random.default_rng(0)
     a, b = rng.random(60) < 0.7, rng.random(60) < 0.5
-    t = M.table_2x2(a, b)
+    t = MC.table_2x2(a, b)
     assert t.sum() == 60 and t[0, 0] == np.sum(a & b) and t[0, 1] == np.sum(a & ~b)
-    swapped = M.table_2x2(b, a)
+    swapped = MC.table_2x2(b, a)
     assert np.array_equal(swapped, t.T)
-    r1, r2 = M.test(t), M.test(swapped)
+    r1, r2 = MC.test(t), MC.test(swapped)
     assert r1["p_chi2_cc"] == pytest.approx(r2["p_chi2_cc"]) and r1["p_exact"] == pytest.approx(r2["p_exact"])
 
 
 @pytest.mark.parametrize("b", [0, 1, 7, 30])
 def test_equal_discordance_gives_p_one(b):
-    res = M.test(np.array([[10, b], [b, 4]]))
+    res = MC.test(np.array([[10, b], [b, 4]]))
     assert res["p_chi2_cc"] == pytest.approx(1.0) and res["p_exact"] == pytest.approx(1.0)
 
 
 def test_exact_and_chi_square_agree_for_large_discordance():
-    res = M.test(np.array([[100, 560], [440, 100]]))
+    res = MC.test(np.array([[100, 560], [440, 100]]))
     assert res["p_exact"] == pytest.approx(res["p_chi2_cc"], rel=0.05)
     assert res["p_chi2_cc"] < 0.001
 
 
 def test_power_formula_against_exact_power():
-    n = M.scenes_for_power(M.THESIS_P10, M.THESIS_P01)
+    n = MC.scenes_for_power(*TV.TABLE_5_5_EFFECT)
     assert 60 <= n <= 90  # the thesis's 49 scenes had about half that
-    assert M.power(n, M.THESIS_P10, M.THESIS_P01) == pytest.approx(0.8, abs=0.05)
-    assert M.power(49, M.THESIS_P10, M.THESIS_P01) < 0.7
-    assert M.power(3 * n, M.THESIS_P10, M.THESIS_P01) > 0.95
-    assert M.power(200, 0.1, 0.1) < 0.05  # no effect: at most alpha (the corrected test is conservative)
+    assert MC.power(n, *TV.TABLE_5_5_EFFECT) == pytest.approx(0.8, abs=0.05)
+    assert MC.power(49, *TV.TABLE_5_5_EFFECT) < 0.7
+    assert MC.power(3 * n, *TV.TABLE_5_5_EFFECT) > 0.95
+    assert MC.power(200, 0.1, 0.1) < 0.05  # no effect: at most alpha (the corrected test is conservative)
 
 
 def test_compare_reproduces_table_5_5_from_outcomes():
-    t = np.array(M.TABLE_5_5[("gea1", "gm")])
+    t = np.array(TV.TABLE_5_5[("gea1", "gm")])
     gea1 = [True] * (t[0, 0] + t[0, 1]) + [False] * (t[1, 0] + t[1, 1])
     gm = [True] * t[0, 0] + [False] * t[0, 1] + [True] * t[1, 0] + [False] * t[1, 1]
-    out = M.compare(pd.DataFrame({"gea1": gea1, "gm": gm}), [("gea1", "gm"), ("gea2", "gm")])
+    out = MC.compare(
+        pd.DataFrame({"gea1": gea1, "gm": gm}),
+        [("gea1", "gm"), ("gea2", "gm")],
+        TV.TABLE_5_5_EFFECT,
+        thesis=TV.TABLE_5_5,
+        thesis_p=TV.TABLE_5_5_P,
+    )
     assert len(out) == 1  # gea2 absent: its pair is skipped
     r = out.iloc[0]
     assert (r["first_only"], r["second_only"]) == (15, 5)
     assert r["p_chi2_cc"] == pytest.approx(0.0442, abs=5e-5) and r["thesis_p"] == 0.0442
     assert r["first_rate"] == pytest.approx(0.776, abs=5e-4) and not r["has_power_80"]
-    md = M.markdown(out)
+    md = MC.markdown(out)
     assert "| # succs | 23 | 15 |" in md and "p = 0.0442" in md
 
 
 def test_exact_power_sizing_is_at_least_connor():
-    n_c = M.scenes_for_power(M.THESIS_P10, M.THESIS_P01)
-    n_e = M.scenes_for_exact_power(M.THESIS_P10, M.THESIS_P01)
+    n_c = MC.scenes_for_power(*TV.TABLE_5_5_EFFECT)
+    n_e = MC.scenes_for_exact_power(*TV.TABLE_5_5_EFFECT)
     assert n_c <= n_e <= n_c + 15
-    assert M.power(n_e, M.THESIS_P10, M.THESIS_P01) >= 0.8 > M.power(n_e - 1, M.THESIS_P10, M.THESIS_P01) - 0.01
+    assert MC.power(n_e, *TV.TABLE_5_5_EFFECT) >= 0.8 > MC.power(n_e - 1, *TV.TABLE_5_5_EFFECT) - 0.01

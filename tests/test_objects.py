@@ -11,21 +11,21 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.core.io import write_parquet
-from pipeline.objects import classes as C
-from pipeline.objects import external as E
-from pipeline.objects import objectset as po
-from pipeline.objects import recipes as R
+from pipeline.core.formats import write_parquet
+from pipeline.objects import classes as OC
+from pipeline.objects import external as EXT
+from pipeline.objects import objectset as OS
+from pipeline.objects import recipes as REC
 from pipeline.objects import silhouettes as SIL
 
 N_VARIANTS = 5  # the most templates any class cycles through
 
 
-@pytest.mark.parametrize("cls", C.CLASSES)
+@pytest.mark.parametrize("cls", OC.CLASSES)
 def test_every_class_is_a_valid_solid(cls):
     """Watertight, positive volume, fits the 0.25 m cube at scale 1.1, stands on z = 0, one body."""
     for i in range(N_VARIANTS):
-        mesh, variant = R.generate(cls, i, seed=1000 + i)
+        mesh, variant = REC.generate(cls, i, seed=1000 + i)
         assert mesh.is_watertight and mesh.is_winding_consistent, (cls, i, variant)
         assert mesh.volume > 0
         assert mesh.body_count == 1
@@ -36,37 +36,37 @@ def test_every_class_is_a_valid_solid(cls):
 
 
 def test_generation_is_deterministic_and_varied():
-    a, va = R.generate("mug", 3, seed=42)
-    b, vb = R.generate("mug", 3, seed=42)
+    a, va = REC.generate("mug", 3, seed=42)
+    b, vb = REC.generate("mug", 3, seed=42)
     assert va == vb and np.array_equal(a.vertices, b.vertices)
-    dims = {tuple(np.round(R.generate("bottle", i, seed=i)[0].extents, 4)) for i in range(10)}
+    dims = {tuple(np.round(REC.generate("bottle", i, seed=i)[0].extents, 4)) for i in range(10)}
     assert len(dims) == 10  # ten bottles, ten shapes
-    variants = {R.generate("mug", i, seed=i)[1] for i in range(12)}
+    variants = {REC.generate("mug", i, seed=i)[1] for i in range(12)}
     assert len(variants) >= 6  # bodies x handles, not one template rescaled
 
 
 def test_class_sizes_are_realistic():
     """Reference sizes within a hand's reach: a few known-answer ranges (metres)."""
-    ball = R.generate("ball", 0, 1)[0]
+    ball = REC.generate("ball", 0, 1)[0]
     assert 0.062 < ball.extents[0] < 0.071  # tennis ball, 6.5-6.9 cm
-    can = R.generate("can", 0, 1)[0]  # soda can
+    can = REC.generate("can", 0, 1)[0]  # soda can
     assert 0.06 < can.extents[0] < 0.07 and 0.105 < can.extents[2] < 0.13
-    fork = R.generate("fork", 0, 1)[0]
+    fork = REC.generate("fork", 0, 1)[0]
     assert fork.extents[2] > 0.14 and fork.extents[1] < 0.012  # long along z, thin
-    mug = R.generate("mug", 0, 1)[0]
+    mug = REC.generate("mug", 0, 1)[0]
     assert mug.extents[0] > mug.extents[1]  # the handle sticks out along +x
 
 
 def test_hollow_vessels_hold_less_than_their_hull():
     for cls in ("mug", "cup", "bowl", "teacup", "jug", "pan"):
-        mesh = R.generate(cls, 0, 7)[0]
+        mesh = REC.generate(cls, 0, 7)[0]
         assert mesh.volume < 0.5 * mesh.convex_hull.volume, cls
 
 
 def _load_profile(name):
     from snakemake.utils import update_config
 
-    from pipeline.core.config import validate_config
+    from pipeline.config import validate_config
 
     config = yaml.safe_load(open("config.yaml"))
     if name:
@@ -80,7 +80,7 @@ def test_thesis_profile_is_the_thesis_split(root, monkeypatch):
     cfg = _load_profile("thesis")["objects"]
     counts = cfg["counts"]
     assert sum(counts.values()) == 294 and min(counts.values()) == 1 and max(counts.values()) == 25
-    specs = po.plan(counts, cfg["test_fraction"], 0)
+    specs = OS.plan(counts, cfg["test_fraction"], 0)
     train = [s for s in specs if s.split == "train"]
     test = [s for s in specs if s.split == "test"]
     assert len(train) == 250 and len({s.class_name for s in train}) == 20
@@ -92,16 +92,16 @@ def test_thesis_profile_is_the_thesis_split(root, monkeypatch):
 def test_every_profile_trains_on_every_class_it_has(root, monkeypatch, profile):
     monkeypatch.chdir(root)
     cfg = _load_profile(profile)["objects"]
-    specs = po.plan(cfg["counts"], cfg["test_fraction"], 1)
+    specs = OS.plan(cfg["counts"], cfg["test_fraction"], 1)
     present = {c for c, n in cfg["counts"].items() if n > 0}
     assert {s.class_name for s in specs if s.split == "train"} == present
     assert any(s.split == "test" for s in specs)
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.dictionaries(st.sampled_from(C.CLASSES), st.integers(0, 30), min_size=1), st.floats(0.0, 0.5))
+@given(st.dictionaries(st.sampled_from(OC.CLASSES), st.integers(0, 30), min_size=1), st.floats(0.0, 0.5))
 def test_test_counts_keep_training_for_every_class(counts, fraction):
-    n_test = po.test_counts(counts, fraction)
+    n_test = OS.test_counts(counts, fraction)
     for c, n in counts.items():
         assert 0 <= n_test[c] <= max(n - 1, 0)  # at least one object of every class trains
         if n >= 2 and sum(counts.values()) * fraction >= 0.5 and sum(n_test.values()):
@@ -109,33 +109,33 @@ def test_test_counts_keep_training_for_every_class(counts, fraction):
 
 
 def test_plan_is_stable_when_other_classes_change():
-    a = {s.object_id: s for s in po.plan({"mug": 4, "can": 3}, 0.2, 5)}
-    b = {s.object_id: s for s in po.plan({"mug": 4, "can": 9, "box": 2}, 0.2, 5)}
+    a = {s.object_id: s for s in OS.plan({"mug": 4, "can": 3}, 0.2, 5)}
+    b = {s.object_id: s for s in OS.plan({"mug": 4, "can": 9, "box": 2}, 0.2, 5)}
     assert all(a[k].seed == b[k].seed for k in a if k.startswith("mug"))
 
 
 def test_make_objects_catalogue_and_load_catalog(tmp_path):
-    objs = po.make_objects({"mug": 2, "fork": 1, "dustpan": 1}, 0.3, 3, results=str(tmp_path))
+    objs = OS.make_objects({"mug": 2, "fork": 1, "dustpan": 1}, 0.3, 3, results=str(tmp_path))
     cat = objs.catalog
-    assert list(cat.columns) == po.CATALOG_SCHEMA.names
+    assert list(cat.columns) == OS.CATALOG_SCHEMA.names
     row = cat.set_index("object_id").loc["fork_00"]
     assert row.placement == "in_water_cup" and (row.weight_min_g, row.weight_max_g) == (40, 80)
     assert cat.set_index("object_id").loc["mug_00"].placement == "random"
     assert cat.set_index("object_id").loc["dustpan_00"].split == "train"
     assert set(cat.split) == {"train", "test"}
-    path = write_parquet(cat, tmp_path / "objects.parquet", po.CATALOG_SCHEMA)
-    back = po.load_catalog(path)
+    path = write_parquet(cat, tmp_path / "objects.parquet", OS.CATALOG_SCHEMA)
+    back = OS.load_catalog(path)
     assert back.object_id.tolist() == cat.object_id.tolist()
     write_parquet(cat.drop(columns=["placement"]), tmp_path / "bad.parquet")
     with pytest.raises(ValueError, match="placement"):
-        po.load_catalog(tmp_path / "bad.parquet")
+        OS.load_catalog(tmp_path / "bad.parquet")
 
 
 def test_table_5_1_and_placements():
-    assert C.WEIGHT_RANGES_G["teapot"] == (500, 800) and C.WEIGHT_RANGES_G["bottle"] == (30, 70)
-    assert all(lo < hi for lo, hi in C.WEIGHT_RANGES_G.values())
-    assert C.placement_rule("cup") == "random" and C.placement_rule("scissors") == "in_water_cup"
-    assert C.placement_rule("bottle") == "upright_turn"
+    assert OC.WEIGHT_RANGES_G["teapot"] == (500, 800) and OC.WEIGHT_RANGES_G["bottle"] == (30, 70)
+    assert all(lo < hi for lo, hi in OC.WEIGHT_RANGES_G.values())
+    assert OC.placement_rule("cup") == "random" and OC.placement_rule("scissors") == "in_water_cup"
+    assert OC.placement_rule("bottle") == "upright_turn"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -148,7 +148,7 @@ def _external(tmp_path, files: dict[str, str | bytes], rows: list[tuple[str, str
         (folder / name).write_bytes(content if isinstance(content, bytes) else content.encode())
     csv = tmp_path / "meshes.csv"
     pd.DataFrame(rows, columns=["file", "class", "split"]).to_csv(csv, index=False)
-    return {row["file"]: (mesh, reason) for row, mesh, reason in E.import_external(folder, csv)}
+    return {row["file"]: (mesh, reason) for row, mesh, reason in EXT.import_external(folder, csv)}
 
 
 def _obj(mesh: trimesh.Trimesh) -> str:
@@ -211,7 +211,7 @@ def test_make_objects_records_rejections(tmp_path):
     (folder / "bad.obj").write_text("")
     csv = tmp_path / "m.csv"
     csv.write_text("file,class,split\nok.obj,box,test\nbad.obj,box,train\n")
-    objs = po.make_objects({"box": 1}, 0.0, 1, external={"folder": str(folder), "csv": str(csv)})
+    objs = OS.make_objects({"box": 1}, 0.0, 1, external={"folder": str(folder), "csv": str(csv)})
     assert "ext_ok" in set(objs.catalog.object_id)
     assert objs.catalog.set_index("object_id").loc["ext_ok", "source"] == "external"
     assert objs.rejected.file.tolist() == ["bad.obj"] and "empty" in objs.rejected.reason[0]
@@ -242,7 +242,7 @@ def test_box_silhouette_is_filled_from_any_view():
 
 
 def test_silhouette_dataset_table(tmp_path):
-    objs = po.make_objects({"mug": 1, "fork": 1}, 0.0, 2)
+    objs = OS.make_objects({"mug": 1, "fork": 1}, 0.0, 2)
     views = SIL.silhouette_views(4, [0, 30])
     small, large = SIL.silhouette_dataset(objs.catalog, objs.meshes, views, [28, 48])
     from pipeline.shapes.datasets import load_images, to_table
@@ -251,7 +251,7 @@ def test_silhouette_dataset_table(tmp_path):
     rows, images = load_images(path)
     assert images.shape == (16, 28, 28) and large.images.shape == (16, 48, 48)
     assert {"object_id", "view_azimuth", "view_elevation"} <= set(rows.columns)
-    assert rows.label.tolist()[:8] == [C.CLASSES.index("mug")] * 8
+    assert rows.label.tolist()[:8] == [OC.CLASSES.index("mug")] * 8
     assert (images.reshape(16, -1) > 0).any(axis=1).all()
 
 
@@ -262,8 +262,8 @@ def test_dag_helpers_read_the_checkpoint(tmp_path):
 
     dag = workflow_dag()  # workflow/rules/dag.py
 
-    objs = po.make_objects({"can": 2}, 0.5, 1)
-    path = write_parquet(objs.catalog, tmp_path / "objects.parquet", po.CATALOG_SCHEMA)
+    objs = OS.make_objects({"can": 2}, 0.5, 1)
+    path = write_parquet(objs.catalog, tmp_path / "objects.parquet", OS.CATALOG_SCHEMA)
     checkpoints = SimpleNamespace(make_objects=SimpleNamespace(get=lambda: SimpleNamespace(
         output=SimpleNamespace(table=str(path)))))  # fmt: skip
     fn = dag.per_object(checkpoints, "results/objects/{object_id}/model.xml")
@@ -277,23 +277,23 @@ def test_mesh_bundle_is_what_a_reader_of_the_written_file_sees(tmp_path):
     error naming the object."""
     from pipeline.objects.meshes import load_mesh, text_digest, write_mesh_text
 
-    objs = po.make_objects({"mug": 1, "can": 1}, 0.0, 3)
-    path = write_parquet(po.mesh_bundle(objs), tmp_path / "meshes.parquet", po.MESHES_SCHEMA)
-    rows = po.load_bundle(path, ["can_00"])
+    objs = OS.make_objects({"mug": 1, "can": 1}, 0.0, 3)
+    path = write_parquet(OS.mesh_bundle(objs), tmp_path / "meshes.parquet", OS.MESHES_SCHEMA)
+    rows = OS.load_bundle(path, ["can_00"])
     assert rows.object_id.tolist() == ["can_00"] and rows.class_name.tolist() == ["can"]
     assert rows.mesh_sha256[0] == objs.catalog.set_index("object_id").loc["can_00", "mesh_sha256"]
     assert rows.mesh_sha256[0] == text_digest(rows.obj[0])
-    for oid, mesh in po.bundle_meshes(path).items():
+    for oid, mesh in OS.bundle_meshes(path).items():
         written = load_mesh(write_mesh_text(objs.texts[oid], tmp_path / f"{oid}.obj"))
         np.testing.assert_array_equal(mesh.vertices, written.vertices)
         np.testing.assert_array_equal(mesh.faces, written.faces)
         assert written.is_watertight
     with pytest.raises(ValueError, match=r"no mesh for \['box_00'\]"):
-        po.load_bundle(path, ["box_00"])
-    bad = po.mesh_bundle(objs)
+        OS.load_bundle(path, ["box_00"])
+    bad = OS.mesh_bundle(objs)
     bad.loc[bad.object_id == "mug_00", "obj"] = bad.loc[bad.object_id == "mug_00", "obj"].str.replace("v 0", "v 1", n=1)
     with pytest.raises(ValueError, match="mesh of mug_00 does not match its digest"):
-        po.load_bundle(write_parquet(bad, tmp_path / "bad.parquet", po.MESHES_SCHEMA))
+        OS.load_bundle(write_parquet(bad, tmp_path / "bad.parquet", OS.MESHES_SCHEMA))
 
 
 def test_dag_catalog_value_and_external_inputs(tmp_path):
@@ -306,8 +306,8 @@ def test_dag_catalog_value_and_external_inputs(tmp_path):
     from tests.conftest import workflow_dag
 
     dag = workflow_dag()
-    objs = po.make_objects({"can": 2}, 0.5, 1)
-    path = write_parquet(objs.catalog, tmp_path / "objects.parquet", po.CATALOG_SCHEMA)
+    objs = OS.make_objects({"can": 2}, 0.5, 1)
+    path = write_parquet(objs.catalog, tmp_path / "objects.parquet", OS.CATALOG_SCHEMA)
     done = SimpleNamespace(make_objects=SimpleNamespace(get=lambda: SimpleNamespace(
         output=SimpleNamespace(table=str(path)))))  # fmt: skip
     value = dag.catalog_value(done, "mesh_sha256")
@@ -337,7 +337,7 @@ def test_only_changed_or_new_objects_are_decomposed_again(tmp_path):
     (tmp_path / "ext").mkdir()
     (tmp_path / "ext" / "block.obj").write_text(_obj(box))
     (tmp_path / "ext" / "objects.csv").write_text("file,class,split\nblock.obj,box,train\n")
-    counts = {c: 0 for c in C.CLASSES} | {"can": 1, "bottle": 1}
+    counts = {c: 0 for c in OC.CLASSES} | {"can": 1, "bottle": 1}
     overlay = {"objects": {"counts": counts, "test_fraction": 0.0,
                            "external": {"folder": "ext", "csv": "ext/objects.csv"}}}  # fmt: skip
     (tmp_path / "overlay.yaml").write_text(yaml.safe_dump(overlay))
@@ -358,6 +358,6 @@ def test_only_changed_or_new_objects_are_decomposed_again(tmp_path):
     assert len(decomposed(second)) == 1, second.stderr[-3000:]
     changed = {p.parent.name for p, t in mtimes.items() if p.stat().st_mtime_ns != t}
     assert changed == {"ext_block"}
-    cat = po.load_catalog(objects / "objects.parquet").set_index("object_id")
+    cat = OS.load_catalog(objects / "objects.parquet").set_index("object_id")
     assert cat.loc["ext_block", "dim_z"] == pytest.approx(0.096)
     assert "Nothing to be done" in run_snakemake(*args, "-n", cwd=tmp_path).stdout

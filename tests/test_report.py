@@ -3,8 +3,9 @@
 import pandas as pd
 import pyarrow as pa
 
-from pipeline.core.io import write_parquet
-from pipeline.core.report import build_report
+from pipeline.core.formats import write_parquet
+from pipeline.reporting import thesis_values as TV
+from pipeline.reporting.report import build_report
 
 
 def test_report_lists_figures_and_tables(tmp_path):
@@ -23,7 +24,7 @@ def test_report_lists_figures_and_tables(tmp_path):
 
 
 def _thesis_tables():
-    from pipeline.core.report import SECTIONS
+    from pipeline.reporting.report import SECTIONS
 
     return sorted({v for s in SECTIONS for v in s.values if v.startswith("Table")})
 
@@ -32,7 +33,7 @@ def test_report_follows_the_thesis_and_says_what_is_absent(tmp_path):
     """Every thesis table the report promises is on the page, with its section; absent artifacts are said so."""
     import numpy as np
 
-    from pipeline.grasping import mcnemar as MC
+    from pipeline.grasping.evaluation import mcnemar as MC
 
     res = tmp_path / "results"
     (res / "chop").mkdir(parents=True)
@@ -43,10 +44,11 @@ def test_report_follows_the_thesis_and_says_what_is_absent(tmp_path):
     )  # fmt: skip
     (res / "chop" / "or_ablation.md").write_text("### OR ablation\n\n| a | b |\n|---|---|\n| 1 | 2 |\n")
     (res / "grasping" / "paired").mkdir(parents=True)
-    t = np.array(MC.TABLE_5_5[("gea1", "gm")])
+    t = np.array(TV.TABLE_5_5[("gea1", "gm")])
     gea1 = [True] * int(t[0].sum()) + [False] * int(t[1].sum())
     gm = [True] * int(t[0, 0]) + [False] * int(t[0, 1]) + [True] * int(t[1, 0]) + [False] * int(t[1, 1])
-    write_parquet(MC.compare(pd.DataFrame({"gea1": gea1, "gm": gm}), [("gea1", "gm")]),
+    write_parquet(MC.compare(pd.DataFrame({"gea1": gea1, "gm": gm}), [("gea1", "gm")], TV.TABLE_5_5_EFFECT,
+                             thesis=TV.TABLE_5_5, thesis_p=TV.TABLE_5_5_P),
                   res / "grasping" / "paired" / "mcnemar.parquet")  # fmt: skip
     out = build_report(res, res / "report" / "index.html", "t", summary_md=res / "report" / "summary.md")
     page = out.read_text()

@@ -131,14 +131,15 @@ NONE = {c: 0 for c in __import__("pipeline.objects.classes", fromlist=["CLASSES"
     ],
 )  # fmt: skip
 def test_contradictory_settings_fail_naming_the_key(settings, match):
-    from pipeline.core.config import ConfigError, validate_config
+    from pipeline.config import validate_config
+    from pipeline.core.config import ConfigError
 
     with pytest.raises(ConfigError, match=match):
         validate_config(_config(**settings))
 
 
 def test_objects_test_fraction_zero_and_custom_dataset_names_are_fine():
-    from pipeline.core.config import validate_config
+    from pipeline.config import validate_config
 
     cfg = _config(objects__counts={**NONE, "box": 1}, objects__test_fraction=0.0,
                   shapes__custom={"mine": {"folder": "f", "csv": "f.csv"}}, shapes__datasets=["mine"])  # fmt: skip
@@ -151,7 +152,7 @@ def test_objects_test_fraction_zero_and_custom_dataset_names_are_fine():
 def test_waypoints_outside_the_workspace_are_a_counted_outcome():
     """A candidate wrist 3 m away, one below the table, one NaN and one zero quaternion: `invalid`, not counted,
     not executed; the good grasp beside them still succeeds (rows keep their order)."""
-    from pipeline.grasping import candidates as K
+    from pipeline.sim import candidates as K
     from pipeline.sim import rollout as R
     from pipeline.sim import scenes as S
 
@@ -177,7 +178,8 @@ def test_waypoints_outside_the_workspace_are_a_counted_outcome():
 def test_a_scene_whose_reference_view_sees_nothing_is_counted(monkeypatch):
     """`random` aims it at the rest position, `gm` gives it no candidates; both name it in
     `scenes_without_cloud` (the candidates table's metadata), neither crashes."""
-    from pipeline.grasping import gm_stages, sources
+    from pipeline.grasping.generative import sources
+    from pipeline.grasping.generative import stages as gm_stages
 
     empty = (np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32))
     monkeypatch.setattr(sources, "decode_cloud", lambda ref: empty)

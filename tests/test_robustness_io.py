@@ -13,15 +13,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from pipeline.core import io
-from pipeline.core.io import (
-    CorruptFileError,
-    quarantine_path,
-    read_metadata,
-    read_parquet,
-    verify_parquet,
-    write_parquet,
-)
+from pipeline.core import atomic
+from pipeline.core.formats import read_metadata, read_parquet, verify_parquet, write_parquet
+from pipeline.core.sealing import DIGEST_KEY, CorruptFileError, quarantine_path
 
 SCHEMA = pa.schema([("scene", pa.int64()), ("waypoints", pa.list_(pa.float32())), ("name", pa.string())])
 
@@ -56,7 +50,7 @@ def test_intact_file_reads_and_keeps_its_metadata(written):
     df = read_parquet(written)
     assert len(df) == 20_000 and df.waypoints[5].dtype == np.float32
     assert read_metadata(written)["seed"] == "3" and "sha256" not in read_metadata(written)
-    assert pq.read_metadata(written).metadata[io.DIGEST_KEY.encode()] != b"0" * 64  # sealed
+    assert pq.read_metadata(written).metadata[DIGEST_KEY.encode()] != b"0" * 64  # sealed
     verify_parquet(written)
     assert pq.read_table(written).num_rows == 20_000  # still a plain Parquet file for any reader
 
@@ -98,7 +92,7 @@ def test_64_zeroed_bytes_in_the_middle_are_detected(written):
 def test_zeroed_bytes_in_a_real_candidates_table(tmp_path):
     """The same on a real candidates table (`candidates.CANDIDATE_SCHEMA`, random-source grasps around a can):
     2,000 grasps of 10 x 27 waypoints."""
-    from pipeline.grasping import candidates as K
+    from pipeline.sim import candidates as K
 
     rng = np.random.default_rng(1)
     theta, z = rng.uniform(0, 2 * np.pi, 500), rng.uniform(0.01, 0.12, 500)
@@ -139,7 +133,7 @@ def test_read_only_folder_reports_without_moving(written, monkeypatch):
     def refuse(*args, **kwargs):
         raise PermissionError(errno.EACCES, "Permission denied")
 
-    monkeypatch.setattr(io.os, "replace", refuse)  # a read-only results folder (root ignores chmod)
+    monkeypatch.setattr(atomic.os, "replace", refuse)  # a read-only results folder (root ignores chmod)
     with pytest.raises(CorruptFileError, match="delete it and run snakemake again"):
         read_parquet(written)
     assert written.exists()
@@ -168,7 +162,7 @@ def test_unwritable_folder_even_as_root(tmp_path, monkeypatch):
     def refuse(*args, **kwargs):
         raise PermissionError(errno.EACCES, "Permission denied", str(kwargs.get("dir")))
 
-    monkeypatch.setattr(io.tempfile, "mkstemp", refuse)
+    monkeypatch.setattr(atomic.tempfile, "mkstemp", refuse)
     with pytest.raises(PermissionError, match=r"cannot write .*t.parquet: Permission denied \(is the results folder"):
         write_parquet(_table(10), tmp_path / "t.parquet", SCHEMA)
     assert list(tmp_path.iterdir()) == []
@@ -199,11 +193,11 @@ def test_full_disk_names_the_path_and_leaves_no_partial(tmp_path, monkeypatch):
 
 def test_full_disk_for_any_atomic_file(tmp_path):
     with pytest.raises(OSError, match=r"cannot write .*fig.png"):
-        with io.atomic_path(tmp_path / "fig.png"):
+        with atomic.atomic_path(tmp_path / "fig.png"):
             raise OSError(errno.ENOSPC, "No space left on device")
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(FileNotFoundError):  # an unrelated error inside the block is not relabelled
-        with io.atomic_path(tmp_path / "fig.png"):
+        with atomic.atomic_path(tmp_path / "fig.png"):
             open(tmp_path / "missing-input.txt")
 
 
@@ -216,13 +210,13 @@ rule all:
 rule a:
     output: "a.parquet"
     run:
-        from pipeline.core.io import write_parquet
+        from pipeline.core.formats import write_parquet
         write_parquet({"x": list(range(20000))}, output[0])
 rule b:
     input: "a.parquet"
     output: "b.txt"
     run:
-        from pipeline.core.io import read_parquet
+        from pipeline.core.formats import read_parquet
         open(output[0], "w").write(str(int(read_parquet(input[0]).x.sum())))
 """
 
@@ -262,7 +256,8 @@ def test_json_artifacts_are_sealed_and_checked(tmp_path):
     """decomposition.json and the CHOP layers' status.json (read by later jobs and by the DAG itself) carry their
     SHA-256 like the binary artifacts: a changed digit is an error naming the file, never a silently wrong number;
     the seal is removed on reading, and numpy scalars go through `default`."""
-    from pipeline.core.io import JSON_DIGEST_KEY, CorruptFileError, read_json, write_json
+    from pipeline.core.formats import JSON_DIGEST_KEY, read_json, write_json
+    from pipeline.core.sealing import CorruptFileError
 
     path = write_json({"n_parts": np.int64(7), "seconds": 1.25, "nested": {"b": [1, 2], "a": None}}, tmp_path / "s.json",
                       default=float)  # fmt: skip

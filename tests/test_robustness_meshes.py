@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from pipeline.objects import external as E
+from pipeline.objects import external as EXT
 from pipeline.objects.classes import CLASSES
 from pipeline.objects.meshes import MeshError, check_as_loaded, to_object_frame, write_mesh
 from pipeline.objects.primitives import SECTIONS, lip_ring, vessel
@@ -49,7 +49,7 @@ def _open(z_cut: float) -> trimesh.Trimesh:
 
 
 def _ok(mesh, **kw):
-    out, note = E.robust_repair(mesh, MAX, **kw)
+    out, note = EXT.robust_repair(mesh, MAX, **kw)
     out = to_object_frame(out)
     check_as_loaded(out)
     return out, note
@@ -63,7 +63,7 @@ def test_open_scan_with_a_small_hole_is_remeshed_and_recorded():
 
 def test_missing_side_is_rejected_with_the_reason():
     with pytest.raises(MeshError, match=r"not repairable: a hole \d+ mm wide"):
-        E.robust_repair(_open(0.02), MAX)
+        EXT.robust_repair(_open(0.02), MAX)
 
 
 def test_inverted_and_duplicated_faces_are_fixed():
@@ -91,7 +91,7 @@ def test_pieces_overlapping_are_joined_debris_dropped_two_objects_rejected():
     far = BOX.copy()
     far.apply_translation([0.1, 0, 0])
     with pytest.raises(MeshError, match="2 separate bodies"):
-        E.robust_repair(trimesh.util.concatenate([BOX, far]), MAX)
+        EXT.robust_repair(trimesh.util.concatenate([BOX, far]), MAX)
 
 
 def test_millimetres_and_centimetres_are_scaled_and_recorded():
@@ -116,9 +116,9 @@ def test_import_records_the_repair(tmp_path):
     (folder / "mm.stl").write_bytes(trimesh.exchange.stl.export_stl(trimesh.creation.box([60.0, 50.0, 120.0])))
     csv = tmp_path / "m.csv"
     csv.write_text("file,class,split\nscan.obj,ball,train\nmm.stl,box,test\n")
-    from pipeline.objects import objectset as po
+    from pipeline.objects import objectset as OS
 
-    objs = po.make_objects({"box": 1}, 0.0, 1, external={"folder": str(folder), "csv": str(csv)})
+    objs = OS.make_objects({"box": 1}, 0.0, 1, external={"folder": str(folder), "csv": str(csv)})
     cat = objs.catalog.set_index("object_id")
     assert "remeshed" in cat.loc["ext_scan", "repair"] and "millimetres" in cat.loc["ext_mm", "repair"]
     assert (cat.loc[cat.source == "procedural", "repair"] == "").all() and objs.rejected.empty
@@ -126,6 +126,6 @@ def test_import_records_the_repair(tmp_path):
 
 def test_a_remesh_that_reshapes_is_rejected(monkeypatch):
     """A remesh is a repair only while it keeps the volume (within `MAX_VOLUME_CHANGE`); else the reason says so."""
-    monkeypatch.setattr(E, "voxel_remesh", lambda mesh, resolution, close: trimesh.creation.icosphere(3, 0.05))
+    monkeypatch.setattr(EXT, "voxel_remesh", lambda mesh, resolution, close: trimesh.creation.icosphere(3, 0.05))
     with pytest.raises(MeshError, match=r"the remesh changed the volume by \+\d+%"):
-        E.robust_repair(_open(0.0395), MAX)
+        EXT.robust_repair(_open(0.0395), MAX)

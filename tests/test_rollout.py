@@ -14,8 +14,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
-from pipeline.core.io import McapLog, mcap_summary, read_mcap  # noqa: E402
-from pipeline.grasping import candidates as K  # noqa: E402
+from pipeline.core.mcap import McapLog, mcap_summary, read_mcap  # noqa: E402
+from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402

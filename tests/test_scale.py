@@ -1,5 +1,5 @@
 """The thesis-scale DAG (issue 14, item 2): its dry run is quick, its shards make jobs of minutes, and the cost
-projection (pipeline.core.scale, scripts/cost_thesis.py) computes what it says from benchmark files."""
+projection (pipeline.reporting.scale, scripts/cost_thesis.py) computes what it says from benchmark files."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ import pytest
 import yaml
 from snakemake.utils import update_config
 
-from pipeline.core import scale
-from pipeline.core.config import validate_config
+from pipeline.config import validate_config
+from pipeline.reporting import scale
 from tests.conftest import ROOT, run_snakemake
 
 THESIS = ROOT / "profiles" / "thesis.yaml"

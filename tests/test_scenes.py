@@ -17,8 +17,8 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from scipy import stats  # noqa: E402
 
+from pipeline.config import validate_config  # noqa: E402
 from pipeline.core import transforms as T  # noqa: E402
-from pipeline.core.config import validate_config  # noqa: E402
 from pipeline.objects.classes import WEIGHT_RANGES_G  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
@@ -268,7 +268,7 @@ def test_the_settled_state_is_at_rest_in_the_grasping_scene():
 
 
 def test_a_scene_row_rebuilds_the_exact_state_after_a_parquet_round_trip(tmp_path):
-    from pipeline.core.io import read_parquet, write_parquet
+    from pipeline.core.formats import read_parquet, write_parquet
 
     src = S.primitive_object_xml("box", BOX)
     cat = pd.DataFrame({"object_id": ["b"], "class_name": ["cup"], "split": ["train"], "placement": ["random"],

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.core.io import rng_for
+from pipeline.core.seeds import rng_for
 from pipeline.shapes import datasets as shapes
 from tests.conftest import ROOT
 
@@ -98,7 +98,7 @@ def test_custom_dataset_and_its_errors(tmp_path):
 def test_table_roundtrip(tmp_path):
     data = shapes.mnist(RES, 7, 3, rng_for(0, "x"), 28)
     data.table["extra"] = np.arange(10)
-    from pipeline.core.io import write_parquet
+    from pipeline.core.formats import write_parquet
 
     write_parquet(shapes.to_table(data), tmp_path / "images.parquet")
     rows, images = shapes.load_images(tmp_path / "images.parquet")

@@ -11,7 +11,8 @@ import time
 import pytest
 from conftest import ROOT, run_snakemake
 
-from pipeline.core.io import mcap_summary, read_metadata, read_parquet
+from pipeline.core.formats import read_metadata, read_parquet
+from pipeline.core.mcap import mcap_summary
 
 SMOKE = ["--configfile", str(ROOT / "profiles" / "smoke.yaml")]
 TRAIN = "results/grasping/rollouts/train/0.parquet"
@@ -26,7 +27,7 @@ def planned(cwd, *targets):
 
 @pytest.mark.slow
 def test_killed_rollout_leaves_no_table_and_rerun_redoes_only_it(tmp_path):
-    from pipeline.core.io import partial_files
+    from pipeline.core.atomic import partial_files
 
     run_snakemake("--cores", "2", TRAIN, *SMOKE, cwd=tmp_path)
     table = read_parquet(tmp_path / TRAIN)

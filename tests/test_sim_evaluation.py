@@ -1,12 +1,12 @@
-"""The simulated evaluation (pipeline.grasping.sim_evaluation; thesis 5.5, Tables 5.3-5.4, Figure 5.12) on a
+"""The simulated evaluation (pipeline.grasping.evaluation.simulated; thesis 5.5, Tables 5.3-5.4, Figure 5.12) on a
 hand-made test set whose confusion counts, recalls, top-grasp success and rank curve are known."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.grasping import sim_evaluation as SE
-from pipeline.grasping import thesis_values as TV
+from pipeline.grasping.evaluation import simulated as SE
+from pipeline.reporting import thesis_values as TV
 
 # Two scenes: a (3 grasps), b (2 grasps). GM's rank order: a0 a1 a2, b0 b1.
 TEST = pd.DataFrame({
@@ -36,7 +36,7 @@ def test_confusion_counts_and_recalls():
 
 
 def test_top_grasp_and_rank_curve():
-    out = SE.evaluate(TEST, PRED)
+    out = SE.evaluate(TEST, PRED, thesis=TV.simulated_evaluation())
     top = out["top_grasp"].set_index("method")
     assert (top.loc["gm", "top_successes"], top.loc["gm", "top_scenes"]) == (0, 2)  # a0, b0 both fail
     assert (top.loc["gea1", "top_successes"], top.loc["gea1", "top_scenes"]) == (2, 2)  # a1, b1
@@ -106,7 +106,7 @@ def _dag_and_rules():
 
 
 def test_dag_inputs_follow_the_init_and_the_models():
-    from pipeline.core.config import validate_config
+    from pipeline.config import validate_config
 
     dag, rules = _dag_and_rules()
     c = validate_config({"evaluative": {"models": ["em2"]}})

@@ -8,14 +8,15 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import yaml  # noqa: E402
 
-from pipeline.core.config import validate_config  # noqa: E402
-from pipeline.core.io import read_parquet, write_parquet  # noqa: E402
-from pipeline.grasping import candidates as K  # noqa: E402
-from pipeline.grasping import sources as G  # noqa: E402
-from pipeline.grasping import surface as SF  # noqa: E402
+from pipeline.config import validate_config  # noqa: E402
+from pipeline.core.formats import read_parquet, write_parquet  # noqa: E402
+from pipeline.grasping.generative import sources as SRC  # noqa: E402
+from pipeline.sim import candidates as K  # noqa: E402
+from pipeline.sim import catalog as CAT
 from pipeline.sim import rollout as R  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
+from pipeline.sim import views as SV
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +28,7 @@ def sim():
 
 
 def test_stages_end_to_end(tmp_path, sim):
-    catalog = SS.write_primitive_objects(tmp_path / "prims")
+    catalog = CAT.write_primitive_objects(tmp_path / "prims")
     scenes = SS.sample_scenes(catalog, sim, "train", 0, np.random.default_rng(0), seed=1)
     assert scenes.settled_pos.isna().all()  # drawn, not yet settled
     scenes = SS.settle_scenes(scenes, sim)
@@ -39,26 +40,18 @@ def test_stages_end_to_end(tmp_path, sim):
         rows += SS.render_scene_views(row.to_dict(), sim, np.random.default_rng(2), "ray", robot_view=True)
     import pandas as pd
 
-    views = pd.DataFrame(rows, columns=SS.VIEW_SCHEMA.names)
-    write_parquet(views, tmp_path / "views.parquet", SS.VIEW_SCHEMA)
+    views = pd.DataFrame(rows, columns=SV.VIEW_SCHEMA.names)
+    write_parquet(views, tmp_path / "views.parquet", SV.VIEW_SCHEMA)
     views = read_parquet(tmp_path / "views.parquet")
     assert len(views) == 2 * 4 and set(views.view) == {-1, 0, 1, 2}
     ref = views[views.reference]
     assert len(ref) == 2
-    pts, nrm = SS.decode_cloud(ref.iloc[0])
+    pts, nrm = SV.decode_cloud(ref.iloc[0])
     assert len(pts) > 100 and pts.shape == nrm.shape
-    # every stored cloud carries its Eq. 5.1-5.2 surface features (15 mm), as grasping.surface computes them
-    snrm, curv, d1 = SS.decode_features(ref.iloc[0])
-    want = SF.surface_features(pts.astype(float), eye=np.asarray(ref.iloc[0]["eye"]))
-    assert snrm.shape == pts.shape and curv.shape == (len(pts), 2) and d1.shape == pts.shape
-    assert np.allclose(curv, want.features, atol=1e-3) and np.allclose(snrm, want.normals, atol=1e-5)
-    assert (curv[:, 0] >= curv[:, 1] - 1e-4).all() and np.allclose(np.linalg.norm(d1, axis=1), 1, atol=1e-4)
-    assert np.abs(np.einsum("ij,ij->i", d1, snrm)).max() < 1e-4
-    assert (np.einsum("ij,ij->i", snrm, np.asarray(ref.iloc[0]["eye"]) - pts) > 0).mean() > 0.99  # towards the sensor
     assert (views[~views.reference].n_points == 0).all()
-    img = SS.decode_image(views.iloc[0])
+    img = SV.decode_image(views.iloc[0])
     assert img.shape == (224, 224, 3) and img.any()
-    cands = G.generate_candidates(scenes, views, sim, np.random.default_rng(3), "random")
+    cands = SRC.generate_candidates(scenes, views, sim, np.random.default_rng(3), "random")
     write_parquet(cands, tmp_path / "cands.parquet", K.CANDIDATE_SCHEMA)
     cands = read_parquet(tmp_path / "cands.parquet")
     assert len(cands) == 6 and set(cands.source) == {"random"}
@@ -104,7 +97,7 @@ def test_an_unknown_candidate_source_is_named(sim):
     import pandas as pd
 
     with pytest.raises(ValueError, match="known sources are \\['gm', 'random'\\]"):
-        G.generate_candidates(pd.DataFrame(), pd.DataFrame({"reference": []}), sim, np.random.default_rng(0), "em1")
+        SRC.generate_candidates(pd.DataFrame(), pd.DataFrame({"reference": []}), sim, np.random.default_rng(0), "em1")
 
 
 def _inside_box(points, pos, quat, half, tol):
@@ -138,7 +131,7 @@ def test_views_show_the_settled_scene_the_grasps_run_on(sim, backend, monkeypatc
     views = SS.render_scene_views(row, {**sim, "camera": {**sim["camera"], "clouds": "all"}}, np.random.default_rng(0),
                                   backend)  # fmt: skip
     for v in views:
-        pts = SS.decode_cloud(v)[0] - np.asarray(v["shift"])
+        pts = SV.decode_cloud(v)[0] - np.asarray(v["shift"])
         assert len(pts) > 200
         assert _inside_box(pts, row["settled_pos"], row["settled_quat"], half, 0.006) > 0.99
         assert _inside_box(pts, placed[:3], placed[3:], half, 0.006) < 0.8

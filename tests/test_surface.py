@@ -5,7 +5,7 @@ import time
 import numpy as np
 import pytest
 
-from pipeline.grasping import surface as SF
+from pipeline.grasping.generative import surface as SF
 
 
 def view_samples(kind: str, rng: np.random.Generator, spacing=0.0015, noise=0.0):

@@ -11,9 +11,10 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from tests.helpers.grasp_data import synthetic_grasp_data
 
-from pipeline.grasping.evaluative import ModelSpec, build_model, network
-from pipeline.grasping.training import (
+from pipeline.grasping.evaluative.networks import ModelSpec, build_model, network
+from pipeline.grasping.evaluative.training import (
     IMAGENET_MEAN,
     IMAGENET_STD,
     METRIC_COLUMNS,
@@ -26,7 +27,6 @@ from pipeline.grasping.training import (
     save_model,
     save_state,
     stem_features,
-    synthetic_grasp_data,
     train,
 )
 
@@ -75,7 +75,7 @@ def test_learns_image_and_grasp_interaction(name, lr, epochs):
 
 def test_metrics_table_and_logging(caplog):
     data = synthetic_grasp_data(8, 4, 32, seed=0)
-    with caplog.at_level(logging.INFO, logger="pipeline.grasping.training"):
+    with caplog.at_level(logging.INFO, logger="pipeline.grasping.evaluative.training"):
         state, m = train(small_model("em1", "pretrain"), data, data, TrainConfig(epochs=2, batch_size=8))
     assert list(m.columns) == METRIC_COLUMNS and list(m["epoch"]) == [1, 2]
     assert (m["device"] == "cpu").all() and (m["images_per_s"] > 0).all()

@@ -8,11 +8,14 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.core.config import validate_config
-from pipeline.core.io import mcap_summary, read_mcap, rng_for
-from pipeline.grasping import candidates as K
-from pipeline.grasping import mcnemar as MC
-from pipeline.grasping import trial as TR
+from pipeline.config import validate_config
+from pipeline.core.mcap import mcap_summary, read_mcap
+from pipeline.core.seeds import rng_for
+from pipeline.grasping.evaluation import mcnemar as MC
+from pipeline.grasping.evaluation import trial as TRIAL
+from pipeline.reporting import thesis_values as TV
+from pipeline.sim import candidates as K
+from pipeline.sim import catalog as CAT
 from pipeline.sim import hand as H
 from pipeline.sim import stages as SS
 
@@ -44,7 +47,7 @@ def _table(cands):
 def test_feasibility_rejects_table_contact_and_out_of_reach():
     down = (0.0, 1.0, 0.0, 0.0)  # fingers pointing down: the hand reaches about 0.5 m below its mount
     cands = _table([_candidate([0, 0, 0.6], down), _candidate([0, 0, 0.3], down), _candidate([0.9, 0, 0.6], down)])
-    f = TR.feasible(cands)
+    f = TRIAL.feasible(cands)
     assert f["feasible"].tolist() == [True, False, False]
     assert f["table_margin_m"][0] > 0.05 > f["table_margin_m"][1]  # 30 cm up, the fingers are in the table
     assert f["in_workspace"].tolist() == [True, True, False]
@@ -52,7 +55,7 @@ def test_feasibility_rejects_table_contact_and_out_of_reach():
     c = _candidate([0, 0, 0.6], down)
     w = c["waypoints"].reshape(K.NWAYPOINTS, -1).copy()
     w[4, H.POS] = [0, 0, 0.2]
-    f2 = TR.feasible(_table([{**c, "waypoints": w.ravel()}]))
+    f2 = TRIAL.feasible(_table([{**c, "waypoints": w.ravel()}]))
     assert not f2["feasible"][0]
 
 
@@ -61,31 +64,31 @@ def test_pick_takes_each_methods_top_feasible_and_gm_order():
     ok = np.array([False, True, True, True, False])
     stub = lambda c, v, rng: c["candidate_id"].to_numpy(float)  # noqa: E731  (prefers the last candidate)
     rngs = {m: np.random.default_rng(0) for m in ("gm", "stub")}
-    picks = pd.DataFrame(TR.pick(cands, {"scene_id": "s"}, ok, {"gm": TR.rank_gm, "stub": stub}, rngs))
+    picks = pd.DataFrame(TRIAL.pick(cands, {"scene_id": "s"}, ok, {"gm": TRIAL.rank_gm, "stub": stub}, rngs))
     gm, st = picks.set_index("method").loc["gm"], picks.set_index("method").loc["stub"]
     assert gm["candidate_id"] == 1 and gm["method_rank"] == 1  # 0 was infeasible
     assert st["candidate_id"] == 3 and st["method_rank"] == 1 and st["gm_rank"] == 3
-    none = TR.pick(cands, {"scene_id": "s"}, np.zeros(5, bool), {"gm": TR.rank_gm}, rngs)
+    none = TRIAL.pick(cands, {"scene_id": "s"}, np.zeros(5, bool), {"gm": TRIAL.rank_gm}, rngs)
     assert none[0]["candidate_id"] == -1 and math.isnan(none[0]["score"])
 
 
 def test_random_ranking_is_seeded_and_a_permutation():
     cands = _table([_candidate([0, 0, 0.3])] * 20)
-    a = TR.rank_random(cands, {}, np.random.default_rng(3))
-    b = TR.rank_random(cands, {}, np.random.default_rng(3))
+    a = TRIAL.rank_random(cands, {}, np.random.default_rng(3))
+    b = TRIAL.rank_random(cands, {}, np.random.default_rng(3))
     assert np.array_equal(a, b) and sorted(a) == list(range(20))
 
 
 def test_trial_objects_split_or_list():
     cat = pd.DataFrame({"object_id": ["a", "b", "c"], "split": ["train", "test", "test"]})
-    assert TR.trial_objects(cat, "test")["object_id"].tolist() == ["b", "c"]
-    assert TR.trial_objects(cat, ["a"])["split"].tolist() == ["trial"]
+    assert TRIAL.trial_objects(cat, "test")["object_id"].tolist() == ["b", "c"]
+    assert TRIAL.trial_objects(cat, ["a"])["split"].tolist() == ["trial"]
     with pytest.raises(ValueError, match="not in the object catalogue"):
-        TR.trial_objects(cat, ["zz"])
+        TRIAL.trial_objects(cat, ["zz"])
 
 
 def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
-    catalog = SS.write_primitive_objects(tmp_path / "prims")
+    catalog = CAT.write_primitive_objects(tmp_path / "prims")
     sim = dict(cfg["sim"])
     trial = {
         **cfg["trial"],
@@ -94,16 +97,16 @@ def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
         "executor": {"lift_s": 1.0, "hold_s": 1.0},
     }
     first = lambda c, v, rng: -c["candidate_id"].to_numpy(float)  # noqa: E731  (the random source's order)
-    methods = {"random": TR.rank_random, "stub": first, "copy": first}
+    methods = {"random": TRIAL.rank_random, "stub": first, "copy": first}
     rng = lambda *s: rng_for(7, "paired_trial", 0, *s)  # noqa: E731
-    out = TR.run_shard(catalog, sim, trial, 0, rng, methods=methods, mcap_path=tmp_path / "t.mcap")
+    out = TRIAL.run_shard(catalog, sim, trial, 0, rng, methods=methods, mcap_path=tmp_path / "t.mcap")
     o, scenes, views = out["outcomes"], out["scenes"], out["views"]
     assert len(scenes) == 2 and (views["view"] == -1).all() and views["reference"].all()
     assert scenes["scene_id"].str.startswith("trial-").all() and set(scenes["object_id"]) <= set(
         catalog.loc[catalog["split"] == "test", "object_id"]
     )
     assert np.allclose([a[0] for a in scenes["cam_azimuth"]], sim["robot_camera"]["azimuth"])
-    assert len(o) == 2 * 3 and set(o.columns) == set(TR.OUTCOME_SCHEMA.names)
+    assert len(o) == 2 * 3 and set(o.columns) == set(TRIAL.OUTCOME_SCHEMA.names)
     stub, copy = o[o.method == "stub"].set_index("scene_id"), o[o.method == "copy"].set_index("scene_id")
     # identical rankings pick the same grasp, which runs once: both get its outcome, both marked shared
     assert (stub["candidate_id"] == copy["candidate_id"]).all()
@@ -121,11 +124,11 @@ def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
         ids = {e["id"] for e in scene["entities"]}
         assert {"table", "object"} <= ids and any(i.startswith("hand/") for i in ids)
     # the paired table McNemar reads
-    wide = TR.paired(o)
+    wide = TRIAL.paired(o)
     assert set(wide.columns) == {"random", "stub", "copy"} and len(wide) == int(
         o.groupby("scene_id")["valid"].all().sum()
     )
-    res = MC.compare(wide, [("stub", "copy")])
+    res = MC.compare(wide, [("stub", "copy")], TV.TABLE_5_5_EFFECT)
     assert res.iloc[0]["first_only"] == res.iloc[0]["second_only"] == 0 and res.iloc[0]["p_chi2_cc"] == 1.0
 
 
@@ -138,45 +141,45 @@ def test_disagreements_order_and_figure(tmp_path):
             "valid": True,
         }
     )
-    d = TR.disagreements(o, "gea1", "gm")
+    d = TRIAL.disagreements(o, "gea1", "gm")
     assert d.index.tolist() == ["a", "b"] and d["first_wins"].tolist() == [True, False]
-    assert TR.disagreements(o, "gea2", "gm").empty
+    assert TRIAL.disagreements(o, "gea2", "gm").empty
 
 
 def test_network_ranker_scores_every_candidate(tmp_path):
     """gea1 through the evaluative package's API: a small EM1 saved and loaded (weights_only), scores in [0, 1]."""
-    from pipeline.grasping import evaluative as EV
-    from pipeline.grasping import training as TRN
+    from pipeline.grasping.evaluative import networks as EV
+    from pipeline.grasping.evaluative import training as TRN
 
     net = EV.network(EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch"))
     path = TRN.save_model(tmp_path / "em1.pt", net)
-    ranker = TR.network_rankers({"gea1": path})["gea1"]
+    ranker = TRIAL.network_rankers({"gea1": path})["gea1"]
     cands = _table([_candidate([0, 0, 0.3 + 0.01 * i]) for i in range(4)]).assign(grasp_type_index=[0, 1, 2, 3])
     img = np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8)
     view = {"scene_id": "s", "eye": [0.5, 0.0, 0.5], "quat": [1.0, 0, 0, 0], "image_size": 64, "image": img.tobytes()}
     scores = ranker(cands, view, np.random.default_rng(0))
     assert scores.shape == (4,) and ((scores >= 0) & (scores <= 1)).all()
-    data = TR.trial_data(cands, view, 32)
+    data = TRIAL.trial_data(cands, view, 32)
     assert data.images.shape == (1, 32, 32, 3) and data.grasp.shape == (4, 280) and (data.view_index == 0).all()
     assert np.allclose(data.grasp[:, 270:].argmax(1), [0, 1, 2, 3])
 
 
 def test_feasibility_defaults_are_the_schema_defaults(cfg):
-    assert TR.Feasibility.from_config(cfg["trial"]["feasibility"]) == TR.Feasibility()
-    assert TR.Feasibility.from_config({}) == TR.Feasibility()
+    assert TRIAL.Feasibility.from_config(cfg["trial"]["feasibility"]) == TRIAL.Feasibility()
+    assert TRIAL.Feasibility.from_config({}) == TRIAL.Feasibility()
 
 
 def test_scene_mcap_entities_cloud_and_images(tmp_path, cfg):
     import base64
 
-    from pipeline.core.io import McapLog
+    from pipeline.core.mcap import McapLog
     from pipeline.sim import scene_mcap as SM
     from pipeline.sim import scenes as S
 
-    catalog = SS.write_primitive_objects(tmp_path / "prims")
+    catalog = CAT.write_primitive_objects(tmp_path / "prims")
     row = SS.sample_scenes(catalog, {**cfg["sim"], "scenes_per_shard": 1}, "test", 0, np.random.default_rng(0)).iloc[0]
     row = row.to_dict()
-    scene = S.build_scene(row, SS.object_source(row))
+    scene = S.build_scene(row, CAT.object_source(row))
     msg = SM.scene_update(scene, 0)
     ents = {e["id"]: e for e in msg["entities"]}
     assert ents["table"]["cubes"][0]["size"] == {"x": 1.0, "y": 1.0, "z": 0.05}

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from pipeline.chop.layers import Params
-from pipeline.core.config import validate_config
+from pipeline.config import validate_config
 from tests.conftest import ROOT, rule, workflow_dag
 
 dag = workflow_dag()

@@ -4,7 +4,7 @@ the evaluation reads the test shards of GM and of the random baseline, and the t
 import copy
 from types import SimpleNamespace
 
-from pipeline.core.config import validate_config
+from pipeline.config import validate_config
 from tests.conftest import rule, workflow_dag
 
 dag = workflow_dag()

@@ -150,7 +150,7 @@ class Candidate:
         return 1 + len(self.pairs)
 
 
-def _n_labels_star(c: int, pairs: tuple, n_edge: int) -> int:
+def n_labels_star(c: int, pairs: tuple, n_edge: int) -> int:
     return len({c, *[q // n_edge for q in pairs]}) + len({q % n_edge for q in pairs})
 
 
@@ -202,7 +202,7 @@ def beam_search(
         if not keys:
             break
         n_nodes = np.array([1 + len(k[1]) for k in keys])
-        n_ls = np.array([_n_labels_star(k[0], k[1], g.n_edge) for k in keys])
+        n_ls = np.array([n_labels_star(k[0], k[1], g.n_edge) for k in keys])
         m_eff = np.minimum(counts, [disjoint_bound(k[0], k[1], g.n_edge, label_counts) for k in keys])
         vals = mdl.value(m_eff, n_nodes, n_ls, v, e, ldata, b)
         for k, cnt_k, val in zip(keys, counts, vals):

@@ -18,7 +18,7 @@ import numpy as np
 from scipy import sparse
 
 from pipeline.chop import mdl
-from pipeline.chop.mining import GraphIndex, _n_labels_star, disjoint_bound
+from pipeline.chop.mining import GraphIndex, disjoint_bound, n_labels_star
 
 
 def instance_supports(inst_nodes: list[np.ndarray], support: sparse.csr_matrix) -> sparse.csr_matrix:
@@ -55,7 +55,7 @@ def select_parts(
     isup = instance_supports(inst_nodes, support)
     owner = np.repeat(np.arange(len(candidates)), [len(a) for a in inst_nodes])
     n_nodes = np.array([c.n_nodes for c in candidates])
-    n_ls = np.array([_n_labels_star(c.centre, c.pairs, g.n_edge) for c in candidates])
+    n_ls = np.array([n_labels_star(c.centre, c.pairs, g.n_edge) for c in candidates])
     ldata, b = g.n_labels(), g.max_out_degree()
     covered = np.zeros(support.shape[1], bool)
     chosen, values = [], []

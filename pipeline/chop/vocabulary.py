@@ -20,7 +20,7 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.chop import features, grouping, layers, mcec
-from pipeline.core.io import read_parquet, read_table
+from pipeline.core.formats import read_parquet, read_table
 
 LAYER1_SCHEMA = pa.schema(
     [
@@ -184,10 +184,10 @@ class Vocabulary:
 def load_vocabulary(folder: str | Path) -> Vocabulary:
     """Read `results/chop/{dataset}/vocabulary/` (parts.parquet carries the learning parameters as metadata)."""
     folder = Path(folder)
-    # checked (pipeline.core.io.read_table): a damaged table raises before a row or its metadata is used
+    # checked (pipeline.core.formats.read_table): a damaged table raises before a row or its metadata is used
     table = read_table(folder / "parts.parquet")
     meta = table.schema.metadata or {}
-    raw = json.loads(meta.get(b"pipeline.chop_params", b"{}"))  # written by pipeline.core.io.write_parquet
+    raw = json.loads(meta.get(b"pipeline.chop_params", b"{}"))  # written by pipeline.core.formats.write_parquet
     params = layers.Params.from_dict(json.loads(raw) if isinstance(raw, str) else raw)
     parts = table.to_pandas()
     modes = read_parquet(folder / "modes.parquet")

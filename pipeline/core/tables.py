@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from pipeline.core.io import atomic_path
+from pipeline.core.atomic import atomic_path
 
 
 def _cell(value, digits: int) -> str:

@@ -22,7 +22,8 @@ import numpy as np
 import pyarrow as pa
 import trimesh
 
-from pipeline.core.io import atomic_path, write_json
+from pipeline.core.atomic import atomic_path
+from pipeline.core.formats import write_json
 from pipeline.objects.classes import WEIGHT_RANGES_G
 from pipeline.objects.meshes import write_mesh
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from pipeline.core.io import atomic_path, remove_partials
+from pipeline.core.atomic import atomic_path, remove_partials
 
 
 class MeshError(ValueError):

@@ -24,7 +24,8 @@ import pandas as pd
 import pyarrow as pa
 import trimesh
 
-from pipeline.core.io import derive_seed, read_parquet
+from pipeline.core.formats import read_parquet
+from pipeline.core.seeds import derive_seed
 from pipeline.objects.classes import CLASSES, WEIGHT_RANGES_G, placement_rule
 from pipeline.objects.external import import_external
 from pipeline.objects.meshes import mesh_from_text, mesh_text, text_digest

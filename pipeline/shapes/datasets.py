@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline.core.io import read_table
+from pipeline.core.formats import read_table
 
 IMAGES_SCHEMA = pa.schema(
     [
@@ -452,7 +452,7 @@ def to_table(shapes: Shapes) -> pa.Table:
 
 def load_images(path: str | Path, split: str | None = None) -> tuple[pd.DataFrame, np.ndarray]:
     """Read an images table: (rows without the image column, uint8 array N x H x W)."""
-    table = read_table(path)  # checksums verified (pipeline.core.io)
+    table = read_table(path)  # checksums verified (pipeline.core.formats)
     if split is not None:
         table = table.filter(pa.compute.equal(table["split"], split))
     if table.num_rows == 0:

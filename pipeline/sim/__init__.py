@@ -5,5 +5,26 @@
 - `sensors`: the contact sensors of a scene and the layout of their readings;
 - `camera`: the Kinect-style depth sensor, object clouds, the colourised image (Figures 5.4, 5.8, 5.9);
 - `rollout`: the open-loop executor on `mujoco.rollout`, outcomes, MCAP trajectories;
-- `stages`: the bodies of the sample_scenes, render_views and rollout stages.
+- `candidates`: the candidate format the executor takes (10 waypoints of 27 numbers, 5.3.3), the `random` source
+  and scripted grasps with known outcomes;
+- `views`: a view's record (camera, object cloud, colourised image) and its decoders;
+- `catalog`: what a scene is built from (the object catalogue or primitive stand-ins, model files, physics);
+- `stages`: the bodies of the sample_scenes, render_views and rollout stages;
+- `config_problems`: this part's cross-key checks of the config (gathered by `pipeline.config`).
+
+This floor never imports `pipeline.grasping`: the executor runs any source's candidates.
 """
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from pipeline.core.config import section
+
+
+def config_problems(config: Mapping[str, Any]) -> list[str]:
+    standoff = section(config, "sim.random.standoff")
+    if standoff is not None and standoff[0] > standoff[1]:
+        return [f"sim.random.standoff: [{standoff[0]}, {standoff[1]}] is not a (low, high) range"]
+    return []

@@ -42,7 +42,7 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.core import transforms as T
-from pipeline.core.io import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
+from pipeline.core.mcap import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
 from pipeline.sim import hand as H
 from pipeline.sim import sensors as SN
 from pipeline.sim.scenes import Scene, initial_state
@@ -431,7 +431,7 @@ GRASP_SCHEMA = {
 def log_trajectories(
     log, scene: Scene, result: RolloutResult, t0_ns: int = 0, rate_hz: float = 20.0, gap_s: float = 1.0
 ) -> int:
-    """Append the kept trajectories of `result` to an open `pipeline.core.io.McapLog`, one grasp after another on the
+    """Append the kept trajectories of `result` to an open `pipeline.core.mcap.McapLog`, one grasp after another on the
     timeline; returns the log time after the last one.  Topics: /tf (Foxglove FrameTransform: world->wrist,
     world->object, world->wrist_target), /joints, /contacts, /grasp, and the scene itself (pipeline.sim.scene_mcap:
     /scene entities at each grasp's start, /hand_tf link frames at every logged step)."""

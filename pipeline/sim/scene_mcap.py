@@ -2,7 +2,7 @@
 entities, the hand's links as `foxglove.FrameTransforms`, a view's cloud as `foxglove.PointCloud` and its depth and
 colourised images as `foxglove.RawImage` (docs/trial.md, "Watching a grasp").
 
-Messages are JSON with Foxglove's JSON schemas (the `mcap` writer of `pipeline.core.io.McapLog`; no Foxglove
+Messages are JSON with Foxglove's JSON schemas (the `mcap` writer of `pipeline.core.mcap.McapLog`; no Foxglove
 package needed). Geometry comes from the compiled MuJoCo scene (`pipeline.sim.scenes.Scene`), so what a viewer shows
 is what the simulator collided: boxes as cubes, spheres, capsules as a cylinder between two spheres, cylinders, and
 meshes as their convex hull (MuJoCo collides a mesh geom's hull). Each entity is attached to its body's frame
@@ -23,7 +23,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from pipeline.core.io import (
+from pipeline.core.mcap import (
     QUATERNION_SCHEMA,
     RAW_IMAGE_SCHEMA,
     TIME_SCHEMA,
@@ -305,7 +305,7 @@ def log_view(
     """A view's cloud (world frame), depth and colourised image, and the camera frame (world -> camera; MuJoCo's
     camera convention: looking along -z, y up)."""
     if eye is not None and quat is not None:
-        from pipeline.core.io import FRAME_TRANSFORM_SCHEMA
+        from pipeline.core.mcap import FRAME_TRANSFORM_SCHEMA
 
         log.channel("/tf", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
         log.write("/tf", t_ns, frame_transform(t_ns, "world", "camera", eye, quat))
@@ -328,8 +328,8 @@ def log_row_scene(
 ) -> None:
     """The entities of a scene row (table, support, object; built without the hand) and, from a separate hand model
     (the demonstrations' `HandFK.model`), the hand links: for writers that hold a row rather than a `Scene`."""
+    from pipeline.sim.catalog import object_source
     from pipeline.sim.scenes import build_scene
-    from pipeline.sim.stages import object_source
 
     register(log)
     scene = build_scene(row, object_source(row, root), with_hand=False)

@@ -1,6 +1,6 @@
 """The simulation stages' bodies (thesis Sections 5.3.3 and 5.4): sample_scenes, render_views, rollout.
 
-(The generate_grasps body is pipeline.grasping.sources.generate_candidates.)  Each function takes plain inputs (tables, the `sim` config section, a numpy Generator) and returns tables, so the
+(The generate_grasps body is pipeline.grasping.generative.sources.generate_candidates.)  Each function takes plain inputs (tables, the `sim` config section, a numpy Generator) and returns tables, so the
 `workflow/scripts/*.py` adapters stay recipes and the stages are testable without Snakemake.  Artifact schemas:
 `scenes.SCENE_SCHEMA`, `VIEW_SCHEMA`, `candidates.CANDIDATE_SCHEMA`, `rollout.OUTCOME_SCHEMA` (+ scene columns).
 """
@@ -20,191 +20,22 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline.core import transforms as T
-from pipeline.core.io import McapLog, atomic_path, progress, read_parquet
-from pipeline.grasping import candidates as K
-from pipeline.grasping import surface as SF
-from pipeline.objects.classes import WEIGHT_RANGES_G
-from pipeline.objects.objectset import load_catalog as objects_catalog
+from pipeline.core.mcap import McapLog
+from pipeline.core.stage import progress
 from pipeline.sim import camera as C
+from pipeline.sim import candidates as K
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
+from pipeline.sim.catalog import object_source, physics_kwargs
+from pipeline.sim.views import camera_record, decode_image, view_record
 
 LOG = logging.getLogger("pipeline.sim")
-
-#: A view's camera: pose, intrinsics and depth backend (scene views here, demonstration views in grasping.demo_views).
-CAMERA_FIELDS = [
-    ("eye", pa.list_(pa.float64(), 3)),  # camera position, world, m
-    ("quat", pa.list_(pa.float64(), 4)),  # camera-to-world rotation (w, x, y, z); camera looks along -z, y up
-    ("target", pa.list_(pa.float64(), 3)),
-    ("azimuth", pa.float64()),
-    ("elevation", pa.float64()),
-    ("distance", pa.float64()),
-    ("fx", pa.float64()),
-    ("fy", pa.float64()),
-    ("cx", pa.float64()),
-    ("cy", pa.float64()),
-    ("width", pa.int32()),
-    ("height", pa.int32()),
-    ("backend", pa.string()),
-]
-
-VIEW_SCHEMA = pa.schema(
-    [
-        ("scene_id", pa.string()),
-        ("view", pa.int32()),  # 0..V-1; -1 = the fixed robot camera
-        ("reference", pa.bool_()),
-        *CAMERA_FIELDS,
-        ("object_valid_fraction", pa.float64()),  # of the pixels seeing the object, those with a reading after noise
-        ("n_object_pixels", pa.int32()),  # object pixels with a reading (the cloud's size where it is kept)
-        ("shift", pa.list_(pa.float64(), 3)),  # Figure 5.9 calibration shift of this cloud, m
-        ("n_points", pa.int32()),  # object cloud stored (0 when not kept)
-        ("points", pa.binary()),  # float32 (n_points, 3), world frame, shift applied
-        ("normals", pa.binary()),  # float32 (n_points, 3), towards the sensor (PCA over `camera.normal_neighbours`)
-        # Surface features of Eq. 5.1-5.2 over 15 mm (grasping.surface): normal, k1 >= k2, first principal direction
-        ("surface_normals", pa.binary()),  # float32 (n_points, 3), towards the sensor
-        ("curvatures", pa.binary()),  # float32 (n_points, 2): k1, k2 (1/m, convex positive)
-        ("principal_dir", pa.binary()),  # float32 (n_points, 3), unit, orthogonal to the surface normal
-        ("image_size", pa.int32()),
-        ("image", pa.binary()),  # uint8 (S, S, 3): depth, mean curvature, Gaussian curvature (5.3)
-    ]
-)
-
-
-def cloud_features(points: np.ndarray, eye: np.ndarray) -> dict[str, bytes]:
-    """The stored columns of a cloud's Eq. 5.1-5.2 surface features (15 mm; empty for an empty cloud)."""
-    n = len(points)
-    if n < 3:
-        nrm, curv, d1 = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros((n, 3))
-    else:
-        sf = SF.surface_features(np.asarray(points, float), eye=np.asarray(eye, float))
-        nrm, curv, d1 = sf.normals, sf.features, sf.dir1
-    f32 = lambda a: np.ascontiguousarray(a, np.float32).tobytes()  # noqa: E731
-    return {"surface_normals": f32(nrm), "curvatures": f32(curv), "principal_dir": f32(d1)}
-
-
-def camera_record(eye, rot, target, azimuth, elevation, distance, intr: C.Intrinsics, backend: str) -> dict[str, Any]:
-    """The CAMERA_FIELDS of one view (scene and demonstration views alike)."""
-    return {
-        "eye": [float(x) for x in eye],
-        "quat": [float(x) for x in T.mat_to_quat(rot)],
-        "target": [float(x) for x in target],
-        "azimuth": float(azimuth),
-        "elevation": float(elevation),
-        "distance": float(distance),
-        "fx": intr.f,
-        "fy": intr.f,
-        "cx": intr.cx,
-        "cy": intr.cy,
-        "width": intr.width,
-        "height": intr.height,
-        "backend": backend,
-    }
-
-
-def view_record(scene_id, v: int, reference: bool, camera: dict[str, Any], view, fields, pts, nrm) -> dict[str, Any]:
-    """One VIEW_SCHEMA row: the camera (`camera_record`), the object's cloud with its surface features, the
-    colourised image."""
-    n_seen = int(view.mask.sum())
-    return {
-        "scene_id": scene_id,
-        "view": v,
-        "reference": reference,
-        **camera,
-        "object_valid_fraction": n_seen / view.object_pixels if view.object_pixels else 0.0,
-        "n_object_pixels": n_seen,
-        "shift": [float(x) for x in fields.shift],
-        "n_points": len(pts),
-        "points": np.ascontiguousarray(pts, np.float32).tobytes(),
-        "normals": np.ascontiguousarray(nrm, np.float32).tobytes(),
-        **cloud_features(pts, camera["eye"]),
-        "image_size": int(view.image.shape[0]),
-        "image": view.image.tobytes(),
-    }
-
-
-def decode_features(row: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(n, 3) surface normals, (n, 2) curvatures k1, k2 and (n, 3) principal directions of a VIEW_SCHEMA row."""
-    n = int(row["n_points"])
-    return (
-        np.frombuffer(row["surface_normals"], np.float32).reshape(n, 3),
-        np.frombuffer(row["curvatures"], np.float32).reshape(n, 2),
-        np.frombuffer(row["principal_dir"], np.float32).reshape(n, 3),
-    )
-
-
-def decode_cloud(row: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) float32 points and normals (world frame) of a row of VIEW_SCHEMA or grasping.demo_views.DEMO_VIEW_SCHEMA."""
-    n = int(row["n_points"])
-    return (
-        np.frombuffer(row["points"], np.float32).reshape(n, 3),
-        np.frombuffer(row["normals"], np.float32).reshape(n, 3),
-    )
-
-
-def decode_image(row: Mapping[str, Any]) -> np.ndarray:
-    s = int(row["image_size"])
-    return np.frombuffer(row["image"], np.uint8).reshape(s, s, 3)
-
-
-def physics_kwargs(sim: Mapping[str, Any]) -> dict[str, Any]:
-    p = sim["physics"]
-    return {k: p[k] for k in ("timestep", "impratio", "noslip_iterations", "iterations")}
-
-
-def object_source(row: Mapping[str, Any], root: str | Path = ".") -> str:
-    path = Path(str(row["model_path"]))
-    return str(path if path.is_absolute() else Path(root) / path)
 
 
 # ----------------------------------------------------------------------------------------------
 # Primitive object set: lets the DAG run before (or without) the objects stage
 # ----------------------------------------------------------------------------------------------
-PRIMITIVES = {  # object_id: (class, kind, size, split)
-    "can_prim_00": ("can", "can", (0.033, 0.06), "train"),
-    "box_prim_00": ("box", "box", (0.03, 0.04, 0.06), "train"),
-    "ball_prim_00": ("ball", "sphere", (0.033,), "train"),
-    "can_prim_01": ("can", "can", (0.037, 0.055), "test"),
-    "box_prim_01": ("box", "box", (0.025, 0.05, 0.04), "test"),
-}
-
-
-def write_primitive_objects(folder: str | Path) -> pd.DataFrame:
-    """model.xml files of a few primitives under `folder` and their catalogue (the objects stage's columns)."""
-    folder = Path(folder)
-    rows = []
-    for oid, (cls, kind, size, split) in PRIMITIVES.items():
-        path = folder / oid / "model.xml"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        lo, hi = WEIGHT_RANGES_G[cls]
-        with atomic_path(path) as tmp:
-            tmp.write_text(S.primitive_object_xml(kind, size, mass=(lo + hi) / 2000, name=oid))
-        rows.append(
-            {
-                "object_id": oid,
-                "class_name": cls,
-                "split": split,
-                "placement": "upright_turn",
-                "weight_min_g": float(lo),
-                "weight_max_g": float(hi),
-                "model_path": str(path),
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-def load_catalog(path: str | Path) -> pd.DataFrame:
-    """The object catalogue: the objects stage's checked loader, or (primitive stand-ins) a plain read that needs
-    object_id, class_name, model_path."""
-    try:
-        return objects_catalog(path)
-    except ValueError:
-        table = read_parquet(path)
-        missing = {"object_id", "class_name", "model_path"} - set(table.columns)
-        if missing:
-            raise ValueError(f"{path}: not an object catalogue, missing {sorted(missing)}") from None
-        return table
 
 
 # ----------------------------------------------------------------------------------------------

@@ -10,7 +10,8 @@ sys.path.insert(0, workflow.basedir)  # `pipeline` importable without installing
 sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "rules"))  # dag.py
 
 import dag
-from pipeline.core.config import ConfigError, get, validate_config
+from pipeline.config import validate_config
+from pipeline.core.config import ConfigError, get
 
 # With a default storage provider rule outputs are storage-flagged: dag.plain strips the flag.
 if workflow.storage_settings.default_storage_provider:

@@ -125,8 +125,8 @@ def mine_inputs(rules: Any, wildcards: Any) -> dict[str, str]:
 
 
 def _status(path: str) -> dict[str, Any]:
-    """A mining step's status.json, its seal checked (imported here: pipeline.core.io is heavy for DAG start-up)."""
-    from pipeline.core.io import read_json
+    """A mining step's status.json, its seal checked (imported here: pipeline.core.formats is heavy for DAG start-up)."""
+    from pipeline.core.formats import read_json
 
     return read_json(path)
 
@@ -628,8 +628,8 @@ def mem_mb(peak_mb: float, per_input_mb: float = 0.0) -> Callable[..., int]:
 
 def sim_runtime(config: Mapping[str, Any], rule: str) -> int:
     """Minutes a shard of `rule` may run under `config`: its units (scenes, views, rollouts; GM generation by the
-    cost model of pipeline.core.scale) at the measured rates, on the rule's threads, with RUNTIME_MARGIN."""
-    from pipeline.core.scale import gm_cpu_s
+    cost model of pipeline.reporting.scale) at the measured rates, on the rule's threads, with RUNTIME_MARGIN."""
+    from pipeline.reporting.scale import gm_cpu_s
 
     sim = get(config, "sim")
     scenes, threads = sim["scenes_per_shard"], 1

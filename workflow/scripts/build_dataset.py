@@ -3,9 +3,10 @@ view's camera frame with one-hot types and labels, the split's views once, exclu
 
 import pandas as pd
 
-from pipeline.core.io import Stage, read_parquet
+from pipeline.core.formats import read_parquet
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
-from pipeline.grasping import dataset as D
+from pipeline.grasping.evaluative import dataset as DS
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split = smk.wildcards.split
@@ -13,7 +14,7 @@ stage = Stage(smk, "build_dataset", split)
 params = smk.params.evaluative
 view_cols = ["scene_id", "view", "eye", "quat", "image_size", "image"]  # not the clouds: the dataset needs none
 read = lambda key, cols=None: pd.concat([read_parquet(p, cols) for p in smk.input[key]], ignore_index=True)  # noqa: E731
-built = D.build_split(split, read("scenes"), read("views", view_cols), read("candidates"), read("rollouts"),
+built = DS.build_split(split, read("scenes"), read("views", view_cols), read("candidates"), read("rollouts"),
                       read_parquet(smk.input.catalog), params, stage.rng())  # fmt: skip
 c = built.counts
 stage.log.info("%s: %d executed, %d kept, %d excluded (table %d, start contact %d, unstable %d, dropped %d)", split,
@@ -23,9 +24,9 @@ for _, r in built.summary.iterrows():
     stage.log.info("  %s: %d scenes, %d grasps, %d successes (%.1f %%)", r.part, r.scenes, r.grasps, r.successes,
                    100 * r.success_rate)  # fmt: skip
 meta = dict(counts=c, balance=params["balance"], val_fraction=params["val_fraction"])
-stage.write_parquet(built.grasps, smk.output.grasps, D.DATASET_SCHEMA, **meta)
-stage.write_parquet(built.views, smk.output.views, D.DATASET_VIEW_SCHEMA, image_size=params["image_size"])
-stage.write_parquet(built.summary, smk.output.summary, D.SUMMARY_SCHEMA, **meta)
+stage.write_parquet(built.grasps, smk.output.grasps, DS.DATASET_SCHEMA, **meta)
+stage.write_parquet(built.views, smk.output.views, DS.DATASET_VIEW_SCHEMA, image_size=params["image_size"])
+stage.write_parquet(built.summary, smk.output.summary, DS.SUMMARY_SCHEMA, **meta)
 counts = pd.DataFrame([{"count": k, "grasps": v} for k, v in c.items()])
 notes = [f"Kept: counted by the rollout (no table collision, no contact at waypoint 0, not unstable) and not dropped "
          f"(5.5). Balance of train / val: `{params['balance']}`; test as collected. Grasp types outside the ten "

@@ -2,7 +2,8 @@
 
 import pandas as pd
 
-from pipeline.core.io import Stage, read_parquet
+from pipeline.core.formats import read_parquet
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.experiments import classification as cl
 

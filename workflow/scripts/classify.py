@@ -2,7 +2,8 @@
 by cross-validation) vs raw-pixel kNN, HOG + linear SVM and a small CNN, same seeded splits (Sections 3.5.1-3.5.3,
 Tables 3.3-3.5; Chapter 6's comparison)."""
 
-from pipeline.core.io import Stage, read_parquet
+from pipeline.core.formats import read_parquet
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.experiments import classification as cl
 from pipeline.experiments import descriptor

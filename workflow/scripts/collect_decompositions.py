@@ -1,7 +1,8 @@
 # collect_decompositions: every object's part count and decomposition time as one table.
 import pandas as pd
 
-from pipeline.core.io import Stage, read_json
+from pipeline.core.formats import read_json
+from pipeline.core.stage import Stage
 from pipeline.objects.decompose import DECOMPOSITION_SCHEMA, stats_row
 
 stage = Stage(snakemake, "collect_decompositions")

@@ -2,7 +2,8 @@
 # model (Section 5.4, Figure 5.10).
 from pathlib import Path
 
-from pipeline.core.io import Stage, write_json
+from pipeline.core.formats import write_json
+from pipeline.core.stage import Stage
 from pipeline.objects.decompose import convex_decomposition, drop_test, write_asset
 from pipeline.objects.meshes import load_mesh, write_mesh_text
 from pipeline.objects.objectset import load_bundle

@@ -1,29 +1,31 @@
 """demonstrate: one successful, stable scripted grasp per grasp type on training objects, recorded as a human
 demonstration would be, and 7 views of each demonstrated scene (thesis 5.2.5, Figure 5.3; docs/demonstration.md)."""
 
-from pipeline.core.io import Stage, save_figure
-from pipeline.grasping import demo_views as DV
-from pipeline.grasping import demonstration as D
+from pipeline.core.formats import save_figure
+from pipeline.core.stage import Stage
+from pipeline.grasping.generative import demo_views as DV
+from pipeline.grasping.generative import demonstration as DEMO
 from pipeline.sim import camera as C
+from pipeline.sim import catalog as CAT
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
-from pipeline.sim import stages as sim_stages
+from pipeline.sim import stages as SS
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "demonstrate")
 sim, grasping = smk.params.sim, smk.params.grasping
-catalog = sim_stages.load_catalog(smk.input.catalog)
-cfg = D.DemoConfig.from_config(grasping["demonstrate"])
-res = D.demonstrate(catalog, stage.seed, cfg, physics=sim_stages.physics_kwargs(sim),
+catalog = CAT.load_catalog(smk.input.catalog)
+cfg = DEMO.DemoConfig.from_config(grasping["demonstrate"])
+res = DEMO.demonstrate(catalog, stage.seed, cfg, physics=CAT.physics_kwargs(sim),
                     hand_settings=H.HandSettings.from_config(sim["physics"]), timing=R.Timing.from_config(sim["executor"]),
                     log=stage.log)  # fmt: skip
 found = res.demos.loc[res.demos.found, "grasp_type"].tolist()
 missing = res.demos.loc[~res.demos.found, "grasp_type"].tolist()
 stage.log.info("%d of %d grasp types demonstrated; not found: %s", len(found), len(res.demos), missing or "none")
 meta = {"found": found, "not_found": missing}
-stage.write_parquet(res.demos, smk.output.demos, D.DEMO_SCHEMA, **meta)
+stage.write_parquet(res.demos, smk.output.demos, DEMO.DEMO_SCHEMA, **meta)
 stage.write_parquet(res.attempts, smk.output.attempts)
-backend = sim_stages.resolve_backend(grasping["demo_backend"])
+backend = SS.resolve_backend(grasping["demo_backend"])
 views = DV.render_views(res.demos, stage.seed, backend=backend, intrinsics=C.Intrinsics.from_config(sim["camera"]),
                         noise=C.NoiseModel.from_config(sim["noise"]),
                         normal_neighbours=int(sim["camera"]["normal_neighbours"]))  # fmt: skip

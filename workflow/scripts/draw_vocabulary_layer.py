@@ -2,7 +2,8 @@
 
 from pipeline.chop import vocabulary
 from pipeline.chop.vocabulary import load_vocabulary
-from pipeline.core.io import Stage, save_figure
+from pipeline.core.formats import save_figure
+from pipeline.core.stage import Stage
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset, layer = smk.wildcards.dataset, int(smk.wildcards.layer)

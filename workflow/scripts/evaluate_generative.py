@@ -3,10 +3,11 @@ simulation on the test scenes (table collisions ignored), the random source besi
 
 import pandas as pd
 
-from pipeline.core.io import Stage, read_parquet, save_figure
+from pipeline.core.formats import read_parquet, save_figure
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
-from pipeline.grasping import evaluation as E
-from pipeline.grasping import thesis_values as TV
+from pipeline.grasping.evaluation import generative as GE
+from pipeline.reporting import thesis_values as TV
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "evaluate_generative")
@@ -16,7 +17,7 @@ sources = {
         pd.concat([read_parquet(p) for p in getattr(smk.input, f"{n}_candidates")], ignore_index=True))
     for n in names
 }  # fmt: skip
-table = E.evaluate(sources)
+table = GE.evaluate(sources, thesis=TV.table_5_2())
 total = table[table.class_name == "Total"].iloc[0]
 for n in names:
     stage.log.info("%s: average %d/%d = %.1f %% (%.1f-%.1f), top %d/%d = %.1f %% (%.1f-%.1f); %d ignored", n,
@@ -27,6 +28,6 @@ for n in names:
 stage.write_parquet(table, smk.output.table, sources=names, thesis=TV.TABLE_5_2_SOURCE)
 notes = [f"Test scenes executed by every source; table collisions and contact at waypoint 0 ignored (5.5). "
          f"Top = the best-ranked counted grasp per scene (random: its first). Thesis: {TV.TABLE_5_2_SOURCE}."]  # fmt: skip
-md = to_markdown(E.markdown_view(table, tuple(names)), title="GM grasp success in simulation (Table 5.2)", notes=notes)
+md = to_markdown(GE.markdown_view(table, tuple(names)), title="GM grasp success in simulation (Table 5.2)", notes=notes)
 write_markdown(md, smk.output.markdown)
-save_figure(E.figure(table, tuple(names)), smk.output.figure)
+save_figure(GE.figure(table, tuple(names)), smk.output.figure)

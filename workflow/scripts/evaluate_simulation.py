@@ -4,10 +4,11 @@ Figure 5.12 (success against rank) and per-class top-grasp success; the thesis's
 
 import pandas as pd
 
-from pipeline.core.io import Stage, read_parquet, save_figure
+from pipeline.core.formats import read_parquet, save_figure
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
-from pipeline.grasping import sim_evaluation as SE
-from pipeline.grasping import thesis_values as TV
+from pipeline.grasping.evaluation import simulated as SE
+from pipeline.reporting import thesis_values as TV
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "evaluate_simulation")
@@ -17,7 +18,8 @@ random = None
 if "random_rollouts" in smk.input.keys():
     cat = lambda key: pd.concat([read_parquet(p) for p in smk.input[key]], ignore_index=True)  # noqa: E731
     random = (cat("random_rollouts"), cat("random_candidates"))
-tables = SE.evaluate(test, preds, random, threshold=smk.params.evaluative["threshold"])
+thesis = TV.simulated_evaluation()
+tables = SE.evaluate(test, preds, random, threshold=smk.params.evaluative["threshold"], thesis=thesis)
 for _, r in tables["top_grasp"].iterrows():
     stage.log.info("%s: top grasp %d/%d = %.1f %% (%.1f-%.1f)", r.method, r.top_successes, r.top_scenes,
                    100 * r.top_rate, 100 * r.top_lo, 100 * r.top_hi)  # fmt: skip
@@ -27,7 +29,7 @@ for key in ("confusion", "top_grasp", "rank_curve", "per_class"):
 stage.write_parquet(tables["simulation"], smk.output.table, **meta)
 md = [to_markdown(SE.top_markdown(tables["top_grasp"]), title="Top-ranked grasp success on the test scenes (5.5)",
                   notes=[f"Scenes with at least one kept grasp. Thesis: {TV.TOP_GRASP_SOURCE}."]),
-      "## Grasp success predictions (Tables 5.3-5.4)", "", *SE.confusion_markdown(tables["confusion"])]  # fmt: skip
+      "## Grasp success predictions (Tables 5.3-5.4)", "", *SE.confusion_markdown(tables["confusion"], thesis["confusion"], thesis["source"])]  # fmt: skip
 write_markdown(md, smk.output.markdown)
 save_figure(SE.rank_figure(tables["rank_curve"]), smk.output.figure)
 save_figure(SE.per_class_figure(tables["per_class"]), smk.output.per_class_figure)

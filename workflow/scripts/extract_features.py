@@ -5,7 +5,7 @@ from dataclasses import asdict
 
 from pipeline.chop import vocabulary
 from pipeline.chop.layers import Params
-from pipeline.core.io import Stage
+from pipeline.core.stage import Stage
 from pipeline.shapes.datasets import load_images
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)

@@ -1,7 +1,8 @@
 # gallery_decompositions: convex parts of some objects, one colour per part (Figure 5.10 style).
 from pathlib import Path
 
-from pipeline.core.io import Stage, read_parquet, save_figure
+from pipeline.core.formats import read_parquet, save_figure
+from pipeline.core.stage import Stage
 from pipeline.objects.gallery import gallery
 from pipeline.objects.meshes import load_mesh
 from pipeline.objects.objectset import load_catalog

@@ -1,5 +1,6 @@
 # gallery_objects: one training object of every class, shaded (Figure 5.7 style).
-from pipeline.core.io import Stage, save_figure
+from pipeline.core.formats import save_figure
+from pipeline.core.stage import Stage
 from pipeline.objects.gallery import gallery
 from pipeline.objects.objectset import bundle_meshes, load_catalog
 

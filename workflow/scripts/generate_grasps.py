@@ -1,8 +1,10 @@
 """generate_grasps[split, shard]: candidate grasps per scene from `sim.candidate_source`: `gm`, the generative
 model of 5.2 on the scene's reference view (the models of learn_generative), or `random` (the baseline)."""
 
-from pipeline.core.io import Stage, read_parquet
-from pipeline.grasping import gm_stages, sources
+from pipeline.core.formats import read_parquet
+from pipeline.core.stage import Stage
+from pipeline.grasping.generative import sources
+from pipeline.grasping.generative import stages as gm_stages
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)

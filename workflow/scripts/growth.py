@@ -4,7 +4,8 @@ pipeline.experiments.growth (units, run, view); vocabularies learned in memory, 
 
 from pipeline.chop import inference, vocabulary
 from pipeline.chop.layers import Params
-from pipeline.core.io import Stage, save_figure
+from pipeline.core.formats import save_figure
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.experiments import growth
 from pipeline.shapes.datasets import combine_shapes, load_images

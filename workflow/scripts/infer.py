@@ -5,7 +5,8 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.chop import inference, vocabulary
-from pipeline.core.io import Stage, read_parquet
+from pipeline.core.formats import read_parquet
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.shapes.datasets import load_images
 

@@ -1,7 +1,8 @@
 """inspect_realisations[dataset]: test images with their top-layer realisations projected onto layer 1."""
 
 from pipeline.chop import features
-from pipeline.core.io import Stage, read_parquet, save_figure
+from pipeline.core.formats import read_parquet, save_figure
+from pipeline.core.stage import Stage
 from pipeline.experiments.inspection import figure, project_to_layer1
 from pipeline.shapes.datasets import load_images
 

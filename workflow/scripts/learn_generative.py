@@ -1,10 +1,11 @@
 """learn_generative: one GM model per (demonstrated grasp, view) pair, contact models of every hand link (Eq.
 5.3-5.4, the 5.2.5 normal filter) and the hand configuration model (Eq. 5.5-5.6); 70 npz files + a summary."""
 
-from pipeline.core.io import Stage, read_metadata, read_parquet
+from pipeline.core.formats import read_metadata, read_parquet
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
-from pipeline.grasping import generative as G
-from pipeline.grasping import gm_stages
+from pipeline.grasping.generative import model as G
+from pipeline.grasping.generative import stages as gm_stages
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "learn_generative")

@@ -2,7 +2,7 @@
 # declared bundle of every object's OBJ text (decompose_mesh[object_id] writes each object's mesh.obj from it).
 from pathlib import Path
 
-from pipeline.core.io import Stage
+from pipeline.core.stage import Stage
 from pipeline.objects.objectset import CATALOG_SCHEMA, MESHES_SCHEMA, REJECTED_SCHEMA, make_objects, mesh_bundle
 
 stage = Stage(snakemake, "make_objects")

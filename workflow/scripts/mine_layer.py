@@ -4,7 +4,8 @@ on R^layer, read from layer1.parquet or the previous step's outputs; a checkpoin
 import numpy as np
 
 from pipeline.chop import grouping, layers, vocabulary
-from pipeline.core.io import Stage, read_json, read_parquet, write_json
+from pipeline.core.formats import read_json, read_parquet, write_json
+from pipeline.core.stage import Stage
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset, layer = smk.wildcards.dataset, int(smk.wildcards.layer)

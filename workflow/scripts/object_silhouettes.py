@@ -1,5 +1,6 @@
 # object_silhouettes: the `objects` shape dataset (Part I): binary silhouettes of every object from many views.
-from pipeline.core.io import Stage, save_figure
+from pipeline.core.formats import save_figure
+from pipeline.core.stage import Stage
 from pipeline.objects.objectset import bundle_meshes, load_catalog
 from pipeline.objects.silhouettes import silhouette_dataset, silhouette_views
 from pipeline.shapes.datasets import contact_sheet, to_table

@@ -2,7 +2,7 @@
 (Section 3.4.4; object silhouettes when used, animals until then). The experiment: pipeline.experiments.or_ablation."""
 
 from pipeline.chop.layers import Params
-from pipeline.core.io import Stage
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.experiments import or_ablation
 from pipeline.shapes.datasets import load_images

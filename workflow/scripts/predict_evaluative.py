@@ -4,16 +4,16 @@ import pandas as pd
 import pyarrow as pa
 import torch
 
-from pipeline.core.io import Stage
-from pipeline.grasping import dataset as D
-from pipeline.grasping import training as TR
+from pipeline.core.stage import Stage
+from pipeline.grasping.evaluative import dataset as DS
+from pipeline.grasping.evaluative import training as TRN
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 model_name, split = smk.wildcards.model, smk.wildcards.split
 stage = Stage(smk, "predict", model_name, split)
 torch.set_num_threads(int(smk.params.evaluative["threads"]))
-data = D.load_grasp_data(smk.input.grasps, smk.input.views)
-p = TR.predict(TR.load_model(smk.input.weights, TR.select_device()), data)
+data = DS.load_grasp_data(smk.input.grasps, smk.input.views)
+p = TRN.predict(TRN.load_model(smk.input.weights, TRN.select_device()), data)
 out = pd.DataFrame({"scene_id": data.rows["scene_id"], "candidate_id": data.rows["candidate_id"], "p_success": p})
 schema = pa.schema([("scene_id", pa.string()), ("candidate_id", pa.int32()), ("p_success", pa.float64())])
 stage.log.info("%s on %s: %d grasps, mean p_success %.3f", model_name, split, len(out), out.p_success.mean())

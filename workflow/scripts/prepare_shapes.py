@@ -1,6 +1,7 @@
 """prepare_shapes[dataset]: one shape dataset as an images table plus a contact sheet."""
 
-from pipeline.core.io import Stage, save_figure
+from pipeline.core.formats import save_figure
+from pipeline.core.stage import Stage
 from pipeline.shapes import datasets as shapes
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)

@@ -4,9 +4,9 @@ in torchvision's layout for train[model] to load and freeze."""
 
 from pathlib import Path
 
-from pipeline.core.io import Stage
-from pipeline.grasping import dataset as D
-from pipeline.grasping import training as TR
+from pipeline.core.stage import Stage
+from pipeline.grasping.evaluative import dataset as DS
+from pipeline.grasping.evaluative import training as TRN
 from pipeline.objects.classes import CLASSES
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
@@ -15,15 +15,15 @@ stage = Stage(smk, "pretrain_backbone", model)
 p = smk.params.evaluative
 pre = p["pretrain"]
 rng = stage.rng()
-train = D.views_only(
-    D.load_grasp_data(smk.input.grasps, smk.input.views, "train", all_views=True), pre["max_views"], rng
+train = DS.views_only(
+    DS.load_grasp_data(smk.input.grasps, smk.input.views, "train", all_views=True), pre["max_views"], rng
 )
-val = D.views_only(D.load_grasp_data(smk.input.grasps, smk.input.views, "val", all_views=True), pre["max_views"], rng)
-config = TR.TrainConfig(epochs=pre["epochs"], batch_size=pre["batch_size"], lr=pre["lr"], patience=0,
+val = DS.views_only(DS.load_grasp_data(smk.input.grasps, smk.input.views, "val", all_views=True), pre["max_views"], rng)
+config = TRN.TrainConfig(epochs=pre["epochs"], batch_size=pre["batch_size"], lr=pre["lr"], patience=0,
                         seed=stage.seed, threads=p["threads"])  # fmt: skip
-state, metrics = TR.pretrain_backbone(model, p["width"], p["image_size"], train, val, config, n_classes=len(CLASSES),
+state, metrics = TRN.pretrain_backbone(model, p["width"], p["image_size"], train, val, config, n_classes=len(CLASSES),
                                       checkpoint=smk.params.checkpoint, logger=stage.log)  # fmt: skip
-TR.save_state(smk.output.weights, state, {"model": model, "width": p["width"], "image_size": p["image_size"],
+TRN.save_state(smk.output.weights, state, {"model": model, "width": p["width"], "image_size": p["image_size"],
                                            "views": len(train.images), "val_views": len(val.images)})  # fmt: skip
 stage.write_parquet(metrics, smk.output.table, model=model, views=len(train.images), val_views=len(val.images))
 Path(smk.params.checkpoint).unlink(missing_ok=True)  # done: a later run with other settings starts afresh

@@ -1,7 +1,7 @@
 """report: the thesis-structured HTML page of the whole run (results/report/index.html) and its summary (.md)."""
 
-from pipeline.core.io import Stage
-from pipeline.core.report import build_report
+from pipeline.core.stage import Stage
+from pipeline.reporting.report import build_report
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "report")

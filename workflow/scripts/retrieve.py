@@ -4,7 +4,8 @@ test split) and the tables by pipeline.experiments.retrieval."""
 
 import pandas as pd
 
-from pipeline.core.io import Stage, read_parquet
+from pipeline.core.formats import read_parquet
+from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.experiments import retrieval
 from pipeline.shapes.datasets import load_images

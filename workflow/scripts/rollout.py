@@ -1,15 +1,16 @@
 """rollout[split, shard]: every candidate executed open-loop with mujoco.rollout (5.3.3); outcomes + MCAP."""
 
-from pipeline.core.io import Stage, read_parquet
+from pipeline.core.formats import read_parquet
+from pipeline.core.stage import Stage
 from pipeline.sim import rollout
-from pipeline.sim import stages as sim_stages
+from pipeline.sim import stages as SS
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split, shard = smk.wildcards.split, int(smk.wildcards.shard)
 stage = Stage(smk, "rollout", split, shard)
 scenes = read_parquet(smk.input.scenes)
 cands = read_parquet(smk.input.candidates)
-table = sim_stages.run_rollouts(
+table = SS.run_rollouts(
     scenes,
     cands,
     smk.params.sim,
@@ -32,4 +33,4 @@ stage.log.info(
     100 * summary["wilson95"][1],
     float(table.wall_s.mean()) if len(table) else 0.0,
 )
-stage.write_parquet(table, smk.output.table, sim_stages.ROLLOUT_SCHEMA, outcomes=summary["outcomes"], summary=summary)
+stage.write_parquet(table, smk.output.table, SS.ROLLOUT_SCHEMA, outcomes=summary["outcomes"], summary=summary)

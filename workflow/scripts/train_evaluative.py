@@ -4,24 +4,25 @@ best weights (a state dict), the per-epoch metrics and the learning curve."""
 
 from pathlib import Path
 
-from pipeline.core.io import Stage, save_figure
-from pipeline.grasping import dataset as D
-from pipeline.grasping import evaluative as EV
-from pipeline.grasping import sim_evaluation as SE
-from pipeline.grasping import training as TR
+from pipeline.core.formats import save_figure
+from pipeline.core.stage import Stage
+from pipeline.grasping.evaluation import simulated as SE
+from pipeline.grasping.evaluative import dataset as DS
+from pipeline.grasping.evaluative import networks as EV
+from pipeline.grasping.evaluative import training as TRN
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 model_name = smk.wildcards.model
 stage = Stage(smk, "train", model_name)
 p = smk.params.evaluative
-train = D.load_grasp_data(smk.input.grasps, smk.input.views, "train")
-val = D.load_grasp_data(smk.input.grasps, smk.input.views, "val")
+train = DS.load_grasp_data(smk.input.grasps, smk.input.views, "train")
+val = DS.load_grasp_data(smk.input.grasps, smk.input.views, "val")
 spec = EV.ModelSpec(name=model_name, width=p["width"], image_size=p["image_size"], init=p["init"])
 model = EV.build_model(spec, backbone=smk.input.get("backbone"), seed=stage.seed)
-config = TR.TrainConfig(epochs=p["epochs"], batch_size=p["batch_size"], lr=p["lr"], weight_decay=p["weight_decay"],
+config = TRN.TrainConfig(epochs=p["epochs"], batch_size=p["batch_size"], lr=p["lr"], weight_decay=p["weight_decay"],
                         patience=p["patience"], seed=stage.seed, threads=p["threads"])  # fmt: skip
-state, metrics = TR.train(model, train, val, config, checkpoint=smk.params.checkpoint, logger=stage.log)
-TR.save_model(smk.output.weights, model, train_grasps=len(train), val_grasps=len(val), init=p["init"])
+state, metrics = TRN.train(model, train, val, config, checkpoint=smk.params.checkpoint, logger=stage.log)
+TRN.save_model(smk.output.weights, model, train_grasps=len(train), val_grasps=len(val), init=p["init"])
 stage.write_parquet(metrics, smk.output.table, model=model_name, spec=spec.to_dict(), train_grasps=len(train),
                     train_successes=int(train.label.sum()), val_grasps=len(val), val_successes=int(val.label.sum()))  # fmt: skip
 save_figure(SE.learning_curve_figure(metrics, f"{model_name} ({p['init']}, width {p['width']}, {p['image_size']} px)"),

@@ -5,7 +5,10 @@ from dataclasses import asdict
 
 from pipeline.chop import vocabulary
 from pipeline.chop.layers import Params
-from pipeline.core.io import Stage, atomic_path, derive_seed, read_json, read_parquet
+from pipeline.core.atomic import atomic_path
+from pipeline.core.formats import read_json, read_parquet
+from pipeline.core.seeds import derive_seed
+from pipeline.core.stage import Stage
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 dataset = smk.wildcards.dataset

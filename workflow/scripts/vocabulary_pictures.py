@@ -2,7 +2,8 @@
 
 from pathlib import Path
 
-from pipeline.core.io import Stage, atomic_path
+from pipeline.core.atomic import atomic_path
+from pipeline.core.stage import Stage
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "vocabulary_pictures", smk.wildcards.dataset)

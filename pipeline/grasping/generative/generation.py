@@ -11,7 +11,7 @@ What a stage calls, for a scene's reference cloud (world frame, the table top at
     table = candidates_table(scene_id, cand)           # CANDIDATE_SCHEMA columns + GM's (GM_CANDIDATE_SCHEMA)
 
 `generate` returns every candidate that survives both prunings (about 1 % of the seeds), ranked by log-likelihood,
-with the 10 x 27 waypoints of `pipeline.grasping.candidates` and the closing targets; `selection_stage` says which
+with the 10 x 27 waypoints of `pipeline.sim.candidates` and the closing targets; `selection_stage` says which
 were chosen by the 5.2.5 selection ("global" or "type"; "" = not chosen, kept for analysis).
 
 Transfer (Eq. 5.7), per (model, link), by the Monte Carlo procedure of spec/grasp-generator-notes.md: pick a cloud
@@ -63,10 +63,9 @@ import pandas as pd
 import pyarrow as pa
 from scipy.spatial import cKDTree
 
-from pipeline.core import transforms as TF
+from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
-from pipeline.grasping import candidates as K
-from pipeline.grasping.generative import (
+from pipeline.grasping.generative.model import (
     CONTACT_LINKS,
     DEFAULT_PARAMS,
     FINGER_CTRL,
@@ -74,9 +73,10 @@ from pipeline.grasping.generative import (
     GMParams,
     GraspModel,
     HandGeometry,
-    _geometry,
+    hand_geometry,
 )
-from pipeline.grasping.surface import SurfaceCloud
+from pipeline.grasping.generative.surface import SurfaceCloud
+from pipeline.sim import candidates as K
 from pipeline.sim import hand as H
 
 MODEL_GAP = 1.0e4  # embedding distance between models in a link's tree (kernels never mix across models)
@@ -154,7 +154,7 @@ def build_query_densities(
     geometry: HandGeometry | None = None,
 ) -> QueryDensities:
     """Eq. 5.7's query density of every (model, link) pair on `cloud` (module docstring)."""
-    geometry = geometry or _geometry()
+    geometry = geometry or hand_geometry()
     frames_q = rot_to_quat(cloud.frames)
     spin = _spin_sigma(cloud.k1, cloud.k2, params)
     links = []
@@ -239,9 +239,9 @@ def _link_density(link, body, members, n_models, cloud, frames_q, spin, rng, par
     theta = np.where(rng.random(len(pts)) < 0.5, 0.0, np.pi) + rng.normal(0, 1, len(pts)) * np.where(free, 0, s)
     theta = np.where(free, rng.uniform(0, 2 * np.pi, len(pts)), theta)
     qspin = np.column_stack([np.cos(theta / 2), np.zeros_like(theta), np.zeros_like(theta), np.sin(theta / 2)])
-    qframe = TF.quat_mul(frames_q[pts], qspin)
+    qframe = T.quat_mul(frames_q[pts], qspin)
     pos = cloud.points[pts] + quat_rotate(qframe, kpos[kk])
-    quat = normalise(TF.quat_mul(qframe, kquat[kk]))
+    quat = normalise(T.quat_mul(qframe, kquat[kk]))
     w = chosen_w.ravel()
     model_local = np.repeat(np.arange(nmem), nq)
     keep = w > 0
@@ -277,7 +277,7 @@ def _build_tree(ld: LinkDensity, params: GMParams) -> None:
     the kernels' mean orientation (left-multiplying by a fixed rotation keeps every dot product) and put on the
     w >= 0 hemisphere; only kernels near the hemisphere's rim also enter negated (antipodal symmetry)."""
     scatter = np.einsum("ni,nj->ij", ld.quat, ld.quat * ld.weight[:, None])
-    ld.ref_conj = TF.quat_conj(np.linalg.eigh(scatter)[1][:, -1])
+    ld.ref_conj = T.quat_conj(np.linalg.eigh(scatter)[1][:, -1])
     q = _canonical(ld.ref_conj, ld.quat)
     dup = np.flatnonzero(q[:, 0] < ANTIPODAL_W)
     src = np.concatenate([np.arange(len(q)), dup])
@@ -291,7 +291,7 @@ def _build_tree(ld: LinkDensity, params: GMParams) -> None:
 
 
 def _canonical(ref_conj: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    q = TF.quat_mul(ref_conj, quat)
+    q = T.quat_mul(ref_conj, quat)
     return np.where(q[..., :1] < 0, -q, q)
 
 
@@ -343,7 +343,7 @@ class QueryDensities:
         k = np.clip(np.searchsorted(cum, target), ld.start[model], ld.stop[model] - 1)
         pos = ld.pos[k] + rng.normal(0, p.position_bandwidth, (len(k), 3))
         dq = rotvec_to_quat(rng.normal(0, 2 / np.sqrt(p.orientation_concentration), (len(k), 3)))
-        return pos, normalise(TF.quat_mul(ld.quat[k], dq))
+        return pos, normalise(T.quat_mul(ld.quat[k], dq))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -421,7 +421,7 @@ class Objective:
         self.sweep_pos = np.stack([s[0] for s in self.sweep_k])  # (M, F, 3)
         self.sweep_quat = np.stack([s[1] for s in self.sweep_k])  # (M, F, 4)
         self.sweep_frac = np.asarray(params.sweep_fractions, float)
-        self.sweep_rot = TF.quat_to_mat(self.sweep_quat)  # (M, F, 3, 3)
+        self.sweep_rot = T.quat_to_mat(self.sweep_quat)  # (M, F, 3, 3)
         self.swept = np.flatnonzero(geometry.sphere_swept)
         self.sw_radius = geometry.sphere_radius[self.swept]
         body = geometry.sphere_body
@@ -525,7 +525,7 @@ class Objective:
         cost += p.table_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
         low = np.min(c[..., 2] - r, axis=1)
         # Swept palm, wrist, forearm: their spheres in the wrist frame at the grip, carried along the approach.
-        rw = TF.quat_to_mat(quat)
+        rw = T.quat_to_mat(quat)
         sc = np.matmul(c[:, self.swept] - pos[:, None], rw)  # R^T (x - p)
         for f in range(len(self.sweep_frac)):
             rf = np.matmul(rw, self.sweep_rot[model, f])  # wrist at that approach waypoint
@@ -619,7 +619,7 @@ def seed(
         xp, xm = geometry.fk(np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]), H.ctrl_to_joints(ctrl[sl]))
         r = np.arange(sl.stop - sl.start)
         fpos[sl], fquat[sl] = xp[r, body[sl]], rot_to_quat(xm[r, body[sl]])
-    quat = normalise(TF.quat_mul(lquat, TF.quat_conj(fquat)))
+    quat = normalise(T.quat_mul(lquat, T.quat_conj(fquat)))
     pos = lpos - quat_rotate(quat, fpos)
     return State(model, pos, quat, ctrl, g)
 
@@ -636,7 +636,7 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
         with timer("anneal_moves"):
             dq = rotvec_to_quat(rng.normal(0, 2 * temp / np.sqrt(params.step_rotation_concentration), (n, 3)))
             centre = s.pos + quat_rotate(s.quat, palm)
-            quat = normalise(TF.quat_mul(dq, s.quat))
+            quat = normalise(T.quat_mul(dq, s.quat))
             pos = centre + quat_rotate(dq, s.pos - centre) + rng.normal(0, params.step_translation * temp, (n, 3))
             ctrl = s.ctrl.copy()
             ctrl[:, FINGER_CTRL] += rng.normal(0, params.step_joints * temp, (n, nf))
@@ -714,7 +714,7 @@ def waypoints_for(models: Sequence[GraspModel], s: State, params: GMParams) -> t
             ctrl = (1 - a) * ctrl[i0] + a * ctrl[i0 + 1]
         q = s.quat[sel][:, None]
         w[sel, :, H.POS] = s.pos[sel][:, None] + quat_rotate(q, rel_pos[None])
-        w[sel, :, H.QUAT] = normalise(TF.quat_mul(np.broadcast_to(q, (len(sel), NW, 4)), rel_quat[None]))
+        w[sel, :, H.QUAT] = normalise(T.quat_mul(np.broadcast_to(q, (len(sel), NW, 4)), rel_quat[None]))
         w[sel, :, H.CTRL] = ctrl[None]
         if params.grip_waypoint == "grip":
             w[sel, -1, H.CTRL] = s.ctrl[sel]
@@ -764,7 +764,7 @@ def generate(
     (default: all survivors, half of them "global")."""
     if not models:
         raise ValueError("GM generation needs at least one model")
-    geometry = geometry or _geometry()
+    geometry = geometry or hand_geometry()
     timer = Timer()
     t0 = time.perf_counter()
     with timer("query_density"):

@@ -1,5 +1,5 @@
 """The report (docs/architecture.md section 2.3): one HTML page that follows the thesis, section by section, with
-every regenerated table beside the thesis's published numbers (`pipeline.core.thesis_values`) and every figure
+every regenerated table beside the thesis's published numbers (`pipeline.reporting.thesis_values`) and every figure
 captioned with its thesis counterpart; a generated summary at the top (what reproduced, what did not, by how much);
 and, as an appendix, the browseable dump of every artifact of the run.
 
@@ -26,8 +26,9 @@ from pathlib import Path
 import pandas as pd
 import pyarrow.parquet as pq
 
-from pipeline.core import thesis_values as TV
-from pipeline.core.io import atomic_path, read_metadata, read_parquet
+from pipeline.core.atomic import atomic_path
+from pipeline.core.formats import read_metadata, read_parquet
+from pipeline.reporting import thesis_values as TV
 
 STYLE = """
 body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
@@ -339,9 +340,7 @@ def _thesis_html(section: Section) -> str:
     )
     extra = ""
     if "Table 5.5" in section.values:  # the 2 x 2 tables themselves, in the thesis's layout
-        from pipeline.grasping.mcnemar import TABLE_5_5
-
-        for (first, second), t in TABLE_5_5.items():
+        for (first, second), t in TV.TABLE_5_5.items():
             f, g = first.upper(), second.upper()
             extra += (f"<table><tr><th>{f} \\ {g}</th><th># succs</th><th># fails</th></tr>"
                       f"<tr><td># succs</td><td>{t[0][0]}</td><td>{t[0][1]}</td></tr>"

@@ -18,8 +18,6 @@ import numpy as np
 import pandas as pd
 from statsmodels.stats.proportion import proportion_confint
 
-from pipeline.grasping import thesis_values as TV
-
 
 def counted(rollouts: pd.DataFrame) -> pd.Series:
     """Which rollouts enter success statistics (module docstring)."""
@@ -76,9 +74,14 @@ def _rates(ex: pd.DataFrame, prefix: str) -> dict:
     }
 
 
-def evaluate(sources: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]], same_scenes: bool = True) -> pd.DataFrame:
+def evaluate(
+    sources: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]],
+    same_scenes: bool = True,
+    thesis: pd.DataFrame | None = None,
+) -> pd.DataFrame:
     """One row per class (+ Total): for each source name -> (rollouts, candidates), the `_rates` columns; the
-    thesis's Table 5.2 beside them. `same_scenes`: only scenes every source executed grasps on."""
+    thesis's Table 5.2 (`thesis`: class_name, thesis_average, thesis_top) beside them. `same_scenes`: only scenes
+    every source executed grasps on."""
     ex = {name: executed(r, c) for name, (r, c) in sources.items()}
     if same_scenes and ex:
         common = set.intersection(*(set(e["scene_id"]) for e in ex.values()))
@@ -93,8 +96,7 @@ def evaluate(sources: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]], same_scen
             row.update(_rates(sub, name))
         rows.append(row)
     out = pd.DataFrame(rows)
-    thesis = TV.table_5_2()
-    return out.merge(thesis, on="class_name", how="left")
+    return out if thesis is None else out.merge(thesis, on="class_name", how="left")
 
 
 def markdown_view(table: pd.DataFrame, sources: tuple[str, ...] = ("gm", "random")) -> pd.DataFrame:

@@ -2,7 +2,7 @@
 
 Thesis Section 5.2.1: "during the demonstration of a grasp, the final hand pose, along with the object's model, is
 recorded"; Section 5.2.2: "the configurations of the hand ... [are] saved at a number of points along the
-trajectory".  `record` keeps a grasp found by the demonstrator (`pipeline.grasping.demonstration`) "as a human
+trajectory".  `record` keeps a grasp found by the demonstrator (`pipeline.grasping.generative.demonstration`) "as a human
 demonstration would be": the commanded waypoints and closing targets, and the hand as the simulator actually had
 it -- wrist pose and the 24 joint angles at each waypoint of the approach and at the grip after closing (not the
 commanded targets: contacts and the passive J0 joints keep the real joints away from them, and the generative
@@ -24,8 +24,8 @@ import mujoco
 import numpy as np
 
 from pipeline.core import transforms as T
-from pipeline.grasping.grasp_strategy import ObjectGeometry
-from pipeline.grasping.grasp_types import GraspType, hand_fk
+from pipeline.grasping.generative.grasp_strategy import ObjectGeometry
+from pipeline.grasping.generative.grasp_types import GraspType, hand_fk
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S

@@ -2,8 +2,8 @@
 step 3; the thesis's source is the generative model of Section 5.2).
 
 `SOURCES` maps `sim.candidate_source` to a function (scenes, views, sim config, rng, **context) -> a table of
-`SCHEMAS[source]`: `gm`, the generative model (pipeline.grasping.gm_stages.generate_gm; context: the learned
-`models` and the `gm` parameters), and `random` (pipeline.grasping.candidates.random_candidates around each scene's
+`SCHEMAS[source]`: `gm`, the generative model (pipeline.grasping.generative.stages.generate_gm; context: the learned
+`models` and the `gm` parameters), and `random` (pipeline.sim.candidates.random_candidates around each scene's
 reference cloud, the random baseline of later comparisons). A new source is one more entry, and
 `sim.candidate_source`'s enum in the config schema names it.
 """
@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.grasping import candidates as K
-from pipeline.grasping import generation as GN
-from pipeline.grasping import gm_stages
-from pipeline.sim.stages import decode_cloud
+from pipeline.grasping.generative import generation as GN
+from pipeline.grasping.generative import stages as gm_stages
+from pipeline.sim import candidates as K
+from pipeline.sim.views import decode_cloud
 
 Source = Callable[[pd.DataFrame, pd.DataFrame, Mapping[str, Any], np.random.Generator], pd.DataFrame]
 

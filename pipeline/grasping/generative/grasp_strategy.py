@@ -3,7 +3,7 @@
 `object_geometry` reads the object of a scene in its settled state (pose, body-frame bounding box, a ray caster);
 `sample_params` draws a type's free parameters (`grasp_types.PARAMS`) uniformly in its ranges; `propose` turns
 parameter rows into candidates -- a straight approach of 10 waypoints onto the grip and the closing targets, in the
-layout of `pipeline.grasping.candidates` -- and marks those that miss the object or reach the table invalid.  The
+layout of `pipeline.sim.candidates` -- and marks those that miss the object or reach the table invalid.  The
 geometry of a candidate is described in `grasp_types.GraspType`.
 
 Object conventions used by the strategies (docs/objects.md): object frame z up, base at z = 0, footprint centred in
@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from pipeline.core import transforms as T
-from pipeline.grasping.grasp_types import PARAMS, GraspType
+from pipeline.grasping.generative.grasp_types import PARAMS, GraspType
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
@@ -127,7 +127,7 @@ def propose(
     `min_clearance` of the table, or the closed targets more than 1 cm below that (forward kinematics,
     `candidates.Clearance`; the executor flags any real table contact).
     """
-    from pipeline.grasping.candidates import Clearance
+    from pipeline.sim.candidates import Clearance
 
     clearance = clearance or Clearance()
     params = np.atleast_2d(np.asarray(params, float))

@@ -1,6 +1,6 @@
 """Stage bodies of the generative model's stages (Section 5.2.5; docs/generative.md, "Stages"): learning the
 (grasp, view) models from the demonstrations and their views (`learn_models`), and GM candidates for every scene
-of a shard from its reference view (`generate_gm`, the `gm` entry of `pipeline.grasping.sources.SOURCES`).
+of a shard from its reference view (`generate_gm`, the `gm` entry of `pipeline.grasping.generative.sources.SOURCES`).
 
 Workflow scripts call these; they read and write plain tables and npz files, never Snakemake objects.
 """
@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.grasping import generation as GN
-from pipeline.grasping import generative as G
-from pipeline.grasping import surface as SF
-from pipeline.sim.stages import decode_cloud
+from pipeline.grasping.generative import generation as GN
+from pipeline.grasping.generative import model as G
+from pipeline.grasping.generative import surface as SF
+from pipeline.sim.views import decode_cloud
 
 LOG = logging.getLogger(__name__)
 

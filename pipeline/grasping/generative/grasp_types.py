@@ -2,7 +2,7 @@
 
 Section 5.2.5: GM "was trained with ten example grasps, as shown in Figure 5.3".  The thesis's ten grasps were
 demonstrated by a person on a real hand; here (docs/architecture.md sections 2.2 item 3 and 6.6) the scripted
-demonstrator (`pipeline.grasping.demonstration`) finds them in the simulator.
+demonstrator (`pipeline.grasping.generative.demonstration`) finds them in the simulator.
 
 `GRASP_TYPES` is THE list of grasp types of the pipeline (index 0-9, the `grasp_type_index` of every later table;
 `grasp_type(i or name)`, `grasp_types_table()` with `GRASP_TYPE_SCHEMA`): each a parameterised strategy -- a
@@ -10,7 +10,7 @@ preshape of the 20 actuator targets for the approach, the closing targets, how t
 the side or from above, aimed at the object's axis, its top, its handle or its rim), ranges for its free parameters
 (`PARAMS`: approach azimuth/elevation relative to the object, height on the object, depth/standoff, wrist roll,
 offsets along and across the fingers, closing strength), the hand links that must (and must not) touch the object
-for the grasp to be of this type, and the object sizes it suits.  `pipeline.grasping.grasp_strategy` turns a type
+for the grasp to be of this type, and the object sizes it suits.  `pipeline.grasping.generative.grasp_strategy` turns a type
 and its parameters into waypoints on a settled object.
 
 Hand geometry at the preshapes (tool points, closing axes) comes from the hand's forward kinematics (`hand_fk`).

@@ -35,10 +35,10 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.core import transforms as T
-from pipeline.core.io import read_parquet
-from pipeline.grasping import candidates as K
-from pipeline.grasping.grasp_types import GRASP_TYPE_NAMES
+from pipeline.core.formats import read_parquet
+from pipeline.grasping.generative.grasp_types import GRASP_TYPE_NAMES
 from pipeline.objects.classes import CLASSES
+from pipeline.sim import candidates as K
 from pipeline.sim import hand as H
 
 WAYPOINT_DIM = H.NWAYPOINT  # 27: wrist position 3, wrist quaternion 4, 20 finger/wrist targets (5.3)

@@ -3,7 +3,7 @@
 Section 5.2.5: GM "was trained with ten example grasps, as shown in Figure 5.3. For each grasp, seven views of the
 considered object were acquired", 70 (grasp, view) models in all.
 
-- `render_views` renders 7 views of each demonstrated scene (`pipeline.grasping.demonstration`) in the object's
+- `render_views` renders 7 views of each demonstrated scene (`pipeline.grasping.generative.demonstration`) in the object's
   settled pose with the simulated depth sensor (`pipeline.sim.camera`): object clouds in the world frame with their
   camera poses (`DEMO_VIEW_SCHEMA`, `decode_cloud`), the data the generative model learns its 70 models from.
 - `link_geoms`, `point_link_distance`, `contact_points`: the hand's links at the grip, and the cloud points within
@@ -25,13 +25,13 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.core import transforms as T
-from pipeline.grasping.demo_recording import phase_steps, settled_grip
-from pipeline.grasping.demonstration import scene_of
-from pipeline.grasping.grasp_types import hand_fk
+from pipeline.grasping.generative.demo_recording import phase_steps, settled_grip
+from pipeline.grasping.generative.demonstration import scene_of
+from pipeline.grasping.generative.grasp_types import hand_fk
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
-from pipeline.sim.stages import CAMERA_FIELDS, camera_record, decode_cloud
+from pipeline.sim.views import CAMERA_FIELDS, camera_record, decode_cloud
 
 
 def _f64(n: int) -> pa.DataType:
@@ -72,9 +72,9 @@ def render_views(
     each found demonstration's scene without the hand, the object in its settled pose (`object_pos/quat`, the
     pose before the grasp), rendered from the row's cameras (`view_cameras`) by the simulated depth sensor with
     its noise model (`pipeline.sim.camera`).  Noise is drawn from a generator per (seed, type, view)."""
-    from pipeline.core.io import rng_for
+    from pipeline.core.seeds import rng_for
     from pipeline.sim import camera as C
-    from pipeline.sim.stages import object_source
+    from pipeline.sim.catalog import object_source
 
     intr = intrinsics or C.Intrinsics()
     noise = noise or C.NoiseModel()
@@ -288,7 +288,7 @@ def write_mcap(
     Needs each found type's trajectory (`Demonstrations.trajectories`).  Returns the number of messages."""
     import base64
 
-    from pipeline.core.io import FRAME_TRANSFORM_SCHEMA, McapLog, foxglove_time, frame_transform
+    from pipeline.core.mcap import FRAME_TRANSFORM_SCHEMA, McapLog, foxglove_time, frame_transform
     from pipeline.sim import scene_mcap as SM
     from pipeline.sim.rollout import JOINTS_SCHEMA
 

@@ -26,14 +26,7 @@ import pandas as pd
 from scipy import stats
 from statsmodels.stats.contingency_tables import mcnemar as sm_mcnemar
 
-from pipeline.grasping.evaluation import wilson
-from pipeline.grasping.thesis_values import (  # noqa: F401 (Table 5.5 lives with the other thesis values)
-    TABLE_5_5,
-    TABLE_5_5_P,
-    TABLE_5_5_RATES,
-    TABLE_5_5_SCENES,
-    TABLE_5_5_SOURCE,
-)
+from pipeline.grasping.evaluation.generative import wilson
 
 
 def table_2x2(first: Iterable[bool], second: Iterable[bool]) -> np.ndarray:
@@ -108,16 +101,22 @@ def scenes_for_exact_power(p10: float, p01: float, target: float = 0.8, alpha: f
     return n
 
 
-THESIS_P10, THESIS_P01 = 15 / TABLE_5_5_SCENES, 5 / TABLE_5_5_SCENES  # GEA1 vs GM, Table 5.5
-
-
-def compare(outcomes: pd.DataFrame, pairs: Iterable[tuple[str, str]], alpha: float = 0.05) -> pd.DataFrame:
+def compare(
+    outcomes: pd.DataFrame,
+    pairs: Iterable[tuple[str, str]],
+    effect: tuple[float, float],
+    alpha: float = 0.05,
+    thesis: Mapping[tuple[str, str], list[list[int]]] | None = None,
+    thesis_p: Mapping[tuple[str, str], float] | None = None,
+) -> pd.DataFrame:
     """One row per (row method, column method) present in `outcomes` (a wide table: one boolean column of success
     per method, one row per scene): the 2 x 2 cells, both p-values, each method's success rate with its 95 % Wilson
-    interval, the thesis's Table 5.5 values where it has the pair, and the power at the trial's size."""
+    interval, the thesis's Table 5.5 cells (`thesis`) and p-values (`thesis_p`) where it has the pair, and the
+    power at the trial's size to detect `effect`, the discordant shares (p10, p01) the power is planned for."""
     rows = []
-    n_connor = scenes_for_power(THESIS_P10, THESIS_P01, 0.8, alpha)
-    n_needed = scenes_for_exact_power(THESIS_P10, THESIS_P01, 0.8, alpha)
+    thesis, thesis_p = thesis or {}, thesis_p or {}
+    n_connor = scenes_for_power(*effect, 0.8, alpha)
+    n_needed = scenes_for_exact_power(*effect, 0.8, alpha)
     for first, second in pairs:
         if first not in outcomes or second not in outcomes:
             continue
@@ -127,7 +126,7 @@ def compare(outcomes: pd.DataFrame, pairs: Iterable[tuple[str, str]], alpha: flo
         s1, s2 = int(t[0].sum()), int(t[:, 0].sum())
         lo1, hi1 = wilson(s1, n)
         lo2, hi2 = wilson(s2, n)
-        thesis = TABLE_5_5.get((first, second))
+        published = thesis.get((first, second))
         rows.append(
             {
                 "first": first,
@@ -145,10 +144,10 @@ def compare(outcomes: pd.DataFrame, pairs: Iterable[tuple[str, str]], alpha: flo
                 "second_lo": lo2,
                 "second_hi": hi2,
                 "significant": bool(res["p_chi2_cc"] < alpha),
-                "thesis_b": thesis[0][1] if thesis else np.nan,
-                "thesis_c": thesis[1][0] if thesis else np.nan,
-                "thesis_p": TABLE_5_5_P.get((first, second), np.nan),
-                "power_thesis_effect": power(n, THESIS_P10, THESIS_P01, alpha),
+                "thesis_b": published[0][1] if published else np.nan,
+                "thesis_c": published[1][0] if published else np.nan,
+                "thesis_p": thesis_p.get((first, second), np.nan),
+                "power_thesis_effect": power(n, *effect, alpha),
                 "scenes_needed_connor": n_connor,
                 "scenes_needed_80": n_needed,
                 "has_power_80": bool(n >= n_needed),

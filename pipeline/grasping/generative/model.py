@@ -1,7 +1,7 @@
 """The generative grasp model GM of Kopicki et al. (thesis Section 5.2): parameters, hand geometry, learning from a
 demonstration (contact models, Eq. 5.3-5.4, with the 5.2.5 normal filter; the hand configuration model, Eq.
 5.5-5.6) and storage without pickle.  Transfer to a new cloud (Eq. 5.7) and grasp generation (Eq. 5.8) are in
-`pipeline.grasping.generation`.
+`pipeline.grasping.generative.generation`.
 
 Over 500 lines on purpose: GM's parameters, the hand geometry its contact models measure against, and the models'
 storage describe one model format; the hand-geometry part (spheres and primitives) is the seam to split along.
@@ -32,10 +32,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.core import transforms as TF
+from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat
-from pipeline.grasping.grasp_types import GRASP_TYPE_NAMES
-from pipeline.grasping.surface import SurfaceCloud
+from pipeline.grasping.generative.grasp_types import GRASP_TYPE_NAMES
+from pipeline.grasping.generative.surface import SurfaceCloud
 from pipeline.sim import hand as H
 
 #: Hand links with a contact model (notes: "one per hand link and the palm"): the palm, the little finger's
@@ -65,7 +65,7 @@ SWEPT_BODIES = ("forearm", "wrist", "palm")
 FINGER_CTRL = np.array([not a.startswith("WR") for a in H.ACTUATORS])
 #: Column of each actuator's joint among the 24 joints.
 ACTUATED_JOINT = np.array([H.JOINTS.index(a) for a in H.ACTUATORS])
-#: The 10 grasp types (index = grasp_type_index): pipeline.grasping.grasp_types, the pipeline's one source of them.
+#: The 10 grasp types (index = grasp_type_index): pipeline.grasping.generative.grasp_types, the pipeline's one source of them.
 GRASP_TYPES = GRASP_TYPE_NAMES
 
 
@@ -361,7 +361,7 @@ class Demonstration:
 
     @classmethod
     def from_record(cls, row: Mapping[str, Any]) -> Demonstration:
-        """From a `pipeline.grasping.demonstration.DEMO_SCHEMA` row.  The demonstration's views show the object
+        """From a `pipeline.grasping.generative.demonstration.DEMO_SCHEMA` row.  The demonstration's views show the object
         on its settled pose, so the grip is the one re-expressed on that pose (`grip_wrist_*_settled`); the
         approach is the commanded waypoints (run against the settled object)."""
         if "found" in row and not row["found"]:
@@ -432,9 +432,9 @@ class GraspModel:
         """Approach wrist poses relative to the grip wrist pose: (W, 3) positions and (W, 4) quaternions D_k with
         T_k = T_grip D_k, so a new grip T moves the approach rigidly as T D_k."""
         qg = normalise(self.grip_quat)
-        inv = TF.quat_conj(qg)
+        inv = T.quat_conj(qg)
         pos = quat_rotate(np.broadcast_to(inv, (len(self.approach), 4)), self.approach[:, H.POS] - self.grip_pos)
-        quat = TF.quat_mul(np.broadcast_to(inv, (len(self.approach), 4)), normalise(self.approach[:, H.QUAT]))
+        quat = T.quat_mul(np.broadcast_to(inv, (len(self.approach), 4)), normalise(self.approach[:, H.QUAT]))
         return pos, quat
 
 
@@ -532,7 +532,7 @@ def learn_model(
 ) -> GraspModel:
     """One GM model (one grasp x one view): contact models of every link (Eq. 5.3-5.4) from the view's cloud and
     the hand at the grip, and the configuration model (Eq. 5.5-5.6) from the demonstrated trajectory."""
-    geometry = geometry or _geometry()
+    geometry = geometry or hand_geometry()
     xpos, xmat = geometry.fk(
         np.asarray(demo.grip_pos, float)[None],
         normalise(np.asarray(demo.grip_quat, float))[None],
@@ -562,7 +562,7 @@ def learn_model(
 _GEOMETRY: HandGeometry | None = None
 
 
-def _geometry() -> HandGeometry:
+def hand_geometry() -> HandGeometry:
     global _GEOMETRY
     if _GEOMETRY is None:
         _GEOMETRY = HandGeometry()
@@ -650,14 +650,14 @@ def model_from_arrays(a: Mapping[str, np.ndarray]) -> GraspModel:
 
 def save_model(model: GraspModel, path: str | Path) -> Path:
     """Write a model as an .npz of plain arrays (atomically, sealed with its SHA-256; no pickle)."""
-    from pipeline.core.io import save_npz
+    from pipeline.core.formats import save_npz
 
     return save_npz(path, model_arrays(model))
 
 
 def load_model(path: str | Path) -> GraspModel:
     """A model written by `save_model`, checked first (a corrupted file raises CorruptFileError, moved aside)."""
-    from pipeline.core.io import load_npz
+    from pipeline.core.formats import load_npz
 
     return model_from_arrays(load_npz(path))
 

@@ -18,12 +18,12 @@ contact at waypoint 0, unstable and dropped grasps are ignored as in 5.5), each 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from pipeline.grasping import thesis_values as TV
-from pipeline.grasping.evaluation import counted, wilson
+from pipeline.grasping.evaluation.generative import counted, wilson
 
 KEY = ["scene_id", "candidate_id"]
 #: evaluative model -> the generative-evaluative architecture it belongs to (5.5)
@@ -101,20 +101,22 @@ def _rate(k: int, n: int, prefix: str) -> dict[str, float]:
             f"{prefix}lo": lo, f"{prefix}hi": hi}  # fmt: skip
 
 
-def top_grasp(ranks: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
+def top_grasp(
+    ranks: Mapping[str, pd.DataFrame], thesis: Mapping[str, tuple[int, int, float]] | None = None
+) -> pd.DataFrame:
     """Per method: successes of the first-ranked grasp over the scenes, rate, 95 % Wilson interval, and the
-    thesis's value beside it (TV.TOP_GRASP)."""
+    thesis's value beside it (`thesis`: method -> (successes, scenes, printed %))."""
     rows = []
     for method, df in ranks.items():
         top = df[df["position"] == 0]
-        thesis = TV.TOP_GRASP.get(method)
+        published = (thesis or {}).get(method)
         rows.append(
             {
                 "method": method,
                 **_rate(int(top["label"].sum()), len(top), "top_"),
-                "thesis_top": thesis[2] / 100 if thesis else np.nan,
-                "thesis_top_successes": thesis[0] if thesis else -1,
-                "thesis_top_scenes": thesis[1] if thesis else -1,
+                "thesis_top": published[2] / 100 if published else np.nan,
+                "thesis_top_successes": published[0] if published else -1,
+                "thesis_top_scenes": published[1] if published else -1,
             }
         )
     return pd.DataFrame(rows)
@@ -144,9 +146,15 @@ def per_class(ranks: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def confusions(test: pd.DataFrame, predictions: Mapping[str, pd.DataFrame], threshold: float = 0.5) -> pd.DataFrame:
-    """Per model: Tables 5.3-5.4 counts, recalls and accuracy on the test grasps, the thesis's beside them."""
-    thesis = TV.confusion_tables().set_index("method")
+def confusions(
+    test: pd.DataFrame,
+    predictions: Mapping[str, pd.DataFrame],
+    threshold: float = 0.5,
+    thesis: pd.DataFrame | None = None,
+) -> pd.DataFrame:
+    """Per model: Tables 5.3-5.4 counts, recalls and accuracy on the test grasps, the thesis's (`thesis`: one row
+    per method with recall_success, recall_failure, accuracy) beside them."""
+    thesis = _by_method(thesis)
     rows = []
     for model, pred in predictions.items():
         m = test[[*KEY, "label"]].merge(pred[[*KEY, "p_success"]], on=KEY, how="left", validate="one_to_one")
@@ -163,12 +171,15 @@ def evaluate(
     predictions: Mapping[str, pd.DataFrame],
     random: tuple[pd.DataFrame, pd.DataFrame] | None = None,
     threshold: float = 0.5,
+    thesis: Mapping[str, Any] | None = None,
 ) -> dict[str, pd.DataFrame]:
     """All of the module docstring's tables: confusion, top_grasp, rank_curve, per_class; and `simulation`, one
-    headline row per method (top-grasp columns, and for the networks the confusion columns)."""
+    headline row per method (top-grasp columns, and for the networks the confusion columns). `thesis`: the
+    published values set beside them, {"top_grasp": ..., "confusion": ...} as `top_grasp` and `confusions` take."""
+    thesis = thesis or {}
     ranks = rankings(test, predictions, random)
-    conf = confusions(test, predictions, threshold)
-    top = top_grasp(ranks)
+    conf = confusions(test, predictions, threshold, thesis.get("confusion"))
+    top = top_grasp(ranks, thesis.get("top_grasp"))
     sim = top.merge(conf.drop(columns=["model"]), on="method", how="left")
     return {
         "simulation": sim,
@@ -186,9 +197,14 @@ def _pct(v: float) -> str:
     return "-" if pd.isna(v) else f"{100 * v:.1f}"
 
 
-def confusion_markdown(conf: pd.DataFrame) -> list[str]:
-    """One table per model in the layout of Tables 5.3-5.4 (counts, then row percentages), thesis beside."""
-    thesis = TV.confusion_tables().set_index("method")
+def _by_method(thesis: pd.DataFrame | None) -> pd.DataFrame:
+    return pd.DataFrame(index=pd.Index([], name="method")) if thesis is None else thesis.set_index("method")
+
+
+def confusion_markdown(conf: pd.DataFrame, thesis: pd.DataFrame | None = None, source: str = "") -> list[str]:
+    """One table per model in the layout of Tables 5.3-5.4 (counts, then row percentages), the thesis's
+    (`thesis` as `confusions` takes it, printed from `source`) beside."""
+    thesis = _by_method(thesis)
     out = []
     for _, r in conf.iterrows():
         gts, gtf = r["gts_ps"] + r["gts_pf"], r["gtf_ps"] + r["gtf_pf"]
@@ -201,7 +217,7 @@ def confusion_markdown(conf: pd.DataFrame) -> list[str]:
         if r["method"] in thesis.index:
             t = thesis.loc[r["method"]]
             lines.append(f"Thesis: recalls {_pct(t['recall_success'])} % / {_pct(t['recall_failure'])} %, "
-                         f"accuracy {_pct(t['accuracy_printed'])} % ({TV.CONFUSION_SOURCE}).")  # fmt: skip
+                         f"accuracy {_pct(t['accuracy_printed'])} % ({source}).")  # fmt: skip
         out += [*lines, ""]
     return out
 

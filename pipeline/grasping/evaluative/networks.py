@@ -39,7 +39,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
-from pipeline.grasping.dataset import GRASP_DIM
+from pipeline.grasping.evaluative.dataset import GRASP_DIM
 
 NAMES = ("em1", "em2")
 INITS = ("imagenet", "pretrain", "scratch")
@@ -418,7 +418,7 @@ def load_backbone_state_dict(model: EvaluativeNet, source: str | os.PathLike | M
         where = str(source)
         if not os.path.exists(where):
             raise FileNotFoundError(_missing_file_message(where, model.spec.name))
-        from pipeline.core.io import load_torch  # checked first when sealed (ours); a user's file as it is
+        from pipeline.core.formats import load_torch  # checked first when sealed (ours); a user's file as it is
 
         source = load_torch(where)
         if isinstance(source, Mapping) and "state_dict" in source and isinstance(source["state_dict"], Mapping):

@@ -7,8 +7,8 @@ views of the considered object were acquired", 70 (grasp, view) models in all.  
 demonstrated by a person on a real hand; here (docs/architecture.md sections 2.2 item 3 and 6.6) a scripted
 demonstrator finds them in the simulator the rest of Part II uses:
 
-1. `pipeline.grasping.grasp_types.GRASP_TYPES` is THE list of grasp types of the pipeline (index 0-9), each a
-   parameterised strategy; `pipeline.grasping.grasp_strategy` turns a type's parameters into waypoints on the
+1. `pipeline.grasping.generative.grasp_types.GRASP_TYPES` is THE list of grasp types of the pipeline (index 0-9), each a
+   parameterised strategy; `pipeline.grasping.generative.grasp_strategy` turns a type's parameters into waypoints on the
    settled object.
 2. `search` samples those parameters in batches on training objects of suitable classes (`choose_objects`, in
    demonstration scenes: `demo_scene_row`), executes them with the existing open-loop executor
@@ -18,11 +18,11 @@ demonstrator finds them in the simulator the rest of Part II uses:
    executed grasps per type); a type without a qualifying grasp is recorded as such (`found = False`), never faked.
    Deterministic for a seed.
 3. `demonstrate` records each found grasp "as a human demonstration would be" (`DEMO_SCHEMA`;
-   `pipeline.grasping.demo_recording`): the scene (a full `scenes.SCENE_SCHEMA` row, so the scene can be rebuilt:
+   `pipeline.grasping.generative.demo_recording`): the scene (a full `scenes.SCENE_SCHEMA` row, so the scene can be rebuilt:
    `scene_of`, `replay`), the object's settled pose (before the grasp) and its pose at the grip, the 10 commanded
    waypoints + closing targets, the hand as the simulator actually had it -- wrist pose and the 24 joint angles at
    each waypoint of the approach and at the grip after closing -- and the hand-object contacts at the grip.
-4. `pipeline.grasping.demo_views` renders the 7 views of each demonstrated scene (5.2.5), draws Figure 5.3 and
+4. `pipeline.grasping.generative.demo_views` renders the 7 views of each demonstrated scene (5.2.5), draws Figure 5.3 and
    writes the MCAP log.
 """
 
@@ -40,7 +40,7 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.core import transforms as T
-from pipeline.grasping.demo_recording import (
+from pipeline.grasping.generative.demo_recording import (
     grip_contacts,
     in_hand_motion,
     object_motion,
@@ -48,8 +48,8 @@ from pipeline.grasping.demo_recording import (
     record,
     settled_grip,
 )
-from pipeline.grasping.grasp_strategy import object_geometry, propose, sample_params
-from pipeline.grasping.grasp_types import GRASP_TYPE_NAMES, PARAMS, GraspType, grasp_type
+from pipeline.grasping.generative.grasp_strategy import object_geometry, propose, sample_params
+from pipeline.grasping.generative.grasp_types import GRASP_TYPE_NAMES, PARAMS, GraspType, grasp_type
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
@@ -196,8 +196,8 @@ def search(
     the grip (after closing) to the end of the hold; the most stable (smallest slip / slip_scale_m + turn /
     slip_scale_rad) wins.  The search ends when a batch yields a score <= `cfg.good_score`, or the budget is spent.
     """
-    from pipeline.grasping.candidates import Clearance
-    from pipeline.sim.stages import object_source
+    from pipeline.sim.candidates import Clearance
+    from pipeline.sim.catalog import object_source
 
     t0 = time.perf_counter()
     timing = timing or R.Timing()
@@ -433,7 +433,7 @@ def demonstrate(
     """The ten demonstrations (Section 5.2.5): for each grasp type, choose training objects
     (`choose_objects`) and `search` them, with a generator derived from (seed, type name) so each type's result
     depends on nothing else.  The demonstration scenes' cameras look at the settled object (`view_cameras`)."""
-    from pipeline.core.io import rng_for
+    from pipeline.core.seeds import rng_for
 
     timing = timing or R.Timing()
     rows, attempts, traj = [], [], {}
@@ -487,7 +487,7 @@ def replay(
     keep: bool = False,
 ) -> R.RolloutResult:
     """Run a recorded demonstration again in its rebuilt, re-settled scene (same waypoints and closing targets)."""
-    from pipeline.sim.stages import object_source
+    from pipeline.sim.catalog import object_source
 
     row = scene_of(demo)
     scene = S.build_scene(row, object_source(row, root), physics=physics, hand_settings=hand_settings)

@@ -17,7 +17,7 @@ Per scene (a seed stream of its own: stage `paired_trial`, never a training or e
    `sim.executor`'s lift_s / hold_s / lift_height: parameters of the same executor, pipeline.sim.rollout.Timing).
 
 Feasibility (checked kinematically before execution, never by simulating): the hand's collision spheres
-(`pipeline.grasping.generative.HandGeometry`, the set GM's collision term uses) posed by forward kinematics
+(`pipeline.grasping.generative.model.HandGeometry`, the set GM's collision term uses) posed by forward kinematics
 (`pipeline.sim.hand.HandFK`) at every waypoint of the approach, `feasibility_substeps` interpolated poses between
 waypoints, and the closing configuration at the last waypoint, must stay `table_clearance` above the table top
 (z = 0); and every wrist position of the approach (the hand's mount, the forearm's base, about 45 cm behind the
@@ -47,17 +47,19 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.core import transforms as T
-from pipeline.core.io import McapLog
-from pipeline.grasping import candidates as K
-from pipeline.grasping import gm_stages
+from pipeline.core.mcap import McapLog
+from pipeline.grasping.generative import stages as gm_stages
 from pipeline.sim import camera as C
+from pipeline.sim import candidates as K
+from pipeline.sim import catalog as CAT
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scene_mcap as SM
 from pipeline.sim import scenes as S
-from pipeline.sim import stages as ST
+from pipeline.sim import stages as SS
+from pipeline.sim import views as SV
 
-LOG = logging.getLogger("pipeline.grasping.trial")
+LOG = logging.getLogger("pipeline.grasping.evaluation.trial")
 
 #: The thesis's names of the methods (Table 5.5, Figure 5.14).
 METHOD_NAMES = {"gm": "GM", "gea1": "GEA1", "gea2": "GEA2", "random": "random"}
@@ -138,18 +140,18 @@ def sample_trial_scenes(
     scenes["cam_distance"] = [[float(rc["distance"])]] * len(scenes)
     scenes["cam_target"] = [[[0.0, 0.0, 0.0]]] * len(scenes)
     scenes["reference_view"] = 0
-    return ST.settle_scenes(scenes, sim, root=root, log=log)
+    return SS.settle_scenes(scenes, sim, root=root, log=log)
 
 
 def render_reference(
     row: Mapping[str, Any], sim: Mapping[str, Any], rng: np.random.Generator, backend: str = "ray", root: str = "."
 ) -> tuple[dict[str, Any], np.ndarray]:
     """The robot camera's view of a settled scene: a VIEW_SCHEMA row (view -1, reference) and the noisy depth (m)."""
-    scene, intr = ST.camera_scene(row, sim, root)
+    scene, intr = SS.camera_scene(row, sim, root)
     eyes, targets = C.view_poses(row)
     with C.DepthCamera(scene, intr, backend) as cam:
         cam.set_state(S.settled_qpos(scene))
-        out, view = ST.render_view(cam, sim, rng, row["scene_id"], -1, True, eyes[0], targets[0],
+        out, view = SS.render_view(cam, sim, rng, row["scene_id"], -1, True, eyes[0], targets[0],
                                    row["cam_azimuth"][0], row["cam_elevation"][0], row["cam_distance"][0])  # fmt: skip
     return out, np.asarray(view.depth, np.float32)
 
@@ -197,9 +199,9 @@ def feasible(cands: pd.DataFrame, params: Feasibility = Feasibility(), geometry:
     """Per candidate: `feasible`, `table_margin_m` (lowest hand sphere above the table along the approach and at
     closing), `in_workspace`; vectorised over candidates and poses."""
     if geometry is None:
-        from pipeline.grasping.generative import _geometry
+        from pipeline.grasping.generative.model import hand_geometry
 
-        geometry = _geometry()
+        geometry = hand_geometry()
     w, c = K.unpack(cands)
     if len(w) == 0:
         return pd.DataFrame({"feasible": [], "table_margin_m": [], "in_workspace": []})
@@ -309,7 +311,7 @@ def execute(
                 continue
             sub = cands[(cands["scene_id"] == sid) & cands["candidate_id"].isin(ids)].sort_values("candidate_id")
             t0 = time.perf_counter()
-            scene = S.build_scene(row.to_dict(), ST.object_source(row, root), physics=ST.physics_kwargs(sim),
+            scene = S.build_scene(row.to_dict(), CAT.object_source(row, root), physics=CAT.physics_kwargs(sim),
                                   hand_settings=H.HandSettings.from_config(sim["physics"]))  # fmt: skip
             w, c = K.unpack(sub)
             res = ex.run(scene, w, c, timing, keep=len(sub) if mcap is not None else 0)
@@ -319,8 +321,8 @@ def execute(
             if mcap is not None:
                 if views and sid in views:
                     v, depth = views[sid]
-                    pts, _ = ST.decode_cloud(v)
-                    SM.log_view(mcap, t_ns, points=pts, depth=depth, image=ST.decode_image(v), eye=v["eye"],
+                    pts, _ = SV.decode_cloud(v)
+                    SM.log_view(mcap, t_ns, points=pts, depth=depth, image=SV.decode_image(v), eye=v["eye"],
                                 quat=v["quat"])  # fmt: skip
                 t_ns = R.log_trajectories(mcap, scene, res, t_ns, rate_hz)
             out["wall_s"] = (time.perf_counter() - t0) / len(sub)
@@ -389,11 +391,11 @@ def run_shard(
                                  rng("scenes"), seed=seed, root=root, log=log)  # fmt: skip
     vrng = rng("views")
     refs = {str(r["scene_id"]): render_reference(r.to_dict(), tsim, vrng, backend, root) for _, r in scenes.iterrows()}
-    views = pd.DataFrame([v for v, _ in refs.values()], columns=ST.VIEW_SCHEMA.names)
+    views = pd.DataFrame([v for v, _ in refs.values()], columns=SV.VIEW_SCHEMA.names)
     if models:
         cands = gm_stages.generate_gm(scenes, views, tsim, rng("gm"), models=models, gm=gm, log=log)
     else:  # no GM (tests): the random source around the reference cloud stands in
-        from pipeline.grasping.sources import generate_random
+        from pipeline.grasping.generative.sources import generate_random
 
         cands = generate_random(scenes, views, tsim, rng("gm"))
     cands["view"] = np.int32(-1)
@@ -457,9 +459,9 @@ def figure_disagreements(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pipeline.grasping.generative import _geometry
+    from pipeline.grasping.generative.model import hand_geometry
 
-    geo = _geometry()
+    geo = hand_geometry()
     d = disagreements(outcomes, first, second)
     wins, losses = d[d["first_wins"]], d[~d["first_wins"]]
     pickd = pd.concat([wins.head(max(n - min(len(losses), max(1, n // 6)), 0)), losses.head(max(1, n // 6))])
@@ -470,7 +472,7 @@ def figure_disagreements(
     for j, sid in enumerate(pickd.index):
         v = vrows.loc[sid]
         rot = T.quat_to_mat(np.asarray(v["quat"], float))
-        pts, _ = ST.decode_cloud(v)
+        pts, _ = SV.decode_cloud(v)
         cam = (pts - np.asarray(v["eye"])) @ rot  # camera frame: x right, y up, looking along -z
         for i, method in enumerate((second, first)):
             ax = axes[i, j]
@@ -502,14 +504,14 @@ def figure_disagreements(
 
 
 def trial_data(cands: pd.DataFrame, view: Mapping[str, Any], image_size: int) -> Any:
-    """The evaluative networks' input for one scene's candidates: a `GraspData` (pipeline.grasping.dataset) whose
+    """The evaluative networks' input for one scene's candidates: a `GraspData` (pipeline.grasping.evaluative.dataset) whose
     one image is the reference view's colourised image (resized to the network's input as the dataset resizes) and
     whose grasp vectors are the candidates in that camera's frame with their one-hot type (5.3); labels unknown."""
-    from pipeline.grasping import dataset as DS
+    from pipeline.grasping.evaluative import dataset as DS
 
     w, _ = K.unpack(cands)
     n = len(cands)
-    image = DS.resize_images(ST.decode_image(view)[None], int(image_size))
+    image = DS.resize_images(SV.decode_image(view)[None], int(image_size))
     eye = np.broadcast_to(np.asarray(view["eye"], float), (n, 3))
     quat = np.broadcast_to(np.asarray(view["quat"], float), (n, 4))
     grasp = (
@@ -531,10 +533,10 @@ def trial_data(cands: pd.DataFrame, view: Mapping[str, Any], image_size: int) ->
 
 def network_rankers(weights: Mapping[str, str | Path], log: logging.Logger = LOG) -> dict[str, Ranker]:
     """Rankers of the evaluative methods from their weights ({"gea1": em1.pt, ...}): the network rebuilt from the
-    file (`pipeline.grasping.training.load_model`, weights_only) and `predict(model, data)` on `trial_data`."""
+    file (`pipeline.grasping.evaluative.training.load_model`, weights_only) and `predict(model, data)` on `trial_data`."""
     if not weights:
         return {}
-    from pipeline.grasping import training as TRN
+    from pipeline.grasping.evaluative import training as TRN
 
     out = {}
     for method, path in weights.items():

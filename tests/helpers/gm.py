@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.grasping.generative import Demonstration
-from pipeline.grasping.surface import SurfaceCloud, surface_features
+from pipeline.grasping.generative.model import Demonstration
+from pipeline.grasping.generative.surface import SurfaceCloud, surface_features
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S

@@ -2,9 +2,9 @@
 
 Public API (everything a workflow script needs):
 
-    ModelSpec(name="em1", width=1.0, image_size=224, init="pretrain")       # pipeline.grasping.evaluative
-    build_model(spec, backbone=None, seed=0) -> EvaluativeNet                  # pipeline.grasping.evaluative
-    load_backbone_state_dict(model, path_or_dict) -> None                      # pipeline.grasping.evaluative
+    ModelSpec(name="em1", width=1.0, image_size=224, init="pretrain")       # pipeline.grasping.evaluative.networks
+    build_model(spec, backbone=None, seed=0) -> EvaluativeNet                  # pipeline.grasping.evaluative.networks
+    load_backbone_state_dict(model, path_or_dict) -> None                      # pipeline.grasping.evaluative.networks
     TrainConfig(epochs=20, batch_size=64, lr=1e-4, weight_decay=0.0, optimizer="adam", momentum=0.9,
                 patience=5, seed=0, threads=None, stem_batch=64)
     train(model, train_data, val_data=None, config=TrainConfig(), checkpoint=None, logger=None, callback=None)
@@ -23,8 +23,8 @@ Public API (everything a workflow script needs):
     stem_features(model, images_uint8, device, batch=64, logger=None, store=None) -> Tensor  # frozen part, per view
     select_device() -> torch.device                     # CUDA when available, else CPU
     synthetic_grasp_data(n_views=32, grasps_per_view=8, size=64, seed=0, n_classes=2) -> GraspData  # tests
-    network(spec) -> EvaluativeNet                      # pipeline.grasping.evaluative: random weights, no loading
-    BackboneClassifier(arch, width, n_classes)          # pipeline.grasping.evaluative: the pretrain network
+    network(spec) -> EvaluativeNet                      # pipeline.grasping.evaluative.networks: random weights, no loading
+    BackboneClassifier(arch, width, n_classes)          # pipeline.grasping.evaluative.networks: the pretrain network
 
 Training (Eq. 5.9): the two-way softmax cross-entropy, each grasp weighted by `GraspData.weight`, averaged over the
 weights of a batch. The frozen layers (EM1: conv1_1-conv4_3 with pool1-4; EM2: conv1-conv4_x) are constant, so
@@ -56,9 +56,10 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from pipeline.core.io import CorruptFileError, load_torch, save_torch
-from pipeline.grasping.dataset import GraspData
-from pipeline.grasping.evaluative import (
+from pipeline.core.formats import load_torch, save_torch
+from pipeline.core.sealing import CorruptFileError
+from pipeline.grasping.evaluative.dataset import GraspData
+from pipeline.grasping.evaluative.networks import (
     ARCH,
     IMAGENET_MEAN,
     IMAGENET_STD,
@@ -86,7 +87,7 @@ __all__ = [
     "train",
 ]
 
-LOG = logging.getLogger("pipeline.grasping.training")
+LOG = logging.getLogger("pipeline.grasping.evaluative.training")
 METRIC_COLUMNS = [
     "epoch",
     "train_loss",
@@ -229,7 +230,7 @@ def save_state(path: str | os.PathLike, state_dict: Mapping[str, torch.Tensor], 
 
 def load_state(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict]:
     """(state_dict, meta) from a `save_state` file; a bare state dict gives meta {}. The file is checked first
-    (`pipeline.core.io.load_torch`: a corrupted one raises CorruptFileError and is moved aside)."""
+    (`pipeline.core.formats.load_torch`: a corrupted one raises CorruptFileError and is moved aside)."""
     obj = load_torch(path)
     if isinstance(obj, Mapping) and "state_dict" in obj:
         return dict(obj["state_dict"]), json.loads(obj.get("meta") or "{}")
@@ -260,7 +261,7 @@ def _optimizer(params: list[nn.Parameter], config: TrainConfig) -> torch.optim.O
     return torch.optim.SGD(params, lr=config.lr, momentum=config.momentum, weight_decay=config.weight_decay)
 
 
-def _order(seed: int, epoch: int, n: int) -> np.ndarray:
+def epoch_order(seed: int, epoch: int, n: int) -> np.ndarray:
     # from (seed, epoch) alone: a resumed run shuffles exactly as an uninterrupted one
     return np.random.default_rng([int(seed) & 0xFFFFFFFF, 0x45A1, epoch]).permutation(n)
 
@@ -331,7 +332,7 @@ def _fit(
         if done:
             break
         model.train()
-        order = _order(config.seed, epoch, n_train)
+        order = epoch_order(config.seed, epoch, n_train)
         t0 = time.monotonic()
         loss_sum = correct = wsum = 0.0
         n_seen = 0
@@ -642,31 +643,3 @@ def pretrain_backbone(
 # ----------------------------------------------------------------------------------------------
 # Synthetic data (tests, benchmarks)
 # ----------------------------------------------------------------------------------------------
-def synthetic_grasp_data(
-    n_views: int = 32, grasps_per_view: int = 8, size: int = 64, seed: int = 0, n_classes: int = 2
-) -> GraspData:
-    """A GraspData whose label is a simple function of image and grasp: success iff (bright view) XOR (h_0 > 0).
-
-    Views are noise around a dark or bright level (the view's class is its brightness, for pretraining); the
-    label needs both pathways, and is balanced (weights all 1).
-    """
-    from pipeline.grasping.dataset import GRASP_DIM
-
-    rng = np.random.default_rng(seed)
-    bright = rng.permutation(np.arange(n_views) % 2).astype(bool)
-    level = np.where(bright, 180.0, 70.0)[:, None, None, None]
-    images = np.clip(level + rng.normal(0, 25, (n_views, size, size, 3)), 0, 255).astype(np.uint8)
-    view_index = np.repeat(np.arange(n_views), grasps_per_view)
-    grasp = rng.normal(0, 0.3, (len(view_index), GRASP_DIM)).astype(np.float32)  # nuisance dimensions
-    grasp[:, 0] = rng.choice([-1.0, 1.0], len(view_index)) * rng.uniform(0.5, 2.0, len(view_index))
-    label = (bright[view_index] ^ (grasp[:, 0] > 0)).astype(np.int64)
-    rows = pd.DataFrame({"scene_id": view_index // 4, "view": view_index})
-    return GraspData(
-        images=images,
-        view_class=(bright.astype(np.int64) if n_classes == 2 else rng.integers(0, n_classes, n_views)),
-        view_index=view_index.astype(np.int64),
-        grasp=grasp,
-        label=label,
-        weight=np.ones(len(label), np.float32),
-        rows=rows,
-    )

@@ -1,0 +1,6 @@
+"""The evaluative networks (thesis Section 5.3) and what they learn from (5.3.3, 5.5).
+
+- `dataset`: the balanced training table of executed grasps, each in the camera frame of its view (5.5);
+- `networks`: EM1 (VGG-16 based, 5.3.1, Figure 5.5) and EM2 (ResNet-50 based, 5.3.2, Figure 5.6);
+- `training`: the Eq. 5.9 loss, training with checkpoints, backbone pretraining, prediction, model files.
+"""
