@@ -14,7 +14,7 @@ forward):
 So `view_rotation(az, el)` equals `look_at(eye, 0).T` with its third row negated, `eye` the unit vector at
 (az, el). They keep their own numerics (look_at normalises `target - eye` and `right` exactly, view_rotation
 divides `right` by its norm + 1e-12 and falls back to y instead of x looking straight down), so every stored
-camera pose and silhouette stays bit for bit what it was; tests/test_transforms.py holds both to that.
+camera pose and silhouette stays bit for bit what it was; tests/core/test_transforms.py holds both to that.
 """
 
 from __future__ import annotations

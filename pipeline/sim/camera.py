@@ -5,7 +5,7 @@ cloud extraction, the colourised image), whose parts share the frame and intrins
 seam to split along when it grows.
 
 A Carmine 1.09-like camera: 640 x 480 pixels, about 58 x 45 degrees field of view (square pixels, fx = fy = 579).
-Depth comes from one of two paths that agree within 1 mm on shared pixels (tests/test_camera.py):
+Depth comes from one of two paths that agree within 1 mm on shared pixels (tests/sim/test_camera.py):
 
 - `gl`: MuJoCo's offscreen renderer (`MUJOCO_GL=egl`: Mesa's software EGL works without a GPU; or `osmesa`), one
   render pass whose depth buffer and segmentation colours are read back together (`mjr_render` + `mjr_readPixels`

@@ -19,7 +19,7 @@ The thesis lists the same numbers as (position 3, quaternion 4, joints 20); `to_
 
 Forward kinematics (`HandFK`) is a vectorised numpy pass over the hand's kinematic tree for N configurations at
 once (root pose + 24 joint angles -> every body's and every collision geom's world pose), checked against
-MuJoCo's `mj_kinematics` in tests/test_hand.py; the generative model (Section 5.2, Eq. 5.8) calls it on whole
+MuJoCo's `mj_kinematics` in tests/sim/test_hand.py; the generative model (Section 5.2, Eq. 5.8) calls it on whole
 batches of candidate poses.
 """
 
@@ -113,7 +113,7 @@ def asset_dir() -> Path:
 @dataclass(frozen=True)
 class HandSettings:
     """Hand settings of docs/architecture.md section 6.1 (defaults are the measured ones; config `sim.physics` sets
-    gain_scale and hand_friction, tests/test_defaults.py keeps the two equal)."""
+    gain_scale and hand_friction, tests/sim/test_sim_defaults.py keeps the two equal)."""
 
     gain_scale: float = 5.0
     gravcomp: bool = True
@@ -281,7 +281,7 @@ class HandFK:
 
     `HandFK()(root_pos (N,3), root_quat (N,4), joints (N,24))` returns (xpos (N,B,3), xmat (N,B,3,3)) for the
     B bodies in `self.bodies` (the root and every `robot0:` link, in MuJoCo's body order), equal to MuJoCo's
-    `data.xpos`/`data.xmat` after `mj_kinematics` (tests/test_hand.py).  One numpy pass over the tree: the loop
+    `data.xpos`/`data.xmat` after `mj_kinematics` (tests/sim/test_hand.py).  One numpy pass over the tree: the loop
     runs over the ~25 bodies, every operation is vectorised over N.  Used by the generative model's Eq. 5.8
     objective, which evaluates link poses of whole batches of candidate grasps.
     """

@@ -76,7 +76,7 @@ class Timing:
 
     Criterion defaults: `success_fraction` 0.9: the object rises at least 90 cm of the hand's 1 m (a firm grip
     settles by millimetres when the lift starts; 10 cm is already a slide through the fingers); `max_hold_slip`
-    3 cm: a held object moves by millimetres relative to the palm (a held can: < 1 cm, tests/test_rollout.py), so
+    3 cm: a held object moves by millimetres relative to the palm (a held can: < 1 cm, tests/sim/test_rollout.py), so
     3 cm, about a finger's width, means it is sliding out; `min_hold_contact` 1.0: in contact with the hand at every
     step of the hold (held objects never lose it for a step); `drop_z` -0.1 m: the object's frame (at its base)
     10 cm below the table top is off the table."""

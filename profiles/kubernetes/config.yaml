@@ -2,7 +2,7 @@
 # so every job's inputs and outputs go through a storage plugin: here `fs` over a persistent volume claim mounted at
 # the same path in every pod (the claim's name and path are the cluster's; an object store works the same way with
 # snakemake-storage-plugin-s3 and --default-storage-prefix s3://<bucket>/<run>). Jobs must then be self-contained:
-# tests/test_cluster.py proves that with a no-shared-filesystem stand-in (docs/scale.md).
+# tests/workflow/test_cluster.py proves that with a no-shared-filesystem stand-in (docs/scale.md).
 #   .venv/bin/snakemake --profile profiles/kubernetes all --configfile profiles/thesis.yaml
 executor: kubernetes
 default-storage-provider: fs

@@ -12,7 +12,7 @@ McNemar test, n = (z_{a/2} sqrt(psi) + z_b sqrt(psi - delta^2))^2 / delta^2, wit
 discordant pairs and delta = p10 - p01 their difference; the thesis's effect is p10 = 15/49, p01 = 5/49 (about 75
 scenes for 80 % power at alpha 0.05). `power` gives the exact power of the continuity-corrected test at a given n
 for the same effect (summing over the binomial number of discordant pairs and the binomial split of them), which
-checks the formula (tests/test_mcnemar.py); the corrected test is conservative, so its exact power reaches 80 % at
+checks the formula (tests/grasping/evaluation/test_mcnemar.py); the corrected test is conservative, so its exact power reaches 80 % at
 82 scenes (`scenes_for_exact_power`), the number the trial is sized by.
 """
 

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from tests.helpers.grasp_data import synthetic_grasp_data
 
 from pipeline.grasping.evaluative.networks import (
     EM1,
@@ -27,8 +26,9 @@ from pipeline.grasping.evaluative.networks import (
     network,
 )
 from pipeline.grasping.evaluative.training import predict, preprocess, save_state
+from tests.helpers.grasp_data import synthetic_grasp_data
 
-LAYOUT = json.loads((Path(__file__).parent / "data" / "torchvision_layout.json").read_text())["models"]
+LAYOUT = json.loads((Path(__file__).parents[2] / "data" / "torchvision_layout.json").read_text())["models"]
 DTYPES = {"float32": torch.float32, "int64": torch.int64}
 
 

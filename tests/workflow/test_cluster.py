@@ -13,15 +13,13 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pandas as pd
 import pytest
 
-from pipeline.core.formats import read_parquet
 from tests.conftest import ROOT, run_snakemake
+from tests.helpers.tables import assert_same_table
 
 pytestmark = pytest.mark.dag
 SMOKE = str(ROOT / "profiles" / "smoke.yaml")
-TIMING = re.compile(r"(time|seconds|_s$|_ms$|wall|elapsed|duration)")  # as tests/test_dag.py
 SCRIPT = f"{sys.executable} {ROOT / 'scripts' / 'local_cluster.py'}"
 LOCAL = ["--profile", str(ROOT / "profiles" / "cluster-generic-local"), "--cluster-generic-submit-cmd",
          f"{SCRIPT} submit", "--cluster-generic-status-cmd", f"{SCRIPT} status"]  # fmt: skip
@@ -77,9 +75,7 @@ def test_tables_equal_a_local_run(cluster_run):
     assert tables == {str(p.relative_to(local)) for p in (local / "results").rglob("*.parquet")}
     assert len(tables) >= 15
     for name in sorted(tables):
-        a, b = read_parquet(work / name), read_parquet(local / name)
-        keep = [c for c in a.columns if not TIMING.search(c)]
-        pd.testing.assert_frame_equal(a[keep], b[keep], check_exact=True, obj=name)
+        assert_same_table(work / name, local / name, metadata=False)
 
 
 MINI = """rule all:

@@ -18,18 +18,17 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 import torch
 import yaml
 from mcap.reader import make_reader
 
 from pipeline.core.atomic import partial_files
-from pipeline.core.formats import load_npz, load_torch, read_metadata, read_parquet, save_npz, save_torch, verify_file
+from pipeline.core.formats import load_npz, load_torch, read_parquet, save_npz, save_torch, verify_file
 from pipeline.core.mcap import McapLog, mcap_summary, read_mcap
 from pipeline.core.sealing import DIGEST_KEY, CorruptFileError, quarantine_path, read_verified
 from tests.conftest import ROOT, SNAKEMAKE, run_snakemake
-from tests.test_dag import TIMING
+from tests.helpers.tables import TIMING, assert_same_table
 
 SMOKE = str(ROOT / "profiles" / "smoke.yaml")
 EPOCHS = 40  # 30-200 ms each on the loaded machine: the kill at epoch 3 lands well before the end
@@ -238,12 +237,8 @@ def killed_and_whole(tmp_path_factory):
 
 
 def _same_table(a: Path, b: Path) -> None:
-    ta, tb = read_parquet(a), read_parquet(b)
-    keep = [c for c in ta.columns if not TIMING.search(c)]
-    assert len(keep) < len(ta.columns), "a timing column is excepted, not every column"
-    pd.testing.assert_frame_equal(ta[keep], tb[keep], check_exact=True, obj=str(a))
-    ma, mb = read_metadata(a), read_metadata(b)
-    assert (ma["seed"], ma["config_hash"]) == (mb["seed"], mb["config_hash"]), a
+    assert any(TIMING.search(c) for c in read_parquet(a).columns), "a timing column is excepted, not every column"
+    assert_same_table(a, b)
 
 
 @pytest.mark.dag

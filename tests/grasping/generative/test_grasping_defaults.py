@@ -1,5 +1,5 @@
 """The `grasping` config section and the code's defaults are one: every GMParams and DemoConfig field is a key of
-grasping.gm / grasping.demonstrate with the same default (as tests/test_defaults.py does for `sim`), and the
+grasping.gm / grasping.demonstrate with the same default (as tests/sim/test_sim_defaults.py does for `sim`), and the
 profiles' overlays name only real keys."""
 
 import dataclasses

@@ -11,7 +11,6 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
-from tests.helpers.grasp_data import synthetic_grasp_data
 
 from pipeline.grasping.evaluative.networks import ModelSpec, build_model, network
 from pipeline.grasping.evaluative.training import (
@@ -29,6 +28,7 @@ from pipeline.grasping.evaluative.training import (
     stem_features,
     train,
 )
+from tests.helpers.grasp_data import synthetic_grasp_data
 
 SMALL = dict(width=0.125, image_size=32)
 TIMING = ["images_per_s", "seconds"]

@@ -11,7 +11,6 @@ import json
 import re
 from pathlib import Path
 
-import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -21,12 +20,12 @@ from pipeline import __version__
 from pipeline.config import validate_config
 from pipeline.core.formats import read_metadata
 from tests.conftest import ROOT, run_snakemake, workflow_dag
+from tests.helpers.tables import assert_same_table
 
 dag = workflow_dag()  # workflow/rules/dag.py, the rules' helper functions
 
 pytestmark = pytest.mark.dag
 SMOKE = str(ROOT / "profiles" / "smoke.yaml")
-TIMING = re.compile(r"(time|seconds|_s$|_ms$|wall|elapsed|duration)")
 
 
 def smoke_config() -> dict:
@@ -95,7 +94,9 @@ def test_lint_is_clean(tmp_path):
     assert "Congratulations" in proc.stdout + proc.stderr
 
 
-@pytest.mark.parametrize("profile", [None, "smoke.yaml"])  # thesis.yaml: tests/test_scale.py, test_cluster.py
+@pytest.mark.parametrize(
+    "profile", [None, "smoke.yaml"]
+)  # thesis.yaml: tests/reporting/test_scale.py, tests/workflow/test_cluster.py
 def test_dry_run_builds_the_dag(tmp_path, profile):
     args = ["-n", "--cores", "2", "all"]
     if profile:
@@ -156,11 +157,7 @@ def test_tables_do_not_depend_on_cores(smoke_runs):
     t2, t1 = tables(two), tables(one)
     assert t2.keys() == t1.keys()
     for name in t2:
-        a, b = pd.read_parquet(t2[name]), pd.read_parquet(t1[name])
-        keep = [c for c in a.columns if not TIMING.search(c)]
-        pd.testing.assert_frame_equal(a[keep], b[keep], check_exact=True, obj=name)
-        ma, mb = read_metadata(t2[name]), read_metadata(t1[name])
-        assert (ma["seed"], ma["config_hash"]) == (mb["seed"], mb["config_hash"]), name
+        assert_same_table(t2[name], t1[name])
 
 
 def _edges(mermaid: str) -> set[tuple[str, str]]:

@@ -89,7 +89,7 @@ def test_planted_composite_is_learned():
 
 def test_inference_on_training_images_reproduces_learning(mnist_small, tmp_path):
     """Learning and inference share `layers.next_layer`, so this checks their agreement on real digits, not
-    either one against the thesis: tests/test_chop_infer.py has a hand-built vocabulary with known answers."""
+    either one against the thesis: tests/chop/test_inference.py has a hand-built vocabulary with known answers."""
     params = layers.Params(seed=7)
     learned, parts, modes, status = layers.learn(mnist_small, params)
     assert len(learned) >= 3

@@ -173,7 +173,7 @@ def test_external_good_and_repairable_meshes_import(tmp_path):
 
 
 def test_external_bad_meshes_are_rejected_with_reasons(tmp_path):
-    # (a non-manifold fin and a box in millimetres are now repaired: tests/test_robustness_meshes.py)
+    # (a non-manifold fin and a box in millimetres are now repaired: tests/objects/test_mesh_robustness.py)
     a = trimesh.creation.box([0.05, 0.05, 0.05])
     nan = trimesh.creation.box([0.05, 0.05, 0.05])
     lines = _obj(nan).splitlines()
