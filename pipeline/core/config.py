@@ -16,7 +16,7 @@ import jsonschema
 import yaml
 
 # package data, so that an installed pipeline finds it as a checkout does
-SCHEMA_PATH = Path(str(resources.files("pipeline") / "schemas" / "config.schema.yaml"))
+SCHEMA_PATH = Path(str(resources.files("pipeline.schemas") / "config.schema.yaml"))
 
 
 class ConfigError(ValueError):
