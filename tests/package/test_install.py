@@ -48,9 +48,9 @@ def test_wheel_installs_every_subpackage_and_the_schema(tmp_path):
         "import pipeline, pipeline.grasping.evaluative, pipeline.reporting.report\n"
         "from pipeline.config import validate_config\n"
         "from pipeline.core.config import SCHEMA_PATH\n"
-        "assert str(SCHEMA_PATH).startswith(r'%s'), SCHEMA_PATH\n"
+        f"assert str(SCHEMA_PATH).startswith(r'{site}'), SCHEMA_PATH\n"
         "print(validate_config({})['seed'], pipeline.__file__)\n"
-    ) % site
+    )
     out = subprocess.run(
         [sys.executable, "-c", code], cwd=tmp_path, env={"PYTHONPATH": str(site), "PATH": ""}, capture_output=True,
         text=True, timeout=120,
