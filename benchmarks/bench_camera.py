@@ -20,9 +20,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pipeline.core import transforms as T  # noqa: E402
 from pipeline.sim import camera as C  # noqa: E402
-from pipeline.sim import scenes as S  # noqa: E402
+from pipeline.sim import scenes as S
+from tests.helpers.scenes import scene_row  # noqa: E402
 
 
 def timed(fn) -> float:
@@ -41,16 +41,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--object", default=None)
     args = ap.parse_args()
-    row = dict(
-        scene_id="bench",
-        placement="upright_turn",
-        scale=1.0,
-        mass_kg=0.3,
-        friction=0.8,
-        pos_x=0.0,
-        pos_y=0.0,
-        quat=T.yaw_quat(0.3).tolist(),
-    )
+    row = scene_row(scene_id="bench", yaw=0.3)
     source = args.object or S.primitive_object_xml("can", (0.033, 0.06))
     scene = S.build_scene(row, source, with_hand=False)
     eye, tgt = S.camera_eye(0.7, np.deg2rad(40), 0.6), np.array([0.01, 0.0, 0.0])

@@ -20,7 +20,8 @@ import numpy as np  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
-from pipeline.sim import scenes as S  # noqa: E402
+from pipeline.sim import scenes as S
+from tests.helpers.scenes import scene_row  # noqa: E402
 
 
 def main() -> None:
@@ -39,16 +40,7 @@ def main() -> None:
         cfg = validate_config(yaml.safe_load((Path(__file__).resolve().parent.parent / "config.yaml").read_text()))
         args.timestep = float(cfg["sim"]["physics"]["timestep"])
 
-    row = dict(
-        scene_id="bench",
-        placement="upright_turn",
-        scale=1.0,
-        mass_kg=0.3,
-        friction=0.8,
-        pos_x=0.0,
-        pos_y=0.0,
-        quat=[1, 0, 0, 0],
-    )
+    row = scene_row(scene_id="bench")
     source = args.object or S.primitive_object_xml("can", (0.033, 0.06))
     scene = S.build_scene(row, source, physics={"timestep": args.timestep})
     rng = np.random.default_rng(0)

@@ -12,20 +12,7 @@ from pipeline.grasping.generative.surface import SurfaceCloud, surface_features
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
-
-
-def primitive_scene(kind: str, size, *, with_hand: bool = True, mass: float = 0.3, friction: float = 0.8, pos=(0, 0)):
-    row = dict(
-        scene_id="gm-test",
-        placement="upright_turn",
-        scale=1.0,
-        mass_kg=mass,
-        friction=friction,
-        pos_x=float(pos[0]),
-        pos_y=float(pos[1]),
-        quat=[1, 0, 0, 0],
-    )
-    return S.build_scene(row, S.primitive_object_xml(kind, size), with_hand=with_hand)
+from tests.helpers.scenes import primitive_scene  # noqa: F401 (the one scene fixture, used through this module)
 
 
 def record_demonstration(

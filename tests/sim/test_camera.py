@@ -12,20 +12,11 @@ from scipy import stats  # noqa: E402
 from pipeline.core import transforms as T  # noqa: E402
 from pipeline.sim import camera as C  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
+from tests.helpers.scenes import primitive_scene  # noqa: E402
 
 
 def box_scene(size=(0.04, 0.03, 0.05), yaw=0.0):
-    row = dict(
-        scene_id="t",
-        placement="upright_turn",
-        scale=1.0,
-        mass_kg=0.3,
-        friction=0.8,
-        pos_x=0.0,
-        pos_y=0.0,
-        quat=T.yaw_quat(yaw).tolist(),
-    )
-    return S.build_scene(row, S.primitive_object_xml("box", size), with_hand=False)
+    return primitive_scene("box", size, with_hand=False, yaw=yaw)
 
 
 def _try_gl() -> bool:

@@ -20,22 +20,13 @@ from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import sensors as SN  # noqa: E402
+from tests.helpers.scenes import primitive_scene  # noqa: E402
 
 CAN = (0.033, 0.06)
 
 
 def scene(kind="can", size=CAN, mass=0.3, friction=0.8, pos_x=0.0):
-    row = dict(
-        scene_id="t",
-        placement="upright_turn",
-        scale=1.0,
-        mass_kg=mass,
-        friction=friction,
-        pos_x=pos_x,
-        pos_y=0.0,
-        quat=[1, 0, 0, 0],
-    )
-    return S.build_scene(row, S.primitive_object_xml(kind, size))
+    return primitive_scene(kind, size, mass=mass, friction=friction, pos=(pos_x, 0.0))
 
 
 @pytest.fixture(scope="module")
