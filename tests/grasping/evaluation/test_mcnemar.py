@@ -50,13 +50,26 @@ def test_exact_and_chi_square_agree_for_large_discordance():
     assert res["p_chi2_cc"] < 0.001
 
 
-def test_power_formula_against_exact_power():
-    n = MC.scenes_for_power(*TV.TABLE_5_5_EFFECT)
-    assert 60 <= n <= 90  # the thesis's 49 scenes had about half that
-    assert MC.power(n, *TV.TABLE_5_5_EFFECT) == pytest.approx(0.8, abs=0.05)
-    assert MC.power(49, *TV.TABLE_5_5_EFFECT) < 0.7
-    assert MC.power(3 * n, *TV.TABLE_5_5_EFFECT) > 0.95
+def test_power_formula_pins_the_thesis_effect():
+    """Connor's formula gives 75 pairs for Table 5.5's GEA1-GM effect; the corrected test, being conservative,
+    needs 82 by its exact power (81 fall short)."""
+    assert MC.scenes_for_power(*TV.TABLE_5_5_EFFECT) == 75
+    assert MC.power(81, *TV.TABLE_5_5_EFFECT) < 0.8 <= MC.power(82, *TV.TABLE_5_5_EFFECT)
+    assert MC.power(49, *TV.TABLE_5_5_EFFECT) == pytest.approx(0.529, abs=5e-4)  # the thesis's 49 scenes
     assert MC.power(200, 0.1, 0.1) < 0.05  # no effect: at most alpha (the corrected test is conservative)
+
+
+@pytest.mark.parametrize(("n", "p10", "p01"), [(82, *TV.TABLE_5_5_EFFECT), (49, *TV.TABLE_5_5_EFFECT), (120, 0.1, 0.1)])
+def test_power_is_the_rejection_rate_of_the_test_itself(n, p10, p01):
+    """`power` against a seeded Monte Carlo of paired trials, each judged by `MC.test` (the function the trial
+    reports): within 3.5 standard errors of 4,000 draws."""
+    rng = np.random.default_rng(7)
+    draws = 4000
+    u = rng.random((draws, n))
+    b, c = (u < p10).sum(1), ((u >= p10) & (u < p10 + p01)).sum(1)
+    rejected = np.mean([MC.test(np.array([[n - bi - ci, bi], [ci, 0]]))["p_chi2_cc"] < 0.05 for bi, ci in zip(b, c)])
+    expected = MC.power(n, p10, p01)
+    assert abs(rejected - expected) < 3.5 * np.sqrt(max(expected * (1 - expected), 0.01) / draws), (rejected, expected)
 
 
 def test_compare_reproduces_table_5_5_from_outcomes():
@@ -79,8 +92,6 @@ def test_compare_reproduces_table_5_5_from_outcomes():
     assert "| # succs | 23 | 15 |" in md and "p = 0.0442" in md
 
 
-def test_exact_power_sizing_is_at_least_connor():
-    n_c = MC.scenes_for_power(*TV.TABLE_5_5_EFFECT)
-    n_e = MC.scenes_for_exact_power(*TV.TABLE_5_5_EFFECT)
-    assert n_c <= n_e <= n_c + 15
-    assert MC.power(n_e, *TV.TABLE_5_5_EFFECT) >= 0.8 > MC.power(n_e - 1, *TV.TABLE_5_5_EFFECT) - 0.01
+def test_exact_power_sizing_searches_up_from_connor():
+    assert MC.scenes_for_exact_power(*TV.TABLE_5_5_EFFECT) == 82
+    assert MC.scenes_for_exact_power(0.3, 0.1, target=0.9) > MC.scenes_for_power(0.3, 0.1, power=0.9)
