@@ -2,6 +2,7 @@
 
 import pandas as pd
 import pyarrow as pa
+import pytest
 
 from pipeline.core.formats import write_parquet
 from pipeline.reporting import thesis_values as TV
@@ -67,3 +68,29 @@ def test_report_follows_the_thesis_and_says_what_is_absent(tmp_path):
     rate = next(ln for ln in summary.splitlines() if "GEA1 success in the paired trial" in ln)
     assert "| 77.6 % | 77.6 % (" in rate and "| reproduced |" in rate
     assert "OR grouping improves top-5" in summary and "absent" in summary
+
+
+@pytest.mark.parametrize(
+    ("n", "b", "c", "verdict"),
+    [
+        (120, 30, 8, "reproduced"),  # GEA1 wins the discordant pairs, significant, with power
+        (120, 8, 30, "not reproduced"),  # significant, but the other way round
+        (120, 15, 15, "not reproduced"),  # no difference
+        (30, 5, 3, "inconclusive"),  # too few scenes to see the thesis's effect (power < 80 %)
+    ],
+)
+def test_trial_verdicts(tmp_path, n, b, c, verdict):
+    """The 5.6 McNemar verdict follows b, c, p and the power, from a trial table built like the trial's own."""
+    from pipeline.grasping.evaluation import mcnemar as MC
+    from pipeline.reporting.report import check_trial
+
+    both = (n - b - c) // 2
+    gea1 = [True] * both + [True] * b + [False] * c + [False] * (n - both - b - c)
+    gm = [True] * both + [False] * b + [True] * c + [False] * (n - both - b - c)
+    res = tmp_path / "results"
+    (res / "grasping" / "paired").mkdir(parents=True)
+    table = MC.compare(pd.DataFrame({"gea1": gea1, "gm": gm}), [("gea1", "gm")], TV.TABLE_5_5_EFFECT)
+    write_parquet(table, res / "grasping" / "paired" / "mcnemar.parquet")
+    (finding,) = [f for f in check_trial(res) if f.claim.startswith("GEA1 beats GM")]
+    assert finding.verdict == verdict, finding
+    assert f"b = {b}, c = {c}" in finding.ours
