@@ -4,5 +4,6 @@
 - `or_ablation`: classification from the top-level nodes with and without OR nodes (Section 3.4.4)
 - `retrieval`: spectral shape descriptors (Eq. 3.6), Top-k and bullseye retrieval (Section 3.4.5, Tables 3.1-3.2)
 - `classification`: CHOP features against pixel kNN, HOG + SVM and a small CNN (Section 3.5, Tables 3.3-3.5)
+- `cnn`: that small CNN, trained from scratch on CPU with early stopping (Chapter 6's deep-network side)
 - `inspection`: top-layer realisations projected back onto layer 1, as pictures
 """

@@ -111,7 +111,7 @@ def _weights(net) -> list[np.ndarray]:
 def test_cnn_weights_depend_on_the_seed_not_on_the_ambient_thread_count():
     import torch
 
-    from pipeline.experiments.classification import cnn_predict, cnn_train
+    from pipeline.experiments.cnn import cnn_predict, cnn_train
 
     imgs, labels = bars(10)
     before = torch.get_num_threads()
@@ -340,7 +340,7 @@ def test_cv_max_train_cross_validates_on_a_stratified_subsample_and_fits_on_all(
 
 
 def test_cnn_early_stopping_keeps_a_working_network():
-    from pipeline.experiments.classification import cnn_predict, cnn_train
+    from pipeline.experiments.cnn import cnn_predict, cnn_train
 
     imgs, labels = bars(20)
     net, classes = cnn_train(imgs, labels, {**CNN, "epochs": 30, "val_fraction": 0.2, "patience": 2}, seed=1)
