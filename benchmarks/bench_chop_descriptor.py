@@ -68,7 +68,7 @@ def main() -> None:
                 old = np.concatenate(
                     [
                         retrieval.image_descriptors(real, edges, ids, sorted(ppl), 16),
-                        cl.bag_of_parts(real, ids, ppl, (1, 2), images.shape[1:]),
+                        descriptor.bag_of_parts(real, ids, ppl, (1, 2), images.shape[1:]),
                     ],
                     axis=1,
                 )

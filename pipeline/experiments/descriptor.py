@@ -40,6 +40,10 @@ counts exp(-d^2 / s^2) (s^2 the part's mean d^2 over the realisations the model 
 so a realisation close to its part's mean shape counts more. Like the frames, a kind enters only when
 cross-validation inside the training split picks a frame set holding it.
 
+`bag_of_parts` is the plain bag the pyramid refines: per layer, one histogram of part indices per image (optionally
+per cell of an image grid), divided by the image's count of realisations, then log(1 + that count); no frames and
+no per-block normalisation (the descriptor ablation of benchmarks/bench_chop_descriptor.py compares the two).
+
 What this is not: [158] puts a loss inside inference and learns its embedding; here the frames are fixed
 normalisations of the whole image's layer-1 configuration and the shape distances re-weight counts after inference.
 """
@@ -399,3 +403,44 @@ def settings(pyramid: Mapping) -> list[dict]:
         for g in pyramid["grids"]
         for w in pyramid["upper_weights"]
     ]
+
+
+# ----------------------------------------------------------------------------------------------
+# The plain bag of parts
+# ----------------------------------------------------------------------------------------------
+def bag_of_parts(
+    realisations: pd.DataFrame,
+    image_ids: Sequence[int],
+    parts_per_layer: Mapping[int, int],
+    grid: Sequence[int] = (1,),
+    image_size: tuple[int, int] | None = None,
+) -> np.ndarray:
+    """Per layer, each image's histogram of part indices, then its log(1 + count) of realisations.
+
+    `grid` adds a spatial pyramid: for g in `grid`, the image (`image_size` = (height, width), positions from the
+    realisations' `x_img`, `y_img`) is cut into g x g cells and each cell gets its own histogram; g = 1 is the
+    plain bag. Every histogram is divided by the image's number of realisations at that layer.
+    Rows follow `image_ids`; columns: per layer, per g, g*g*n_parts bins, then one count.
+    An image with nothing at a layer gets zeros there (Section 3.5's "bag of parts" representation).
+    """
+    image_ids = np.asarray(image_ids, dtype=np.int64)
+    row_of = pd.Series(np.arange(len(image_ids)), index=image_ids)
+    if any(g > 1 for g in grid) and image_size is None:
+        raise ValueError("a spatial grid needs image_size")
+    blocks = []
+    for layer, n_parts in parts_per_layer.items():
+        r = realisations[(realisations.layer == layer) & realisations.image.isin(image_ids)]
+        rows = row_of[r.image.to_numpy()].to_numpy()
+        total = np.bincount(rows, minlength=len(image_ids)).astype(float)
+        for g in grid:
+            cell = np.zeros(len(r), np.int64)
+            if g > 1:
+                h, w = image_size
+                cx = np.clip((r.x_img.to_numpy() * g / w).astype(np.int64), 0, g - 1)
+                cy = np.clip((r.y_img.to_numpy() * g / h).astype(np.int64), 0, g - 1)
+                cell = cy * g + cx
+            hist = np.zeros((len(image_ids), g * g * n_parts))
+            np.add.at(hist, (rows, cell * n_parts + r.part.to_numpy()), 1.0)
+            blocks.append(hist / np.maximum(total, 1.0)[:, None])
+        blocks.append(np.log1p(total)[:, None])
+    return np.concatenate(blocks, axis=1) if blocks else np.zeros((len(image_ids), 0))

@@ -150,20 +150,6 @@ def test_chop_requires_features():
         compare("bars", Inputs(imgs, labels, split), params, seed=0)
 
 
-def test_bag_of_parts():
-    import pandas as pd
-
-    from pipeline.experiments.classification import bag_of_parts
-
-    real = pd.DataFrame({"layer": [1, 1, 1, 2], "image": [5, 5, 6, 5], "part": [0, 2, 2, 1]})
-    h = bag_of_parts(real, [6, 5, 4], {1: 3, 2: 2})
-    assert h.shape == (3, 4 + 3)
-    np.testing.assert_allclose(h[0, :4], [0, 0, 1, np.log(2)])
-    np.testing.assert_allclose(h[1, :4], [0.5, 0, 0.5, np.log(3)])
-    np.testing.assert_allclose(h[1, 4:], [0, 1, np.log(2)])
-    np.testing.assert_allclose(h[2], 0)
-
-
 def test_top_node_scores_and_top_k():
     import pandas as pd
 
@@ -179,24 +165,6 @@ def test_top_node_scores_and_top_k():
     assert s[2].argmax() == 0  # only layer 1 reached: part 5 seen twice in class 0, once in class 1
     assert top_k_accuracy(s, [1, 0, 1], 1) == pytest.approx(2 / 3)
     assert top_k_accuracy(s, [1, 0, 1], 3) == 1.0
-
-
-def test_bag_of_parts_spatial_pyramid():
-    import pandas as pd
-
-    from pipeline.experiments.classification import bag_of_parts
-
-    # image 7: part 0 top-left, part 1 twice bottom-right (an 8 x 8 image, 2 x 2 cells)
-    real = pd.DataFrame({"layer": [1, 1, 1], "image": [7, 7, 7], "part": [0, 1, 1],
-                         "x_img": [1.0, 6.0, 7.0], "y_img": [2.0, 5.0, 6.5]})  # fmt: skip
-    h = bag_of_parts(real, [7], {1: 2}, grid=(1, 2), image_size=(8, 8))
-    assert h.shape == (1, 2 + 4 * 2 + 1)
-    np.testing.assert_allclose(h[0, :2], [1 / 3, 2 / 3])  # the plain bag
-    cells = h[0, 2:10].reshape(4, 2)  # cell (row-major) x part
-    np.testing.assert_allclose(cells, [[1 / 3, 0], [0, 0], [0, 0], [0, 2 / 3]])
-    assert h[0, -1] == pytest.approx(np.log(4))
-    with pytest.raises(ValueError, match="image_size"):
-        bag_of_parts(real, [7], {1: 2}, grid=(2,))
 
 
 def test_regularisation_is_chosen_on_the_training_split_only(monkeypatch):

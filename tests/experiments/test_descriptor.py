@@ -1,5 +1,5 @@
-"""The Section 3.5 classification descriptor (pipeline.experiments.descriptor): per-block normalisation and the
-invariance of each frame to the transformations it normalises, to numerical precision."""
+"""The Section 3.5 classification descriptor (pipeline.experiments.descriptor): per-block normalisation, the
+invariance of each frame to the transformations it normalises, to numerical precision; the plain bag of parts."""
 
 import numpy as np
 import pandas as pd
@@ -204,3 +204,27 @@ def test_config_blocks_fit_the_mean_shapes_on_the_training_images_only():
     key = ("partial", 2, 1)
     np.testing.assert_allclose(blocks.block(key).toarray(), ref.block(key).toarray())
     assert np.abs(blocks.block(key).toarray() - every.block(key).toarray()).max() > 1e-6
+
+
+def test_bag_of_parts():
+    real = pd.DataFrame({"layer": [1, 1, 1, 2], "image": [5, 5, 6, 5], "part": [0, 2, 2, 1]})
+    h = DESC.bag_of_parts(real, [6, 5, 4], {1: 3, 2: 2})
+    assert h.shape == (3, 4 + 3)
+    np.testing.assert_allclose(h[0, :4], [0, 0, 1, np.log(2)])
+    np.testing.assert_allclose(h[1, :4], [0.5, 0, 0.5, np.log(3)])
+    np.testing.assert_allclose(h[1, 4:], [0, 1, np.log(2)])
+    np.testing.assert_allclose(h[2], 0)
+
+
+def test_bag_of_parts_spatial_pyramid():
+    # image 7: part 0 top-left, part 1 twice bottom-right (an 8 x 8 image, 2 x 2 cells)
+    real = pd.DataFrame({"layer": [1, 1, 1], "image": [7, 7, 7], "part": [0, 1, 1],
+                         "x_img": [1.0, 6.0, 7.0], "y_img": [2.0, 5.0, 6.5]})  # fmt: skip
+    h = DESC.bag_of_parts(real, [7], {1: 2}, grid=(1, 2), image_size=(8, 8))
+    assert h.shape == (1, 2 + 4 * 2 + 1)
+    np.testing.assert_allclose(h[0, :2], [1 / 3, 2 / 3])  # the plain bag
+    cells = h[0, 2:10].reshape(4, 2)  # cell (row-major) x part
+    np.testing.assert_allclose(cells, [[1 / 3, 0], [0, 0], [0, 0], [0, 2 / 3]])
+    assert h[0, -1] == pytest.approx(np.log(4))
+    with pytest.raises(ValueError, match="image_size"):
+        DESC.bag_of_parts(real, [7], {1: 2}, grid=(2,))
