@@ -2,7 +2,7 @@
 
 A vocabulary is learned (Algorithm 1, in memory) on a stratified sample of the training images twice, without and
 with OR grouping (Section 3.3.5), everything else equal; both are inferred (Algorithm 2) on the sampled training and
-test images, and every test image takes the class of its top-level nodes (`classification.top_node_scores`).
+test images, and every test image takes the class of its top-level nodes (`top_node_scores`).
 The table has one row per (grouping, k) with the top-k accuracy and the vocabulary's size. The thesis ran it on
 20 object classes (24.9 -> 29.5 top-1, 60.7 -> 72.1 top-5); here on the object silhouettes when they are used,
 on the animals until then.
@@ -11,7 +11,7 @@ on the animals until then.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -42,6 +42,45 @@ def pick_images(meta: pd.DataFrame, train_images: int, test_images: int, rng: np
     return picks
 
 
+def top_node_scores(
+    train_real: pd.DataFrame,
+    train_labels: Mapping[int, int],
+    test_real: pd.DataFrame,
+    test_ids: Sequence[int],
+    n_classes: int,
+) -> np.ndarray:
+    """Section 3.4.4's classifier: an image takes the class of its top-level nodes.
+
+    Each (layer, part) gets P(class | part) from the training images it was realised in (Laplace-smoothed); a test
+    image's class scores are the summed P(class | part) of its realisations at the highest layer it reaches (an image
+    that reaches no layer above 1 scores with layer 1), plus the class prior as a tie-break. Returns
+    (len(test_ids), n_classes); rank columns for top-k.
+    """
+    tr = train_real.assign(cls=train_real.image.map(train_labels))
+    tr = tr.dropna(subset=["cls"])
+    counts = tr.groupby(["layer", "part", "cls"]).size().unstack("cls", fill_value=0)
+    counts = counts.reindex(columns=range(n_classes), fill_value=0)
+    p = (counts + 1.0).div(counts.sum(axis=1) + n_classes, axis=0)
+    prior = np.bincount(np.fromiter(train_labels.values(), int), minlength=n_classes) / max(len(train_labels), 1)
+    test_ids = np.asarray(test_ids, dtype=np.int64)
+    row_of = pd.Series(np.arange(len(test_ids)), index=test_ids)
+    te = test_real[test_real.image.isin(test_ids)]
+    top = te.groupby("image").layer.transform("max")
+    te = te[te.layer == top]
+    keys = pd.MultiIndex.from_arrays([te.layer, te.part])
+    probs = p.reindex(keys).fillna(1.0 / n_classes).to_numpy()
+    scores = np.zeros((len(test_ids), n_classes))
+    np.add.at(scores, row_of[te.image.to_numpy()].to_numpy(), probs)
+    return scores + 1e-6 * prior
+
+
+def top_k_accuracy(scores: np.ndarray, labels: Sequence[int], k: int) -> float:
+    """Share of rows whose true label is among the k highest scores."""
+    labels = np.asarray(labels)
+    top = np.argsort(-scores, axis=1, kind="stable")[:, :k]
+    return float(np.mean((top == labels[:, None]).any(axis=1)))
+
+
 def run(
     meta: pd.DataFrame,
     images: np.ndarray,
@@ -61,7 +100,7 @@ def run(
         params = dataclasses.replace(base, or_grouping=grouping)
         parts, vocab, _ = vocabulary.learn_vocabulary(images[picks["train"]], params)
         real = {s: inference.infer(features.extract_with(images[i], i, params), vocab) for s, i in picks.items()}
-        scores = classification.top_node_scores(
+        scores = top_node_scores(
             real["train"],
             dict(zip(picks["train"], labels[picks["train"]])),
             real["test"],
@@ -70,7 +109,7 @@ def run(
         )
         n_labels = parts.groupby("layer").label.nunique()
         for k in top:
-            acc = classification.top_k_accuracy(scores, labels[picks["test"]], k)
+            acc = top_k_accuracy(scores, labels[picks["test"]], k)
             rows.append(
                 dict(
                     source=source,

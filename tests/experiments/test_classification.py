@@ -150,23 +150,6 @@ def test_chop_requires_features():
         compare("bars", Inputs(imgs, labels, split), params, seed=0)
 
 
-def test_top_node_scores_and_top_k():
-    import pandas as pd
-
-    from pipeline.experiments.classification import top_k_accuracy, top_node_scores
-
-    # part 0 at layer 2 only in class-0 images, part 1 only in class-1 images
-    train = pd.DataFrame({"image": [1, 2, 3, 1, 2, 3], "layer": [2, 2, 2, 1, 1, 1], "part": [0, 0, 1, 5, 5, 5]})
-    labels = {1: 0, 2: 0, 3: 1}
-    test = pd.DataFrame({"image": [10, 11, 11, 12], "layer": [2, 2, 1, 1], "part": [1, 0, 5, 5]})
-    s = top_node_scores(train, labels, test, [10, 11, 12], n_classes=3)
-    assert s.shape == (3, 3)
-    assert s[0].argmax() == 1 and s[1].argmax() == 0
-    assert s[2].argmax() == 0  # only layer 1 reached: part 5 seen twice in class 0, once in class 1
-    assert top_k_accuracy(s, [1, 0, 1], 1) == pytest.approx(2 / 3)
-    assert top_k_accuracy(s, [1, 0, 1], 3) == 1.0
-
-
 def test_regularisation_is_chosen_on_the_training_split_only(monkeypatch):
     from sklearn.model_selection import GridSearchCV
     from sklearn.pipeline import Pipeline

@@ -1,7 +1,9 @@
-"""The OR-node ablation of Section 3.4.4 (pipeline/experiments/or_ablation.py): sampling, both vocabularies, table."""
+"""The OR-node ablation of Section 3.4.4 (pipeline/experiments/or_ablation.py): sampling, the top-node
+classifier, both vocabularies, table."""
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from pipeline.chop.layers import Params
 from pipeline.experiments import or_ablation
@@ -60,3 +62,16 @@ def test_run_learns_with_and_without_or_grouping():
     assert off.accuracy.iloc[0] > 1 / 3  # better than chance on three easy classes
     pd.testing.assert_frame_equal(df, or_ablation.run(meta, images, picks, base, [1, 3], "toy"))
     assert "Section 3.4.4" in or_ablation.title("toy")
+
+
+def test_top_node_scores_and_top_k():
+    # part 0 at layer 2 only in class-0 images, part 1 only in class-1 images
+    train = pd.DataFrame({"image": [1, 2, 3, 1, 2, 3], "layer": [2, 2, 2, 1, 1, 1], "part": [0, 0, 1, 5, 5, 5]})
+    labels = {1: 0, 2: 0, 3: 1}
+    test = pd.DataFrame({"image": [10, 11, 11, 12], "layer": [2, 2, 1, 1], "part": [1, 0, 5, 5]})
+    s = or_ablation.top_node_scores(train, labels, test, [10, 11, 12], n_classes=3)
+    assert s.shape == (3, 3)
+    assert s[0].argmax() == 1 and s[1].argmax() == 0
+    assert s[2].argmax() == 0  # only layer 1 reached: part 5 seen twice in class 0, once in class 1
+    assert or_ablation.top_k_accuracy(s, [1, 0, 1], 1) == pytest.approx(2 / 3)
+    assert or_ablation.top_k_accuracy(s, [1, 0, 1], 3) == 1.0
