@@ -145,7 +145,7 @@ def pixel_features(images: np.ndarray) -> np.ndarray:
 
 
 def make_classifier(kind: str, C: float | Sequence[float], seed: int):
-    """A standardised scikit-learn classifier; `linear_svm` is the HOG baseline's own classifier.
+    """A standardised scikit-learn classifier (`linear_svm`, `logreg`, `rbf_svm`) for a fixed CHOP feature matrix.
 
     With several values of `C` the regularisation is chosen by 3-fold cross-validation on the training split
     alone (never on the test split), the same way for CHOP and for the HOG baseline.
@@ -183,7 +183,9 @@ def knn_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, k:
 # ----------------------------------------------------------------------------------------------
 # Cross-validation inside the training split
 # ----------------------------------------------------------------------------------------------
-def _linear_svm(C: float, seed: int, scale: bool):
+def linear_svm(C: float, seed: int, scale: bool):
+    """The linear SVM of the `chop` (pyramid) and `hog_svm` methods, standardised first when `scale` (HOG; the
+    pyramid's blocks are normalised already); `cv_select` scores it on the folds, `compare` fits the chosen one."""
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
     from sklearn.svm import LinearSVC
@@ -217,7 +219,7 @@ def cv_select(
     for i, x in enumerate(candidates):
         for c in grid:
             acc = np.mean(
-                [np.mean(_linear_svm(c, seed, scale).fit(x[f], y[f]).predict(x[v]) == y[v]) for f, v in splits]
+                [np.mean(linear_svm(c, seed, scale).fit(x[f], y[f]).predict(x[v]) == y[v]) for f, v in splits]
             )
             if acc > best[0] + 1e-12:
                 best = (float(acc), i, c)
@@ -344,7 +346,7 @@ def compare(
                 x = xs[i]
                 n_feat = x.shape[1]
                 setting = json.dumps({"cell_size": cells[i], "C": C, "cv": round(score, 4)})
-                model = _linear_svm(C, rseed, True).fit(x[tr], y[tr])
+                model = linear_svm(C, rseed, True).fit(x[tr], y[tr])
                 t1 = time.perf_counter()
                 pred = model.predict(x[te])
                 t2 = time.perf_counter()
@@ -362,7 +364,7 @@ def compare(
                 x = xs[i]
                 n_feat = x.shape[1]
                 setting = json.dumps({**chop_settings[i], "C": C, "cv": round(score, 4)})
-                model = _linear_svm(C, rseed, False).fit(x[tr], y[tr])
+                model = linear_svm(C, rseed, False).fit(x[tr], y[tr])
                 t1 = time.perf_counter()
                 pred = model.predict(x[te])
                 t2 = time.perf_counter()

@@ -259,7 +259,7 @@ def test_cv_max_train_cross_validates_on_a_stratified_subsample_and_fits_on_all(
     imgs, labels = bars(20)
     split = np.where(np.arange(40) % 4 == 0, "test", "train")
     seen, fitted = [], []
-    real_cv, real_svm = cl.cv_select, cl._linear_svm
+    real_cv, real_svm = cl.cv_select, cl.linear_svm
 
     def spy(candidates, yy, *a, **kw):
         seen.append(len(yy))
@@ -282,7 +282,7 @@ def test_cv_max_train_cross_validates_on_a_stratified_subsample_and_fits_on_all(
                   C=[0.1, 1.0], knn_k=[1], hog=HOG, hog_cell_sizes=[4, 7], cnn=CNN, cv_max_train=12)  # fmt: skip
     res = compare("bars", Inputs(imgs, labels, split), params, seed=0)
     assert seen == [12]  # cross-validation on 12 of the 30 training rows
-    monkeypatch.setattr(cl, "_linear_svm", lambda *a: Spy(*a))
+    monkeypatch.setattr(cl, "linear_svm", lambda *a: Spy(*a))
     compare("bars", Inputs(imgs, labels, split), params, seed=0)
     assert fitted[-1] == 30  # the final model: every training row
     full = compare("bars", Inputs(imgs, labels, split), {**params, "cv_max_train": 30}, seed=0)
