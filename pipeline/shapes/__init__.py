@@ -2,6 +2,7 @@
 Shapes and user folders, as images tables.
 
 - `datasets`: building, checking, reading and combining the datasets; contact sheets
+- `custom`: a user's own folder of shapes and its CSV, read and checked
 - `config_problems`: this part's cross-key checks of the config (gathered by `pipeline.config`).
 """
 

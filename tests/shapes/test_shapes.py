@@ -9,6 +9,7 @@ import pytest
 
 from pipeline.core.seeds import rng_for
 from pipeline.shapes import datasets as shapes
+from pipeline.shapes.custom import custom
 from tests.conftest import ROOT
 
 RES = ROOT / "resources"
@@ -86,13 +87,13 @@ def test_custom_dataset_and_its_errors(tmp_path):
         cv2.imwrite(str(tmp_path / f"s{i}.png"), img)
     pd.DataFrame({"file": [f"s{i}.png" for i in range(4)], "label": ["big", "small", "big", "small"],
                   "split": ["train", "train", "test", "test"]}).to_csv(tmp_path / "shapes.csv", index=False)  # fmt: skip
-    data = shapes.custom(tmp_path, tmp_path / "shapes.csv", 28)
+    data = custom(tmp_path, tmp_path / "shapes.csv", 28)
     assert data.images.shape == (4, 28, 28)
     assert data.table["class_name"].tolist() == ["big", "small", "big", "small"]
     assert data.table["label"].tolist() == [0, 1, 0, 1]
     (tmp_path / "s2.png").unlink()
     with pytest.raises(shapes.DataError, match=r"row 4 \(.s2.png.\): file not found"):
-        shapes.custom(tmp_path, tmp_path / "shapes.csv", 28)
+        custom(tmp_path, tmp_path / "shapes.csv", 28)
 
 
 def test_table_roundtrip(tmp_path):

@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from pipeline.shapes import datasets as shapes
+from pipeline.shapes.custom import custom
 
 
 def _disc(r: int, size=(40, 40), colour=False, dtype=np.uint8) -> np.ndarray:
@@ -37,7 +38,7 @@ def test_missing_empty_and_non_image_files_are_all_named(tmp_path):
     rows = [*ROWS, ("gone.png", "a", "train"), ("notes.png", "b", "train"), ("empty.png", "a", "train")]
     csv = _dataset(tmp_path, rows, files)
     with pytest.raises(shapes.DataError) as err:
-        shapes.custom(tmp_path, csv, 28)
+        custom(tmp_path, csv, 28)
     msg = str(err.value)
     assert "3 unusable image rows" in msg
     assert "row 6 ('gone.png'): file not found" in msg
@@ -56,12 +57,12 @@ def test_missing_empty_and_non_image_files_are_all_named(tmp_path):
 def test_labels_that_are_not_integers_or_names(tmp_path, labels, match):
     csv = _dataset(tmp_path, [(f, lab, s) for (f, _, s), lab in zip(ROWS, labels, strict=True)], GOOD)
     with pytest.raises(shapes.DataError, match=match):
-        shapes.custom(tmp_path, csv, 28)
+        custom(tmp_path, csv, 28)
 
 
 def test_integer_labels_are_numbered_by_value(tmp_path):
     csv = _dataset(tmp_path, [(f, lab, s) for (f, _, s), lab in zip(ROWS, ["10", "3", "10", "3"], strict=True)], GOOD)
-    data = shapes.custom(tmp_path, csv, 28)
+    data = custom(tmp_path, csv, 28)
     assert data.table.label.tolist() == [1, 0, 1, 0] and data.table.class_name.tolist() == ["10", "3", "10", "3"]
 
 
@@ -76,7 +77,7 @@ def test_grey_colour_16bit_odd_sizes_are_converted_and_counted(tmp_path):
         "inverted.png": 255 - _disc(8),
     }
     rows = [(f, "a" if k % 2 else "b", "train") for k, f in enumerate(files)]
-    data = shapes.custom(tmp_path, _dataset(tmp_path, rows, files), 28)
+    data = custom(tmp_path, _dataset(tmp_path, rows, files), 28)
     assert data.images.shape == (7, 28, 28) and data.images.dtype == np.uint8
     assert data.notes["colour converted to grey"] == 1
     assert data.notes["scaled to 8 bits"] == 1
@@ -90,10 +91,10 @@ def test_grey_colour_16bit_odd_sizes_are_converted_and_counted(tmp_path):
 def test_split_and_class_coverage(tmp_path):
     csv = _dataset(tmp_path, [*ROWS[:3], ("s3.png", "b", "validation")], GOOD)
     with pytest.raises(shapes.DataError, match=r"row 5: split 'validation'"):
-        shapes.custom(tmp_path, csv, 28)
+        custom(tmp_path, csv, 28)
     csv = _dataset(tmp_path, [("s0.png", "a", "train"), ("s1.png", "a", "train"), ("s2.png", "c", "test")], GOOD)
     with pytest.raises(shapes.DataError, match=r"class 'c': test images but no train image"):
-        shapes.custom(tmp_path, csv, 28)
+        custom(tmp_path, csv, 28)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from pipeline.core.formats import save_figure
 from pipeline.core.stage import Stage
 from pipeline.shapes import datasets as shapes
+from pipeline.shapes.custom import custom
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 name = smk.wildcards.dataset
@@ -10,7 +11,7 @@ stage = Stage(smk, "prepare_shapes", name)
 p = smk.params
 
 if p.custom is not None:
-    data = shapes.custom(p.custom["folder"], p.custom["csv"], p.size, log=stage.log)
+    data = custom(p.custom["folder"], p.custom["csv"], p.size, log=stage.log)
 else:
     shapes.verify_checksums(p.resources, shapes.DATASET_FILES[name])
     data = shapes.build(name, p.resources, p.sizes["train"], p.sizes["test"], stage.rng(), p.size)
