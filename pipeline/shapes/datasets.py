@@ -239,7 +239,8 @@ def mnist_rbi(resources, n_train: int, n_test: int, rng: np.random.Generator, si
     return Shapes(table, _resize(out, size))
 
 
-def _solidity(mask: np.ndarray) -> float:
+def solidity(mask: np.ndarray) -> float:
+    """Area of the mask's shape over the area of its rasterised convex hull (0 for an empty mask)."""
     pts = cv2.findNonZero(mask)
     if pts is None:
         return 0.0
@@ -274,7 +275,7 @@ def convex_shapes(n_train: int, n_test: int, rng: np.random.Generator, size: int
             area = (mask > 0).sum()
             if area < min_area or cv2.connectedComponents(mask, connectivity=8)[0] != 2:
                 continue  # one region per image, as in the CS set
-            sol = _solidity(mask)
+            sol = solidity(mask)
             if (lab == 1 and sol > 0.95) or (lab == 0 and sol < 0.8):
                 images[i] = mask
                 break

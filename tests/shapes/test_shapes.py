@@ -75,7 +75,7 @@ def test_convex_shapes_are_what_their_label_says():
     data = shapes.convex_shapes(40, 0, rng_for(4, "s"), 28)
     for im, lab in zip(data.images, data.table["label"]):
         assert cv2.connectedComponents(im)[0] == 2
-        sol = shapes._solidity(im)
+        sol = shapes.solidity(im)
         assert (sol > 0.95) if lab == 1 else (sol < 0.8)
     assert set(data.table["class_name"]) == {"convex", "non_convex"}
 
