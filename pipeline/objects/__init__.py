@@ -4,6 +4,7 @@
 - `classes`: the 20 classes, Table 5.1's weight ranges, the placement rule of each class;
 - `primitives`: geometry the recipes share (solids of revolution, vessels, tubes, hulls, booleans, handles);
 - `recipes`: the 20 class recipes and `generate` (one object from a class, a variant and a seed);
+- `utensils`: the recipes of the five utensils (fork, spoon, spatula, knife, scissors), standing handle down;
 - `meshes`: the object frame, the checks every mesh passes, mesh files;
 - `external`: a user's own meshes, repaired or rejected with a reason;
 - `objectset`: ids, train/test split and seeds (`plan`), the catalogue `objects.parquet` (`make_objects`);
