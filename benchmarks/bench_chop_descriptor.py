@@ -1,4 +1,4 @@
-"""Benchmark: the ablation of CHOP's classification descriptor (Section 3.5; issue 13) against HOG on the same splits.
+"""Benchmark: the ablation of CHOP's classification descriptor (Section 3.5) against HOG on the same splits.
 
 Each change alone and together, on the seeded splits of `chop_eval.classify` (the same for every row):
 the old descriptor (Eq. 3.6 eigenvalues + a 1, 2 bag of parts, standardised), the per-(layer, cell) pyramid in the

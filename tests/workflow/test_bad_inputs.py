@@ -1,5 +1,5 @@
-"""Bad user input gets a clear message naming the row and file, or a counted conversion (issue 14, item 5;
-docs/robustness.md): the custom shape dataset's CSV."""
+"""Bad user input gets a clear message naming the row and file, or a counted conversion (docs/robustness.md): the
+custom shape dataset's CSV."""
 
 import cv2
 import numpy as np
