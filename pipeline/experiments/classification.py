@@ -12,8 +12,8 @@ Every method sees exactly the same split in the same repeat:
 - `pixels_knn`: raw-pixel k-nearest neighbours (Euclidean), the flat baseline; k by cross-validation.
 - `hog_svm`: OpenCV HOG (every constructor argument passed, see `hog_descriptor`) and a linear SVM; cell size
   and C by cross-validation.
-- `cnn`: a small PyTorch CNN trained on CPU from scratch, the "deep network" side of Chapter 6's comparison;
-  early stopping on a validation split carved from the training images.
+- `cnn`: a small PyTorch CNN trained on CPU from scratch (`pipeline.experiments.cnn`), the "deep network" side of
+  Chapter 6's comparison; early stopping on a validation split carved from the training images.
 """
 
 from __future__ import annotations
@@ -145,7 +145,7 @@ def pixel_features(images: np.ndarray) -> np.ndarray:
 
 
 def make_classifier(kind: str, C: float | Sequence[float], seed: int):
-    """A standardised scikit-learn classifier; `linear_svm` is the HOG baseline's own classifier.
+    """A standardised scikit-learn classifier (`linear_svm`, `logreg`, `rbf_svm`) for a fixed CHOP feature matrix.
 
     With several values of `C` the regularisation is chosen by 3-fold cross-validation on the training split
     alone (never on the test split), the same way for CHOP and for the HOG baseline.
@@ -181,106 +181,11 @@ def knn_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, k:
 
 
 # ----------------------------------------------------------------------------------------------
-# The small CNN
-# ----------------------------------------------------------------------------------------------
-def _cnn(n_classes: int, channels: Sequence[int], hidden: int):
-    import torch.nn as nn
-
-    layers: list[nn.Module] = []
-    c_in = 1
-    for c in channels:
-        layers += [nn.Conv2d(c_in, c, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2)]
-        c_in = c
-    # adaptive pooling so any image size works; 28x28 after two 2x pools is already 7x7
-    layers += [
-        nn.AdaptiveAvgPool2d(7),
-        nn.Flatten(),
-        nn.Linear(c_in * 49, hidden),
-        nn.ReLU(),
-        nn.Linear(hidden, n_classes),
-    ]
-    return nn.Sequential(*layers)
-
-
-def cnn_train(x_train: np.ndarray, y_train: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1):
-    """Train the small CNN on CPU (seeded; Adam, cross-entropy); returns (network, class of each output).
-
-    With `val_fraction` > 0 a stratified validation split is carved from the training images and training stops
-    when its accuracy has not improved for `patience` epochs (at most `epochs`); the best epoch's weights are kept
-    (early stopping, so the baseline is trained to convergence rather than for a fixed count). `threads` is fixed by
-    the caller, not by the scheduler: float reductions differ with the thread count, and the result must not
-    depend on `--cores`."""
-    import torch
-
-    torch.set_num_threads(max(1, int(threads)))
-    torch.manual_seed(int(seed) % 2**63)
-    classes, y_idx = np.unique(y_train, return_inverse=True)
-    net = _cnn(len(classes), params["channels"], int(params["hidden"]))
-    opt = torch.optim.Adam(net.parameters(), lr=float(params["lr"]), weight_decay=float(params["weight_decay"]))
-    x_all = torch.from_numpy(np.asarray(x_train, dtype=np.float32)[:, None] / 255.0)
-    y_all = torch.from_numpy(y_idx.astype(np.int64))
-    val_fraction = float(params.get("val_fraction", 0.0))
-    rng = np.random.default_rng([int(seed) % 2**32, 1])
-    val = (
-        stratified_subset(np.arange(len(y_idx)), y_idx, val_fraction, rng)
-        if val_fraction > 0 and len(y_idx) >= 2 * len(classes)
-        else np.zeros(0, np.int64)
-    )
-    fit = np.setdiff1d(np.arange(len(y_idx)), val)
-    xt, yt = x_all[fit], y_all[fit]
-    gen = torch.Generator().manual_seed(int(seed) % 2**63)
-    bs = int(params["batch_size"])
-    patience = int(params.get("patience", 0))
-    best, best_state, since = -1.0, None, 0
-    for _ in range(int(params["epochs"])):
-        net.train()
-        perm = torch.randperm(len(xt), generator=gen)
-        for i in range(0, len(xt), bs):
-            sel = perm[i : i + bs]
-            opt.zero_grad()
-            loss = torch.nn.functional.cross_entropy(net(xt[sel]), yt[sel])
-            loss.backward()
-            opt.step()
-        if len(val):
-            net.eval()
-            with torch.no_grad():
-                acc = float((net(x_all[val]).argmax(1) == y_all[val]).float().mean())
-            if acc > best:
-                best, since = acc, 0
-                best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-            else:
-                since += 1
-                if patience and since >= patience:
-                    break
-    if best_state is not None:
-        net.load_state_dict(best_state)
-    net.eval()
-    return net, classes
-
-
-def cnn_predict(net, classes: np.ndarray, x_test: np.ndarray) -> np.ndarray:
-    """Labels of the test images from a `cnn_train` network (batches of 1024)."""
-    import torch
-
-    net.eval()
-    with torch.no_grad():
-        xe = torch.from_numpy(np.asarray(x_test, dtype=np.float32)[:, None] / 255.0)
-        pred = torch.cat([net(xe[i : i + 1024]).argmax(1) for i in range(0, len(xe), 1024)]).numpy()
-    return classes[pred]
-
-
-def cnn_fit_predict(
-    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, params: Mapping[str, Any], seed: int, threads: int = 1
-) -> np.ndarray:
-    """Train the small CNN (`cnn_train`) and predict the test images' labels."""
-    net, classes = cnn_train(x_train, y_train, params, seed, threads)
-    return cnn_predict(net, classes, x_test)
-
-
-# ----------------------------------------------------------------------------------------------
 # Cross-validation inside the training split
 # ----------------------------------------------------------------------------------------------
-def _linear_svm(C: float, seed: int, scale: bool):
+def linear_svm(C: float, seed: int, scale: bool):
+    """The linear SVM of the `chop` (pyramid) and `hog_svm` methods, standardised first when `scale` (HOG; the
+    pyramid's blocks are normalised already); `cv_select` scores it on the folds, `compare` fits the chosen one."""
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
     from sklearn.svm import LinearSVC
@@ -314,7 +219,7 @@ def cv_select(
     for i, x in enumerate(candidates):
         for c in grid:
             acc = np.mean(
-                [np.mean(_linear_svm(c, seed, scale).fit(x[f], y[f]).predict(x[v]) == y[v]) for f, v in splits]
+                [np.mean(linear_svm(c, seed, scale).fit(x[f], y[f]).predict(x[v]) == y[v]) for f, v in splits]
             )
             if acc > best[0] + 1e-12:
                 best = (float(acc), i, c)
@@ -388,6 +293,7 @@ def compare(
     import json
 
     from pipeline.experiments import descriptor
+    from pipeline.experiments.cnn import cnn_fit_predict  # here, not at the top: cnn uses stratified_subset
 
     methods = list(params["methods"])
     if "chop" in methods and data.chop_features is None and data.chop_blocks is None:
@@ -440,7 +346,7 @@ def compare(
                 x = xs[i]
                 n_feat = x.shape[1]
                 setting = json.dumps({"cell_size": cells[i], "C": C, "cv": round(score, 4)})
-                model = _linear_svm(C, rseed, True).fit(x[tr], y[tr])
+                model = linear_svm(C, rseed, True).fit(x[tr], y[tr])
                 t1 = time.perf_counter()
                 pred = model.predict(x[te])
                 t2 = time.perf_counter()
@@ -458,7 +364,7 @@ def compare(
                 x = xs[i]
                 n_feat = x.shape[1]
                 setting = json.dumps({**chop_settings[i], "C": C, "cv": round(score, 4)})
-                model = _linear_svm(C, rseed, False).fit(x[tr], y[tr])
+                model = linear_svm(C, rseed, False).fit(x[tr], y[tr])
                 t1 = time.perf_counter()
                 pred = model.predict(x[te])
                 t2 = time.perf_counter()
@@ -498,80 +404,3 @@ def table_view(summary: pd.DataFrame) -> pd.DataFrame:
     order = [m for m in METHODS if m in wide.index] + [m for m in wide.index if m not in METHODS]
     columns = list(dict.fromkeys(summary.dataset))  # datasets in the order the config lists them
     return wide.loc[order, columns].reset_index().rename_axis(columns=None)
-
-
-def bag_of_parts(
-    realisations: pd.DataFrame,
-    image_ids: Sequence[int],
-    parts_per_layer: Mapping[int, int],
-    grid: Sequence[int] = (1,),
-    image_size: tuple[int, int] | None = None,
-) -> np.ndarray:
-    """Per layer, each image's histogram of part indices, then its log(1 + count) of realisations.
-
-    `grid` adds a spatial pyramid: for g in `grid`, the image (`image_size` = (height, width), positions from the
-    realisations' `x_img`, `y_img`) is cut into g x g cells and each cell gets its own histogram; g = 1 is the
-    plain bag. Every histogram is divided by the image's number of realisations at that layer.
-    Rows follow `image_ids`; columns: per layer, per g, g*g*n_parts bins, then one count.
-    An image with nothing at a layer gets zeros there (Section 3.5's "bag of parts" representation).
-    """
-    image_ids = np.asarray(image_ids, dtype=np.int64)
-    row_of = pd.Series(np.arange(len(image_ids)), index=image_ids)
-    if any(g > 1 for g in grid) and image_size is None:
-        raise ValueError("a spatial grid needs image_size")
-    blocks = []
-    for layer, n_parts in parts_per_layer.items():
-        r = realisations[(realisations.layer == layer) & realisations.image.isin(image_ids)]
-        rows = row_of[r.image.to_numpy()].to_numpy()
-        total = np.bincount(rows, minlength=len(image_ids)).astype(float)
-        for g in grid:
-            cell = np.zeros(len(r), np.int64)
-            if g > 1:
-                h, w = image_size
-                cx = np.clip((r.x_img.to_numpy() * g / w).astype(np.int64), 0, g - 1)
-                cy = np.clip((r.y_img.to_numpy() * g / h).astype(np.int64), 0, g - 1)
-                cell = cy * g + cx
-            hist = np.zeros((len(image_ids), g * g * n_parts))
-            np.add.at(hist, (rows, cell * n_parts + r.part.to_numpy()), 1.0)
-            blocks.append(hist / np.maximum(total, 1.0)[:, None])
-        blocks.append(np.log1p(total)[:, None])
-    return np.concatenate(blocks, axis=1) if blocks else np.zeros((len(image_ids), 0))
-
-
-def top_node_scores(
-    train_real: pd.DataFrame,
-    train_labels: Mapping[int, int],
-    test_real: pd.DataFrame,
-    test_ids: Sequence[int],
-    n_classes: int,
-) -> np.ndarray:
-    """Section 3.4.4's classifier: an image takes the class of its top-level nodes.
-
-    Each (layer, part) gets P(class | part) from the training images it was realised in (Laplace-smoothed); a test
-    image's class scores are the summed P(class | part) of its realisations at the highest layer it reaches (an image
-    that reaches no layer above 1 scores with layer 1), plus the class prior as a tie-break. Returns
-    (len(test_ids), n_classes); rank columns for top-k.
-    """
-    tr = train_real.assign(cls=train_real.image.map(train_labels))
-    tr = tr.dropna(subset=["cls"])
-    counts = tr.groupby(["layer", "part", "cls"]).size().unstack("cls", fill_value=0)
-    counts = counts.reindex(columns=range(n_classes), fill_value=0)
-    p = (counts + 1.0).div(counts.sum(axis=1) + n_classes, axis=0)
-    prior = np.bincount(np.fromiter(train_labels.values(), int), minlength=n_classes) / max(len(train_labels), 1)
-    test_ids = np.asarray(test_ids, dtype=np.int64)
-    row_of = pd.Series(np.arange(len(test_ids)), index=test_ids)
-    te = test_real[test_real.image.isin(test_ids)]
-    top = te.groupby("image").layer.transform("max")
-    te = te[te.layer == top]
-    keys = pd.MultiIndex.from_arrays([te.layer, te.part])
-    probs = p.reindex(keys).fillna(1.0 / n_classes).to_numpy()
-    scores = np.zeros((len(test_ids), n_classes))
-    np.add.at(scores, row_of[te.image.to_numpy()].to_numpy(), probs)
-    return scores + 1e-6 * prior
-
-
-def top_k_accuracy(scores: np.ndarray, labels: Sequence[int], k: int) -> float:
-    """Share of rows whose true label is among the k highest scores."""
-    labels = np.asarray(labels)
-    top = np.argsort(-scores, axis=1, kind="stable")[:, :k]
-    return float(np.mean((top == labels[:, None]).any(axis=1)))

@@ -111,7 +111,7 @@ def _weights(net) -> list[np.ndarray]:
 def test_cnn_weights_depend_on_the_seed_not_on_the_ambient_thread_count():
     import torch
 
-    from pipeline.experiments.classification import cnn_predict, cnn_train
+    from pipeline.experiments.cnn import cnn_predict, cnn_train
 
     imgs, labels = bars(10)
     before = torch.get_num_threads()
@@ -148,55 +148,6 @@ def test_chop_requires_features():
     )
     with pytest.raises(ValueError, match="CHOP features"):
         compare("bars", Inputs(imgs, labels, split), params, seed=0)
-
-
-def test_bag_of_parts():
-    import pandas as pd
-
-    from pipeline.experiments.classification import bag_of_parts
-
-    real = pd.DataFrame({"layer": [1, 1, 1, 2], "image": [5, 5, 6, 5], "part": [0, 2, 2, 1]})
-    h = bag_of_parts(real, [6, 5, 4], {1: 3, 2: 2})
-    assert h.shape == (3, 4 + 3)
-    np.testing.assert_allclose(h[0, :4], [0, 0, 1, np.log(2)])
-    np.testing.assert_allclose(h[1, :4], [0.5, 0, 0.5, np.log(3)])
-    np.testing.assert_allclose(h[1, 4:], [0, 1, np.log(2)])
-    np.testing.assert_allclose(h[2], 0)
-
-
-def test_top_node_scores_and_top_k():
-    import pandas as pd
-
-    from pipeline.experiments.classification import top_k_accuracy, top_node_scores
-
-    # part 0 at layer 2 only in class-0 images, part 1 only in class-1 images
-    train = pd.DataFrame({"image": [1, 2, 3, 1, 2, 3], "layer": [2, 2, 2, 1, 1, 1], "part": [0, 0, 1, 5, 5, 5]})
-    labels = {1: 0, 2: 0, 3: 1}
-    test = pd.DataFrame({"image": [10, 11, 11, 12], "layer": [2, 2, 1, 1], "part": [1, 0, 5, 5]})
-    s = top_node_scores(train, labels, test, [10, 11, 12], n_classes=3)
-    assert s.shape == (3, 3)
-    assert s[0].argmax() == 1 and s[1].argmax() == 0
-    assert s[2].argmax() == 0  # only layer 1 reached: part 5 seen twice in class 0, once in class 1
-    assert top_k_accuracy(s, [1, 0, 1], 1) == pytest.approx(2 / 3)
-    assert top_k_accuracy(s, [1, 0, 1], 3) == 1.0
-
-
-def test_bag_of_parts_spatial_pyramid():
-    import pandas as pd
-
-    from pipeline.experiments.classification import bag_of_parts
-
-    # image 7: part 0 top-left, part 1 twice bottom-right (an 8 x 8 image, 2 x 2 cells)
-    real = pd.DataFrame({"layer": [1, 1, 1], "image": [7, 7, 7], "part": [0, 1, 1],
-                         "x_img": [1.0, 6.0, 7.0], "y_img": [2.0, 5.0, 6.5]})  # fmt: skip
-    h = bag_of_parts(real, [7], {1: 2}, grid=(1, 2), image_size=(8, 8))
-    assert h.shape == (1, 2 + 4 * 2 + 1)
-    np.testing.assert_allclose(h[0, :2], [1 / 3, 2 / 3])  # the plain bag
-    cells = h[0, 2:10].reshape(4, 2)  # cell (row-major) x part
-    np.testing.assert_allclose(cells, [[1 / 3, 0], [0, 0], [0, 0], [0, 2 / 3]])
-    assert h[0, -1] == pytest.approx(np.log(4))
-    with pytest.raises(ValueError, match="image_size"):
-        bag_of_parts(real, [7], {1: 2}, grid=(2,))
 
 
 def test_regularisation_is_chosen_on_the_training_split_only(monkeypatch):
@@ -308,7 +259,7 @@ def test_cv_max_train_cross_validates_on_a_stratified_subsample_and_fits_on_all(
     imgs, labels = bars(20)
     split = np.where(np.arange(40) % 4 == 0, "test", "train")
     seen, fitted = [], []
-    real_cv, real_svm = cl.cv_select, cl._linear_svm
+    real_cv, real_svm = cl.cv_select, cl.linear_svm
 
     def spy(candidates, yy, *a, **kw):
         seen.append(len(yy))
@@ -331,7 +282,7 @@ def test_cv_max_train_cross_validates_on_a_stratified_subsample_and_fits_on_all(
                   C=[0.1, 1.0], knn_k=[1], hog=HOG, hog_cell_sizes=[4, 7], cnn=CNN, cv_max_train=12)  # fmt: skip
     res = compare("bars", Inputs(imgs, labels, split), params, seed=0)
     assert seen == [12]  # cross-validation on 12 of the 30 training rows
-    monkeypatch.setattr(cl, "_linear_svm", lambda *a: Spy(*a))
+    monkeypatch.setattr(cl, "linear_svm", lambda *a: Spy(*a))
     compare("bars", Inputs(imgs, labels, split), params, seed=0)
     assert fitted[-1] == 30  # the final model: every training row
     full = compare("bars", Inputs(imgs, labels, split), {**params, "cv_max_train": 30}, seed=0)
@@ -340,7 +291,7 @@ def test_cv_max_train_cross_validates_on_a_stratified_subsample_and_fits_on_all(
 
 
 def test_cnn_early_stopping_keeps_a_working_network():
-    from pipeline.experiments.classification import cnn_predict, cnn_train
+    from pipeline.experiments.cnn import cnn_predict, cnn_train
 
     imgs, labels = bars(20)
     net, classes = cnn_train(imgs, labels, {**CNN, "epochs": 30, "val_fraction": 0.2, "patience": 2}, seed=1)
