@@ -27,6 +27,9 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
+from pipeline.experiments.cnn import cnn_fit_predict
+from pipeline.experiments.splits import seeded_splits
+
 METHODS = ("chop", "pixels_knn", "hog_svm", "cnn")
 
 RESULTS_SCHEMA = pa.schema(
@@ -55,47 +58,6 @@ SUMMARY_SCHEMA = pa.schema(
         ("n_test", pa.int32()),
     ]
 )
-
-
-# ----------------------------------------------------------------------------------------------
-# Splits
-# ----------------------------------------------------------------------------------------------
-def stratified_subset(idx: np.ndarray, labels: np.ndarray, fraction: float, rng: np.random.Generator) -> np.ndarray:
-    """A stratified random `fraction` of `idx` (at least one per class present), sorted."""
-    if fraction >= 1.0:
-        return np.sort(idx)
-    keep = []
-    for c in np.unique(labels[idx]):
-        members = idx[labels[idx] == c]
-        n = max(1, int(round(fraction * len(members))))
-        keep.append(rng.choice(members, size=n, replace=False))
-    return np.sort(np.concatenate(keep))
-
-
-def seeded_splits(
-    split: Sequence[str],
-    labels: Sequence[int],
-    repeats: int,
-    train_fraction: float,
-    test_fraction: float,
-    seed: int,
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """`repeats` (train, test) row-index pairs: stratified draws inside the given train / test splits.
-
-    Repeat r draws from `np.random.default_rng([seed, r])`, so a repeat does not depend on how many others run.
-    """
-    split = np.asarray(split)
-    labels = np.asarray(labels)
-    tr, te = np.flatnonzero(split == "train"), np.flatnonzero(split == "test")
-    if len(tr) == 0 or len(te) == 0:
-        raise ValueError("classification needs images in both the train and the test split")
-    out = []
-    for r in range(repeats):
-        rng = np.random.default_rng([int(seed), r])
-        out.append(
-            (stratified_subset(tr, labels, train_fraction, rng), stratified_subset(te, labels, test_fraction, rng))
-        )
-    return out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -293,7 +255,6 @@ def compare(
     import json
 
     from pipeline.experiments import descriptor
-    from pipeline.experiments.cnn import cnn_fit_predict  # here, not at the top: cnn uses stratified_subset
 
     methods = list(params["methods"])
     if "chop" in methods and data.chop_features is None and data.chop_blocks is None:

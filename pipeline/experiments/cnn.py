@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.experiments.classification import stratified_subset
+from pipeline.experiments.splits import stratified_subset
 
 
 def _cnn(n_classes: int, channels: Sequence[int], hidden: int):

@@ -18,7 +18,7 @@ import pandas as pd
 
 from pipeline.chop import features, inference, vocabulary
 from pipeline.chop.layers import Params
-from pipeline.experiments import classification
+from pipeline.experiments.splits import stratified_subset
 
 SPLITS = ("train", "test")
 
@@ -38,7 +38,7 @@ def pick_images(meta: pd.DataFrame, train_images: int, test_images: int, rng: np
     picks = {}
     for split, n in zip(SPLITS, (train_images, test_images)):
         idx = np.flatnonzero(meta.split == split)
-        picks[split] = classification.stratified_subset(idx, labels, min(1.0, n / len(idx)), rng)
+        picks[split] = stratified_subset(idx, labels, min(1.0, n / len(idx)), rng)
     return picks
 
 

@@ -4,15 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.experiments.classification import (
-    Inputs,
-    compare,
-    hog_descriptor,
-    hog_features,
-    seeded_splits,
-    summarise,
-    table_view,
-)
+from pipeline.experiments.classification import Inputs, compare, hog_descriptor, hog_features, summarise, table_view
+from pipeline.experiments.splits import seeded_splits
 
 HOG = dict(
     win_size=28,
