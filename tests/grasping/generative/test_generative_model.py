@@ -14,6 +14,7 @@ from pipeline.core import transforms as T  # noqa: E402
 from pipeline.core.formats import read_parquet, write_parquet  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
+from pipeline.grasping.generative import transfer as XFER  # noqa: E402
 from pipeline.grasping.generative.surface import SurfaceCloud  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
@@ -199,7 +200,7 @@ def test_query_density_peaks_at_the_demonstrated_pose(demo, model):
     """Transferred onto its own cloud, the palm's query density is high at the demonstrated palm pose and low at
     the same pose moved 5 cm away or turned 90 degrees."""
     d, cloud = demo
-    dens = GN.build_query_densities([model], cloud, np.random.default_rng(0), G.GMParams())
+    dens = XFER.build_query_densities([model], cloud, np.random.default_rng(0), G.GMParams())
     li = [ld.link for ld in dens.links].index("palm")
     geo = G.hand_geometry()
     xpos, xmat = geo.fk(d.grip_pos, d.grip_quat, d.grip_joints[None])

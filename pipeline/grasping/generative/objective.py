@@ -1,0 +1,220 @@
+"""The objective of GM's grasp generation (thesis Section 5.2.4, Eq. 5.8), batched over candidates, and the collision
+field its collision term measures penetrations in.
+
+Objective: sum_i log Q_i(FK_i) + log C(h) - collision, where Q_i is the link's query density (Eq. 5.7,
+`pipeline.grasping.generative.transfer`), C the configuration model (Eq. 5.5-5.6), a link with nothing within the
+cut-offs contributes `missing_contact_log` and Q_i is scaled by its number of kernels (so a pose on one full-weight
+kernel scores about 0).  Collision: the hand's collision geoms as spheres (`HandGeometry`) against a voxel distance
+field of the single-view object (the visible surface and up to `free_space_depth` behind it is solid, the rest free)
+and the table plane z = 0, at the grip (every sphere) and at `sweep_fractions` back along the approach (palm, wrist
+and forearm, inflated and weighted more further out); each penetration costs weight (exp(100 depth) - 1).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from pipeline.core import transforms as T
+from pipeline.core.transforms import rot_to_quat
+from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GMParams, HandGeometry
+from pipeline.grasping.generative.surface import SurfaceCloud
+from pipeline.grasping.generative.transfer import QueryDensities
+from pipeline.sim import hand as H
+
+
+# ----------------------------------------------------------------------------------------------
+# Collision field
+# ----------------------------------------------------------------------------------------------
+class CollisionField:
+    """Signed distance (voxel grid, negative inside) to the object as a single view shows it: the visible surface
+    and up to `free_space_depth` behind it is solid, the rest (its unseen back) free space (notes)."""
+
+    far = 1.0  # signed distance outside the grid (free)
+
+    def __init__(self, cloud: SurfaceCloud, params: GMParams = DEFAULT_PARAMS):
+        pts, nrm = cloud.points, cloud.normals
+        v = params.collision_voxel
+        self.voxel = v
+        if len(pts) == 0:
+            pts, nrm = np.full((1, 3), 1e3), np.array([[0, 0, 1.0]])  # nothing seen: everything free
+        self.lo = pts.min(axis=0) - params.collision_margin
+        hi = pts.max(axis=0) + params.collision_margin
+        self.shape = np.ceil((hi - self.lo) / v).astype(int) + 1
+        axes = [self.lo[k] + v * np.arange(self.shape[k]) for k in range(3)]
+        x = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
+        bound = params.collision_margin
+        dist, j = cKDTree(pts).query(x, distance_upper_bound=bound, workers=-1)
+        far = ~np.isfinite(dist)
+        j = np.where(far, 0, j)
+        rel = x - pts[j]
+        s = np.sum(rel * nrm[j], axis=1)  # > 0 in front of the surface
+        lateral = np.sqrt(np.maximum(np.sum(rel * rel, axis=1) - s * s, 0.0))
+        under = (s < 0) & (lateral < params.surface_lateral)
+        depth = -s
+        sdf = np.where(
+            under & (depth <= params.free_space_depth), -depth, np.where(under, depth - params.free_space_depth, dist)
+        )
+        sdf = np.where(far, bound, sdf)  # no cloud point within the bound: at least that far
+        # One border cell of `far` on every side: clipped look-ups outside the grid land there.
+        grid = np.full(tuple(self.shape + 2), self.far, np.float32)
+        grid[1:-1, 1:-1, 1:-1] = sdf.reshape(tuple(self.shape))
+        self.grid = grid
+        self._flat = grid.reshape(-1)
+        self._origin = self.lo - 1.5 * v  # floor((x - origin) / v) = nearest voxel + 1 (the border)
+        self._top = (self.shape + 1).astype(float)
+        self._stride = np.array([grid.shape[1] * grid.shape[2], grid.shape[2], 1], np.int64)
+
+    def sdf(self, x: np.ndarray) -> np.ndarray:
+        """Nearest-voxel signed distance at points (..., 3); outside the grid: far (free)."""
+        g = (x - self._origin) * (1.0 / self.voxel)
+        np.clip(g, 0.0, self._top, out=g)
+        i = g.astype(np.int64)
+        return self._flat[i[..., 0] * self._stride[0] + i[..., 1] * self._stride[1] + i[..., 2]]
+
+
+# ----------------------------------------------------------------------------------------------
+# The objective (Eq. 5.8), batched
+# ----------------------------------------------------------------------------------------------
+class Objective:
+    """log Q (every modelled link) + log C + collision for batches of candidates (model, wrist, ctrl)."""
+
+    def __init__(self, models, dens: QueryDensities, cfield: CollisionField, geometry: HandGeometry, params, timer):
+        self.models, self.dens, self.field, self.geo, self.p, self.timer = models, dens, cfield, geometry, params, timer
+        self.fk = geometry.fk
+        self._pool: ThreadPoolExecutor | None = None
+        self.link_body = np.array([ld.body for ld in dens.links], int)
+        self.n_links = np.maximum(dens.has.sum(axis=1), 1)  # modelled links per model (contact_normalise)
+        # Configuration kernels, stacked per model.
+        self.cfg_kern = np.stack([m.config.ctrl for m in models])  # (M, Kc, 20)
+        self.cfg_logw = np.log(np.stack([m.config.weights for m in models]) + 1e-300)
+        # Swept sphere offsets along each model's approach (relative to the grip wrist pose).
+        self.sweep_k = []
+        for m in models:
+            rel_pos, rel_quat = m.approach_relative()
+            w = len(rel_pos)
+            ks = [int(round((1 - f) * (w - 1))) for f in params.sweep_fractions]
+            self.sweep_k.append((rel_pos[ks], rel_quat[ks]))
+        self.sweep_pos = np.stack([s[0] for s in self.sweep_k])  # (M, F, 3)
+        self.sweep_quat = np.stack([s[1] for s in self.sweep_k])  # (M, F, 4)
+        self.sweep_frac = np.asarray(params.sweep_fractions, float)
+        self.sweep_rot = T.quat_to_mat(self.sweep_quat)  # (M, F, 3, 3)
+        self.swept = np.flatnonzero(geometry.sphere_swept)
+        self.sw_radius = geometry.sphere_radius[self.swept]
+        body = geometry.sphere_body
+        order = np.argsort(body, kind="stable")
+        if not np.array_equal(order, np.arange(len(body))):
+            raise ValueError("HandGeometry spheres must be grouped by body")
+        self.sphere_slices = [(int(b), slice(int(np.searchsorted(body, b)), int(np.searchsorted(body, b, "right"))))
+                              for b in np.unique(body)]  # fmt: skip
+
+    def config_ll(self, model, ctrl, near):
+        """log C(h) over a window of the model's kernels around index `near` (the kernels lie on a curve)."""
+        win = 12
+        kc = self.cfg_kern.shape[1]
+        lo = np.clip(near - win, 0, max(kc - 2 * win - 1, 0))
+        idx = lo[:, None] + np.arange(min(2 * win + 1, kc))[None]
+        kern = self.cfg_kern[model[:, None], idx][..., FINGER_CTRL]
+        d = (ctrl[:, None, FINGER_CTRL] - kern) / self.p.config_bandwidth
+        e = self.cfg_logw[model[:, None], idx] - 0.5 * np.sum(d * d, axis=2)
+        top = e.max(axis=1)
+        ll = top + np.log(np.sum(np.exp(e - top[:, None]), axis=1))
+        return ll, idx[np.arange(len(idx)), np.argmax(e, axis=1)]
+
+    def __call__(self, model, pos, quat, ctrl, near, lists=None, k=None):
+        """Parts (n, 3) = (contact, config, collision), the nearest config kernels, the neighbour lists used, and
+        whether the hand dips below the table by more than `table_drop`."""
+        p, t = self.p, self.timer
+        n = len(model)
+        with t("fk"):
+            joints = H.ctrl_to_joints(ctrl)
+            xpos, xmat = self.fk(pos, quat, joints)
+        with t("density"):
+            contact = np.zeros(n)
+            new_lists = [] if lists is None else lists
+            for li in range(len(self.dens.links)):
+                ld = self.dens.links[li]
+                sel = np.flatnonzero(self.dens.has[model, li])
+                b = self.link_body[li]
+                lp, lq = xpos[sel, b], rot_to_quat(xmat[sel, b])
+                if lists is None:
+                    kk = k or p.density_neighbours
+                    idx = np.full((n, kk), ld.tree.n, np.int32)  # padding for candidates without this link
+                    if len(sel):
+                        idx[sel] = self.dens.neighbours(li, model[sel], lp, lq, kk)
+                    new_lists.append(idx)
+                    idx = idx[sel]
+                else:
+                    idx = lists[li][sel]
+                q = self.dens.density(li, idx, lp, lq)
+                ll = np.where(q > np.exp(p.missing_contact_log), np.log(np.maximum(q, 1e-300)), p.missing_contact_log)
+                contact[sel] += ll + ld.log_penalty[model[sel]]
+            if p.contact_normalise == "mean":
+                contact = contact / self.n_links[model]
+            elif p.contact_normalise == "gain":  # each modelled link's gain over a missing contact
+                contact = contact - self.n_links[model] * p.missing_contact_log
+        with t("config"):
+            config, near = self.config_ll(model, ctrl, near)
+        with t("collision"):
+            cost, low = self.collision(model, pos, quat, xpos, xmat)
+        return np.column_stack([contact, config, -cost]), near, new_lists, low < -p.table_drop
+
+    def batch(self, model, pos, quat, ctrl, near, lists=None, k=None, chunk: int = 4096):
+        """`__call__` over memory-bounded chunks, on `params.threads` threads (numpy and the k-d tree release the
+        GIL); the same result whatever the thread count."""
+        n = len(model)
+        pieces = max(int(np.ceil(n / chunk)), min(self.p.threads, n), 1)
+        bounds = np.linspace(0, n, pieces + 1).astype(int)
+        sls = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+
+        def run(sl):
+            ls = None if lists is None else [x[sl] for x in lists]
+            return self(model[sl], pos[sl], quat[sl], ctrl[sl], near[sl], ls, k)
+
+        if self.p.threads > 1 and len(sls) > 1:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(self.p.threads)
+            out = list(self._pool.map(run, sls))
+        else:
+            out = [run(sl) for sl in sls]
+        parts = np.concatenate([o[0] for o in out])
+        near_ = np.concatenate([o[1] for o in out])
+        low = np.concatenate([o[3] for o in out])
+        if lists is None:
+            lists = [np.concatenate([o[2][li] for o in out]) for li in range(len(self.dens.links))]
+        return parts, near_, lists, low
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+    def collision(self, model, pos, quat, xpos, xmat):
+        p, geo = self.p, self.geo
+        n = len(model)
+        c = np.empty((n, len(geo.sphere_radius), 3))
+        for b, sl in self.sphere_slices:  # sphere centres, world: per body one batched product
+            c[:, sl] = xpos[:, b, None] + np.matmul(geo.sphere_centre[None, sl], xmat[:, b].transpose(0, 2, 1))
+        r = geo.sphere_radius
+        pen = np.clip(r - self.field.sdf(c), 0.0, 0.2)
+        cost = p.collision_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+        pen = np.clip(r - c[..., 2], 0.0, 0.2)
+        cost += p.table_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+        low = np.min(c[..., 2] - r, axis=1)
+        # Swept palm, wrist, forearm: their spheres in the wrist frame at the grip, carried along the approach.
+        rw = T.quat_to_mat(quat)
+        sc = np.matmul(c[:, self.swept] - pos[:, None], rw)  # R^T (x - p)
+        for f in range(len(self.sweep_frac)):
+            rf = np.matmul(rw, self.sweep_rot[model, f])  # wrist at that approach waypoint
+            pf = pos + np.matmul(rw, self.sweep_pos[model, f][..., None])[..., 0]
+            x = pf[:, None] + np.matmul(sc, rf.transpose(0, 2, 1))
+            rad = self.sw_radius + p.sweep_inflation * self.sweep_frac[f]
+            gain = 1 + p.sweep_weight_gain * self.sweep_frac[f]
+            pen = np.clip(rad - self.field.sdf(x), 0.0, 0.2)
+            cost += gain * p.collision_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+            pen = np.clip(rad - x[..., 2], 0.0, 0.2)
+            cost += gain * p.table_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+            low = np.minimum(low, np.min(x[..., 2] - rad, axis=1))
+        return cost, low
