@@ -17,7 +17,7 @@ Per scene (a seed stream of its own: stage `paired_trial`, never a training or e
    `sim.executor`'s lift_s / hold_s / lift_height: parameters of the same executor, pipeline.sim.rollout.Timing).
 
 Feasibility (checked kinematically before execution, never by simulating): the hand's collision spheres
-(`pipeline.grasping.generative.model.HandGeometry`, the set GM's collision term uses) posed by forward kinematics
+(`pipeline.grasping.generative.hand_geometry.HandGeometry`, the set GM's collision term uses) posed by forward kinematics
 (`pipeline.sim.hand.HandFK`) at every waypoint of the approach, `feasibility_substeps` interpolated poses between
 waypoints, and the closing configuration at the last waypoint, must stay `table_clearance` above the table top
 (z = 0); and every wrist position of the approach (the hand's mount, the forearm's base, about 45 cm behind the
@@ -199,7 +199,7 @@ def feasible(cands: pd.DataFrame, params: Feasibility = Feasibility(), geometry:
     """Per candidate: `feasible`, `table_margin_m` (lowest hand sphere above the table along the approach and at
     closing), `in_workspace`; vectorised over candidates and poses."""
     if geometry is None:
-        from pipeline.grasping.generative.model import hand_geometry
+        from pipeline.grasping.generative.hand_geometry import hand_geometry
 
         geometry = hand_geometry()
     w, c = K.unpack(cands)
@@ -459,7 +459,7 @@ def figure_disagreements(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pipeline.grasping.generative.model import hand_geometry
+    from pipeline.grasping.generative.hand_geometry import hand_geometry
 
     geo = hand_geometry()
     d = disagreements(outcomes, first, second)

@@ -19,7 +19,8 @@ from scipy.spatial import cKDTree
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import rot_to_quat
-from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GMParams, HandGeometry
+from pipeline.grasping.generative.hand_geometry import HandGeometry
+from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GMParams
 from pipeline.grasping.generative.surface import SurfaceCloud
 from pipeline.grasping.generative.transfer import QueryDensities
 from pipeline.sim import hand as H

@@ -31,14 +31,8 @@ from scipy.spatial import cKDTree
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
-from pipeline.grasping.generative.model import (
-    CONTACT_LINKS,
-    DEFAULT_PARAMS,
-    GMParams,
-    GraspModel,
-    HandGeometry,
-    hand_geometry,
-)
+from pipeline.grasping.generative.hand_geometry import CONTACT_LINKS, HandGeometry, hand_geometry
+from pipeline.grasping.generative.model import DEFAULT_PARAMS, GMParams, GraspModel
 from pipeline.grasping.generative.surface import SurfaceCloud
 
 MODEL_GAP = 1.0e4  # embedding distance between models in a link's tree (kernels never mix across models)

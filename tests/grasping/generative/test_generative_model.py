@@ -13,6 +13,7 @@ import pytest  # noqa: E402
 from pipeline.core import transforms as T  # noqa: E402
 from pipeline.core.formats import read_parquet, write_parquet  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
+from pipeline.grasping.generative import hand_geometry as HG  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
 from pipeline.grasping.generative import transfer as XFER  # noqa: E402
 from pipeline.grasping.generative.surface import SurfaceCloud  # noqa: E402
@@ -79,7 +80,7 @@ def test_demonstration_from_a_demonstrator_record(demo):
 
 
 def test_link_surface_distances_are_analytic():
-    geo = G.hand_geometry()
+    geo = HG.hand_geometry()
     fk = geo.fk
     cap = next(p for p in geo.prims if p.body == fk.index("ffdistal"))
     r, half = cap.size[0], cap.size[1]
@@ -96,7 +97,7 @@ def test_link_surface_distances_are_analytic():
     # every collision geom is covered by spheres, the swept set is palm + wrist + forearm
     assert set(np.unique(geo.sphere_body)) == set(np.unique([p.body for p in geo.prims]))
     assert {fk.bodies[b] for b in np.unique(geo.sphere_body[geo.sphere_swept])} == {
-        H.PREFIX + b for b in G.SWEPT_BODIES
+        H.PREFIX + b for b in HG.SWEPT_BODIES
     }
 
 
@@ -111,12 +112,12 @@ def test_contact_model_of_the_demonstration(demo, model):
         assert np.allclose(np.linalg.norm(c.pose_quat, axis=1), 1)
         assert np.all(c.bandwidth >= G.GMParams().feature_bandwidth_floor)
     # Kernels reproduce the link pose: point frame x stored pose = the demonstrated link pose.
-    xpos, xmat = G.hand_geometry().fk(d.grip_pos, d.grip_quat, d.grip_joints[None])
+    xpos, xmat = HG.hand_geometry().fk(d.grip_pos, d.grip_quat, d.grip_joints[None])
     palm = next(c for c in model.contacts if c.link == "palm")
-    b = G.hand_geometry().fk.index("palm")
+    b = HG.hand_geometry().fk.index("palm")
     frames = cloud.frames
     # find the kernels' points: those within delta of the palm, in cloud order
-    sdf, _ = G.hand_geometry().link_sdf("palm", (cloud.points - xpos[0, b]) @ xmat[0, b])
+    sdf, _ = HG.hand_geometry().link_sdf("palm", (cloud.points - xpos[0, b]) @ xmat[0, b])
     near = np.flatnonzero(np.abs(sdf) < 0.01)
     f = frames[near[0]]
     p = cloud.points[near[0]] + f @ palm.pose_pos[0]
@@ -130,7 +131,7 @@ def test_contact_model_of_the_demonstration(demo, model):
 
 def test_normal_filter_drops_points_facing_away():
     """5.2.5: points whose normals do not face the link (e.g. the far side of a thin object) are dropped."""
-    geo = G.hand_geometry()
+    geo = HG.hand_geometry()
     fk = geo.fk
     xpos, xmat = fk(np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(24))
     b = fk.index("palm")
@@ -192,7 +193,7 @@ def test_model_round_trip(tmp_path, model):
     with np.load(path, allow_pickle=False) as z:  # plain arrays only
         assert all(z[k].dtype != object for k in z.files)
     summary = G.models_summary([model, back])
-    assert len(summary) == 2 * len(G.CONTACT_LINKS)
+    assert len(summary) == 2 * len(HG.CONTACT_LINKS)
     assert set(summary.columns) >= {"grasp_type", "view", "link", "n_points"}
 
 
@@ -202,7 +203,7 @@ def test_query_density_peaks_at_the_demonstrated_pose(demo, model):
     d, cloud = demo
     dens = XFER.build_query_densities([model], cloud, np.random.default_rng(0), G.GMParams())
     li = [ld.link for ld in dens.links].index("palm")
-    geo = G.hand_geometry()
+    geo = HG.hand_geometry()
     xpos, xmat = geo.fk(d.grip_pos, d.grip_quat, d.grip_joints[None])
     b = geo.fk.index("palm")
     pos = np.stack([xpos[0, b], xpos[0, b] + [0.05, 0, 0], xpos[0, b]])
