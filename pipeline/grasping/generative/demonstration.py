@@ -397,18 +397,11 @@ def _row(gt: GraspType, trial: Trial, cfg: DemoConfig) -> dict:
     if b is None:
         return row
     row.update(b["row"])
-    flat = {
-        "waypoints": b["waypoints"],
-        "approach_wrist_pos": b["approach_wrist_pos"],
-        "approach_wrist_quat": b["approach_wrist_quat"],
-        "approach_joints": b["approach_joints"],
-        "contact_pos": b["contact_pos"],
-    }
     for key in ("object_pos", "object_quat", "object_lo", "object_hi", "params", "close_ctrl", "grip_wrist_pos",
                 "grip_wrist_quat", "grip_joints", "object_grip_pos", "object_grip_quat"):  # fmt: skip
         row[key] = np.asarray(b[key], float).tolist()
-    for key, value in flat.items():
-        row[key] = np.asarray(value, float).reshape(-1).tolist()
+    for key in ("waypoints", "approach_wrist_pos", "approach_wrist_quat", "approach_joints", "contact_pos"):
+        row[key] = np.asarray(b[key], float).reshape(-1).tolist()  # flattened (DEMO_SCHEMA's fixed-size lists)
     row["contact_links"] = list(b["contact_links"])
     for key in ("lift_gain_m", "hold_trans_m", "hold_rot_rad", "push_m", "push_rad", "slip_m", "slip_rad", "score"):
         row[key] = float(b[key])
