@@ -261,7 +261,8 @@ def log_scene(log: Any, scene: Any, t_ns: int, **meta: Any) -> None:
 
 
 def point_cloud(points: np.ndarray, t_ns: int, frame_id: str = "world") -> dict[str, Any]:
-    """A PointCloud message of (n, 3) points (float32 x, y, z)."""
+    """A PointCloud message of (n, 3) points (float32 x, y, z): the pipeline's one point-cloud writer (every view
+    cloud logged to MCAP, with `POINT_CLOUD_SCHEMA`)."""
     pts = np.ascontiguousarray(points, np.float32).reshape(-1, 3)
     return {
         "timestamp": foxglove_time(t_ns),

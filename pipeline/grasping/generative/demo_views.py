@@ -255,18 +255,6 @@ DEMO_TOPIC_SCHEMA = {
         "phase": {"type": "string"},
     },
 }
-POINT_CLOUD_SCHEMA = {
-    "title": "foxglove.PointCloud",
-    "type": "object",
-    "properties": {
-        "timestamp": {"type": "object"},
-        "frame_id": {"type": "string"},
-        "pose": {"type": "object"},
-        "point_stride": {"type": "integer"},
-        "fields": {"type": "array"},
-        "data": {"type": "string", "contentEncoding": "base64"},
-    },
-}
 
 
 def write_mcap(
@@ -284,10 +272,9 @@ def write_mcap(
     world -> every hand link (`hand/<link>`, from the joint angles by forward kinematics), world -> object and
     world -> each view's camera; `/joints` (24 angles); `/demo` (type, object, phase: approach / close / lift /
     hold); `/cloud` (foxglove.PointCloud of the 7 views, in the world frame, at the start of each demonstration);
-    `/scene` (foxglove.SceneUpdate: table, object, hand links; pipeline.sim.scene_mcap).
+    `/scene` (foxglove.SceneUpdate: table, object, hand links); clouds and scene as pipeline.sim.scene_mcap writes
+    them.
     Needs each found type's trajectory (`Demonstrations.trajectories`).  Returns the number of messages."""
-    import base64
-
     from pipeline.core.mcap import FRAME_TRANSFORM_SCHEMA, McapLog, foxglove_time, frame_transform
     from pipeline.sim import scene_mcap as SM
     from pipeline.sim.rollout import JOINTS_SCHEMA
@@ -298,7 +285,7 @@ def write_mcap(
         log.channel("/tf", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
         log.channel("/joints", "pipeline.JointState", JOINTS_SCHEMA)
         log.channel("/demo", "pipeline.Demonstration", DEMO_TOPIC_SCHEMA)
-        log.channel("/cloud", "foxglove.PointCloud", POINT_CLOUD_SCHEMA)
+        log.channel("/cloud", "foxglove.PointCloud", SM.POINT_CLOUD_SCHEMA)
         for _, demo in demos[demos["found"].astype(bool)].iterrows():
             gi = int(demo["grasp_type_index"])
             if gi not in trajectories:
@@ -311,16 +298,7 @@ def write_mcap(
             if views is not None:
                 for _, v in views[views["grasp_type_index"] == gi].iterrows():
                     log.write("/tf", t, frame_transform(t, "world", f"camera_{int(v['view'])}", v["eye"], v["quat"]))
-                    pts = decode_cloud(v)[0]
-                    msg = {
-                        "timestamp": foxglove_time(t),
-                        "frame_id": "world",
-                        "pose": {"position": {"x": 0, "y": 0, "z": 0}, "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}},
-                        "point_stride": 12,
-                        "fields": [{"name": a, "offset": 4 * i, "type": 7} for i, a in enumerate("xyz")],  # FLOAT32
-                        "data": base64.b64encode(np.ascontiguousarray(pts, np.float32).tobytes()).decode(),
-                    }
-                    log.write("/cloud", t, msg)
+                    log.write("/cloud", t, SM.point_cloud(decode_cloud(v)[0], t))
             steps = phase_steps(timing or R.Timing(), dt)
             bounds = [(0, "approach"), (steps["approach"], "close"), (steps["grip"] + 1, "lift"),
                       (steps["lift_end"] + 1, "hold")]  # fmt: skip
