@@ -11,6 +11,7 @@ import yaml
 from pipeline.config import validate_config
 from pipeline.core.mcap import mcap_summary, read_mcap
 from pipeline.core.seeds import rng_for
+from pipeline.grasping.evaluation import feasibility as FEAS
 from pipeline.grasping.evaluation import mcnemar as MC
 from pipeline.grasping.evaluation import trial as TRIAL
 from pipeline.reporting import thesis_values as TV
@@ -47,7 +48,7 @@ def _table(cands):
 def test_feasibility_rejects_table_contact_and_out_of_reach():
     down = (0.0, 1.0, 0.0, 0.0)  # fingers pointing down: the hand reaches about 0.5 m below its mount
     cands = _table([_candidate([0, 0, 0.6], down), _candidate([0, 0, 0.3], down), _candidate([0.9, 0, 0.6], down)])
-    f = TRIAL.feasible(cands)
+    f = FEAS.feasible(cands)
     assert f["feasible"].tolist() == [True, False, False]
     assert f["table_margin_m"][0] > 0.05 > f["table_margin_m"][1]  # 30 cm up, the fingers are in the table
     assert f["in_workspace"].tolist() == [True, True, False]
@@ -55,7 +56,7 @@ def test_feasibility_rejects_table_contact_and_out_of_reach():
     c = _candidate([0, 0, 0.6], down)
     w = c["waypoints"].reshape(K.NWAYPOINTS, -1).copy()
     w[4, H.POS] = [0, 0, 0.2]
-    f2 = TRIAL.feasible(_table([{**c, "waypoints": w.ravel()}]))
+    f2 = FEAS.feasible(_table([{**c, "waypoints": w.ravel()}]))
     assert not f2["feasible"][0]
 
 
@@ -165,8 +166,8 @@ def test_network_ranker_scores_every_candidate(tmp_path):
 
 
 def test_feasibility_defaults_are_the_schema_defaults(cfg):
-    assert TRIAL.Feasibility.from_config(cfg["trial"]["feasibility"]) == TRIAL.Feasibility()
-    assert TRIAL.Feasibility.from_config({}) == TRIAL.Feasibility()
+    assert FEAS.Feasibility.from_config(cfg["trial"]["feasibility"]) == FEAS.Feasibility()
+    assert FEAS.Feasibility.from_config({}) == FEAS.Feasibility()
 
 
 def test_scene_mcap_entities_cloud_and_images(tmp_path, cfg):
