@@ -1,7 +1,8 @@
 # The generative grasp model GM (thesis 5.2, 5.3.3, 5.5): demonstrate -> learn_generative -> (generate_grasps with
 # sim.candidate_source gm, in sim.smk) -> evaluate_generative, plus the random baseline on the test scenes.
-# Science: pipeline/grasping/{demonstration,demo_views,generative,generation,gm_stages,evaluation}.py; helpers:
-# workflow/rules/dag.py. Config: the `grasping` section (and `sim`). Docs: docs/generative.md, "Stages".
+# Science: pipeline/grasping/generative/ (demonstration, demo_views, model, hand_geometry, transfer, objective,
+# generation, stages), pipeline/grasping/evaluation/generative.py; helpers: workflow/rules/dag.py. Config: the
+# `grasping` section (and `sim`). Docs: docs/generative.md, "Stages".
 
 GM = f"{RESULTS}/grasping"
 
