@@ -36,12 +36,13 @@ NWAYPOINTS = R.NWAYPOINTS
 # ----------------------------------------------------------------------------------------------
 # The executor's states: layout, phases, the palm and the object's motion
 # ----------------------------------------------------------------------------------------------
-def _state_layout(m: mujoco.MjModel) -> dict[str, slice]:
+def state_layout(m: mujoco.MjModel) -> dict[str, slice]:
     """Offsets in an mjSTATE_FULLPHYSICS vector (time, qpos, qvel, ...), as the executor stores states."""
     return {"time": slice(0, 1), "qpos": slice(1, 1 + m.nq), "qvel": slice(1 + m.nq, 1 + m.nq + m.nv)}
 
 
-def _hand_addresses(m: mujoco.MjModel) -> tuple[int, np.ndarray]:
+def hand_addresses(m: mujoco.MjModel) -> tuple[int, np.ndarray]:
+    """qpos addresses of the hand's root joint and of its 24 joints (`pipeline.sim.hand.JOINTS` order)."""
     root = int(m.jnt_qposadr[m.joint(H.ROOT_JOINT).id])
     joints = np.array([m.jnt_qposadr[m.joint(H.PREFIX + j).id] for j in H.JOINTS])
     return root, joints
@@ -57,8 +58,8 @@ def phase_steps(timing: R.Timing, dt: float) -> dict[str, int]:
 def palm_poses(scene: S.Scene, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World pose of the palm body, (K, 3) and (K, 3, 3), in states (K, nstate) (batched forward kinematics)."""
     m = scene.model
-    q = _state_layout(m)["qpos"].start
-    hq, jq = _hand_addresses(m)
+    q = state_layout(m)["qpos"].start
+    hq, jq = hand_addresses(m)
     s = np.nan_to_num(np.atleast_2d(states))
     quat = s[:, q + hq + 3 : q + hq + 7]
     quat = np.where(np.linalg.norm(quat, axis=1, keepdims=True) > 0, quat, [1.0, 0, 0, 0])
@@ -73,7 +74,7 @@ def in_hand_motion(scene: S.Scene, state: np.ndarray, i0: int, i1: int) -> tuple
     (K, nstep, nstate): the slip and turn of the object in the hand.  Relative to the palm, not the wrist mount:
     the squeeze deflects the actuated wrist joints by about 0.1 rad, which springs back during the lift."""
     m = scene.model
-    oq = _state_layout(m)["qpos"].start + scene.object_qpos
+    oq = state_layout(m)["qpos"].start + scene.object_qpos
     rel = []
     for i in (i0, i1):
         s = np.nan_to_num(state[:, i])
@@ -89,7 +90,7 @@ def in_hand_motion(scene: S.Scene, state: np.ndarray, i0: int, i1: int) -> tuple
 
 def object_motion(scene: S.Scene, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Object translation (m) and rotation (rad) in the world between states a and b (K, nstate)."""
-    oq = _state_layout(scene.model)["qpos"].start + scene.object_qpos
+    oq = state_layout(scene.model)["qpos"].start + scene.object_qpos
     a, b = np.nan_to_num(np.atleast_2d(a)), np.nan_to_num(np.atleast_2d(b))
     trans = np.linalg.norm(b[:, oq : oq + 3] - a[:, oq : oq + 3], axis=1)
     dq = T.quat_mul(T.quat_conj(a[:, oq + 3 : oq + 7]), b[:, oq + 3 : oq + 7])
@@ -135,9 +136,9 @@ def record(
     simulator had it -- wrist pose and 24 joint angles at each waypoint time of the approach and at the grip
     (after closing) -- with the object's settled pose, its pose at the grip and the grip's contacts."""
     m = scene.model
-    lay = _state_layout(m)
+    lay = state_layout(m)
     q = lay["qpos"].start
-    hq, jq = _hand_addresses(m)
+    hq, jq = hand_addresses(m)
     oq = q + scene.object_qpos
     steps = phase_steps(timing, res.timestep)
     st = res.state[i]
@@ -183,7 +184,8 @@ def record(
     }
 
 
-def _pose_mat(pos, quat) -> np.ndarray:
+def pose_mat(pos, quat) -> np.ndarray:
+    """The 4 x 4 homogeneous matrix of a pose (position, quaternion w, x, y, z)."""
     t = np.eye(4)
     t[:3, :3] = T.quat_to_mat(np.asarray(quat, float))
     t[:3, 3] = pos
@@ -195,8 +197,8 @@ def settled_grip(demo: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
     show): T_settled T_object_at_grip^-1 T_wrist_at_grip.  Closing moves the object a little (`push_m`); the
     contact models (Eq. 5.3-5.4) need the hand where it holds the object, relative to the cloud."""
     t = (
-        _pose_mat(demo["object_pos"], demo["object_quat"])
-        @ np.linalg.inv(_pose_mat(demo["object_grip_pos"], demo["object_grip_quat"]))
-        @ _pose_mat(demo["grip_wrist_pos"], demo["grip_wrist_quat"])
+        pose_mat(demo["object_pos"], demo["object_quat"])
+        @ np.linalg.inv(pose_mat(demo["object_grip_pos"], demo["object_grip_quat"]))
+        @ pose_mat(demo["grip_wrist_pos"], demo["grip_wrist_quat"])
     )
     return t[:3, 3].copy(), T.mat_to_quat(t[:3, :3])

@@ -153,8 +153,8 @@ def test_demonstrations_found_recorded_and_replayed(demos):
         assert np.linalg.norm(np.asarray(d.grip_wrist_pos) - np.reshape(d.approach_wrist_pos, (10, 3))[-1]) < 0.03
         # the settled-frame grip keeps the wrist's pose relative to the object at the grip
         pos, quat = DR.settled_grip(d)
-        rel_settled = np.linalg.inv(DR._pose_mat(d.object_pos, d.object_quat)) @ DR._pose_mat(pos, quat)
-        rel_grip = np.linalg.inv(DR._pose_mat(d.object_grip_pos, d.object_grip_quat)) @ DR._pose_mat(
+        rel_settled = np.linalg.inv(DR.pose_mat(d.object_pos, d.object_quat)) @ DR.pose_mat(pos, quat)
+        rel_grip = np.linalg.inv(DR.pose_mat(d.object_grip_pos, d.object_grip_quat)) @ DR.pose_mat(
             d.grip_wrist_pos, d.grip_wrist_quat
         )
         assert np.allclose(rel_settled, rel_grip, atol=1e-9)
@@ -249,8 +249,8 @@ def test_point_link_distance_known_answers():
 
 def test_in_hand_motion_is_zero_for_a_rigidly_carried_object():
     sc, base = _can_scene()
-    lay = DR._state_layout(sc.model)
-    hq, _ = DR._hand_addresses(sc.model)
+    lay = DR.state_layout(sc.model)
+    hq, _ = DR.hand_addresses(sc.model)
     s0 = base.copy()
     s1 = base.copy()
     q = lay["qpos"].start
