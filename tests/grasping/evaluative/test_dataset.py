@@ -136,9 +136,14 @@ def test_validation_scenes_are_a_seeded_share_of_scenes(n, frac, seed):
     scenes = [f"s{i}" for i in range(n)] * 3
     val = DS.validation_scenes(scenes, frac, np.random.default_rng(seed))
     assert val == DS.validation_scenes(scenes, frac, np.random.default_rng(seed))
-    assert val <= set(scenes) and len(val) < max(n, 2)
-    if frac > 0 and n >= 2:
-        assert len(val) >= 1
+    assert val <= set(scenes)
+    # the exact share: round(frac * n) distinct scenes, at least one and never all when there are two or more
+    expected = 0 if frac <= 0 or n < 2 else min(n - 1, max(1, round(frac * n)))
+    assert len(val) == expected
+    # the draw is the seed's: another seed picks another subset somewhere in a few tries
+    if 0 < expected < n - 1:
+        others = {frozenset(DS.validation_scenes(scenes, frac, np.random.default_rng(seed + k))) for k in range(1, 8)}
+        assert len(others | {frozenset(val)}) > 1
 
 
 # ---------------------------------------------------------------- a synthetic split, end to end
