@@ -184,13 +184,23 @@ def test_build_split_parts_by_scene_balance_and_vectors():
     for p in ("train", "val"):
         s = g[g.part == p]
         assert s.weight[s.label == 1].sum() == pytest.approx(s.weight[s.label == 0].sum(), rel=1e-5)
-    row = g.iloc[0]
-    cam = views[(views.scene_id == row.scene_id) & (views.view == row.view)].iloc[0]
-    cand = cands[(cands.scene_id == row.scene_id) & (cands.candidate_id == row.candidate_id)].iloc[0]
-    wt = H.to_thesis_order(np.asarray(cand.waypoints).reshape(10, 27))
-    expect = DS.to_camera_frame(wt, np.asarray(cam.eye), np.asarray(cam.quat)).reshape(-1)
-    np.testing.assert_allclose(np.asarray(row.grasp)[:270], expect, atol=1e-5)
-    assert np.asarray(row.grasp)[270 + cand.grasp_type_index] == 1
+    # every kept row, joined to its rollout and candidate on (scene, candidate): its label is the rollout's outcome,
+    # its grasp vector the candidate's waypoints in the frame of the row's view, then its type one-hot
+    key = ["scene_id", "candidate_id"]
+    j = g.merge(rolls, on=key, validate="one_to_one", suffixes=("", "_roll"))
+    j = j.merge(cands, on=key, validate="one_to_one", suffixes=("", "_cand"))
+    assert len(j) == len(g) and (j["view"] == j["view_cand"]).all()
+    np.testing.assert_array_equal(j["label"].to_numpy(), (j["outcome_roll"] == "success").to_numpy().astype(int))
+    kept = set(zip(g.scene_id, g.candidate_id))
+    assert kept == set(zip(*rolls.loc[rolls.counted, key].T.to_numpy()))  # excluded: exactly the uncounted
+    cams = views.set_index(["scene_id", "view"])
+    for row in j.itertuples():
+        cam = cams.loc[(row.scene_id, row.view)]
+        wt = H.to_thesis_order(np.asarray(row.waypoints).reshape(10, 27))
+        expect = DS.to_camera_frame(wt, np.asarray(cam.eye), np.asarray(cam.quat)).reshape(-1)
+        np.testing.assert_allclose(np.asarray(row.grasp)[:270], expect, atol=1e-5)
+        onehot = np.asarray(row.grasp)[270:280]
+        assert onehot[row.grasp_type_index_cand] == 1 and onehot.sum() == 1
     assert len(b.views) == len(views) and (b.views.image_size == 8).all()  # every view once, resized
 
 
