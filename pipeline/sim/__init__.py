@@ -5,6 +5,8 @@
 - `sensors`: the contact sensors of a scene and the layout of their readings;
 - `camera`: the Kinect-style depth sensor, object clouds, the colourised image (Figures 5.4, 5.8, 5.9);
 - `rollout`: the open-loop executor on `mujoco.rollout`, outcomes, MCAP trajectories;
+- `scene_mcap`: a scene in Foxglove (table, support, object and hand links as `SceneUpdate` entities, the cloud,
+  the depth and colourised images), for the rollouts', demonstrations' and trial's MCAP logs;
 - `candidates`: the candidate format the executor takes (10 waypoints of 27 numbers, 5.3.3), the `random` source
   and scripted grasps with known outcomes;
 - `views`: a view's record (camera, object cloud, colourised image) and its decoders;
