@@ -1,4 +1,4 @@
-"""Benchmark: per-part Procrustes soft counts, a wider C grid and an 8 x 8 pyramid level against HOG (issue 13).
+"""Benchmark: per-part Procrustes soft counts, a wider C grid and an 8 x 8 pyramid level against HOG.
 
 On one dataset's default-profile results (the learned vocabulary and inference of a finished run), on the DAG's
 own seeded splits (the seed is read from that run's `classification.parquet`, so the splits are the `classify`

@@ -1,4 +1,4 @@
-"""Training throughput of the evaluative networks EM1/EM2 (issue 11, thesis 5.3) on this CPU, and the data-loader
+"""Training throughput of the evaluative networks EM1/EM2 (thesis 5.3) on this CPU, and the data-loader
 check: the real training loop (`training.train` reading a GraspData) against an in-memory loop over the same
 batches, materialised beforehand (same network, same batches, same maths; goal: ratio >= 0.9).
 

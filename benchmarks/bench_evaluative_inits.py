@@ -1,4 +1,4 @@
-"""The three backbone initialisations of the evaluative networks (issue 11, item 3) compared once on the dataset
+"""The three backbone initialisations of the evaluative networks compared once on the dataset
 the default profile built (results/grasping/dataset/): `pretrain` (the pretrain_backbone stage's weights,
 results/grasping/models/{model}_backbone.pt), `scratch`, and `imagenet` when a torchvision state dict file is
 given. Same data, same optimisation settings (the `evaluative` section of config.yaml), one seed; prints per

@@ -1,4 +1,4 @@
-"""GM generation time for one reference cloud (issue 10; goal: 1,000 ranked candidates in at most 20 s on this
+"""GM generation time for one reference cloud (goal: 1,000 ranked candidates in at most 20 s on this
 2-core machine; the thesis: 1,000 in 20 s on 16 cores; the notes' prototype: 140 s on one core), split by phase.
 
 The 70 models (10 grasps x 7 views, 5.2.5) are learned here from scripted demonstrations on primitives (a side power

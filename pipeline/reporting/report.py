@@ -179,7 +179,7 @@ def check_gm(results: Path) -> list[Finding]:
 
 
 def check_simulated(results: Path) -> list[Finding]:
-    """5.5: the evaluative networks' simulated evaluation (issue 11's artifacts; absent until they exist)."""
+    """5.5: the evaluative networks' simulated evaluation (absent until the networks have run)."""
     out = []
     top = _read(results, "grasping/evaluation/top_grasp.parquet")
     for m in ("gm", "gea1", "gea2"):

@@ -1,4 +1,4 @@
-"""Corrupted, truncated and unwritable artifacts (issue 14, item 3; docs/robustness.md).
+"""Corrupted, truncated and unwritable artifacts (docs/robustness.md).
 
 Every Parquet file carries Parquet page CRCs and a SHA-256 of its own bytes in the footer; `read_parquet` checks
 both before returning a row, names the file and moves it aside so the next `snakemake` run rebuilds it.
@@ -84,7 +84,7 @@ def _zero_middle(path, n: int = 64) -> None:
 
 
 def test_64_zeroed_bytes_in_the_middle_are_detected(written):
-    """The case of issue 14: before, these were read without error and the rollouts ran on altered waypoints."""
+    """Before seals, these were read without error and the rollouts ran on altered waypoints."""
     _zero_middle(written)
     _assert_detected(written, "zeroed")
 

@@ -1,4 +1,4 @@
-"""Meshes a reader can trust (issue 14, item 5; docs/robustness.md): every written object mesh is one watertight
+"""Meshes a reader can trust (docs/robustness.md): every written object mesh is one watertight
 body after a default `trimesh.load`, and broken user meshes are repaired (recorded, with the volume change) or
 rejected with the reason."""
 

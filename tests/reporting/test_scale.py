@@ -1,4 +1,4 @@
-"""The thesis-scale DAG (issue 14, item 2): its dry run is quick, its shards make jobs of minutes, and the cost
+"""The thesis-scale DAG: its dry run is quick, its shards make jobs of minutes, and the cost
 projection (pipeline.reporting.scale, scripts/cost_thesis.py) computes what it says from benchmark files."""
 
 from __future__ import annotations

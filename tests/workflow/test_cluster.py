@@ -1,4 +1,4 @@
-"""Cluster execution (issue 14, item 1): the smoke DAG's Part I and Part II chains through
+"""Cluster execution: the smoke DAG's Part I and Part II chains through
 snakemake-executor-plugin-cluster-generic with scripts/local_cluster.py, which runs every job as its own process in
 a fresh copy of the workflow code plus the job's declared inputs and copies back only its declared outputs; a job
 that reads an undeclared input or writes an undeclared output fails. And the SLURM and Kubernetes profiles dry-run.

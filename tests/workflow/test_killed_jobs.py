@@ -1,4 +1,4 @@
-"""Faults (issue 14, item 3; docs/robustness.md): jobs killed with SIGKILL midway and rerun with
+"""Faults (docs/robustness.md): jobs killed with SIGKILL midway and rerun with
 `--rerun-incomplete` end with the artifacts of an uninterrupted run (training resumes from its checkpoint), and
 every non-Parquet artifact (npz, PyTorch, MCAP) carries a SHA-256 that its readers check before they use a byte.
 

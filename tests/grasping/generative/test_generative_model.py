@@ -308,7 +308,7 @@ def test_candidates_table_schema(tmp_path, demo, model):
 
 @pytest.mark.slow
 def test_transfer_to_a_larger_can_lifts_it(model, executor):
-    """Acceptance (issue 10): learned on a demonstrated can grasp, transferred to a 10 % larger can seen from
+    """Learned on a demonstrated can grasp, transferred to a 10 % larger can seen from
     another side (a single noisy view, no calibration shift), the top-ranked grasp lifts it in simulation."""
     cloud = GMH.view_cloud(
         GMH.primitive_scene("can", BIG, with_hand=False), (0.45, -0.35, 0.5), rng=np.random.default_rng(5)
