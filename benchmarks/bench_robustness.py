@@ -1,4 +1,4 @@
-"""Cost of checksummed Parquet (docs/robustness.md): write and read a ~50 MB table with pipeline.core.io (page
+"""Cost of checksummed Parquet (docs/robustness.md): write and read a ~50 MB table with pipeline.core.formats (page
 CRCs + whole-file SHA-256, verified on every read) against the same atomic write without checksums and a plain pyarrow read. Prints MB/s and the overhead."""
 
 import tempfile

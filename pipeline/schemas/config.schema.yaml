@@ -81,7 +81,7 @@ properties:
       theta: {type: integer, minimum: 1, maximum: 36, default: 6, description: "polarised filter pairs (3.3.1)"}
       filter_size: {type: integer, minimum: 3, default: 7, description: side of the derivative-of-Gaussian filters}
       filter_sigma: {type: number, exclusiveMinimum: 0, default: 1.0, description: their Gaussian sigma (pixels)}
-      nms_radius: {type: number, minimum: 0, default: 1.0, description: "non-maxima suppression disk radius (pixels); 1 measured better than 2 for classification (docs/chop-descriptor.md: animals +8-11 points)"}
+      nms_radius: {type: number, minimum: 0, default: 1.0, description: "non-maxima suppression disk radius (pixels); 1 measured better than 2 for classification (docs/chop-eval.md: animals +8-11 points)"}
       threshold: {type: number, minimum: 0, maximum: 1, default: 0.15, description: "T as a fraction of the image's strongest response"}
       rad: {type: integer, minimum: 1, maximum: 30, default: 7, description: "receptive field radius (3.1), fixed per layer"}
       downsampling: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5, description: "position scale per layer (3.3.6)"}
@@ -255,7 +255,7 @@ properties:
                 default: [[1, 2, 4, 7], [1, 2, 4, 7, 8]]
                 description: >-
                   candidate spatial pyramids (g = g x g cells per level); the 8 x 8 level as a candidate: +0.5 on
-                  mnist_rbi, +0.9 on mnist_rot (docs/chop-descriptor.md)
+                  mnist_rbi, +0.9 on mnist_rot (docs/chop-eval.md)
               upper_weights:
                 type: array
                 minItems: 1
@@ -600,7 +600,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: the random candidate source (pipeline/grasping/candidates.py)
+        description: the random candidate source (pipeline/sim/candidates.py)
         properties:
           approach_distance: {type: number, exclusiveMinimum: 0, default: 0.15, description: length of the approach, m}
           direction_noise: {type: number, minimum: 0, default: 0.3, description: noise added to the surface normal before it becomes the approach direction}
@@ -633,7 +633,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: "the scripted demonstrator (pipeline.grasping.demonstration.DemoConfig; 5.2.5: one demonstration per grasp type, 7 views each)"
+        description: "the scripted demonstrator (pipeline.grasping.generative.demonstration.DemoConfig; 5.2.5: one demonstration per grasp type, 7 views each)"
         properties:
           max_tries: {type: integer, default: 64, description: "executed grasps per type, over all its objects"}
           batch: {type: integer, default: 16, description: "grasps sampled and executed together (one `mujoco.rollout` call)"}
@@ -655,7 +655,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: "GM parameters (pipeline.grasping.generative.GMParams, named after spec/grasp-generator-notes.md; lengths in m, angles in rad unless _deg); the default profile scales generation down in config.yaml"
+        description: "GM parameters (pipeline.grasping.generative.model.GMParams, named after spec/grasp-generator-notes.md; lengths in m, angles in rad unless _deg); the default profile scales generation down in config.yaml"
         properties:
           feature_radius: {type: number, default: 0.015, description: "normals and curvatures over 15 mm"}
           contact_delta: {type: number, default: 0.01, description: "delta: points within 1 cm of the link surface"}
@@ -759,7 +759,7 @@ properties:
     type: object
     default: {}
     additionalProperties: false
-    description: "the paired trial of thesis 5.6 (Table 5.5, Figure 5.14) and its McNemar tests (pipeline.grasping.trial, pipeline.grasping.mcnemar; docs/trial.md)"
+    description: "the paired trial of thesis 5.6 (Table 5.5, Figure 5.14) and its McNemar tests (pipeline.grasping.evaluation.trial, pipeline.grasping.evaluation.mcnemar; docs/trial.md)"
     properties:
       objects:
         description: "the objects the trial's scenes use: a split of the catalogue (test: the held-out objects) or a list of object ids (an imported external set included)"

@@ -1,8 +1,8 @@
-"""Candidate grasps: the `random` source (the random baseline of later comparisons) and scripted grasps.
+"""Candidate grasps, the executor's input: their format, the `random` source and scripted grasps.
 
-Until the generative model (Section 5.2) exists, `generate_grasps` (pipeline.grasping.generative.sources) draws candidates
-from `random_candidates`: approach directions around the object's reference-view point cloud (Section 5.3.3 step 3
-uses GM instead), with the hand's preshapes of pipeline.sim.hand.  A candidate is 10 waypoints (Section 5.3.3:
+The `random` source (the random baseline of 5.5's comparisons; `generate_grasps` with `sim.candidate_source:
+random`) draws approach directions around the object's reference-view point cloud (Section 5.3.3 step 3 uses GM
+instead), with the hand's preshapes of pipeline.sim.hand.  A candidate is 10 waypoints (Section 5.3.3:
 "typically n = 10") of 27 numbers each plus the closing actuator targets, and one randomly associated camera view
 (5.3.3 step 4).
 

@@ -12,7 +12,7 @@ stage = Stage(smk, "classification_tables")
 summary = pd.concat([read_parquet(f) for f in smk.input.summaries], ignore_index=True)
 stage.write_parquet(summary, smk.output.table, cl.SUMMARY_SCHEMA)
 notes = [
-    "chop: CHOP pyramid bag of parts per (frame, layer, cell), frames/grid/C by cross-validation (docs/chop-descriptor.md); "
+    "chop: CHOP pyramid bag of parts per (frame, layer, cell), frames/grid/C by cross-validation (docs/chop-eval.md); "
     "pixels_knn: raw-pixel kNN (k by CV); hog_svm: OpenCV HOG (cell size, C by CV) + linear SVM; cnn: small PyTorch "
     "CNN (CPU, early stopping). Same seeded splits for every method; settings chosen inside each training split."
 ]
