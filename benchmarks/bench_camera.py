@@ -22,6 +22,8 @@ import numpy as np  # noqa: E402
 
 from pipeline.core import transforms as T  # noqa: E402
 from pipeline.sim import camera as C  # noqa: E402
+from pipeline.sim import colourise as COL  # noqa: E402
+from pipeline.sim import depth_noise as DN  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 
 
@@ -55,7 +57,7 @@ def main() -> None:
     scene = S.build_scene(row, source, with_hand=False)
     eye, tgt = S.camera_eye(0.7, np.deg2rad(40), 0.6), np.array([0.01, 0.0, 0.0])
     rng = np.random.default_rng(0)
-    noise = C.NoiseModel()
+    noise = DN.NoiseModel()
     n = args.frames
     load0 = os.getloadavg()[0]
     print(
@@ -77,7 +79,7 @@ def main() -> None:
             renderer.render()
 
         def full():
-            C.full_view(cam, eye, tgt, C.noise_fields(rng, (cam.intr.height, cam.intr.width), noise), noise)
+            C.full_view(cam, eye, tgt, DN.noise_fields(rng, (cam.intr.height, cam.intr.width), noise), noise)
 
         bare(), full()
         t_bare, t_full = [], []
@@ -90,11 +92,11 @@ def main() -> None:
         results["gl frame (depth + segmentation, one pass)"] = rate(lambda: cam.frame(eye, tgt), n)
         fr = cam.frame(eye, tgt)
         results["  noise model on the object's pixels"] = rate(
-            lambda: cam.noisy(fr, C.noise_fields(rng, fr.depth.shape, noise), noise, region=cam.object_pixels(fr)),
+            lambda: cam.noisy(fr, DN.noise_fields(rng, fr.depth.shape, noise), noise, region=cam.object_pixels(fr)),
             n,
         )
         view = C.full_view(cam, eye, tgt, rng, noise)
-        results["  colourised image"] = rate(lambda: C.colourise(view.depth, view.mask, cam.intr.f), n)
+        results["  colourised image"] = rate(lambda: COL.colourise(view.depth, view.mask, cam.intr.f), n)
         results["  + reference cloud and PCA normals"] = rate(
             lambda: C.object_cloud(cam, view.frame, view.depth, np.zeros(3), noise), n
         )

@@ -8,5 +8,6 @@
 - `stage`: logging, progress and `Stage`, the bridge from a Snakemake script;
 - `config`: validation against pipeline/schemas/config.schema.yaml, filling defaults (each part adds its checks);
 - `tables`: Markdown tables of results;
-- `transforms`: quaternions, rotations and camera frames (Sections 5.3.3, 5.4).
+- `transforms`: quaternions, rotations and camera frames (Sections 5.3.3, 5.4);
+- `masks`: bounding boxes of image masks (the depth sensor's windows, Section 5.4).
 """

@@ -545,7 +545,7 @@ properties:
         type: object
         additionalProperties: false
         default: {}
-        description: Kinect-style noise model and calibration shift (5.4, Figure 5.9); see pipeline/sim/camera.py
+        description: Kinect-style noise model and calibration shift (5.4, Figure 5.9); see pipeline/sim/depth_noise.py
         properties:
           enabled: {type: boolean, default: true, description: false = ideal sensor}
           baseline: {type: number, minimum: 0, default: 0.075, description: projector offset, m}

@@ -3,7 +3,9 @@
 - `hand`: the Shadow hand on a floating wrist, waypoints, preshapes, batched forward kinematics;
 - `scenes`: scene sampling (object, placement, scale, weight, friction, cameras) and MjSpec composition;
 - `sensors`: the contact sensors of a scene and the layout of their readings;
-- `camera`: the Kinect-style depth sensor, object clouds, the colourised image (Figures 5.4, 5.8, 5.9);
+- `camera`: the depth sensor (intrinsics, GL and ray-cast frames), object clouds, one view end to end;
+- `depth_noise`: the Kinect-style noise model and projector shadow, the calibration shift (5.4, Figure 5.9);
+- `colourise`: the colourised image (depth, mean and Gaussian curvature; 5.3, Figure 5.4);
 - `rollout`: the open-loop executor on `mujoco.rollout`, outcomes, MCAP trajectories;
 - `candidates`: the candidate format the executor takes (10 waypoints of 27 numbers, 5.3.3), the `random` source
   and scripted grasps with known outcomes;

@@ -1,9 +1,5 @@
 """The simulated depth sensor (thesis Sections 5.3 and 5.4, Figures 5.4, 5.8 and 5.9).
 
-Over 500 lines on purpose: one sensor model end to end (two depth paths, the noise model that must treat both alike,
-cloud extraction, the colourised image), whose parts share the frame and intrinsics; the colourised image is the
-seam to split along when it grows.
-
 A Carmine 1.09-like camera: 640 x 480 pixels, about 58 x 45 degrees field of view (square pixels, fx = fy = 579).
 Depth comes from one of two paths that agree within 1 mm on shared pixels (tests/sim/test_camera.py):
 
@@ -12,21 +8,11 @@ Depth comes from one of two paths that agree within 1 mm on shared pixels (tests
   with MuJoCo's segmentation flags);
 - `ray`: one `mujoco.mj_multiRay` call through every pixel centre (no OpenGL at all).
 
-The noise model imitates the Kinect-style simulator the thesis adapted (Blensor, Section 5.4): a projector offset by
-a baseline from the camera casts a second set of rays, and points it cannot see are lost (projector shadow); pixels
-seen at grazing angles drop out with a probability rising with the angle; depth gets Gaussian noise growing with
-depth squared (axial noise of structured-light sensors); depth is quantised in disparity (1/8 pixel steps over the
-baseline).  Then, as in Figure 5.9, one calibration-error vector drawn from N(0, sigma = 0.4 cm) per axis shifts
-every point of the cloud.  Object points are segmented from the table by the hit geom, normals come from PCA over
-neighbours oriented towards the sensor, and the colourised image of Section 5.3 (depth, mean curvature, Gaussian
-curvature; middle 460 x 460 crop resized to 224 x 224) is computed from the noisy depth.
-
-Backend independence: the noise model consumes the same random numbers whichever path made the ideal frame.  Per
-frame `noise_fields` draws two full-size uniform fields (dropout, axial) and the calibration shift, whatever the
-masks, and every step after the ideal depth is shared: incidence angles by central differences of the ideal point
-map, shadows by rays from the projector (`mj_multiRay`, which needs no OpenGL).  What differs between the paths is
-only the ideal frame: the GL depth buffer's precision (float32 reversed-Z, about 1e-7 relative) and rasterisation
-versus exact ray hits on silhouette pixels; these move a few pixels across a dropout or quantisation threshold.
+The ideal depth goes through the Kinect-style noise model of Section 5.4 (`pipeline.sim.depth_noise`: projector
+shadow, grazing dropouts, axial noise, disparity quantisation, Figure 5.9's calibration shift).  Object points are
+segmented from the table by the hit geom, normals come from PCA over neighbours oriented towards the sensor
+(`object_cloud`), and the colourised image of Section 5.3 (`pipeline.sim.colourise`: depth, mean curvature,
+Gaussian curvature; middle 460 x 460 crop resized to 224 x 224) is computed from the noisy depth (`full_view`).
 """
 
 from __future__ import annotations
@@ -40,7 +26,10 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from pipeline.core.masks import mask_bbox
 from pipeline.core.transforms import look_at
+from pipeline.sim.colourise import colourise
+from pipeline.sim.depth_noise import NoiseFields, NoiseModel, calibration_shift, noisy_depth
 from pipeline.sim.scenes import Scene, camera_eye
 
 CAMERA_NAME = "depth_camera"
@@ -79,34 +68,6 @@ class Intrinsics:
         return np.array([[self.f, 0, self.cx], [0, self.f, self.cy], [0, 0, 1.0]])
 
 
-@dataclass(frozen=True)
-class NoiseModel:
-    """Kinect-style noise (config `sim.camera.noise`).  `enabled=False` gives the ideal sensor."""
-
-    enabled: bool = True
-    baseline: float = 0.075  # projector-camera offset along the image x axis, m (Kinect/Carmine: 7.5 cm)
-    disparity_step: float = 0.125  # px (1/8 sub-pixel disparity)
-    sigma_base: float = 0.0012  # axial noise sigma(z) = base + quad * (z - 0.4)^2, m (structured light)
-    sigma_quad: float = 0.0019
-    grazing_start_deg: float = 70.0  # dropout probability rises linearly from 0 here ...
-    grazing_full_deg: float = 85.0  # ... to 1 here
-    shadow: bool = True
-    min_range: float = 0.35  # Carmine 1.09 near range, m
-    max_range: float = 3.5
-    calibration_sigma: float = 0.004  # Figure 5.9: one N(0, sigma) shift vector per cloud, m
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> NoiseModel:
-        return cls(**{k: v for k, v in cfg.items() if k in cls.__dataclass_fields__})
-
-    def sigma(self, z: np.ndarray) -> np.ndarray:
-        return self.sigma_base + self.sigma_quad * (z - 0.4) ** 2
-
-    def quantum(self, z: np.ndarray, f: float) -> np.ndarray:
-        """Depth step of one disparity quantum at depth z."""
-        return z * z * self.disparity_step / (f * self.baseline)
-
-
 def add_camera(spec: mujoco.MjSpec, intr: Intrinsics = Intrinsics()) -> None:
     """A world-fixed camera whose pose `DepthCamera` moves per view (model.cam_pos/cam_quat)."""
     spec.worldbody.add_camera(name=CAMERA_NAME, pos=[0, 0, 1], fovy=intr.fovy_deg)
@@ -135,49 +96,6 @@ class Frame:
 
 def gl_available() -> bool:
     return os.environ.get("MUJOCO_GL", "").lower() in ("egl", "osmesa", "glfw")
-
-
-@dataclass(frozen=True)
-class NoiseFields:
-    """The random numbers the noise model uses for one frame: one 64-bit draw per pixel over the whole image and the
-    calibration shift.  Always drawn in full, so one seed gives the same draws whichever backend made the frame and
-    whichever pixels turn out to matter.  A pixel's 64 bits give two independent 24-bit uniforms: the top 24 decide
-    its grazing dropout, the next 24 its axial noise (a N(0, 1) value by the inverse normal CDF)."""
-
-    bits: np.ndarray  # (H, W) uint64
-    shift: np.ndarray  # (3,) Figure 5.9 calibration shift, m (zero when the noise model is off)
-
-    def dropout(self, index) -> np.ndarray:
-        """U[0, 1) values at `index` (a pixel drops when this is below its dropout probability)."""
-        return (self.bits[index] >> np.uint64(40)).astype(np.float64) * 2.0**-24
-
-    def axial(self, index) -> np.ndarray:
-        """N(0, 1) values at `index` (|x| < 5.4)."""
-        from scipy.special import ndtri
-
-        u = ((self.bits[index] >> np.uint64(16)) & np.uint64(0xFFFFFF)).astype(np.float64)
-        return ndtri((u + 0.5) * 2.0**-24)
-
-
-def noise_fields(rng: np.random.Generator, shape: tuple[int, int], noise: NoiseModel = NoiseModel()) -> NoiseFields:
-    """One frame's random numbers: H x W raw 64-bit draws of the generator, then the 3-vector shift (always drawn)."""
-    bits = rng.bit_generator.random_raw(int(shape[0]) * int(shape[1])).reshape(shape)
-    shift = calibration_shift(rng, noise.calibration_sigma)
-    return NoiseFields(bits, shift if noise.enabled else np.zeros(3))
-
-
-def as_fields(src: NoiseFields | np.random.Generator, shape: tuple[int, int], noise: NoiseModel) -> NoiseFields:
-    return src if isinstance(src, NoiseFields) else noise_fields(src, shape, noise)
-
-
-def _bbox(mask: np.ndarray, pad: int = 1) -> tuple[slice, slice]:
-    """The rows and columns of a mask's bounding box, grown by `pad` (clamped to the image)."""
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    h, w = mask.shape
-    return (
-        slice(max(int(rows[0]) - pad, 0), min(int(rows[-1]) + pad + 1, h)),
-        slice(max(int(cols[0]) - pad, 0), min(int(cols[-1]) + pad + 1, w)),
-    )
 
 
 class DepthCamera:
@@ -307,7 +225,7 @@ class DepthCamera:
             depth = np.zeros(seg.shape, np.float32)
             geom = np.full(seg.shape, -1, np.int32)
             if seen.any():
-                win = info["window"] = _bbox(seen, pad=2)
+                win = info["window"] = mask_bbox(seen, pad=2)
                 geom[win] = lut[seg[win]]
                 with np.errstate(invalid="ignore", divide="ignore"):
                     depth[win] = np.where(geom[win] >= 0, self._zd / (zbuf[win] + self._zc), 0.0)
@@ -340,59 +258,10 @@ class DepthCamera:
         noise: NoiseModel = NoiseModel(),
         region: np.ndarray | None = None,
     ) -> np.ndarray:
-        """The frame's depth through the Kinect-style noise model (0 = no reading), float32.
-
-        `rng`: the frame's `NoiseFields`, or a generator to draw them from.  `region`: the pixels to simulate (the
-        stages pass the object's: nothing else of a frame is used); outside it the result reads 0.  Default: every
-        pixel.  Work is confined to the region's bounding box, so an object view costs a fraction of a full frame."""
-        z_ideal = frame.depth
-        out = np.zeros(z_ideal.shape, np.float32)
-        valid = z_ideal > 0
-        sel = valid if region is None else valid & region
-        if not noise.enabled:
-            out[sel] = z_ideal[sel]
-            return out
-        fields = as_fields(rng, z_ideal.shape, noise)
-        if not sel.any():
-            return out
-        win = _bbox(sel)
-        zw, keep = z_ideal[win], sel[win].copy()
-        rays = self.rays_img[win]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            pc = rays * (zw / -rays[..., 2])[..., None]  # camera-frame points of the ideal depth
-        pc[zw <= 0] = np.nan
-        normals = surface_normals(pc)  # central differences of the ideal point map, for both backends
-        # Projector shadow: a point the projector cannot see gets no pattern, so no depth.  Facing away from the
-        # projector (attached shadow) is read off the normal; being hidden behind something (cast shadow) by
-        # shadow mapping: the depth the projector sees over the points' window (`projector_depth`: a GL render
-        # or rays, by backend), compared with each point's own.
-        if noise.shadow:
-            cand = keep if region is not None else keep & self._shadow_window(frame, valid, noise)[win]
-            proj_c = np.array([noise.baseline, 0.0, 0.0], np.float32)  # the projector in the camera frame
-            attached = cand & (np.einsum("hwi,hwi->hw", normals, proj_c - pc) < 0)
-            keep &= ~attached
-            idx = np.flatnonzero(cand & ~attached)
-            if len(idx):
-                keep.reshape(-1)[idx[self._cast_shadow(frame, pc.reshape(-1, 3)[idx], noise.baseline)]] = False
-        # Grazing-angle dropouts: incidence angle between the viewing ray and the surface.
-        cos = np.abs(np.einsum("hwi,hwi->hw", normals, rays))
-        cos_start = math.cos(math.radians(noise.grazing_start_deg))
-        at_risk = keep & (cos < cos_start)
-        if at_risk.any():
-            ang = np.degrees(np.arccos(np.clip(cos[at_risk], 0, 1)))
-            span = noise.grazing_full_deg - noise.grazing_start_deg
-            p_drop = np.clip((ang - noise.grazing_start_deg) / span, 0, 1)
-            keep[at_risk] = ~(fields.dropout(win)[at_risk] < p_drop)
-        # Axial noise, then disparity quantisation and the sensor's range.
-        z = zw[keep].astype(np.float64)
-        z = z + fields.axial(win)[keep] * noise.sigma(z)
-        fb = self.intr.f * noise.baseline
-        disp = np.round(fb / np.maximum(z, 1e-9) / noise.disparity_step) * noise.disparity_step
-        z = np.where(disp > 0, fb / np.maximum(disp, 1e-9), 0.0)
-        z[(z < noise.min_range) | (z > noise.max_range)] = 0.0
-        block = out[win]
-        block[keep] = z
-        return out
+        """The frame's depth through the Kinect-style noise model (0 = no reading), float32: `noisy_depth` of
+        `pipeline.sim.depth_noise` (`rng`: the frame's `NoiseFields` or a generator to draw them from; `region`: the
+        pixels to simulate, default every pixel)."""
+        return noisy_depth(self, frame, rng, noise, region)
 
     def projector_depth(self, eye: np.ndarray, rot: np.ndarray, rows: slice, cols: slice) -> np.ndarray:
         """Ideal z-depth (m; inf where nothing is hit) seen by a camera of these intrinsics at (eye, rot) over the
@@ -425,120 +294,6 @@ class DepthCamera:
         z[~(buf[::-1] > 0)] = np.inf  # reversed Z: 0 is the far plane, nothing there
         return z
 
-    def _cast_shadow(self, frame: Frame, pc: np.ndarray, baseline: float) -> np.ndarray:
-        """(N,) camera-frame points (N, 3) hidden from the projector (at +baseline along the image x axis, same
-        orientation: image rows are epipolar lines) behind something nearer: farther than the projector's shadow
-        map at their projector pixel by more than 4 mm + 1 % of depth (the map samples pixel centres)."""
-        z = -pc[:, 2].astype(np.float64)
-        f, cx, cy = self.intr.f, self.intr.cx, self.intr.cy
-        u = np.rint(f * (pc[:, 0] - baseline) / z + cx).astype(int)
-        v = np.rint(-f * pc[:, 1] / z + cy).astype(int)
-        inside = (u >= 0) & (u < self.intr.width) & (v >= 0) & (v < self.intr.height)
-        out = np.zeros(len(pc), bool)  # outside the projector's image counts as lit: its field is wider
-        if not inside.any():
-            return out
-        ui, vi = u[inside], v[inside]
-        rows, cols = slice(int(vi.min()), int(vi.max()) + 1), slice(int(ui.min()), int(ui.max()) + 1)
-        seen = self.projector_depth(frame.eye + frame.rot[:, 0] * baseline, frame.rot, rows, cols)
-        zi = z[inside]
-        out[inside] = zi > seen[vi - rows.start, ui - cols.start] + 0.004 + 0.01 * zi
-        return out
-
-    def _occluder_spheres(self) -> list[tuple[int, np.ndarray, float]]:
-        """(geom, centre, radius): a bounding sphere per geom that can cast a shadow (any visible, colliding geom but
-        the table's, the lowest surface)."""
-        m, d = self.model, self.data
-        out = []
-        for g in range(m.ngeom):
-            if g == self.scene.table_geom or not self.geomgroup[min(int(m.geom_group[g]), 5)]:
-                continue
-            if not (m.geom_contype[g] or m.geom_conaffinity[g]):
-                continue
-            out.append((g, d.geom_xpos[g].copy(), float(m.geom_rbound[g])))
-        return out
-
-    def _shadow_window(self, frame: Frame, valid: np.ndarray, noise: NoiseModel) -> np.ndarray:
-        """Pixels that can lie in a projector shadow: the rows of non-table hits, columns within the largest
-        disparity (f b / min range) of them (with a horizontal baseline a shadow lies on its occluder's rows)."""
-        occ = valid & (frame.geom != self.scene.table_geom)
-        win = np.zeros(valid.shape, bool)
-        if not occ.any():
-            return win
-        rows, cols = _bbox(occ, 0)
-        reach = int(np.ceil(self.intr.f * noise.baseline / max(noise.min_range, 0.05))) + 2
-        win[max(rows.start - 1, 0) : rows.stop + 1, max(cols.start - reach, 0) : cols.stop + reach] = True
-        return win
-
-    def _shadowed_points(self, pts: np.ndarray, proj: np.ndarray, own: np.ndarray | None = None) -> np.ndarray:
-        """(N,) whether something blocks the projector's ray to each world point (N, 3).  Rays are cast only where
-        the segment passes through the bounding sphere of a geom other than the point's own (`own`, its hit geom;
-        a convex geom cannot block the way to its own lit side: the caller tests facing separately)."""
-        out = np.zeros(len(pts), bool)
-        self.last_shadow_rays = 0
-        spheres = self._occluder_spheres()
-        if not spheres or not len(pts):
-            return out
-        own = np.full(len(pts), -2) if own is None else np.asarray(own)
-        seg = pts - proj
-        length = np.linalg.norm(seg, axis=1)
-        u = seg / length[:, None]
-        near = np.zeros(len(pts), bool)
-        for g, c, rad in spheres:  # segment-sphere distance test, vectorised over points
-            oc = c - proj
-            t = np.clip(u @ oc, 0, length)
-            behind = length > np.linalg.norm(oc) - rad  # points in front of the occluder stay lit
-            closest = u * t[:, None] - oc
-            near |= behind & (own != g) & (np.einsum("ij,ij->i", closest, closest) < (rad + 1e-3) ** 2)
-        sel = np.flatnonzero(near)
-        self.last_shadow_rays = len(sel)
-        if len(sel) == 0:
-            return out
-        geom = np.empty(len(sel), np.int32)
-        dist = np.empty(len(sel))
-        mujoco.mj_multiRay(
-            self.model, self.data, proj, u[sel].reshape(-1).copy(), self.geomgroup, 1, -1, geom, dist, None,
-            len(sel), 100.0,
-        )  # fmt: skip
-        out[sel] = (geom >= 0) & (dist < length[sel] - 2e-3)
-        return out
-
-    def _shadowed(self, pts: np.ndarray, valid: np.ndarray, proj: np.ndarray, rot: np.ndarray | None = None):
-        """(H, W) exact projector shadow of a world point map (H, W, 3) over its `valid` pixels, one ray per point
-        near an occluder: the reference the noise model's shadow map is tested against (it is too slow for views of
-        many-part meshes: a few microseconds per ray and mesh)."""
-        out = np.zeros(valid.shape, bool)
-        idx = np.flatnonzero(valid.reshape(-1))
-        out.reshape(-1)[idx[self._shadowed_points(pts.reshape(-1, 3)[idx], proj)]] = True
-        return out
-
-
-def surface_normals(pc: np.ndarray) -> np.ndarray:
-    """Unit normals (H, W, 3) of a camera-frame point map `pc` (H, W, 3; NaN at holes) by central differences,
-    oriented towards the camera (the camera looks along -z); zero on the border and next to holes, where there is
-    no local plane."""
-    dx = pc[1:-1, 2:] - pc[1:-1, :-2]
-    dy = pc[2:, 1:-1] - pc[:-2, 1:-1]
-    n = np.empty(pc.shape, np.float32)
-    n[0], n[-1], n[:, 0], n[:, -1] = 0, 0, 0, 0
-    inner = n[1:-1, 1:-1]
-    inner[..., 0] = dx[..., 1] * dy[..., 2] - dx[..., 2] * dy[..., 1]
-    inner[..., 1] = dx[..., 2] * dy[..., 0] - dx[..., 0] * dy[..., 2]
-    inner[..., 2] = dx[..., 0] * dy[..., 1] - dx[..., 1] * dy[..., 0]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        norm = np.sqrt(np.einsum("hwi,hwi->hw", inner, inner))
-        # towards the camera: the normal's side of the surface that the point's viewing ray (along pc) comes from
-        sign = np.where(np.einsum("hwi,hwi->hw", inner, pc[1:-1, 1:-1]) > 0, -1.0, 1.0)
-        inner *= (sign / norm)[..., None]
-    np.nan_to_num(n, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
-    return n
-
-
-def incidence_cos(pc: np.ndarray, rays: np.ndarray) -> np.ndarray:
-    """|cos| of the angle between viewing rays (H, W, 3) and the surface normals of the camera-frame point map
-    `pc` (`surface_normals`).  0 at borders and next to holes (NaN points), which therefore drop out, as edge pixels
-    of a structured-light sensor do."""
-    return np.abs(np.einsum("hwi,hwi->hw", surface_normals(pc), rays)).astype(np.float32)
-
 
 def image_normals(pts: np.ndarray) -> np.ndarray:
     """Unit normals (H, W, 3) of an organised point map by central differences (NaN at borders/holes)."""
@@ -549,11 +304,6 @@ def image_normals(pts: np.ndarray) -> np.ndarray:
     n = np.cross(dx, dy)
     with np.errstate(invalid="ignore", divide="ignore"):
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
-
-
-def calibration_shift(rng: np.random.Generator, sigma: float = 0.004) -> np.ndarray:
-    """Figure 5.9: one noise vector <dx, dy, dz>, each N(0, sigma), added to every point of a cloud."""
-    return rng.normal(0.0, sigma, 3)
 
 
 def pca_normals(points: np.ndarray, eye: np.ndarray, k: int = 16) -> np.ndarray:
@@ -605,79 +355,6 @@ def object_cloud(
     p = p + shift
     normals = pca_normals(p, frame.eye, k)
     return {"points": p.astype(np.float32), "normals": normals.astype(np.float32), "shift": shift, "mask": mask}
-
-
-# ----------------------------------------------------------------------------------------------
-# Colourised image (Section 5.3, Figure 5.4)
-# ----------------------------------------------------------------------------------------------
-def curvatures(depth: np.ndarray, f: float, smooth_px: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and Gaussian curvature (1/m, 1/m^2) of the depth surface z(x, y), x = u z / f, by finite differences
-    of a Gaussian-smoothed depth map (holes filled from their neighbourhood first)."""
-    import cv2
-
-    valid = depth > 0
-    z = depth.astype(np.float32).copy()
-    if valid.any() and not valid.all():
-        z[~valid] = np.float32(np.median(depth[valid]))
-    if smooth_px > 0:
-        z = cv2.GaussianBlur(z, (0, 0), smooth_px)
-    z = z.astype(float)
-    scale = f / np.maximum(z, 1e-6)  # pixels per metre at that depth
-    zv, zu = np.gradient(z)
-    zx, zy = zu * scale, zv * scale
-    zuu = np.gradient(zu, axis=1)
-    zvv = np.gradient(zv, axis=0)
-    zuv = np.gradient(zu, axis=0)
-    zxx, zyy, zxy = zuu * scale**2, zvv * scale**2, zuv * scale**2
-    g = 1 + zx**2 + zy**2
-    k_gauss = (zxx * zyy - zxy**2) / g**2
-    k_mean = ((1 + zx**2) * zyy - 2 * zx * zy * zxy + (1 + zy**2) * zxx) / (2 * g**1.5)
-    return k_mean, k_gauss
-
-
-def colourise(
-    depth: np.ndarray,
-    mask: np.ndarray | None,
-    f: float,
-    size: int = 224,
-    crop: int = 460,
-    depth_range: tuple[float, float] = (0.3, 1.2),
-    mean_scale: float = 30.0,
-    gauss_scale: float = 900.0,
-    smooth_px: float = 1.0,
-) -> np.ndarray:
-    """Section 5.3's 3-channel image: crop the middle `crop` x `crop` of the depth image and downsample it to
-    `size` x `size` (holes and background excluded from the averaging), then add mean and Gaussian curvature of
-    the object's surface computed on that image.  Channels mapped to uint8: depth (near = bright, over
-    `depth_range`), 0.5 + 0.5 tanh(H / mean_scale), 0.5 + 0.5 tanh(K / gauss_scale).  Outside `mask` (the
-    object) every channel is 0."""
-    import cv2
-
-    h, w = depth.shape
-    top, left = (h - crop) // 2, (w - crop) // 2
-    d = depth[top : top + crop, left : left + crop]
-    keep = d > 0 if mask is None else mask[top : top + crop, left : left + crop] & (d > 0)
-    dk = np.empty((crop, crop, 2), np.float32)  # depth and coverage, resized together
-    dk[..., 0] = np.where(keep, d, 0)
-    dk[..., 1] = keep
-    small = cv2.resize(dk, (size, size), interpolation=cv2.INTER_AREA)
-    inside = small[..., 1] > 0.5
-    img = np.zeros((size, size, 3), np.uint8)
-    if not inside.any():
-        return img
-    # Curvature where it is kept: the object's bounding box with a margin wider than the smoothing kernel and the
-    # two finite differences (outside the object the map is the constant hole fill, so this equals the whole image).
-    win = _bbox(inside, pad=int(math.ceil(4 * smooth_px)) + 6)
-    z = np.where(inside[win], small[win][..., 0] / np.maximum(small[win][..., 1], 1e-6), 0.0)
-    h_mean, k_gauss = curvatures(z, f * size / crop, smooth_px)
-    ins = inside[win]
-    zi = z[ins]
-    c0 = 1 - np.clip((zi - depth_range[0]) / (depth_range[1] - depth_range[0]), 0, 1)
-    c1 = 0.5 + 0.5 * np.tanh(h_mean[ins] / mean_scale)
-    c2 = 0.5 + 0.5 * np.tanh(k_gauss[ins] / gauss_scale)
-    block = img[win]
-    block[ins] = np.clip(np.round(np.stack([c0, c1, c2], -1) * 255), 0, 255).astype(np.uint8)
-    return img
 
 
 @dataclass

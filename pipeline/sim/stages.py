@@ -24,6 +24,7 @@ from pipeline.core.mcap import McapLog
 from pipeline.core.stage import progress
 from pipeline.sim import camera as C
 from pipeline.sim import candidates as K
+from pipeline.sim import depth_noise as DN
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
@@ -115,9 +116,9 @@ def camera_scene(row: Mapping[str, Any], sim: Mapping[str, Any], root: str | Pat
 def render_view(cam, sim, rng, scene_id, v, reference, eye, target, az, el, dist, with_cloud=True):
     """One view of the camera's scene: noise draws (the same for every backend), the full view, the object cloud
     with its PCA normals where `with_cloud`; (VIEW_SCHEMA row, the view)."""
-    cam_cfg, intr, noise = sim["camera"], cam.intr, C.NoiseModel.from_config(sim["noise"])
+    cam_cfg, intr, noise = sim["camera"], cam.intr, DN.NoiseModel.from_config(sim["noise"])
     size, crop, depth_range = int(cam_cfg["image_size"]), int(cam_cfg["crop"]), tuple(cam_cfg["depth_range"])
-    fields = C.noise_fields(rng, (intr.height, intr.width), noise)
+    fields = DN.noise_fields(rng, (intr.height, intr.width), noise)
     view = C.full_view(cam, eye, target, fields, noise, size, crop, depth_range)
     if with_cloud:
         cloud = C.object_cloud(cam, view.frame, view.depth, fields, noise, int(cam_cfg["normal_neighbours"]))

@@ -69,9 +69,10 @@ def view_cloud(
     depth noise unless `noise` is False; Figure 5.9's calibration shift only when `calibration_sigma` > 0 (it
     displaces the whole cloud by ~N(0, 4 mm) per axis, i.e. the grasp by as much).  `scene` without the hand."""
     from pipeline.sim import camera as C
+    from pipeline.sim import depth_noise as DN
 
     rng = rng or np.random.default_rng(0)
-    model = C.NoiseModel(calibration_sigma=calibration_sigma) if noise else C.NoiseModel(enabled=False)
+    model = DN.NoiseModel(calibration_sigma=calibration_sigma) if noise else DN.NoiseModel(enabled=False)
     with C.DepthCamera(scene, C.Intrinsics(), backend) as cam:
         cam.set_state(scene.model.qpos0.copy())
         frame = cam.frame(np.asarray(eye, float), np.asarray(target, float))

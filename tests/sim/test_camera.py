@@ -11,6 +11,8 @@ from scipy import stats  # noqa: E402
 
 from pipeline.core import transforms as T  # noqa: E402
 from pipeline.sim import camera as C  # noqa: E402
+from pipeline.sim import colourise as COL  # noqa: E402
+from pipeline.sim import depth_noise as DN  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 
 
@@ -63,7 +65,7 @@ def test_box_at_known_distance_reads_back_within_noise_bounds():
     sc = box_scene(size=(0.05, 0.08, 0.08))
     d = 0.6
     eye, tgt = np.array([0.05 + d, 0.0, 0.08]), np.array([0.0, 0.0, 0.08])
-    noise = C.NoiseModel()
+    noise = DN.NoiseModel()
     with C.DepthCamera(sc, backend="ray") as cam:
         frame = cam.frame(eye, tgt)
         z = cam.noisy(frame, np.random.default_rng(1), noise)
@@ -89,8 +91,8 @@ def test_projector_shadow(backend):
     eye, tgt = S.camera_eye(0.0, np.deg2rad(30), 0.6), np.zeros(3)
     with C.DepthCamera(sc, backend=backend) as cam:
         frame = cam.frame(eye, tgt)
-        z = cam.noisy(frame, np.random.default_rng(0), C.NoiseModel(grazing_start_deg=89.9, grazing_full_deg=90))
-        shadow = cam._shadowed(cam.points(frame), frame.depth > 0, eye + frame.rot[:, 0] * 0.075)
+        z = cam.noisy(frame, np.random.default_rng(0), DN.NoiseModel(grazing_start_deg=89.9, grazing_full_deg=90))
+        shadow = DN.exact_shadow(cam, cam.points(frame), frame.depth > 0, eye + frame.rot[:, 0] * 0.075)
     table = frame.geom == sc.table_geom
     assert shadow.sum() > 1000 and table[shadow].all()  # a shadow band on the table beside the box
     assert (z[_inner(shadow)] == 0).all()
@@ -128,7 +130,7 @@ def test_grazing_dropouts():
     predicts (within 4 binomial standard deviations per 5-degree band).  Shadows and the range limits are off, so
     every lost pixel is a grazing dropout."""
     cam, frame, angle, table = _low_view_of_the_table()
-    noise = C.NoiseModel(shadow=False, min_range=0.0, max_range=100.0)
+    noise = DN.NoiseModel(shadow=False, min_range=0.0, max_range=100.0)
     with cam:
         z = cam.noisy(frame, np.random.default_rng(11), noise)
     lost = table & (z == 0)
@@ -150,7 +152,7 @@ def test_grazing_dropouts_with_the_default_model():
     80 and 85 deg the linear law's share of it."""
     cam, frame, angle, table = _low_view_of_the_table()
     with cam:
-        z = cam.noisy(frame, np.random.default_rng(12), C.NoiseModel())
+        z = cam.noisy(frame, np.random.default_rng(12), DN.NoiseModel())
     beyond = table & (angle > 85.1)
     assert beyond.sum() > 100 and (z[beyond] == 0).all()
     band = table & (angle >= 80) & (angle < 85)  # all within range here (0.42-0.84 m)
@@ -163,7 +165,7 @@ def test_min_and_max_range():
     limits by the noise's reach).  Range limits narrowed to 0.5-0.8 m so that one view of the table crosses both."""
     sc = box_scene()
     eye, tgt = S.camera_eye(0.3, np.deg2rad(45), 0.6), np.zeros(3)
-    noise = C.NoiseModel(shadow=False, grazing_start_deg=89.9, grazing_full_deg=90, min_range=0.5, max_range=0.8)
+    noise = DN.NoiseModel(shadow=False, grazing_start_deg=89.9, grazing_full_deg=90, min_range=0.5, max_range=0.8)
     with C.DepthCamera(sc, backend="ray") as cam:
         frame = cam.frame(eye, tgt)
         z = cam.noisy(frame, np.random.default_rng(13), noise)
@@ -178,15 +180,15 @@ def test_min_and_max_range():
     assert (z[near] == 0).all() and (z[far] == 0).all()
     assert (z[inside] > 0).all()
     # the defaults are the Carmine 1.09's range
-    assert (C.NoiseModel().min_range, C.NoiseModel().max_range) == (0.35, 3.5)
+    assert (DN.NoiseModel().min_range, DN.NoiseModel().max_range) == (0.35, 3.5)
 
 
 def test_calibration_shift_is_n_0_0_4_cm_per_axis():
     """Figure 5.9: one shift vector per cloud, each coordinate N(0, sigma = 0.4 cm), independent."""
-    sigma = C.NoiseModel().calibration_sigma
+    sigma = DN.NoiseModel().calibration_sigma
     assert sigma == 0.004
     rng = np.random.default_rng(14)
-    shifts = np.array([C.calibration_shift(rng, sigma) for _ in range(4000)])
+    shifts = np.array([DN.calibration_shift(rng, sigma) for _ in range(4000)])
     for axis in range(3):
         assert stats.kstest(shifts[:, axis], stats.norm(0, 0.004).cdf).pvalue > 1e-3, axis
     assert np.allclose(shifts.std(axis=0), 0.004, rtol=0.05)
@@ -201,9 +203,9 @@ def test_object_cloud_draws_its_shift_with_the_models_sigma():
         frame = cam.frame(eye, tgt)
         for sigma in (0.004, 0.02):
             cloud = C.object_cloud(
-                cam, frame, frame.depth, np.random.default_rng(15), C.NoiseModel(calibration_sigma=sigma)
+                cam, frame, frame.depth, np.random.default_rng(15), DN.NoiseModel(calibration_sigma=sigma)
             )
-            assert np.array_equal(cloud["shift"], C.calibration_shift(np.random.default_rng(15), sigma))
+            assert np.array_equal(cloud["shift"], DN.calibration_shift(np.random.default_rng(15), sigma))
 
 
 def test_calibration_shift_and_cloud():
@@ -212,8 +214,8 @@ def test_calibration_shift_and_cloud():
     rng = np.random.default_rng(3)
     with C.DepthCamera(sc, backend="ray") as cam:
         frame = cam.frame(eye, tgt)
-        ideal = C.object_cloud(cam, frame, frame.depth, np.random.default_rng(5), C.NoiseModel(enabled=False))
-        shifted = C.object_cloud(cam, frame, frame.depth, np.random.default_rng(5), C.NoiseModel())
+        ideal = C.object_cloud(cam, frame, frame.depth, np.random.default_rng(5), DN.NoiseModel(enabled=False))
+        shifted = C.object_cloud(cam, frame, frame.depth, np.random.default_rng(5), DN.NoiseModel())
         z = cam.noisy(frame, rng)
         cloud = C.object_cloud(cam, frame, z, rng)
     # one shift vector for the whole cloud (Figure 5.9)
@@ -235,11 +237,11 @@ def test_curvatures_of_a_sphere_and_colourised_image():
     v, u = np.mgrid[0:101, 0:101] - 50.0
     x, y = u * z0 / f, v * z0 / f
     depth = z0 - np.sqrt(np.maximum(r**2 - x**2 - y**2, 0)) + r
-    hm, kg = C.curvatures(depth, f, smooth_px=0)
+    hm, kg = COL.curvatures(depth, f, smooth_px=0)
     c = slice(45, 56)
     assert abs(abs(hm[c, c]).mean() - 1 / r) < 0.15 / r
     assert abs(kg[c, c].mean() - 1 / r**2) < 0.3 / r**2
-    img = C.colourise(np.full((480, 640), 0.7), None, f, size=64)
+    img = COL.colourise(np.full((480, 640), 0.7), None, f, size=64)
     assert img.shape == (64, 64, 3) and img.dtype == np.uint8
 
 
@@ -252,8 +254,8 @@ def test_shadows_are_the_same_for_both_backends():
     with C.DepthCamera(sc, backend="ray") as cr, C.DepthCamera(sc, backend="gl") as cg:
         fr, fg = cr.frame(eye, tgt), cg.frame(eye, tgt)
         proj = eye + fr.rot[:, 0] * 0.075
-        sr = cr._shadowed(cr.points(fr), fr.depth > 0, proj)
-        sg = cg._shadowed(cg.points(fg), fg.depth > 0, proj)
+        sr = DN.exact_shadow(cr, cr.points(fr), fr.depth > 0, proj)
+        sg = DN.exact_shadow(cg, cg.points(fg), fg.depth > 0, proj)
     assert sr.sum() > 100
     assert (sr != sg).sum() < 0.02 * sr.sum()
 
@@ -265,7 +267,7 @@ def test_noise_fields_are_fixed_size_draws():
     """One 64-bit draw per pixel and the shift, whatever the frame: two generators of one seed give the same
     fields, and after drawing them are in the same state."""
     a, b = np.random.default_rng(4), np.random.default_rng(4)
-    fa, fb = C.noise_fields(a, (48, 64)), C.noise_fields(b, (48, 64))
+    fa, fb = DN.noise_fields(a, (48, 64)), DN.noise_fields(b, (48, 64))
     assert fa.bits.shape == (48, 64) and np.array_equal(fa.bits, fb.bits) and np.array_equal(fa.shift, fb.shift)
     assert a.random() == b.random()
     u, g = fa.dropout(np.s_[:]), fa.axial(np.s_[:])
@@ -282,11 +284,11 @@ def test_the_noise_model_does_not_depend_on_the_backend_given_the_frame():
     with C.DepthCamera(sc, backend="ray") as cam:
         frame = cam.frame(eye, tgt)
         region = cam.object_pixels(frame)
-        z1 = cam.noisy(frame, np.random.default_rng(8), C.NoiseModel(), region=region)
+        z1 = cam.noisy(frame, np.random.default_rng(8), DN.NoiseModel(), region=region)
         z2 = cam.noisy(
-            frame, C.noise_fields(np.random.default_rng(8), frame.depth.shape), C.NoiseModel(), region=region
+            frame, DN.noise_fields(np.random.default_rng(8), frame.depth.shape), DN.NoiseModel(), region=region
         )
-        full = cam.noisy(frame, np.random.default_rng(8), C.NoiseModel())
+        full = cam.noisy(frame, np.random.default_rng(8), DN.NoiseModel())
     assert np.array_equal(z1, z2) and (z1 > 0).sum() > 1000
     assert np.array_equal(z1[region], full[region])  # restricting the work to the object changes none of its pixels
 
@@ -403,7 +405,7 @@ def test_colourise_in_the_objects_window_equals_the_whole_image():
     depth = (depth + mask * rng.normal(0, 1e-3, depth.shape)).astype(np.float32)
     depth[rng.random(depth.shape) < 0.05] = 0
     f = 579.4
-    img = C.colourise(depth, mask, f)
+    img = COL.colourise(depth, mask, f)
     # the whole-image reference (the definition)
     keep = (mask & (depth > 0))[10:470, 90:550]
     d = np.where(keep, depth[10:470, 90:550], 0).astype(np.float32)
@@ -411,7 +413,7 @@ def test_colourise_in_the_objects_window_equals_the_whole_image():
     ks = cv2.resize(keep.astype(np.float32), (224, 224), interpolation=cv2.INTER_AREA)
     inside = ks > 0.5
     z = np.where(inside, ds / np.maximum(ks, 1e-6), 0.0)
-    hm, kg = C.curvatures(z, f * 224 / 460, 1.0)
+    hm, kg = COL.curvatures(z, f * 224 / 460, 1.0)
     ref = np.stack(
         [1 - np.clip((z - 0.3) / 0.9, 0, 1), 0.5 + 0.5 * np.tanh(hm / 30), 0.5 + 0.5 * np.tanh(kg / 900)], -1
     )

@@ -25,6 +25,8 @@ from pipeline.objects import objectset as OS
 from pipeline.objects import recipes as REC
 from pipeline.sim import camera as C
 from pipeline.sim import candidates as K
+from pipeline.sim import colourise as COL
+from pipeline.sim import depth_noise as DN
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
@@ -40,7 +42,7 @@ DATACLASSES = {
     S.SceneRanges: {"square": "sim.scenes.square", "scale": "sim.scenes.scale", "friction": "sim.scenes.friction",
                     "elevation_deg": "sim.scenes.elevation_deg", "distance": "sim.scenes.distance",
                     "views": "sim.views_per_scene"},
-    C.NoiseModel: {f.name: f"sim.noise.{f.name}" for f in dataclasses.fields(C.NoiseModel)},
+    DN.NoiseModel: {f.name: f"sim.noise.{f.name}" for f in dataclasses.fields(DN.NoiseModel)},
     C.Intrinsics: {"width": "sim.camera.width", "height": "sim.camera.height", "fovy_deg": "sim.camera.fovy_deg"},
     H.HandSettings: {"gain_scale": "sim.physics.gain_scale", "friction": "sim.physics.hand_friction"},
 }  # fmt: skip
@@ -60,15 +62,15 @@ FUNCTIONS = {
     (R.Executor.__init__, "nthread"): "sim.threads",
     (R.Executor.__init__, "chunk"): "sim.executor.chunk",
     (R.log_trajectories, "rate_hz"): "sim.mcap.rate_hz",
-    (C.colourise, "size"): "sim.camera.image_size",
+    (COL.colourise, "size"): "sim.camera.image_size",
     (C.full_view, "size"): "sim.camera.image_size",
     (C.full_view, "crop"): "sim.camera.crop",
     (C.full_view, "depth_range"): "sim.camera.depth_range",
-    (C.colourise, "crop"): "sim.camera.crop",
-    (C.colourise, "depth_range"): "sim.camera.depth_range",
+    (COL.colourise, "crop"): "sim.camera.crop",
+    (COL.colourise, "depth_range"): "sim.camera.depth_range",
     (C.object_cloud, "k"): "sim.camera.normal_neighbours",
     (C.pca_normals, "k"): "sim.camera.normal_neighbours",
-    (C.calibration_shift, "sigma"): "sim.noise.calibration_sigma",
+    (DN.calibration_shift, "sigma"): "sim.noise.calibration_sigma",
     (S.build_scene, "camera_fovy"): "sim.camera.fovy_deg",
     (K.random_candidates, "approach_distance"): "sim.random.approach_distance",
     (K.random_candidates, "direction_noise"): "sim.random.direction_noise",
@@ -108,7 +110,7 @@ def test_every_dataclass_field_is_configured_or_fixed(cls):
         assert f.name in DATACLASSES[cls] or (cls, f.name) in FIXED, f"{cls.__name__}.{f.name}: schema key or FIXED?"
 
 
-@pytest.mark.parametrize("cls", [R.Timing, S.SceneRanges, S.Settle, C.NoiseModel, C.Intrinsics, H.HandSettings],
+@pytest.mark.parametrize("cls", [R.Timing, S.SceneRanges, S.Settle, DN.NoiseModel, C.Intrinsics, H.HandSettings],
                          ids=lambda c: c.__name__)  # fmt: skip
 def test_from_config_of_the_schema_defaults_is_the_default_object(cls):
     sim = SCHEMA_DEFAULTS["sim"]
@@ -116,7 +118,7 @@ def test_from_config_of_the_schema_defaults_is_the_default_object(cls):
         R.Timing: sim["executor"],
         S.SceneRanges: {**sim["scenes"], "views": sim["views_per_scene"]},
         S.Settle: sim["settle"],
-        C.NoiseModel: sim["noise"],
+        DN.NoiseModel: sim["noise"],
         C.Intrinsics: sim["camera"],
         H.HandSettings: sim["physics"],
     }[cls]

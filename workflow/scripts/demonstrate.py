@@ -7,6 +7,7 @@ from pipeline.grasping.generative import demo_views as DV
 from pipeline.grasping.generative import demonstration as DEMO
 from pipeline.sim import camera as C
 from pipeline.sim import catalog as CAT
+from pipeline.sim import depth_noise as DN
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import stages as SS
@@ -27,7 +28,7 @@ stage.write_parquet(res.demos, smk.output.demos, DEMO.DEMO_SCHEMA, **meta)
 stage.write_parquet(res.attempts, smk.output.attempts)
 backend = SS.resolve_backend(grasping["demo_backend"])
 views = DV.render_views(res.demos, stage.seed, backend=backend, intrinsics=C.Intrinsics.from_config(sim["camera"]),
-                        noise=C.NoiseModel.from_config(sim["noise"]),
+                        noise=DN.NoiseModel.from_config(sim["noise"]),
                         normal_neighbours=int(sim["camera"]["normal_neighbours"]))  # fmt: skip
 stage.log.info("%d views (%s), %d points on average", len(views), backend, views.n_points.mean() if len(views) else 0)
 stage.write_parquet(views, smk.output.views, DV.DEMO_VIEW_SCHEMA, **meta)
