@@ -276,6 +276,15 @@ def _mv(a: np.ndarray, v: np.ndarray) -> np.ndarray:
     return (np.ascontiguousarray(a).reshape(-1, 3) @ v).reshape(a.shape[:-1])
 
 
+def is_descendant(m: mujoco.MjModel, b: int, root: int) -> bool:
+    """Whether body `b` lies below body `root` in the model's kinematic tree (`root` itself is not)."""
+    while b > 0:
+        b = int(m.body_parentid[b])
+        if b == root:
+            return True
+    return False
+
+
 class HandFK:
     """Forward kinematics of every hand body (and collision geom) for N configurations at once.
 
@@ -291,7 +300,7 @@ class HandFK:
         self.model = m
         root = m.body(ROOT_BODY).id
         # Hand bodies = root's subtree, in body order (parents precede children in MuJoCo).
-        self.body_ids = np.array([b for b in range(m.nbody) if b == root or self._under(m, b, root)])
+        self.body_ids = np.array([b for b in range(m.nbody) if b == root or is_descendant(m, b, root)])
         self.bodies = [m.body(int(b)).name for b in self.body_ids]
         self._local = {int(b): i for i, b in enumerate(self.body_ids)}
         self.parent = np.array([self._local.get(int(m.body_parentid[b]), -1) for b in self.body_ids])
@@ -317,14 +326,6 @@ class HandFK:
         self.geom_body = np.array([self._local[int(m.geom_bodyid[g])] for g in self.geom_ids], dtype=int)
         self.geom_pos = m.geom_pos[self.geom_ids].copy()
         self.geom_rot = quat_to_mat(m.geom_quat[self.geom_ids])
-
-    @staticmethod
-    def _under(m: mujoco.MjModel, b: int, root: int) -> bool:
-        while b > 0:
-            b = int(m.body_parentid[b])
-            if b == root:
-                return True
-        return False
 
     def index(self, body: str) -> int:
         """Column of a body (`robot0:palm` or `palm`) in the output arrays."""

@@ -352,7 +352,7 @@ def build_scene(
     hand_geoms = np.zeros(0, int)
     if with_hand:
         fk_root = model.body(H.ROOT_BODY).id
-        hand_bodies = [b for b in range(model.nbody) if b == fk_root or H.HandFK._under(model, b, fk_root)]
+        hand_bodies = [b for b in range(model.nbody) if b == fk_root or H.is_descendant(model, b, fk_root)]
         hand_geoms = np.flatnonzero(np.isin(model.geom_bodyid, hand_bodies) & (model.geom_contype > 0))
     data = mujoco.MjData(model)
     mujoco.mj_setConst(model, data)
