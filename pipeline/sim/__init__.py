@@ -1,7 +1,8 @@
 """Part II's simulated world (thesis Sections 5.3.3 and 5.4): hand, scenes, depth sensor, grasp executor.
 
 - `hand`: the Shadow hand on a floating wrist, waypoints, preshapes, batched forward kinematics;
-- `scenes`: scene sampling (object, placement, scale, weight, friction, cameras) and MjSpec composition;
+- `scenes`: the scene row (SCENE_SCHEMA) as MuJoCo state: MjSpec composition, settling, initial states;
+- `scene_sampling`: the random draws of scene rows (object, placement, scale, weight, friction, cameras);
 - `sensors`: the contact sensors of a scene and the layout of their readings;
 - `camera`: the depth sensor (intrinsics, GL and ray-cast frames), object clouds, one view end to end;
 - `depth_noise`: the Kinect-style noise model and projector shadow, the calibration shift (5.4, Figure 5.9);

@@ -27,6 +27,7 @@ from pipeline.sim import candidates as K
 from pipeline.sim import depth_noise as DN
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
+from pipeline.sim import scene_sampling as SAMP
 from pipeline.sim import scenes as S
 from pipeline.sim.catalog import object_source, physics_kwargs
 from pipeline.sim.views import camera_record, decode_image, view_record
@@ -46,8 +47,8 @@ def sample_scenes(
     catalog: pd.DataFrame, sim: Mapping[str, Any], split: str, shard: int, rng: np.random.Generator, seed: int = 0
 ) -> pd.DataFrame:
     """The scene draws of one shard (no physics: `settle_scenes` completes the rows)."""
-    ranges = S.SceneRanges.from_config({**sim["scenes"], "views": sim["views_per_scene"]})
-    return S.sample_scenes(
+    ranges = SAMP.SceneRanges.from_config({**sim["scenes"], "views": sim["views_per_scene"]})
+    return SAMP.sample_scenes(
         catalog, int(sim["scenes_per_shard"]), rng, split=split, shard=shard, ranges=ranges, seed=seed
     )
 
@@ -143,7 +144,7 @@ def render_scene_views(
     az, el, dist = (list(row[k]) for k in ("cam_azimuth", "cam_elevation", "cam_distance"))
     views = list(range(len(eyes)))
     if robot_view:
-        rc = S.robot_camera(**{k: sim["robot_camera"][k] for k in ("azimuth", "elevation_deg", "distance")})
+        rc = SAMP.robot_camera(**{k: sim["robot_camera"][k] for k in ("azimuth", "elevation_deg", "distance")})
         eyes = np.vstack([eyes, S.camera_eye(rc["azimuth"], rc["elevation"], rc["distance"])])
         targets = np.vstack([targets, rc["target"]])
         az, el, dist = (

@@ -20,6 +20,7 @@ from scipy import stats  # noqa: E402
 from pipeline.config import validate_config  # noqa: E402
 from pipeline.core import transforms as T  # noqa: E402
 from pipeline.objects.classes import WEIGHT_RANGES_G  # noqa: E402
+from pipeline.sim import scene_sampling as SAMP  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
 
@@ -171,8 +172,8 @@ def test_objects_and_reference_views_are_equally_likely(many_scenes):
 
 
 def test_seeded_and_reproducible():
-    a = S.sample_scenes(CATALOG, 3, np.random.default_rng(7), split="train", shard=0)
-    b = S.sample_scenes(CATALOG, 3, np.random.default_rng(7), split="train", shard=0)
+    a = SAMP.sample_scenes(CATALOG, 3, np.random.default_rng(7), split="train", shard=0)
+    b = SAMP.sample_scenes(CATALOG, 3, np.random.default_rng(7), split="train", shard=0)
     pd.testing.assert_frame_equal(a, b)
 
 
@@ -273,7 +274,7 @@ def test_a_scene_row_rebuilds_the_exact_state_after_a_parquet_round_trip(tmp_pat
     src = S.primitive_object_xml("box", BOX)
     cat = pd.DataFrame({"object_id": ["b"], "class_name": ["cup"], "split": ["train"], "placement": ["random"],
                         "model_path": ["x"]})  # fmt: skip
-    table = S.sample_scenes(cat, 2, np.random.default_rng(1), split="train", shard=0)
+    table = SAMP.sample_scenes(cat, 2, np.random.default_rng(1), split="train", shard=0)
     table = pd.DataFrame([S.settle_row(r.to_dict(), src) for _, r in table.iterrows()])
     write_parquet(table, tmp_path / "s.parquet", S.SCENE_SCHEMA)
     back = read_parquet(tmp_path / "s.parquet")
@@ -301,7 +302,7 @@ def test_a_split_without_objects_is_an_error_naming_it():
     """Never borrow training objects for test scenes."""
     train_only = CATALOG[CATALOG.split == "train"]
     with pytest.raises(ValueError, match="split 'test' has no objects"):
-        S.sample_scenes(train_only, 2, np.random.default_rng(0), split="test", shard=0)
+        SAMP.sample_scenes(train_only, 2, np.random.default_rng(0), split="test", shard=0)
     with pytest.raises(ValueError, match="'test'"):
         SS.sample_scenes(train_only, {**SIM, "scenes_per_shard": 1}, "test", 0, np.random.default_rng(0))
 

@@ -29,6 +29,7 @@ from pipeline.sim import colourise as COL
 from pipeline.sim import depth_noise as DN
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
+from pipeline.sim import scene_sampling as SAMP
 from pipeline.sim import scenes as S
 
 SCHEMA_DEFAULTS = validate_config({})  # the schema's defaults and nothing else
@@ -39,7 +40,7 @@ DATACLASSES = {
     R.Timing: {f: f"sim.executor.{f}" for f in ("approach_s", "close_s", "lift_s", "hold_s", "lift_height",
                                                 "success_fraction", "max_hold_slip", "min_hold_contact", "drop_z")},
     S.Settle: {f.name: f"sim.settle.{f.name}" for f in dataclasses.fields(S.Settle)},
-    S.SceneRanges: {"square": "sim.scenes.square", "scale": "sim.scenes.scale", "friction": "sim.scenes.friction",
+    SAMP.SceneRanges: {"square": "sim.scenes.square", "scale": "sim.scenes.scale", "friction": "sim.scenes.friction",
                     "elevation_deg": "sim.scenes.elevation_deg", "distance": "sim.scenes.distance",
                     "views": "sim.views_per_scene"},
     DN.NoiseModel: {f.name: f"sim.noise.{f.name}" for f in dataclasses.fields(DN.NoiseModel)},
@@ -48,7 +49,7 @@ DATACLASSES = {
 }  # fmt: skip
 #: dataclass fields that are not configurable, and why
 FIXED = {
-    (S.SceneRanges, "azimuth"): "Section 5.3.3: cameras all around the table, a full turn",
+    (SAMP.SceneRanges, "azimuth"): "Section 5.3.3: cameras all around the table, a full turn",
     (H.HandSettings, "gravcomp"): "docs/architecture.md section 6.1: gravity compensation on every hand body",
     (H.HandSettings, "weld_solref"): "docs/architecture.md section 6.1: the wrist weld's stiffness",
 }
@@ -110,13 +111,13 @@ def test_every_dataclass_field_is_configured_or_fixed(cls):
         assert f.name in DATACLASSES[cls] or (cls, f.name) in FIXED, f"{cls.__name__}.{f.name}: schema key or FIXED?"
 
 
-@pytest.mark.parametrize("cls", [R.Timing, S.SceneRanges, S.Settle, DN.NoiseModel, C.Intrinsics, H.HandSettings],
+@pytest.mark.parametrize("cls", [R.Timing, SAMP.SceneRanges, S.Settle, DN.NoiseModel, C.Intrinsics, H.HandSettings],
                          ids=lambda c: c.__name__)  # fmt: skip
 def test_from_config_of_the_schema_defaults_is_the_default_object(cls):
     sim = SCHEMA_DEFAULTS["sim"]
     section = {
         R.Timing: sim["executor"],
-        S.SceneRanges: {**sim["scenes"], "views": sim["views_per_scene"]},
+        SAMP.SceneRanges: {**sim["scenes"], "views": sim["views_per_scene"]},
         S.Settle: sim["settle"],
         DN.NoiseModel: sim["noise"],
         C.Intrinsics: sim["camera"],
@@ -133,7 +134,7 @@ def test_keyword_default_is_the_schema_default(fn, param, key):
 
 
 def test_fixed_azimuth_range_is_a_full_turn():
-    assert S.SceneRanges().azimuth == (0.0, 2 * math.pi)
+    assert SAMP.SceneRanges().azimuth == (0.0, 2 * math.pi)
 
 
 def test_build_scene_offscreen_default_is_the_camera_size():

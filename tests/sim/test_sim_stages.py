@@ -14,6 +14,7 @@ from pipeline.grasping.generative import sources as SRC  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import catalog as CAT
 from pipeline.sim import rollout as R  # noqa: E402
+from pipeline.sim import scene_sampling as SAMP  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
 from pipeline.sim import views as SV
@@ -79,7 +80,7 @@ def test_figures(sim):
     import pandas as pd
 
     scene = (
-        S.sample_scenes(
+        SAMP.sample_scenes(
             pd.DataFrame({"object_id": ["a"], "class_name": ["can"], "model_path": ["x"]}),
             1,
             np.random.default_rng(0),

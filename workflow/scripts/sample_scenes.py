@@ -2,7 +2,7 @@
 
 from pipeline.core.stage import Stage
 from pipeline.sim import catalog as CAT
-from pipeline.sim import scenes
+from pipeline.sim import scenes as S
 from pipeline.sim import stages as SS
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
@@ -17,4 +17,4 @@ stage.log.info(
     table.object_id.nunique(),
     table.class_name.value_counts().to_dict(),
 )
-stage.write_parquet(table, smk.output.table, scenes.SCENE_SCHEMA)
+stage.write_parquet(table, smk.output.table, S.SCENE_SCHEMA)

@@ -55,6 +55,7 @@ from pipeline.sim import catalog as CAT
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scene_mcap as SM
+from pipeline.sim import scene_sampling as SAMP
 from pipeline.sim import scenes as S
 from pipeline.sim import stages as SS
 from pipeline.sim import views as SV
@@ -131,8 +132,8 @@ def sample_trial_scenes(
     log: logging.Logger = LOG,
 ) -> pd.DataFrame:
     """n settled scenes (SCENE_SCHEMA) whose one camera is the fixed robot camera (the reference view)."""
-    ranges = S.SceneRanges.from_config({**sim["scenes"], "views": 1})
-    scenes = S.sample_scenes(trial_objects(catalog, objects), n, rng, split="trial", shard=shard, ranges=ranges,
+    ranges = SAMP.SceneRanges.from_config({**sim["scenes"], "views": 1})
+    scenes = SAMP.sample_scenes(trial_objects(catalog, objects), n, rng, split="trial", shard=shard, ranges=ranges,
                              seed=seed)  # fmt: skip
     rc = sim["robot_camera"]
     scenes["cam_azimuth"] = [[float(rc["azimuth"])]] * len(scenes)
