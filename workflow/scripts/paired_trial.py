@@ -3,6 +3,7 @@ executed once (thesis 5.6; pipeline.grasping.evaluation.trial.run_shard)."""
 
 from pipeline.core.stage import Stage
 from pipeline.grasping.evaluation import trial as TRIAL
+from pipeline.grasping.evaluation import trial_methods as TM
 from pipeline.grasping.generative import stages as gm_stages
 from pipeline.sim import catalog as CAT
 from pipeline.sim import stages as SS
@@ -11,8 +12,8 @@ from pipeline.sim import views as SV
 smk = snakemake  # noqa: F821
 stage = Stage(smk, "paired_trial", smk.wildcards.shard)
 trial, sim = smk.params.trial, smk.params.sim
-methods = {m: TRIAL.RANKERS[m] for m in smk.params.methods if m in TRIAL.RANKERS}
-methods |= TRIAL.network_rankers({m: smk.input[m] for m in smk.params.methods if m in TRIAL.NETWORKS}, stage.log)
+methods = {m: TM.RANKERS[m] for m in smk.params.methods if m in TM.RANKERS}
+methods |= TM.network_rankers({m: smk.input[m] for m in smk.params.methods if m in TM.NETWORKS}, stage.log)
 out = TRIAL.run_shard(
     CAT.load_catalog(smk.input.catalog),
     sim,

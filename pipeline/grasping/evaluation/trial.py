@@ -7,9 +7,10 @@ Per scene (a seed stream of its own: stage `paired_trial`, never a training or e
    the reference view, as on the real robot), its cloud, colourised image and depth kept (`render_reference`);
 2. the generative model proposes candidates once (5.3.3 step 3 "top 100 of each type" for the robot: the two-stage
    selection of 5.2.5 with `trial.candidates_per_scene`, scaled by profile);
-3. every method ranks the same candidates (`RANKERS`): `gm` by GM's likelihood rank, `random` by a seeded shuffle,
-   and any evaluative network (`gea1` = EM1, `gea2` = EM2) by predicted success, through `network_ranker`: a method
-   is a function (candidates of one scene, its reference view row, rng) -> scores, higher is better;
+3. every method ranks the same candidates (`pipeline.grasping.evaluation.trial_methods`: `gm` by GM's likelihood
+   rank, `random` by a seeded shuffle, and any evaluative network (`gea1` = EM1, `gea2` = EM2) by predicted
+   success): a method is a function (candidates of one scene, its reference view row, rng) -> scores, higher is
+   better;
 4. each method's top-ranked candidate that passes the feasibility filter (`feasible`: the robot's "kinematically
    possible ... safe" filter of 5.6) is executed in the identical scene; a candidate picked by several methods runs
    once and each gets its outcome (`pick` then `execute`);
@@ -29,7 +30,7 @@ outcome there is `none`, a failure (on the robot it would have had no grasp to p
 Paired outcome: success = the executed rollout's `success` (pipeline.sim.rollout; a table contact that slipped past
 the filter or a start inside the object is a failure, as it would be on the robot); scenes where any executed grasp
 was `unstable` (a simulator blow-up, not a grasp outcome) are marked `valid` = False and left out of the McNemar
-tables.
+tables (`pipeline.grasping.evaluation.paired_outcomes`: the paired table, the disagreements, Figure 5.14).
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ import pyarrow as pa
 
 from pipeline.core import transforms as T
 from pipeline.core.mcap import McapLog
+from pipeline.grasping.evaluation.trial_methods import RANKERS, Ranker
 from pipeline.grasping.generative import stages as gm_stages
 from pipeline.sim import camera as C
 from pipeline.sim import candidates as K
@@ -61,46 +63,6 @@ from pipeline.sim import stages as SS
 from pipeline.sim import views as SV
 
 LOG = logging.getLogger("pipeline.grasping.evaluation.trial")
-
-#: The thesis's names of the methods (Table 5.5, Figure 5.14).
-METHOD_NAMES = {"gm": "GM", "gea1": "GEA1", "gea2": "GEA2", "random": "random"}
-#: Evaluative method -> the network it ranks with (5.3.1, 5.3.2).
-NETWORKS = {"gea1": "em1", "gea2": "em2"}
-#: Pairs of Table 5.5 (row method, column method), then each against random.
-PAIRS = (("gea1", "gm"), ("gea2", "gm"), ("gea1", "gea2"), ("gm", "random"), ("gea1", "random"), ("gea2", "random"))
-
-Ranker = Callable[[pd.DataFrame, Mapping[str, Any], np.random.Generator], np.ndarray]
-
-
-# ----------------------------------------------------------------------------------------------
-# Rankers: (candidates of one scene, its reference view row, rng) -> scores, higher first
-# ----------------------------------------------------------------------------------------------
-def rank_gm(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
-    """GM's own order (5.2.4): its log-likelihood rank among all survivors (`rank`, 0 best), else log-likelihood."""
-    del view, rng
-    if "rank" in cands and cands["rank"].notna().all():
-        return -cands["rank"].to_numpy(float)
-    return cands["log_likelihood"].to_numpy(float)
-
-
-def rank_random(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
-    """A seeded shuffle: the rank a method with no information gives (the trial's floor)."""
-    del view
-    return rng.permutation(len(cands)).astype(float)
-
-
-def network_ranker(predict: Callable[[Any, Any], np.ndarray], model: Any, to_data: Callable[..., Any]) -> Ranker:
-    """A ranker from an evaluative network: `to_data(cands, view)` builds its input (a `GraspData` of the scene's
-    candidates, each seen in the reference view) and `predict(model, data)` returns P(success) per candidate."""
-
-    def rank(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
-        del rng
-        return np.asarray(predict(model, to_data(cands, view)), float).reshape(len(cands))
-
-    return rank
-
-
-RANKERS: dict[str, Ranker] = {"gm": rank_gm, "random": rank_random}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -423,126 +385,3 @@ def run_shard(
              len(cands), 100 * float(cands["feasible"].mean()) if len(cands) else 0.0,
              outcomes.groupby("method")["success"].mean().round(3).to_dict())  # fmt: skip
     return {"scenes": scenes, "views": views, "candidates": cands, "outcomes": outcomes[OUTCOME_SCHEMA.names]}
-
-
-# ----------------------------------------------------------------------------------------------
-# Collecting: the wide table McNemar reads, and the Figure 5.14 picture
-# ----------------------------------------------------------------------------------------------
-def paired(outcomes: pd.DataFrame) -> pd.DataFrame:
-    """One row per valid scene, one boolean success column per method (what `mcnemar.compare` reads)."""
-    o = outcomes[outcomes["valid"].astype(bool)]
-    return o.pivot_table(index="scene_id", columns="method", values="success", aggfunc="first").astype(bool)
-
-
-def disagreements(outcomes: pd.DataFrame, first: str = "gea1", second: str = "gm") -> pd.DataFrame:
-    """Scenes where `first` and `second` had different outcomes, `first`'s successes first (Figure 5.14's columns)."""
-    wide = paired(outcomes)
-    if first not in wide or second not in wide:
-        return wide.iloc[0:0]
-    d = wide[wide[first] != wide[second]].copy()
-    d["first_wins"] = d[first]
-    return d.sort_values("first_wins", ascending=False)
-
-
-def figure_disagreements(
-    outcomes: pd.DataFrame,
-    views: pd.DataFrame,
-    cands: pd.DataFrame,
-    first: str = "gea1",
-    second: str = "gm",
-    n: int = 6,
-):
-    """Figure 5.14 style: per scene where the methods disagree (up to `n`, first's wins then its losses), the
-    reference cloud seen from the robot camera with each method's executed grasp (its hand spheres at closing),
-    green for success, red for failure; `second` on the top row, `first` below, as the thesis's rows."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from pipeline.grasping.generative.model import hand_geometry
-
-    geo = hand_geometry()
-    d = disagreements(outcomes, first, second)
-    wins, losses = d[d["first_wins"]], d[~d["first_wins"]]
-    pickd = pd.concat([wins.head(max(n - min(len(losses), max(1, n // 6)), 0)), losses.head(max(1, n // 6))])
-    pickd = pickd.head(n)
-    cols = max(len(pickd), 1)
-    fig, axes = plt.subplots(2, cols, figsize=(2.4 * cols, 5), squeeze=False)
-    vrows = views.set_index("scene_id")
-    for j, sid in enumerate(pickd.index):
-        v = vrows.loc[sid]
-        rot = T.quat_to_mat(np.asarray(v["quat"], float))
-        pts, _ = SV.decode_cloud(v)
-        cam = (pts - np.asarray(v["eye"])) @ rot  # camera frame: x right, y up, looking along -z
-        for i, method in enumerate((second, first)):
-            ax = axes[i, j]
-            ax.scatter(cam[:, 0], cam[:, 1], s=0.3, c="k")
-            o = outcomes[(outcomes["scene_id"] == sid) & (outcomes["method"] == method)].iloc[0]
-            ok = bool(o["success"])
-            if int(o["candidate_id"]) >= 0:
-                c = cands[(cands["scene_id"] == sid) & (cands["candidate_id"] == o["candidate_id"])]
-                w, cc = K.unpack(c)
-                xp, xm = geo.fk(w[:, -1, H.POS], w[:, -1, H.QUAT], H.ctrl_to_joints(cc))
-                centres = xp[0, geo.sphere_body] + np.einsum("sij,sj->si", xm[0, geo.sphere_body], geo.sphere_centre)
-                hc = (centres - np.asarray(v["eye"])) @ rot
-                ax.scatter(hc[:, 0], hc[:, 1], s=4, c="tab:green" if ok else "tab:red", alpha=0.6)
-            ax.set_title(f"{METHOD_NAMES.get(method, method)}: {'success' if ok else o['outcome']}\n{sid}", fontsize=6)
-            lo, hi = cam[:, :2].min(axis=0) - 0.12, cam[:, :2].max(axis=0) + 0.12  # the object and the hand near it
-            ax.set_xlim(lo[0], hi[0])
-            ax.set_ylim(lo[1], hi[1])
-            ax.set_aspect("equal")
-            ax.set_xticks([])
-            ax.set_yticks([])
-    if pickd.empty:
-        for ax in axes.ravel():
-            ax.axis("off")
-        axes[0, 0].text(0.5, 0.5, f"no scene where {first} and {second} disagree", ha="center", fontsize=8)
-    fig.suptitle(f"Figure 5.14 counterpart: scenes where {METHOD_NAMES.get(first, first)} and "
-                 f"{METHOD_NAMES.get(second, second)} disagree (robot camera view; hand at closing)", fontsize=8)  # fmt: skip
-    fig.tight_layout()
-    return fig
-
-
-def trial_data(cands: pd.DataFrame, view: Mapping[str, Any], image_size: int) -> Any:
-    """The evaluative networks' input for one scene's candidates: a `GraspData` (pipeline.grasping.evaluative.dataset) whose
-    one image is the reference view's colourised image (resized to the network's input as the dataset resizes) and
-    whose grasp vectors are the candidates in that camera's frame with their one-hot type (5.3); labels unknown."""
-    from pipeline.grasping.evaluative import dataset as DS
-
-    w, _ = K.unpack(cands)
-    n = len(cands)
-    image = DS.resize_images(SV.decode_image(view)[None], int(image_size))
-    eye = np.broadcast_to(np.asarray(view["eye"], float), (n, 3))
-    quat = np.broadcast_to(np.asarray(view["quat"], float), (n, 4))
-    grasp = (
-        DS.grasp_vectors(w.reshape(n, -1), eye, quat, DS.grasp_type_indices(cands))
-        if n
-        else np.zeros((0, DS.GRASP_DIM), np.float32)
-    )
-    cls = {c: i for i, c in enumerate(getattr(DS, "CLASSES", ()))}
-    return DS.GraspData(
-        images=image,
-        view_class=np.array([cls.get(str(view.get("class_name", "")), -1)], np.int64),
-        view_index=np.zeros(n, np.int64),
-        grasp=grasp.astype(np.float32),
-        label=np.zeros(n, np.int64),
-        weight=np.ones(n, np.float32),
-        rows=cands[["scene_id", "candidate_id"]].reset_index(drop=True),
-    )
-
-
-def network_rankers(weights: Mapping[str, str | Path], log: logging.Logger = LOG) -> dict[str, Ranker]:
-    """Rankers of the evaluative methods from their weights ({"gea1": em1.pt, ...}): the network rebuilt from the
-    file (`pipeline.grasping.evaluative.training.load_model`, weights_only) and `predict(model, data)` on `trial_data`."""
-    if not weights:
-        return {}
-    from pipeline.grasping.evaluative import training as TRN
-
-    out = {}
-    for method, path in weights.items():
-        model = TRN.load_model(path)
-        size = int(model.spec.image_size)
-        out[method] = network_ranker(TRN.predict, model, lambda c, v, size=size: trial_data(c, v, size))
-        log.info("%s ranks with %s (%s, %d px input)", method, model.spec.name, path, size)
-    return out

@@ -12,7 +12,9 @@ from pipeline.config import validate_config
 from pipeline.core.mcap import mcap_summary, read_mcap
 from pipeline.core.seeds import rng_for
 from pipeline.grasping.evaluation import mcnemar as MC
+from pipeline.grasping.evaluation import paired_outcomes as PO
 from pipeline.grasping.evaluation import trial as TRIAL
+from pipeline.grasping.evaluation import trial_methods as TM
 from pipeline.reporting import thesis_values as TV
 from pipeline.sim import candidates as K
 from pipeline.sim import catalog as CAT
@@ -64,18 +66,18 @@ def test_pick_takes_each_methods_top_feasible_and_gm_order():
     ok = np.array([False, True, True, True, False])
     stub = lambda c, v, rng: c["candidate_id"].to_numpy(float)  # noqa: E731  (prefers the last candidate)
     rngs = {m: np.random.default_rng(0) for m in ("gm", "stub")}
-    picks = pd.DataFrame(TRIAL.pick(cands, {"scene_id": "s"}, ok, {"gm": TRIAL.rank_gm, "stub": stub}, rngs))
+    picks = pd.DataFrame(TRIAL.pick(cands, {"scene_id": "s"}, ok, {"gm": TM.rank_gm, "stub": stub}, rngs))
     gm, st = picks.set_index("method").loc["gm"], picks.set_index("method").loc["stub"]
     assert gm["candidate_id"] == 1 and gm["method_rank"] == 1  # 0 was infeasible
     assert st["candidate_id"] == 3 and st["method_rank"] == 1 and st["gm_rank"] == 3
-    none = TRIAL.pick(cands, {"scene_id": "s"}, np.zeros(5, bool), {"gm": TRIAL.rank_gm}, rngs)
+    none = TRIAL.pick(cands, {"scene_id": "s"}, np.zeros(5, bool), {"gm": TM.rank_gm}, rngs)
     assert none[0]["candidate_id"] == -1 and math.isnan(none[0]["score"])
 
 
 def test_random_ranking_is_seeded_and_a_permutation():
     cands = _table([_candidate([0, 0, 0.3])] * 20)
-    a = TRIAL.rank_random(cands, {}, np.random.default_rng(3))
-    b = TRIAL.rank_random(cands, {}, np.random.default_rng(3))
+    a = TM.rank_random(cands, {}, np.random.default_rng(3))
+    b = TM.rank_random(cands, {}, np.random.default_rng(3))
     assert np.array_equal(a, b) and sorted(a) == list(range(20))
 
 
@@ -97,7 +99,7 @@ def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
         "executor": {"lift_s": 1.0, "hold_s": 1.0},
     }
     first = lambda c, v, rng: -c["candidate_id"].to_numpy(float)  # noqa: E731  (the random source's order)
-    methods = {"random": TRIAL.rank_random, "stub": first, "copy": first}
+    methods = {"random": TM.rank_random, "stub": first, "copy": first}
     rng = lambda *s: rng_for(7, "paired_trial", 0, *s)  # noqa: E731
     out = TRIAL.run_shard(catalog, sim, trial, 0, rng, methods=methods, mcap_path=tmp_path / "t.mcap")
     o, scenes, views = out["outcomes"], out["scenes"], out["views"]
@@ -124,7 +126,7 @@ def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
         ids = {e["id"] for e in scene["entities"]}
         assert {"table", "object"} <= ids and any(i.startswith("hand/") for i in ids)
     # the paired table McNemar reads
-    wide = TRIAL.paired(o)
+    wide = PO.paired(o)
     assert set(wide.columns) == {"random", "stub", "copy"} and len(wide) == int(
         o.groupby("scene_id")["valid"].all().sum()
     )
@@ -141,9 +143,9 @@ def test_disagreements_order_and_figure(tmp_path):
             "valid": True,
         }
     )
-    d = TRIAL.disagreements(o, "gea1", "gm")
+    d = PO.disagreements(o, "gea1", "gm")
     assert d.index.tolist() == ["a", "b"] and d["first_wins"].tolist() == [True, False]
-    assert TRIAL.disagreements(o, "gea2", "gm").empty
+    assert PO.disagreements(o, "gea2", "gm").empty
 
 
 def test_network_ranker_scores_every_candidate(tmp_path):
@@ -153,13 +155,13 @@ def test_network_ranker_scores_every_candidate(tmp_path):
 
     net = EV.network(EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch"))
     path = TRN.save_model(tmp_path / "em1.pt", net)
-    ranker = TRIAL.network_rankers({"gea1": path})["gea1"]
+    ranker = TM.network_rankers({"gea1": path})["gea1"]
     cands = _table([_candidate([0, 0, 0.3 + 0.01 * i]) for i in range(4)]).assign(grasp_type_index=[0, 1, 2, 3])
     img = np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8)
     view = {"scene_id": "s", "eye": [0.5, 0.0, 0.5], "quat": [1.0, 0, 0, 0], "image_size": 64, "image": img.tobytes()}
     scores = ranker(cands, view, np.random.default_rng(0))
     assert scores.shape == (4,) and ((scores >= 0) & (scores <= 1)).all()
-    data = TRIAL.trial_data(cands, view, 32)
+    data = TM.trial_data(cands, view, 32)
     assert data.images.shape == (1, 32, 32, 3) and data.grasp.shape == (4, 280) and (data.view_index == 0).all()
     assert np.allclose(data.grasp[:, 270:].argmax(1), [0, 1, 2, 3])
 

@@ -1,0 +1,104 @@
+"""The paired trial's methods (thesis Section 5.6, Table 5.5, Figure 5.14) and how each ranks a scene's candidates.
+
+A method is a `Ranker`: a function (candidates of one scene, its reference view row, rng) -> scores, higher first.
+`gm` ranks by GM's likelihood rank (5.2.4), `random` by a seeded shuffle, and an evaluative method (`gea1` = EM1,
+`gea2` = EM2; 5.3.1, 5.3.2) by the network's predicted success on the candidates seen in the reference view
+(`network_rankers`, `trial_data`).  `pipeline.grasping.evaluation.trial` executes each method's top feasible pick.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pipeline.sim import candidates as K
+from pipeline.sim import views as SV
+
+LOG = logging.getLogger("pipeline.grasping.evaluation.trial")  # the trial's log
+
+#: The thesis's names of the methods (Table 5.5, Figure 5.14).
+METHOD_NAMES = {"gm": "GM", "gea1": "GEA1", "gea2": "GEA2", "random": "random"}
+#: Evaluative method -> the network it ranks with (5.3.1, 5.3.2).
+NETWORKS = {"gea1": "em1", "gea2": "em2"}
+#: Pairs of Table 5.5 (row method, column method), then each against random.
+PAIRS = (("gea1", "gm"), ("gea2", "gm"), ("gea1", "gea2"), ("gm", "random"), ("gea1", "random"), ("gea2", "random"))
+
+
+Ranker = Callable[[pd.DataFrame, Mapping[str, Any], np.random.Generator], np.ndarray]
+
+
+def rank_gm(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+    """GM's own order (5.2.4): its log-likelihood rank among all survivors (`rank`, 0 best), else log-likelihood."""
+    del view, rng
+    if "rank" in cands and cands["rank"].notna().all():
+        return -cands["rank"].to_numpy(float)
+    return cands["log_likelihood"].to_numpy(float)
+
+
+def rank_random(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+    """A seeded shuffle: the rank a method with no information gives (the trial's floor)."""
+    del view
+    return rng.permutation(len(cands)).astype(float)
+
+
+def network_ranker(predict: Callable[[Any, Any], np.ndarray], model: Any, to_data: Callable[..., Any]) -> Ranker:
+    """A ranker from an evaluative network: `to_data(cands, view)` builds its input (a `GraspData` of the scene's
+    candidates, each seen in the reference view) and `predict(model, data)` returns P(success) per candidate."""
+
+    def rank(cands: pd.DataFrame, view: Mapping[str, Any], rng: np.random.Generator) -> np.ndarray:
+        del rng
+        return np.asarray(predict(model, to_data(cands, view)), float).reshape(len(cands))
+
+    return rank
+
+
+RANKERS: dict[str, Ranker] = {"gm": rank_gm, "random": rank_random}
+
+
+def trial_data(cands: pd.DataFrame, view: Mapping[str, Any], image_size: int) -> Any:
+    """The evaluative networks' input for one scene's candidates: a `GraspData` (pipeline.grasping.evaluative.dataset) whose
+    one image is the reference view's colourised image (resized to the network's input as the dataset resizes) and
+    whose grasp vectors are the candidates in that camera's frame with their one-hot type (5.3); labels unknown."""
+    from pipeline.grasping.evaluative import dataset as DS
+
+    w, _ = K.unpack(cands)
+    n = len(cands)
+    image = DS.resize_images(SV.decode_image(view)[None], int(image_size))
+    eye = np.broadcast_to(np.asarray(view["eye"], float), (n, 3))
+    quat = np.broadcast_to(np.asarray(view["quat"], float), (n, 4))
+    grasp = (
+        DS.grasp_vectors(w.reshape(n, -1), eye, quat, DS.grasp_type_indices(cands))
+        if n
+        else np.zeros((0, DS.GRASP_DIM), np.float32)
+    )
+    cls = {c: i for i, c in enumerate(getattr(DS, "CLASSES", ()))}
+    return DS.GraspData(
+        images=image,
+        view_class=np.array([cls.get(str(view.get("class_name", "")), -1)], np.int64),
+        view_index=np.zeros(n, np.int64),
+        grasp=grasp.astype(np.float32),
+        label=np.zeros(n, np.int64),
+        weight=np.ones(n, np.float32),
+        rows=cands[["scene_id", "candidate_id"]].reset_index(drop=True),
+    )
+
+
+def network_rankers(weights: Mapping[str, str | Path], log: logging.Logger = LOG) -> dict[str, Ranker]:
+    """Rankers of the evaluative methods from their weights ({"gea1": em1.pt, ...}): the network rebuilt from the
+    file (`pipeline.grasping.evaluative.training.load_model`, weights_only) and `predict(model, data)` on `trial_data`."""
+    if not weights:
+        return {}
+    from pipeline.grasping.evaluative import training as TRN
+
+    out = {}
+    for method, path in weights.items():
+        model = TRN.load_model(path)
+        size = int(model.spec.image_size)
+        out[method] = network_ranker(TRN.predict, model, lambda c, v, size=size: trial_data(c, v, size))
+        log.info("%s ranks with %s (%s, %d px input)", method, model.spec.name, path, size)
+    return out
