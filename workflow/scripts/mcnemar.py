@@ -16,7 +16,7 @@ stage = Stage(smk, "collect_trial")
 outcomes = pd.concat([read_parquet(p) for p in smk.input.outcomes], ignore_index=True)
 views = pd.concat([read_parquet(p) for p in smk.input.views], ignore_index=True)
 cands = pd.concat([read_parquet(p) for p in smk.input.candidates], ignore_index=True)
-stage.write_parquet(outcomes, smk.output.outcomes, TRIAL.OUTCOME_SCHEMA)
+stage.write_parquet(outcomes, smk.output.outcomes, TRIAL.TRIAL_OUTCOME_SCHEMA)
 table = MC.compare(PO.paired(outcomes), TM.PAIRS, TV.TABLE_5_5_EFFECT, thesis=TV.TABLE_5_5, thesis_p=TV.TABLE_5_5_P)
 stage.write_parquet(table, smk.output.mcnemar)
 with atomic_path(smk.output.markdown) as tmp:

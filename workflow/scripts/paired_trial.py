@@ -30,7 +30,7 @@ out = TRIAL.run_shard(
     metadata={"seed": str(stage.seed)},
     log=stage.log,
 )
-stage.write_parquet(out["outcomes"], smk.output.outcomes, TRIAL.OUTCOME_SCHEMA)
+stage.write_parquet(out["outcomes"], smk.output.outcomes, TRIAL.TRIAL_OUTCOME_SCHEMA)
 stage.write_parquet(out["scenes"], smk.output.scenes)
 stage.write_parquet(out["views"], smk.output.views, SV.VIEW_SCHEMA)
 stage.write_parquet(out["candidates"], smk.output.candidates)

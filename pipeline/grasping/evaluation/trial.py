@@ -308,7 +308,7 @@ def execute(
     return merged
 
 
-OUTCOME_SCHEMA = pa.schema(
+TRIAL_OUTCOME_SCHEMA = pa.schema(
     list(PICK_SCHEMA)
     + [
         ("object_id", pa.string()),
@@ -384,4 +384,4 @@ def run_shard(
     log.info("shard %d: %d scenes, %d candidates (%.0f %% feasible); success by method: %s", shard, len(scenes),
              len(cands), 100 * float(cands["feasible"].mean()) if len(cands) else 0.0,
              outcomes.groupby("method")["success"].mean().round(3).to_dict())  # fmt: skip
-    return {"scenes": scenes, "views": views, "candidates": cands, "outcomes": outcomes[OUTCOME_SCHEMA.names]}
+    return {"scenes": scenes, "views": views, "candidates": cands, "outcomes": outcomes[TRIAL_OUTCOME_SCHEMA.names]}

@@ -108,7 +108,7 @@ def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
         catalog.loc[catalog["split"] == "test", "object_id"]
     )
     assert np.allclose([a[0] for a in scenes["cam_azimuth"]], sim["robot_camera"]["azimuth"])
-    assert len(o) == 2 * 3 and set(o.columns) == set(TRIAL.OUTCOME_SCHEMA.names)
+    assert len(o) == 2 * 3 and set(o.columns) == set(TRIAL.TRIAL_OUTCOME_SCHEMA.names)
     stub, copy = o[o.method == "stub"].set_index("scene_id"), o[o.method == "copy"].set_index("scene_id")
     # identical rankings pick the same grasp, which runs once: both get its outcome, both marked shared
     assert (stub["candidate_id"] == copy["candidate_id"]).all()
