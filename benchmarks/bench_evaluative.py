@@ -30,7 +30,8 @@ import torch  # noqa: E402
 import torch.nn.functional as F  # noqa: E402
 
 from pipeline.grasping.evaluative.networks import ModelSpec, network  # noqa: E402
-from pipeline.grasping.evaluative.training import TrainConfig, epoch_order, stem_features, train
+from pipeline.grasping.evaluative.preprocessing import stem_features
+from pipeline.grasping.evaluative.training import TrainConfig, epoch_order, train
 from tests.helpers.grasp_data import synthetic_grasp_data
 
 

@@ -131,10 +131,10 @@ def test_unsealed_files_of_older_runs_or_users_still_load(tmp_path):
 
 
 def test_pipeline_readers_check_models_weights_and_logs(tmp_path):
-    """The readers that matter: GM models (generative.load_model), EM weights (training.load_model / load_state,
+    """The readers that matter: GM models (generative.load_model), EM weights (model_files.load_model / load_state,
     evaluative.load_backbone_state_dict) and the MCAP readers; each refuses a damaged file, naming it."""
+    from pipeline.grasping.evaluative import model_files as MF
     from pipeline.grasping.evaluative import networks as EV
-    from pipeline.grasping.evaluative import training as TRN
     from pipeline.grasping.generative import model as G
 
     # the digest is checked before the arrays are read, so any sealed npz shows the GM reader's check
@@ -147,11 +147,11 @@ def test_pipeline_readers_check_models_weights_and_logs(tmp_path):
     spec = EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch")
     model = EV.build_model(spec, seed=0)
     weights = tmp_path / "em1.pt"
-    TRN.save_model(weights, model)
-    loaded = TRN.load_model(weights).state_dict()
+    MF.save_model(weights, model)
+    loaded = MF.load_model(weights).state_dict()
     assert all(torch.equal(loaded[k], v) for k, v in model.state_dict().items())
-    for reader in (TRN.load_model, TRN.load_state, lambda p: EV.load_backbone_state_dict(model, p)):
-        TRN.save_model(weights, model)
+    for reader in (MF.load_model, MF.load_state, lambda p: EV.load_backbone_state_dict(model, p)):
+        MF.save_model(weights, model)
         _flip(weights, weights.stat().st_size // 2)
         with pytest.raises(CorruptFileError, match="corrupted PyTorch file .*em1.pt"):
             reader(weights)
@@ -253,17 +253,18 @@ def test_killed_rollout_rerun_equals_an_uninterrupted_run(killed_and_whole):
 @pytest.mark.dag
 def test_killed_training_resumes_from_its_checkpoint_and_equals_an_uninterrupted_run(killed_and_whole):
     from pipeline.grasping.evaluative import dataset as DS
+    from pipeline.grasping.evaluative import model_files as MF
     from pipeline.grasping.evaluative import training as TRN
 
     killed, whole, after, resumed_log = killed_and_whole
     assert f"em1: resuming from {CKPT} after epoch {after}" in resumed_log, resumed_log[-2000:]
     assert f"em1 epoch {after}/{EPOCHS}" not in resumed_log and f"em1 epoch {after + 1}/{EPOCHS}" in resumed_log
     _same_table(killed / TRAIN_LOG, whole / TRAIN_LOG)
-    sk, mk = TRN.load_state(killed / WEIGHTS)
-    sw, mw = TRN.load_state(whole / WEIGHTS)
+    sk, mk = MF.load_state(killed / WEIGHTS)
+    sw, mw = MF.load_state(whole / WEIGHTS)
     assert sk.keys() == sw.keys() and mk == mw
     assert all(torch.equal(sk[k], sw[k]) for k in sk), "final weights differ after the resume"
     data = DS.load_grasp_data(whole / UPSTREAM[1], whole / "results/grasping/dataset/train_views.parquet", "train")
-    pk, pw = TRN.predict(TRN.load_model(killed / WEIGHTS), data), TRN.predict(TRN.load_model(whole / WEIGHTS), data)
+    pk, pw = TRN.predict(MF.load_model(killed / WEIGHTS), data), TRN.predict(MF.load_model(whole / WEIGHTS), data)
     np.testing.assert_array_equal(pk, pw)
     assert not (killed / CKPT).exists() and not (whole / CKPT).exists(), "the finished job removes its checkpoint"

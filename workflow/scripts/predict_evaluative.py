@@ -6,6 +6,8 @@ import torch
 
 from pipeline.core.stage import Stage
 from pipeline.grasping.evaluative import dataset as DS
+from pipeline.grasping.evaluative import model_files as MF
+from pipeline.grasping.evaluative import preprocessing as PP
 from pipeline.grasping.evaluative import training as TRN
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
@@ -13,7 +15,7 @@ model_name, split = smk.wildcards.model, smk.wildcards.split
 stage = Stage(smk, "predict", model_name, split)
 torch.set_num_threads(int(smk.params.evaluative["threads"]))
 data = DS.load_grasp_data(smk.input.grasps, smk.input.views)
-p = TRN.predict(TRN.load_model(smk.input.weights, TRN.select_device()), data)
+p = TRN.predict(MF.load_model(smk.input.weights, PP.select_device()), data)
 out = pd.DataFrame({"scene_id": data.rows["scene_id"], "candidate_id": data.rows["candidate_id"], "p_success": p})
 schema = pa.schema([("scene_id", pa.string()), ("candidate_id", pa.int32()), ("p_success", pa.float64())])
 stage.log.info("%s on %s: %d grasps, mean p_success %.3f", model_name, split, len(out), out.p_success.mean())

@@ -6,6 +6,8 @@ from pathlib import Path
 
 from pipeline.core.stage import Stage
 from pipeline.grasping.evaluative import dataset as DS
+from pipeline.grasping.evaluative import model_files as MF
+from pipeline.grasping.evaluative import pretraining as PRE
 from pipeline.grasping.evaluative import training as TRN
 from pipeline.objects.classes import CLASSES
 
@@ -21,9 +23,9 @@ train = DS.views_only(
 val = DS.views_only(DS.load_grasp_data(smk.input.grasps, smk.input.views, "val", all_views=True), pre["max_views"], rng)
 config = TRN.TrainConfig(epochs=pre["epochs"], batch_size=pre["batch_size"], lr=pre["lr"], patience=0,
                         seed=stage.seed, threads=p["threads"])  # fmt: skip
-state, metrics = TRN.pretrain_backbone(model, p["width"], p["image_size"], train, val, config, n_classes=len(CLASSES),
+state, metrics = PRE.pretrain_backbone(model, p["width"], p["image_size"], train, val, config, n_classes=len(CLASSES),
                                       checkpoint=smk.params.checkpoint, logger=stage.log)  # fmt: skip
-TRN.save_state(smk.output.weights, state, {"model": model, "width": p["width"], "image_size": p["image_size"],
+MF.save_state(smk.output.weights, state, {"model": model, "width": p["width"], "image_size": p["image_size"],
                                            "views": len(train.images), "val_views": len(val.images)})  # fmt: skip
 stage.write_parquet(metrics, smk.output.table, model=model, views=len(train.images), val_views=len(val.images))
 Path(smk.params.checkpoint).unlink(missing_ok=True)  # done: a later run with other settings starts afresh

@@ -90,14 +90,16 @@ def trial_data(cands: pd.DataFrame, view: Mapping[str, Any], image_size: int) ->
 
 def network_rankers(weights: Mapping[str, str | Path], log: logging.Logger = LOG) -> dict[str, Ranker]:
     """Rankers of the evaluative methods from their weights ({"gea1": em1.pt, ...}): the network rebuilt from the
-    file (`pipeline.grasping.evaluative.training.load_model`, weights_only) and `predict(model, data)` on `trial_data`."""
+    file (`pipeline.grasping.evaluative.model_files.load_model`, weights_only) and `predict(model, data)` on
+    `trial_data`."""
     if not weights:
         return {}
+    from pipeline.grasping.evaluative import model_files as MF
     from pipeline.grasping.evaluative import training as TRN
 
     out = {}
     for method, path in weights.items():
-        model = TRN.load_model(path)
+        model = MF.load_model(path)
         size = int(model.spec.image_size)
         out[method] = network_ranker(TRN.predict, model, lambda c, v, size=size: trial_data(c, v, size))
         log.info("%s ranks with %s (%s, %d px input)", method, model.spec.name, path, size)

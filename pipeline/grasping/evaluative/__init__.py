@@ -2,5 +2,8 @@
 
 - `dataset`: the balanced training table of executed grasps, each in the camera frame of its view (5.5);
 - `networks`: EM1 (VGG-16 based, 5.3.1, Figure 5.5) and EM2 (ResNet-50 based, 5.3.2, Figure 5.6);
-- `training`: the Eq. 5.9 loss, training with checkpoints, backbone pretraining, prediction, model files.
+- `preprocessing`: the device, the networks' normalised image input, the frozen part's features per view;
+- `model_files`: state dicts with metadata, sealed; a model file rebuilds its network;
+- `training`: the Eq. 5.9 loss, the epoch loop with checkpoints (shared with pretraining), prediction;
+- `pretraining`: the backbone pretraining of the `pretrain` initialisation.
 """

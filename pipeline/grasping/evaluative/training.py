@@ -1,10 +1,7 @@
-"""Training and prediction of the evaluative networks EM1/EM2 (thesis 5.3, Eq. 5.9, 5.5) and backbone pretraining.
+"""Training and prediction of the evaluative networks EM1/EM2 (thesis 5.3, Eq. 5.9, 5.5): the shared epoch loop.
 
-Public API (everything a workflow script needs):
+The evaluative package's API for the workflow scripts (this module, unless named):
 
-    ModelSpec(name="em1", width=1.0, image_size=224, init="pretrain")       # pipeline.grasping.evaluative.networks
-    build_model(spec, backbone=None, seed=0) -> EvaluativeNet                  # pipeline.grasping.evaluative.networks
-    load_backbone_state_dict(model, path_or_dict) -> None                      # pipeline.grasping.evaluative.networks
     TrainConfig(epochs=20, batch_size=64, lr=1e-4, weight_decay=0.0, optimizer="adam", momentum=0.9,
                 patience=5, seed=0, threads=None, stem_batch=64)
     train(model, train_data, val_data=None, config=TrainConfig(), checkpoint=None, logger=None, callback=None)
@@ -12,19 +9,22 @@ Public API (everything a workflow script needs):
                                            val_recall_failure, images_per_s, seconds, device])
     predict(model_or_path, data, batch_size=256, view_batch=64) -> np.ndarray float64 (N,) P(success)
     pretrain_backbone(arch, width, image_size, train_data, val_data=None, config=TrainConfig(), n_classes=None,
-                      checkpoint=None, logger=None, callback=None)
+                      checkpoint=None, logger=None, callback=None)                 # .pretraining
         -> (backbone_state_dict, metrics: DataFrame[epoch, train_loss, train_acc, val_loss, val_acc,
                                                     images_per_s, seconds, device])
-    save_state(path, state_dict, meta) -> Path          # atomic; meta is JSON-able (spec, config, ...)
-    load_state(path) -> (state_dict, meta)              # checked, then torch.load(weights_only=True)
-    save_model(path, model, **meta) -> Path             # save_state with meta["spec"] = model.spec
-    load_model(path, device=None) -> EvaluativeNet      # rebuilt from the file alone (eval mode)
-    preprocess(images_uint8, image_size, device=None) -> Tensor   # (U,S,S,3) uint8 -> (U,3,s,s) normalised
-    stem_features(model, images_uint8, device, batch=64, logger=None, store=None) -> Tensor  # frozen part, per view
-    select_device() -> torch.device                     # CUDA when available, else CPU
-    synthetic_grasp_data(n_views=32, grasps_per_view=8, size=64, seed=0, n_classes=2) -> GraspData  # tests
-    network(spec) -> EvaluativeNet                      # pipeline.grasping.evaluative.networks: random weights, no loading
-    BackboneClassifier(arch, width, n_classes)          # pipeline.grasping.evaluative.networks: the pretrain network
+    save_state(path, state_dict, meta) -> Path          # .model_files; atomic; meta is JSON-able (spec, config, ...)
+    load_state(path) -> (state_dict, meta)              # .model_files; checked, then torch.load(weights_only=True)
+    save_model(path, model, **meta) -> Path             # .model_files; save_state with meta["spec"] = model.spec
+    load_model(path, device=None) -> EvaluativeNet      # .model_files; rebuilt from the file alone (eval mode)
+    preprocess(images_uint8, image_size, device=None) -> Tensor   # .preprocessing; (U,S,S,3) uint8 -> (U,3,s,s)
+    stem_features(model, images_uint8, device, batch=64, logger=None, store=None) -> Tensor  # .preprocessing
+    select_device() -> torch.device                     # .preprocessing; CUDA when available, else CPU
+    ModelSpec(name="em1", width=1.0, image_size=224, init="pretrain")       # .networks
+    build_model(spec, backbone=None, seed=0) -> EvaluativeNet                  # .networks
+    load_backbone_state_dict(model, path_or_dict) -> None                      # .networks
+    network(spec) -> EvaluativeNet                      # .networks: random weights, no loading
+    BackboneClassifier(arch, width, n_classes)          # .networks: the pretrain network
+    synthetic_grasp_data(n_views=32, grasps_per_view=8, size=64, seed=0, n_classes=2)  # tests/helpers/grasp_data.py
 
 Training (Eq. 5.9): the two-way softmax cross-entropy, each grasp weighted by `GraspData.weight`, averaged over the
 weights of a batch. The frozen layers (EM1: conv1_1-conv4_3 with pool1-4; EM2: conv1-conv4_x) are constant, so
@@ -59,33 +59,11 @@ from torch import nn
 from pipeline.core.formats import load_torch, save_torch
 from pipeline.core.sealing import CorruptFileError
 from pipeline.grasping.evaluative.dataset import GraspData
-from pipeline.grasping.evaluative.networks import (
-    ARCH,
-    IMAGENET_MEAN,
-    IMAGENET_STD,
-    BackboneClassifier,
-    EvaluativeNet,
-    ModelSpec,
-    build_model,
-    load_backbone_state_dict,
-    network,
-)
+from pipeline.grasping.evaluative.model_files import cpu_state, load_model
+from pipeline.grasping.evaluative.networks import EvaluativeNet
+from pipeline.grasping.evaluative.preprocessing import preprocess, select_device, stem_features
 
-__all__ = [
-    "ModelSpec",
-    "TrainConfig",
-    "build_model",
-    "load_backbone_state_dict",
-    "load_model",
-    "load_state",
-    "predict",
-    "preprocess",
-    "pretrain_backbone",
-    "save_model",
-    "save_state",
-    "select_device",
-    "train",
-]
+__all__ = ["METRIC_COLUMNS", "TrainConfig", "epoch_order", "fit", "predict", "setup_run", "train"]
 
 LOG = logging.getLogger("pipeline.grasping.evaluative.training")
 METRIC_COLUMNS = [
@@ -100,7 +78,6 @@ METRIC_COLUMNS = [
     "seconds",
     "device",
 ]
-PRETRAIN_COLUMNS = ["epoch", "train_loss", "train_acc", "val_loss", "val_acc", "images_per_s", "seconds", "device"]
 CHECKPOINT_VERSION = 1
 
 
@@ -136,120 +113,15 @@ class TrainConfig:
 
 
 # ----------------------------------------------------------------------------------------------
-# Devices, determinism, preprocessing
+# Determinism
 # ----------------------------------------------------------------------------------------------
-def select_device() -> torch.device:
-    """CUDA when available, else CPU (recorded in the metrics)."""
-    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-
-
-def _setup(config: TrainConfig, device: torch.device) -> None:
+def setup_run(config: TrainConfig, device: torch.device) -> None:
+    """A training run's torch threads and seed; deterministic algorithms on the CPU."""
     if config.threads:
         torch.set_num_threads(int(config.threads))
     torch.manual_seed(config.seed)
     if device.type == "cpu":
         torch.use_deterministic_algorithms(True, warn_only=True)
-
-
-def preprocess(images: np.ndarray | torch.Tensor, image_size: int, device: torch.device | None = None) -> torch.Tensor:
-    """uint8 (U, S, S, 3) views -> float (U, 3, s, s) in [0, 1], normalised with ImageNet's per-channel mean/std.
-
-    Resized (bilinear, antialiased) when the stored side S differs from `image_size`.
-    """
-    x = torch.as_tensor(np.ascontiguousarray(images) if isinstance(images, np.ndarray) else images)
-    if device is not None:
-        x = x.to(device)
-    x = x.permute(0, 3, 1, 2).float().div_(255.0)
-    if x.shape[-1] != image_size or x.shape[-2] != image_size:
-        x = F.interpolate(x, size=(image_size, image_size), mode="bilinear", align_corners=False, antialias=True)
-    mean = torch.tensor(IMAGENET_MEAN, device=x.device).view(1, 3, 1, 1)
-    std = torch.tensor(IMAGENET_STD, device=x.device).view(1, 3, 1, 1)
-    return (x - mean) / std
-
-
-@torch.no_grad()
-def stem_features(
-    model: EvaluativeNet,
-    images: np.ndarray,
-    device: torch.device,
-    batch: int = 64,
-    logger: logging.Logger | None = None,
-    store: torch.device | str | None = None,
-) -> torch.Tensor:
-    """The frozen part's output for every view (V, C, h, w), computed once (eval mode, no gradients) on `device`.
-
-    Kept on `store`: by default `device`, except on CUDA when the whole cache would take more than half the free GPU
-    memory, where it stays in (pinned) CPU memory and batches are moved over as they are used.
-    """
-    was_training = model.training
-    model.eval()
-    t0 = time.monotonic()
-    feats: torch.Tensor | None = None
-    with torch.no_grad():
-        for i in range(0, len(images), batch):
-            f = model.stem(preprocess(images[i : i + batch], model.spec.image_size, device))
-            if feats is None:
-                nbytes = len(images) * f[0].numel() * f.element_size()
-                where = torch.device(store) if store is not None else device
-                if store is None and device.type == "cuda" and nbytes > 0.5 * torch.cuda.mem_get_info(device)[0]:
-                    where = torch.device("cpu")
-                pin = where.type == "cpu" and device.type == "cuda"
-                feats = torch.empty((len(images), *f.shape[1:]), dtype=f.dtype, device=where, pin_memory=pin)
-            feats[i : i + len(f)] = f.to(feats.device)
-    model.train(was_training)
-    if feats is None:
-        feats = torch.empty(0)
-    if logger is not None:
-        logger.info(
-            "frozen features of %d views: %s, %.0f MiB on %s, %.1f s",
-            len(images),
-            tuple(feats.shape[1:]),
-            feats.numel() * feats.element_size() / 2**20,
-            feats.device.type,
-            time.monotonic() - t0,
-        )
-    return feats
-
-
-# ----------------------------------------------------------------------------------------------
-# Saving and loading (state dicts only; weights_only=True)
-# ----------------------------------------------------------------------------------------------
-def _cpu(state: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    return {k: v.detach().to("cpu", copy=True) for k, v in state.items()}
-
-
-def _torch_save(path: str | os.PathLike, obj: object) -> Path:
-    # atomic and sealed: its SHA-256 in the zip comment, checked by `load_torch` before anything is unpickled
-    return save_torch(path, obj)
-
-
-def save_state(path: str | os.PathLike, state_dict: Mapping[str, torch.Tensor], meta: Mapping | None = None) -> Path:
-    """Write {"state_dict": tensors, "meta": JSON text} atomically; loadable with weights_only=True."""
-    return _torch_save(path, {"state_dict": _cpu(state_dict), "meta": json.dumps(dict(meta or {}), sort_keys=True)})
-
-
-def load_state(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict]:
-    """(state_dict, meta) from a `save_state` file; a bare state dict gives meta {}. The file is checked first
-    (`pipeline.core.formats.load_torch`: a corrupted one raises CorruptFileError and is moved aside)."""
-    obj = load_torch(path)
-    if isinstance(obj, Mapping) and "state_dict" in obj:
-        return dict(obj["state_dict"]), json.loads(obj.get("meta") or "{}")
-    return dict(obj), {}
-
-
-def save_model(path: str | os.PathLike, model: EvaluativeNet, **meta: object) -> Path:
-    """`save_state` with the network's spec in the metadata, so `load_model` rebuilds it from the file alone."""
-    return save_state(path, model.state_dict(), {"spec": model.spec.to_dict(), **meta})
-
-
-def load_model(path: str | os.PathLike, device: torch.device | str | None = None) -> EvaluativeNet:
-    """The network saved by `save_model` (or `save_state` with meta["spec"]), in eval mode."""
-    state, meta = load_state(path)
-    if "spec" not in meta:
-        raise ValueError(f"{path}: no model spec in the file's metadata (write it with save_model)")
-    model = network(ModelSpec(**meta["spec"]))
-    model.load_state_dict(state)
-    return model.to(device or "cpu").eval()
 
 
 # ----------------------------------------------------------------------------------------------
@@ -296,7 +168,7 @@ def _read_checkpoint(ckpt: Path | None, key: dict) -> dict | None:
     return c
 
 
-def _fit(
+def fit(
     *,
     what: str,
     model: nn.Module,
@@ -359,7 +231,7 @@ def _fit(
         v = row["val_loss"]
         if evaluate is None or v < best_val:
             best_val, bad = (v if evaluate is not None else math.inf), 0
-            best_state = _cpu(model.state_dict())
+            best_state = cpu_state(model.state_dict())
         else:
             bad += 1
         if config.patience and evaluate is not None and bad >= config.patience:
@@ -378,12 +250,12 @@ def _fit(
             " | early stop" if done else "",
         )
         if ckpt is not None:
-            _torch_save(
+            save_torch(  # atomic and sealed, as the model files
                 ckpt,
                 {
                     "version": CHECKPOINT_VERSION,
                     "key": json.dumps(key),
-                    "model": _cpu(model.state_dict()),
+                    "model": cpu_state(model.state_dict()),
                     "optimizer": opt.state_dict(),
                     "epoch": epoch,
                     "torch_rng": torch.get_rng_state(),
@@ -397,7 +269,7 @@ def _fit(
         if callback is not None:
             callback(row)
     if best_state is None:
-        best_state = _cpu(model.state_dict())
+        best_state = cpu_state(model.state_dict())
     model.load_state_dict(best_state)
     df = pd.DataFrame(rows, columns=columns)
     df["epoch"] = df["epoch"].astype("int64")
@@ -487,7 +359,7 @@ def train(
     """
     logger = logger or LOG
     device = select_device()
-    _setup(config, device)
+    setup_run(config, device)
     model.to(device)
     spec = model.spec
     grasp, label, weight, view_index = _grasp_tensors(train_data, device)
@@ -532,7 +404,7 @@ def train(
     def evaluate() -> dict:
         return _binary_metrics(_logits(model, val_data, device, 256, config.stem_batch, val_cache), val_data)
 
-    return _fit(
+    return fit(
         what=spec.name,
         model=model,
         n_train=len(train_data),
@@ -557,89 +429,3 @@ def predict(
     device = next(model.parameters()).device
     logits = _logits(model, data, device, batch_size, view_batch)
     return torch.softmax(logits.double(), 1)[:, 1].cpu().numpy()
-
-
-# ----------------------------------------------------------------------------------------------
-# Backbone pretraining (the `pretrain` initialisation)
-# ----------------------------------------------------------------------------------------------
-def pretrain_backbone(
-    arch: str,
-    width: float,
-    image_size: int,
-    train_data: GraspData,
-    val_data: GraspData | None = None,
-    config: TrainConfig = TrainConfig(),
-    n_classes: int | None = None,
-    checkpoint: str | os.PathLike | None = None,
-    logger: logging.Logger | None = None,
-    callback: Callable[[dict], None] | None = None,
-) -> tuple[dict[str, torch.Tensor], pd.DataFrame]:
-    """Train a `BackboneClassifier` to predict each view's object class (`view_class`); returns its backbone.
-
-    `arch` is "vgg16"/"resnet50" (or "em1"/"em2"). The returned state dict has torchvision's backbone names and
-    loads into EM1/EM2 of the same width with `build_model(spec, backbone=...)`, which then freezes it.
-    """
-    logger = logger or LOG
-    arch = ARCH.get(arch, arch)
-    device = select_device()
-    _setup(config, device)
-    classes = np.asarray(train_data.view_class, dtype=np.int64)
-    n_classes = int(n_classes or (int(classes.max()) + 1 if len(classes) else 1))
-    torch.manual_seed(config.seed)
-    model = BackboneClassifier(arch, width, n_classes).to(device)
-    y = torch.as_tensor(classes, device=device)
-    images = train_data.images
-    logger.info(
-        "pretrain %s (width %s, %d px) on %s: %d views, %d classes",
-        arch,
-        width,
-        image_size,
-        device.type,
-        len(images),
-        n_classes,
-    )
-
-    def step(idx: np.ndarray) -> tuple[float, float, float]:
-        logits = model(preprocess(images[np.sort(idx)], image_size, device))
-        target = y[torch.as_tensor(np.sort(idx), device=device)]
-        loss = F.cross_entropy(logits, target, reduction="sum")
-        (loss / len(idx)).backward()
-        return float(loss.detach()), float((logits.argmax(1) == target).sum()), float(len(idx))
-
-    @torch.no_grad()
-    def evaluate() -> dict:
-        model.eval()
-        yv = torch.as_tensor(np.asarray(val_data.view_class, dtype=np.int64), device=device)
-        logits = torch.cat(
-            [
-                model(preprocess(val_data.images[i : i + config.stem_batch], image_size, device))
-                for i in range(0, len(val_data.images), config.stem_batch)
-            ]
-        )
-        model.train()
-        return {
-            "val_loss": float(F.cross_entropy(logits, yv)),
-            "val_acc": float((logits.argmax(1) == yv).float().mean()),
-        }
-
-    meta = {"arch": arch, "width": width, "image_size": image_size, "n_classes": n_classes, "n_views": len(images)}
-    _, metrics = _fit(
-        what=f"pretrain_{arch}",
-        model=model,
-        n_train=len(images),
-        step=step,
-        evaluate=evaluate if val_data is not None and len(val_data.images) else None,
-        config=config,
-        device=device,
-        meta=meta,
-        columns=PRETRAIN_COLUMNS,
-        checkpoint=checkpoint,
-        logger=logger,
-        callback=callback,
-    )
-    return model.backbone_state_dict(), metrics
-
-
-# ----------------------------------------------------------------------------------------------
-# Synthetic data (tests, benchmarks)
-# ----------------------------------------------------------------------------------------------

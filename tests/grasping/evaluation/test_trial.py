@@ -150,11 +150,11 @@ def test_disagreements_order_and_figure(tmp_path):
 
 def test_network_ranker_scores_every_candidate(tmp_path):
     """gea1 through the evaluative package's API: a small EM1 saved and loaded (weights_only), scores in [0, 1]."""
+    from pipeline.grasping.evaluative import model_files as MF
     from pipeline.grasping.evaluative import networks as EV
-    from pipeline.grasping.evaluative import training as TRN
 
     net = EV.network(EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch"))
-    path = TRN.save_model(tmp_path / "em1.pt", net)
+    path = MF.save_model(tmp_path / "em1.pt", net)
     ranker = TM.network_rankers({"gea1": path})["gea1"]
     cands = _table([_candidate([0, 0, 0.3 + 0.01 * i]) for i in range(4)]).assign(grasp_type_index=[0, 1, 2, 3])
     img = np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8)

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import torch
 
+from pipeline.grasping.evaluative.model_files import save_state
 from pipeline.grasping.evaluative.networks import (
     EM1,
     EM2,
@@ -25,7 +26,8 @@ from pipeline.grasping.evaluative.networks import (
     load_backbone_state_dict,
     network,
 )
-from pipeline.grasping.evaluative.training import predict, preprocess, save_state
+from pipeline.grasping.evaluative.preprocessing import preprocess
+from pipeline.grasping.evaluative.training import predict
 from tests.helpers.grasp_data import synthetic_grasp_data
 
 LAYOUT = json.loads((Path(__file__).parents[2] / "data" / "torchvision_layout.json").read_text())["models"]

@@ -12,22 +12,11 @@ import pandas as pd
 import pytest
 import torch
 
-from pipeline.grasping.evaluative.networks import ModelSpec, build_model, network
-from pipeline.grasping.evaluative.training import (
-    IMAGENET_MEAN,
-    IMAGENET_STD,
-    METRIC_COLUMNS,
-    TrainConfig,
-    load_model,
-    load_state,
-    predict,
-    preprocess,
-    pretrain_backbone,
-    save_model,
-    save_state,
-    stem_features,
-    train,
-)
+from pipeline.grasping.evaluative.model_files import load_model, load_state, save_model, save_state
+from pipeline.grasping.evaluative.networks import IMAGENET_MEAN, IMAGENET_STD, ModelSpec, build_model, network
+from pipeline.grasping.evaluative.preprocessing import preprocess, stem_features
+from pipeline.grasping.evaluative.pretraining import pretrain_backbone
+from pipeline.grasping.evaluative.training import METRIC_COLUMNS, TrainConfig, predict, train
 from tests.helpers.grasp_data import synthetic_grasp_data
 
 SMALL = dict(width=0.125, image_size=32)
