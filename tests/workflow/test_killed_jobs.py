@@ -147,11 +147,11 @@ def test_pipeline_readers_check_models_weights_and_logs(tmp_path):
     spec = EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch")
     model = EV.build_model(spec, seed=0)
     weights = tmp_path / "em1.pt"
-    MF.save_model(weights, model)
+    MF.save_model(model, weights)
     loaded = MF.load_model(weights).state_dict()
     assert all(torch.equal(loaded[k], v) for k, v in model.state_dict().items())
     for reader in (MF.load_model, MF.load_state, lambda p: EV.load_backbone_state_dict(model, p)):
-        MF.save_model(weights, model)
+        MF.save_model(model, weights)
         _flip(weights, weights.stat().st_size // 2)
         with pytest.raises(CorruptFileError, match="corrupted PyTorch file .*em1.pt"):
             reader(weights)

@@ -39,7 +39,7 @@ def load_state(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict]:
     return dict(obj), {}
 
 
-def save_model(path: str | os.PathLike, model: EvaluativeNet, **meta: object) -> Path:
+def save_model(model: EvaluativeNet, path: str | os.PathLike, **meta: object) -> Path:
     """`save_state` with the network's spec in the metadata, so `load_model` rebuilds it from the file alone."""
     return save_state(path, model.state_dict(), {"spec": model.spec.to_dict(), **meta})
 

@@ -14,7 +14,7 @@ The evaluative package's API for the workflow scripts (this module, unless named
                                                     images_per_s, seconds, device])
     save_state(path, state_dict, meta) -> Path          # .model_files; atomic; meta is JSON-able (spec, config, ...)
     load_state(path) -> (state_dict, meta)              # .model_files; checked, then torch.load(weights_only=True)
-    save_model(path, model, **meta) -> Path             # .model_files; save_state with meta["spec"] = model.spec
+    save_model(model, path, **meta) -> Path             # .model_files; save_state with meta["spec"] = model.spec
     load_model(path, device=None) -> EvaluativeNet      # .model_files; rebuilt from the file alone (eval mode)
     preprocess(images_uint8, image_size, device=None) -> Tensor   # .preprocessing; (U,S,S,3) uint8 -> (U,3,s,s)
     stem_features(model, images_uint8, device, batch=64, logger=None, store=None) -> Tensor  # .preprocessing

@@ -154,7 +154,7 @@ def test_network_ranker_scores_every_candidate(tmp_path):
     from pipeline.grasping.evaluative import networks as EV
 
     net = EV.network(EV.ModelSpec(name="em1", width=0.0625, image_size=32, init="scratch"))
-    path = MF.save_model(tmp_path / "em1.pt", net)
+    path = MF.save_model(net, tmp_path / "em1.pt")
     ranker = TM.network_rankers({"gea1": path})["gea1"]
     cands = _table([_candidate([0, 0, 0.3 + 0.01 * i]) for i in range(4)]).assign(grasp_type_index=[0, 1, 2, 3])
     img = np.random.default_rng(0).integers(0, 255, (64, 64, 3), dtype=np.uint8)

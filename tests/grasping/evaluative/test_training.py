@@ -143,7 +143,7 @@ def test_weighted_loss_ignores_zero_weight_grasps():
 def test_state_files_load_with_weights_only(tmp_path):
     data = synthetic_grasp_data(5, 3, 32, seed=4)
     model = small_model("em2", "pretrain").eval()
-    path = save_model(tmp_path / "em2.pt", model, epochs=3)
+    path = save_model(model, tmp_path / "em2.pt", epochs=3)
     raw = torch.load(path, weights_only=True)  # plain tensors and text, nothing pickled
     assert set(raw) == {"state_dict", "meta"}
     state, meta = load_state(path)
