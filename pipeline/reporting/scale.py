@@ -90,7 +90,7 @@ def _grasps(c: Mapping[str, Any], split: str) -> int:
 
 
 @dataclass(frozen=True)
-class Stage:
+class StageCost:
     """How one rule's work grows with the profile: its jobs (keys as in its benchmark/log file names), the units
     of one job, the relative cost of one unit, its threads, and the results it writes (globs under results/)."""
 
@@ -112,15 +112,15 @@ def _datasets(key: str) -> Callable[[Mapping[str, Any]], list[str]]:
 _NETWORK = {"cost": network_cost, "threads": lambda c: c["evaluative"]["threads"]}
 
 
-STAGES: tuple[Stage, ...] = (
-    Stage(
+STAGES: tuple[StageCost, ...] = (
+    StageCost(
         "extract_features",
         "image",
         lambda c: list(c["shapes"]["datasets"][:5]),
         _images,
         outputs=("chop/*/layer1.parquet", "chop/*/layer1_images.parquet"),
     ),
-    Stage(
+    StageCost(
         "mine_layer",
         "training image",
         lambda c: list(c["shapes"]["datasets"][:5]),
@@ -128,42 +128,42 @@ STAGES: tuple[Stage, ...] = (
         outputs=("chop/*/layers/*/*",),
         note="one job per (dataset, layer), layers summed; pairwise statistics grow faster than linearly",
     ),
-    Stage(
+    StageCost(
         "infer",
         "image",
         _datasets("infer_datasets"),
         _images,
         outputs=("chop/*/inference.parquet", "chop/*/inference_edges.parquet"),
     ),
-    Stage(
+    StageCost(
         "classify",
         "image x repeat",
         _datasets("classify_datasets"),
         lambda c, d: _images(c, d) * c["chop_eval"]["classify"]["repeats"],
         outputs=("chop/*/classification*",),
     ),
-    Stage(
+    StageCost(
         "growth",
         "unit count",
         lambda c: list(c["chop_eval"]["growth"]["experiments"]),
         lambda c, e: sum(c["chop_eval"]["growth"]["units"]),
         outputs=("chop/growth/*",),
     ),
-    Stage(
+    StageCost(
         "or_ablation",
         "image",
         lambda c: ["or_ablation"],
         lambda c, k: c["chop_eval"]["or_ablation"]["train_images"] + c["chop_eval"]["or_ablation"]["test_images"],
         outputs=("chop/or_ablation*",),
     ),
-    Stage(
+    StageCost(
         "make_objects",
         "object",
         lambda c: ["make_objects"],
         lambda c, k: sum(c["objects"]["counts"].values()),
         outputs=("objects/objects.parquet", "objects/meshes.parquet"),
     ),
-    Stage(
+    StageCost(
         "decompose_mesh",
         "object",
         lambda c: [f"object{i}" for i in range(sum(c["objects"]["counts"].values()))],
@@ -172,7 +172,7 @@ STAGES: tuple[Stage, ...] = (
         outputs=("objects/*/mesh.obj", "objects/*/convex/*", "objects/*/model.xml", "objects/*/decomposition.json"),
         note="one job per object; CoACD settings: estimated factor",
     ),
-    Stage(
+    StageCost(
         "object_silhouettes",
         "silhouette",
         lambda c: ["objects"],
@@ -183,7 +183,7 @@ STAGES: tuple[Stage, ...] = (
         ),
         outputs=("shapes/objects/*",),
     ),
-    Stage(
+    StageCost(
         "demonstrate",
         "job",
         lambda c: ["demonstrate"],
@@ -191,18 +191,18 @@ STAGES: tuple[Stage, ...] = (
         threads=lambda c: c["grasping"]["demonstrate"]["threads"],
         outputs=("grasping/demo*",),
     ),
-    Stage("learn_generative", "job", lambda c: ["learn_generative"], lambda c, k: 1.0, outputs=("grasping/gm/*",)),
-    Stage(
+    StageCost("learn_generative", "job", lambda c: ["learn_generative"], lambda c, k: 1.0, outputs=("grasping/gm/*",)),
+    StageCost(
         "sample_scenes", "scene", _shards, lambda c, k: c["sim"]["scenes_per_shard"], outputs=("grasping/scenes/*/*",)
     ),
-    Stage(
+    StageCost(
         "render_views",
         "view",
         _shards,
         lambda c, k: c["sim"]["scenes_per_shard"] * c["sim"]["views_per_scene"],
         outputs=("grasping/views/*/*",),
     ),
-    Stage(
+    StageCost(
         "generate_grasps",
         "scene",
         _shards,
@@ -211,7 +211,7 @@ STAGES: tuple[Stage, ...] = (
         outputs=("grasping/candidates/*/*",),
         note="GM settings: cost model gm_cpu_s",
     ),
-    Stage(
+    StageCost(
         "rollout",
         "rollout",
         _shards,
@@ -219,14 +219,14 @@ STAGES: tuple[Stage, ...] = (
         threads=lambda c: c["sim"]["threads"],
         outputs=("grasping/rollouts/*/*",),
     ),
-    Stage(
+    StageCost(
         "generate_baseline",
         "scene",
         _test_shards,
         lambda c, k: c["sim"]["scenes_per_shard"],
         outputs=("grasping/baseline/candidates/*/*",),
     ),
-    Stage(
+    StageCost(
         "rollout_baseline",
         "rollout",
         _test_shards,
@@ -234,8 +234,8 @@ STAGES: tuple[Stage, ...] = (
         threads=lambda c: c["sim"]["threads"],
         outputs=("grasping/baseline/rollouts/*/*",),
     ),
-    Stage("build_dataset", "rollout", lambda c: list(SPLITS), _grasps, outputs=("grasping/dataset/*",)),
-    Stage(
+    StageCost("build_dataset", "rollout", lambda c: list(SPLITS), _grasps, outputs=("grasping/dataset/*",)),
+    StageCost(
         "pretrain_backbone",
         "view-epoch x network cost",
         lambda c: list(c["evaluative"]["models"]),
@@ -247,7 +247,7 @@ STAGES: tuple[Stage, ...] = (
         outputs=("grasping/models/*_backbone*",),
         note="CPU figure; the thesis profile is meant for a GPU",
     ),
-    Stage(
+    StageCost(
         "train",
         "grasp-epoch x network cost",
         lambda c: list(c["evaluative"]["models"]),
@@ -256,7 +256,7 @@ STAGES: tuple[Stage, ...] = (
         outputs=("grasping/models/*",),
         note="upper bound (early stopping, cached image pathway); CPU figure, meant for a GPU",
     ),
-    Stage(
+    StageCost(
         "predict",
         "grasp x network cost",
         lambda c: [f"{m}_test" for m in c["evaluative"]["models"]],
@@ -264,7 +264,7 @@ STAGES: tuple[Stage, ...] = (
         **_NETWORK,
         outputs=("grasping/predictions/*/*",),
     ),
-    Stage(
+    StageCost(
         "paired_trial",
         "scene",
         lambda c: [str(i) for i in range(int(c["trial"]["shards"]))],
@@ -304,7 +304,7 @@ def log_seconds(path: Path) -> float:
     return float((last - first) % 86400)
 
 
-def measure(stage: Stage, bench: Path, logs: Path, keys: list[str]) -> dict[str, float] | None:
+def measure(stage: StageCost, bench: Path, logs: Path, keys: list[str]) -> dict[str, float] | None:
     """CPU and wall seconds summed over the measured run's jobs of `stage`, the largest peak RSS; None if unmeasured."""
     files: set[Path] = set()  # a pattern may match every job's file (one per object id)
     for key in keys:
@@ -320,7 +320,7 @@ def measure(stage: Stage, bench: Path, logs: Path, keys: list[str]) -> dict[str,
     return {"cpu_s": df.cpu_s.sum(), "wall_s": df.wall_s.sum(), "max_rss_mb": df.max_rss_mb.max(), "files": len(df)}
 
 
-def storage_bytes(results: Path, stage: Stage) -> int:
+def storage_bytes(results: Path, stage: StageCost) -> int:
     return sum(p.stat().st_size for g in stage.outputs for p in results.glob(g) if p.is_file())
 
 
