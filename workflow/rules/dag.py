@@ -468,7 +468,7 @@ def grasping_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
 EVALUATIVE_KEYS = {
     # dataset.build_split: params image_size, val_fraction, balance
     "build_dataset": ("image_size", "val_fraction", "balance"),
-    # training.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
+    # pretraining.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
     "pretrain_backbone": ("width", "image_size", "threads", "pretrain"),
     # evaluative.ModelSpec(width, image_size, init) and training.TrainConfig
     "train": ("init", "width", "image_size", "epochs", "batch_size", "lr", "weight_decay", "patience", "threads"),

@@ -59,7 +59,7 @@ def scaled(channels: int, width: float) -> int:
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """What rebuilds a network: stored beside its weights (`training.save_state`)."""
+    """What rebuilds a network: stored beside its weights (`model_files.save_state`)."""
 
     name: str = "em1"  # em1 | em2
     width: float = 1.0
@@ -422,7 +422,7 @@ def load_backbone_state_dict(model: EvaluativeNet, source: str | os.PathLike | M
 
         source = load_torch(where)
         if isinstance(source, Mapping) and "state_dict" in source and isinstance(source["state_dict"], Mapping):
-            source = source["state_dict"]  # a file written by training.save_state
+            source = source["state_dict"]  # a file written by model_files.save_state
     own = {k: v for k, v in model.state_dict().items() if k.startswith(model.backbone_prefixes)}
     given = {k: v for k, v in source.items() if not k.startswith(model.ignored_prefixes)}
     missing = sorted(set(own) - set(given))
