@@ -1,9 +1,12 @@
 """Part II's simulated world (thesis Sections 5.3.3 and 5.4): hand, scenes, depth sensor, grasp executor.
 
 - `hand`: the Shadow hand on a floating wrist, waypoints, preshapes, batched forward kinematics;
-- `scenes`: scene sampling (object, placement, scale, weight, friction, cameras) and MjSpec composition;
+- `scenes`: the scene row (SCENE_SCHEMA) as MuJoCo state: MjSpec composition, settling, initial states;
+- `scene_sampling`: the random draws of scene rows (object, placement, scale, weight, friction, cameras);
 - `sensors`: the contact sensors of a scene and the layout of their readings;
-- `camera`: the Kinect-style depth sensor, object clouds, the colourised image (Figures 5.4, 5.8, 5.9);
+- `camera`: the depth sensor (intrinsics, GL and ray-cast frames), object clouds, one view end to end;
+- `depth_noise`: the Kinect-style noise model and projector shadow, the calibration shift (5.4, Figure 5.9);
+- `colourise`: the colourised image (depth, mean and Gaussian curvature; 5.3, Figure 5.4);
 - `rollout`: the open-loop executor on `mujoco.rollout`, outcomes, MCAP trajectories;
 - `scene_mcap`: a scene in Foxglove (table, support, object and hand links as `SceneUpdate` entities, the cloud,
   the depth and colourised images), for the rollouts', demonstrations' and trial's MCAP logs;

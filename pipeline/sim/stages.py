@@ -24,8 +24,10 @@ from pipeline.core.mcap import McapLog
 from pipeline.core.stage import progress
 from pipeline.sim import camera as C
 from pipeline.sim import candidates as K
+from pipeline.sim import depth_noise as DN
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
+from pipeline.sim import scene_sampling as SAMP
 from pipeline.sim import scenes as S
 from pipeline.sim.catalog import object_source, physics_kwargs
 from pipeline.sim.views import camera_record, decode_image, view_record
@@ -45,8 +47,8 @@ def sample_scenes(
     catalog: pd.DataFrame, sim: Mapping[str, Any], split: str, shard: int, rng: np.random.Generator, seed: int = 0
 ) -> pd.DataFrame:
     """The scene draws of one shard (no physics: `settle_scenes` completes the rows)."""
-    ranges = S.SceneRanges.from_config({**sim["scenes"], "views": sim["views_per_scene"]})
-    return S.sample_scenes(
+    ranges = SAMP.SceneRanges.from_config({**sim["scenes"], "views": sim["views_per_scene"]})
+    return SAMP.sample_scenes(
         catalog, int(sim["scenes_per_shard"]), rng, split=split, shard=shard, ranges=ranges, seed=seed
     )
 
@@ -115,9 +117,9 @@ def camera_scene(row: Mapping[str, Any], sim: Mapping[str, Any], root: str | Pat
 def render_view(cam, sim, rng, scene_id, v, reference, eye, target, az, el, dist, with_cloud=True):
     """One view of the camera's scene: noise draws (the same for every backend), the full view, the object cloud
     with its PCA normals where `with_cloud`; (VIEW_SCHEMA row, the view)."""
-    cam_cfg, intr, noise = sim["camera"], cam.intr, C.NoiseModel.from_config(sim["noise"])
+    cam_cfg, intr, noise = sim["camera"], cam.intr, DN.NoiseModel.from_config(sim["noise"])
     size, crop, depth_range = int(cam_cfg["image_size"]), int(cam_cfg["crop"]), tuple(cam_cfg["depth_range"])
-    fields = C.noise_fields(rng, (intr.height, intr.width), noise)
+    fields = DN.noise_fields(rng, (intr.height, intr.width), noise)
     view = C.full_view(cam, eye, target, fields, noise, size, crop, depth_range)
     if with_cloud:
         cloud = C.object_cloud(cam, view.frame, view.depth, fields, noise, int(cam_cfg["normal_neighbours"]))
@@ -142,7 +144,7 @@ def render_scene_views(
     az, el, dist = (list(row[k]) for k in ("cam_azimuth", "cam_elevation", "cam_distance"))
     views = list(range(len(eyes)))
     if robot_view:
-        rc = S.robot_camera(**{k: sim["robot_camera"][k] for k in ("azimuth", "elevation_deg", "distance")})
+        rc = SAMP.robot_camera(**{k: sim["robot_camera"][k] for k in ("azimuth", "elevation_deg", "distance")})
         eyes = np.vstack([eyes, S.camera_eye(rc["azimuth"], rc["elevation"], rc["distance"])])
         targets = np.vstack([targets, rc["target"]])
         az, el, dist = (

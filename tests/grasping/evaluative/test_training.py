@@ -12,22 +12,11 @@ import pandas as pd
 import pytest
 import torch
 
-from pipeline.grasping.evaluative.networks import ModelSpec, build_model, network
-from pipeline.grasping.evaluative.training import (
-    IMAGENET_MEAN,
-    IMAGENET_STD,
-    METRIC_COLUMNS,
-    TrainConfig,
-    load_model,
-    load_state,
-    predict,
-    preprocess,
-    pretrain_backbone,
-    save_model,
-    save_state,
-    stem_features,
-    train,
-)
+from pipeline.grasping.evaluative.model_files import load_model, load_state, save_model, save_state
+from pipeline.grasping.evaluative.networks import IMAGENET_MEAN, IMAGENET_STD, ModelSpec, build_model, network
+from pipeline.grasping.evaluative.preprocessing import preprocess, stem_features
+from pipeline.grasping.evaluative.pretraining import pretrain_backbone
+from pipeline.grasping.evaluative.training import METRIC_COLUMNS, TrainConfig, predict, train
 from tests.helpers.grasp_data import synthetic_grasp_data
 
 SMALL = dict(width=0.125, image_size=32)
@@ -154,7 +143,7 @@ def test_weighted_loss_ignores_zero_weight_grasps():
 def test_state_files_load_with_weights_only(tmp_path):
     data = synthetic_grasp_data(5, 3, 32, seed=4)
     model = small_model("em2", "pretrain").eval()
-    path = save_model(tmp_path / "em2.pt", model, epochs=3)
+    path = save_model(model, tmp_path / "em2.pt", epochs=3)
     raw = torch.load(path, weights_only=True)  # plain tensors and text, nothing pickled
     assert set(raw) == {"state_dict", "meta"}
     state, meta = load_state(path)
