@@ -75,9 +75,10 @@ def render_views(
     from pipeline.core.seeds import rng_for
     from pipeline.sim import camera as C
     from pipeline.sim.catalog import object_source
+    from pipeline.sim.depth_noise import NoiseModel
 
     intr = intrinsics or C.Intrinsics()
-    noise = noise or C.NoiseModel()
+    noise = noise or NoiseModel()
     rows = []
     for _, demo in demos[demos["found"].astype(bool)].iterrows():
         row = scene_of(demo)
