@@ -1,7 +1,7 @@
 """The package's floors (docs/architecture.md section 1): a lower floor never imports a higher one, `sim` never
 imports `grasping`, inside `grasping` the thesis's order 5.2 <- 5.3 <- 5.5-5.6 holds, there is no import circle, no
 private name crosses a module, each module has one alias across the repository, and no module passes 500 lines
-without saying why. Every import counts, function-level ones too."""
+without saying why. Every import counts, function-level ones too (for the floors, annotation-only ones as well)."""
 
 from __future__ import annotations
 
@@ -34,10 +34,24 @@ def module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def imports(path: Path) -> list[tuple[str, str, int]]:
-    """(imported module, imported name or '', line) of every `pipeline` import in a file, at any depth."""
+def _type_checking_only(tree: ast.AST) -> set[int]:
+    """ids of the nodes under `if TYPE_CHECKING:`: annotations only, never imported at run time."""
+    inside = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and getattr(node.test, "id", getattr(node.test, "attr", "")) == "TYPE_CHECKING":
+            inside |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    return inside
+
+
+def imports(path: Path, runtime: bool = False) -> list[tuple[str, str, int]]:
+    """(imported module, imported name or '', line) of every `pipeline` import in a file, at any depth; with
+    `runtime`, without those under `if TYPE_CHECKING:`."""
     out = []
-    for node in ast.walk(ast.parse(path.read_text())):
+    tree = ast.parse(path.read_text())
+    skip = _type_checking_only(tree) if runtime else set()
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
         if isinstance(node, ast.ImportFrom) and node.level == 0 and (node.module or "").startswith("pipeline"):
             out += [(node.module, a.name, node.lineno) for a in node.names]
         elif isinstance(node, ast.Import):
@@ -60,9 +74,10 @@ def floor(module: str) -> str:
 
 
 def edges(modules=MODULES) -> dict[str, set[str]]:
+    """The run-time import graph between modules."""
     graph = defaultdict(set)
     for mod, path in modules.items():
-        for target, name, _ in imports(path):
+        for target, name, _ in imports(path, runtime=True):
             graph[mod].add(resolve(target, name))
     return graph
 
