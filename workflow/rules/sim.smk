@@ -1,8 +1,8 @@
 # Part II simulation: scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
 # sample_scenes -> render_views -> generate_grasps -> rollout, each per (split, shard); seeds from
-# pipeline.core.seeds.derive_seed(seed, stage, split, shard). Science: pipeline/sim/{hand,scenes,camera,rollout}.py,
-# pipeline/grasping/{candidates,sources,gm_stages}.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py.
-# Config: the `sim` section. Docs: docs/simulation.md.
+# pipeline.core.seeds.derive_seed(seed, stage, split, shard). Science: pipeline/sim/ (hand, scene_sampling, scenes,
+# camera, depth_noise, colourise, candidates, rollout), pipeline/grasping/generative/{sources,stages}.py; stage
+# bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py. Config: the `sim` section. Docs: docs/simulation.md.
 
 SIM = f"{RESULTS}/grasping"
 SIM_SHARD = "{split}/{shard}"

@@ -1,8 +1,8 @@
 # The paired trial (thesis 5.6, Table 5.5, Figure 5.14): paired_trial[shard] (fresh scenes on the held-out objects,
 # the robot camera's reference view, GM candidates once, each method's top feasible grasp executed) ->
 # collect_trial (paired outcomes, McNemar tests, Figure 5.14 counterpart). Science: pipeline/grasping/evaluation/
-# {trial,feasibility,mcnemar}.py, pipeline/sim/scene_mcap.py; helpers: workflow/rules/dag.py ("paired trial").
-# Config: `trial`. Docs: docs/trial.md.
+# {trial,feasibility,trial_methods,paired_outcomes,mcnemar}.py, pipeline/sim/scene_mcap.py; helpers:
+# workflow/rules/dag.py ("paired trial"). Config: `trial`. Docs: docs/trial.md.
 
 PAIRED = f"{RESULTS}/grasping/paired"
 
