@@ -43,6 +43,7 @@ import pyarrow as pa
 
 from pipeline.core import transforms as T
 from pipeline.core.mcap import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
+from pipeline.core.stats import wilson
 from pipeline.sim import hand as H
 from pipeline.sim import sensors as SN
 from pipeline.sim.scenes import Scene, initial_state
@@ -386,16 +387,6 @@ def summarise(outcomes: pd.DataFrame) -> dict[str, Any]:
         "success_rate": s / n if n else float("nan"),
         "wilson95": [lo, hi],
     }
-
-
-def wilson(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """95 % Wilson score interval of a success rate."""
-    if n == 0:
-        return float("nan"), float("nan")
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z / (1 + z * z / n) * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return float(centre - half), float(centre + half)
 
 
 # ----------------------------------------------------------------------------------------------

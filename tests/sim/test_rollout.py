@@ -11,10 +11,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco loads: its renderer p
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from pipeline.core.mcap import McapLog, mcap_summary, read_mcap  # noqa: E402
+from pipeline.core.stats import wilson  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
@@ -88,6 +88,7 @@ def test_table_collision_flag(executor):
     low[:, 22] -= 0.08  # same grasp 8 cm lower: the thumb and forearm hit the table
     o = executor.run(sc, np.stack([w, low]), c).outcomes
     assert list(o.table_collision) == [False, True]
+    assert list(o.counted) == [True, False]  # 5.5: a grasp that touches the table is ignored, as the executor says
 
 
 def test_blow_up_is_a_recorded_outcome(executor, tmp_path, monkeypatch):
@@ -187,21 +188,24 @@ def test_contact_at_the_first_waypoint_is_flagged_and_not_counted(executor):
     assert any(p & hand and p & obj for p in pairs)
 
 
-def test_statistics_ignore_table_collisions_and_start_contacts():
-    """Section 5.5: grasps that collide with the table are ignored; so are grasps that start inside the object and
-    simulator blow-ups.  Dropped objects are failures."""
-    o = pd.DataFrame(
-        {
-            "outcome": ["success", "success", "failure", "dropped", "unstable", "success", "failure"],
-            "success": [True, True, False, False, False, True, False],
-            "table_collision": [False, True, True, False, False, False, False],
-            "start_contact": [False, False, False, False, False, True, False],
-            "counted": [True, False, False, True, False, False, True],
-        }
-    )
+def test_statistics_count_what_the_executor_counts(executor):
+    """Section 5.5 on real rollouts: a grasp through the table and one placed inside the can are executed, flagged
+    and left out of the success rate; the clear grasp is counted."""
+    sc = scene()
+    clear, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
+    low = clear.copy()
+    low[:, 22] -= 0.08  # through the table
+    inside, _ = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095, gap=-0.01, back=0.0)  # starts inside the can
+    o = executor.run(sc, np.stack([clear, low, inside]), c).outcomes
+    assert list(o.table_collision[:2]) == [False, True] and bool(o.start_contact[2])
+    assert list(o.counted) == [True, False, False]
     s = R.summarise(o)
-    assert s["counted"] == 3 and s["successes"] == 1 and s["success_rate"] == pytest.approx(1 / 3)
-    assert s["outcomes"] == {"success": 3, "failure": 2, "dropped": 1, "unstable": 1, "invalid": 0}
-    assert s["table_collisions"] == 2 and s["start_contacts"] == 1
-    lo, hi = s["wilson95"]
-    assert 0.05 < lo < 1 / 3 < hi < 0.8
+    assert s["counted"] == 1 and s["successes"] == int(o.success[0]) and s["rollouts"] == 3
+    assert s["table_collisions"] >= 1 and s["start_contacts"] >= 1
+    assert s["wilson95"] == list(wilson(int(o.success[0]), 1))
+
+
+def test_wilson_interval_known_answer():
+    assert wilson(1, 3) == pytest.approx((0.0615, 0.7923), abs=5e-5)
+    assert wilson(0, 10)[0] == 0.0 and wilson(10, 10)[1] == pytest.approx(1.0)
+    assert all(np.isnan(wilson(0, 0)))

@@ -7,7 +7,7 @@ simulation, with the random source beside it on the same scenes, and the thesis'
 - Average: successes / counted grasps of the class.
 - Top-ranked: per scene, the counted executed candidate with the best rank (GM: its likelihood `rank`; random:
   its first candidate, the lowest `candidate_id`); a scene with no counted candidate has no top grasp.
-- 95 % Wilson intervals (statsmodels `proportion_confint(method="wilson")`); a Total row over all classes.
+- 95 % Wilson intervals (`pipeline.core.stats.wilson`); a Total row over all classes.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
-from statsmodels.stats.proportion import proportion_confint
+
+from pipeline.core.stats import wilson
 
 
 def counted(rollouts: pd.DataFrame) -> pd.Series:
@@ -27,14 +28,6 @@ def counted(rollouts: pd.DataFrame) -> pd.Series:
     if "start_contact" in rollouts:
         keep &= ~rollouts["start_contact"].astype(bool)
     return keep
-
-
-def wilson(successes: int, n: int, alpha: float = 0.05) -> tuple[float, float]:
-    """The Wilson score interval of successes / n (NaN, NaN for n = 0)."""
-    if n == 0:
-        return float("nan"), float("nan")
-    lo, hi = proportion_confint(int(successes), int(n), alpha=alpha, method="wilson")
-    return float(lo), float(hi)
 
 
 def executed(rollouts: pd.DataFrame, candidates: pd.DataFrame) -> pd.DataFrame:

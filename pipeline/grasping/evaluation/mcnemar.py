@@ -26,7 +26,7 @@ import pandas as pd
 from scipy import stats
 from statsmodels.stats.contingency_tables import mcnemar as sm_mcnemar
 
-from pipeline.grasping.evaluation.generative import wilson
+from pipeline.core.stats import wilson
 
 
 def table_2x2(first: Iterable[bool], second: Iterable[bool]) -> np.ndarray:

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.grasping.evaluation.generative import counted, wilson
+from pipeline.core.stats import wilson
+from pipeline.grasping.evaluation.generative import counted
 
 KEY = ["scene_id", "candidate_id"]
 #: evaluative model -> the generative-evaluative architecture it belongs to (5.5)
