@@ -47,11 +47,11 @@ def test_evaluation_reads_the_test_shards_of_both_sources():
 
 
 def test_grasping_targets():
-    t = dag.grasping_targets(config(), RULES)
+    t = dag.generative_targets(config(), RULES)
     assert "r/demos.png" in t and "r/gm/models" in t and "r/evaluation/generative.parquet" in t
     assert "r/baseline/rollouts/test/0.parquet" in t and not any("train" in f for f in t)
-    assert "r/evaluation/generative.parquet" not in dag.grasping_targets(config("random"), RULES)
-    assert not any("baseline" in f for f in dag.grasping_targets(config(baseline=False), RULES))
+    assert "r/evaluation/generative.parquet" not in dag.generative_targets(config("random"), RULES)
+    assert not any("baseline" in f for f in dag.generative_targets(config(baseline=False), RULES))
 
 
 def test_grasping_params_are_the_keys_the_scripts_read():

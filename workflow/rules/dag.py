@@ -446,7 +446,7 @@ def evaluate_generative_inputs(config: Mapping[str, Any], rules: Any) -> dict[st
     return out
 
 
-def grasping_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
+def generative_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
     """Demonstrations (tables, MCAP, Figure 5.3), the GM models and their summary, the baseline's rollouts and the
     Table 5.2 counterpart (GM runs only)."""
     out = [*rules.demonstrate.output, *rules.learn_generative.output]

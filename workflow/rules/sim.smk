@@ -1,11 +1,14 @@
-# Part II simulation: scenes, simulated depth views, candidate grasps, rollouts (thesis 5.3.3, 5.4).
-# sample_scenes -> render_views -> generate_grasps -> rollout, each per (split, shard); seeds from
-# pipeline.core.seeds.derive_seed(seed, stage, split, shard). Science: pipeline/sim/{hand,scenes,camera,rollout}.py,
-# pipeline/grasping/{candidates,sources,gm_stages}.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py.
-# Config: the `sim` section. Docs: docs/simulation.md.
+# Part II simulation: scenes, simulated depth views, rollouts (thesis 5.3.3, 5.4).
+# sample_scenes -> render_views -> [generate_grasps, generative.smk] -> rollout, each per (split, shard); seeds from
+# pipeline.core.seeds.derive_seed(seed, stage, split, shard). Science: pipeline/sim/{hand,scenes,camera,rollout,
+# candidates}.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py. Config: the `sim` section.
+# Docs: docs/simulation.md.
 
 SIM = f"{RESULTS}/grasping"
 SIM_SHARD = "{split}/{shard}"
+# A shard's candidate grasps (the format of pipeline/sim/candidates.py), which rollout executes: a candidate source
+# of the grasping floor writes them (generate_grasps, generative.smk, included after this file).
+SIM_CANDIDATES = f"{SIM}/candidates/{SIM_SHARD}.parquet"
 SIM_OBJECTS = dag.sim_object_inputs(rules)
 # the model.xml and convex/ of every object, which the simulation reads by the catalogue's paths
 SIM_OBJECTS |= dag.object_model_inputs(rules, checkpoints)
@@ -82,34 +85,11 @@ rule render_views:
         "../scripts/render_views.py"
 
 
-rule generate_grasps:
-    input:
-        unpack(lambda wc: dag.candidate_inputs(config, rules)),  # + the GM models for the gm source
-    output:
-        table=f"{SIM}/candidates/{SIM_SHARD}.parquet",
-    log:
-        f"{LOGS}/generate_grasps/{{split}}_{{shard}}.log",
-    conda:
-        ENV
-    threads: 1
-    resources:
-        mem_mb=2000,
-        runtime=dag.sim_runtime(config, "generate_grasps"),
-    params:
-        sim=dag.sim_params(config, "generate_grasps"),
-        source=cfg("sim.candidate_source"),
-        gm=dag.candidate_params(config),
-    message:
-        "sim: {params.source} candidate grasps of {wildcards.split} shard {wildcards.shard}"
-    script:
-        "../scripts/generate_grasps.py"
-
-
 rule rollout:
     input:
         **SIM_OBJECTS,
         scenes=rules.sample_scenes.output.table,
-        candidates=rules.generate_grasps.output.table,
+        candidates=SIM_CANDIDATES,
     output:
         table=f"{SIM}/rollouts/{SIM_SHARD}.parquet",
         mcap=f"{SIM}/rollouts/{SIM_SHARD}.mcap",

@@ -1,7 +1,9 @@
-# The generative grasp model GM (thesis 5.2, 5.3.3, 5.5): demonstrate -> learn_generative -> (generate_grasps with
-# sim.candidate_source gm, in sim.smk) -> evaluate_generative, plus the random baseline on the test scenes.
-# Science: pipeline/grasping/{demonstration,demo_views,generative,generation,gm_stages,evaluation}.py; helpers:
-# workflow/rules/dag.py. Config: the `grasping` section (and `sim`). Docs: docs/generative.md, "Stages".
+# The generative grasp model GM (thesis 5.2, 5.3.3, 5.5): demonstrate -> learn_generative -> generate_grasps[split,
+# shard] (the candidates of sim.candidate_source, gm or random, which rollout executes: sim.smk) ->
+# evaluate_generative, plus the random baseline on the test scenes (generate_baseline -> rollout_baseline).
+# Science: pipeline/grasping/generative/{demonstration,demo_views,model,generation,sources,stages}.py,
+# pipeline/grasping/evaluation/generative.py; helpers: workflow/rules/dag.py. Config: the `grasping` section (and
+# `sim`). Docs: docs/generative.md, "Stages".
 
 GM = f"{RESULTS}/grasping"
 
@@ -62,6 +64,31 @@ rule learn_generative:
         "grasping: contact and configuration models of every (grasp, view) pair (5.2.1-5.2.2, 5.2.5)"
     script:
         "../scripts/learn_generative.py"
+
+
+# A shard's candidate grasps from sim.candidate_source: GM on the scene's reference view (the models above), or
+# random around it.
+rule generate_grasps:
+    input:
+        unpack(lambda wc: dag.candidate_inputs(config, rules)),  # + the GM models for the gm source
+    output:
+        table=SIM_CANDIDATES,
+    log:
+        f"{LOGS}/generate_grasps/{{split}}_{{shard}}.log",
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=dag.sim_runtime(config, "generate_grasps"),
+    params:
+        sim=dag.sim_params(config, "generate_grasps"),
+        source=cfg("sim.candidate_source"),
+        gm=dag.candidate_params(config),
+    message:
+        "grasping: {params.source} candidate grasps of {wildcards.split} shard {wildcards.shard}"
+    script:
+        "../scripts/generate_grasps.py"
 
 
 # The random baseline on the same test scenes: its own candidates and rollouts under results/grasping/baseline/.
@@ -128,4 +155,4 @@ rule evaluate_generative:
         "../scripts/evaluate_generative.py"
 
 
-TARGETS["grasping"] = dag.grasping_targets(config, rules)
+TARGETS["generative"] = dag.generative_targets(config, rules)
