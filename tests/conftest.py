@@ -38,7 +38,8 @@ def root() -> Path:
 
 
 def workflow_dag() -> ModuleType:
-    """workflow/rules/dag.py, the rules' helper functions (a plain module beside the rule files)."""
+    """workflow/rules/dag/, the rules' helper functions (a plain package beside the rule files, one module per rule
+    file; every function as `dag.<name>`)."""
     if str(ROOT / "workflow" / "rules") not in sys.path:
         sys.path.insert(0, str(ROOT / "workflow" / "rules"))
     return importlib.import_module("dag")

@@ -260,7 +260,7 @@ def test_dag_helpers_read_the_checkpoint(tmp_path):
 
     from tests.conftest import workflow_dag
 
-    dag = workflow_dag()  # workflow/rules/dag.py
+    dag = workflow_dag()  # workflow/rules/dag/objects.py
 
     objs = OS.make_objects({"can": 2}, 0.5, 1)
     path = write_parquet(objs.catalog, tmp_path / "objects.parquet", OS.CATALOG_SCHEMA)

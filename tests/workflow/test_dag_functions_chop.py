@@ -1,5 +1,6 @@
-"""workflow/rules/dag.py, the functions the rule files call while Snakemake builds the DAG: which datasets, which
-inputs, what `all` builds per family, and the config slice each rule's `params:` passes."""
+"""workflow/rules/dag/ (shapes, chop, chop_eval, objects, sim), the functions the rule files call while Snakemake
+builds the DAG: which datasets, which inputs, what `all` builds per family, and the config slice each rule's
+`params:` passes."""
 
 import copy
 import dataclasses
@@ -22,7 +23,7 @@ def config(**chop_eval):
 
 
 class Rules(SimpleNamespace):
-    """Snakemake's `rules` namespace, as far as dag.py uses it."""
+    """Snakemake's `rules` namespace, as far as the dag package uses it."""
 
     def has(self, name):
         return hasattr(self, name)

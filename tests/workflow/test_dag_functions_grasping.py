@@ -1,5 +1,6 @@
-"""workflow/rules/dag.py, the grasping family: generate_grasps' inputs and params depend on the candidate source,
-the evaluation reads the test shards of GM and of the random baseline, and the targets follow the config."""
+"""workflow/rules/dag/generative.py, the generative family: generate_grasps' inputs and params depend on the
+candidate source, the evaluation reads the test shards of GM and of the random baseline, and the targets follow the
+config."""
 
 import copy
 from types import SimpleNamespace

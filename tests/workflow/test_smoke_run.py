@@ -22,7 +22,7 @@ from pipeline.core.formats import read_metadata
 from tests.conftest import ROOT, run_snakemake, workflow_dag
 from tests.helpers.tables import assert_same_table
 
-dag = workflow_dag()  # workflow/rules/dag.py, the rules' helper functions
+dag = workflow_dag()  # workflow/rules/dag/, the rules' helper functions
 
 pytestmark = pytest.mark.dag
 SMOKE = str(ROOT / "profiles" / "smoke.yaml")

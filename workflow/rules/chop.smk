@@ -1,6 +1,6 @@
 # Part I learning: CHOP vocabulary learning, Algorithm 1 (thesis Sections 3.1-3.3).
 # extract_features -> mine_layer (a checkpoint per layer: the data decides how many) -> vocabulary -> pictures.
-# Helpers: workflow/rules/dag.py. Config: the `chop` section. Formats: docs/chop-format.md.
+# Helpers: workflow/rules/dag/chop.py. Config: the `chop` section. Formats: docs/chop-format.md.
 
 CHOP = f"{RESULTS}/chop/{{dataset}}"
 CHOP_LAYER = f"{CHOP}/layers/layer{{layer}}"

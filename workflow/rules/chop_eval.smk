@@ -1,7 +1,7 @@
 # Part I evaluation: CHOP inference (Algorithm 2, Section 3.2.2), shape retrieval (3.4.5),
 # classification against three baselines (3.5, Chapter 6), vocabulary growth (3.4.1-3.4.3), OR ablation (3.4.4)
 # and an inspection picture. Reads the learning stages' artifacts (workflow/rules/chop.smk, included before).
-# Helpers: workflow/rules/dag.py. Config: the `chop_eval` section.
+# Helpers: workflow/rules/dag/chop_eval.py. Config: the `chop_eval` section.
 
 CHOP_OUT = f"{RESULTS}/chop/{{dataset}}"
 

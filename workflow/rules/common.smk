@@ -1,21 +1,21 @@
 # Shared by every rule file: config validation (before any job runs), paths, the software env, wildcard constraints.
-# The functions the rules call (input functions, targets, config slices for `params:`) live in the plain module
-# workflow/rules/dag.py, imported below as `dag`: `snakemake --lint` objects only to a file that mixes rules and
-# functions, and `pipeline/` holds the science, which never imports Snakemake.
+# The functions the rules call (input functions, targets, config slices for `params:`) live in the plain package
+# workflow/rules/dag/ (one module per rule file), imported below as `dag`: `snakemake --lint` objects only to a file
+# that mixes rules and functions, and `pipeline/` holds the science, which never imports Snakemake.
 import sys
 from functools import partial
 from pathlib import Path
 
 sys.path.insert(0, workflow.basedir)  # `pipeline` importable without installing it
-sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "rules"))  # dag.py
+sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "rules"))  # dag/
 
 import dag
 from pipeline.config import validate_config
 from pipeline.core.config import ConfigError, get
 
-# With a default storage provider rule outputs are storage-flagged: dag.plain strips the flag.
+# With a default storage provider rule outputs are storage-flagged: dag.plain strips the flag (it reads dag/common.py).
 if workflow.storage_settings.default_storage_provider:
-    dag.STORAGE_PREFIX = workflow.storage_settings.default_storage_prefix
+    dag.common.STORAGE_PREFIX = workflow.storage_settings.default_storage_prefix
 
 try:
     validate_config(config)

@@ -1,7 +1,8 @@
 # The evaluative networks EM1 and EM2 (thesis 5.3, 5.5): build_dataset[split] -> pretrain_backbone[model] (init
 # pretrain) -> train[model] -> predict[model, split] -> evaluate_simulation (Tables 5.3-5.4, Figure 5.12, top-grasp
-# success of GM, GEA1, GEA2 and the random source). Science: pipeline/grasping/{dataset,evaluative,training,
-# sim_evaluation}.py; helpers: workflow/rules/dag.py. Config: the `evaluative` section. Docs: docs/evaluative.md.
+# success of GM, GEA1, GEA2 and the random source). Science: pipeline/grasping/evaluative/{dataset,networks,
+# training}.py, pipeline/grasping/evaluation/simulated.py; helpers: workflow/rules/dag/evaluative.py. Config: the
+# `evaluative` section. Docs: docs/evaluative.md.
 
 EM = f"{RESULTS}/grasping"
 

@@ -2,8 +2,8 @@
 # shard] (the candidates of sim.candidate_source, gm or random, which rollout executes: sim.smk) ->
 # evaluate_generative, plus the random baseline on the test scenes (generate_baseline -> rollout_baseline).
 # Science: pipeline/grasping/generative/{demonstration,demo_views,model,generation,sources,stages}.py,
-# pipeline/grasping/evaluation/generative.py; helpers: workflow/rules/dag.py. Config: the `grasping` section (and
-# `sim`). Docs: docs/generative.md, "Stages".
+# pipeline/grasping/evaluation/generative.py; helpers: workflow/rules/dag/generative.py. Config: the `grasping`
+# section (and `sim`). Docs: docs/generative.md, "Stages".
 
 GM = f"{RESULTS}/grasping"
 

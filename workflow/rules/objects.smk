@@ -1,7 +1,8 @@
 # Part II objects: the 20-class object set of thesis Section 5.4 and its convex decomposition.
 # make_objects (checkpoint) -> decompose_mesh[object_id] (parallel jobs) -> collect_decompositions;
 # galleries (Figures 5.7, 5.10) and the `objects` silhouette dataset of Part I. Science: pipeline/objects/objectset.py,
-# pipeline/objects/decompose.py; helpers: workflow/rules/dag.py. Config: the `objects` section. Docs: docs/objects.md.
+# pipeline/objects/decompose.py; helpers: workflow/rules/dag/objects.py. Config: the `objects` section.
+# Docs: docs/objects.md.
 
 OBJ = f"{RESULTS}/objects"
 

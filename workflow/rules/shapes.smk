@@ -1,6 +1,7 @@
 # Part I inputs: shape datasets (docs/architecture.md section 2.1, step 1).
 # Built-in kinds read vendored real data (checked against resources/SHA256SUMS at run time);
 # custom datasets are a folder of images and a CSV; `objects` comes from the object set (objects.smk).
+# Helpers: workflow/rules/dag/shapes.py. Config: the `shapes` section.
 
 
 rule prepare_shapes:

@@ -1,7 +1,7 @@
 # Part II simulation: scenes, simulated depth views, rollouts (thesis 5.3.3, 5.4).
 # sample_scenes -> render_views -> [generate_grasps, generative.smk] -> rollout, each per (split, shard); seeds from
 # pipeline.core.seeds.derive_seed(seed, stage, split, shard). Science: pipeline/sim/{hand,scenes,camera,rollout,
-# candidates}.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag.py. Config: the `sim` section.
+# candidates}.py; stage bodies: pipeline/sim/stages.py; helpers: workflow/rules/dag/sim.py. Config: the `sim` section.
 # Docs: docs/simulation.md.
 
 SIM = f"{RESULTS}/grasping"

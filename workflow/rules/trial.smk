@@ -1,7 +1,7 @@
 # The paired trial (thesis 5.6, Table 5.5, Figure 5.14): paired_trial[shard] (fresh scenes on the held-out objects,
 # the robot camera's reference view, GM candidates once, each method's top feasible grasp executed) ->
-# collect_trial (paired outcomes, McNemar tests, Figure 5.14 counterpart). Science: pipeline/grasping/{trial,
-# mcnemar}.py, pipeline/sim/scene_mcap.py; helpers: workflow/rules/dag.py ("paired trial"). Config: `trial`.
+# collect_trial (paired outcomes, McNemar tests, Figure 5.14 counterpart). Science: pipeline/grasping/evaluation/
+# {trial,mcnemar}.py, pipeline/sim/scene_mcap.py; helpers: workflow/rules/dag/trial.py. Config: `trial`.
 # Docs: docs/trial.md.
 
 PAIRED = f"{RESULTS}/grasping/paired"

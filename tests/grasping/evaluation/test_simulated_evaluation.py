@@ -78,7 +78,7 @@ def test_thesis_tables_agree_with_their_printed_percentages():
         assert n == 1561 and abs(100 * k / n - pct) < 1.1  # GEA2: 1389/1561 = 89.0 %, printed 90 %
 
 
-# ---------------------------------------------------------------- workflow/rules/dag.py, the evaluative family
+# ------------------------------------------------------------ workflow/rules/dag/evaluative.py, the evaluative family
 def _dag_and_rules():
     from types import SimpleNamespace
 

@@ -1,0 +1,110 @@
+"""evaluative.smk, the evaluative networks EM1 and EM2 (Sections 5.3, 5.5): the `evaluative` keys each stage
+reads, the grasp dataset's and the training's inputs, the simulated evaluation's."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from pipeline.core.config import get
+
+from .common import fmt, pick
+from .generative import baseline_enabled
+from .sim import SIM_SPLITS, sim_object_inputs, sim_shards
+
+__all__ = [
+    "EVALUATIVE_KEYS",
+    "EVALUATIVE_MODELS",
+    "evaluative_params",
+    "dataset_inputs",
+    "train_inputs",
+    "evaluative_models",
+    "evaluate_simulation_inputs",
+    "evaluative_targets",
+]
+
+
+# build_dataset[split] -> pretrain_backbone[model] (init pretrain) -> train[model] -> predict[model, split] ->
+# evaluate_simulation. The `evaluative` keys each script reads:
+EVALUATIVE_KEYS = {
+    # dataset.build_split: params image_size, val_fraction, balance
+    "build_dataset": ("image_size", "val_fraction", "balance"),
+    # training.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
+    "pretrain_backbone": ("width", "image_size", "threads", "pretrain"),
+    # evaluative.ModelSpec(width, image_size, init) and training.TrainConfig
+    "train": ("init", "width", "image_size", "epochs", "batch_size", "lr", "weight_decay", "patience", "threads"),
+    # training.predict (the network's spec is in its file)
+    "predict": ("threads",),
+    # sim_evaluation.evaluate(threshold)
+    "evaluate_simulation": ("threshold",),
+}
+EVALUATIVE_MODELS = ("em1", "em2")
+
+
+def evaluative_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
+    """The `evaluative` keys of EVALUATIVE_KEYS[rule], passed as the rule's `evaluative` param."""
+    return pick(config, "evaluative", EVALUATIVE_KEYS[rule])
+
+
+def dataset_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[str, Any]:
+    """build_dataset's inputs: every shard's scenes, views, candidates and rollouts of the split, and the object
+    catalogue (its `split` column: test scenes must use test objects only)."""
+    shards = [s for sp, s in sim_shards(config) if sp == split]
+    out: dict[str, Any] = {
+        key: [fmt(rule.output.table, split=split, shard=s) for s in shards]
+        for key, rule in (
+            ("scenes", rules.sample_scenes),
+            ("views", rules.render_views),
+            ("candidates", rules.generate_grasps),
+            ("rollouts", rules.rollout),
+        )
+    }
+    objects = sim_object_inputs(rules)
+    out["catalog"] = objects["catalog"] if objects else rules.sim_primitive_objects.output.catalog
+    return out
+
+
+def train_inputs(config: Mapping[str, Any], rules: Any, model: str) -> dict[str, str]:
+    """train[model]'s inputs: the training split (grasps, views) and the backbone weights of the init: the
+    pretraining's for `pretrain`, the user's file (evaluative.imagenet_weights.<model>) for `imagenet`."""
+    out = {"grasps": fmt(rules.build_dataset.output.grasps, split="train"),
+           "views": fmt(rules.build_dataset.output.views, split="train")}  # fmt: skip
+    init = get(config, "evaluative.init")
+    if init == "pretrain":
+        out["backbone"] = fmt(rules.pretrain_backbone.output.weights, model=model)
+    elif init == "imagenet":
+        path = get(config, "evaluative.imagenet_weights").get(model, "")
+        if not path:
+            raise ValueError(
+                f"evaluative.init is imagenet but evaluative.imagenet_weights.{model} is not set: supply a torchvision "
+                "state dict file (nothing is downloaded), or use init pretrain / scratch"
+            )
+        out["backbone"] = path
+    return out
+
+
+def evaluative_models(config: Mapping[str, Any]) -> list[str]:
+    """evaluative.models, in the order of EVALUATIVE_MODELS."""
+    chosen = set(get(config, "evaluative.models"))
+    return [m for m in EVALUATIVE_MODELS if m in chosen]
+
+
+def evaluate_simulation_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
+    """The test split's grasps, each model's predictions on it (`pred_<model>`) and, with the random baseline, its
+    test rollouts and candidates."""
+    out: dict[str, Any] = {"grasps": fmt(rules.build_dataset.output.grasps, split="test")}
+    for m in evaluative_models(config):
+        out[f"pred_{m}"] = fmt(rules.predict.output.table, model=m, split="test")
+    if baseline_enabled(config):
+        shards = [s for split, s in sim_shards(config) if split == "test"]
+        out["random_rollouts"] = [fmt(rules.rollout_baseline.output.table, split="test", shard=s) for s in shards]
+        out["random_candidates"] = [fmt(rules.generate_baseline.output.table, split="test", shard=s) for s in shards]
+    return out
+
+
+def evaluative_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
+    """Both dataset splits, every model's weights, log and learning curve, and the simulated evaluation."""
+    out = [fmt(f, split=s) for s in SIM_SPLITS for f in rules.build_dataset.output]
+    for m in evaluative_models(config):
+        out += [fmt(f, model=m) for f in rules.train.output]
+    return out + list(rules.evaluate_simulation.output)
