@@ -2,11 +2,15 @@
 candidate source, the evaluation reads the test shards of GM and of the random baseline, and the targets follow the
 config."""
 
+import ast
 import copy
+import dataclasses
 from types import SimpleNamespace
 
 from pipeline.config import validate_config
-from tests.conftest import rule, workflow_dag
+from pipeline.grasping.generative import generation, stages
+from pipeline.grasping.generative import model as G
+from tests.conftest import ROOT, rule, workflow_dag
 
 dag = workflow_dag()
 
@@ -58,5 +62,38 @@ def test_grasping_targets():
 def test_grasping_params_are_the_keys_the_scripts_read():
     c = config()
     assert set(dag.grasping_params(c, "demonstrate")) == {"demonstrate", "demo_backend"}
-    assert dag.grasping_params(c, "learn_generative") == c["grasping"]["gm"]
     assert set(dag.grasping_sim_params(c, "demonstrate")) == {"physics", "executor", "camera", "noise"}
+
+
+def gm_fields_read(module, functions=None):
+    """The GMParams fields read as attributes (`params.n_seeds`, `self.p.threads`) in `module`'s source: in the
+    named top-level functions, or anywhere in it."""
+    names = {f.name for f in dataclasses.fields(G.GMParams)}
+    tree = ast.parse((ROOT / module.__name__.replace(".", "/")).with_suffix(".py").read_text())
+    roots = [n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name in functions] if functions else [tree]
+    assert not functions or len(roots) == len(functions), functions
+    return {n.attr for r in roots for n in ast.walk(r) if isinstance(n, ast.Attribute) and n.attr in names}
+
+
+def test_gm_params_are_the_fields_each_gm_stage_reads():
+    """learn_generative's and generate_grasps' `gm` param hold exactly the GMParams fields their code reads: a
+    field left out would silently take its dataclass default instead of the config's value."""
+    learn = gm_fields_read(G, ["learn_contacts", "learn_config", "learn_model"])
+    learn |= gm_fields_read(stages, ["learn_models"])
+    generate = gm_fields_read(generation) | gm_fields_read(stages, ["generate_gm"])
+    assert set(dag.GM_LEARN_KEYS) == learn and set(dag.GM_GENERATE_KEYS) == generate
+    assert learn | generate == {f.name for f in dataclasses.fields(G.GMParams)}  # every GM setting reaches a stage
+    c = config()
+    full = G.GMParams.from_config(c["grasping"]["gm"])
+    for name, keys in dag.GM_KEYS.items():
+        gm = dag.gm_params(c, name)
+        assert gm == {k: c["grasping"]["gm"][k] for k in keys}, name  # the config's values
+        part = G.GMParams.from_config(gm)
+        assert all(getattr(part, k) == getattr(full, k) for k in keys), name  # the stage sees what it saw before
+    assert dag.gm_params(c, "paired_trial") == dag.candidate_params(c)  # the trial generates as generate_grasps does
+    c2 = copy.deepcopy(c)
+    c2["grasping"]["gm"]["n_seeds"] += 1  # a generation setting does not rerun the learning
+    assert dag.gm_params(c2, "learn_generative") == dag.gm_params(c, "learn_generative")
+    c2 = copy.deepcopy(c)
+    c2["grasping"]["gm"]["contact_delta"] *= 2  # nor a learning setting the generation
+    assert dag.candidate_params(c2) == dag.candidate_params(c)

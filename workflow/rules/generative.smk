@@ -59,7 +59,7 @@ rule learn_generative:
         mem_mb=dag.mem_mb(513),
         runtime=20,
     params:
-        gm=dag.grasping_params(config, "learn_generative"),
+        gm=dag.gm_params(config, "learn_generative"),
     message:
         "grasping: contact and configuration models of every (grasp, view) pair (5.2.1-5.2.2, 5.2.5)"
     script:

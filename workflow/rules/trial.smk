@@ -30,7 +30,7 @@ rule paired_trial:
     params:
         trial=dag.trial_params(config),
         sim=dag.trial_sim_params(config),
-        gm=dag.grasping_params(config, "learn_generative"),
+        gm=dag.gm_params(config, "paired_trial"),
         methods=lambda wc: dag.trial_methods(config, rules),
     message:
         "trial: paired trial shard {wildcards.shard}, methods {params.methods} (5.6)"

@@ -17,6 +17,10 @@ __all__ = [
     "GRASPING_SIM_KEYS",
     "grasping_params",
     "grasping_sim_params",
+    "GM_LEARN_KEYS",
+    "GM_GENERATE_KEYS",
+    "GM_KEYS",
+    "gm_params",
     "candidate_params",
     "candidate_inputs",
     "baseline_enabled",
@@ -29,8 +33,6 @@ __all__ = [
 GRASPING_KEYS = {
     # the script: DemoConfig.from_config(demonstrate), the demo views' depth backend
     "demonstrate": ("demonstrate", "demo_backend"),
-    # GMParams.from_config(gm)
-    "learn_generative": ("gm",),
 }
 GRASPING_SIM_KEYS = {
     # demonstration.demonstrate: physics_kwargs + HandSettings (physics), Timing (executor); demo_views.render_views:
@@ -38,11 +40,81 @@ GRASPING_SIM_KEYS = {
     "demonstrate": ("physics", "executor", "camera", "noise"),
 }
 
+# The `grasping.gm` keys (fields of pipeline.grasping.generative.model.GMParams, in its order) each GM stage reads:
+# its script builds GMParams.from_config(gm), which gives the fields left out their defaults, never read by that
+# stage. tests/workflow/test_dag_functions_grasping.py finds the fields the code reads and compares.
+
+# stages.learn_models: the views' surface features (feature_radius); model.learn_contacts (Eq. 5.3-5.4, the
+# 5.2.5 normal filter) and model.learn_config (Eq. 5.5-5.6)
+GM_LEARN_KEYS = (
+    "feature_radius",
+    "contact_delta",
+    "contact_lambda",
+    "normal_filter_deg",
+    "min_contact_points",
+    "feature_bandwidth_floor",
+    "feature_scott",
+    "config_kernels",
+    "config_beta",
+    "config_bandwidth",
+)
+
+# stages.generate_gm: the reference cloud's surface features (feature_radius); generation.generate and what it
+# calls: query densities (Eq. 5.7), seeds, annealing and objective (Eq. 5.8), collisions, waypoints, selection
+GM_GENERATE_KEYS = (
+    "feature_radius",
+    "config_bandwidth",
+    "squeeze_rad",
+    "squeeze_min_travel",
+    "grip_waypoint",
+    "query_kernels",
+    "match_proposals",
+    "match_cutoff",
+    "match_retries",
+    "bandwidth_doublings",
+    "spin_exponent",
+    "flat_curvature",
+    "position_bandwidth",
+    "orientation_concentration",
+    "position_cutoff",
+    "orientation_cutoff_deg",
+    "density_neighbours",
+    "density_bound",
+    "missing_contact_log",
+    "contact_normalise",
+    "n_seeds",
+    "prune_fraction",
+    "anneal_steps",
+    "temperature",
+    "step_translation",
+    "step_rotation_concentration",
+    "step_joints",
+    "neighbour_refresh",
+    "neighbour_list",
+    "threads",
+    "collision_exponent",
+    "collision_weight",
+    "table_weight",
+    "free_space_depth",
+    "collision_voxel",
+    "collision_margin",
+    "surface_lateral",
+    "sweep_fractions",
+    "sweep_inflation",
+    "sweep_weight_gain",
+    "table_drop",
+    "n_types",
+    "global_fraction",
+)
+GM_KEYS = {
+    "learn_generative": GM_LEARN_KEYS,
+    "generate_grasps": GM_GENERATE_KEYS,  # the gm source (candidate_params)
+    "paired_trial": GM_GENERATE_KEYS,  # trial.run_shard generates with stages.generate_gm too
+}
+
 
 def grasping_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
-    """The `grasping` keys of GRASPING_KEYS[rule] (learn_generative: the `gm` mapping itself)."""
-    if rule in ("learn_generative", "generate_grasps"):
-        return dict(get(config, "grasping.gm"))
+    """The `grasping` keys of GRASPING_KEYS[rule]."""
     return pick(config, "grasping", GRASPING_KEYS[rule])
 
 
@@ -51,10 +123,15 @@ def grasping_sim_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
     return pick(config, "sim", GRASPING_SIM_KEYS[rule])
 
 
+def gm_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
+    """The `grasping.gm` keys of GM_KEYS[rule], the rule's `gm` param (the mapping its GMParams is built from)."""
+    return pick(config, "grasping.gm", GM_KEYS[rule])
+
+
 def candidate_params(config: Mapping[str, Any]) -> dict[str, Any]:
-    """generate_grasps' `gm` param: the GM parameters for the `gm` source, nothing for `random` (so a GM setting
-    does not rerun random candidates)."""
-    return grasping_params(config, "generate_grasps") if get(config, "sim.candidate_source") == "gm" else {}
+    """generate_grasps' `gm` param: GM's generation parameters for the `gm` source, nothing for `random` (so a GM
+    setting does not rerun random candidates)."""
+    return gm_params(config, "generate_grasps") if get(config, "sim.candidate_source") == "gm" else {}
 
 
 def candidate_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, str]:
