@@ -140,6 +140,33 @@ def test_chop_params_are_exactly_what_params_reads():
     assert dag.chop_params(c2) == dag.chop_params(c)  # a new dataset does not rerun the others' learning
 
 
+def test_chop_params_leave_out_the_fields_a_rule_never_reads():
+    """mine_layer reads no layer-1 feature key but theta: no attribute of that name in its script or the learning
+    modules (none imports the feature extraction), and the vocabulary functions it calls take no Params;
+    or_ablation replaces or_grouping in every vocabulary it learns."""
+    import ast
+    import inspect
+
+    from pipeline.chop import vocabulary
+    from pipeline.chop.features import LAYER1_KEYS
+
+    c = config()
+    dropped = {r: set(dag.chop_params(c)) - set(dag.chop_params(c, r)) for r in dag.CHOP_UNREAD_KEYS}
+    assert dropped == {"mine_layer": set(LAYER1_KEYS) - {"theta"}, "or_ablation": {"or_grouping"}}
+    script = ast.parse((ROOT / "workflow/scripts/mine_layer.py").read_text())
+    learning = [ast.parse((ROOT / f"pipeline/chop/{m}.py").read_text()) for m in
+                ("layers", "grouping", "mining", "selection", "mcec", "mdl", "graphs")]  # fmt: skip
+    for tree in [script, *learning]:
+        assert not {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)} & dropped["mine_layer"]
+    for tree in learning:
+        assert "features" not in {a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) for a in n.names}
+    calls = {n.attr for n in ast.walk(script) if isinstance(n, ast.Attribute) and ast.unparse(n.value) == "vocabulary"}
+    assert calls == {"projections_from_frame", "layer_tables"}
+    assert not any("params" in inspect.signature(getattr(vocabulary, f)).parameters for f in calls)
+    run = (ROOT / "pipeline/experiments/or_ablation.py").read_text()
+    assert "dataclasses.replace(base, or_grouping=grouping)" in run and run.count("base") == 3
+
+
 def test_growth_params_leave_out_the_choice_of_experiments():
     c = config()
     assert set(dag.growth_params(c)) == set(c["chop_eval"]["growth"]) - {"experiments"}

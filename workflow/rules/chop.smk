@@ -50,7 +50,7 @@ checkpoint mine_layer:
         mem_mb=dag.mem_mb(537, 4),
         runtime=240,
     params:
-        chop=dag.chop_params(config),
+        chop=dag.chop_params(config, "mine_layer"),
     message:
         "chop: mining layer {wildcards.layer} of {wildcards.dataset} (Sections 3.3.2-3.3.6)"
     script:

@@ -173,7 +173,7 @@ rule or_ablation:
         runtime=60,
     params:
         ablation=cfg("chop_eval.or_ablation"),
-        chop=dag.chop_params(config),
+        chop=dag.chop_params(config, "or_ablation"),
         use_objects=dag.use_objects(config),
     message:
         "chop_eval: top-1/top-5 with and without OR grouping (Section 3.4.4)"

@@ -12,6 +12,7 @@ from .common import expand, fmt
 
 __all__ = [
     "CHOP_DAG_KEYS",
+    "CHOP_UNREAD_KEYS",
     "chop_params",
     "chop_datasets",
     "mine_inputs",
@@ -29,10 +30,23 @@ __all__ = [
 CHOP_DAG_KEYS = ("datasets",)  # keys of `chop` that decide which jobs exist, not what a job computes
 
 
-def chop_params(config: Mapping[str, Any]) -> dict[str, Any]:
+#: Fields of pipeline.chop.layers.Params a rule's code never reads, left out of its `chop` param (its Params gives
+#: them their defaults, unread): mine_layer starts from the layer-1 table, so it reads no layer-1 feature key
+#: (pipeline.chop.features.LAYER1_KEYS) but theta (the layer-1 projections); or_ablation sets or_grouping itself,
+#: off then on (pipeline.experiments.or_ablation.run).
+CHOP_UNREAD_KEYS = {
+    "mine_layer": ("filter_size", "filter_sigma", "nms_radius", "threshold"),
+    "or_ablation": ("or_grouping",),
+}
+
+
+def chop_params(config: Mapping[str, Any], rule: str | None = None) -> dict[str, Any]:
     """The `chop` keys the learning scripts read: they build `pipeline.chop.layers.Params.from_dict`, which takes
-    every learning parameter, so everything but `datasets` (adding a dataset must not rerun the others)."""
-    return {k: v for k, v in get(config, "chop").items() if k not in CHOP_DAG_KEYS}
+    every learning parameter, so everything but `datasets` (adding a dataset must not rerun the others), and but
+    CHOP_UNREAD_KEYS[rule]. extract_features and vocabulary record every field in their tables' metadata; growth
+    learns whole vocabularies from images."""
+    skip = (*CHOP_DAG_KEYS, *CHOP_UNREAD_KEYS.get(rule, ()))
+    return {k: v for k, v in get(config, "chop").items() if k not in skip}
 
 
 def chop_datasets(config: Mapping[str, Any]) -> list[str]:
