@@ -97,3 +97,41 @@ def test_gm_params_are_the_fields_each_gm_stage_reads():
     c2 = copy.deepcopy(c)
     c2["grasping"]["gm"]["contact_delta"] *= 2  # nor a learning setting the generation
     assert dag.candidate_params(c2) == dag.candidate_params(c)
+
+
+def test_demonstrate_gets_the_sim_keys_its_script_reads():
+    """physics and noise whole, the executor's Timing fields (not chunk), the camera's intrinsics and normals."""
+    from pipeline.sim.camera import Intrinsics
+    from pipeline.sim.rollout import Timing
+
+    c = config()
+    sim = dag.grasping_sim_params(c, "demonstrate")
+    assert sim["physics"] == c["sim"]["physics"] and sim["noise"] == c["sim"]["noise"]
+    assert set(sim["executor"]) == {f.name for f in dataclasses.fields(Timing)} == set(c["sim"]["executor"]) - {"chunk"}
+    assert Timing.from_config(sim["executor"]) == Timing.from_config(c["sim"]["executor"])
+    assert set(sim["camera"]) == {f.name for f in dataclasses.fields(Intrinsics)} | {"normal_neighbours"}
+    assert all(sim["camera"][k] == c["sim"]["camera"][k] for k in sim["camera"])
+
+
+def test_a_trial_shard_reads_only_the_sim_keys_it_gets(tmp_path):
+    """A small shard (primitives, the random fallback) with the trial's `sim` param equals one with the whole
+    section: the camera keys left out (backend, gl, clouds) are never read."""
+    from pipeline.core.seeds import rng_for
+    from pipeline.grasping.evaluation import trial as TRIAL
+    from pipeline.sim import catalog as CAT
+
+    c = config()
+    sim = dag.trial_sim_params(c)
+    assert set(c["sim"]["camera"]) - set(sim["camera"]) == {"backend", "gl", "clouds"}
+    catalog = CAT.write_primitive_objects(tmp_path / "prims")
+    trial = {**c["trial"], "scenes_per_shard": 2, "candidates_per_scene": 6}
+    shards = [
+        TRIAL.run_shard(
+            catalog, s, trial, 0, lambda *k: rng_for(7, "paired_trial", 0, *k), methods={"random": TRIAL.rank_random}
+        )
+        for s in (c["sim"], sim)
+    ]
+    for key, table in shards[0].items():
+        assert table.drop(columns="wall_s", errors="ignore").equals(
+            shards[1][key].drop(columns="wall_s", errors="ignore")
+        ), key

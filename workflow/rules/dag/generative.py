@@ -15,6 +15,7 @@ from .sim import sim_shards
 __all__ = [
     "GRASPING_KEYS",
     "GRASPING_SIM_KEYS",
+    "EXECUTOR_TIMING_KEYS",
     "grasping_params",
     "grasping_sim_params",
     "GM_LEARN_KEYS",
@@ -29,15 +30,33 @@ __all__ = [
 ]
 
 
+#: The fields of pipeline.sim.rollout.Timing, which Timing.from_config reads from `sim.executor` (every key but chunk).
+EXECUTOR_TIMING_KEYS = (
+    "approach_s",
+    "close_s",
+    "lift_s",
+    "hold_s",
+    "lift_height",
+    "success_fraction",
+    "max_hold_slip",
+    "min_hold_contact",
+    "drop_z",
+)
 # The `grasping` keys each script reads; the `sim` keys the demonstrator shares with the rollouts and views.
 GRASPING_KEYS = {
     # the script: DemoConfig.from_config(demonstrate), the demo views' depth backend
     "demonstrate": ("demonstrate", "demo_backend"),
 }
 GRASPING_SIM_KEYS = {
-    # demonstration.demonstrate: physics_kwargs + HandSettings (physics), Timing (executor); demo_views.render_views:
-    # Intrinsics (camera), NoiseModel (noise), the normal neighbours (camera)
-    "demonstrate": ("physics", "executor", "camera", "noise"),
+    # demonstration.demonstrate: physics_kwargs + HandSettings (physics), Timing (the executor's keys but chunk: the
+    # demonstrator's rollout executor keeps its default chunk); demo_views.render_views: Intrinsics (camera width,
+    # height, fovy_deg), NoiseModel (noise), the normal neighbours (camera)
+    "demonstrate": (
+        "physics",
+        *(f"executor.{k}" for k in EXECUTOR_TIMING_KEYS),
+        *(f"camera.{k}" for k in ("width", "height", "fovy_deg", "normal_neighbours")),
+        "noise",
+    ),
 }
 
 # The `grasping.gm` keys (fields of pipeline.grasping.generative.model.GMParams, in its order) each GM stage reads:

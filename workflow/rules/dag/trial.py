@@ -38,8 +38,20 @@ TRIAL_KEYS = (
     "executor",
     "feasibility",
 )
-# The `sim` keys a trial shard uses: scenes and settling, the robot camera's view, the executor.
-TRIAL_SIM_KEYS = ("scenes", "settle", "physics", "executor", "camera", "noise", "robot_camera", "random")
+# The `sim` keys a trial shard uses: scenes and settling, the robot camera's view, the executor; `random` only where
+# learn_generative found no model (trial.run_shard falls back to the random source). Of `camera` what the reference
+# view reads (stages.camera_scene: Intrinsics; stages.render_view: image size, crop, depth range, the normals'
+# neighbours), not backend and gl (the trial's own `backend` decides) nor clouds (one view, always with its cloud).
+TRIAL_SIM_KEYS = (
+    "scenes",
+    "settle",
+    "physics",
+    "executor",
+    *(f"camera.{k}" for k in ("width", "height", "fovy_deg", "image_size", "crop", "depth_range", "normal_neighbours")),
+    "noise",
+    "robot_camera",
+    "random",
+)
 
 
 def trial_methods(config: Mapping[str, Any], rules: Any) -> list[str]:
