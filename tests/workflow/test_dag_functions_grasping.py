@@ -40,6 +40,11 @@ def test_generate_inputs_and_params_follow_the_source():
     c2 = copy.deepcopy(rnd)
     c2["grasping"]["gm"]["n_seeds"] += 1  # a GM setting does not rerun random candidates
     assert dag.candidate_params(c2) == dag.candidate_params(rnd)
+    assert dag.candidate_sim_params(rnd) == dag.sim_params(rnd, "generate_grasps")  # generate_baseline's too
+    assert set(dag.sim_params(gm, "generate_grasps")) - set(dag.candidate_sim_params(gm)) == {"random"}
+    c2 = copy.deepcopy(gm)
+    c2["sim"]["random"]["direction_noise"] *= 2  # nor a setting of the random source GM candidates
+    assert dag.candidate_sim_params(c2) == dag.candidate_sim_params(gm)
 
 
 def test_evaluation_reads_the_test_shards_of_both_sources():

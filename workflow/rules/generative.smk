@@ -82,7 +82,7 @@ rule generate_grasps:
         mem_mb=2000,
         runtime=dag.sim_runtime(config, "generate_grasps"),
     params:
-        sim=dag.sim_params(config, "generate_grasps"),
+        sim=dag.candidate_sim_params(config),
         source=cfg("sim.candidate_source"),
         gm=dag.candidate_params(config),
     message:

@@ -10,7 +10,7 @@ from typing import Any
 from pipeline.core.config import get
 
 from .common import fmt, pick
-from .sim import sim_shards
+from .sim import sim_params, sim_shards
 
 __all__ = [
     "GRASPING_KEYS",
@@ -23,6 +23,7 @@ __all__ = [
     "GM_KEYS",
     "gm_params",
     "candidate_params",
+    "candidate_sim_params",
     "candidate_inputs",
     "baseline_enabled",
     "evaluate_generative_inputs",
@@ -151,6 +152,13 @@ def candidate_params(config: Mapping[str, Any]) -> dict[str, Any]:
     """generate_grasps' `gm` param: GM's generation parameters for the `gm` source, nothing for `random` (so a GM
     setting does not rerun random candidates)."""
     return gm_params(config, "generate_grasps") if get(config, "sim.candidate_source") == "gm" else {}
+
+
+def candidate_sim_params(config: Mapping[str, Any]) -> dict[str, Any]:
+    """generate_grasps' `sim` param: SIM_KEYS["generate_grasps"], but `random` only for the random source, which
+    alone reads it (so a setting of the random baseline does not rerun GM candidates)."""
+    sim = sim_params(config, "generate_grasps")
+    return sim if get(config, "sim.candidate_source") == "random" else {k: v for k, v in sim.items() if k != "random"}
 
 
 def candidate_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, str]:

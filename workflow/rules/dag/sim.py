@@ -51,7 +51,9 @@ SIM_KEYS = {
         "robot_camera",
         "figures",
     ),
-    # stages.generate_random
+    # generate_grasps (generative.smk), pipeline.grasping.generative.sources.generate_candidates: the counts (the
+    # training split's through candidate_settings) and, for the random source (generate_random), `random`; the gm
+    # source's rule leaves `random` out (dag.candidate_sim_params)
     "generate_grasps": ("random", "candidates_per_scene", "training_candidates_per_scene", "views_per_scene"),
     # stages.run_rollouts: Timing.from_config(executor) + executor.chunk, mcap, the executor's threads,
     # physics_kwargs and hand_settings (every physics key)
