@@ -1,6 +1,6 @@
 # Part I learning: CHOP vocabulary learning, Algorithm 1 (thesis Sections 3.1-3.3).
 # extract_features -> mine_layer (a checkpoint per layer: the data decides how many) -> vocabulary -> pictures.
-# Helpers: workflow/rules/dag.py. Config: the `chop` section. Formats: docs/chop-format.md.
+# Helpers: workflow/rules/dag/chop.py. Config: the `chop` section. Formats: docs/chop-format.md.
 
 CHOP = f"{RESULTS}/chop/{{dataset}}"
 CHOP_LAYER = f"{CHOP}/layers/layer{{layer}}"
@@ -50,7 +50,7 @@ checkpoint mine_layer:
         mem_mb=dag.mem_mb(537, 4),
         runtime=240,
     params:
-        chop=dag.chop_params(config),
+        chop=dag.chop_params(config, "mine_layer"),
     message:
         "chop: mining layer {wildcards.layer} of {wildcards.dataset} (Sections 3.3.2-3.3.6)"
     script:

@@ -2,7 +2,7 @@
 # pretrain) -> train[model] -> predict[model, split] -> evaluate_simulation (Tables 5.3-5.4, Figure 5.12, top-grasp
 # success of GM, GEA1, GEA2 and the random source). Science: pipeline/grasping/evaluative/ (dataset, networks,
 # preprocessing, training, pretraining, model_files), pipeline/grasping/evaluation/simulated.py; helpers:
-# workflow/rules/dag.py. Config: the `evaluative` section. Docs: docs/evaluative.md.
+# workflow/rules/dag/evaluative.py. Config: the `evaluative` section. Docs: docs/evaluative.md.
 
 EM = f"{RESULTS}/grasping"
 

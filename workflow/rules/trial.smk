@@ -2,7 +2,7 @@
 # the robot camera's reference view, GM candidates once, each method's top feasible grasp executed) ->
 # collect_trial (paired outcomes, McNemar tests, Figure 5.14 counterpart). Science: pipeline/grasping/evaluation/
 # {trial,feasibility,trial_methods,paired_outcomes,mcnemar}.py, pipeline/sim/scene_mcap.py; helpers:
-# workflow/rules/dag.py ("paired trial"). Config: `trial`. Docs: docs/trial.md.
+# workflow/rules/dag/trial.py. Config: `trial`. Docs: docs/trial.md.
 
 PAIRED = f"{RESULTS}/grasping/paired"
 
@@ -30,7 +30,7 @@ rule paired_trial:
     params:
         trial=dag.trial_params(config),
         sim=dag.trial_sim_params(config),
-        gm=dag.grasping_params(config, "learn_generative"),
+        gm=dag.gm_params(config, "paired_trial"),
         methods=lambda wc: dag.trial_methods(config, rules),
     message:
         "trial: paired trial shard {wildcards.shard}, methods {params.methods} (5.6)"
