@@ -35,7 +35,7 @@ EVALUATIVE_KEYS = {
     "train": ("init", "width", "image_size", "epochs", "batch_size", "lr", "weight_decay", "patience", "threads"),
     # training.predict (the network's spec is in its file)
     "predict": ("threads",),
-    # sim_evaluation.evaluate(threshold)
+    # evaluation.simulated.evaluate(threshold)
     "evaluate_simulation": ("threshold",),
 }
 EVALUATIVE_MODELS = ("em1", "em2")
