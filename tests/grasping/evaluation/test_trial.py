@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from pipeline.config import validate_config
+from pipeline.core import transforms as T
 from pipeline.core.mcap import mcap_summary, read_mcap
 from pipeline.core.seeds import rng_for
 from pipeline.grasping.evaluation import feasibility as FEAS
@@ -201,3 +202,28 @@ def test_scene_mcap_entities_cloud_and_images(tmp_path, cfg):
         SM.log_row_scene(log, row, 0, fk.model, fk.geom_ids)
     ((_, _, m),) = read_mcap(tmp_path / "s.mcap", ["/scene"])
     assert {"table", "object"} <= {e["id"] for e in m["entities"]} and len(m["entities"]) > 10
+
+
+def test_trial_network_inputs_equal_the_datasets_for_the_same_candidate_and_view():
+    """A candidate scored by the trial (`trial_data`, in its reference view) and the same candidate as a dataset row
+    associated with that view (`build_split`) give the network identical inputs: image and grasp vector."""
+    from pipeline.grasping.evaluative import dataset as DS
+
+    rng = np.random.default_rng(4)
+    n, size = 5, 48
+    quat = T.yaw_quat(0.4) * np.array([1, 0.2, -0.1, 0.3])
+    view = {"scene_id": "s", "view": 0, "eye": [0.4, -0.3, 0.45], "quat": (quat / np.linalg.norm(quat)).tolist(),
+            "image_size": size, "image": rng.integers(0, 255, (size, size, 3), dtype=np.uint8).tobytes()}  # fmt: skip
+    cands = _table([_candidate([0.01 * i, -0.02, 0.25 + 0.01 * i], T.yaw_quat(0.3 * i)) for i in range(n)])
+    cands = cands.assign(view=0, grasp_type_index=[0, 3, 5, 7, 9], source="gm", grasp_type="pinch")
+    scenes = pd.DataFrame({"scene_id": ["s"], "object_id": ["can_0"], "class_name": ["can"]})
+    rolls = pd.DataFrame({"scene_id": "s", "candidate_id": cands.candidate_id, "outcome": "failure", "success": False,
+                          "counted": True, "table_collision": False, "start_contact": False})  # fmt: skip
+    catalog = pd.DataFrame({"object_id": ["can_0"], "split": ["test"]})
+    params = {"image_size": 16, "val_fraction": 0.0, "balance": "none"}
+    built = DS.build_split("test", scenes, pd.DataFrame([view]), cands, rolls, catalog, params, rng)
+    data = TM.trial_data(cands, view, 16)
+    g = built.grasps.set_index("candidate_id").loc[cands.candidate_id]
+    np.testing.assert_array_equal(data.grasp, np.stack(g["grasp"].to_numpy()).astype(np.float32))
+    stored = np.frombuffer(built.views.iloc[0]["image"], np.uint8).reshape(16, 16, 3)
+    np.testing.assert_array_equal(data.images[0], stored)
