@@ -21,6 +21,8 @@ from pipeline.reporting import thesis_values as TV
 from pipeline.sim import candidates as K
 from pipeline.sim import catalog as CAT
 from pipeline.sim import hand as H
+from pipeline.sim import rollout as R
+from pipeline.sim import scenes as S
 from pipeline.sim import stages as SS
 
 
@@ -91,7 +93,7 @@ def test_trial_objects_split_or_list():
         TRIAL.trial_objects(cat, ["zz"])
 
 
-def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
+def test_shard_end_to_end_with_two_rankings(tmp_path, cfg, monkeypatch):
     catalog = CAT.write_primitive_objects(tmp_path / "prims")
     sim = dict(cfg["sim"])
     trial = {
@@ -100,40 +102,78 @@ def test_shard_end_to_end_with_stub_ranking(tmp_path, cfg):
         "candidates_per_scene": 6,
         "executor": {"lift_s": 1.0, "hold_s": 1.0},
     }
-    first = lambda c, v, rng: -c["candidate_id"].to_numpy(float)  # noqa: E731  (the random source's order)
-    methods = {"random": TM.rank_random, "stub": first, "copy": first}
+    first = lambda c, v, rng: -c["candidate_id"].to_numpy(float)  # noqa: E731  (the lowest id first)
+    last = lambda c, v, rng: c["candidate_id"].to_numpy(float)  # noqa: E731  (the highest id first)
+    methods = {"random": TM.rank_random, "first": first, "last": last, "copy": first}
     rng = lambda *s: rng_for(7, "paired_trial", 0, *s)  # noqa: E731
     out = TRIAL.run_shard(catalog, sim, trial, 0, rng, methods=methods, mcap_path=tmp_path / "t.mcap")
-    o, scenes, views = out["outcomes"], out["scenes"], out["views"]
+    o, scenes, views, cands = out["outcomes"], out["scenes"], out["views"], out["candidates"]
     assert len(scenes) == 2 and (views["view"] == -1).all() and views["reference"].all()
     assert scenes["scene_id"].str.startswith("trial-").all() and set(scenes["object_id"]) <= set(
         catalog.loc[catalog["split"] == "test", "object_id"]
     )
     assert np.allclose([a[0] for a in scenes["cam_azimuth"]], sim["robot_camera"]["azimuth"])
-    assert len(o) == 2 * 3 and set(o.columns) == set(TRIAL.TRIAL_OUTCOME_SCHEMA.names)
-    stub, copy = o[o.method == "stub"].set_index("scene_id"), o[o.method == "copy"].set_index("scene_id")
+    assert len(o) == 2 * 4 and set(o.columns) == set(TRIAL.TRIAL_OUTCOME_SCHEMA.names)
+    by = {m: o[o.method == m].set_index("scene_id") for m in methods}
+    # each method's pick is its own ranking's best feasible candidate
+    for sid in scenes["scene_id"]:
+        ok = cands[(cands.scene_id == sid) & cands.feasible]["candidate_id"]
+        assert len(ok), "the test needs feasible candidates in every scene"
+        assert by["first"].loc[sid, "candidate_id"] == ok.min() and by["last"].loc[sid, "candidate_id"] == ok.max()
     # identical rankings pick the same grasp, which runs once: both get its outcome, both marked shared
-    assert (stub["candidate_id"] == copy["candidate_id"]).all()
-    assert (stub["outcome"] == copy["outcome"]).all() and stub.loc[stub.candidate_id >= 0, "shared"].all()
-    cands = out["candidates"]
-    for _, r in o[o.candidate_id >= 0].iterrows():  # every pick passed the filter
-        assert cands[(cands.scene_id == r.scene_id) & (cands.candidate_id == r.candidate_id)]["feasible"].all()
+    assert (by["first"]["candidate_id"] == by["copy"]["candidate_id"]).all() and by["copy"]["shared"].all()
+    executed = o[o.candidate_id >= 0][["scene_id", "candidate_id"]].drop_duplicates()
+    assert len(executed) >= 3  # first and last differ in both scenes
+    # every recorded outcome is what an independent execution of the pick gives
+    tsim = TRIAL.trial_sim(sim, trial)
+    timing = R.Timing.from_config(tsim["executor"])
+    with R.Executor(1, int(tsim["executor"]["chunk"])) as ex:
+        for _, row in scenes.iterrows():
+            mine = executed[executed.scene_id == row.scene_id]
+            sub = cands[(cands.scene_id == row.scene_id) & cands.candidate_id.isin(mine.candidate_id)]
+            scene = S.build_scene(row.to_dict(), CAT.object_source(row), physics=CAT.physics_kwargs(tsim),
+                                  hand_settings=H.HandSettings.from_config(tsim["physics"]))  # fmt: skip
+            again = ex.run(scene, *K.unpack(sub.sort_values("candidate_id")), timing).outcomes
+            again["candidate_id"] = np.sort(sub["candidate_id"].to_numpy())
+            for _, a in again.iterrows():
+                got = o[(o.scene_id == row.scene_id) & (o.candidate_id == a.candidate_id)]
+                assert (got["outcome"] == a["outcome"]).all() and (got["success"] == bool(a["success"])).all()
+                np.testing.assert_array_equal(got["lift_gain_m"], a["lift_gain_m"])  # the very same rollout
+                np.testing.assert_array_equal(got["hold_slip_m"], a["hold_slip_m"])
     # the scene in the MCAP: entities, hand links, the reference cloud and depth image
     topics = mcap_summary(tmp_path / "t.mcap")
-    executed = o[o.candidate_id >= 0][["scene_id", "candidate_id"]].drop_duplicates()
-    if len(executed):
-        assert topics["/scene"] == topics["/grasp"] == len(executed)
-        assert {"/hand_tf", "/reference/cloud", "/reference/depth", "/reference/image", "/tf"} <= set(topics)
-        scene = next(m for t, _, m in read_mcap(tmp_path / "t.mcap", ["/scene"]))
-        ids = {e["id"] for e in scene["entities"]}
-        assert {"table", "object"} <= ids and any(i.startswith("hand/") for i in ids)
-    # the paired table McNemar reads
+    assert topics["/scene"] == topics["/grasp"] == len(executed)
+    assert {"/hand_tf", "/reference/cloud", "/reference/depth", "/reference/image", "/tf"} <= set(topics)
+    scene = next(m for t, _, m in read_mcap(tmp_path / "t.mcap", ["/scene"]))
+    ids = {e["id"] for e in scene["entities"]}
+    assert {"table", "object"} <= ids and any(i.startswith("hand/") for i in ids)
+    # the paired table McNemar reads: every scene valid here
     wide = PO.paired(o)
-    assert set(wide.columns) == {"random", "stub", "copy"} and len(wide) == int(
-        o.groupby("scene_id")["valid"].all().sum()
-    )
-    res = MC.compare(wide, [("stub", "copy")], TV.TABLE_5_5_EFFECT)
+    assert set(wide.columns) == set(methods) and len(wide) == 2
+    res = MC.compare(wide, [("first", "copy")], TV.TABLE_5_5_EFFECT)
     assert res.iloc[0]["first_only"] == res.iloc[0]["second_only"] == 0 and res.iloc[0]["p_chi2_cc"] == 1.0
+
+    # a simulator blow-up in the first scene takes that scene out of the McNemar table; a method with no feasible
+    # candidate (`none`) executes nothing and fails
+    blown = scenes["scene_id"].iloc[0]
+    run = R.Executor.run
+
+    def blow_up_first_scene(self, scene, *a, **kw):
+        res = run(self, scene, *a, **kw)
+        if blow_up_first_scene.calls == 0:
+            res.outcomes["outcome"], res.outcomes["success"] = "unstable", False
+        blow_up_first_scene.calls += 1
+        return res
+
+    blow_up_first_scene.calls = 0
+    monkeypatch.setattr(R.Executor, "run", blow_up_first_scene)
+    picks = o[TRIAL.PICK_SCHEMA.names].copy()
+    picks.loc[(picks.scene_id != blown) & (picks.method == "last"), ["candidate_id", "method_rank"]] = -1
+    again = TRIAL.execute(scenes, cands, picks, tsim)
+    assert not again.loc[again.scene_id == blown, "valid"].any() and again.loc[again.scene_id != blown, "valid"].all()
+    assert list(PO.paired(again).index) == [s for s in scenes["scene_id"] if s != blown]
+    none = again[(again.scene_id != blown) & (again.method == "last")].iloc[0]
+    assert none["outcome"] == "none" and not none["success"] and not PO.paired(again)["last"].any()
 
 
 def test_disagreements_order_and_figure(tmp_path):
