@@ -318,3 +318,27 @@ def test_transfer_to_a_larger_can_lifts_it(model, executor):
     o = executor.run(GMH.primitive_scene("can", BIG), g.waypoints[:3], g.close_ctrl[:3]).outcomes
     assert o.success.iloc[0], o
     assert not o.table_collision.iloc[0]
+
+
+def test_collision_term_is_lower_for_a_pose_inside_the_object(model, demo):
+    """Eq. 5.8's collision term through GM's own objective: the demonstrated grip, the same hand pushed 2 and 4 cm
+    into the can, and lifted 30 cm clear of it. The deeper the hand, the lower log-likelihood's collision part; a
+    hand in free space pays nothing."""
+    from pipeline.grasping.generative import objective as OBJ
+
+    d, cloud = demo
+    p = G.GMParams()
+    geo = HG.hand_geometry()
+    dens = XFER.build_query_densities([model], cloud, np.random.default_rng(0), p, geo)
+    obj = OBJ.Objective([model], dens, OBJ.CollisionField(cloud, p), geo, p, GN.Timer())
+    grip = np.asarray(d.grip_pos, float)
+    inward = -grip[:2] / np.linalg.norm(grip[:2])  # towards the can's axis, horizontally
+    offsets = [np.zeros(3), 0.02 * np.r_[inward, 0], 0.04 * np.r_[inward, 0], np.array([0, 0, 0.3])]
+    pos = np.stack([grip + o for o in offsets])
+    quat = np.tile(np.asarray(d.grip_quat, float), (4, 1))
+    ctrl = np.tile(H.OPEN, (4, 1))
+    parts, *_ = obj(np.zeros(4, int), pos, quat, ctrl, np.zeros(4, int))
+    collision = parts[:, 2]
+    assert collision[3] == 0.0  # far from the object and the table
+    assert collision[0] > collision[1] > collision[2], collision
+    assert collision[2] < collision[0] - 1.0  # 4 cm deep costs whole nats
