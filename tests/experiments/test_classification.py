@@ -95,6 +95,10 @@ def test_every_method_separates_bars(methods):
     view = table_view(summary)
     assert list(view.method) == ["chop", "pixels_knn", "hog_svm", "cnn"]
     assert "±" in view["bars"].iloc[0]
+    # "chop" classifies the features it is handed, not the images: features without the class are back at chance
+    noise = np.random.default_rng(0).normal(size=feats.shape)
+    blind = compare("bars", Inputs(imgs, labels, split, noise), {**params, "methods": ["chop"]}, seed=3)
+    assert blind.accuracy.mean() < 0.75 <= acc["chop"], blind.accuracy.tolist()
 
 
 def _weights(net) -> list[np.ndarray]:

@@ -61,6 +61,13 @@ def test_run_learns_with_and_without_or_grouping():
         assert 0 <= acc[0] <= 1 and acc[1] == 1.0  # top-3 of three classes always holds the true one
     assert off.accuracy.iloc[0] > 1 / 3  # better than chance on three easy classes
     pd.testing.assert_frame_equal(df, or_ablation.run(meta, images, picks, base, [1, 3], "toy"))
+    # the score comes from what was learned: trained with every training label moved to the next class, the run
+    # without OR nodes (the one above chance) names the wrong class
+    rotated = meta.copy()
+    tr = picks["train"]
+    rotated.loc[tr, "label"] = (rotated.loc[tr, "label"] + 1) % 3
+    wrong = or_ablation.run(rotated, images, picks, base, [1], "toy")
+    assert wrong.accuracy.iloc[0] < 1 / 3 < off.accuracy.iloc[0], wrong.accuracy.tolist()
     assert "Section 3.4.4" in or_ablation.title("toy")
 
 
