@@ -117,15 +117,35 @@ def test_an_undeclared_input_or_output_fails_the_job(tmp_path):
     assert undeclared("c") == [["extra.txt"]], "undeclared files stay in the job's copy and fail the job"
 
 
+GPU_RULES = {"pretrain_backbone", "train", "predict"}  # the evaluative networks (5.3) run on GPUs at scale
+GPU_KEYS = {
+    "slurm": {"gres": "gpu:1", "slurm_partition": "gpu"},
+    "kubernetes": {"gpu": 1, "gpu_manufacturer": "nvidia"},
+}
+
+
 @pytest.mark.parametrize(
     "profile,plugin",
     [("slurm", "slurm"), ("kubernetes", "kubernetes")],
 )
 def test_cluster_profiles_dry_run_the_thesis_dag(tmp_path, profile, plugin):
-    pytest.importorskip(f"snakemake_executor_plugin_{plugin}", reason="pip install -r requirements-cluster.txt")
+    """The pinned plugins are installed (scripts/setup.sh), so a missing one fails here; the profile's per-rule
+    resources name real rules and give the networks' rules their GPU; the thesis DAG dry-runs through it."""
+    import importlib
+
+    import yaml
+
+    importlib.import_module(f"snakemake_executor_plugin_{plugin}")
+    settings = yaml.safe_load((ROOT / "profiles" / profile / "config.yaml").read_text())
+    rules = set(run_snakemake("--list-rules", cwd=tmp_path).stdout.split())
+    assert set(settings["set-resources"]) <= rules, set(settings["set-resources"]) - rules
+    for rule in GPU_RULES:
+        assert GPU_KEYS[profile].items() <= settings["set-resources"][rule].items(), (rule, settings["set-resources"])
     thesis = str(ROOT / "profiles" / "thesis.yaml")
     proc = run_snakemake(
         "-n", "all", "--profile", str(ROOT / "profiles" / profile), "--configfile", thesis, cwd=tmp_path
     )
     out = proc.stdout + proc.stderr
-    assert "rollout" in out and "pretrain_backbone" in out
+    counts = dict(re.findall(r"^(\w+)\s+(\d+)$", out, re.M))
+    assert GPU_RULES | {"rollout", "generate_grasps"} <= counts.keys(), counts
+    assert int(counts["rollout"]) == int(counts["generate_grasps"]) >= 900  # the thesis's shards
