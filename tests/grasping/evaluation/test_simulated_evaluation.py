@@ -8,10 +8,11 @@ import pytest
 from pipeline.grasping.evaluation import simulated as SE
 from pipeline.reporting import thesis_values as TV
 
-# Two scenes: a (3 grasps), b (2 grasps). GM's rank order: a0 a1 a2, b0 b1.
+# Two scenes: a (3 grasps), b (2 grasps). GM's rank order: a0 a1 a2, b0 b1 (named by rank below). The candidate
+# ids are not in rank order, so a ranking that followed the ids instead of GM's ranks would be seen.
 TEST = pd.DataFrame({
     "scene_id": ["a", "a", "a", "b", "b"],
-    "candidate_id": [0, 1, 2, 0, 1],
+    "candidate_id": [2, 0, 1, 1, 0],
     "class_name": ["can", "can", "can", "mug", "mug"],
     "source": "gm",
     "rank": [0, 1, 2, 0, 1],

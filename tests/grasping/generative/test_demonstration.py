@@ -193,8 +193,8 @@ def test_same_seed_same_search(catalog):
         runs.append(DEMO.search(gt, DEMO.choose_objects(catalog, gt, rng), rng, cfg))
     a, b = (r.attempts.drop(columns=["grip_links"]) for r in runs)
     pd.testing.assert_frame_equal(a, b)
-    if runs[0].best is not None:
-        assert np.array_equal(runs[0].best["grip_joints"], runs[1].best["grip_joints"])
+    assert runs[0].best is not None and runs[1].best is not None  # the search succeeds, so the grips compare
+    assert np.array_equal(runs[0].best["grip_joints"], runs[1].best["grip_joints"])
 
 
 @pytest.mark.slow
