@@ -8,7 +8,7 @@ import dataclasses
 from types import SimpleNamespace
 
 from pipeline.config import validate_config
-from pipeline.grasping.generative import generation, stages
+from pipeline.grasping.generative import generation, objective, stages, transfer
 from pipeline.grasping.generative import model as G
 from tests.conftest import ROOT, rule, workflow_dag
 
@@ -85,7 +85,8 @@ def test_gm_params_are_the_fields_each_gm_stage_reads():
     field left out would silently take its dataclass default instead of the config's value."""
     learn = gm_fields_read(G, ["learn_contacts", "learn_config", "learn_model"])
     learn |= gm_fields_read(stages, ["learn_models"])
-    generate = gm_fields_read(generation) | gm_fields_read(stages, ["generate_gm"])
+    generate = gm_fields_read(generation) | gm_fields_read(transfer) | gm_fields_read(objective)
+    generate |= gm_fields_read(stages, ["generate_gm"])
     assert set(dag.GM_LEARN_KEYS) == learn and set(dag.GM_GENERATE_KEYS) == generate
     assert learn | generate == {f.name for f in dataclasses.fields(G.GMParams)}  # every GM setting reaches a stage
     c = config()
@@ -123,6 +124,7 @@ def test_a_trial_shard_reads_only_the_sim_keys_it_gets(tmp_path):
     section: the camera keys left out (backend, gl, clouds) are never read."""
     from pipeline.core.seeds import rng_for
     from pipeline.grasping.evaluation import trial as TRIAL
+    from pipeline.grasping.evaluation import trial_methods as TM
     from pipeline.sim import catalog as CAT
 
     c = config()
@@ -132,7 +134,7 @@ def test_a_trial_shard_reads_only_the_sim_keys_it_gets(tmp_path):
     trial = {**c["trial"], "scenes_per_shard": 2, "candidates_per_scene": 6}
     shards = [
         TRIAL.run_shard(
-            catalog, s, trial, 0, lambda *k: rng_for(7, "paired_trial", 0, *k), methods={"random": TRIAL.rank_random}
+            catalog, s, trial, 0, lambda *k: rng_for(7, "paired_trial", 0, *k), methods={"random": TM.rank_random}
         )
         for s in (c["sim"], sim)
     ]
