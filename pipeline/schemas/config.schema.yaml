@@ -596,6 +596,8 @@ properties:
           min_hold_contact: {type: number, minimum: 0, maximum: 1, default: 1.0, description: "success needs hand-object contact in this share of the hold's steps (1: at every step)"}
           drop_z: {type: number, maximum: 0, default: -0.1, description: "an object whose frame falls below this height, m, left the table: outcome `dropped` (a floor 0.75 m down catches it)"}
           chunk: {type: integer, minimum: 1, default: 16, description: candidates per mujoco.rollout call}
+          early_exit: {type: boolean, default: true, description: "end a grasp once its outcome is decided: the object still, out of the hand, below the success height after the closing, or a blow-up (pipeline.sim.early_exit); false runs every grasp its full length"}
+          check_s: {type: number, exclusiveMinimum: 0, default: 0.25, description: "simulated seconds between early-exit checks, from the end of the closing"}
       random:
         type: object
         additionalProperties: false

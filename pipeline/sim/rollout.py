@@ -42,12 +42,12 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.core import transforms as T
-from pipeline.core.mcap import FRAME_TRANSFORM_SCHEMA, foxglove_time, frame_transform
 from pipeline.core.stats import wilson
+from pipeline.sim import early_exit as EE
 from pipeline.sim import hand as H
 from pipeline.sim import sensors as SN
 from pipeline.sim.scenes import Scene, initial_state
-from pipeline.sim.sensors import HAND_OBJECT, HAND_TABLE, NET_FORCE, OBJECT_TABLE
+from pipeline.sim.sensors import HAND_OBJECT, HAND_TABLE
 
 OUTCOMES = ("success", "failure", "dropped", "unstable", "invalid")
 NWAYPOINTS = 10
@@ -171,7 +171,8 @@ OUTCOME_SCHEMA = pa.schema(
         ("hold_contact_frac", pa.float64()),  # share of the hold's steps with hand-object contact
         ("contacts_end", pa.int32()),  # hand-object contacts at the end
         ("object_min_z_m", pa.float64()),  # lowest height of the object's frame (a dropped object's floor)
-        ("sim_s", pa.float64()),
+        ("sim_s", pa.float64()),  # simulated time: the whole grasp, or up to where it ended early
+        ("ended", pa.string()),  # why it ended before its full length (EXIT_REASONS); "" = it ran to the end
     ]
 )
 
@@ -179,8 +180,10 @@ OUTCOME_SCHEMA = pa.schema(
 @dataclass
 class RolloutResult:
     outcomes: pd.DataFrame
-    state: np.ndarray | None  # (K, nstep, nstate) when kept
-    sensordata: np.ndarray | None
+    # kept trajectories: (K, nstep, nstate) / (K, nstep, nsensordata); with early exit a list of K arrays, each as
+    # long as its grasp ran
+    state: np.ndarray | list[np.ndarray] | None
+    sensordata: np.ndarray | list[np.ndarray] | None
     timestep: float
 
 
@@ -220,8 +223,12 @@ class Executor:
         timing: Timing = Timing(),
         keep: int = 0,
         base_state: np.ndarray | None = None,
+        early_exit: bool = False,
+        check_s: float = 0.25,
     ) -> RolloutResult:
-        """Execute K candidates; keep the full trajectories of the first `keep` (for MCAP)."""
+        """Execute K candidates; keep the full trajectories of the first `keep` (for MCAP).  With `early_exit` a
+        grasp stops once its outcome is decided (`pipeline.sim.early_exit`; checks every `check_s` simulated
+        seconds)."""
         m = scene.model
         waypoints = np.asarray(waypoints, float).reshape(-1, NWAYPOINTS, H.NWAYPOINT)
         close_ctrl = np.broadcast_to(np.asarray(close_ctrl, float), (len(waypoints), H.NCTRL))
@@ -237,22 +244,83 @@ class Executor:
         for lo in range(0, len(waypoints), self.chunk):
             hi = min(lo + self.chunk, len(waypoints))
             ctrl = control_sequence(waypoints[lo:hi], close_ctrl[lo:hi], m.opt.timestep, timing)
+            if early_exit:
+                state, sens, end, table = self.run_until_decided(scene, init[lo:hi], ctrl, timing, check_s)
+                rows.append(table)
+                if lo < keep:
+                    kept_state += [state[i, : end[i]] for i in range(min(keep - lo, hi - lo))]
+                    kept_sens += [sens[i, : end[i]] for i in range(min(keep - lo, hi - lo))]
+                continue
             state, sens = self._pool.rollout(m, self.datas(m), init[lo:hi], ctrl, control_spec=H.CONTROL_SPEC)
             rows.append(evaluate(scene, init[lo:hi], state, sens, timing))
             if lo < keep:
                 kept_state.append(state[: keep - lo])
                 kept_sens.append(sens[: keep - lo])
-        out = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=OUTCOME_SCHEMA.names)
+        out = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=OUTCOME_SCHEMA.names[2:])
         if not valid.all():
             mark_invalid(out, ~valid)
         out.insert(0, "candidate_id", np.arange(len(out), dtype=np.int32))
         out.insert(0, "scene_id", str(scene.row.get("scene_id", "")))
+        if early_exit:
+            return RolloutResult(out, kept_state or None, kept_sens or None, m.opt.timestep)
         return RolloutResult(
             out,
             np.concatenate(kept_state) if kept_state else None,
             np.concatenate(kept_sens) if kept_sens else None,
             m.opt.timestep,
         )
+
+    def run_until_decided(
+        self, scene: Scene, init: np.ndarray, ctrl: np.ndarray, timing: Timing, check_s: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, pd.DataFrame]:
+        """Roll out (K, nstep, 27) controls in segments of `check_s` from the end of the closing, continuing only
+        the grasps whose outcome is not yet decided (`pipeline.sim.early_exit`); each segment starts from the state
+        the last one ended in.  Returns states and sensordata (rows past a grasp's end NaN), each grasp's step count
+        and `evaluate`'s table (+ `ended`)."""
+        m, dt = scene.model, scene.model.opt.timestep
+        k, nstep, _ = ctrl.shape
+        n = timing.steps(dt)
+        lay = state_layout(m)
+        nstate = mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_FULLPHYSICS.value)
+        state, sens = np.full((k, nstep, nstate), np.nan), np.full((k, nstep, m.nsensordata), np.nan)
+        z0 = init[:, lay["qpos"].start + scene.object_qpos + 2]
+        dof = lay["qvel"].start + int(m.body_dofadr[scene.object_body])
+        obj_vel = slice(dof, dof + 6)  # the object's free joint: linear, then angular velocity
+        need = timing.success_fraction * timing.lift_height
+        window = max(1, int(round(EE.REST_WINDOW_S / dt)))
+        step = max(1, int(round(check_s / dt)))
+        bounds = [*range(min(n["close_end"] + 1, nstep), nstep, step), nstep]
+        end, active, unstable = np.full(k, nstep), np.arange(k), np.zeros(k, bool)
+        parts, a = [], 0
+        for b in bounds:
+            x0 = init[active] if a == 0 else state[active, a - 1]
+            st, se = self._pool.rollout(m, self.datas(m), np.ascontiguousarray(x0),
+                                        np.ascontiguousarray(ctrl[active, a:b]), control_spec=H.CONTROL_SPEC)  # fmt: skip
+            state[active, a:b], sens[active, a:b] = st, se
+            unstable[active] |= EE.segment_unstable(st, se, lay["qvel"], x0[:, 0])
+            if b == nstep:
+                break
+            recent, qvel = sens[active, b - min(window, b) : b], state[active, b - 1, obj_vel]
+            stop = unstable[active] | EE.at_rest_out_of_hand(recent, qvel, z0[active], need, dt)
+            if stop.any():
+                done = active[stop]
+                why = EE.reason(sens[done], b, n, z0[done], need)
+                cols = EE.ended_columns(sens[done], state[done, b - 1, lay["qpos"].start + scene.object_qpos + 2], b,
+                                        z0[done], unstable[done], why, n, timing.drop_z, dt)  # fmt: skip
+                parts.append(cols.set_index(done))
+                end[done], active = b, active[~stop]
+            if not len(active):
+                break
+            a = b
+        if len(active):
+            parts.append(evaluate(scene, init[active], state[active], sens[active], timing).set_index(active))
+        return state, sens, end, pd.concat(parts).sort_index().reset_index(drop=True)
+
+
+def exit_settings(executor: Mapping[str, Any]) -> dict[str, Any]:
+    """`Executor.run`'s early-exit arguments from a validated `sim.executor` config section (the schema's defaults
+    filled in: early exit on).  `Executor.run` itself runs full length unless told, as the demonstrator needs."""
+    return {"early_exit": bool(executor["early_exit"]), "check_s": float(executor["check_s"])}
 
 
 def mark_invalid(outcomes: pd.DataFrame, invalid: np.ndarray) -> None:
@@ -272,15 +340,16 @@ def settled_state(scene: Scene, timing: Timing | None = None) -> np.ndarray:
     return initial_state(scene)
 
 
-def _layout(m: mujoco.MjModel) -> dict[str, slice]:
-    """Offsets of time, qpos, qvel in an mjSTATE_FULLPHYSICS vector (TIME | QPOS | QVEL | ACT | HISTORY | PLUGIN)."""
+def state_layout(m: mujoco.MjModel) -> dict[str, slice]:
+    """Offsets of time, qpos, qvel in an mjSTATE_FULLPHYSICS vector (TIME | QPOS | QVEL | ACT | HISTORY | PLUGIN), as
+    the executor stores states."""
     return {"time": slice(0, 1), "qpos": slice(1, 1 + m.nq), "qvel": slice(1 + m.nq, 1 + m.nq + m.nv)}
 
 
 def initial_states(scene: Scene, base: np.ndarray, first_waypoints: np.ndarray) -> np.ndarray:
     """Per candidate: the settled scene with the hand at its first waypoint (pose and finger targets)."""
     m = scene.model
-    lay = _layout(m)
+    lay = state_layout(m)
     adr = int(m.jnt_qposadr[m.joint(H.ROOT_JOINT).id])
     jadr = np.array([m.jnt_qposadr[m.joint(H.PREFIX + j).id] for j in H.JOINTS]) + lay["qpos"].start
     init = np.repeat(base[None], len(first_waypoints), axis=0)
@@ -305,7 +374,7 @@ def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray
     """Outcomes of a batch of rollouts from their states (K, nstep, nstate) and sensors (K, nstep, nsensordata;
     row t = the state before step t, so row 0 is the hand placed at waypoint 0), vectorised."""
     m = scene.model
-    lay = _layout(m)
+    lay = state_layout(m)
     k, nstep, _ = state.shape
     n = timing.steps(m.opt.timestep)
     i_close, i_lift = min(n["close_end"], nstep - 1), min(n["lift_end"], nstep - 1)
@@ -365,6 +434,7 @@ def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray
             "contacts_end": np.nan_to_num(sens[:, -1, HAND_OBJECT]).astype(np.int32),
             "object_min_z_m": np.where(unstable, np.nan, z_min),
             "sim_s": np.full(k, nstep * m.opt.timestep),
+            "ended": np.full(k, "", dtype=object),
         }
     )
 
@@ -387,95 +457,6 @@ def summarise(outcomes: pd.DataFrame) -> dict[str, Any]:
         "success_rate": s / n if n else float("nan"),
         "wilson95": [lo, hi],
     }
-
-
-# ----------------------------------------------------------------------------------------------
-# MCAP trajectories
-# ----------------------------------------------------------------------------------------------
-JOINTS_SCHEMA = {
-    "title": "pipeline.JointState",
-    "type": "object",
-    "properties": {
-        "timestamp": {"type": "object"},
-        "name": {"type": "array", "items": {"type": "string"}},
-        "position": {"type": "array", "items": {"type": "number"}},
-    },
-}
-CONTACTS_SCHEMA = {
-    "title": "pipeline.Contacts",
-    "type": "object",
-    "properties": {
-        "timestamp": {"type": "object"},
-        "hand_object": {"type": "integer"},
-        "hand_table": {"type": "integer"},
-        "object_table": {"type": "integer"},
-        "net_force": {"type": "array", "items": {"type": "number"}},
-    },
-}
-GRASP_SCHEMA = {
-    "title": "pipeline.Grasp",
-    "type": "object",
-    "properties": {"scene_id": {"type": "string"}, "candidate_id": {"type": "integer"}, "outcome": {"type": "string"}},
-}
-
-
-def log_trajectories(
-    log, scene: Scene, result: RolloutResult, t0_ns: int = 0, rate_hz: float = 20.0, gap_s: float = 1.0
-) -> int:
-    """Append the kept trajectories of `result` to an open `pipeline.core.mcap.McapLog`, one grasp after another on the
-    timeline; returns the log time after the last one.  Topics: /tf (Foxglove FrameTransform: world->wrist,
-    world->object, world->wrist_target), /joints, /contacts, /grasp, and the scene itself (pipeline.sim.scene_mcap:
-    /scene entities at each grasp's start, /hand_tf link frames at every logged step)."""
-    from pipeline.sim import scene_mcap as SM
-
-    if result.state is None:
-        return t0_ns
-    m = scene.model
-    lay = _layout(m)
-    log.channel("/tf", "foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA)
-    log.channel("/joints", "pipeline.JointState", JOINTS_SCHEMA)
-    log.channel("/contacts", "pipeline.Contacts", CONTACTS_SCHEMA)
-    log.channel("/grasp", "pipeline.Grasp", GRASP_SCHEMA)
-    hq = lay["qpos"].start + int(m.jnt_qposadr[m.joint(H.ROOT_JOINT).id])
-    oq = lay["qpos"].start + scene.object_qpos
-    jq = lay["qpos"].start + np.array([m.jnt_qposadr[m.joint(H.PREFIX + j).id] for j in H.JOINTS])
-    step = max(1, int(round(1.0 / (rate_hz * result.timestep))))
-    hand_frames = SM.HandFrames(scene)
-    SM.register(log)
-    t = t0_ns
-    for k in range(len(result.state)):
-        st, se = result.state[k], result.sensordata[k]
-        row = result.outcomes.iloc[k]
-        log.write(
-            "/grasp",
-            t,
-            {
-                "scene_id": str(row["scene_id"]),
-                "candidate_id": int(row["candidate_id"]),
-                "outcome": str(row["outcome"]),
-            },
-        )
-        SM.log_scene(log, scene, t, scene_id=row["scene_id"], candidate_id=int(row["candidate_id"]))
-        for i in range(0, len(st), step):
-            ts = t + int(i * result.timestep * 1e9)
-            s, sv = np.nan_to_num(st[i]), np.nan_to_num(se[i])
-            log.write("/tf", ts, frame_transform(ts, "world", "wrist", s[hq : hq + 3], s[hq + 3 : hq + 7]))
-            log.write("/tf", ts, frame_transform(ts, "world", "object", s[oq : oq + 3], s[oq + 3 : oq + 7]))
-            log.write("/joints", ts, {"timestamp": foxglove_time(ts), "name": H.JOINTS, "position": s[jq]})
-            log.write("/hand_tf", ts, hand_frames.message(s[lay["qpos"]], ts))
-            log.write(
-                "/contacts",
-                ts,
-                {
-                    "timestamp": foxglove_time(ts),
-                    "hand_table": int(sv[HAND_TABLE]),
-                    "hand_object": int(sv[HAND_OBJECT]),
-                    "net_force": sv[NET_FORCE],
-                    "object_table": int(sv[OBJECT_TABLE]),
-                },
-            )
-        t += int((len(st) * result.timestep + gap_s) * 1e9)
-    return t
 
 
 def timing_dict(t: Timing) -> dict[str, float]:

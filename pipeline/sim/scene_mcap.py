@@ -7,7 +7,7 @@ package needed). Geometry comes from the compiled MuJoCo scene (`pipeline.sim.sc
 is what the simulator collided: boxes as cubes, spheres, capsules as a cylinder between two spheres, cylinders, and
 meshes as their convex hull (MuJoCo collides a mesh geom's hull). Each entity is attached to its body's frame
 (`world`, `object`, or `hand/<link>`) with `frame_locked`, so the per-step transforms animate it:
-`pipeline.sim.rollout.log_trajectories` writes /tf (world -> wrist, object) and, through `hand_transforms`, the hand
+`pipeline.sim.rollout_mcap.log_trajectories` writes /tf (world -> wrist, object) and, through `hand_transforms`, the hand
 links; `log_scene` writes the entities at the start of each grasp.
 
 Topics: /scene (SceneUpdate), /hand_tf (FrameTransforms), /reference/cloud (PointCloud), /reference/depth

@@ -27,6 +27,7 @@ from pipeline.sim import candidates as K
 from pipeline.sim import depth_noise as DN
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
+from pipeline.sim import rollout_mcap as RM
 from pipeline.sim import scene_sampling as SAMP
 from pipeline.sim import scenes as S
 from pipeline.sim.catalog import object_source, physics_kwargs
@@ -209,10 +210,10 @@ def run_rollouts(
                 hand_settings=H.HandSettings.from_config(sim["physics"]),
             )
             w, c = K.unpack(sub)
-            res = ex.run(scene, w, c, timing, keep=keep_left)
+            res = ex.run(scene, w, c, timing, keep=keep_left, **R.exit_settings(sim["executor"]))
             wall = time.perf_counter() - t0
             if res.state is not None and keep_left > 0:
-                t_ns = R.log_trajectories(mcap, scene, res, t_ns, float(sim["mcap"]["rate_hz"]))
+                t_ns = RM.log_trajectories(mcap, scene, res, t_ns, float(sim["mcap"]["rate_hz"]))
                 keep_left -= len(res.state)
             out = res.outcomes
             out["candidate_id"] = sub["candidate_id"].to_numpy(np.int32)

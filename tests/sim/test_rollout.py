@@ -18,6 +18,7 @@ from pipeline.core.stats import wilson  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import rollout as R  # noqa: E402
+from pipeline.sim import rollout_mcap as RM  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim import sensors as SN  # noqa: E402
 from tests.helpers.scenes import primitive_scene  # noqa: E402
@@ -110,7 +111,7 @@ def test_mcap_reads_back(tmp_path, executor):
     res = executor.run(sc, np.stack([w, w]), c, keep=2)
     path = tmp_path / "r.mcap"
     with McapLog(path, metadata={"test": "1"}) as log:
-        R.log_trajectories(log, sc, res, rate_hz=10)
+        RM.log_trajectories(log, sc, res, rate_hz=10)
         written = log.count
     counts = mcap_summary(path)
     assert sum(counts.values()) == written

@@ -29,6 +29,7 @@ from pipeline.sim import colourise as COL
 from pipeline.sim import depth_noise as DN
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
+from pipeline.sim import rollout_mcap as RM
 from pipeline.sim import scene_sampling as SAMP
 from pipeline.sim import scenes as S
 
@@ -62,7 +63,8 @@ FUNCTIONS = {
     (H.set_physics, "iterations"): "sim.physics.iterations",
     (R.Executor.__init__, "nthread"): "sim.threads",
     (R.Executor.__init__, "chunk"): "sim.executor.chunk",
-    (R.log_trajectories, "rate_hz"): "sim.mcap.rate_hz",
+    (R.Executor.run, "check_s"): "sim.executor.check_s",
+    (RM.log_trajectories, "rate_hz"): "sim.mcap.rate_hz",
     (COL.colourise, "size"): "sim.camera.image_size",
     (C.full_view, "size"): "sim.camera.image_size",
     (C.full_view, "crop"): "sim.camera.crop",

@@ -113,7 +113,11 @@ def test_demonstrate_gets_the_sim_keys_its_script_reads():
     c = config()
     sim = dag.grasping_sim_params(c, "demonstrate")
     assert sim["physics"] == c["sim"]["physics"] and sim["noise"] == c["sim"]["noise"]
-    assert set(sim["executor"]) == {f.name for f in dataclasses.fields(Timing)} == set(c["sim"]["executor"]) - {"chunk"}
+    assert (
+        set(sim["executor"])
+        == {f.name for f in dataclasses.fields(Timing)}
+        == set(c["sim"]["executor"]) - {"chunk", "early_exit", "check_s"}
+    )
     assert Timing.from_config(sim["executor"]) == Timing.from_config(c["sim"]["executor"])
     assert set(sim["camera"]) == {f.name for f in dataclasses.fields(Intrinsics)} | {"normal_neighbours"}
     assert all(sim["camera"][k] == c["sim"]["camera"][k] for k in sim["camera"])

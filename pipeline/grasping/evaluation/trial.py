@@ -50,6 +50,7 @@ from pipeline.sim import candidates as K
 from pipeline.sim import catalog as CAT
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
+from pipeline.sim import rollout_mcap as RM
 from pipeline.sim import scene_mcap as SM
 from pipeline.sim import scene_sampling as SAMP
 from pipeline.sim import scenes as S
@@ -175,7 +176,8 @@ def trial_sim(sim: Mapping[str, Any], trial: Mapping[str, Any]) -> dict[str, Any
     return out
 
 
-OUTCOME_COLUMNS = ("outcome", "success", "counted", "table_collision", "start_contact", "lift_gain_m", "hold_slip_m")
+OUTCOME_COLUMNS = ("outcome", "success", "counted", "table_collision", "start_contact", "lift_gain_m", "hold_slip_m",
+                   "sim_s", "ended")  # fmt: skip
 
 
 def execute(
@@ -207,7 +209,8 @@ def execute(
             scene = S.build_scene(row.to_dict(), CAT.object_source(row, root), physics=CAT.physics_kwargs(sim),
                                   hand_settings=H.HandSettings.from_config(sim["physics"]))  # fmt: skip
             w, c = K.unpack(sub)
-            res = ex.run(scene, w, c, timing, keep=len(sub) if mcap is not None else 0)
+            res = ex.run(scene, w, c, timing, keep=len(sub) if mcap is not None else 0,
+                         **R.exit_settings(sim["executor"]))  # fmt: skip
             out = res.outcomes
             out["candidate_id"] = sub["candidate_id"].to_numpy(np.int32)
             res.outcomes = out
@@ -217,7 +220,7 @@ def execute(
                     pts, _ = SV.decode_cloud(v)
                     SM.log_view(mcap, t_ns, points=pts, depth=depth, image=SV.decode_image(v), eye=v["eye"],
                                 quat=v["quat"])  # fmt: skip
-                t_ns = R.log_trajectories(mcap, scene, res, t_ns, rate_hz)
+                t_ns = RM.log_trajectories(mcap, scene, res, t_ns, rate_hz)
             out["wall_s"] = (time.perf_counter() - t0) / len(sub)
             results.append(out)
     executed = pd.concat(results, ignore_index=True) if results else pd.DataFrame(columns=["scene_id", "candidate_id"])
@@ -250,6 +253,8 @@ TRIAL_OUTCOME_SCHEMA = pa.schema(
         ("start_contact", pa.bool_()),
         ("lift_gain_m", pa.float64()),
         ("hold_slip_m", pa.float64()),
+        ("sim_s", pa.float64()),  # simulated time of the grasp (less where it ended early: pipeline.sim.early_exit)
+        ("ended", pa.string()),  # why it ended early ("" = ran its full length; null = not executed)
         ("shared", pa.bool_()),  # the same grasp was another method's pick too (executed once)
         ("valid", pa.bool_()),  # no executed grasp of the scene was unstable (enters McNemar)
         ("wall_s", pa.float64()),

@@ -29,6 +29,7 @@ from pipeline.grasping.generative.grasp_types import GraspType, hand_fk
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
+from pipeline.sim.rollout import state_layout
 
 NWAYPOINTS = R.NWAYPOINTS
 
@@ -36,11 +37,6 @@ NWAYPOINTS = R.NWAYPOINTS
 # ----------------------------------------------------------------------------------------------
 # The executor's states: layout, phases, the palm and the object's motion
 # ----------------------------------------------------------------------------------------------
-def state_layout(m: mujoco.MjModel) -> dict[str, slice]:
-    """Offsets in an mjSTATE_FULLPHYSICS vector (time, qpos, qvel, ...), as the executor stores states."""
-    return {"time": slice(0, 1), "qpos": slice(1, 1 + m.nq), "qvel": slice(1 + m.nq, 1 + m.nq + m.nv)}
-
-
 def hand_addresses(m: mujoco.MjModel) -> tuple[int, np.ndarray]:
     """qpos addresses of the hand's root joint and of its 24 joints (`pipeline.sim.hand.JOINTS` order)."""
     root = int(m.jnt_qposadr[m.joint(H.ROOT_JOINT).id])

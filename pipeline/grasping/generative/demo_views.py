@@ -278,7 +278,7 @@ def write_mcap(
     Needs each found type's trajectory (`Demonstrations.trajectories`).  Returns the number of messages."""
     from pipeline.core.mcap import FRAME_TRANSFORM_SCHEMA, McapLog, foxglove_time, frame_transform
     from pipeline.sim import scene_mcap as SM
-    from pipeline.sim.rollout import JOINTS_SCHEMA
+    from pipeline.sim.rollout_mcap import JOINTS_SCHEMA
 
     fk = hand_fk()
     t = 0

@@ -133,7 +133,8 @@ def test_shard_end_to_end_with_two_rankings(tmp_path, cfg, monkeypatch):
             sub = cands[(cands.scene_id == row.scene_id) & cands.candidate_id.isin(mine.candidate_id)]
             scene = S.build_scene(row.to_dict(), CAT.object_source(row), physics=CAT.physics_kwargs(tsim),
                                   hand_settings=H.HandSettings.from_config(tsim["physics"]))  # fmt: skip
-            again = ex.run(scene, *K.unpack(sub.sort_values("candidate_id")), timing).outcomes
+            again = ex.run(scene, *K.unpack(sub.sort_values("candidate_id")), timing,
+                           **R.exit_settings(tsim["executor"])).outcomes  # fmt: skip
             again["candidate_id"] = np.sort(sub["candidate_id"].to_numpy())
             for _, a in again.iterrows():
                 got = o[(o.scene_id == row.scene_id) & (o.candidate_id == a.candidate_id)]

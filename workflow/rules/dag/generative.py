@@ -31,7 +31,8 @@ __all__ = [
 ]
 
 
-#: The fields of pipeline.sim.rollout.Timing, which Timing.from_config reads from `sim.executor` (every key but chunk).
+#: The fields of pipeline.sim.rollout.Timing, which Timing.from_config reads from `sim.executor` (every key but chunk
+#: and the early-exit switch: the demonstrator runs every grasp its full length, it measures the whole hold).
 EXECUTOR_TIMING_KEYS = (
     "approach_s",
     "close_s",
