@@ -72,6 +72,8 @@ rule vocabulary:
         summary=f"{CHOP}/vocabulary/summary.md",
     log:
         f"{LOGS}/vocabulary/{{dataset}}.log",
+    benchmark:
+        f"{BENCH}/vocabulary/{{dataset}}.tsv"
     conda:
         ENV
     threads: 1
@@ -94,6 +96,8 @@ rule draw_vocabulary_layer:
         figure=f"{CHOP}/vocabulary/layer{{layer}}.png",
     log:
         f"{LOGS}/draw_vocabulary_layer/{{dataset}}_layer{{layer}}.log",
+    benchmark:
+        f"{BENCH}/draw_vocabulary_layer/{{dataset}}_layer{{layer}}.tsv"
     conda:
         ENV
     threads: 1
@@ -114,6 +118,8 @@ rule vocabulary_pictures:
         index=f"{CHOP}/vocabulary/pictures.md",
     log:
         f"{LOGS}/vocabulary_pictures/{{dataset}}.log",
+    benchmark:
+        f"{BENCH}/vocabulary_pictures/{{dataset}}.tsv"
     conda:
         ENV
     threads: 1

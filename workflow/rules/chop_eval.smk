@@ -51,6 +51,8 @@ rule retrieve:
         ),
     log:
         f"{LOGS}/retrieve/{{dataset}}.log",
+    benchmark:
+        f"{BENCH}/retrieve/{{dataset}}.tsv"
     conda:
         ENV
     threads: 1
@@ -108,6 +110,8 @@ rule classification_tables:
         ),
     log:
         f"{LOGS}/classification_tables.log",
+    benchmark:
+        f"{BENCH}/classification_tables.tsv"
     conda:
         ENV
     threads: 1
@@ -190,6 +194,8 @@ rule inspect_realisations:
         figure=f"{CHOP_OUT}/inspection.png",
     log:
         f"{LOGS}/inspect/{{dataset}}.log",
+    benchmark:
+        f"{BENCH}/inspect_realisations/{{dataset}}.tsv"
     conda:
         ENV
     threads: 1

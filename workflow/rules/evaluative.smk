@@ -101,6 +101,8 @@ rule predict:
         table=f"{EM}/predictions/{{model}}/{{split}}.parquet",
     log:
         f"{LOGS}/predict/{{model}}_{{split}}.log",
+    benchmark:
+        f"{BENCH}/predict/{{model}}_{{split}}.tsv"
     wildcard_constraints:
         model="em1|em2",
     conda:
@@ -131,6 +133,8 @@ rule evaluate_simulation:
         per_class_figure=f"{EM}/evaluation/per_class.png",
     log:
         f"{LOGS}/evaluate_simulation.log",
+    benchmark:
+        f"{BENCH}/evaluate_simulation.tsv"
     conda:
         ENV
     threads: 1

@@ -75,6 +75,8 @@ rule generate_grasps:
         table=SIM_CANDIDATES,
     log:
         f"{LOGS}/generate_grasps/{{split}}_{{shard}}.log",
+    benchmark:
+        f"{BENCH}/generate_grasps/{{split}}_{{shard}}.tsv"
     conda:
         ENV
     threads: 1
@@ -100,6 +102,8 @@ use rule generate_grasps as generate_baseline with:
         table=f"{GM}/baseline/candidates/{{split}}/{{shard}}.parquet",
     log:
         f"{LOGS}/generate_baseline/{{split}}_{{shard}}.log",
+    benchmark:
+        f"{BENCH}/generate_baseline/{{split}}_{{shard}}.tsv"  # not generate_grasps' file: same {split}/{shard}
     wildcard_constraints:
         split="test",
     params:
@@ -141,6 +145,8 @@ rule evaluate_generative:
         ),
     log:
         f"{LOGS}/evaluate_generative.log",
+    benchmark:
+        f"{BENCH}/evaluate_generative.tsv"
     conda:
         ENV
     threads: 1

@@ -73,6 +73,8 @@ rule collect_decompositions:
         table=f"{OBJ}/decomposition.parquet",
     log:
         f"{LOGS}/objects/collect_decompositions.log",
+    benchmark:
+        f"{BENCH}/collect_decompositions.tsv"
     conda:
         ENV
     threads: 1
@@ -93,6 +95,8 @@ rule gallery_objects:
         png=f"{OBJ}/gallery.png",
     log:
         f"{LOGS}/objects/gallery_objects.log",
+    benchmark:
+        f"{BENCH}/gallery_objects.tsv"
     conda:
         ENV
     threads: 1
@@ -113,6 +117,8 @@ rule gallery_decompositions:
         png=f"{OBJ}/decompositions.png",
     log:
         f"{LOGS}/objects/gallery_decompositions.log",
+    benchmark:
+        f"{BENCH}/gallery_decompositions.tsv"
     conda:
         ENV
     threads: 1

@@ -16,6 +16,8 @@ rule report:
         summary=f"{RESULTS}/report/summary.md",
     log:
         f"{LOGS}/report.log",
+    benchmark:
+        f"{BENCH}/report.tsv"
     conda:
         ENV
     threads: 1

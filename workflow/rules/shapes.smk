@@ -16,6 +16,8 @@ rule prepare_shapes:
         sheet=f"{RESULTS}/shapes/{{dataset}}/contact_sheet.png",
     log:
         f"{LOGS}/shapes/{{dataset}}.log",
+    benchmark:
+        f"{BENCH}/prepare_shapes/{{dataset}}.tsv"
     wildcard_constraints:
         dataset=r"(?!objects\b)[a-z][a-z0-9_]*",  # `objects` comes from object_silhouettes
     conda:

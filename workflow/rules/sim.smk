@@ -22,6 +22,8 @@ if not SIM_OBJECTS:
             catalog=f"{SIM}/primitives/objects.parquet",
         log:
             f"{LOGS}/sim_primitive_objects.log",
+        benchmark:
+            f"{BENCH}/sim_primitive_objects.tsv"
         conda:
             ENV
         threads: 1
@@ -45,6 +47,8 @@ rule sample_scenes:
         table=f"{SIM}/scenes/{SIM_SHARD}.parquet",
     log:
         f"{LOGS}/sample_scenes/{{split}}_{{shard}}.log",
+    benchmark:
+        f"{BENCH}/sample_scenes/{{split}}_{{shard}}.tsv"
     conda:
         ENV
     threads: 1

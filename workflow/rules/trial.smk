@@ -60,6 +60,8 @@ rule collect_trial:
         ),
     log:
         f"{LOGS}/collect_trial.log",
+    benchmark:
+        f"{BENCH}/collect_trial.tsv"
     conda:
         ENV
     threads: 1
