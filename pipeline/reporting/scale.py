@@ -285,6 +285,7 @@ BENCH_FILES = {
     "decompose_mesh": "objects/decompose/*.tsv",  # one file per object id
     "object_silhouettes": "shapes/objects.tsv",
 }
+# rules measured from their logs in runs older than their benchmark directive (a benchmark file wins)
 LOG_FILES = {"sample_scenes", "generate_grasps", "generate_baseline", "predict"}
 _CLOCK = re.compile(r"^(\d\d):(\d\d):(\d\d) ")
 
@@ -310,7 +311,9 @@ def measure(stage: StageCost, bench: Path, logs: Path, keys: list[str]) -> dict[
     for key in keys:
         files |= set(bench.glob(BENCH_FILES.get(stage.rule, f"{stage.rule}/{key}.tsv").format(key=key)))
     rows = [read_benchmark(p) for p in sorted(files)]
-    for key in keys:
+    for key in keys:  # a job measured by its benchmark file is not counted again from its log
+        if (bench / BENCH_FILES.get(stage.rule, f"{stage.rule}/{key}.tsv").format(key=key)).exists():
+            continue
         if stage.rule in LOG_FILES and (logs / stage.rule / f"{key}.log").exists():
             s = log_seconds(logs / stage.rule / f"{key}.log")
             rows.append({"wall_s": s, "cpu_s": s, "max_rss_mb": float("nan")})
