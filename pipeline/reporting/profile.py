@@ -40,7 +40,7 @@ import pyarrow as pa
 from pipeline.reporting.scale import BENCH_FILES
 
 NEEDED = ("s", "cpu_time", "max_rss")
-# One row per stage, largest wall time first. Column names keep the run-to-run measurements recognisable as
+# One row per stage. Column names keep the run-to-run measurements recognisable as
 # such (tests/helpers/tables.py leaves them out when it compares two runs' tables).
 SCHEMA = pa.schema(
     [
@@ -111,8 +111,8 @@ def read_benchmarks(folder: str | Path) -> pd.DataFrame:
 
 
 def summarise(jobs: pd.DataFrame) -> pd.DataFrame:
-    """Per stage (`SCHEMA`): jobs, malformed files, wall and CPU seconds summed, peak RSS, shares, mtimes; largest
-    wall time first."""
+    """Per stage (`SCHEMA`): jobs, malformed files, wall and CPU seconds summed, peak RSS, shares, mtimes; by stage
+    name (a row order that does not change from run to run: `markdown` and `figure` sort by wall time)."""
     if jobs.empty:
         return pd.DataFrame({f.name: pd.Series(dtype=f.type.to_pandas_dtype()) for f in SCHEMA})
     ok = jobs["error"].eq("")
@@ -133,8 +133,13 @@ def summarise(jobs: pd.DataFrame) -> pd.DataFrame:
     fmt = "%Y-%m-%dT%H:%M:%SZ"
     out["oldest_mtime"] = out.pop("oldest").dt.strftime(fmt)
     out["newest_mtime"] = out.pop("newest").dt.strftime(fmt)
-    out = out.sort_values(["wall_s", "stage"], ascending=[False, True], ignore_index=True)
+    out = out.sort_values("stage", ignore_index=True)
     return out.astype({"jobs": "int64", "malformed": "int64"})[SCHEMA.names]
+
+
+def by_wall(table: pd.DataFrame) -> pd.DataFrame:
+    """The stages, largest wall time first (ties by name)."""
+    return table.sort_values(["wall_s", "stage"], ascending=[False, True], ignore_index=True)
 
 
 def _mb(x: float) -> str:
@@ -152,7 +157,7 @@ def markdown(table: pd.DataFrame, jobs: pd.DataFrame | None = None, title: str =
         "| stage | jobs | wall s | CPU s | peak RSS MB | wall share | CPU share | last run (oldest - newest) |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
-    for r in table.itertuples(index=False):
+    for r in by_wall(table).itertuples(index=False):
         bad = f" (+{r.malformed} malformed)" if r.malformed else ""
         when = r.oldest_mtime if r.oldest_mtime == r.newest_mtime else f"{r.oldest_mtime} - {r.newest_mtime}"
         lines.append(
@@ -180,7 +185,7 @@ def figure(table: pd.DataFrame, title: str = "Where the time goes") -> Any:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = table.sort_values("wall_s")
+    t = by_wall(table).iloc[::-1]  # barh draws the first row at the bottom
     y = range(len(t))
     fig, ax = plt.subplots(figsize=(8, 1.5 + 0.28 * max(1, len(t))))
     ax.barh([i + 0.2 for i in y], t["wall_s"], height=0.4, label="wall s", color="#4477aa")

@@ -5,8 +5,9 @@ and, as an appendix, the browseable dump of every artifact of the run.
 
 Sections (`SECTIONS`): 3.4 growth and OR ablation, 3.4.5 retrieval, 3.5 classification, 5.2 GM per class (the
 Table 5.2 counterpart, which the thesis prints in 5.5), 5.3-5.4 simulated data (figures), 5.5 simulated
-evaluation, 5.6 paired trial. A section whose artifacts are absent (the smoke profile, a partial DAG) says so
-instead of failing. Each check (`Finding`) compares one claim: a rate within `TOLERANCE_PTS` percentage points of
+evaluation, 5.6 paired trial, and the run's own cost, "Where the time goes" (`pipeline.reporting.profile`, the
+stage_profile rule's table and figure). A section whose artifacts are absent (the smoke profile, a partial DAG) says
+so instead of failing. Each check (`Finding`) compares one claim: a rate within `TOLERANCE_PTS` percentage points of
 the thesis's (or a direction, "A above B", where the claim is one) is `reproduced`; a claim whose data differ
 from the thesis's by design (other datasets) is `different data`, with the numbers beside each other anyway.
 
@@ -289,6 +290,9 @@ SECTIONS: list[Section] = [
             figures=[("grasping/paired/disagreements.png",
                       "Figure 5.14 counterpart: scenes where the methods disagree")],
             values=["Table 5.5"], check=check_trial),
+    Section("time", "Where the time goes", "none: the run's own cost (stage_profile, pipeline.reporting.profile)",
+            tables=[("profile/stages.md", "wall and CPU seconds per stage, from every job's benchmark file")],
+            figures=[("profile/stages.png", "wall and CPU seconds per stage (the report itself is not in it)")]),
 ]  # fmt: skip
 
 

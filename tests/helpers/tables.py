@@ -15,8 +15,9 @@ import pandas as pd
 
 from pipeline.core.formats import read_metadata, read_parquet
 
-#: the columns that measure time: they differ from run to run, everything else is compared exactly
-TIMING = re.compile(r"(time|seconds|_s$|_ms$|wall|elapsed|duration)")
+#: the columns that measure time (or peak memory, results/profile's peak_rss_mb): they differ from run to run,
+#: everything else is compared exactly
+TIMING = re.compile(r"(time|seconds|_s$|_ms$|wall|elapsed|duration|rss)")
 
 
 def assert_same_table(a: Path, b: Path, *, metadata: bool = True, drop: tuple[str, ...] = ()) -> None:

@@ -110,6 +110,18 @@ def test_projection_scales_measured_rollouts_to_the_target(tmp_path):
     assert "| rollout | rollout |" in scale.markdown(df.reset_index())
 
 
+def test_a_job_with_a_benchmark_file_is_not_counted_again_from_its_log(tmp_path):
+    """generate_grasps had no benchmark directive in older runs (its logs measured it); now both exist: once."""
+    st = next(s for s in scale.STAGES if s.rule == "generate_grasps")
+    bench, logs = tmp_path / "benchmarks/results", tmp_path / "logs"
+    _bench(bench / "generate_grasps/train_0.tsv", 100.0, 120.0, 400.0)
+    (logs / "generate_grasps").mkdir(parents=True)
+    for key in ("train_0", "train_1"):  # train_1: an older run's job, its log only
+        (logs / "generate_grasps" / f"{key}.log").write_text("10:00:00 start\n10:00:50 done\n")
+    m = scale.measure(st, bench, logs, ["train_0", "train_1"])
+    assert (m["files"], m["cpu_s"], m["wall_s"]) == (2, 150.0, 170.0)
+
+
 def test_cost_script_runs_on_a_measured_folder(tmp_path):
     _bench(tmp_path / "benchmarks/results/render_views/train_0.tsv", 30.0, 30.0, 700.0)
     out = subprocess.run(
