@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -104,7 +104,7 @@ def read_benchmarks(folder: str | Path) -> pd.DataFrame:
     for path in sorted(root.rglob("*.tsv")):
         values, error = _read_one(path)
         rel = path.relative_to(root).as_posix()
-        mtime = datetime.fromtimestamp(path.stat().st_mtime, tz=timezone.utc)
+        mtime = datetime.fromtimestamp(path.stat().st_mtime, tz=UTC)
         rows.append({"path": rel, "stage": stage_of(rel), **values, "mtime": mtime, "error": error})
     cols = ["path", "stage", "wall_s", "cpu_s", "peak_rss_mb", "mtime", "error"]
     return pd.DataFrame(rows, columns=cols).astype({"wall_s": float, "cpu_s": float, "peak_rss_mb": float})

@@ -168,5 +168,7 @@ def test_two_runs_of_the_same_jobs_give_the_same_table_timings_aside(run, tmp_pa
     other = tmp_path / "other" / "benchmarks"
     for p in (run / "results").rglob("*.tsv"):
         _bench(other / "results" / p.relative_to(run / "results"), 1.5, 2.5, 9.0)
-    a, b = (write_parquet(pr.profile(r)[0], tmp_path / f"{n}.parquet", pr.SCHEMA) for n, r in (("a", run), ("b", other)))
+    a, b = (
+        write_parquet(pr.profile(r)[0], tmp_path / f"{n}.parquet", pr.SCHEMA) for n, r in (("a", run), ("b", other))
+    )
     assert_same_table(a, b, metadata=False)
