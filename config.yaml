@@ -36,7 +36,8 @@ sim:                                  # Sections 5.3.3, 5.4; every key in pipeli
   scenes_per_shard: 40
   views_per_scene: 20                 # 5.3.3 step 4
   candidates_per_scene: 20            # test scenes (the thesis's test set: 55 per scene)
-  training_candidates_per_scene: 30   # 5.3.3 step 3: 3 per grasp type (the thesis: 10); 4,800 training grasps
+  training_candidates_per_scene: 100  # 5.3.3 step 3: 10 per grasp type, as the thesis; 16,000 training grasps
+                                      # (was 30: 4,800), paid for by early exit and GM's speed (docs/simulation.md)
   candidate_source: gm                # the generative model (5.2); `random` is the baseline (grasping.baseline)
 
 grasping:                             # the generative model GM (5.2, 5.5); every key in pipeline/schemas/config.schema.yaml

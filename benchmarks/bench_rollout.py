@@ -40,10 +40,11 @@ def main() -> None:
     ap.add_argument("--object", default=None, help="a model.xml of the objects stage (default: a primitive can)")
     ap.add_argument("--chunk", type=int, default=None, help="with --run: candidates per call (default sim.executor)")
     ap.add_argument("--check-s", type=float, default=None, help="with --run: early-exit check period")
+    ap.add_argument("--trial", action="store_true", help="with --run: the trial's criterion (5.6: lift 5 s, hold 5 s)")
     ap.add_argument("--run", default=None, help="a run folder: early exit vs full length on its GM grasps")
     args = ap.parse_args()
     if args.run:
-        return early_exit_ab(Path(args.run), args.grasps, args.threads, args.chunk, args.check_s)
+        return early_exit_ab(Path(args.run), args.grasps, args.threads, args.chunk, args.check_s, args.trial)
     if args.timestep is None:
         import yaml
 
@@ -88,7 +89,9 @@ def main() -> None:
     print(f"outcomes           : {outcomes.outcome.value_counts().to_dict()}")
 
 
-def early_exit_ab(run: Path, n: int, threads: int, chunk: int | None = None, check_s: float | None = None) -> None:
+def early_exit_ab(
+    run: Path, n: int, threads: int, chunk: int | None = None, check_s: float | None = None, trial: bool = False
+) -> None:
     """Early exit against full length on the first `n` GM grasps of `run` (training scenes first, then test)."""
     import pandas as pd
     import yaml
@@ -99,7 +102,7 @@ def early_exit_ab(run: Path, n: int, threads: int, chunk: int | None = None, che
 
     cfg = validate_config(yaml.safe_load((Path(__file__).resolve().parent.parent / "config.yaml").read_text()))
     sim = cfg["sim"]
-    timing = R.Timing.from_config(sim["executor"])
+    timing = R.Timing.from_config({**sim["executor"], **(cfg["trial"]["executor"] if trial else {})})
     chunk = chunk or int(sim["executor"]["chunk"])
     check_s = check_s or float(sim["executor"]["check_s"])
     jobs, left = [], n
