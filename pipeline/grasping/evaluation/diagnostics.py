@@ -1,0 +1,217 @@
+"""Ranking diagnostics for the simulated evaluation (thesis Sections 5.3-5.5): why (or whether) a network trained
+on simulated outcomes re-ranks GM's grasps better than GM's own likelihood.
+
+The thesis (5.5) reports only top-grasp success of GM, GEA1 and GEA2. Top-1 depends on a single grasp per scene,
+so it is noisy and says little about why one ranking beats another. Here each ranking of the kept test grasps
+(the same rows as `simulated.rankings`: the test split of the evaluative dataset, 5.3's kept grasps) is scored by
+
+- the mean within-scene AUC (scenes with both outcomes only; bootstrap 95 % interval over scenes): how well the
+  ranking separates a scene's successes from its failures, which is what re-ranking (5.3, 5.5) needs;
+- top-1 and top-k success (share of scenes with a success among the k top-ranked), Wilson intervals;
+- the oracle ceiling: the share of scenes in which at least one kept grasp succeeds (no ranking beats it).
+
+Rankings: GM's log-likelihood (5.2, the generative model's own order), EM1 / EM2 predicted success probability
+(GEA1 / GEA2, 5.3-5.5), a logistic regression on the grasp type alone (fitted on the training split; a ranking
+that knows nothing of the object or the pose, so it tells how much of a network's skill is the grasp type's base
+rate, 5.3's ten grasp types), and a seeded random order. Ties are broken as in `simulated.ranked` (GM's order,
+then candidate id), so top-1 of GM / GEA1 / GEA2 equals `simulated.top_grasp`'s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import pandas as pd
+
+from pipeline.core.stats import wilson
+from pipeline.grasping.evaluation import simulated as SE
+
+#: how the rankings are named in the tables (5.5's GM, GEA1, GEA2, then the two references)
+METHODS = {"gm": "GM log-likelihood", "gea1": "EM1 (GEA1)", "gea2": "EM2 (GEA2)",
+           "grasp_type": "grasp type (logistic)", "random": "random (seeded)"}  # fmt: skip
+
+
+def grasp_type_scores(train: pd.DataFrame, test: pd.DataFrame, seed: int = 0) -> np.ndarray:
+    """P(success | grasp type) for each test row: logistic regression on the grasp type one-hot, fitted on the
+    training split's rows (class_weight balanced, as Eq. 5.9's weighted loss balances the classes)."""
+    from sklearn.linear_model import LogisticRegression
+
+    types = sorted(set(train["grasp_type"]) | set(test["grasp_type"]))
+    onehot = lambda d: (d["grasp_type"].to_numpy()[:, None] == np.array(types)[None, :]).astype(float)  # noqa: E731
+    model = LogisticRegression(class_weight="balanced", random_state=seed, max_iter=1000)
+    model.fit(onehot(train), train["label"].to_numpy().astype(int))
+    return model.predict_proba(onehot(test))[:, 1]
+
+
+def scores(
+    test: pd.DataFrame,
+    predictions: Mapping[str, pd.DataFrame],
+    train: pd.DataFrame | None = None,
+    seed: int = 0,
+) -> dict[str, np.ndarray]:
+    """method -> a score per test row (higher = ranked first): GM's log-likelihood, each model's p_success (named
+    by its architecture, simulated.ARCHITECTURE), the grasp-type regression when `train` is given, random."""
+    out = {"gm": test["log_likelihood"].to_numpy(float)}
+    for model, pred in predictions.items():
+        m = test[SE.KEY].merge(pred[[*SE.KEY, "p_success"]], on=SE.KEY, how="left", validate="one_to_one")
+        if m["p_success"].isna().any():
+            raise ValueError(f"{model}: {int(m['p_success'].isna().sum())} test grasps have no prediction")
+        out[SE.ARCHITECTURE.get(model, model)] = m["p_success"].to_numpy(float)
+    if train is not None:
+        out["grasp_type"] = grasp_type_scores(train, test, seed)
+    out["random"] = np.random.default_rng(seed).random(len(test))
+    return out
+
+
+def scene_auc(scene: np.ndarray, label: np.ndarray, score: np.ndarray) -> pd.DataFrame:
+    """Per scene: AUC of `score` for `label` (the Mann-Whitney form, ties counted one half, which is what
+    sklearn's roc_auc_score gives), positives, negatives; NaN AUC where a scene has one outcome only."""
+    d = pd.DataFrame({"scene_id": scene, "label": np.asarray(label).astype(int), "score": np.asarray(score, float)})
+    d["r"] = d.groupby("scene_id")["score"].rank(method="average")
+    d["r_pos"] = d["r"] * d["label"]
+    g = d.groupby("scene_id", sort=True).agg(pos=("label", "sum"), n=("label", "size"), rsum=("r_pos", "sum"))
+    g["neg"] = g["n"] - g["pos"]
+    both = (g["pos"] > 0) & (g["neg"] > 0)
+    auc = (g["rsum"] - g["pos"] * (g["pos"] + 1) / 2) / (g["pos"] * g["neg"]).where(both)
+    return g.assign(auc=auc.where(both))[["pos", "neg", "auc"]].reset_index()
+
+
+def mean_interval(values: np.ndarray, n_boot: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """Mean and percentile-bootstrap 95 % interval over the values (scenes are the sampling unit)."""
+    v = np.asarray(values, float)
+    v = v[~np.isnan(v)]
+    if len(v) == 0:
+        return np.nan, np.nan, np.nan
+    idx = np.random.default_rng(seed).integers(0, len(v), size=(n_boot, len(v)))
+    boots = v[idx].mean(axis=1)
+    return float(v.mean()), float(np.quantile(boots, 0.025)), float(np.quantile(boots, 0.975))
+
+
+def top_k(ranked: pd.DataFrame, k: int) -> pd.Series:
+    """Per scene (sorted): whether a success is among the k first-ranked grasps (`position` < k)."""
+    hit = ranked["label"].astype(bool) & (ranked["position"] < k)
+    return hit.groupby(ranked["scene_id"]).any().sort_index()
+
+
+def ranked_by(test: pd.DataFrame, score: np.ndarray) -> pd.DataFrame:
+    """The test rows with their `position` in the scene, highest score first, ties as in simulated.ranked."""
+    return SE.ranked(test, -np.asarray(score, float))
+
+
+def diagnostics(
+    test: pd.DataFrame, methods: Mapping[str, np.ndarray], n_boot: int = 2000, seed: int = 0, ks: tuple = (1, 5)
+) -> pd.DataFrame:
+    """One row per ranking: mean within-scene AUC with its bootstrap interval and scene count, top-k success
+    (k in `ks`) with Wilson intervals, and the oracle ceiling (identical for every ranking)."""
+    oracle = test["label"].astype(bool).groupby(test["scene_id"]).any()
+    o_lo, o_hi = wilson(int(oracle.sum()), len(oracle))
+    rows = []
+    for method, s in methods.items():
+        a = scene_auc(test["scene_id"].to_numpy(), test["label"].to_numpy(), s)
+        mean, lo, hi = mean_interval(a["auc"].to_numpy(), n_boot, seed)
+        row = {"method": method, "auc": mean, "auc_lo": lo, "auc_hi": hi, "auc_scenes": int(a["auc"].notna().sum())}
+        r = ranked_by(test, s)
+        for k in ks:
+            hit = top_k(r, k)
+            klo, khi = wilson(int(hit.sum()), len(hit))
+            row |= {f"top{k}": hit.mean(), f"top{k}_lo": klo, f"top{k}_hi": khi, f"top{k}_successes": int(hit.sum())}
+        row |= {"scenes": len(oracle), "oracle": oracle.mean(), "oracle_lo": o_lo, "oracle_hi": o_hi,
+                "oracle_successes": int(oracle.sum())}  # fmt: skip
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def top_k_curve(test: pd.DataFrame, methods: Mapping[str, np.ndarray], max_k: int = 10) -> pd.DataFrame:
+    """Per ranking and k = 1..max_k: the share of scenes with a success among the k first-ranked grasps."""
+    rows = []
+    for method, s in methods.items():
+        r = ranked_by(test, s)
+        for k in range(1, max_k + 1):
+            hit = top_k(r, k)
+            rows.append({"method": method, "k": k, "rate": hit.mean(), "successes": int(hit.sum()), "scenes": len(hit)})
+    return pd.DataFrame(rows, columns=["method", "k", "rate", "successes", "scenes"])
+
+
+def auc_breakdown(test: pd.DataFrame, methods: Mapping[str, np.ndarray], n_boot: int = 2000, seed: int = 0):
+    """Where the rankings fail: mean within-scene AUC per object class (over that class's scenes) and per grasp
+    type (AUC among a scene's grasps of that type only: does the ranking order grasps of one type?). Rows:
+    method, by ('class_name' / 'grasp_type'), group, auc, auc_lo, auc_hi, auc_scenes."""
+    cls = test.groupby("scene_id")["class_name"].first()
+    rows = []
+    for method, s in methods.items():
+        a = scene_auc(test["scene_id"].to_numpy(), test["label"].to_numpy(), s).set_index("scene_id")
+        a["class_name"] = cls.reindex(a.index).to_numpy()
+        for group, sub in a.groupby("class_name"):
+            m, lo, hi = mean_interval(sub["auc"].to_numpy(), n_boot, seed)
+            rows.append({"method": method, "by": "class_name", "group": group, "auc": m, "auc_lo": lo,
+                         "auc_hi": hi, "auc_scenes": int(sub["auc"].notna().sum())})  # fmt: skip
+        s = np.asarray(s, float)
+        for group, idx in test.groupby("grasp_type").indices.items():
+            sub = test.iloc[idx]
+            t = scene_auc(sub["scene_id"].to_numpy(), sub["label"].to_numpy(), s[idx])
+            m, lo, hi = mean_interval(t["auc"].to_numpy(), n_boot, seed)
+            rows.append({"method": method, "by": "grasp_type", "group": group, "auc": m, "auc_lo": lo,
+                         "auc_hi": hi, "auc_scenes": int(t["auc"].notna().sum())})  # fmt: skip
+    return pd.DataFrame(rows, columns=["method", "by", "group", "auc", "auc_lo", "auc_hi", "auc_scenes"])
+
+
+# ----------------------------------------------------------------------------------------------
+# Views: Markdown and figure
+# ----------------------------------------------------------------------------------------------
+def _ci(v: float, lo: float, hi: float, pct: bool = True) -> str:
+    if pd.isna(v):
+        return "-"
+    f = (lambda x: f"{100 * x:.1f}") if pct else (lambda x: f"{x:.3f}")
+    return f"{f(v)} ({f(lo)}-{f(hi)})"
+
+
+def diagnostics_markdown(d: pd.DataFrame) -> pd.DataFrame:
+    """The headline table: AUC, top-1, top-5, oracle per ranking."""
+    return pd.DataFrame([{
+        "ranking": METHODS.get(r["method"], r["method"]),
+        "mean within-scene AUC (95 % CI)": _ci(r["auc"], r["auc_lo"], r["auc_hi"], pct=False),
+        "AUC scenes": int(r["auc_scenes"]),
+        "top-1 % (95 % CI)": _ci(r["top1"], r["top1_lo"], r["top1_hi"]),
+        "top-1 n": f"{int(r['top1_successes'])}/{int(r['scenes'])}",
+        "top-5 % (95 % CI)": _ci(r["top5"], r["top5_lo"], r["top5_hi"]),
+        "oracle % (95 % CI)": _ci(r["oracle"], r["oracle_lo"], r["oracle_hi"]),
+    } for _, r in d.iterrows()])  # fmt: skip
+
+
+def breakdown_markdown(b: pd.DataFrame) -> pd.DataFrame:
+    """AUC per class / grasp type: one row per group, one column per ranking ('mean (scenes)')."""
+    cell = b.assign(v=[("-" if pd.isna(a) else f"{a:.2f}") + f" ({n})" for a, n in zip(b["auc"], b["auc_scenes"])])
+    wide = cell.pivot_table(index=["by", "group"], columns="method", values="v", aggfunc="first", sort=False)
+    wide = wide[[m for m in dict.fromkeys(b["method"])]]
+    wide.columns = [METHODS.get(m, m) for m in wide.columns]
+    return wide.reset_index()
+
+
+def diagnostics_figure(d: pd.DataFrame, curve: pd.DataFrame):
+    """Left: mean within-scene AUC per ranking with bootstrap intervals (0.5 = chance). Right: top-k success
+    against k per ranking, the oracle ceiling dashed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    x = np.arange(len(d))
+    err = np.abs(np.vstack([d["auc"] - d["auc_lo"], d["auc_hi"] - d["auc"]]).astype(float))
+    a.bar(x, np.nan_to_num(d["auc"].to_numpy(float)), yerr=np.nan_to_num(err), capsize=3)
+    a.axhline(0.5, color="grey", ls=":", lw=1)
+    a.set_xticks(x, [METHODS.get(m, m) for m in d["method"]], rotation=30, ha="right", fontsize=8)
+    a.set_ylim(0, 1)
+    a.set_ylabel("mean within-scene AUC (95 % bootstrap CI)")
+    for method, c in curve.groupby("method", sort=False):
+        b.plot(c["k"], c["rate"], marker="o", ms=3, label=METHODS.get(method, method))
+    if len(d):
+        b.axhline(float(d["oracle"].iloc[0]), color="k", ls="--", lw=1, label="oracle")
+    b.set_xlabel("k (top-ranked grasps per scene)")
+    b.set_ylabel("share of scenes with a success in the top k")
+    b.set_ylim(0, 1)
+    b.legend(fontsize=7)
+    fig.suptitle("Ranking diagnostics on the test scenes (5.5)")
+    fig.tight_layout()
+    return fig
