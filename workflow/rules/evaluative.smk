@@ -149,4 +149,32 @@ rule evaluate_simulation:
         "../scripts/evaluate_simulation.py"
 
 
+# Why re-ranking does or does not help (5.5): per ranking (GM likelihood, EM1, EM2, grasp type alone, random) the
+# mean within-scene AUC, top-1 / top-5 and the oracle ceiling on the kept test grasps.
+rule ranking_diagnostics:
+    input:
+        unpack(lambda wc: dag.ranking_diagnostics_inputs(config, rules)),
+    output:
+        table=f"{EM}/evaluation/ranking_diagnostics.parquet",
+        breakdown=f"{EM}/evaluation/ranking_breakdown.parquet",
+        markdown=f"{EM}/evaluation/ranking_diagnostics.md",
+        figure=f"{EM}/evaluation/ranking_diagnostics.png",
+    log:
+        f"{LOGS}/ranking_diagnostics.log",
+    benchmark:
+        f"{BENCH}/ranking_diagnostics.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=5,
+    params:
+        n_boot=2000,
+    message:
+        "evaluative: ranking diagnostics on the test scenes: within-scene AUC, top-k, oracle (5.5)"
+    script:
+        "../scripts/ranking_diagnostics.py"
+
+
 TARGETS["evaluative"] = dag.evaluative_targets(config, rules)

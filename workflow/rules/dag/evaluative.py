@@ -20,6 +20,7 @@ __all__ = [
     "train_inputs",
     "evaluative_models",
     "evaluate_simulation_inputs",
+    "ranking_diagnostics_inputs",
     "evaluative_targets",
 ]
 
@@ -102,9 +103,17 @@ def evaluate_simulation_inputs(config: Mapping[str, Any], rules: Any) -> dict[st
     return out
 
 
+def ranking_diagnostics_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
+    """evaluate_simulation's test grasps and predictions (not the random source: the diagnostics draw their own
+    random order) and the training split's grasps (the grasp-type regression is fitted on them)."""
+    out = {k: v for k, v in evaluate_simulation_inputs(config, rules).items() if not k.startswith("random_")}
+    return out | {"train": fmt(rules.build_dataset.output.grasps, split="train")}
+
+
 def evaluative_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
-    """Both dataset splits, every model's weights, log and learning curve, and the simulated evaluation."""
+    """Both dataset splits, every model's weights, log and learning curve, the simulated evaluation and its
+    ranking diagnostics."""
     out = [fmt(f, split=s) for s in SIM_SPLITS for f in rules.build_dataset.output]
     for m in evaluative_models(config):
         out += [fmt(f, model=m) for f in rules.train.output]
-    return out + list(rules.evaluate_simulation.output)
+    return out + list(rules.evaluate_simulation.output) + list(rules.ranking_diagnostics.output)
