@@ -32,14 +32,14 @@ METHODS = {"gm": "GM log-likelihood", "gea1": "EM1 (GEA1)", "gea2": "EM2 (GEA2)"
            "grasp_type": "grasp type (logistic)", "random": "random (seeded)"}  # fmt: skip
 
 
-def grasp_type_scores(train: pd.DataFrame, test: pd.DataFrame, seed: int = 0) -> np.ndarray:
+def grasp_type_scores(train: pd.DataFrame, test: pd.DataFrame) -> np.ndarray:
     """P(success | grasp type) for each test row: logistic regression on the grasp type one-hot, fitted on the
     training split's rows (class_weight balanced, as Eq. 5.9's weighted loss balances the classes)."""
     from sklearn.linear_model import LogisticRegression
 
     types = sorted(set(train["grasp_type"]) | set(test["grasp_type"]))
     onehot = lambda d: (d["grasp_type"].to_numpy()[:, None] == np.array(types)[None, :]).astype(float)  # noqa: E731
-    model = LogisticRegression(class_weight="balanced", random_state=seed, max_iter=1000)
+    model = LogisticRegression(class_weight="balanced", max_iter=1000)  # lbfgs: deterministic, no seed
     model.fit(onehot(train), train["label"].to_numpy().astype(int))
     return model.predict_proba(onehot(test))[:, 1]
 
@@ -59,7 +59,7 @@ def scores(
             raise ValueError(f"{model}: {int(m['p_success'].isna().sum())} test grasps have no prediction")
         out[SE.ARCHITECTURE.get(model, model)] = m["p_success"].to_numpy(float)
     if train is not None:
-        out["grasp_type"] = grasp_type_scores(train, test, seed)
+        out["grasp_type"] = grasp_type_scores(train, test)
     out["random"] = np.random.default_rng(seed).random(len(test))
     return out
 
