@@ -86,8 +86,8 @@ def _bench(path: Path, cpu: float, wall: float, rss: float) -> None:
 
 
 def test_projection_scales_measured_rollouts_to_the_target(tmp_path):
-    """Two measured rollout shards of 40 scenes x 30 / 20 candidates at 100 CPU s each -> the target's rollouts at
-    the same rate; storage per rollout carried over."""
+    """Two measured rollout shards of 40 scenes x the default's training / test candidates at 100 CPU s each -> the
+    target's rollouts at the same rate; storage per rollout carried over."""
     d = profile()
     _bench(tmp_path / "benchmarks/results/rollout/train_0.tsv", 100.0, 60.0, 400.0)
     _bench(tmp_path / "benchmarks/results/rollout/test_0.tsv", 100.0, 60.0, 500.0)
@@ -97,13 +97,14 @@ def test_projection_scales_measured_rollouts_to_the_target(tmp_path):
     target = profile({"sim": {"shards": {"train": 10, "test": 1}}})
     df = scale.project(measured, target, tmp_path).set_index("stage")
     r = df.loc["rollout"]
-    units = 40 * 30 + 40 * d["sim"]["candidates_per_scene"]
+    per_train, per_test = d["sim"]["training_candidates_per_scene"], d["sim"]["candidates_per_scene"]
+    units = 40 * per_train + 40 * per_test
     assert r.measured_units == units
     assert r.units_per_cpu_s == pytest.approx(units / 200)
-    t_units = 10 * 40 * 30 + 40 * d["sim"]["candidates_per_scene"]
+    t_units = 10 * 40 * per_train + 40 * per_test
     assert r.target_units == t_units and r.target_jobs == 11
     assert r.target_core_h == pytest.approx(t_units * 200 / units / 3600)
-    assert r.target_job_min == pytest.approx(40 * 30 * 200 / units / 60 / d["sim"]["threads"])
+    assert r.target_job_min == pytest.approx(40 * per_train * 200 / units / 60 / d["sim"]["threads"])
     assert r.target_storage_gb == pytest.approx(2000 / units * t_units / 1e9)
     assert r.max_rss_mb == 500
     assert df.loc["render_views"].note == "not measured"
