@@ -342,3 +342,21 @@ def test_collision_term_is_lower_for_a_pose_inside_the_object(model, demo):
     assert collision[3] == 0.0  # far from the object and the table
     assert collision[0] > collision[1] > collision[2], collision
     assert collision[2] < collision[0] - 1.0  # 4 cm deep costs whole nats
+
+
+@pytest.mark.slow
+def test_gm_beats_random_on_a_new_can(model, executor):
+    """The README's claim, behaviourally: on the 10 % larger can seen from another side, GM's 10 top-ranked
+    grasps succeed more often than 20 of the random source's around the same cloud (its defaults, the
+    baseline of Table 5.2's comparison), by at least 30 points."""
+    cloud = GMH.view_cloud(
+        GMH.primitive_scene("can", BIG, with_hand=False), (0.45, -0.35, 0.5), rng=np.random.default_rng(5)
+    )
+    g = GN.generate([model], cloud, np.random.default_rng(0), G.GMParams(n_seeds=10000, anneal_steps=(10, 40)), 10)
+    rnd = K.random_candidates(cloud.points, cloud.normals, np.random.default_rng(0), 20)
+    scene = GMH.primitive_scene("can", BIG)
+    gm = executor.run(scene, g.waypoints[:10], g.close_ctrl[:10]).outcomes
+    rand = executor.run(scene, rnd["waypoints"], rnd["close_ctrl"]).outcomes
+    rate = {name: o.success[o.counted].mean() for name, o in (("gm", gm), ("random", rand))}
+    assert gm.counted.sum() >= 5 and rand.counted.sum() >= 10, (gm.counted.sum(), rand.counted.sum())
+    assert rate["gm"] >= rate["random"] + 0.3, rate
