@@ -41,6 +41,7 @@ from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
 from pipeline.grasping.generative.hand_geometry import HandGeometry, hand_geometry
 from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GRASP_TYPES, GMParams, GraspModel
+from pipeline.grasping.generative import staged
 from pipeline.grasping.generative.objective import CollisionField, Objective
 from pipeline.grasping.generative.surface import SurfaceCloud
 from pipeline.grasping.generative.transfer import QueryDensities, build_query_densities
@@ -180,10 +181,14 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
             ctrl = s.ctrl.copy()
             ctrl[:, FINGER_CTRL] += rng.normal(0, params.step_joints * temp, (n, nf))
             ctrl = np.clip(ctrl, lo_hi[:, 0], lo_hi[:, 1])
-        parts, near, _, low = obj.batch(s.model, pos, quat, ctrl, s.near, s.lists)
+        u = rng.random(n)  # Metropolis's draw, before the evaluation it may spare (`staged`)
+        ll_old = s.ll
+        parts, near, low = staged.anneal_step(obj, s.model, pos, quat, ctrl, s.near, s.lists, ll_old, u, temp)
         with timer("anneal_moves"):
-            d = parts.sum(axis=1) - s.ll
-            acc = (d >= 0) | (rng.random(n) < np.exp(np.minimum(d, 0) / temp))
+            d = parts.sum(axis=1) - ll_old
+            done = ~np.isnan(d)
+            d = np.where(done, d, -np.inf)
+            acc = done & ((d >= 0) | (u < np.exp(np.minimum(d, 0) / temp)))
             s.pos[acc], s.quat[acc], s.ctrl[acc], s.near[acc] = pos[acc], quat[acc], ctrl[acc], near[acc]
             s.parts[acc], s.low[acc] = parts[acc], low[acc]
 
@@ -315,7 +320,10 @@ def generate(
         s = seed(models, dens, geometry, params.n_seeds, rng, params)
     inner = Timer()
     obj.timer = inner
-    _evaluate(obj, s, lists=params.neighbour_list == params.density_neighbours)  # lists reused by phase 1
+    keep = max(1, int(round(len(s.model) * params.prune_fraction)))  # `_prune`'s count
+    s.parts, s.near, ls, s.low = staged.evaluate_seeds(obj, s.model, s.pos, s.quat, s.ctrl, s.near, keep,
+                                                       params.density_neighbours)  # fmt: skip
+    s.lists = ls if params.neighbour_list == params.density_neighbours else None  # lists reused by phase 1
     timer.s["seed_evaluation"] = sum(inner.s.values())
     for k_, v in inner.s.items():
         timer.s["seed_" + k_] = v

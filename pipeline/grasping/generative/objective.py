@@ -86,10 +86,12 @@ class Objective:
         self.models, self.dens, self.field, self.geo, self.p, self.timer = models, dens, cfield, geometry, params, timer
         self.fk = geometry.fk
         self._pool: ThreadPoolExecutor | None = None
+        self._bounds: dict[int, np.ndarray] = {}
         self.link_body = np.array([ld.body for ld in dens.links], int)
         self.n_links = np.maximum(dens.has.sum(axis=1), 1)  # modelled links per model (contact_normalise)
         # Configuration kernels, stacked per model.
         self.cfg_kern = np.stack([m.config.ctrl for m in models])  # (M, Kc, 20)
+        self.cfg_fingers = np.ascontiguousarray(self.cfg_kern[..., FINGER_CTRL])
         self.cfg_logw = np.log(np.stack([m.config.weights for m in models]) + 1e-300)
         # Swept sphere offsets along each model's approach (relative to the grip wrist pose).
         self.sweep_k = []
@@ -128,58 +130,82 @@ class Objective:
         """Parts (n, 3) = (contact, config, collision), the nearest config kernels, the neighbour lists used, and
         whether the hand dips below the table by more than `table_drop`."""
         p, t = self.p, self.timer
-        n = len(model)
         with t("fk"):
-            joints = H.ctrl_to_joints(ctrl)
-            xpos, xmat = self.fk(pos, quat, joints)
+            xpos, xmat = self.kinematics(pos, quat, ctrl)
         with t("density"):
-            contact = np.zeros(n)
-            new_lists = [] if lists is None else lists
-            for li in range(len(self.dens.links)):
-                ld = self.dens.links[li]
-                sel = np.flatnonzero(self.dens.has[model, li])
-                b = self.link_body[li]
-                lp, lq = xpos[sel, b], rot_to_quat(xmat[sel, b])
-                if lists is None:
-                    kk = k or p.density_neighbours
-                    idx = np.full((n, kk), ld.tree.n, np.int32)  # padding for candidates without this link
-                    if len(sel):
-                        idx[sel] = self.dens.neighbours(li, model[sel], lp, lq, kk)
-                    new_lists.append(idx)
-                    idx = idx[sel]
-                else:
-                    idx = lists[li][sel]
-                q = self.dens.density(li, idx, lp, lq)
-                ll = np.where(q > np.exp(p.missing_contact_log), np.log(np.maximum(q, 1e-300)), p.missing_contact_log)
-                contact[sel] += ll + ld.log_penalty[model[sel]]
-            if p.contact_normalise == "mean":
-                contact = contact / self.n_links[model]
-            elif p.contact_normalise == "gain":  # each modelled link's gain over a missing contact
-                contact = contact - self.n_links[model] * p.missing_contact_log
+            contact, new_lists = self.contact(model, xpos, xmat, lists, k)
         with t("config"):
             config, near = self.config_ll(model, ctrl, near)
         with t("collision"):
-            cost, low = self.collision(model, pos, quat, xpos, xmat)
+            cost, low, c = self.collision_grip(pos, xpos, xmat)
+            cost, low = self.collision_sweep(model, pos, quat, c[:, self.swept], cost, low)
         return np.column_stack([contact, config, -cost]), near, new_lists, low < -p.table_drop
+
+    def kinematics(self, pos, quat, ctrl):
+        return self.fk(pos, quat, H.ctrl_to_joints(ctrl))
+
+    def contact(self, model, xpos, xmat, lists=None, k=None, link_body=None):
+        """sum_i log Q_i over the modelled links (Eq. 5.7) and the neighbour lists it used (fresh ones if none);
+        `link_body`: the column of each link's body in xpos / xmat (default: the hand's body index)."""
+        p = self.p
+        link_body = self.link_body if link_body is None else link_body
+        n = len(model)
+        contact = np.zeros(n)
+        new_lists = [] if lists is None else lists
+        for li in range(len(self.dens.links)):
+            ld = self.dens.links[li]
+            sel = np.flatnonzero(self.dens.has[model, li])
+            b = link_body[li]
+            lp, lq = xpos[sel, b], rot_to_quat(xmat[sel, b])
+            if lists is None:
+                kk = k or p.density_neighbours
+                idx = np.full((n, kk), ld.tree.n, np.int32)  # padding for candidates without this link
+                if len(sel):
+                    idx[sel] = self.dens.neighbours(li, model[sel], lp, lq, kk)
+                new_lists.append(idx)
+                idx = idx[sel]
+            else:
+                idx = lists[li][sel]
+            q = self.dens.density(li, idx, lp, lq)
+            ll = np.where(q > np.exp(p.missing_contact_log), np.log(np.maximum(q, 1e-300)), p.missing_contact_log)
+            contact[sel] += ll + ld.log_penalty[model[sel]]
+        return self._normalise(contact, model), new_lists
+
+    def _normalise(self, contact, model):
+        p = self.p
+        if p.contact_normalise == "mean":
+            return contact / self.n_links[model]
+        if p.contact_normalise == "gain":  # each modelled link's gain over a missing contact
+            return contact - self.n_links[model] * p.missing_contact_log
+        return contact
+
+    def contact_bound(self, k: int) -> np.ndarray:
+        if k not in self._bounds:
+            self._bounds[k] = self._contact_bound(k)
+        return self._bounds[k]
+
+    def _contact_bound(self, k: int) -> np.ndarray:
+        """(M,) an upper bound on each model's contact term when the sums run over at most `k` kernels per link:
+        every kernel adds at most its weight x count (the Gaussian factors are <= 1), so log Q_i <= log of the
+        link's `k` largest, floored at the missing-contact log as the objective floors it (Eq. 5.7-5.8)."""
+        p = self.p
+        raw = np.zeros(len(self.models))
+        for ld in self.dens.links:
+            for m in np.flatnonzero(ld.count > 0):
+                w = np.sort(ld.weight[ld.start[m] : ld.stop[m]] * ld.count[m])[::-1][:k]
+                raw[m] += max(np.log(max(w.sum(), 1e-300)), p.missing_contact_log) + ld.log_penalty[m]
+        bound = self._normalise(raw, np.arange(len(self.models)))
+        return bound + 1e-6 * (1 + np.abs(bound))  # rounding margin
 
     def batch(self, model, pos, quat, ctrl, near, lists=None, k=None, chunk: int = 4096):
         """`__call__` over memory-bounded chunks, on `params.threads` threads (numpy and the k-d tree release the
         GIL); the same result whatever the thread count."""
-        n = len(model)
-        pieces = max(int(np.ceil(n / chunk)), min(self.p.threads, n), 1)
-        bounds = np.linspace(0, n, pieces + 1).astype(int)
-        sls = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
 
         def run(sl):
             ls = None if lists is None else [x[sl] for x in lists]
             return self(model[sl], pos[sl], quat[sl], ctrl[sl], near[sl], ls, k)
 
-        if self.p.threads > 1 and len(sls) > 1:
-            if self._pool is None:
-                self._pool = ThreadPoolExecutor(self.p.threads)
-            out = list(self._pool.map(run, sls))
-        else:
-            out = [run(sl) for sl in sls]
+        out = self.map(run, len(model), chunk)
         parts = np.concatenate([o[0] for o in out])
         near_ = np.concatenate([o[1] for o in out])
         low = np.concatenate([o[3] for o in out])
@@ -187,14 +213,30 @@ class Objective:
             lists = [np.concatenate([o[2][li] for o in out]) for li in range(len(self.dens.links))]
         return parts, near_, lists, low
 
+    def map(self, run, n: int, chunk: int = 4096) -> list:
+        """`run(slice)` over memory-bounded chunks of range(n), on `params.threads` threads, in order."""
+        pieces = max(int(np.ceil(n / chunk)), min(self.p.threads, n), 1)
+        bounds = np.linspace(0, n, pieces + 1).astype(int)
+        sls = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+        if self.p.threads > 1 and len(sls) > 1:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(self.p.threads)
+            return list(self._pool.map(run, sls))
+        return [run(sl) for sl in sls]
+
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
 
     def collision(self, model, pos, quat, xpos, xmat):
+        cost, low, c = self.collision_grip(pos, xpos, xmat)
+        return self.collision_sweep(model, pos, quat, c[:, self.swept], cost, low)
+
+    def collision_grip(self, pos, xpos, xmat):
+        """Cost of the grip's spheres (object and table), the hand's lowest point, and the sphere centres."""
         p, geo = self.p, self.geo
-        n = len(model)
+        n = len(pos)
         c = np.empty((n, len(geo.sphere_radius), 3))
         for b, sl in self.sphere_slices:  # sphere centres, world: per body one batched product
             c[:, sl] = xpos[:, b, None] + np.matmul(geo.sphere_centre[None, sl], xmat[:, b].transpose(0, 2, 1))
@@ -204,9 +246,14 @@ class Objective:
         pen = np.clip(r - c[..., 2], 0.0, 0.2)
         cost += p.table_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
         low = np.min(c[..., 2] - r, axis=1)
-        # Swept palm, wrist, forearm: their spheres in the wrist frame at the grip, carried along the approach.
+        return cost, low, c
+
+    def collision_sweep(self, model, pos, quat, c_swept, cost, low):
+        """`cost`, `low` plus the swept palm, wrist, forearm: their spheres (`c_swept`, world, at the grip) in the
+        wrist frame, carried along the approach."""
+        p = self.p
         rw = T.quat_to_mat(quat)
-        sc = np.matmul(c[:, self.swept] - pos[:, None], rw)  # R^T (x - p)
+        sc = np.matmul(c_swept - pos[:, None], rw)  # R^T (x - p)
         for f in range(len(self.sweep_frac)):
             rf = np.matmul(rw, self.sweep_rot[model, f])  # wrist at that approach waypoint
             pf = pos + np.matmul(rw, self.sweep_pos[model, f][..., None])[..., 0]
@@ -214,7 +261,7 @@ class Objective:
             rad = self.sw_radius + p.sweep_inflation * self.sweep_frac[f]
             gain = 1 + p.sweep_weight_gain * self.sweep_frac[f]
             pen = np.clip(rad - self.field.sdf(x), 0.0, 0.2)
-            cost += gain * p.collision_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+            cost = cost + gain * p.collision_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
             pen = np.clip(rad - x[..., 2], 0.0, 0.2)
             cost += gain * p.table_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
             low = np.minimum(low, np.min(x[..., 2] - rad, axis=1))

@@ -1,0 +1,110 @@
+"""Staged evaluation of GM's objective (thesis Section 5.2.4, Eq. 5.8) with likelihood bounds: the same decisions
+as evaluating every term of every candidate, at a fraction of the cost.
+
+Eq. 5.8's terms are contact (sum_i log Q_i, Eq. 5.7), configuration (log C) and minus a collision cost >= 0.  The
+contact term of a model is bounded above by `Objective.contact_bound` (every listed kernel adds at most its weight;
+floored at the missing-contact log), so after the cheap terms (forward kinematics, log C, the grip's collision
+spheres) a candidate's log-likelihood is at most  bound(model) + log C - grip cost.  Two places use it:
+
+* Seeds (the first pruning, 5.2.4): only the top `prune_fraction` survive.  Candidates are completed (swept spheres,
+  then the query densities) in decreasing order of their bound until the k-th best completed log-likelihood is at
+  least every remaining bound; the others cannot be among the top k and are never completed (log-likelihood -inf,
+  no neighbour lists).  The survivors, and every value they carry, are those of a full evaluation.
+* Annealing (Metropolis): the uniform draw of each proposal's acceptance test is taken before its evaluation (the
+  same draw of the same stream), and a proposal whose bound already fails the test is rejected without its density
+  and sweep terms.  Accepted proposals are evaluated in full, so the chain is the same as with full evaluation.
+
+Completion stays per element (no term of one candidate depends on another), so thread count and chunking do not
+change results.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.grasping.generative.objective import Objective
+
+
+def _possible(bound, ll_old, u, temp):
+    """Whether a proposal whose log-likelihood is at most `bound` can pass Metropolis's test with draw `u`."""
+    d = bound - ll_old
+    return (d >= 0) | (u < np.exp(np.minimum(d, 0) / temp))
+
+
+def anneal_step(obj: Objective, model, pos, quat, ctrl, near, lists, ll_old, u, temp):
+    """Parts (n, 3) (NaN where the proposal was rejected on its bound), nearest config kernels and the
+    below-the-table flags of proposals (`Objective.__call__` with the candidates' neighbour lists)."""
+    def run(sl):
+        t = obj.timer
+        m, p_, q_, lo, us = model[sl], pos[sl], quat[sl], ll_old[sl], u[sl]
+        n = len(m)
+        with t("fk"):
+            xpos, xmat = obj.kinematics(p_, q_, ctrl[sl])
+        with t("config"):
+            config, nr = obj.config_ll(m, ctrl[sl], near[sl])
+        with t("density"):
+            contact, _ = obj.contact(m, xpos, xmat, [x[sl] for x in lists])
+        with t("collision"):  # the collision cost is >= 0: contact + config bounds the log-likelihood
+            i1 = np.flatnonzero(_possible(contact + config, lo, us, temp))
+            cost, low, c = obj.collision_grip(p_[i1], xpos[i1], xmat[i1])
+            keep = _possible(contact[i1] + config[i1] - cost, lo[i1], us[i1], temp)
+            i2, cost, low, c = i1[keep], cost[keep], low[keep], c[keep]
+            cost, low = obj.collision_sweep(m[i2], p_[i2], q_[i2], c[:, obj.swept], cost, low)
+        parts = np.full((n, 3), np.nan)
+        parts[i2] = np.column_stack([contact[i2], config[i2], -cost])
+        low_ = np.zeros(n, float)
+        low_[i2] = low
+        return parts, nr, low_
+
+    out = obj.map(run, len(model))
+    parts = np.concatenate([o[0] for o in out])
+    return parts, np.concatenate([o[1] for o in out]), np.concatenate([o[2] for o in out]) < -obj.p.table_drop
+
+
+def evaluate_seeds(obj: Objective, model, pos, quat, ctrl, near, keep: int, k: int):
+    """(parts, near, lists, low) of `Objective.batch` for the seeds that can be among the top `keep` (module
+    docstring); the others get contact -inf and padding lists."""
+    p, t = obj.p, obj.timer
+    n = len(model)
+    bound_c = obj.contact_bound(k)
+    bodies, link_body = np.unique(obj.link_body, return_inverse=True)  # the link bodies' poses are kept
+
+    def first(sl):
+        with t("fk"):
+            xpos, xmat = obj.kinematics(pos[sl], quat[sl], ctrl[sl])
+        with t("config"):
+            config, nr = obj.config_ll(model[sl], ctrl[sl], near[sl])
+        with t("collision"):
+            cost, low, c = obj.collision_grip(pos[sl], xpos, xmat)
+        return xpos[:, bodies], xmat[:, bodies], config, nr, cost, low, c[:, obj.swept]
+
+    out = obj.map(first, n)
+    xpos, xmat, config, near_, cost, low, csw = (np.concatenate([o[i] for o in out]) for i in range(7))
+    bound = bound_c[model] + config - cost
+    order = np.argsort(-bound, kind="stable")
+    contact = np.full(n, -np.inf)
+    lists = [np.full((n, k), ld.tree.n, np.int32) for ld in obj.dens.links]
+    done = np.zeros(n, bool)
+    todo = np.sort(order[:keep])
+    while len(todo):
+
+        def rest(sl, idx=todo):
+            i = idx[sl]
+            with t("collision"):
+                c_, l_ = obj.collision_sweep(model[i], pos[i], quat[i], csw[i], cost[i], low[i])
+            with t("density"):
+                ct, ls = obj.contact(model[i], xpos[i], xmat[i], None, k, link_body)
+            return c_, l_, ct, ls
+
+        res = obj.map(rest, len(todo))
+        cost[todo] = np.concatenate([r[0] for r in res])
+        low[todo] = np.concatenate([r[1] for r in res])
+        contact[todo] = np.concatenate([r[2] for r in res])
+        for li in range(len(lists)):
+            lists[li][todo] = np.concatenate([r[3][li] for r in res])
+        done[todo] = True
+        ll = np.where(done, contact + config - cost, -np.inf)
+        kth = np.partition(ll, n - keep)[n - keep] if keep <= n else -np.inf
+        todo = np.flatnonzero(~done & (bound >= kth))
+    parts = np.column_stack([contact, config, -cost])
+    return parts, near_, lists, low < -p.table_drop
