@@ -1,33 +1,51 @@
 """GM generation time for one reference cloud (goal: 1,000 ranked candidates in at most 20 s on this
-2-core machine; the thesis: 1,000 in 20 s on 16 cores; the notes' prototype: 140 s on one core), split by phase.
+2-core machine; the thesis: 1,000 in 20 s on 16 cores; the notes' prototype: 140 s on one core), split by phase,
+against a baseline revision of the code timed in the same run on the same models and cloud.
+
+Two settings: the notes' (100,000 seeds, 5,000 query kernels, 30 + 470 annealing steps, `--threads` threads): wall
+seconds per 1,000 ranked candidates; the DAG's defaults (config.yaml grasping.gm: 30,000 seeds, 500 query kernels,
+10 + 90 steps, one thread): CPU seconds per scene (one generation).  The baseline (`--baseline-rev`, default the
+commit before the staged evaluation) is `git archive`d into a temporary folder and run in a subprocess; each
+timing runs in its own subprocess, old and new alternating, so both see the same machine load.
 
 The 70 models (10 grasps x 7 views, 5.2.5) are learned here from scripted demonstrations on primitives (a side power
 grasp of a can and a top pinch of a small box, alternating over the 10 grasp-type indices), each from its own 7
 noisy views; the reference cloud is one noisy view of a 10 % larger can.  Setup (simulation, rendering, learning) is
 not timed.
 
-    .venv/bin/python benchmarks/bench_generative.py [--seeds 100000] [--steps 30 470] [--views 7] [--grasps 10]
-                                                    [--query-kernels 5000] [--repeats 1] [--cache DIR]
+    .venv/bin/python benchmarks/bench_generative.py [--baseline-rev 13e3419 | --no-baseline] [--repeats 1]
+                                [--settings notes default] [--views 7] [--grasps 10] [--cache DIR] [--threads 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+ROOT = Path(__file__).resolve().parent.parent
+if __name__ == "__main__" and "--worker" in sys.argv:  # the code under test: the baseline's or this tree's
+    sys.path.insert(0, sys.argv[sys.argv.index("--worker") + 2])
+else:
+    sys.path.insert(0, str(ROOT))
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
-from pipeline.sim import candidates as K  # noqa: E402
-from pipeline.sim import rollout as R  # noqa: E402
-from tests.helpers import gm as GMH  # noqa: E402
+
+#: The code before the staged evaluation (docs/generative.md, "Speed").
+BASELINE_REV = "13e3419"
+SETTINGS = {
+    "notes": {"n_seeds": 100_000, "query_kernels": 5000, "anneal_steps": (30, 470)},
+    "default": {"n_seeds": 30_000, "query_kernels": 500, "anneal_steps": (10, 90), "config_beta": 0.3},
+}
 
 CAN = (0.033, 0.06)
 BOX = (0.015, 0.02, 0.04)
@@ -43,6 +61,10 @@ def views(n: int, rng: np.random.Generator) -> list[np.ndarray]:
 
 
 def build_models(n_grasps: int, n_views: int, seed: int = 0) -> list[G.GraspModel]:
+    from pipeline.sim import candidates as K
+    from pipeline.sim import rollout as R
+    from tests.helpers import gm as GMH
+
     rng = np.random.default_rng(seed)
     demos = []
     with R.Executor(nthread=2) as ex:
@@ -65,19 +87,87 @@ def build_models(n_grasps: int, n_views: int, seed: int = 0) -> list[G.GraspMode
     return models
 
 
+
+PHASES = [
+    ("query density build (Eq. 5.7)", "query_density"),
+    ("collision field", "collision_field"),
+    ("seeding (draws, FK of the seeded link)", "seeding"),
+    ("seed evaluation: density", "seed_density"),
+    ("seed evaluation: collision", "seed_collision"),
+    ("seed evaluation: FK", "seed_fk"),
+    ("seed evaluation: configuration", "seed_config"),
+    ("annealing: density", "anneal_density"),
+    ("annealing: collision", "anneal_collision"),
+    ("annealing: FK", "anneal_fk"),
+    ("annealing: configuration", "anneal_config"),
+    ("annealing: moves + Metropolis", "anneal_anneal_moves"),
+    ("selection + waypoints", "selection"),
+]
+
+
+def worker(spec_path: Path) -> None:
+    """One timed generation per repeat with the `pipeline` on sys.path (the baseline's or this tree's); prints one
+    JSON line per repeat."""
+    from pipeline.grasping.generative.surface import SurfaceCloud
+
+    spec = json.loads(spec_path.read_text())
+    models = [G.load_model(f) for f in sorted(Path(spec["models"]).glob("*.npz"))]
+    with np.load(spec["cloud"]) as z:
+        cloud = SurfaceCloud(**{k: z[k] for k in z.files})
+    params = G.GMParams(**{**spec["params"], "anneal_steps": tuple(spec["params"]["anneal_steps"])})
+    cpu, t = time.process_time(), time.perf_counter()
+    g = GN.generate(models, cloud, np.random.default_rng(spec["seed"]), params, n_select=spec["select"])
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - t
+    print(json.dumps({"wall": wall, "cpu": cpu, "n": len(g), "timings": g.timings,
+                      "ll": [float(x) for x in g.log_likelihood[:5]]}))  # fmt: skip
+
+
+def run_worker(root: Path, spec: dict, folder: Path) -> dict:
+    path = folder / "spec.json"
+    path.write_text(json.dumps(spec))
+    env = {**os.environ, "PYTHONPATH": str(root), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", str(path), str(root)],
+                         capture_output=True, text=True, env=env, check=True)  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def baseline_tree(rev: str, folder: Path) -> Path:
+    """The `pipeline` package of revision `rev` of this repository, extracted under `folder`."""
+    dest = folder / f"baseline-{rev}"
+    dest.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "pipeline"], capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive.stdout, check=True)
+    return dest
+
+
+def report(label: str, name: str, r: dict) -> None:
+    tm = r["timings"]
+    per_k = r["wall"] * 1000 / max(r["n"], 1)
+    print(f"  {label}: {r['n']} ranked candidates, {r['wall']:.2f} s wall ({per_k:.2f} s per 1,000), "
+          f"{r['cpu']:.2f} s CPU; top log-likelihoods {np.round(r['ll'][:3], 2)}")  # fmt: skip
+    if label == "new":
+        for text, key in PHASES:
+            v = tm.get(key, 0.0)
+            print(f"      {text:42s} {v:6.2f} s  {100 * v / tm['total']:5.1f} %")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p0 = G.GMParams()
-    ap.add_argument("--seeds", type=int, default=p0.n_seeds)
-    ap.add_argument("--steps", type=int, nargs=2, default=list(p0.anneal_steps))
-    ap.add_argument("--query-kernels", type=int, default=p0.query_kernels)
+    ap.add_argument("--settings", nargs="+", choices=list(SETTINGS), default=list(SETTINGS))
+    ap.add_argument("--baseline-rev", default=BASELINE_REV, help="git revision timed as the baseline")
+    ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--grasps", type=int, default=10)
     ap.add_argument("--views", type=int, default=7)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--select", type=int, default=100)
-    ap.add_argument("--threads", type=int, default=2, help="objective threads (this machine has 2 cores)")
+    ap.add_argument("--threads", type=int, default=2, help="objective threads at the notes' settings (2 cores)")
     ap.add_argument("--cache", type=Path, default=None, help="folder to keep the learned models in (npz)")
+    ap.add_argument("--worker", nargs=2, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.worker:
+        return worker(Path(args.worker[0]))
+    from tests.helpers import gm as GMH
+
     t = time.perf_counter()
     cached = sorted(args.cache.glob("model-*.npz")) if args.cache else []
     if len(cached) == args.grasps * args.views:
@@ -88,48 +178,39 @@ def main() -> None:
             for i, m in enumerate(models):
                 G.save_model(m, args.cache / f"model-{i:03d}.npz")
     links = sum(len(m.contacts) for m in models)
-    print(
-        f"{len(models)} models, {links} contact models ({links / len(models):.1f} links per model), setup {time.perf_counter() - t:.0f} s"
-    )
+    print(f"{len(models)} models, {links} contact models ({links / len(models):.1f} links per model), "
+          f"setup {time.perf_counter() - t:.0f} s")  # fmt: skip
     cloud = GMH.view_cloud(GMH.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False), (0.45, -0.35, 0.5),
                          rng=np.random.default_rng(5))  # fmt: skip
     print(f"reference cloud: {len(cloud)} points")
-    params = G.GMParams(
-        n_seeds=args.seeds, anneal_steps=tuple(args.steps), query_kernels=args.query_kernels, threads=args.threads
-    )
-    load = os.getloadavg()
-    for r in range(args.repeats):
-        cpu = time.process_time()
-        g = GN.generate(models, cloud, np.random.default_rng(r), params, n_select=args.select)
-        cpu = time.process_time() - cpu
-        tm = g.timings
-        print(
-            f"\nrun {r}: {len(g)} ranked candidates in {tm['total']:.1f} s wall, {cpu:.1f} s CPU (process, all threads), "
-            f"{args.threads} thread(s), load average before: {load[0]:.1f}"
-        )
-        print("  phases (wall; inside the objective summed over its threads):")
-        phases = [
-            ("query density build (Eq. 5.7)", tm.get("query_density", 0)),
-            ("collision field", tm.get("collision_field", 0)),
-            ("seeding (draws, FK of the seeded link)", tm.get("seeding", 0)),
-            ("seed evaluation: density", tm.get("seed_density", 0)),
-            ("seed evaluation: collision", tm.get("seed_collision", 0)),
-            ("seed evaluation: FK", tm.get("seed_fk", 0)),
-            ("seed evaluation: configuration", tm.get("seed_config", 0)),
-            ("annealing: density", tm.get("anneal_density", 0)),
-            ("annealing: collision", tm.get("anneal_collision", 0)),
-            ("annealing: FK", tm.get("anneal_fk", 0)),
-            ("annealing: configuration", tm.get("anneal_config", 0)),
-            ("annealing: moves + Metropolis", tm.get("anneal_anneal_moves", 0)),
-            ("selection + waypoints", tm.get("selection", 0)),
-        ]
-        for name, v in phases:
-            print(f"  {name:42s} {v:6.2f} s  {100 * v / tm['total']:5.1f} %")
-        by_stage = {s: int((g.selection_stage == s).sum()) for s in ("global", "type")}
-        print(
-            f"  selected {by_stage}, types among them: {np.bincount(g.grasp_type_index[g.selection_stage != ''], minlength=10)}"
-        )
-        print(f"  top log-likelihoods: {np.round(g.log_likelihood[:5], 2)}")
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        (tmp / "models").mkdir()
+        for i, m in enumerate(models):
+            G.save_model(m, tmp / "models" / f"model-{i:03d}.npz")
+        np.savez(tmp / "cloud.npz", **{k: v for k, v in cloud.__dict__.items() if v is not None})
+        trees = {"new": ROOT}
+        if not args.no_baseline:
+            trees = {"old": baseline_tree(args.baseline_rev, tmp), **trees}
+        for name in args.settings:
+            threads = args.threads if name == "notes" else 1
+            what = "wall s per 1,000 candidates" if name == "notes" else "CPU s per scene"
+            print(f"\n{name} settings {SETTINGS[name]}, {threads} thread(s); compared: {what}")
+            res = {k: [] for k in trees}
+            for r in range(args.repeats):
+                for label, root in trees.items():
+                    load = os.getloadavg()[0]
+                    spec = {"models": str(tmp / "models"), "cloud": str(tmp / "cloud.npz"), "seed": r,
+                            "select": args.select, "params": {**SETTINGS[name], "threads": threads}}  # fmt: skip
+                    res[label].append(run_worker(root, spec, tmp))
+                    print(f" repeat {r}, load average before {load:.1f}")
+                    report(label, name, res[label][-1])
+            key = (lambda x: x["wall"] * 1000 / max(x["n"], 1)) if name == "notes" else (lambda x: x["cpu"])
+            best = {k: min(key(x) for x in v) for k, v in res.items()}
+            line = ", ".join(f"{k} {v:.2f} s" for k, v in best.items())
+            if "old" in best:
+                line += f"; old / new = {best['old'] / best['new']:.2f}x"
+            print(f" {name}: {what} (best of {args.repeats}): {line}")
     print(f"load average after: {os.getloadavg()[0]:.1f} (2 cores; other engineers' jobs share them)")
 
 

@@ -147,28 +147,30 @@ class Objective:
     def contact(self, model, xpos, xmat, lists=None, k=None, link_body=None):
         """sum_i log Q_i over the modelled links (Eq. 5.7) and the neighbour lists it used (fresh ones if none);
         `link_body`: the column of each link's body in xpos / xmat (default: the hand's body index)."""
-        p = self.p
+        p, dens = self.p, self.dens
         link_body = self.link_body if link_body is None else link_body
-        n = len(model)
-        contact = np.zeros(n)
-        new_lists = [] if lists is None else lists
-        for li in range(len(self.dens.links)):
-            ld = self.dens.links[li]
-            sel = np.flatnonzero(self.dens.has[model, li])
-            b = link_body[li]
-            lp, lq = xpos[sel, b], rot_to_quat(xmat[sel, b])
-            if lists is None:
-                kk = k or p.density_neighbours
-                idx = np.full((n, kk), ld.tree.n, np.int32)  # padding for candidates without this link
+        n, nl = len(model), len(dens.links)
+        if nl == 0:
+            return self._normalise(np.zeros(n), model), []
+        cand, li = np.nonzero(dens.has[model])  # every (candidate, modelled link) pair, by candidate
+        b = link_body[li]
+        lp, lq = xpos[cand, b], rot_to_quat(xmat[cand, b])
+        if lists is None:  # fresh look-ups, one k-d tree query per link
+            kk = k or p.density_neighbours
+            lists = [np.full((n, kk), ld.tree.n, np.int32) for ld in dens.links]  # padding: no such link
+            for j in range(nl):
+                sel = np.flatnonzero(li == j)
                 if len(sel):
-                    idx[sel] = self.dens.neighbours(li, model[sel], lp, lq, kk)
-                new_lists.append(idx)
-                idx = idx[sel]
-            else:
-                idx = lists[li][sel]
-            q = self.dens.density(li, idx, lp, lq)
-            ll = np.where(q > np.exp(p.missing_contact_log), np.log(np.maximum(q, 1e-300)), p.missing_contact_log)
-            contact[sel] += ll + ld.log_penalty[model[sel]]
+                    lists[j][cand[sel]] = dens.neighbours(j, model[cand[sel]], lp[sel], lq[sel], kk)
+        idx = np.stack(lists, axis=1)[cand, li]
+        q = dens.density_pairs(li, idx, lp, lq)
+        ll = np.where(q > np.exp(p.missing_contact_log), np.log(np.maximum(q, 1e-300)), p.missing_contact_log)
+        per_link = np.zeros((n, nl))
+        per_link[cand, li] = ll + dens.log_penalty[li, model[cand]]
+        contact = np.zeros(n)
+        for j in range(nl):  # summed in link order (adding the zeros of unmodelled links changes nothing)
+            contact += per_link[:, j]
+        new_lists = lists
         return self._normalise(contact, model), new_lists
 
     def _normalise(self, contact, model):

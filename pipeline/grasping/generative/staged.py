@@ -7,8 +7,8 @@ floored at the missing-contact log), so after the cheap terms (forward kinematic
 spheres) a candidate's log-likelihood is at most  bound(model) + log C - grip cost.  Two places use it:
 
 * Seeds (the first pruning, 5.2.4): only the top `prune_fraction` survive.  Candidates are completed (swept spheres,
-  then the query densities) in decreasing order of their bound until the k-th best completed log-likelihood is at
-  least every remaining bound; the others cannot be among the top k and are never completed (log-likelihood -inf,
+  then the query densities) in blocks, in decreasing order of their bound, until the k-th best completed
+  log-likelihood is at least every remaining bound; the others cannot be among the top k and are never completed (log-likelihood -inf,
   no neighbour lists).  The survivors, and every value they carry, are those of a full evaluation.
 * Annealing (Metropolis): the uniform draw of each proposal's acceptance test is taken before its evaluation (the
   same draw of the same stream), and a proposal whose bound already fails the test is rejected without its density
@@ -85,8 +85,11 @@ def evaluate_seeds(obj: Objective, model, pos, quat, ctrl, near, keep: int, k: i
     contact = np.full(n, -np.inf)
     lists = [np.full((n, k), ld.tree.n, np.int32) for ld in obj.dens.links]
     done = np.zeros(n, bool)
-    todo = np.sort(order[:keep])
-    while len(todo):
+    block = max(keep // 4, 256)
+    start, kth = 0, -np.inf
+    while start < n and bound[order[start]] >= kth:
+        todo = np.sort(order[start : start + (keep if start == 0 else block)])
+        start += len(todo)
 
         def rest(sl, idx=todo):
             i = idx[sl]
@@ -105,6 +108,5 @@ def evaluate_seeds(obj: Objective, model, pos, quat, ctrl, near, keep: int, k: i
         done[todo] = True
         ll = np.where(done, contact + config - cost, -np.inf)
         kth = np.partition(ll, n - keep)[n - keep] if keep <= n else -np.inf
-        todo = np.flatnonzero(~done & (bound >= kth))
     parts = np.column_stack([contact, config, -cost])
     return parts, near_, lists, low < -p.table_drop

@@ -237,6 +237,16 @@ class QueryDensities:
         self.cos_cut = float(np.cos(np.deg2rad(p.orientation_cutoff_deg) / 2))
         self.d_bound = min(self.d_max, p.density_bound)
         self.workers = 1
+        # Every link's tree points (with its padding row) in one table, for one gather over all (candidate, link)
+        # pairs (`density_pairs`).
+        if links:
+            sizes = np.array([len(ld.t_pos) for ld in links])
+            self.offset = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+            self.all_pos = np.vstack([ld.t_pos for ld in links])
+            self.all_quat = np.vstack([ld.t_quat for ld in links])
+            self.all_wscale = np.concatenate([ld.t_wscale for ld in links])
+            self.ref_conj = np.stack([ld.ref_conj for ld in links])
+            self.log_penalty = np.stack([ld.log_penalty for ld in links])  # (L, M)
 
     def neighbours(self, li: int, model: np.ndarray, pos: np.ndarray, quat: np.ndarray, k: int) -> np.ndarray:
         """(n, k) indices of the nearest tree points of link `li` for the candidates' models (padding = n_tree)."""
@@ -254,6 +264,18 @@ class QueryDensities:
         ok = (d2 < p.position_cutoff**2) & (dot > self.cos_cut)
         e = -0.5 * d2 / p.position_bandwidth**2 + p.orientation_concentration * (dot - 1.0)
         return np.sum(np.where(ok, ld.t_wscale[idx] * np.exp(np.minimum(e, 0.0)), 0.0), axis=1)
+
+    def density_pairs(self, li: np.ndarray, idx: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+        """`density` for (candidate, link) pairs of any links at once: link `li[j]` at pose j, its listed kernels
+        idx[j] (the link's own indices); the same values, element by element, as `density` link by link."""
+        p = self.params
+        g = idx + self.offset[li][:, None]
+        dp = pos[:, None] - self.all_pos[g]
+        d2 = np.sum(dp * dp, axis=2)
+        dot = np.sum(_canonical(self.ref_conj[li], quat)[:, None] * self.all_quat[g], axis=2)
+        ok = (d2 < p.position_cutoff**2) & (dot > self.cos_cut)
+        e = -0.5 * d2 / p.position_bandwidth**2 + p.orientation_concentration * (dot - 1.0)
+        return np.sum(np.where(ok, self.all_wscale[g] * np.exp(np.minimum(e, 0.0)), 0.0), axis=1)
 
     def sample(self, li: int, model: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Link poses drawn from each model's Q_i: a kernel by weight, then its position and orientation noise."""
