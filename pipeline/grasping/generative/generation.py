@@ -94,6 +94,7 @@ class State:
     parts: np.ndarray | None = None
     low: np.ndarray | None = None
     lists: list | None = None
+    kern: tuple | None = None  # the lists' kernels (`QueryDensities.gather`), between refreshes
 
     @property
     def ll(self) -> np.ndarray:
@@ -110,6 +111,7 @@ class State:
             None if self.parts is None else self.parts[idx],
             None if self.low is None else self.low[idx],
             None if self.lists is None else [x[idx] for x in self.lists],
+            None if self.kern is None else tuple(x[idx] for x in self.kern),
         )
 
 
@@ -122,6 +124,7 @@ def _evaluate(obj: Objective, s: State, lists: bool, k: int | None = None) -> No
     """Fill s.parts / s.low / s.near (and the neighbour lists when `lists`) by fresh k-d tree look-ups."""
     s.parts, s.near, ls, s.low = obj.batch(s.model, s.pos, s.quat, s.ctrl, s.near, None, k)
     s.lists = ls if lists else None
+    s.kern = None
 
 
 def seed(
@@ -173,6 +176,9 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
     for step, temp in enumerate(temps):
         if step % params.neighbour_refresh == 0 and not (step == 0 and s.lists is not None):
             _evaluate(obj, s, lists=True, k=params.neighbour_list)
+        if s.kern is None:
+            with timer("density"):
+                s.kern = obj.dens.gather(s.lists)
         with timer("anneal_moves"):
             dq = rotvec_to_quat(rng.normal(0, 2 * temp / np.sqrt(params.step_rotation_concentration), (n, 3)))
             centre = s.pos + quat_rotate(s.quat, palm)
@@ -183,7 +189,7 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
             ctrl = np.clip(ctrl, lo_hi[:, 0], lo_hi[:, 1])
         u = rng.random(n)  # Metropolis's draw, before the evaluation it may spare (`staged`)
         ll_old = s.ll
-        parts, near, low = staged.anneal_step(obj, s.model, pos, quat, ctrl, s.near, s.lists, ll_old, u, temp)
+        parts, near, low = staged.anneal_step(obj, s.model, pos, quat, ctrl, s.near, s.kern, ll_old, u, temp)
         with timer("anneal_moves"):
             d = parts.sum(axis=1) - ll_old
             done = ~np.isnan(d)

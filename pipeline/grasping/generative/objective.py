@@ -144,9 +144,10 @@ class Objective:
     def kinematics(self, pos, quat, ctrl):
         return self.fk(pos, quat, H.ctrl_to_joints(ctrl))
 
-    def contact(self, model, xpos, xmat, lists=None, k=None, link_body=None):
+    def contact(self, model, xpos, xmat, lists=None, k=None, link_body=None, kern=None):
         """sum_i log Q_i over the modelled links (Eq. 5.7) and the neighbour lists it used (fresh ones if none);
-        `link_body`: the column of each link's body in xpos / xmat (default: the hand's body index)."""
+        `link_body`: the column of each link's body in xpos / xmat (default: the hand's body index); `kern`: the
+        lists' kernels as `QueryDensities.gather` returns them (gathered here if not given)."""
         p, dens = self.p, self.dens
         link_body = self.link_body if link_body is None else link_body
         n, nl = len(model), len(dens.links)
@@ -162,8 +163,12 @@ class Objective:
                 sel = np.flatnonzero(li == j)
                 if len(sel):
                     lists[j][cand[sel]] = dens.neighbours(j, model[cand[sel]], lp[sel], lq[sel], kk)
-        idx = np.stack(lists, axis=1)[cand, li]
-        q = dens.density_pairs(li, idx, lp, lq)
+        if kern is None:
+            g = np.stack(lists, axis=1)[cand, li] + dens.offset[li][:, None]
+            kern = dens.all_pos[g], dens.all_quat[g], dens.all_wscale[g]
+        else:
+            kern = tuple(x[cand, li] for x in kern)
+        q = dens.density_pairs(li, kern, lp, lq)
         ll = np.where(q > np.exp(p.missing_contact_log), np.log(np.maximum(q, 1e-300)), p.missing_contact_log)
         per_link = np.zeros((n, nl))
         per_link[cand, li] = ll + dens.log_penalty[li, model[cand]]

@@ -31,9 +31,10 @@ def _possible(bound, ll_old, u, temp):
     return (d >= 0) | (u < np.exp(np.minimum(d, 0) / temp))
 
 
-def anneal_step(obj: Objective, model, pos, quat, ctrl, near, lists, ll_old, u, temp):
+def anneal_step(obj: Objective, model, pos, quat, ctrl, near, kern, ll_old, u, temp):
     """Parts (n, 3) (NaN where the proposal was rejected on its bound), nearest config kernels and the
-    below-the-table flags of proposals (`Objective.__call__` with the candidates' neighbour lists)."""
+    below-the-table flags of proposals (`Objective.__call__` with the candidates' neighbour lists, whose kernels
+    `kern` holds: `QueryDensities.gather`)."""
     def run(sl):
         t = obj.timer
         m, p_, q_, lo, us = model[sl], pos[sl], quat[sl], ll_old[sl], u[sl]
@@ -43,7 +44,7 @@ def anneal_step(obj: Objective, model, pos, quat, ctrl, near, lists, ll_old, u, 
         with t("config"):
             config, nr = obj.config_ll(m, ctrl[sl], near[sl])
         with t("density"):
-            contact, _ = obj.contact(m, xpos, xmat, [x[sl] for x in lists])
+            contact, _ = obj.contact(m, xpos, xmat, [], kern=None if kern is None else tuple(x[sl] for x in kern))
         with t("collision"):  # the collision cost is >= 0: contact + config bounds the log-likelihood
             i1 = np.flatnonzero(_possible(contact + config, lo, us, temp))
             cost, low, c = obj.collision_grip(p_[i1], xpos[i1], xmat[i1])

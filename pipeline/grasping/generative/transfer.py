@@ -265,17 +265,25 @@ class QueryDensities:
         e = -0.5 * d2 / p.position_bandwidth**2 + p.orientation_concentration * (dot - 1.0)
         return np.sum(np.where(ok, ld.t_wscale[idx] * np.exp(np.minimum(e, 0.0)), 0.0), axis=1)
 
-    def density_pairs(self, li: np.ndarray, idx: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
-        """`density` for (candidate, link) pairs of any links at once: link `li[j]` at pose j, its listed kernels
-        idx[j] (the link's own indices); the same values, element by element, as `density` link by link."""
+    def gather(self, lists: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The listed kernels' (position, quaternion, weight x count), (n, L, k, .) per candidate and link: gathered
+        once per neighbour-list refresh, read contiguously at every annealing step in between."""
+        if not self.links:
+            return None
+        g = np.stack(lists, axis=1) + self.offset[None, :, None]
+        return self.all_pos[g], self.all_quat[g], self.all_wscale[g]
+
+    def density_pairs(self, li, kern, pos, quat) -> np.ndarray:
+        """`density` for (candidate, link) pairs of any links at once: link `li[j]` at pose j with its listed
+        kernels `kern` (`gather`'s arrays for these pairs); the same values, element by element, as `density`."""
         p = self.params
-        g = idx + self.offset[li][:, None]
-        dp = pos[:, None] - self.all_pos[g]
+        k_pos, k_quat, k_w = kern
+        dp = pos[:, None] - k_pos
         d2 = np.sum(dp * dp, axis=2)
-        dot = np.sum(_canonical(self.ref_conj[li], quat)[:, None] * self.all_quat[g], axis=2)
+        dot = np.sum(_canonical(self.ref_conj[li], quat)[:, None] * k_quat, axis=2)
         ok = (d2 < p.position_cutoff**2) & (dot > self.cos_cut)
         e = -0.5 * d2 / p.position_bandwidth**2 + p.orientation_concentration * (dot - 1.0)
-        return np.sum(np.where(ok, self.all_wscale[g] * np.exp(np.minimum(e, 0.0)), 0.0), axis=1)
+        return np.sum(np.where(ok, k_w * np.exp(np.minimum(e, 0.0)), 0.0), axis=1)
 
     def sample(self, li: int, model: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Link poses drawn from each model's Q_i: a kernel by weight, then its position and orientation noise."""
