@@ -15,8 +15,11 @@ were chosen by the 5.2.5 selection ("global" or "type"; "" = not chosen, kept fo
 
 During annealing each candidate keeps its `neighbour_list` nearest query kernels per link (Eq. 5.7's look-ups,
 `transfer.QueryDensities`) and refreshes them every `neighbour_refresh` steps (a Verlet list): moves are small, so the
-sum over the list equals the sum over the tree to within the kernels that drift in between refreshes. The seeds'
-look-ups are the first lists of the candidates that survive the first pruning.
+sum over the list equals the sum over the tree to within the kernels that drift in between refreshes; the listed
+kernels are gathered once per refresh (`QueryDensities.gather`). The seeds' look-ups are the first lists of the
+candidates that survive the first pruning.  Seeds and proposals are evaluated in stages with likelihood bounds
+(`pipeline.grasping.generative.staged`): work whose result cannot change a pruning or a Metropolis decision is
+skipped, so the candidates are those of evaluating everything.
 
 Generation (Eq. 5.8): seeds draw (model, link, link pose ~ Q, configuration ~ C); the wrist pose puts the link on
 its pose (link pose x inverse of the link's forward kinematics at those joints); `objective.Objective` scores them.

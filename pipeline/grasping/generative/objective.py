@@ -255,6 +255,19 @@ class Objective:
         low = np.min(c[..., 2] - r, axis=1)
         return cost, low, c
 
+    def collision_floor(self, xpos, xmat, stride: int = 3):
+        """A lower bound on `collision_grip`'s cost: the same terms over every `stride`-th sphere only (the
+        costs are >= 0), scaled down by 1e-9 against rounding."""
+        p, geo = self.p, self.geo
+        idx = np.arange(0, len(geo.sphere_radius), stride)
+        body, r = geo.sphere_body[idx], geo.sphere_radius[idx]
+        c = xpos[:, body] + np.einsum("sj,nsij->nsi", geo.sphere_centre[idx], xmat[:, body])
+        pen = np.clip(r - self.field.sdf(c), 0.0, 0.2)
+        cost = p.collision_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+        pen = np.clip(r - c[..., 2], 0.0, 0.2)
+        cost += p.table_weight * np.sum(np.expm1(p.collision_exponent * pen), axis=1)
+        return cost * (1 - 1e-9)
+
     def collision_sweep(self, model, pos, quat, c_swept, cost, low):
         """`cost`, `low` plus the swept palm, wrist, forearm: their spheres (`c_swept`, world, at the grip) in the
         wrist frame, carried along the approach."""

@@ -3,16 +3,18 @@ as evaluating every term of every candidate, at a fraction of the cost.
 
 Eq. 5.8's terms are contact (sum_i log Q_i, Eq. 5.7), configuration (log C) and minus a collision cost >= 0.  The
 contact term of a model is bounded above by `Objective.contact_bound` (every listed kernel adds at most its weight;
-floored at the missing-contact log), so after the cheap terms (forward kinematics, log C, the grip's collision
-spheres) a candidate's log-likelihood is at most  bound(model) + log C - grip cost.  Two places use it:
+floored at the missing-contact log), and the collision cost by the cost of any subset of its spheres
+(`Objective.collision_floor`: every third grip sphere), so after the cheap terms a candidate's log-likelihood is at
+most  bound(model) + log C - partial cost.  Two places use it:
 
 * Seeds (the first pruning, 5.2.4): only the top `prune_fraction` survive.  Candidates are completed (swept spheres,
   then the query densities) in blocks, in decreasing order of their bound, until the k-th best completed
   log-likelihood is at least every remaining bound; the others cannot be among the top k and are never completed (log-likelihood -inf,
   no neighbour lists).  The survivors, and every value they carry, are those of a full evaluation.
 * Annealing (Metropolis): the uniform draw of each proposal's acceptance test is taken before its evaluation (the
-  same draw of the same stream), and a proposal whose bound already fails the test is rejected without its density
-  and sweep terms.  Accepted proposals are evaluated in full, so the chain is the same as with full evaluation.
+  same draw of the same stream); after log C and the contact term, a proposal whose bound (contact + log C, then
+  minus the grip's collision cost) already fails the test is rejected without the rest of its collision terms.
+  Accepted proposals are evaluated in full, so the chain is the same as with full evaluation.
 
 Completion stays per element (no term of one candidate depends on another), so thread count and chunking do not
 change results.
@@ -68,7 +70,6 @@ def evaluate_seeds(obj: Objective, model, pos, quat, ctrl, near, keep: int, k: i
     p, t = obj.p, obj.timer
     n = len(model)
     bound_c = obj.contact_bound(k)
-    bodies, link_body = np.unique(obj.link_body, return_inverse=True)  # the link bodies' poses are kept
 
     def first(sl):
         with t("fk"):
@@ -76,14 +77,15 @@ def evaluate_seeds(obj: Objective, model, pos, quat, ctrl, near, keep: int, k: i
         with t("config"):
             config, nr = obj.config_ll(model[sl], ctrl[sl], near[sl])
         with t("collision"):
-            cost, low, c = obj.collision_grip(pos[sl], xpos, xmat)
-        return xpos[:, bodies], xmat[:, bodies], config, nr, cost, low, c[:, obj.swept]
+            floor = obj.collision_floor(xpos, xmat)
+        return config, nr, floor
 
     out = obj.map(first, n)
-    xpos, xmat, config, near_, cost, low, csw = (np.concatenate([o[i] for o in out]) for i in range(7))
-    bound = bound_c[model] + config - cost
+    config, near_, floor = (np.concatenate([o[i] for o in out]) for i in range(3))
+    bound = bound_c[model] + config - floor
     order = np.argsort(-bound, kind="stable")
-    contact = np.full(n, -np.inf)
+    contact, cost = np.full(n, -np.inf), np.zeros(n)
+    low = np.zeros(n, float)
     lists = [np.full((n, k), ld.tree.n, np.int32) for ld in obj.dens.links]
     done = np.zeros(n, bool)
     block = max(keep // 4, 256)
@@ -92,12 +94,15 @@ def evaluate_seeds(obj: Objective, model, pos, quat, ctrl, near, keep: int, k: i
         todo = np.sort(order[start : start + (keep if start == 0 else block)])
         start += len(todo)
 
-        def rest(sl, idx=todo):
+        def rest(sl, idx=todo):  # the full evaluation of these seeds (forward kinematics again)
             i = idx[sl]
+            with t("fk"):
+                xpos, xmat = obj.kinematics(pos[i], quat[i], ctrl[i])
             with t("collision"):
-                c_, l_ = obj.collision_sweep(model[i], pos[i], quat[i], csw[i], cost[i], low[i])
+                c_, l_, c = obj.collision_grip(pos[i], xpos, xmat)
+                c_, l_ = obj.collision_sweep(model[i], pos[i], quat[i], c[:, obj.swept], c_, l_)
             with t("density"):
-                ct, ls = obj.contact(model[i], xpos[i], xmat[i], None, k, link_body)
+                ct, ls = obj.contact(model[i], xpos, xmat, None, k)
             return c_, l_, ct, ls
 
         res = obj.map(rest, len(todo))
