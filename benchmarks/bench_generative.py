@@ -105,6 +105,21 @@ PHASES = [
 ]
 
 
+def reference_clouds(views: Path, n: int) -> list:
+    """Surface clouds of the first `n` reference views of a views parquet (as `generate_gm` computes them)."""
+    from pipeline.core.formats import read_parquet
+    from pipeline.grasping.generative import surface as SF
+    from pipeline.sim.views import decode_cloud
+
+    refs = read_parquet(views)
+    out = []
+    for _, ref in refs[refs["reference"]].head(n).iterrows():
+        pts, _ = decode_cloud(ref)
+        out.append(SF.surface_features(pts, eye=np.asarray(ref["eye"]), radius=G.GMParams().feature_radius))
+    print(f"{len(out)} reference clouds of {views}: {[len(c) for c in out]} points")
+    return out
+
+
 def worker(spec_path: Path) -> None:
     """One timed generation per repeat with the `pipeline` on sys.path (the baseline's or this tree's); prints one
     JSON line per repeat."""
@@ -112,14 +127,21 @@ def worker(spec_path: Path) -> None:
 
     spec = json.loads(spec_path.read_text())
     models = [G.load_model(f) for f in sorted(Path(spec["models"]).glob("*.npz"))]
-    with np.load(spec["cloud"]) as z:
-        cloud = SurfaceCloud(**{k: z[k] for k in z.files})
     params = G.GMParams(**{**spec["params"], "anneal_steps": tuple(spec["params"]["anneal_steps"])})
-    cpu, t = time.process_time(), time.perf_counter()
-    g = GN.generate(models, cloud, np.random.default_rng(spec["seed"]), params, n_select=spec["select"])
-    cpu, wall = time.process_time() - cpu, time.perf_counter() - t
-    print(json.dumps({"wall": wall, "cpu": cpu, "n": len(g), "timings": g.timings,
-                      "ll": [float(x) for x in g.log_likelihood[:5]]}))  # fmt: skip
+    walls, cpus, ns, lls, timings = [], [], [], [], {}
+    for path in spec["clouds"]:  # means over the clouds (scenes)
+        with np.load(path) as z:
+            cloud = SurfaceCloud(**{k: z[k] for k in z.files})
+        cpu, t = time.process_time(), time.perf_counter()
+        g = GN.generate(models, cloud, np.random.default_rng(spec["seed"]), params, n_select=spec["select"])
+        cpus.append(time.process_time() - cpu)
+        walls.append(time.perf_counter() - t)
+        ns.append(len(g))
+        lls += [float(x) for x in g.log_likelihood[:5]]
+        for k, v in g.timings.items():
+            timings[k] = timings.get(k, 0.0) + v / len(spec["clouds"])
+    print(json.dumps({"wall": float(np.mean(walls)), "cpu": float(np.mean(cpus)), "n": float(np.mean(ns)),
+                      "timings": timings, "ll": lls, "scenes": len(walls)}))  # fmt: skip
 
 
 def run_worker(root: Path, spec: dict, folder: Path) -> dict:
@@ -143,8 +165,8 @@ def baseline_tree(rev: str, folder: Path) -> Path:
 def report(label: str, name: str, r: dict) -> None:
     tm = r["timings"]
     per_k = r["wall"] * 1000 / max(r["n"], 1)
-    print(f"  {label}: {r['n']} ranked candidates, {r['wall']:.2f} s wall ({per_k:.2f} s per 1,000), "
-          f"{r['cpu']:.2f} s CPU; top log-likelihoods {np.round(r['ll'][:3], 2)}")  # fmt: skip
+    print(f"  {label}: {r['n']:.0f} ranked candidates, {r['wall']:.2f} s wall ({per_k:.2f} s per 1,000), "
+          f"{r['cpu']:.2f} s CPU (means over {r['scenes']} cloud(s)); top log-likelihoods {np.round(r['ll'][:3], 2)}")
     if label == "new":
         for text, key in PHASES:
             v = tm.get(key, 0.0)
@@ -162,6 +184,10 @@ def main() -> None:
     ap.add_argument("--select", type=int, default=100)
     ap.add_argument("--threads", type=int, default=2, help="objective threads at the notes' settings (2 cores)")
     ap.add_argument("--cache", type=Path, default=None, help="folder to keep the learned models in (npz)")
+    ap.add_argument("--models-dir", type=Path, default=None, help="a learn_generative folder of models instead")
+    ap.add_argument("--views", type=Path, default=None,
+                    help="a views parquet: the default settings run on its first --scenes reference clouds")  # fmt: skip
+    ap.add_argument("--scenes", type=int, default=4)
     ap.add_argument("--worker", nargs=2, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
@@ -170,7 +196,9 @@ def main() -> None:
 
     t = time.perf_counter()
     cached = sorted(args.cache.glob("model-*.npz")) if args.cache else []
-    if len(cached) == args.grasps * args.views:
+    if args.models_dir:
+        models = [G.load_model(f) for f in sorted(args.models_dir.glob("*.npz"))]
+    elif len(cached) == args.grasps * args.views:
         models = [G.load_model(f) for f in cached]
     else:
         models = build_models(args.grasps, args.views)
@@ -183,12 +211,15 @@ def main() -> None:
     cloud = GMH.view_cloud(GMH.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False), (0.45, -0.35, 0.5),
                          rng=np.random.default_rng(5))  # fmt: skip
     print(f"reference cloud: {len(cloud)} points")
+    scene_clouds = reference_clouds(args.views, args.scenes) if args.views else [cloud]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "models").mkdir()
         for i, m in enumerate(models):
             G.save_model(m, tmp / "models" / f"model-{i:03d}.npz")
         np.savez(tmp / "cloud.npz", **{k: v for k, v in cloud.__dict__.items() if v is not None})
+        for i, c in enumerate(scene_clouds):
+            np.savez(tmp / f"scene-{i}.npz", **{k: v for k, v in c.__dict__.items() if v is not None})
         trees = {"new": ROOT}
         if not args.no_baseline:
             trees = {"old": baseline_tree(args.baseline_rev, tmp), **trees}
@@ -200,7 +231,9 @@ def main() -> None:
             for r in range(args.repeats):
                 for label, root in trees.items():
                     load = os.getloadavg()[0]
-                    spec = {"models": str(tmp / "models"), "cloud": str(tmp / "cloud.npz"), "seed": r,
+                    clouds = [str(tmp / "cloud.npz")] if name == "notes" else \
+                        [str(tmp / f"scene-{i}.npz") for i in range(len(scene_clouds))]  # fmt: skip
+                    spec = {"models": str(tmp / "models"), "clouds": clouds, "seed": r,
                             "select": args.select, "params": {**SETTINGS[name], "threads": threads}}  # fmt: skip
                     res[label].append(run_worker(root, spec, tmp))
                     print(f" repeat {r}, load average before {load:.1f}")
