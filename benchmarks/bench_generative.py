@@ -185,7 +185,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2, help="objective threads at the notes' settings (2 cores)")
     ap.add_argument("--cache", type=Path, default=None, help="folder to keep the learned models in (npz)")
     ap.add_argument("--models-dir", type=Path, default=None, help="a learn_generative folder of models instead")
-    ap.add_argument("--views", type=Path, default=None,
+    ap.add_argument("--ref-views", type=Path, default=None,
                     help="a views parquet: the default settings run on its first --scenes reference clouds")  # fmt: skip
     ap.add_argument("--scenes", type=int, default=4)
     ap.add_argument("--worker", nargs=2, default=None, help=argparse.SUPPRESS)
@@ -211,7 +211,7 @@ def main() -> None:
     cloud = GMH.view_cloud(GMH.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False), (0.45, -0.35, 0.5),
                          rng=np.random.default_rng(5))  # fmt: skip
     print(f"reference cloud: {len(cloud)} points")
-    scene_clouds = reference_clouds(args.views, args.scenes) if args.views else [cloud]
+    scene_clouds = reference_clouds(args.ref_views, args.scenes) if args.ref_views else [cloud]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "models").mkdir()
