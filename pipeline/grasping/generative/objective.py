@@ -15,6 +15,7 @@ from __future__ import annotations
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from scipy.ndimage import distance_transform_edt
 from scipy.spatial import cKDTree
 
 from pipeline.core import transforms as T
@@ -47,7 +48,16 @@ class CollisionField:
         axes = [self.lo[k] + v * np.arange(self.shape[k]) for k in range(3)]
         x = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
         bound = params.collision_margin
-        dist, j = cKDTree(pts).query(x, distance_upper_bound=bound, workers=-1)
+        # Only voxels that may lie within `bound` of a point are looked up: a voxel's distance to the nearest
+        # occupied grid node (exact Euclidean distance transform) minus half a voxel diagonal is a lower bound on
+        # its distance to any point, and the others get what the look-up would return (none within the bound).
+        node = np.clip(np.rint((pts - self.lo) / v).astype(np.int64), 0, self.shape - 1)
+        free = np.ones(tuple(self.shape), bool)
+        free[node[:, 0], node[:, 1], node[:, 2]] = False
+        lower = distance_transform_edt(free).ravel() * v - v * np.sqrt(3.0) / 2
+        near = np.flatnonzero(lower < bound + 1e-9)
+        dist, j = np.full(len(x), np.inf), np.zeros(len(x), np.int64)
+        dist[near], j[near] = cKDTree(pts).query(x[near], distance_upper_bound=bound, workers=-1)
         far = ~np.isfinite(dist)
         j = np.where(far, 0, j)
         rel = x - pts[j]

@@ -157,3 +157,30 @@ def test_anneal_step_agrees_with_the_full_evaluation(setup):
         one = dens.density(li, s.lists[li][sel], lp, lq)
         pairs = dens.density_pairs(np.full(len(sel), li), tuple(x[sel, li] for x in kern), lp, lq)
         assert np.array_equal(one, pairs)
+
+
+def test_collision_field_equals_looking_up_every_voxel(setup):
+    """The distance field looks up only voxels the distance transform cannot rule out; the grid is the one of
+    looking every voxel up in the cloud's k-d tree (the field of 5.2.4's collision term, bit for bit)."""
+    from scipy.spatial import cKDTree
+
+    _, cloud = setup
+    p = G.GMParams()
+    for pts in (cloud.points, cloud.points[::7]):
+        c = type(cloud)(pts, cloud.normals[: len(pts)] if len(pts) == len(cloud) else cloud.normals[::7],
+                        cloud.k1[: len(pts)], cloud.k2[: len(pts)], cloud.dir1[: len(pts)])  # fmt: skip
+        f = OBJ.CollisionField(c, p)
+        v, bound, nrm = p.collision_voxel, p.collision_margin, c.normals
+        axes = [f.lo[k] + v * np.arange(f.shape[k]) for k in range(3)]
+        x = np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
+        dist, j = cKDTree(pts).query(x, distance_upper_bound=bound)
+        far = ~np.isfinite(dist)
+        j = np.where(far, 0, j)
+        rel = x - pts[j]
+        s = np.sum(rel * nrm[j], axis=1)
+        lateral = np.sqrt(np.maximum(np.sum(rel * rel, axis=1) - s * s, 0.0))
+        under = (s < 0) & (lateral < p.surface_lateral)
+        sdf = np.where(under & (-s <= p.free_space_depth), s, np.where(under, -s - p.free_space_depth, dist))
+        sdf = np.where(far, bound, sdf).astype(np.float32).reshape(tuple(f.shape))
+        assert np.array_equal(f.grid[1:-1, 1:-1, 1:-1], sdf)
+        assert 0.05 < far.mean() < 0.95  # both kinds of voxel occur
