@@ -87,7 +87,6 @@ def build_models(n_grasps: int, n_views: int, seed: int = 0) -> list[G.GraspMode
     return models
 
 
-
 PHASES = [
     ("query density build (Eq. 5.7)", "query_density"),
     ("collision field", "collision_field"),
@@ -165,8 +164,10 @@ def baseline_tree(rev: str, folder: Path) -> Path:
 def report(label: str, name: str, r: dict) -> None:
     tm = r["timings"]
     per_k = r["wall"] * 1000 / max(r["n"], 1)
-    print(f"  {label}: {r['n']:.0f} ranked candidates, {r['wall']:.2f} s wall ({per_k:.2f} s per 1,000), "
-          f"{r['cpu']:.2f} s CPU (means over {r['scenes']} cloud(s)); top log-likelihoods {np.round(r['ll'][:3], 2)}")
+    print(
+        f"  {label}: {r['n']:.0f} ranked candidates, {r['wall']:.2f} s wall ({per_k:.2f} s per 1,000), "
+        f"{r['cpu']:.2f} s CPU (means over {r['scenes']} cloud(s)); top log-likelihoods {np.round(r['ll'][:3], 2)}"
+    )
     if label == "new":
         for text, key in PHASES:
             v = tm.get(key, 0.0)
@@ -208,8 +209,8 @@ def main() -> None:
     links = sum(len(m.contacts) for m in models)
     print(f"{len(models)} models, {links} contact models ({links / len(models):.1f} links per model), "
           f"setup {time.perf_counter() - t:.0f} s")  # fmt: skip
-    cloud = GMH.view_cloud(GMH.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False), (0.45, -0.35, 0.5),
-                         rng=np.random.default_rng(5))  # fmt: skip
+    big = GMH.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False)
+    cloud = GMH.view_cloud(big, (0.45, -0.35, 0.5), rng=np.random.default_rng(5))
     print(f"reference cloud: {len(cloud)} points")
     scene_clouds = reference_clouds(args.ref_views, args.scenes) if args.ref_views else [cloud]
     with tempfile.TemporaryDirectory() as tmp:

@@ -42,9 +42,9 @@ import pyarrow as pa
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
+from pipeline.grasping.generative import staged
 from pipeline.grasping.generative.hand_geometry import HandGeometry, hand_geometry
 from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GRASP_TYPES, GMParams, GraspModel
-from pipeline.grasping.generative import staged
 from pipeline.grasping.generative.objective import CollisionField, Objective
 from pipeline.grasping.generative.surface import SurfaceCloud
 from pipeline.grasping.generative.transfer import QueryDensities, build_query_densities

@@ -2,15 +2,17 @@
 as evaluating every term of every candidate, at a fraction of the cost.
 
 Eq. 5.8's terms are contact (sum_i log Q_i, Eq. 5.7), configuration (log C) and minus a collision cost >= 0.  The
-contact term of a model is bounded above by `Objective.contact_bound` (every listed kernel adds at most its weight;
-floored at the missing-contact log), and the collision cost by the cost of any subset of its spheres
+contact term of a model is bounded above by `Objective.contact_bound` (every listed kernel adds at most its
+weight; floored at the missing-contact log), and the collision cost below by the cost of any subset of its spheres
 (`Objective.collision_floor`: every third grip sphere), so after the cheap terms a candidate's log-likelihood is at
 most  bound(model) + log C - partial cost.  Two places use it:
 
-* Seeds (the first pruning, 5.2.4): only the top `prune_fraction` survive.  Candidates are completed (swept spheres,
-  then the query densities) in blocks, in decreasing order of their bound, until the k-th best completed
-  log-likelihood is at least every remaining bound; the others cannot be among the top k and are never completed (log-likelihood -inf,
-  no neighbour lists).  The survivors, and every value they carry, are those of a full evaluation.
+* Seeds (the first pruning, 5.2.4): only the top `prune_fraction` survive.  Candidates are completed (every
+  sphere, the swept approach, the query densities with their k-d tree look-ups) in blocks, in decreasing order of
+  their bound, until the k-th best completed log-likelihood is at least every remaining bound; the others cannot
+  be among the top k and are never completed (log-likelihood -inf, no neighbour lists).  Completion evaluates the
+  seed afresh (forward kinematics included), so the survivors, and every value they carry, are those of a full
+  evaluation.
 * Annealing (Metropolis): the uniform draw of each proposal's acceptance test is taken before its evaluation (the
   same draw of the same stream); after log C and the contact term, a proposal whose bound (contact + log C, then
   minus the grip's collision cost) already fails the test is rejected without the rest of its collision terms.
@@ -37,6 +39,7 @@ def anneal_step(obj: Objective, model, pos, quat, ctrl, near, kern, ll_old, u, t
     """Parts (n, 3) (NaN where the proposal was rejected on its bound), nearest config kernels and the
     below-the-table flags of proposals (`Objective.__call__` with the candidates' neighbour lists, whose kernels
     `kern` holds: `QueryDensities.gather`)."""
+
     def run(sl):
         t = obj.timer
         m, p_, q_, lo, us = model[sl], pos[sl], quat[sl], ll_old[sl], u[sl]
