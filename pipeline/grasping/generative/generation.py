@@ -15,8 +15,11 @@ were chosen by the 5.2.5 selection ("global" or "type"; "" = not chosen, kept fo
 
 During annealing each candidate keeps its `neighbour_list` nearest query kernels per link (Eq. 5.7's look-ups,
 `transfer.QueryDensities`) and refreshes them every `neighbour_refresh` steps (a Verlet list): moves are small, so the
-sum over the list equals the sum over the tree to within the kernels that drift in between refreshes. The seeds'
-look-ups are the first lists of the candidates that survive the first pruning.
+sum over the list equals the sum over the tree to within the kernels that drift in between refreshes; the listed
+kernels are gathered once per refresh (`QueryDensities.gather`). The seeds' look-ups are the first lists of the
+candidates that survive the first pruning.  Seeds and proposals are evaluated in stages with likelihood bounds
+(`pipeline.grasping.generative.staged`): work whose result cannot change a pruning or a Metropolis decision is
+skipped, so the candidates are those of evaluating everything.
 
 Generation (Eq. 5.8): seeds draw (model, link, link pose ~ Q, configuration ~ C); the wrist pose puts the link on
 its pose (link pose x inverse of the link's forward kinematics at those joints); `objective.Objective` scores them.
@@ -39,6 +42,7 @@ import pyarrow as pa
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
+from pipeline.grasping.generative import staged
 from pipeline.grasping.generative.hand_geometry import HandGeometry, hand_geometry
 from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GRASP_TYPES, GMParams, GraspModel
 from pipeline.grasping.generative.objective import CollisionField, Objective
@@ -93,6 +97,7 @@ class State:
     parts: np.ndarray | None = None
     low: np.ndarray | None = None
     lists: list | None = None
+    kern: tuple | None = None  # the lists' kernels (`QueryDensities.gather`), between refreshes
 
     @property
     def ll(self) -> np.ndarray:
@@ -109,6 +114,7 @@ class State:
             None if self.parts is None else self.parts[idx],
             None if self.low is None else self.low[idx],
             None if self.lists is None else [x[idx] for x in self.lists],
+            None if self.kern is None else tuple(x[idx] for x in self.kern),
         )
 
 
@@ -121,6 +127,7 @@ def _evaluate(obj: Objective, s: State, lists: bool, k: int | None = None) -> No
     """Fill s.parts / s.low / s.near (and the neighbour lists when `lists`) by fresh k-d tree look-ups."""
     s.parts, s.near, ls, s.low = obj.batch(s.model, s.pos, s.quat, s.ctrl, s.near, None, k)
     s.lists = ls if lists else None
+    s.kern = None
 
 
 def seed(
@@ -172,6 +179,9 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
     for step, temp in enumerate(temps):
         if step % params.neighbour_refresh == 0 and not (step == 0 and s.lists is not None):
             _evaluate(obj, s, lists=True, k=params.neighbour_list)
+        if s.kern is None:
+            with timer("density"):
+                s.kern = obj.dens.gather(s.lists)
         with timer("anneal_moves"):
             dq = rotvec_to_quat(rng.normal(0, 2 * temp / np.sqrt(params.step_rotation_concentration), (n, 3)))
             centre = s.pos + quat_rotate(s.quat, palm)
@@ -180,10 +190,14 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
             ctrl = s.ctrl.copy()
             ctrl[:, FINGER_CTRL] += rng.normal(0, params.step_joints * temp, (n, nf))
             ctrl = np.clip(ctrl, lo_hi[:, 0], lo_hi[:, 1])
-        parts, near, _, low = obj.batch(s.model, pos, quat, ctrl, s.near, s.lists)
+        u = rng.random(n)  # Metropolis's draw, before the evaluation it may spare (`staged`)
+        ll_old = s.ll
+        parts, near, low = staged.anneal_step(obj, s.model, pos, quat, ctrl, s.near, s.kern, ll_old, u, temp)
         with timer("anneal_moves"):
-            d = parts.sum(axis=1) - s.ll
-            acc = (d >= 0) | (rng.random(n) < np.exp(np.minimum(d, 0) / temp))
+            d = parts.sum(axis=1) - ll_old
+            done = ~np.isnan(d)
+            d = np.where(done, d, -np.inf)
+            acc = done & ((d >= 0) | (u < np.exp(np.minimum(d, 0) / temp)))
             s.pos[acc], s.quat[acc], s.ctrl[acc], s.near[acc] = pos[acc], quat[acc], ctrl[acc], near[acc]
             s.parts[acc], s.low[acc] = parts[acc], low[acc]
 
@@ -315,7 +329,10 @@ def generate(
         s = seed(models, dens, geometry, params.n_seeds, rng, params)
     inner = Timer()
     obj.timer = inner
-    _evaluate(obj, s, lists=params.neighbour_list == params.density_neighbours)  # lists reused by phase 1
+    keep = max(1, int(round(len(s.model) * params.prune_fraction)))  # `_prune`'s count
+    s.parts, s.near, ls, s.low = staged.evaluate_seeds(obj, s.model, s.pos, s.quat, s.ctrl, s.near, keep,
+                                                       params.density_neighbours)  # fmt: skip
+    s.lists = ls if params.neighbour_list == params.density_neighbours else None  # lists reused by phase 1
     timer.s["seed_evaluation"] = sum(inner.s.values())
     for k_, v in inner.s.items():
         timer.s["seed_" + k_] = v
