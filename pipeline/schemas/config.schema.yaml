@@ -744,6 +744,11 @@ properties:
         enum: [weight, subsample, none]
         default: weight
         description: "class balance of the training and validation parts (5.5: equal numbers of successes and failures): `weight` keeps every grasp and weighs the loss so both classes carry equal total weight; `subsample` draws the majority class down to the minority's count (the thesis's balanced set); `none`"
+      score_view:
+        type: string
+        enum: [reference, assigned]
+        default: reference
+        description: "the view a test grasp is scored in: `reference`, its scene's reference view for every candidate (the paired trial's protocol, 5.6; inside a scene only the grasps then differ), or `assigned`, the view generate_grasps drew at random for it (the earlier protocol; docs/evaluative.md, the A/B)"
       threshold: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "predicted success when p_success >= threshold (the 2-way softmax's argmax at 0.5; Tables 5.3-5.4)"}
       threads: {type: integer, minimum: 1, default: 1, description: "torch threads of the pretraining, training and prediction jobs (1 on a shared 2-core machine: two threads ran 2-10 x slower under load, docs/evaluative.md; Snakemake then runs EM1 and EM2 side by side)"}
       pretrain:

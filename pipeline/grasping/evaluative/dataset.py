@@ -299,6 +299,16 @@ class BuiltSplit:
     counts: dict[str, Any]  # exclusions, balancing, the objects check
 
 
+def reference_views(views: pd.DataFrame, scene_ids: pd.Series) -> np.ndarray:
+    """The reference view's index of each scene in `scene_ids`: the view test grasps are scored in (5.6's protocol:
+    every candidate of a scene in one view, so that inside a scene only the grasps differ)."""
+    ref = views.loc[views["reference"].astype(bool), ["scene_id", "view"]].drop_duplicates("scene_id")
+    view = scene_ids.astype(str).map(dict(zip(ref["scene_id"].astype(str), ref["view"].astype(int), strict=True)))
+    if view.isna().any():
+        raise ValueError(f"{int(view.isna().sum())} test grasps' scenes have no reference view")
+    return view.to_numpy(np.int32)
+
+
 def build_split(
     split: str,
     scenes: pd.DataFrame,
@@ -310,8 +320,10 @@ def build_split(
     rng: np.random.Generator,
 ) -> BuiltSplit:
     """One split of the dataset (module docstring). `params`: the `evaluative` keys image_size, val_fraction,
-    balance. The training split is divided by scene into train / val, and both parts are balanced by
-    `params["balance"]` (val too, so early stopping sees the loss being trained); test is left as collected."""
+    balance, score_view. The training split is divided by scene into train / val, and both parts are balanced by
+    `params["balance"]` (val too, so early stopping sees the loss being trained); test is left as collected, each
+    grasp in its scene's reference view (`score_view: reference`) or in the view it was assigned (`assigned`).
+    Training grasps keep their assigned views: one grasp seen from many sides across the set (5.3.3 step 4)."""
     objects_split = dict(zip(catalog["object_id"].astype(str), catalog["split"].astype(str), strict=False))
     wrong = sorted({o for o in scenes["object_id"].astype(str) if objects_split.get(o) != split})
     if wrong:  # 5.4: test scenes use only test objects (and training scenes only training objects)
@@ -323,6 +335,8 @@ def build_split(
     flags = exclusion_flags(ex)
     counts: dict[str, Any] = exclusion_counts(flags)
     ex = ex[flags["keep"].to_numpy()].reset_index(drop=True)
+    if split == "test" and params["score_view"] == "reference":
+        ex["view"] = reference_views(views, ex["scene_id"])
     cams = views[["scene_id", "view", "eye", "quat"]]
     ex = ex.merge(cams, on=["scene_id", "view"], how="inner", validate="many_to_one")
     if len(ex) != counts["kept"]:

@@ -102,6 +102,7 @@ def _dag_and_rules():
         train=rule(weights="r/models/{model}.pt", table="r/models/{model}_log.parquet"),
         predict=rule(table="r/predictions/{model}/{split}.parquet"),
         evaluate_simulation=rule(table="r/evaluation/simulation.parquet"),
+        ranking_diagnostics=rule(table="r/evaluation/ranking_diagnostics.parquet"),
     )
     return dag, rules
 
@@ -123,4 +124,6 @@ def test_dag_inputs_follow_the_init_and_the_models():
     assert set(ev) == {"grasps", "pred_em2", "random_rollouts", "random_candidates"}
     targets = dag.evaluative_targets(c, rules)
     assert "r/models/em2.pt" in targets and "r/models/em1.pt" not in targets
-    assert dag.evaluative_params(c, "build_dataset") == {"image_size": 224, "val_fraction": 0.1, "balance": "weight"}
+    assert "r/evaluation/ranking_diagnostics.parquet" in targets
+    assert dag.evaluative_params(c, "build_dataset") == {"image_size": 224, "val_fraction": 0.1, "balance": "weight",
+                                                          "score_view": "reference"}

@@ -254,14 +254,15 @@ def test_trial_network_inputs_equal_the_datasets_for_the_same_candidate_and_view
     n, size = 5, 48
     quat = T.yaw_quat(0.4) * np.array([1, 0.2, -0.1, 0.3])
     view = {"scene_id": "s", "view": 0, "eye": [0.4, -0.3, 0.45], "quat": (quat / np.linalg.norm(quat)).tolist(),
-            "image_size": size, "image": rng.integers(0, 255, (size, size, 3), dtype=np.uint8).tobytes()}  # fmt: skip
+            "image_size": size, "image": rng.integers(0, 255, (size, size, 3), dtype=np.uint8).tobytes(),
+            "reference": True}  # fmt: skip
     cands = _table([_candidate([0.01 * i, -0.02, 0.25 + 0.01 * i], T.yaw_quat(0.3 * i)) for i in range(n)])
     cands = cands.assign(view=0, grasp_type_index=[0, 3, 5, 7, 9], source="gm", grasp_type="pinch")
     scenes = pd.DataFrame({"scene_id": ["s"], "object_id": ["can_0"], "class_name": ["can"]})
     rolls = pd.DataFrame({"scene_id": "s", "candidate_id": cands.candidate_id, "outcome": "failure", "success": False,
                           "counted": True, "table_collision": False, "start_contact": False})  # fmt: skip
     catalog = pd.DataFrame({"object_id": ["can_0"], "split": ["test"]})
-    params = {"image_size": 16, "val_fraction": 0.0, "balance": "none"}
+    params = {"image_size": 16, "val_fraction": 0.0, "balance": "none", "score_view": "reference"}
     built = DS.build_split("test", scenes, pd.DataFrame([view]), cands, rolls, catalog, params, rng)
     data = TM.trial_data(cands, view, 16)
     g = built.grasps.set_index("candidate_id").loc[cands.candidate_id]

@@ -171,7 +171,7 @@ def synthetic_split(split="train", n_scenes=8, n_cand=6, n_views=4, size=16, see
     return scenes, views, pd.DataFrame(cands), pd.DataFrame(rolls), catalog
 
 
-PARAMS = {"image_size": 8, "val_fraction": 0.25, "balance": "weight"}
+PARAMS = {"image_size": 8, "val_fraction": 0.25, "balance": "weight", "score_view": "assigned"}
 
 
 def test_build_split_parts_by_scene_balance_and_vectors():
@@ -202,6 +202,33 @@ def test_build_split_parts_by_scene_balance_and_vectors():
         onehot = np.asarray(row.grasp)[270:280]
         assert onehot[row.grasp_type_index_cand] == 1 and onehot.sum() == 1
     assert len(b.views) == len(views) and (b.views.image_size == 8).all()  # every view once, resized
+
+
+def test_test_grasps_are_scored_in_their_scenes_reference_view():
+    """score_view reference (5.6's protocol): every test grasp of a scene in its reference view, the grasp vector in
+    that camera's frame; training grasps keep the views they were assigned."""
+    for split in ("test", "train"):
+        scenes, views, cands, rolls, catalog = synthetic_split(split)
+        views["reference"] = views["view"] == (views.index // 4) % 4  # scene i's reference view: i mod 4
+        b = DS.build_split(split, scenes, views, cands, rolls, catalog, {**PARAMS, "score_view": "reference"},
+                           np.random.default_rng(0))  # fmt: skip
+        j = b.grasps.merge(cands, on=["scene_id", "candidate_id"], suffixes=("", "_cand"))
+        ref = views[views.reference].set_index("scene_id")["view"]
+        if split == "train":
+            assert (j["view"] == j["view_cand"]).all()
+            continue
+        assert (j["view"].to_numpy() == ref.loc[j["scene_id"]].to_numpy()).all()
+        assert (j["view"] != j["view_cand"]).any()  # the assigned views were elsewhere
+        cams = views.set_index(["scene_id", "view"])
+        for row in j.itertuples():
+            cam = cams.loc[(row.scene_id, row.view)]
+            wt = H.to_thesis_order(np.asarray(row.waypoints).reshape(10, 27))
+            expect = DS.to_camera_frame(wt, np.asarray(cam.eye), np.asarray(cam.quat)).reshape(-1)
+            np.testing.assert_allclose(np.asarray(row.grasp)[:270], expect, atol=1e-5)
+    scenes, views, cands, rolls, catalog = synthetic_split("test")
+    with pytest.raises(ValueError, match="no reference view"):
+        DS.build_split("test", scenes, views.assign(reference=False), cands, rolls, catalog,
+                       {**PARAMS, "score_view": "reference"}, np.random.default_rng(0))  # fmt: skip
 
 
 def test_test_scenes_must_use_test_objects():

@@ -28,8 +28,8 @@ __all__ = [
 # build_dataset[split] -> pretrain_backbone[model] (init pretrain) -> train[model] -> predict[model, split] ->
 # evaluate_simulation. The `evaluative` keys each script reads:
 EVALUATIVE_KEYS = {
-    # dataset.build_split: params image_size, val_fraction, balance
-    "build_dataset": ("image_size", "val_fraction", "balance"),
+    # dataset.build_split: params image_size, val_fraction, balance, score_view
+    "build_dataset": ("image_size", "val_fraction", "balance", "score_view"),
     # pretraining.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
     "pretrain_backbone": ("width", "image_size", "threads", "pretrain"),
     # evaluative.ModelSpec(width, image_size, init) and training.TrainConfig
