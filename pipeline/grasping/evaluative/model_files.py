@@ -2,7 +2,12 @@
 back with weights_only=True.
 
 A model file (`save_model`) carries the network's `ModelSpec` in its metadata, so `load_model` rebuilds the network
-from the file alone; the pretraining stage writes its backbone with `save_state`.  Checkpoints of the epoch loop
+from the file alone; the pretraining stage writes its backbone with `save_state`.  A network trained with a
+standardised grasp vector (`TrainConfig.standardise_grasp`) also carries the training rows' per-feature mean and
+std (meta["grasp_mean"], meta["grasp_std"]; `networks.grasp_statistics`), which `load_model` sets on the rebuilt
+network, so prediction, the simulated evaluation and the trial all standardise with the training set's numbers.
+A file without them (written before this, or trained on the raw vector) loads with the identity: exactly how it
+was trained.  Checkpoints of the epoch loop
 (`pipeline.grasping.evaluative.training`) are sealed the same way.
 """
 
@@ -40,15 +45,26 @@ def load_state(path: str | os.PathLike) -> tuple[dict[str, torch.Tensor], dict]:
 
 
 def save_model(model: EvaluativeNet, path: str | os.PathLike, **meta: object) -> Path:
-    """`save_state` with the network's spec in the metadata, so `load_model` rebuilds it from the file alone."""
-    return save_state(path, model.state_dict(), {"spec": model.spec.to_dict(), **meta})
+    """`save_state` with the network's spec (and its grasp standardisation, when not the identity) in the metadata,
+    so `load_model` rebuilds it from the file alone."""
+    scaling = model.grasp_scaling()
+    extra = {} if scaling is None else {"grasp_mean": scaling[0], "grasp_std": scaling[1]}
+    return save_state(path, model.state_dict(), {"spec": model.spec.to_dict(), **extra, **meta})
 
 
 def load_model(path: str | os.PathLike, device: torch.device | str | None = None) -> EvaluativeNet:
-    """The network saved by `save_model` (or `save_state` with meta["spec"]), in eval mode."""
+    """The network saved by `save_model` (or `save_state` with meta["spec"]), in eval mode, its grasp
+    standardisation set from meta["grasp_mean"] / meta["grasp_std"] (none in the file: the identity)."""
     state, meta = load_state(path)
     if "spec" not in meta:
         raise ValueError(f"{path}: no model spec in the file's metadata (write it with save_model)")
     model = network(ModelSpec(**meta["spec"]))
     model.load_state_dict(state)
+    if ("grasp_mean" in meta) != ("grasp_std" in meta):
+        raise ValueError(f"{path}: the metadata has only one of grasp_mean / grasp_std")
+    if "grasp_mean" in meta:
+        try:
+            model.set_grasp_scaling(meta["grasp_mean"], meta["grasp_std"])
+        except ValueError as err:
+            raise ValueError(f"{path}: bad grasp standardisation in the metadata: {err}") from None
     return model.to(device or "cpu").eval()

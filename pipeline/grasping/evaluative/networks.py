@@ -36,10 +36,11 @@ import os
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
-from pipeline.grasping.evaluative.dataset import GRASP_DIM
+from pipeline.grasping.evaluative.dataset import GRASP_DIM, NTYPES
 
 NAMES = ("em1", "em2")
 INITS = ("imagenet", "pretrain", "scratch")
@@ -50,6 +51,24 @@ IMAGENET_STD = (0.229, 0.224, 0.225)
 VGG16_CFG = (64, 64, "M", 128, 128, "M", 256, 256, 256, "M", 512, 512, 512, "M", 512, 512, 512, "M")
 VGG16_FROZEN = 24  # features[:24] = conv1_1 ... conv4_3 with pool1-pool4 (see the module docstring)
 RESNET50_LAYERS = (3, 4, 6, 3)  # bottlenecks in conv2_x ... conv5_x
+GRASP_CONTINUOUS = GRASP_DIM - NTYPES  # the 270 waypoint numbers; the one-hot type after them is never scaled
+MIN_STD = 1e-6  # a feature with a smaller training-set spread (constant) is centred only (std taken as 1)
+
+
+def grasp_statistics(grasp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-feature (mean, std) of grasp vectors (N, 280) for `EvaluativeNet.set_grasp_scaling`: the 270 waypoint
+    numbers' mean and population std over the rows (std < MIN_STD, a constant feature, taken as 1); the 10
+    one-hot grasp-type entries get mean 0, std 1 (left as they are: already 0/1, and dividing a rare type's
+    indicator by its small std would make it the largest input). No rows: identity (zeros, ones)."""
+    g = np.asarray(grasp, np.float64)
+    if g.ndim != 2 or g.shape[1] != GRASP_DIM:
+        raise ValueError(f"grasp_statistics: grasp vectors must be (N, {GRASP_DIM}), got {g.shape}")
+    mean, std = np.zeros(GRASP_DIM), np.ones(GRASP_DIM)
+    if len(g):
+        mean[:GRASP_CONTINUOUS] = g[:, :GRASP_CONTINUOUS].mean(0)
+        sd = g[:, :GRASP_CONTINUOUS].std(0)
+        std[:GRASP_CONTINUOUS] = np.where(sd < MIN_STD, 1.0, sd)
+    return mean.astype(np.float32), std.astype(np.float32)
 
 
 def scaled(channels: int, width: float) -> int:
@@ -201,7 +220,42 @@ class EvaluativeNet(nn.Module):
 
     `forward(images, grasp, view_index=None)`: images (U, 3, s, s) normalised floats, grasp (B, 280); grasp i
     is seen in view `view_index[i]` (identity when None, U == B). The stem runs once per distinct view.
+
+    The grasp vector is standardised inside `head`, (grasp - grasp_mean) / grasp_std, before the first FC layer:
+    two non-persistent buffers (not in the state dict), identity unless `set_grasp_scaling` sets them (training,
+    from the training rows; `model_files.load_model`, from the file's metadata). Every caller (training, `predict`,
+    the simulated evaluation, the trial) passes the raw vector and gets the same inputs from the same model.
     """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("grasp_mean", torch.zeros(GRASP_DIM), persistent=False)
+        self.register_buffer("grasp_std", torch.ones(GRASP_DIM), persistent=False)
+
+    def set_grasp_scaling(self, mean, std) -> None:
+        """Set the grasp vector's standardisation (280 means, 280 stds > 0); (zeros, ones) is none."""
+        m = torch.as_tensor(np.asarray(mean, np.float32)).reshape(-1)
+        s = torch.as_tensor(np.asarray(std, np.float32)).reshape(-1)
+        if m.numel() != GRASP_DIM or s.numel() != GRASP_DIM or not bool(torch.isfinite(m).all()):
+            raise ValueError(f"set_grasp_scaling: {GRASP_DIM} finite means and stds needed, got {m.numel()}, {s.numel()}")
+        if not bool((s > 0).all()) or not bool(torch.isfinite(s).all()):
+            raise ValueError("set_grasp_scaling: every std must be finite and > 0")
+        self.grasp_mean.copy_(m.to(self.grasp_mean.device))
+        self.grasp_std.copy_(s.to(self.grasp_std.device))
+
+    def grasp_scaling(self) -> tuple[list[float], list[float]] | None:
+        """(mean, std) as lists (what `model_files.save_model` stores), None when it is the identity."""
+        if bool((self.grasp_mean == 0).all()) and bool((self.grasp_std == 1).all()):
+            return None
+        return self.grasp_mean.cpu().tolist(), self.grasp_std.cpu().tolist()
+
+    def standardise(self, grasp: torch.Tensor) -> torch.Tensor:
+        """The network's input from a raw grasp vector (B, 280)."""
+        return (grasp - self.grasp_mean) / self.grasp_std
+
+    def head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
+        """The trainable part for raw grasp vectors: standardised here, then `_head`."""
+        return self._head(features, self.standardise(grasp), view_index)
 
     spec: ModelSpec
     backbone_prefixes: tuple[str, ...]  # state-dict keys loaded from a backbone file
@@ -210,7 +264,7 @@ class EvaluativeNet(nn.Module):
     def stem(self, images: torch.Tensor) -> torch.Tensor:
         raise NotImplementedError
 
-    def head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
+    def _head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
         raise NotImplementedError
 
     def stem_modules(self) -> list[nn.Module]:
@@ -282,7 +336,7 @@ class EM1(EvaluativeNet):
             images = layer(images)
         return images
 
-    def head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
+    def _head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
         # the whole image pathway depends on the view only: run it once per view, then gather per grasp
         img = features
         for layer in self._conv5_layers:
@@ -321,7 +375,7 @@ class EM2(_ResNetStem, EvaluativeNet):
     def stem(self, images: torch.Tensor) -> torch.Tensor:
         return self._stem(images)
 
-    def head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
+    def _head(self, features: torch.Tensor, grasp: torch.Tensor, view_index: torch.Tensor | None) -> torch.Tensor:
         g = self.relu(self.grasp_fc(grasp))
         x = _gather(features, view_index) + g[:, :, None, None]  # spatial tiling = broadcasting over the map
         x = self.avgpool(self.layer4(x)).flatten(1)

@@ -3,7 +3,7 @@
 The evaluative package's API for the workflow scripts (this module, unless named):
 
     TrainConfig(epochs=20, batch_size=64, lr=1e-4, weight_decay=0.0, optimizer="adam", momentum=0.9,
-                patience=5, seed=0, threads=None, stem_batch=64)
+                patience=5, seed=0, threads=None, stem_batch=64, standardise_grasp=True)
     train(model, train_data, val_data=None, config=TrainConfig(), checkpoint=None, logger=None, callback=None)
         -> (state_dict, metrics: DataFrame[epoch, train_loss, train_acc, val_loss, val_acc, val_recall_success,
                                            val_recall_failure, images_per_s, seconds, device])
@@ -58,9 +58,9 @@ from torch import nn
 
 from pipeline.core.formats import load_torch, save_torch
 from pipeline.core.sealing import CorruptFileError
-from pipeline.grasping.evaluative.dataset import GraspData
+from pipeline.grasping.evaluative.dataset import GRASP_DIM, GraspData
 from pipeline.grasping.evaluative.model_files import cpu_state, load_model
-from pipeline.grasping.evaluative.networks import EvaluativeNet
+from pipeline.grasping.evaluative.networks import EvaluativeNet, grasp_statistics
 from pipeline.grasping.evaluative.preprocessing import preprocess, select_device, stem_features
 
 __all__ = ["METRIC_COLUMNS", "TrainConfig", "epoch_order", "fit", "predict", "setup_run", "train"]
@@ -95,6 +95,9 @@ class TrainConfig:
     seed: int = 0
     threads: int | None = None  # torch intra-op threads (None: torch's default)
     stem_batch: int = 64  # views per forward pass when computing the frozen features
+    # train only: the grasp vector standardised with the training rows' statistics (networks.grasp_statistics),
+    # set on the model before the first epoch and stored in its file by save_model
+    standardise_grasp: bool = True
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("adam", "sgd"):
@@ -362,6 +365,10 @@ def train(
     setup_run(config, device)
     model.to(device)
     spec = model.spec
+    if config.standardise_grasp:  # the training rows only (not validation): stored with the model (save_model)
+        model.set_grasp_scaling(*grasp_statistics(train_data.grasp))
+    else:
+        model.set_grasp_scaling(np.zeros(GRASP_DIM), np.ones(GRASP_DIM))
     grasp, label, weight, view_index = _grasp_tensors(train_data, device)
     vi_np = np.asarray(train_data.view_index)
     logger.info(
