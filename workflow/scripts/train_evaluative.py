@@ -21,9 +21,11 @@ val = DS.load_grasp_data(smk.input.grasps, smk.input.views, "val")
 spec = EV.ModelSpec(name=model_name, width=p["width"], image_size=p["image_size"], init=p["init"])
 model = EV.build_model(spec, backbone=smk.input.get("backbone"), seed=stage.seed)
 config = TRN.TrainConfig(epochs=p["epochs"], batch_size=p["batch_size"], lr=p["lr"], weight_decay=p["weight_decay"],
-                        patience=p["patience"], seed=stage.seed, threads=p["threads"])  # fmt: skip
+                        patience=p["patience"], seed=stage.seed, threads=p["threads"],
+                        standardise_grasp=p["standardise_grasp"])  # fmt: skip
 state, metrics = TRN.train(model, train, val, config, checkpoint=smk.params.checkpoint, logger=stage.log)
-MF.save_model(model, smk.output.weights, train_grasps=len(train), val_grasps=len(val), init=p["init"])
+MF.save_model(model, smk.output.weights, train_grasps=len(train), val_grasps=len(val), init=p["init"],
+              standardise_grasp=p["standardise_grasp"])  # fmt: skip
 stage.write_parquet(metrics, smk.output.table, model=model_name, spec=spec.to_dict(), train_grasps=len(train),
                     train_successes=int(train.label.sum()), val_grasps=len(val), val_successes=int(val.label.sum()))  # fmt: skip
 save_figure(SE.learning_curve_figure(metrics, f"{model_name} ({p['init']}, width {p['width']}, {p['image_size']} px)"),
