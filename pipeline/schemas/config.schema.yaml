@@ -738,7 +738,7 @@ properties:
       lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "Adam learning rate"}
       weight_decay: {type: number, minimum: 0, default: 0.0, description: "Adam weight decay"}
       patience: {type: integer, minimum: 1, default: 5, description: "early stopping: epochs without a better validation loss before training stops (the best epoch's weights are kept)"}
-      standardise_grasp: {type: boolean, default: true, description: "train: standardise the grasp vector's 270 waypoint numbers with the training rows' per-feature mean and std (one-hot type left 0/1), stored in the model file and applied on load (prediction, simulated evaluation, trial); false: the raw vector (camera-frame metres, quaternion, radians). A paired A/B decided the default (docs/evaluative.md, 'Grasp vector standardisation')"}
+      standardise_grasp: {type: boolean, default: false, description: "train: standardise the grasp vector's 270 waypoint numbers with the training rows' per-feature mean and std (one-hot type left 0/1), stored in the model file and applied on load (prediction, simulated evaluation, trial); false: the raw vector (camera-frame metres, quaternion, radians). Default false: in the paired A/B (3 seeds) it raised EM1's within-scene AUC but lowered EM2's AUC and top-1 (docs/evaluative.md, 'Grasp vector standardisation')"}
       val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "share of the training SCENES held out for validation (seeded; no scene on both sides)"}
       balance:
         type: string

@@ -3,7 +3,7 @@
 The evaluative package's API for the workflow scripts (this module, unless named):
 
     TrainConfig(epochs=20, batch_size=64, lr=1e-4, weight_decay=0.0, optimizer="adam", momentum=0.9,
-                patience=5, seed=0, threads=None, stem_batch=64, standardise_grasp=True)
+                patience=5, seed=0, threads=None, stem_batch=64, standardise_grasp=False)
     train(model, train_data, val_data=None, config=TrainConfig(), checkpoint=None, logger=None, callback=None)
         -> (state_dict, metrics: DataFrame[epoch, train_loss, train_acc, val_loss, val_acc, val_recall_success,
                                            val_recall_failure, images_per_s, seconds, device])
@@ -97,7 +97,7 @@ class TrainConfig:
     stem_batch: int = 64  # views per forward pass when computing the frozen features
     # train only: the grasp vector standardised with the training rows' statistics (networks.grasp_statistics),
     # set on the model before the first epoch and stored in its file by save_model
-    standardise_grasp: bool = True
+    standardise_grasp: bool = False  # off: the paired A/B did not win for EM2 (docs/evaluative.md)
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("adam", "sgd"):

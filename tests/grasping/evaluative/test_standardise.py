@@ -62,7 +62,7 @@ def test_training_rows_statistics_stored_and_applied_on_load(name, tmp_path):
     train_data = shifted(synthetic_grasp_data(n_views=8, grasps_per_view=4, size=32, seed=1), 0.5, 3.0)
     val_data = shifted(synthetic_grasp_data(n_views=4, grasps_per_view=4, size=32, seed=2), -4.0, 0.1)
     net = EV.build_model(EV.ModelSpec(name, **SPEC), seed=0)
-    TRN.train(net, train_data, val_data, TRN.TrainConfig(epochs=1, batch_size=8, seed=0))
+    TRN.train(net, train_data, val_data, TRN.TrainConfig(epochs=1, batch_size=8, seed=0, standardise_grasp=True))
     g = train_data.grasp.astype(np.float64)
     want_mean, want_std = g[:, :270].mean(0), g[:, :270].std(0)
     assert np.allclose(net.grasp_mean[:270].numpy(), want_mean, atol=1e-5)
