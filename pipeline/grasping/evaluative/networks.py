@@ -237,7 +237,9 @@ class EvaluativeNet(nn.Module):
         m = torch.as_tensor(np.asarray(mean, np.float32)).reshape(-1)
         s = torch.as_tensor(np.asarray(std, np.float32)).reshape(-1)
         if m.numel() != GRASP_DIM or s.numel() != GRASP_DIM or not bool(torch.isfinite(m).all()):
-            raise ValueError(f"set_grasp_scaling: {GRASP_DIM} finite means and stds needed, got {m.numel()}, {s.numel()}")
+            raise ValueError(
+                f"set_grasp_scaling: {GRASP_DIM} finite means and stds needed, got {m.numel()}, {s.numel()}"
+            )
         if not bool((s > 0).all()) or not bool(torch.isfinite(s).all()):
             raise ValueError("set_grasp_scaling: every std must be finite and > 0")
         self.grasp_mean.copy_(m.to(self.grasp_mean.device))

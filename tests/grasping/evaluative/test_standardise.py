@@ -49,7 +49,9 @@ def test_head_standardises_the_raw_vector():
     net.set_grasp_scaling(mean, std)
     feats = net.stem(torch.randn(2, 3, 32, 32))
     g = torch.randn(2, GRASP_DIM)
-    want = net._head(feats, (g - torch.as_tensor(mean, dtype=torch.float32)) / torch.as_tensor(std, dtype=torch.float32), None)
+    want = net._head(
+        feats, (g - torch.as_tensor(mean, dtype=torch.float32)) / torch.as_tensor(std, dtype=torch.float32), None
+    )
     torch.testing.assert_close(net.head(feats, g, None), want, rtol=0, atol=0)
     with pytest.raises(ValueError, match="std"):
         net.set_grasp_scaling(mean, np.zeros(GRASP_DIM))
