@@ -145,7 +145,9 @@ def _resume_key(config: TrainConfig) -> dict:
     d = asdict(config)
     for k in ("epochs", "patience", "threads", "stem_batch"):  # may change between runs without changing the math
         d.pop(k)
-    return d
+    if not d.pop("standardise_grasp"):  # off (and pretraining): the key of the files written before the switch
+        return d
+    return d | {"standardise_grasp": True}
 
 
 def _checkpoint_key(what: str, config: TrainConfig, meta: dict) -> dict:

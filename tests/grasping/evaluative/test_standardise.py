@@ -122,3 +122,13 @@ def test_trial_scoring_and_prediction_give_the_same_inputs_from_one_file(tmp_pat
     raw = EV.network(EV.ModelSpec("em1", **SPEC)).eval()
     raw.load_state_dict(net.state_dict())
     assert not np.allclose(TRN.predict(raw, data), want)  # the scaling matters here
+
+
+def test_checkpoint_of_a_raw_run_is_not_resumed_standardised(tmp_path):
+    data = synthetic_grasp_data(n_views=4, grasps_per_view=4, size=32, seed=7)
+    ckpt = tmp_path / "ckpt.pt"
+    TRN.train(EV.build_model(EV.ModelSpec("em1", **SPEC)), data, None, TRN.TrainConfig(epochs=1), checkpoint=ckpt)
+    with pytest.raises(ValueError, match="another run"):
+        cfg = TRN.TrainConfig(epochs=2, standardise_grasp=True)
+        TRN.train(EV.build_model(EV.ModelSpec("em1", **SPEC)), data, None, cfg, checkpoint=ckpt)
+    TRN.train(EV.build_model(EV.ModelSpec("em1", **SPEC)), data, None, TRN.TrainConfig(epochs=2), checkpoint=ckpt)
