@@ -12,7 +12,7 @@ smk = snakemake  # noqa: F821 (injected by Snakemake)
 split = smk.wildcards.split
 stage = Stage(smk, "build_dataset", split)
 params = smk.params.evaluative
-view_cols = ["scene_id", "view", "eye", "quat", "image_size", "image"]  # not the clouds: the dataset needs none
+view_cols = ["scene_id", "view", "reference", "eye", "quat", "image_size", "image"]  # not the clouds: none needed
 read = lambda key, cols=None: pd.concat([read_parquet(p, cols) for p in smk.input[key]], ignore_index=True)  # noqa: E731
 built = DS.build_split(split, read("scenes"), read("views", view_cols), read("candidates"), read("rollouts"),
                       read_parquet(smk.input.catalog), params, stage.rng())  # fmt: skip
