@@ -737,7 +737,12 @@ properties:
       batch_size: {type: integer, minimum: 1, default: 64, description: "grasps per training batch"}
       lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "Adam learning rate"}
       weight_decay: {type: number, minimum: 0, default: 0.0, description: "Adam weight decay"}
-      patience: {type: integer, minimum: 1, default: 5, description: "early stopping: epochs without a better validation loss before training stops (the best epoch's weights are kept)"}
+      patience: {type: integer, minimum: 1, default: 5, description: "early stopping: epochs without a better validation metric (`select_on`) before training stops (the best epoch's weights are kept)"}
+      select_on:
+        type: string
+        enum: [scene_auc, loss]
+        default: scene_auc
+        description: "the training epoch whose weights are kept, and what early stopping follows: `scene_auc`, the validation part's mean within-scene AUC (Mann-Whitney, scenes with both outcomes; what GEA's re-ranking inside a scene and top-1 depend on, 5.5), or `loss`, the weighted validation cross-entropy (Eq. 5.9). The loss trained on is Eq. 5.9's either way; A/B in docs/evaluative.md"
       val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "share of the training SCENES held out for validation (seeded; no scene on both sides)"}
       balance:
         type: string

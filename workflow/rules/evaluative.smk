@@ -69,6 +69,9 @@ rule train:
         weights=f"{EM}/models/{{model}}.pt",
         table=f"{EM}/models/{{model}}_log.parquet",
         figure=f"{EM}/models/{{model}}_learning_curve.png",
+        # the kept weights on the validation part, written here (the val grasps and the weights are in memory,
+        # and the file shows what the selection saw); predict[model, split] covers the dataset splits
+        val_predictions=f"{EM}/predictions/{{model}}/val.parquet",
     log:
         f"{LOGS}/train/{{model}}.log",
     benchmark:
@@ -105,6 +108,7 @@ rule predict:
         f"{BENCH}/predict/{{model}}_{{split}}.tsv"
     wildcard_constraints:
         model="em1|em2",
+        split="train|test",  # predictions/{model}/val.parquet is train's
     conda:
         ENV
     threads: cfg("evaluative.threads")

@@ -1,11 +1,14 @@
 """train[model]: EM1 / EM2 (5.3.1-5.3.2) trained with the weighted cross-entropy of Eq. 5.9 on the training part of
 the dataset, early stopping on its validation scenes; a checkpoint every epoch (resumed after an interruption); the
-best weights (a state dict), the per-epoch metrics and the learning curve."""
+weights of the epoch with the best validation metric (`evaluative.select_on`: mean within-scene AUC by default, or
+the loss), the per-epoch metrics, the learning curve, and those weights' predictions on the validation part
+(predictions/{model}/val.parquet, with the labels)."""
 
 from pathlib import Path
 
 from pipeline.core.formats import save_figure
 from pipeline.core.stage import Stage
+from pipeline.core.stats import mean_scene_auc
 from pipeline.grasping.evaluation import simulated as SE
 from pipeline.grasping.evaluative import dataset as DS
 from pipeline.grasping.evaluative import model_files as MF
@@ -21,11 +24,16 @@ val = DS.load_grasp_data(smk.input.grasps, smk.input.views, "val")
 spec = EV.ModelSpec(name=model_name, width=p["width"], image_size=p["image_size"], init=p["init"])
 model = EV.build_model(spec, backbone=smk.input.get("backbone"), seed=stage.seed)
 config = TRN.TrainConfig(epochs=p["epochs"], batch_size=p["batch_size"], lr=p["lr"], weight_decay=p["weight_decay"],
-                        patience=p["patience"], seed=stage.seed, threads=p["threads"])  # fmt: skip
+                        patience=p["patience"], seed=stage.seed, threads=p["threads"],
+                        select_on=p["select_on"])  # fmt: skip
 state, metrics = TRN.train(model, train, val, config, checkpoint=smk.params.checkpoint, logger=stage.log)
 MF.save_model(model, smk.output.weights, train_grasps=len(train), val_grasps=len(val), init=p["init"])
 stage.write_parquet(metrics, smk.output.table, model=model_name, spec=spec.to_dict(), train_grasps=len(train),
                     train_successes=int(train.label.sum()), val_grasps=len(val), val_successes=int(val.label.sum()))  # fmt: skip
 save_figure(SE.learning_curve_figure(metrics, f"{model_name} ({p['init']}, width {p['width']}, {p['image_size']} px)"),
             smk.output.figure)  # fmt: skip
+val_pred = TRN.prediction_table(val, TRN.predict(model, val))  # the kept weights on the validation part
+stage.log.info("%s on val: %d grasps, mean within-scene AUC %.3f", model_name, len(val_pred),
+               mean_scene_auc(val_pred["scene_id"].to_numpy(), val_pred["label"].to_numpy(), val_pred["p_success"]))  # fmt: skip
+stage.write_parquet(val_pred, smk.output.val_predictions, TRN.PREDICTION_SCHEMA, model=model_name, split="val")
 Path(smk.params.checkpoint).unlink(missing_ok=True)  # done: a later run with other settings starts afresh

@@ -24,7 +24,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from pipeline.core.stats import wilson
+from pipeline.core.stats import scene_auc, wilson  # scene_auc: re-exported here for the diagnostics' users
 from pipeline.grasping.evaluation import simulated as SE
 
 #: how the rankings are named in the tables (5.5's GM, GEA1, GEA2, then the two references)
@@ -62,19 +62,6 @@ def scores(
         out["grasp_type"] = grasp_type_scores(train, test)
     out["random"] = np.random.default_rng(seed).random(len(test))
     return out
-
-
-def scene_auc(scene: np.ndarray, label: np.ndarray, score: np.ndarray) -> pd.DataFrame:
-    """Per scene: AUC of `score` for `label` (the Mann-Whitney form, ties counted one half, which is what
-    sklearn's roc_auc_score gives), positives, negatives; NaN AUC where a scene has one outcome only."""
-    d = pd.DataFrame({"scene_id": scene, "label": np.asarray(label).astype(int), "score": np.asarray(score, float)})
-    d["r"] = d.groupby("scene_id")["score"].rank(method="average")
-    d["r_pos"] = d["r"] * d["label"]
-    g = d.groupby("scene_id", sort=True).agg(pos=("label", "sum"), n=("label", "size"), rsum=("r_pos", "sum"))
-    g["neg"] = g["n"] - g["pos"]
-    both = (g["pos"] > 0) & (g["neg"] > 0)
-    auc = (g["rsum"] - g["pos"] * (g["pos"] + 1) / 2) / (g["pos"] * g["neg"]).where(both)
-    return g.assign(auc=auc.where(both))[["pos", "neg", "auc"]].reset_index()
 
 
 def mean_interval(values: np.ndarray, n_boot: int = 2000, seed: int = 0) -> tuple[float, float, float]:

@@ -3,11 +3,12 @@
 The evaluative package's API for the workflow scripts (this module, unless named):
 
     TrainConfig(epochs=20, batch_size=64, lr=1e-4, weight_decay=0.0, optimizer="adam", momentum=0.9,
-                patience=5, seed=0, threads=None, stem_batch=64)
+                patience=5, seed=0, threads=None, stem_batch=64, select_on="scene_auc")
     train(model, train_data, val_data=None, config=TrainConfig(), checkpoint=None, logger=None, callback=None)
         -> (state_dict, metrics: DataFrame[epoch, train_loss, train_acc, val_loss, val_acc, val_recall_success,
-                                           val_recall_failure, images_per_s, seconds, device])
+                                           val_recall_failure, val_scene_auc, images_per_s, seconds, device])
     predict(model_or_path, data, batch_size=256, view_batch=64) -> np.ndarray float64 (N,) P(success)
+    prediction_table(data, p_success) -> DataFrame[scene_id, candidate_id, p_success, label]  # PREDICTION_SCHEMA
     pretrain_backbone(arch, width, image_size, train_data, val_data=None, config=TrainConfig(), n_classes=None,
                       checkpoint=None, logger=None, callback=None)                 # .pretraining
         -> (backbone_state_dict, metrics: DataFrame[epoch, train_loss, train_acc, val_loss, val_acc,
@@ -35,8 +36,12 @@ cache runs once per distinct view in the batch. With init `scratch` nothing is f
 Every epoch ends with a checkpoint (model, optimiser, epoch, RNG state, metrics so far, best weights) written
 atomically; `train` resumes from it when it exists (an interrupted Snakemake job rerun with --rerun-incomplete
 continues), and may be resumed with more epochs. The epoch's grasp order derives from (seed, epoch), so a resumed
-run gives the same weights as an uninterrupted one. Early stopping on the validation loss (`patience` epochs
-without improvement) keeps the best validation-loss weights. CPU runs are seeded and use deterministic algorithms.
+run gives the same weights as an uninterrupted one. The checkpoint kept (and early stopping, `patience` epochs
+without a better value) is chosen on `select_on`: `scene_auc` (default), the validation part's mean within-scene
+AUC (pipeline.core.stats.mean_scene_auc, scenes with both outcomes; what GEA's re-ranking inside a scene and top-1
+depend on), or `loss`, the weighted validation loss (the loss optimised stays Eq. 5.9's balanced one either way);
+with no validation scene holding both outcomes it falls back to the loss. `pretrain_backbone` selects on the loss.
+CPU runs are seeded and use deterministic algorithms.
 """
 
 from __future__ import annotations
@@ -52,18 +57,30 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import torch
 import torch.nn.functional as F
 from torch import nn
 
 from pipeline.core.formats import load_torch, save_torch
 from pipeline.core.sealing import CorruptFileError
+from pipeline.core.stats import mean_scene_auc
 from pipeline.grasping.evaluative.dataset import GraspData
 from pipeline.grasping.evaluative.model_files import cpu_state, load_model
 from pipeline.grasping.evaluative.networks import EvaluativeNet
 from pipeline.grasping.evaluative.preprocessing import preprocess, select_device, stem_features
 
-__all__ = ["METRIC_COLUMNS", "TrainConfig", "epoch_order", "fit", "predict", "setup_run", "train"]
+__all__ = [
+    "METRIC_COLUMNS",
+    "PREDICTION_SCHEMA",
+    "TrainConfig",
+    "epoch_order",
+    "fit",
+    "predict",
+    "prediction_table",
+    "setup_run",
+    "train",
+]
 
 LOG = logging.getLogger("pipeline.grasping.evaluative.training")
 METRIC_COLUMNS = [
@@ -74,11 +91,14 @@ METRIC_COLUMNS = [
     "val_acc",
     "val_recall_success",
     "val_recall_failure",
+    "val_scene_auc",  # mean within-scene AUC of the validation part (NaN: no scene with both outcomes)
     "images_per_s",
     "seconds",
     "device",
 ]
 CHECKPOINT_VERSION = 1
+#: TrainConfig.select_on -> (metric column, larger is better)
+SELECT_ON = {"scene_auc": ("val_scene_auc", True), "loss": ("val_loss", False)}
 
 
 @dataclass(frozen=True)
@@ -91,14 +111,17 @@ class TrainConfig:
     weight_decay: float = 0.0
     optimizer: str = "adam"  # adam | sgd
     momentum: float = 0.9  # sgd only
-    patience: int = 5  # epochs without a better validation loss before stopping; 0 = never stop early
+    patience: int = 5  # epochs without a better selection metric before stopping; 0 = never stop early
     seed: int = 0
     threads: int | None = None  # torch intra-op threads (None: torch's default)
     stem_batch: int = 64  # views per forward pass when computing the frozen features
+    select_on: str = "scene_auc"  # the kept epoch: best validation mean within-scene AUC (scene_auc) or loss (train)
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("adam", "sgd"):
             raise ValueError(f"TrainConfig.optimizer must be adam or sgd, got {self.optimizer!r}")
+        if self.select_on not in SELECT_ON:
+            raise ValueError(f"TrainConfig.select_on must be one of {sorted(SELECT_ON)}, got {self.select_on!r}")
         if self.epochs < 1 or self.batch_size < 1 or self.lr <= 0 or self.patience < 0:
             raise ValueError(f"TrainConfig: invalid values {self}")
 
@@ -182,7 +205,11 @@ def fit(
     checkpoint: str | os.PathLike | None,
     logger: logging.Logger,
     callback: Callable[[dict], None] | None,
+    select: tuple[str, bool] = ("val_loss", False),
 ) -> tuple[dict[str, torch.Tensor], pd.DataFrame]:
+    # select: (the metric column the kept weights and early stopping follow, larger is better); best_val holds it
+    # signed so that smaller is better, and is checkpointed with the count of epochs without improvement
+    select_col, larger = select
     params = [p for p in model.parameters() if p.requires_grad]
     opt = _optimizer(params, config)
     rows: list[dict] = []
@@ -228,7 +255,7 @@ def fit(
             if c not in row:
                 row[c] = float(val.get(c, math.nan))
         rows.append(row)
-        v = row["val_loss"]
+        v = -row[select_col] if larger else row[select_col]
         if evaluate is None or v < best_val:
             best_val, bad = (v if evaluate is not None else math.inf), 0
             best_state = cpu_state(model.state_dict())
@@ -237,7 +264,7 @@ def fit(
         if config.patience and evaluate is not None and bad >= config.patience:
             done = True
         logger.info(
-            "%s epoch %d/%d: train loss %.4f acc %.3f | val loss %.4f acc %.3f | %.1f img/s, %.1f s%s",
+            "%s epoch %d/%d: train loss %.4f acc %.3f | val loss %.4f acc %.3f %s | %.1f img/s, %.1f s%s",
             what,
             epoch,
             config.epochs,
@@ -245,6 +272,7 @@ def fit(
             row["train_acc"],
             row["val_loss"],
             row["val_acc"],
+            f"scene AUC {row['val_scene_auc']:.3f}" if "val_scene_auc" in row else "",
             row["images_per_s"],
             seconds,
             " | early stop" if done else "",
@@ -354,7 +382,7 @@ def train(
 ) -> tuple[dict[str, torch.Tensor], pd.DataFrame]:
     """Train EM1/EM2 with the weighted cross-entropy of Eq. 5.9; returns (best state dict, per-epoch metrics).
 
-    The model ends holding the returned (best validation-loss) weights. `checkpoint` (a path) is written every
+    The model ends holding the returned weights: the epoch with the best validation metric `config.select_on`. `checkpoint` (a path) is written every
     epoch and resumed from when present. `callback(row)` runs after each epoch's checkpoint.
     """
     logger = logger or LOG
@@ -402,7 +430,17 @@ def train(
         return float(ls.detach()), float(correct), float(ws)
 
     def evaluate() -> dict:
-        return _binary_metrics(_logits(model, val_data, device, 256, config.stem_batch, val_cache), val_data)
+        logits = _logits(model, val_data, device, 256, config.stem_batch, val_cache)
+        p = torch.softmax(logits.double(), 1)[:, 1].cpu().numpy()
+        auc = mean_scene_auc(val_data.rows["scene_id"].to_numpy(), val_data.label, p)
+        return _binary_metrics(logits, val_data) | {"val_scene_auc": auc}
+
+    select = SELECT_ON[config.select_on]
+    if val_data is not None and len(val_data) and config.select_on == "scene_auc":
+        two = pd.Series(val_data.label).groupby(val_data.rows["scene_id"].to_numpy()).nunique()
+        if not (two == 2).any():
+            logger.warning("no validation scene holds both outcomes: the checkpoint is chosen on the loss")
+            select = SELECT_ON["loss"]
 
     return fit(
         what=spec.name,
@@ -417,6 +455,7 @@ def train(
         checkpoint=checkpoint,
         logger=logger,
         callback=callback,
+        select=select,
     )
 
 
@@ -429,3 +468,17 @@ def predict(
     device = next(model.parameters()).device
     logits = _logits(model, data, device, batch_size, view_batch)
     return torch.softmax(logits.double(), 1)[:, 1].cpu().numpy()
+
+
+#: the validation predictions train[model] writes (predictions/{model}/val.parquet)
+PREDICTION_SCHEMA = pa.schema(
+    [("scene_id", pa.string()), ("candidate_id", pa.int32()), ("p_success", pa.float64()), ("label", pa.int64())]
+)
+
+
+def prediction_table(data: GraspData, p_success: np.ndarray) -> pd.DataFrame:
+    """One row per grasp of `data`, in its order: scene_id, candidate_id, p_success, label (PREDICTION_SCHEMA)."""
+    if len(p_success) != len(data):
+        raise ValueError(f"prediction_table: {len(p_success)} predictions for {len(data)} grasps")
+    return pd.DataFrame({"scene_id": data.rows["scene_id"].to_numpy(), "candidate_id": data.rows["candidate_id"].to_numpy(),
+                         "p_success": np.asarray(p_success, float), "label": np.asarray(data.label, np.int64)})  # fmt: skip
