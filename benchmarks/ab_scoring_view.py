@@ -22,7 +22,7 @@ import torch  # noqa: E402
 from statsmodels.stats.contingency_tables import mcnemar  # noqa: E402
 
 from pipeline.core.formats import read_parquet  # noqa: E402
-from pipeline.grasping.evaluation import diagnostics as DIAG  # noqa: E402
+from pipeline.grasping.evaluation import diagnostics as D  # noqa: E402
 from pipeline.grasping.evaluative import dataset as DS  # noqa: E402
 from pipeline.grasping.evaluative import model_files as MF  # noqa: E402
 from pipeline.grasping.evaluative import training as TRN  # noqa: E402
@@ -66,13 +66,13 @@ def main() -> None:
         per_view = [TRN.predict(model, DS.grasp_data(in_view(grasps, cands, cams, np.full(len(grasps), v)), views))
                     for v in range(n_views)]  # fmt: skip
         scores["mean over views"] = np.mean(per_view, axis=0)
-        d = DIAG.diagnostics(test, {**scores, "GM log-likelihood": test["log_likelihood"].to_numpy(float)})
+        d = D.diagnostics(test, {**scores, "GM log-likelihood": test["log_likelihood"].to_numpy(float)})
         for proto, s in scores.items():
             acc = float(((s >= 0.5) == test["label"].astype(bool)).mean())
             row = d[d["method"] == proto].iloc[0]
             rows.append({"network": name, "protocol": proto, "accuracy": acc, "auc": row.auc,
                          "auc_95": f"{row.auc_lo:.3f}-{row.auc_hi:.3f}", "top1": row.top1, "top5": row.top5})  # fmt: skip
-            top1[(name, proto)] = DIAG.top_k(DIAG.ranked_by(test, s), 1)
+            top1[(name, proto)] = D.top_k(D.ranked_by(test, s), 1)
         gm = d[d["method"] == "GM log-likelihood"].iloc[0]
         rows.append({"network": name, "protocol": "(GM log-likelihood)", "accuracy": np.nan, "auc": gm.auc,
                      "auc_95": f"{gm.auc_lo:.3f}-{gm.auc_hi:.3f}", "top1": gm.top1, "top5": gm.top5})  # fmt: skip
