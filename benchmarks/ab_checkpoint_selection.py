@@ -36,13 +36,13 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def kept_epoch(log: pd.DataFrame, col: str, larger: bool, patience: int) -> tuple[int, int]:
-    """(kept epoch, epochs run) of training.fit's rule on a full log: strictly better resets the count, `patience`
-    epochs without a better value stop."""
-    best, bad, kept = float("inf"), 0, int(log["epoch"].iloc[0])
-    for e, x in zip(log["epoch"], log[col]):
+    """(kept epoch, epochs run) of training.fit's rule on a full log: strictly better (an exact tie: a lower
+    validation loss) resets the count, `patience` epochs without a better value stop."""
+    best, best_loss, bad, kept = float("inf"), float("inf"), 0, int(log["epoch"].iloc[0])
+    for e, x, loss in zip(log["epoch"], log[col], log["val_loss"]):
         v = -x if larger else x
-        if v < best:
-            best, bad, kept = v, 0, int(e)
+        if v < best or (v == best and loss < best_loss):
+            best, best_loss, bad, kept = v, loss, 0, int(e)
         else:
             bad += 1
         if patience and bad >= patience:

@@ -208,13 +208,14 @@ def fit(
     select: tuple[str, bool] = ("val_loss", False),
 ) -> tuple[dict[str, torch.Tensor], pd.DataFrame]:
     # select: (the metric column the kept weights and early stopping follow, larger is better); best_val holds it
-    # signed so that smaller is better, and is checkpointed with the count of epochs without improvement
+    # signed so that smaller is better, and is checkpointed with the count of epochs without improvement; an exact
+    # tie (a saturated scene AUC) is broken by the lower validation loss (best_loss)
     select_col, larger = select
     params = [p for p in model.parameters() if p.requires_grad]
     opt = _optimizer(params, config)
     rows: list[dict] = []
     best_state: dict[str, torch.Tensor] | None = None
-    best_val, bad, start, done = math.inf, 0, 1, False
+    best_val, best_loss, bad, start, done = math.inf, math.inf, 0, 1, False
     key = _checkpoint_key(what, config, meta)
     ckpt = Path(checkpoint) if checkpoint else None
     c = _read_checkpoint(ckpt, key)
@@ -225,6 +226,7 @@ def fit(
         rows = json.loads(c["metrics"])
         best_state = dict(c["best_state"]) if c.get("best_state") else None
         best_val, bad, done = float(c["best_val"]), int(c["bad_epochs"]), bool(c["done"])
+        best_loss = float(c.get("best_loss", math.inf))
         start = int(c["epoch"]) + 1
         logger.info("%s: resuming from %s after epoch %d%s", what, ckpt, start - 1, " (finished)" if done else "")
     for epoch in range(start, config.epochs + 1):
@@ -256,8 +258,9 @@ def fit(
                 row[c] = float(val.get(c, math.nan))
         rows.append(row)
         v = -row[select_col] if larger else row[select_col]
-        if evaluate is None or v < best_val:
-            best_val, bad = (v if evaluate is not None else math.inf), 0
+        if evaluate is None or v < best_val or (v == best_val and row["val_loss"] < best_loss):
+            best_val, best_loss = (v, row["val_loss"]) if evaluate is not None else (math.inf, math.inf)
+            bad = 0
             best_state = cpu_state(model.state_dict())
         else:
             bad += 1
@@ -290,6 +293,7 @@ def fit(
                     "metrics": json.dumps(rows),
                     "best_state": best_state or {},
                     "best_val": best_val,
+                    "best_loss": best_loss,
                     "bad_epochs": bad,
                     "done": done,
                 },

@@ -89,6 +89,12 @@ def test_resume_keeps_the_best_metric(tmp_path):
     assert float(best["weight"]) == 4 and list(log["epoch"]) == [1, 2, 3, 4, 5, 6]
 
 
+def test_a_scene_auc_tie_is_broken_by_the_lower_loss(monkeypatch):
+    monkeypatch.setitem(globals(), "SCRIPTED", [(0.6, 0.9), (0.5, 1.0), (0.3, 1.0), (0.4, 1.0)])
+    kept, _, _ = scripted_fit("scene_auc", epochs=4)
+    assert kept == 3
+
+
 def test_train_logs_the_val_scene_auc_and_it_is_the_mean_within_scene_auc():
     tr, va = synthetic_grasp_data(8, 4, 32, seed=0), synthetic_grasp_data(8, 8, 32, seed=1)
     model = build_model(ModelSpec("em1", 0.125, 32, "scratch"), None, seed=0)
