@@ -55,7 +55,10 @@ def main() -> None:
     cams = scene_views[["scene_id", "view", "eye", "quat"]]
     ref = scene_views[scene_views["reference"]].set_index("scene_id")["view"]
     n_views = int(scene_views.groupby("scene_id").size().max())
-    protocols = {"random view (today)": grasps["view"].to_numpy(), "reference view": ref.loc[grasps["scene_id"]].to_numpy()}
+    protocols = {
+        "random view (today)": grasps["view"].to_numpy(),
+        "reference view": ref.loc[grasps["scene_id"]].to_numpy(),
+    }
     test = grasps.drop(columns=["grasp"])
     rows, top1 = [], {}
     for name in args.models:
@@ -82,8 +85,10 @@ def main() -> None:
     for name in args.models:
         a, b = top1[(name, "random view (today)")], top1[(name, "reference view")]
         table = pd.crosstab(a, b).reindex(index=[False, True], columns=[False, True], fill_value=0).to_numpy()
-        print(f"{name}: top-1 reference - random view = {b.mean() - a.mean():+.3f} over {len(a)} scenes; "
-              f"b = {table[0, 1]}, c = {table[1, 0]}, exact McNemar p = {mcnemar(table, exact=True).pvalue:.3f}")
+        print(
+            f"{name}: top-1 reference - random view = {b.mean() - a.mean():+.3f} over {len(a)} scenes; "
+            f"b = {table[0, 1]}, c = {table[1, 0]}, exact McNemar p = {mcnemar(table, exact=True).pvalue:.3f}"
+        )
 
 
 if __name__ == "__main__":

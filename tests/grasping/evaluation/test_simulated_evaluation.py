@@ -125,5 +125,9 @@ def test_dag_inputs_follow_the_init_and_the_models():
     targets = dag.evaluative_targets(c, rules)
     assert "r/models/em2.pt" in targets and "r/models/em1.pt" not in targets
     assert "r/evaluation/ranking_diagnostics.parquet" in targets
-    assert dag.evaluative_params(c, "build_dataset") == {"image_size": 224, "val_fraction": 0.1, "balance": "weight",
-                                                          "score_view": "reference"}
+    assert dag.evaluative_params(c, "build_dataset") == {
+        "image_size": 224,
+        "val_fraction": 0.1,
+        "balance": "weight",
+        "score_view": "reference",
+    }

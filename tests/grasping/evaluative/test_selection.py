@@ -134,7 +134,7 @@ def test_train_script_writes_one_val_prediction_per_val_grasp_with_the_datasets_
         output=_Named(out), log=[str(tmp_path / "train.log")], threads=1, config={"seed": 0},
         params=SimpleNamespace(checkpoint=str(tmp_path / "em1.pt.checkpoint"), evaluative={
             "init": "scratch", "width": 0.125, "image_size": 32, "epochs": 2, "batch_size": 16, "lr": 1e-3,
-            "weight_decay": 0.0, "patience": 1, "select_on": "scene_auc", "threads": 1}),
+            "weight_decay": 0.0, "patience": 1, "select_on": "scene_auc", "threads": 1, "standardise_grasp": False}),
     )  # fmt: skip
     runpy.run_path(str(ROOT / "workflow/scripts/train_evaluative.py"), init_globals={"snakemake": smk})
     pred = read_parquet(out["val_predictions"])

@@ -33,8 +33,19 @@ EVALUATIVE_KEYS = {
     # pretraining.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
     "pretrain_backbone": ("width", "image_size", "threads", "pretrain"),
     # evaluative.ModelSpec(width, image_size, init) and training.TrainConfig
-    "train": ("init", "width", "image_size", "epochs", "batch_size", "lr", "weight_decay", "patience", "select_on",
-              "threads", "standardise_grasp"),
+    "train": (
+        "init",
+        "width",
+        "image_size",
+        "epochs",
+        "batch_size",
+        "lr",
+        "weight_decay",
+        "patience",
+        "select_on",
+        "threads",
+        "standardise_grasp",
+    ),
     # training.predict (the network's spec is in its file)
     "predict": ("threads",),
     # evaluation.simulated.evaluate(threshold)
