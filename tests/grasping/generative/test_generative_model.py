@@ -348,7 +348,8 @@ def test_collision_term_is_lower_for_a_pose_inside_the_object(model, demo):
 def test_gm_beats_random_on_a_new_can(model, executor):
     """The README's claim, behaviourally: on the 10 % larger can seen from another side, GM's 10 top-ranked
     grasps succeed more often than 20 of the random source's around the same cloud (its defaults, the
-    baseline of Table 5.2's comparison), by at least 30 points."""
+    baseline of Table 5.2's comparison): at least twice as often and by 30 points, one-sided Fisher exact p < 0.05
+    (measured: 10/10 against 1/20)."""
     cloud = GMH.view_cloud(
         GMH.primitive_scene("can", BIG, with_hand=False), (0.45, -0.35, 0.5), rng=np.random.default_rng(5)
     )
@@ -357,6 +358,12 @@ def test_gm_beats_random_on_a_new_can(model, executor):
     scene = GMH.primitive_scene("can", BIG)
     gm = executor.run(scene, g.waypoints[:10], g.close_ctrl[:10]).outcomes
     rand = executor.run(scene, rnd["waypoints"], rnd["close_ctrl"]).outcomes
+    from scipy.stats import fisher_exact
+
     rate = {name: o.success[o.counted].mean() for name, o in (("gm", gm), ("random", rand))}
     assert gm.counted.sum() >= 5 and rand.counted.sum() >= 10, (gm.counted.sum(), rand.counted.sum())
-    assert rate["gm"] >= rate["random"] + 0.3, rate
+    assert rate["gm"] >= 2 * rate["random"] and rate["gm"] >= rate["random"] + 0.3, rate
+    s_gm, n_gm = int(gm.success[gm.counted].sum()), int(gm.counted.sum())
+    s_rd, n_rd = int(rand.success[rand.counted].sum()), int(rand.counted.sum())
+    p = fisher_exact([[s_gm, n_gm - s_gm], [s_rd, n_rd - s_rd]], alternative="greater").pvalue
+    assert p < 0.05, (rate, p)  # one-sided exact test: GM's success rate above random's
