@@ -79,10 +79,14 @@ def expected_tables(config: dict) -> dict[str, list[str]]:
 
 
 def may_be_empty(rel: str, config: dict, results: Path) -> bool:
-    """Tables that are empty by design: rejected external meshes when none are configured, and the outputs of a
-    mining step that found no parts (its status.json says so)."""
+    """Tables that are empty by design: rejected external meshes when none are configured, the outputs of a
+    mining step that found no parts (its status.json says so), and a network's validation predictions when the
+    dataset's validation part is empty (the smoke profile's one training scene per shard leaves no scene for it)."""
     if rel == "objects/rejected.parquet":
         return not config["objects"]["external"]["csv"]
+    if re.match(r"grasping/predictions/[^/]+/val\.parquet$", rel):
+        parts = pq.read_table(results / "grasping/dataset/train.parquet", columns=["part"]).column("part")
+        return "val" not in set(parts.to_pylist())
     step = re.match(r"(chop/[^/]+/layers/layer\d+)/(parts|realisations|projections)\.parquet$", rel)
     if step:
         return json.loads((results / step.group(1) / "status.json").read_text()).get("n_parts", 0) == 0
