@@ -174,6 +174,16 @@ def synthetic_split(split="train", n_scenes=8, n_cand=6, n_views=4, size=16, see
 PARAMS = {"image_size": 8, "val_fraction": 0.25, "balance": "weight", "score_view": "assigned"}
 
 
+def assert_vectors_in_row_views(rows: pd.DataFrame, views: pd.DataFrame) -> None:
+    """Each dataset row's grasp vector (first 270 numbers) is its candidate's waypoints in the frame of the row's view."""
+    cams = views.set_index(["scene_id", "view"])
+    for row in rows.itertuples():
+        cam = cams.loc[(row.scene_id, row.view)]
+        wt = H.to_thesis_order(np.asarray(row.waypoints).reshape(10, 27))
+        expect = DS.to_camera_frame(wt, np.asarray(cam.eye), np.asarray(cam.quat)).reshape(-1)
+        np.testing.assert_allclose(np.asarray(row.grasp)[:270], expect, atol=1e-5)
+
+
 def test_build_split_parts_by_scene_balance_and_vectors():
     scenes, views, cands, rolls, catalog = synthetic_split()
     b = DS.build_split("train", scenes, views, cands, rolls, catalog, PARAMS, np.random.default_rng(0))
@@ -193,12 +203,8 @@ def test_build_split_parts_by_scene_balance_and_vectors():
     np.testing.assert_array_equal(j["label"].to_numpy(), (j["outcome_roll"] == "success").to_numpy().astype(int))
     kept = set(zip(g.scene_id, g.candidate_id))
     assert kept == set(zip(*rolls.loc[rolls.counted, key].T.to_numpy()))  # excluded: exactly the uncounted
-    cams = views.set_index(["scene_id", "view"])
+    assert_vectors_in_row_views(j, views)
     for row in j.itertuples():
-        cam = cams.loc[(row.scene_id, row.view)]
-        wt = H.to_thesis_order(np.asarray(row.waypoints).reshape(10, 27))
-        expect = DS.to_camera_frame(wt, np.asarray(cam.eye), np.asarray(cam.quat)).reshape(-1)
-        np.testing.assert_allclose(np.asarray(row.grasp)[:270], expect, atol=1e-5)
         onehot = np.asarray(row.grasp)[270:280]
         assert onehot[row.grasp_type_index_cand] == 1 and onehot.sum() == 1
     assert len(b.views) == len(views) and (b.views.image_size == 8).all()  # every view once, resized
@@ -219,12 +225,7 @@ def test_test_grasps_are_scored_in_their_scenes_reference_view():
             continue
         assert (j["view"].to_numpy() == ref.loc[j["scene_id"]].to_numpy()).all()
         assert (j["view"] != j["view_cand"]).any()  # the assigned views were elsewhere
-        cams = views.set_index(["scene_id", "view"])
-        for row in j.itertuples():
-            cam = cams.loc[(row.scene_id, row.view)]
-            wt = H.to_thesis_order(np.asarray(row.waypoints).reshape(10, 27))
-            expect = DS.to_camera_frame(wt, np.asarray(cam.eye), np.asarray(cam.quat)).reshape(-1)
-            np.testing.assert_allclose(np.asarray(row.grasp)[:270], expect, atol=1e-5)
+        assert_vectors_in_row_views(j, views)
     scenes, views, cands, rolls, catalog = synthetic_split("test")
     with pytest.raises(ValueError, match="no reference view"):
         DS.build_split("test", scenes, views.assign(reference=False), cands, rolls, catalog,
