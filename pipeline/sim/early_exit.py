@@ -95,8 +95,7 @@ def ended_columns(
         z = sens[:, :b, SN.OBJECT_POS][..., 2]
         z_min = np.minimum(np.nanmin(np.where(np.isfinite(z), z, np.inf), axis=1), last_z)
         dropped = ~unstable & (z_min < drop_z)
-        table = (sens[:, : min(i_close + 1, b), SN.HAND_TABLE] > 0).any(axis=1)
-        start = sens[:, 0, SN.HAND_OBJECT] > 0
+        table, start = SN.invalid_contacts(sens[:, :b], i_close)
         n_hold = steps["hold"]  # rows i_lift .. nstep - 1 of the full run
         held = (sens[:, i_lift:b, SN.HAND_OBJECT] > 0).sum(axis=1) if b > i_lift else np.zeros(k)
     gone = unstable | dropped

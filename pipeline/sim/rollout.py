@@ -47,7 +47,7 @@ from pipeline.sim import early_exit as EE
 from pipeline.sim import hand as H
 from pipeline.sim import sensors as SN
 from pipeline.sim.scenes import Scene, initial_state
-from pipeline.sim.sensors import HAND_OBJECT, HAND_TABLE
+from pipeline.sim.sensors import HAND_OBJECT
 
 OUTCOMES = ("success", "failure", "dropped", "unstable", "invalid")
 NWAYPOINTS = 10
@@ -410,8 +410,7 @@ def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray
             & (contact_frac >= timing.min_hold_contact)
             & (hold_slip <= timing.max_hold_slip)
         )
-    table = (sens[:, : i_close + 1, HAND_TABLE] > 0).any(axis=1)
-    start = sens[:, 0, HAND_OBJECT] > 0
+    table, start = SN.invalid_contacts(sens, i_close)
     outcome = np.where(unstable, "unstable", np.where(dropped, "dropped", np.where(success, "success", "failure")))
     gone = unstable | dropped
 

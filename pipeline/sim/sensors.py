@@ -10,6 +10,7 @@ out as the constants below say; row t holds the values of the state before step 
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 from pipeline.sim import hand as H
 
@@ -55,3 +56,12 @@ def add_sensors(spec: mujoco.MjSpec, table: str = "table", obj: str = "obj/objec
     for name, target in (("palm", PALM_BODY), ("object", obj)):
         spec.add_sensor(name=f"{name}_pos", type=mujoco.mjtSensor.mjSENS_FRAMEPOS, objtype=xbody, objname=target)
         spec.add_sensor(name=f"{name}_quat", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT, objtype=xbody, objname=target)
+
+
+def invalid_contacts(sens: np.ndarray, close_end: int) -> tuple[np.ndarray, np.ndarray]:
+    """The two flags that leave a grasp out of the statistics (5.5), from sensordata rows (K, T, nsensordata):
+    hand-table contact at any row up to the end of the closing (rows past T are simply absent, as in a rollout
+    ended early), and hand-object contact with the hand placed at waypoint 0 (row 0)."""
+    table = (sens[:, : close_end + 1, HAND_TABLE] > 0).any(axis=1)
+    start = sens[:, 0, HAND_OBJECT] > 0
+    return table, start
