@@ -56,6 +56,12 @@ evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in pipel
   width: 0.125
   image_size: 64
   pretrain: {epochs: 8, max_views: 2000}
+  # 3 training seeds: the first is the main run (Tables 5.3-5.4, the trial), the diagnostics show the spread;
+  # about 45 s of training and 5 s of prediction per extra model-seed (docs/evaluative.md, "Seeds")
+  seeds: [0, 1, 2]
+  # the paired A/B (3 seeds): standardising raised EM1's within-scene AUC by 0.035 and lowered EM2's AUC and top-1
+  # (docs/evaluative.md, "Grasp vector standardisation")
+  standardise_grasp: {em1: true, em2: false}
 
 # The paired trial (5.6): the schema's defaults are this profile's (4 shards x 24 = 96 scenes; the thesis's effect,
 # b = 15, c = 5 of 49, needs 82 for 80 % power; 50 GM candidates per scene); docs/trial.md

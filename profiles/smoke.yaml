@@ -41,6 +41,7 @@ evaluative:                           # the smallest networks that run: seconds 
   epochs: 1
   batch_size: 16
   pretrain: {epochs: 1, max_views: 16}
+  seeds: [0]                          # one network per model: the seeds' plumbing is tested on the DAG
 
 
 trial:                                # the paired trial (5.6): two scenes, a few candidates (docs/trial.md)

@@ -41,6 +41,7 @@ evaluative:                           # 5.3, 5.5: full VGG-16 / ResNet-50 networ
   epochs: 20
   patience: 5
   pretrain: {epochs: 10, max_views: 0}
+  seeds: [0]                          # the thesis trained each network once; add seeds for the spread
   threads: 8                          # a GPU box: CUDA is picked automatically, the threads feed the CPU side
 
 trial:                                # the paired trial (5.6) at the size a cluster affords (docs/trial.md)

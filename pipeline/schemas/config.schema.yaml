@@ -718,6 +718,7 @@ properties:
     description: "the evaluative networks EM1 and EM2 (thesis 5.3, 5.5): the grasp dataset, backbone pretraining, training, prediction and the simulated evaluation (Tables 5.3-5.4, Figure 5.12; docs/evaluative.md). Defaults are the thesis's networks; config.yaml scales them down"
     properties:
       models: {type: array, items: {type: string, enum: [em1, em2]}, default: [em1, em2], description: "networks to train: em1 (VGG-16 based, 5.3.1, GEA1), em2 (ResNet-50 based, 5.3.2, GEA2)"}
+      seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true, default: [0], description: "training seeds of each network (train and predict run per network and seed; pretraining once per network). The FIRST is the main run: its files are models/{model}.pt and predictions/{model}/, and Tables 5.3-5.4, top-grasp success, the trial and the report use it; the others (models/seeds/{seed}/, predictions/seeds/{seed}/) give the ranking diagnostics' and the simulated evaluation's mean and spread over seeds. Seed k draws from the stream (seed, train, model) for k = 0 (the stage's own stream, as before seeds were a list) and (seed, train, model, seed, k) otherwise"}
       init:
         type: string
         enum: [pretrain, imagenet, scratch]
@@ -743,7 +744,16 @@ properties:
         enum: [scene_auc, loss]
         default: scene_auc
         description: "the training epoch whose weights are kept, and what early stopping follows: `scene_auc`, the validation part's mean within-scene AUC (Mann-Whitney, scenes with both outcomes; what GEA's re-ranking inside a scene and top-1 depend on, 5.5), or `loss`, the weighted validation cross-entropy (Eq. 5.9). The loss trained on is Eq. 5.9's either way; A/B in docs/evaluative.md"
-      standardise_grasp: {type: boolean, default: false, description: "train: standardise the grasp vector's 270 waypoint numbers with the training rows' per-feature mean and std (one-hot type left 0/1), stored in the model file and applied on load (prediction, simulated evaluation, trial); false: the raw vector (camera-frame metres, quaternion, radians). Default false: in the paired A/B (3 seeds) it raised EM1's within-scene AUC but lowered EM2's AUC and top-1 (docs/evaluative.md, 'Grasp vector standardisation')"}
+      standardise_grasp:
+        default: false
+        description: "train: standardise the grasp vector's 270 waypoint numbers with the training rows' per-feature mean and std (one-hot type left 0/1), stored in the model file and applied on load (prediction, simulated evaluation, trial); false: the raw vector (camera-frame metres, quaternion, radians). A bool sets both networks; a mapping sets each ({em1: true, em2: false}; a network left out: false). Schema default false; config.yaml: EM1 true, EM2 false, from the paired A/B (3 seeds: EM1's within-scene AUC +0.035, EM2's AUC and top-1 lower; docs/evaluative.md, 'Grasp vector standardisation')"
+        oneOf:
+          - {type: boolean}
+          - type: object
+            additionalProperties: false
+            properties:
+              em1: {type: boolean}
+              em2: {type: boolean}
       val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "share of the training SCENES held out for validation (seeded; no scene on both sides)"}
       balance:
         type: string

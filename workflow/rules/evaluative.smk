@@ -1,5 +1,6 @@
 # The evaluative networks EM1 and EM2 (thesis 5.3, 5.5): build_dataset[split] -> pretrain_backbone[model] (init
-# pretrain) -> train[model] -> predict[model, split] -> evaluate_simulation (Tables 5.3-5.4, Figure 5.12, top-grasp
+# pretrain) -> train[model] (and train_seed[seed, model] for evaluative.seeds after the first) -> predict[model,
+# split] (predict_seed) -> evaluate_simulation (Tables 5.3-5.4, Figure 5.12, top-grasp
 # success of GM, GEA1, GEA2 and the random source). Science: pipeline/grasping/evaluative/ (dataset, networks,
 # preprocessing, training, pretraining, model_files), pipeline/grasping/evaluation/simulated.py; helpers:
 # workflow/rules/dag/evaluative.py. Config: the `evaluative` section. Docs: docs/evaluative.md.
@@ -85,7 +86,8 @@ rule train:
         mem_mb=dag.mem_mb(772, 2),
         runtime=720,
     params:
-        evaluative=dag.evaluative_params(config, "train"),
+        evaluative=lambda wc: dag.train_params(config, wc.model),
+        network_seed=lambda wc: dag.network_seed(config, wc),
         # outside the outputs: Snakemake deletes an incomplete job's outputs, not this; the rerun
         # (--rerun-incomplete) resumes from the last finished epoch, and the script removes it when done
         checkpoint=lambda wc, output: f"{output.weights}.checkpoint",
@@ -93,6 +95,25 @@ rule train:
         "evaluative: training {wildcards.model} with the cross-entropy of Eq. 5.9 (5.3, 5.5)"
     script:
         "../scripts/train_evaluative.py"
+
+
+# evaluative.seeds after the first: the same training with another seed (the same pretrained backbone), beside the
+# main run's files, for the spread over seeds in the diagnostics and the simulated evaluation
+use rule train as train_seed with:
+    output:
+        weights=f"{EM}/models/seeds/{{seed}}/{{model}}.pt",
+        table=f"{EM}/models/seeds/{{seed}}/{{model}}_log.parquet",
+        figure=f"{EM}/models/seeds/{{seed}}/{{model}}_learning_curve.png",
+        val_predictions=f"{EM}/predictions/seeds/{{seed}}/{{model}}/val.parquet",
+    log:
+        f"{LOGS}/train/seeds/{{seed}}/{{model}}.log",
+    benchmark:
+        f"{BENCH}/train/seeds/{{seed}}/{{model}}.tsv"
+    wildcard_constraints:
+        model="em1|em2",
+        seed="[0-9]+",
+    message:
+        "evaluative: training {wildcards.model} with seed {wildcards.seed} (the spread over seeds)"
 
 
 rule predict:
@@ -123,6 +144,25 @@ rule predict:
         "../scripts/predict_evaluative.py"
 
 
+use rule predict as predict_seed with:
+    input:
+        weights=rules.train_seed.output.weights,
+        grasps=rules.build_dataset.output.grasps,
+        views=rules.build_dataset.output.views,
+    output:
+        table=f"{EM}/predictions/seeds/{{seed}}/{{model}}/{{split}}.parquet",
+    log:
+        f"{LOGS}/predict/seeds/{{seed}}/{{model}}_{{split}}.log",
+    benchmark:
+        f"{BENCH}/predict/seeds/{{seed}}/{{model}}_{{split}}.tsv"
+    wildcard_constraints:
+        model="em1|em2",
+        split="test",
+        seed="[0-9]+",
+    message:
+        "evaluative: {wildcards.model} (seed {wildcards.seed}) success probabilities of the {wildcards.split} grasps"
+
+
 rule evaluate_simulation:
     input:
         unpack(lambda wc: dag.evaluate_simulation_inputs(config, rules)),
@@ -135,6 +175,7 @@ rule evaluate_simulation:
         per_class=f"{EM}/evaluation/per_class.parquet",
         figure=f"{EM}/evaluation/rank_curve.png",
         per_class_figure=f"{EM}/evaluation/per_class.png",
+        seeds=f"{EM}/evaluation/simulation_seeds.parquet",
     log:
         f"{LOGS}/evaluate_simulation.log",
     benchmark:
@@ -147,6 +188,7 @@ rule evaluate_simulation:
         runtime=5,
     params:
         evaluative=dag.evaluative_params(config, "evaluate_simulation"),
+        seeds=dag.network_seeds(config),
     message:
         "evaluative: Tables 5.3-5.4, top-grasp success and Figure 5.12 on the test scenes (5.5)"
     script:
@@ -154,7 +196,8 @@ rule evaluate_simulation:
 
 
 # Why re-ranking does or does not help (5.5): per ranking (GM likelihood, EM1, EM2, grasp type alone, random) the
-# mean within-scene AUC, top-1 / top-5 and the oracle ceiling on the kept test grasps.
+# mean within-scene AUC, top-1 / top-5 and the oracle ceiling on the validation and the kept test grasps; per
+# network the spread over evaluative.seeds.
 rule ranking_diagnostics:
     input:
         unpack(lambda wc: dag.ranking_diagnostics_inputs(config, rules)),
@@ -163,6 +206,7 @@ rule ranking_diagnostics:
         breakdown=f"{EM}/evaluation/ranking_breakdown.parquet",
         markdown=f"{EM}/evaluation/ranking_diagnostics.md",
         figure=f"{EM}/evaluation/ranking_diagnostics.png",
+        seeds=f"{EM}/evaluation/ranking_seeds.parquet",
     log:
         f"{LOGS}/ranking_diagnostics.log",
     benchmark:
@@ -175,8 +219,10 @@ rule ranking_diagnostics:
         runtime=5,
     params:
         n_boot=2000,
+        seeds=dag.network_seeds(config),
+        evaluative=dag.evaluative_params(config, "evaluate_simulation"),
     message:
-        "evaluative: ranking diagnostics on the test scenes: within-scene AUC, top-k, oracle (5.5)"
+        "evaluative: ranking diagnostics on the validation and test scenes: within-scene AUC, top-k, oracle (5.5)"
     script:
         "../scripts/ranking_diagnostics.py"
 

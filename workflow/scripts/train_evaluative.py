@@ -2,7 +2,8 @@
 the dataset, early stopping on its validation scenes; a checkpoint every epoch (resumed after an interruption); the
 weights of the epoch with the best validation metric (`evaluative.select_on`: mean within-scene AUC by default, or
 the loss), the per-epoch metrics, the learning curve, and those weights' predictions on the validation part
-(predictions/{model}/val.parquet, with the labels)."""
+(predictions/{model}/val.parquet, with the labels). train_seed runs it for evaluative.seeds after the first: network
+seed 0 draws from the stage's own stream (seed, train, model), seed k > 0 from (seed, train, model, seed, k)."""
 
 from pathlib import Path
 
@@ -17,7 +18,8 @@ from pipeline.grasping.evaluative import training as TRN
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 model_name = smk.wildcards.model
-stage = Stage(smk, "train", model_name)
+network_seed = int(smk.params.network_seed)
+stage = Stage(smk, "train", model_name, *(("seed", network_seed) if network_seed else ()))
 p = smk.params.evaluative
 train = DS.load_grasp_data(smk.input.grasps, smk.input.views, "train")
 val = DS.load_grasp_data(smk.input.grasps, smk.input.views, "val")
@@ -28,7 +30,7 @@ config = TRN.TrainConfig(epochs=p["epochs"], batch_size=p["batch_size"], lr=p["l
                         standardise_grasp=p["standardise_grasp"], select_on=p["select_on"])  # fmt: skip
 state, metrics = TRN.train(model, train, val, config, checkpoint=smk.params.checkpoint, logger=stage.log)
 MF.save_model(model, smk.output.weights, train_grasps=len(train), val_grasps=len(val), init=p["init"],
-              standardise_grasp=p["standardise_grasp"])  # fmt: skip
+              standardise_grasp=p["standardise_grasp"], **({"network_seed": network_seed} if network_seed else {}))  # fmt: skip
 stage.write_parquet(metrics, smk.output.table, model=model_name, spec=spec.to_dict(), train_grasps=len(train),
                     train_successes=int(train.label.sum()), val_grasps=len(val), val_successes=int(val.label.sum()))  # fmt: skip
 save_figure(SE.learning_curve_figure(metrics, f"{model_name} ({p['init']}, width {p['width']}, {p['image_size']} px)"),

@@ -15,6 +15,12 @@ Rankings: GM's log-likelihood (5.2, the generative model's own order), EM1 / EM2
 that knows nothing of the object or the pose, so it tells how much of a network's skill is the grasp type's base
 rate, 5.3's ten grasp types), and a seeded random order. Ties are broken as in `simulated.ranked` (GM's order,
 then candidate id), so top-1 of GM / GEA1 / GEA2 equals `simulated.top_grasp`'s.
+
+The same diagnostics run on the validation scenes (the `val` part of the training split, with the predictions the
+`train` stage writes there), and, per network, over the training seeds (evaluative.seeds): `seed_metrics` scores
+each seed's network (AUC, top-1, top-5, accuracy at the threshold) and `seed_spread` gives the mean, sample sd,
+min and max over seeds. One network trained once is one draw: the seed-to-seed swing is of the size of the
+effect 5.5 reports, so a claim needs the spread beside it.
 """
 
 from __future__ import annotations
@@ -24,12 +30,20 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from pipeline.core.stats import scene_auc, wilson  # scene_auc: re-exported here for the diagnostics' users
+from pipeline.core.stats import mean_scene_auc, scene_auc, wilson  # scene_auc: re-exported for the diagnostics' users
 from pipeline.grasping.evaluation import simulated as SE
 
 #: how the rankings are named in the tables (5.5's GM, GEA1, GEA2, then the two references)
 METHODS = {"gm": "GM log-likelihood", "gea1": "EM1 (GEA1)", "gea2": "EM2 (GEA2)",
            "grasp_type": "grasp type (logistic)", "random": "random (seeded)"}  # fmt: skip
+
+
+def predicted(test: pd.DataFrame, pred: pd.DataFrame, model: str = "") -> np.ndarray:
+    """A model's p_success for each test row, joined on (scene, candidate); every row must have one."""
+    m = test[SE.KEY].merge(pred[[*SE.KEY, "p_success"]], on=SE.KEY, how="left", validate="one_to_one")
+    if m["p_success"].isna().any():
+        raise ValueError(f"{model}: {int(m['p_success'].isna().sum())} test grasps have no prediction")
+    return m["p_success"].to_numpy(float)
 
 
 def grasp_type_scores(train: pd.DataFrame, test: pd.DataFrame) -> np.ndarray:
@@ -54,10 +68,7 @@ def scores(
     by its architecture, simulated.ARCHITECTURE), the grasp-type regression when `train` is given, random."""
     out = {"gm": test["log_likelihood"].to_numpy(float)}
     for model, pred in predictions.items():
-        m = test[SE.KEY].merge(pred[[*SE.KEY, "p_success"]], on=SE.KEY, how="left", validate="one_to_one")
-        if m["p_success"].isna().any():
-            raise ValueError(f"{model}: {int(m['p_success'].isna().sum())} test grasps have no prediction")
-        out[SE.ARCHITECTURE.get(model, model)] = m["p_success"].to_numpy(float)
+        out[SE.ARCHITECTURE.get(model, model)] = predicted(test, pred, model)
     if train is not None:
         out["grasp_type"] = grasp_type_scores(train, test)
     out["random"] = np.random.default_rng(seed).random(len(test))
@@ -143,6 +154,39 @@ def auc_breakdown(test: pd.DataFrame, methods: Mapping[str, np.ndarray], n_boot:
     return pd.DataFrame(rows, columns=["method", "by", "group", "auc", "auc_lo", "auc_hi", "auc_scenes"])
 
 
+#: what `seed_metrics` measures per (seed, network)
+SEED_METRICS = ("auc", "top1", "top5", "accuracy")
+
+
+def seed_metrics(
+    test: pd.DataFrame, predictions_by_seed: Mapping[int, Mapping[str, pd.DataFrame]], threshold: float = 0.5
+) -> pd.DataFrame:
+    """One row per (training seed, network): mean within-scene AUC, top-1 and top-5 success (as `diagnostics`)
+    and the accuracy of p_success >= threshold (as Tables 5.3-5.4). Columns: seed, method, *SEED_METRICS."""
+    label = test["label"].to_numpy().astype(bool)
+    rows = []
+    for seed, preds in predictions_by_seed.items():
+        for model, pred in preds.items():
+            s = predicted(test, pred, model)
+            r = ranked_by(test, s)
+            rows.append({"seed": int(seed), "method": SE.ARCHITECTURE.get(model, model),
+                         "auc": mean_scene_auc(test["scene_id"].to_numpy(), label, s),
+                         "top1": float(top_k(r, 1).mean()), "top5": float(top_k(r, 5).mean()),
+                         "accuracy": float(((s >= threshold) == label).mean()) if len(s) else np.nan})  # fmt: skip
+    return pd.DataFrame(rows, columns=["seed", "method", *SEED_METRICS])
+
+
+def seed_spread(per_seed: pd.DataFrame, by: tuple = ("method",), metrics: tuple = SEED_METRICS) -> pd.DataFrame:
+    """Per group of `by`: the number of seeds and, per metric, the mean, sample sd (ddof 1; NaN for one seed),
+    min and max over the seeds (columns <metric>_mean, _sd, _min, _max)."""
+    g = per_seed.groupby(list(by), sort=False)
+    out = g.size().rename("seeds").to_frame()
+    for m in metrics:
+        v = g[m]
+        out[f"{m}_mean"], out[f"{m}_sd"], out[f"{m}_min"], out[f"{m}_max"] = v.mean(), v.std(ddof=1), v.min(), v.max()
+    return out.reset_index()
+
+
 # ----------------------------------------------------------------------------------------------
 # Views: Markdown and figure
 # ----------------------------------------------------------------------------------------------
@@ -154,8 +198,9 @@ def _ci(v: float, lo: float, hi: float, pct: bool = True) -> str:
 
 
 def diagnostics_markdown(d: pd.DataFrame) -> pd.DataFrame:
-    """The headline table: AUC, top-1, top-5, oracle per ranking."""
+    """The headline table: AUC, top-1, top-5, oracle per ranking (and split, when the table has one)."""
     return pd.DataFrame([{
+        **({"split": r["split"]} if "split" in d else {}),
         "ranking": METHODS.get(r["method"], r["method"]),
         "mean within-scene AUC (95 % CI)": _ci(r["auc"], r["auc_lo"], r["auc_hi"], pct=False),
         "AUC scenes": int(r["auc_scenes"]),
@@ -166,39 +211,69 @@ def diagnostics_markdown(d: pd.DataFrame) -> pd.DataFrame:
     } for _, r in d.iterrows()])  # fmt: skip
 
 
+def seed_markdown(spread: pd.DataFrame) -> pd.DataFrame:
+    """The spread over seeds: per network (and split) 'mean (min-max), sd' of AUC, top-1, top-5, accuracy."""
+
+    def cell(r, m):
+        f = (lambda x: f"{x:.3f}") if m == "auc" else (lambda x: f"{100 * x:.1f}")
+        if pd.isna(r[f"{m}_mean"]):
+            return "-"
+        sd = "-" if pd.isna(r[f"{m}_sd"]) else f(r[f"{m}_sd"])
+        return f"{f(r[f'{m}_mean'])} ({f(r[f'{m}_min'])}-{f(r[f'{m}_max'])}), sd {sd}"
+
+    names = {"auc": "mean within-scene AUC", "top1": "top-1 %", "top5": "top-5 %", "accuracy": "accuracy %"}
+    return pd.DataFrame([{
+        **({"split": r["split"]} if "split" in spread else {}),
+        "network": METHODS.get(r["method"], r["method"]), "seeds": int(r["seeds"]),
+        **{f"{names[m]}: mean (min-max), sd": cell(r, m) for m in SEED_METRICS if f"{m}_mean" in spread},
+    } for _, r in spread.iterrows()])  # fmt: skip
+
+
 def breakdown_markdown(b: pd.DataFrame) -> pd.DataFrame:
-    """AUC per class / grasp type: one row per group, one column per ranking ('mean (scenes)')."""
+    """AUC per class / grasp type: one row per (split,) group, one column per ranking ('mean (scenes)')."""
     cell = b.assign(v=[("-" if pd.isna(a) else f"{a:.2f}") + f" ({n})" for a, n in zip(b["auc"], b["auc_scenes"])])
-    wide = cell.pivot_table(index=["by", "group"], columns="method", values="v", aggfunc="first", sort=False)
+    wide = cell.pivot_table(
+        index=[*(["split"] if "split" in b else []), "by", "group"],
+        columns="method",
+        values="v",
+        aggfunc="first",
+        sort=False,
+    )
     wide = wide[[m for m in dict.fromkeys(b["method"])]]
     wide.columns = [METHODS.get(m, m) for m in wide.columns]
     return wide.reset_index()
 
 
 def diagnostics_figure(d: pd.DataFrame, curve: pd.DataFrame):
-    """Left: mean within-scene AUC per ranking with bootstrap intervals (0.5 = chance). Right: top-k success
-    against k per ranking, the oracle ceiling dashed."""
+    """Per split (one row of panels; the table's `split` column, or one row): left, mean within-scene AUC per
+    ranking with bootstrap intervals (0.5 = chance); right, top-k success against k per ranking, the oracle
+    ceiling dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
-    x = np.arange(len(d))
-    err = np.abs(np.vstack([d["auc"] - d["auc_lo"], d["auc_hi"] - d["auc"]]).astype(float))
-    a.bar(x, np.nan_to_num(d["auc"].to_numpy(float)), yerr=np.nan_to_num(err), capsize=3)
-    a.axhline(0.5, color="grey", ls=":", lw=1)
-    a.set_xticks(x, [METHODS.get(m, m) for m in d["method"]], rotation=30, ha="right", fontsize=8)
-    a.set_ylim(0, 1)
-    a.set_ylabel("mean within-scene AUC (95 % bootstrap CI)")
-    for method, c in curve.groupby("method", sort=False):
-        b.plot(c["k"], c["rate"], marker="o", ms=3, label=METHODS.get(method, method))
-    if len(d):
-        b.axhline(float(d["oracle"].iloc[0]), color="k", ls="--", lw=1, label="oracle")
-    b.set_xlabel("k (top-ranked grasps per scene)")
-    b.set_ylabel("share of scenes with a success in the top k")
-    b.set_ylim(0, 1)
-    b.legend(fontsize=7)
-    fig.suptitle("Ranking diagnostics on the test scenes (5.5)")
+    splits = list(dict.fromkeys(d["split"])) if "split" in d else [None]
+    fig, axes = plt.subplots(len(splits), 2, figsize=(10, 4 * len(splits)), squeeze=False)
+    for (a, b), split in zip(axes, splits):
+        ds = d if split is None else d[d["split"] == split]
+        cs = curve if split is None else curve[curve["split"] == split]
+        name = "test" if split is None else split
+        x = np.arange(len(ds))
+        err = np.abs(np.vstack([ds["auc"] - ds["auc_lo"], ds["auc_hi"] - ds["auc"]]).astype(float))
+        a.bar(x, np.nan_to_num(ds["auc"].to_numpy(float)), yerr=np.nan_to_num(err), capsize=3)
+        a.axhline(0.5, color="grey", ls=":", lw=1)
+        a.set_xticks(x, [METHODS.get(m, m) for m in ds["method"]], rotation=30, ha="right", fontsize=8)
+        a.set_ylim(0, 1)
+        a.set_ylabel(f"{name}: mean within-scene AUC (95 % CI)")
+        for method, c in cs.groupby("method", sort=False):
+            b.plot(c["k"], c["rate"], marker="o", ms=3, label=METHODS.get(method, method))
+        if len(ds):
+            b.axhline(float(ds["oracle"].iloc[0]), color="k", ls="--", lw=1, label="oracle")
+        b.set_xlabel("k (top-ranked grasps per scene)")
+        b.set_ylabel(f"{name}: share of scenes with a success in the top k")
+        b.set_ylim(0, 1)
+        b.legend(fontsize=7)
+    fig.suptitle("Ranking diagnostics on the validation and test scenes (5.5)")
     fig.tight_layout()
     return fig

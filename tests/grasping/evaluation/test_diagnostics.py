@@ -1,4 +1,4 @@
-"""pipeline.grasping.evaluation.diagnostics: known answers on a tiny table, and the stage in the default DAG."""
+"""pipeline.grasping.evaluation.diagnostics: known answers on a tiny table (the stage in the default DAG: tests/grasping/evaluative/test_network_seeds.py)."""
 
 import numpy as np
 import pandas as pd
@@ -6,7 +6,6 @@ import pytest
 from sklearn.metrics import roc_auc_score
 
 from pipeline.grasping.evaluation import diagnostics as D
-from tests.conftest import run_snakemake
 
 
 def table():
@@ -78,6 +77,31 @@ def test_predictions_are_joined_by_key_and_breakdown_groups():
     assert b.set_index(["by", "group"]).loc[("class_name", "mug"), "auc"] == 1.0
 
 
-def test_ranking_diagnostics_is_in_the_default_dag(tmp_path):
-    out = run_snakemake("-n", "--quiet", "rules", "all", cwd=tmp_path).stdout
-    assert "ranking_diagnostics" in out
+def test_seed_metrics_and_spread_known_answers():
+    """Seed 0 ranks perfectly, seed 1 in reverse, seed 2 perfectly: AUC 1, 0, 1 -> mean 2/3, sd 1/sqrt(3), min 0,
+    max 1; top-1 2/3, 0, 2/3; accuracy at 0.5 1, 0, 1."""
+    t = table()
+    y = t["label"].to_numpy(float)
+    pred = lambda p: t[["scene_id", "candidate_id"]].assign(p_success=p)  # noqa: E731
+    per = D.seed_metrics(t, {0: {"em1": pred(y)}, 1: {"em1": pred(1 - y)}, 2: {"em1": pred(y)}})
+    assert list(per["seed"]) == [0, 1, 2] and set(per["method"]) == {"gea1"}
+    assert list(per["auc"]) == [1.0, 0.0, 1.0] and list(per["accuracy"]) == [1.0, 0.0, 1.0]
+    assert per["top1"].tolist() == pytest.approx([2 / 3, 0, 2 / 3]) and per["top5"].tolist() == pytest.approx(
+        [2 / 3] * 3
+    )
+    s = D.seed_spread(per).iloc[0]
+    assert s["seeds"] == 3 and s["auc_mean"] == pytest.approx(2 / 3) and s["auc_sd"] == pytest.approx(3**-0.5)
+    assert (s["auc_min"], s["auc_max"]) == (0.0, 1.0) and s["top1_mean"] == pytest.approx(4 / 9)
+    one = D.seed_spread(per[per["seed"] == 0].assign(split="val"), by=("split", "method")).iloc[0]
+    assert one["split"] == "val" and one["seeds"] == 1 and np.isnan(one["auc_sd"]) and one["auc_min"] == 1.0
+    md = D.seed_markdown(D.seed_spread(per))
+    assert md.iloc[0, 0] == "EM1 (GEA1)" and md.iloc[0, 2].startswith("0.667 (0.000-1.000), sd 0.577")
+
+
+def test_the_first_seed_row_is_the_diagnostics_row():
+    """seed_metrics of one seed gives the diagnostics table's AUC, top-1 and top-5 for that network."""
+    t = table()
+    s = np.array([0.3, 0.9, 0.3, 0.1, 0.5, 0.5, 0.5, 0.2, 0.1])
+    d = D.diagnostics(t, {"gea1": s}, n_boot=20).iloc[0]
+    m = D.seed_metrics(t, {0: {"em1": t[["scene_id", "candidate_id"]].assign(p_success=s)}}).iloc[0]
+    assert [m["auc"], m["top1"], m["top5"]] == [d["auc"], d["top1"], d["top5"]]

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import torch
 
-from pipeline.core.formats import load_torch, read_parquet, write_parquet
+from pipeline.core.formats import load_torch, read_metadata, read_parquet, write_parquet
+from pipeline.core.seeds import derive_seed
 from pipeline.core.stats import mean_scene_auc, scene_auc
 from pipeline.grasping.evaluative import dataset as DS
 from pipeline.grasping.evaluative import training as TRN
@@ -132,7 +133,7 @@ def test_train_script_writes_one_val_prediction_per_val_grasp_with_the_datasets_
     smk = SimpleNamespace(
         wildcards=SimpleNamespace(model="em1"), input=_Named(grasps=str(gp), views=str(vp)),
         output=_Named(out), log=[str(tmp_path / "train.log")], threads=1, config={"seed": 0},
-        params=SimpleNamespace(checkpoint=str(tmp_path / "em1.pt.checkpoint"), evaluative={
+        params=SimpleNamespace(checkpoint=str(tmp_path / "em1.pt.checkpoint"), network_seed=0, evaluative={
             "init": "scratch", "width": 0.125, "image_size": 32, "epochs": 2, "batch_size": 16, "lr": 1e-3,
             "weight_decay": 0.0, "patience": 1, "select_on": "scene_auc", "threads": 1, "standardise_grasp": False}),
     )  # fmt: skip
@@ -145,3 +146,5 @@ def test_train_script_writes_one_val_prediction_per_val_grasp_with_the_datasets_
     assert len(m) == len(val) and (m["label"] == m["label_ds"]).all()
     assert pred["p_success"].between(0, 1).all()
     assert not Path(smk.params.checkpoint).exists()
+    # network seed 0 (evaluative.seeds' default) trains from the stage's own stream, as before seeds were a list
+    assert read_metadata(out["val_predictions"])["seed"] == str(derive_seed(0, "train", "em1"))

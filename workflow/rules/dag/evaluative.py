@@ -16,6 +16,10 @@ __all__ = [
     "EVALUATIVE_KEYS",
     "EVALUATIVE_MODELS",
     "evaluative_params",
+    "network_seeds",
+    "network_seed",
+    "standardise_for",
+    "train_params",
     "dataset_inputs",
     "train_inputs",
     "evaluative_models",
@@ -57,6 +61,31 @@ EVALUATIVE_MODELS = ("em1", "em2")
 def evaluative_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
     """The `evaluative` keys of EVALUATIVE_KEYS[rule], passed as the rule's `evaluative` param."""
     return pick(config, "evaluative", EVALUATIVE_KEYS[rule])
+
+
+def network_seeds(config: Mapping[str, Any]) -> list[int]:
+    """evaluative.seeds: the first is the main run (models/{model}.pt, predictions/{model}/), the rest train_seed's
+    and predict_seed's (models/seeds/{seed}/, predictions/seeds/{seed}/), for the spread over seeds."""
+    return [int(s) for s in get(config, "evaluative.seeds")]
+
+
+def network_seed(config: Mapping[str, Any], wildcards: Any) -> int:
+    """The training seed of a train / train_seed job: its `seed` wildcard, or the first seed (the main run)."""
+    seed = getattr(wildcards, "seed", None)
+    return network_seeds(config)[0] if seed is None else int(seed)
+
+
+def standardise_for(config: Mapping[str, Any], model: str) -> bool:
+    """evaluative.standardise_grasp for one network: a bool is both networks', a mapping each one's (left out:
+    false, the schema's default)."""
+    value = get(config, "evaluative.standardise_grasp")
+    return bool(value.get(model, False)) if isinstance(value, Mapping) else bool(value)
+
+
+def train_params(config: Mapping[str, Any], model: str) -> dict[str, Any]:
+    """train[model]'s `evaluative` param: EVALUATIVE_KEYS["train"] with standardise_grasp resolved for this network
+    (so a change to the other network's setting does not rerun this one)."""
+    return evaluative_params(config, "train") | {"standardise_grasp": standardise_for(config, model)}
 
 
 def dataset_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[str, Any]:
@@ -108,6 +137,7 @@ def evaluate_simulation_inputs(config: Mapping[str, Any], rules: Any) -> dict[st
     out: dict[str, Any] = {"grasps": fmt(rules.build_dataset.output.grasps, split="test")}
     for m in evaluative_models(config):
         out[f"pred_{m}"] = fmt(rules.predict.output.table, model=m, split="test")
+    out |= seed_inputs(config, rules, "test")
     if baseline_enabled(config):
         shards = [s for split, s in sim_shards(config) if split == "test"]
         out["random_rollouts"] = [fmt(rules.rollout_baseline.output.table, split="test", shard=s) for s in shards]
@@ -115,17 +145,32 @@ def evaluate_simulation_inputs(config: Mapping[str, Any], rules: Any) -> dict[st
     return out
 
 
+def seed_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[str, str]:
+    """The other seeds' predictions on a split (`seed<k>_<split>_<model>`): predict_seed's on test, train_seed's
+    on the validation scenes."""
+    out = {}
+    for k in network_seeds(config)[1:]:
+        for m in evaluative_models(config):
+            path = (fmt(rules.train_seed.output.val_predictions, model=m, seed=k) if split == "val"
+                    else fmt(rules.predict_seed.output.table, model=m, split=split, seed=k))  # fmt: skip
+            out[f"seed{k}_{split}_{m}"] = path
+    return out
+
+
 def ranking_diagnostics_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
-    """evaluate_simulation's test grasps and predictions (not the random source: the diagnostics draw their own
-    random order) and the training split's grasps (the grasp-type regression is fitted on them)."""
+    """evaluate_simulation's test grasps and predictions of every seed (not the random source: the diagnostics draw
+    their own random order), the training split's grasps (the grasp-type regression is fitted on them; its `val`
+    part are the validation scenes) and every seed's validation predictions (`val_<model>`: the first seed's)."""
     out = {k: v for k, v in evaluate_simulation_inputs(config, rules).items() if not k.startswith("random_")}
-    return out | {"train": fmt(rules.build_dataset.output.grasps, split="train")}
+    out |= {f"val_{m}": fmt(rules.train.output.val_predictions, model=m) for m in evaluative_models(config)}
+    return out | seed_inputs(config, rules, "val") | {"train": fmt(rules.build_dataset.output.grasps, split="train")}
 
 
 def evaluative_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
-    """Both dataset splits, every model's weights, log and learning curve, the simulated evaluation and its
-    ranking diagnostics."""
+    """Both dataset splits, every model's weights, log and learning curve (of every seed), the simulated evaluation
+    and its ranking diagnostics."""
     out = [fmt(f, split=s) for s in SIM_SPLITS for f in rules.build_dataset.output]
     for m in evaluative_models(config):
         out += [fmt(f, model=m) for f in rules.train.output]
+        out += [fmt(f, model=m, seed=k) for k in network_seeds(config)[1:] for f in rules.train_seed.output]
     return out + list(rules.evaluate_simulation.output) + list(rules.ranking_diagnostics.output)
