@@ -101,7 +101,7 @@ def test_seed_metrics_and_spread_known_answers():
 def test_the_first_seed_row_is_the_diagnostics_row():
     """seed_metrics of one seed gives the diagnostics table's AUC, top-1 and top-5 for that network."""
     t = table()
-    s = np.array([0.3, 0.9, 0.3, 0.1, 0.5, 0.5, 0.5, 0.2, 0.1])
+    s = np.array([0.3, 0.9, 0.3, 0.1, 0.5, 0.4, 0.45, 0.2, 0.1])  # b's success second: top-1 1/3, top-2 2/3
     d = D.diagnostics(t, {"gea1": s}, n_boot=20).iloc[0]
     m = D.seed_metrics(t, {0: {"em1": t[["scene_id", "candidate_id"]].assign(p_success=s)}}).iloc[0]
-    assert [m["auc"], m["top1"], m["top5"]] == [d["auc"], d["top1"], d["top5"]]
+    assert [m["auc"], m["top1"], m["top5"]] == [d["auc"], d["top1"], d["top5"]] and d["top1"] == pytest.approx(1 / 3)
