@@ -84,7 +84,7 @@ def may_be_empty(rel: str, config: dict, results: Path) -> bool:
     dataset's validation part is empty (the smoke profile's one training scene per shard leaves no scene for it)."""
     if rel == "objects/rejected.parquet":
         return not config["objects"]["external"]["csv"]
-    if re.match(r"grasping/predictions/[^/]+/val\.parquet$", rel):
+    if re.match(r"grasping/predictions/(seeds/[0-9]+/)?[^/]+/val\.parquet$", rel):
         parts = pq.read_table(results / "grasping/dataset/train.parquet", columns=["part"]).column("part")
         return "val" not in set(parts.to_pylist())
     step = re.match(r"(chop/[^/]+/layers/layer\d+)/(parts|realisations|projections)\.parquet$", rel)

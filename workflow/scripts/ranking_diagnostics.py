@@ -57,4 +57,4 @@ md = [to_markdown(D.diagnostics_markdown(table), title="Ranking diagnostics on t
       to_markdown(D.breakdown_markdown(breakdown), title="Within-scene AUC per class and per grasp type",
                   notes=["Mean AUC (scenes with both outcomes). Per grasp type: among a scene's grasps of that type."])]  # fmt: skip
 write_markdown(md, smk.output.markdown)
-save_figure(D.diagnostics_figure(table, curve), smk.output.figure)
+save_figure(D.diagnostics_figure(table, curve, per_seed), smk.output.figure)

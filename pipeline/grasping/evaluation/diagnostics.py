@@ -244,10 +244,10 @@ def breakdown_markdown(b: pd.DataFrame) -> pd.DataFrame:
     return wide.reset_index()
 
 
-def diagnostics_figure(d: pd.DataFrame, curve: pd.DataFrame):
+def diagnostics_figure(d: pd.DataFrame, curve: pd.DataFrame, per_seed: pd.DataFrame | None = None):
     """Per split (one row of panels; the table's `split` column, or one row): left, mean within-scene AUC per
-    ranking with bootstrap intervals (0.5 = chance); right, top-k success against k per ranking, the oracle
-    ceiling dashed."""
+    ranking with bootstrap intervals (0.5 = chance), each training seed's AUC of a network as a dot (`per_seed`,
+    `seed_metrics`' rows with a split); right, top-k success against k per ranking, the oracle ceiling dashed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -262,6 +262,13 @@ def diagnostics_figure(d: pd.DataFrame, curve: pd.DataFrame):
         x = np.arange(len(ds))
         err = np.abs(np.vstack([ds["auc"] - ds["auc_lo"], ds["auc_hi"] - ds["auc"]]).astype(float))
         a.bar(x, np.nan_to_num(ds["auc"].to_numpy(float)), yerr=np.nan_to_num(err), capsize=3)
+        if per_seed is not None and len(ds):
+            ps = per_seed if split is None else per_seed[per_seed["split"] == split]
+            pos = {m: i for i, m in enumerate(ds["method"])}
+            ps = ps[ps["method"].isin(pos)]
+            a.scatter(ps["method"].map(pos) + 0.25, ps["auc"], s=12, color="k", zorder=3, label="one training seed")
+            if len(ps):
+                a.legend(fontsize=7, loc="lower left")
         a.axhline(0.5, color="grey", ls=":", lw=1)
         a.set_xticks(x, [METHODS.get(m, m) for m in ds["method"]], rotation=30, ha="right", fontsize=8)
         a.set_ylim(0, 1)
@@ -271,7 +278,7 @@ def diagnostics_figure(d: pd.DataFrame, curve: pd.DataFrame):
         if len(ds):
             b.axhline(float(ds["oracle"].iloc[0]), color="k", ls="--", lw=1, label="oracle")
         b.set_xlabel("k (top-ranked grasps per scene)")
-        b.set_ylabel(f"{name}: share of scenes with a success in the top k")
+        b.set_ylabel(f"{name}: scenes with a success in the top k")
         b.set_ylim(0, 1)
         b.legend(fontsize=7)
     fig.suptitle("Ranking diagnostics on the validation and test scenes (5.5)")
