@@ -3,13 +3,13 @@ every regenerated table beside the thesis's published numbers (`pipeline.reporti
 captioned with its thesis counterpart; a generated summary at the top (what reproduced, what did not, by how much);
 and, as an appendix, the browseable dump of every artifact of the run.
 
-Sections (`SECTIONS`): 3.4 growth and OR ablation, 3.4.5 retrieval, 3.5 classification, 5.2 GM per class (the
-Table 5.2 counterpart, which the thesis prints in 5.5), 5.3-5.4 simulated data (figures), 5.5 simulated
-evaluation, 5.6 paired trial, and the run's own cost, "Where the time goes" (`pipeline.reporting.profile`, the
-stage_profile rule's table and figure). A section whose artifacts are absent (the smoke profile, a partial DAG) says
+Sections (`SECTIONS`): 3.4 growth and OR ablation, 3.4.5 retrieval, 3.5 classification, 5.2 GM per class (the Table
+5.2 counterpart, printed in 5.5; its failure split; the demonstrations under pose noise), 5.3-5.4 simulated data
+(figures), 5.5 simulated evaluation, 5.6 paired trial, and the run's cost, "Where the time goes"
+(`pipeline.reporting.profile`, the stage_profile rule's table and figure). A section whose artifacts are absent says
 so instead of failing. Each check (`Finding`) compares one claim: a rate within `TOLERANCE_PTS` percentage points of
-the thesis's (or a direction, "A above B", where the claim is one) is `reproduced`; a claim whose data differ
-from the thesis's by design (other datasets) is `different data`, with the numbers beside each other anyway.
+the thesis's (or a direction, "A above B", where the claim is one) is `reproduced`; a claim whose data differ from the
+thesis's by design (other datasets) is `different data`, the numbers side by side.
 
 Figures are linked, not copied (they sit beside the report under `results/`); in the appendix each Parquet table
 is shown as its schema, its provenance metadata and its first rows; tables a stage also renders as Markdown (`*.md`
@@ -269,8 +269,11 @@ SECTIONS: list[Section] = [
             figures=[("shapes/*/contact_sheet.png", "the shape datasets of 3.5.1 and 3.5.3")],
             values=["Table 3.3", "Table 3.4", "Table 3.5"], check=check_classification),
     Section("5.2", "5.2 The generative model GM, per class", "Table 5.2 (printed in 5.5), Figure 5.3",
-            tables=[("grasping/evaluation/generative.md", "Table 5.2 counterpart: GM vs random on the test scenes")],
+            tables=[("grasping/evaluation/generative.md", "Table 5.2 counterpart: GM vs random on the test scenes"),
+                    ("grasping/failures/failures.md", "where the grasps fail, per class and type, GM and random"),
+                    ("grasping/demo_check/demo_check.md", "the demonstrations re-executed under pose noise")],
             figures=[("grasping/evaluation/generative.png", "Table 5.2 counterpart as a chart"),
+                     ("grasping/failures/failures.png", "the failure split per class and type (bar 1 GM, 2 random)"),
                      ("grasping/demos.png", "Figure 5.3 counterpart: the demonstrated grasps")],
             values=["Table 5.2"], check=check_gm),
     Section("5.4", "5.3-5.4 Simulated data", "Figures 5.4, 5.7, 5.8, 5.10",
@@ -289,8 +292,7 @@ SECTIONS: list[Section] = [
             values=["Table 5.3", "Table 5.4", "text"], check=check_simulated),
     Section("5.6", "5.6 The paired trial", "Table 5.5, Figure 5.14",
             tables=[("grasping/paired/mcnemar.md", "Table 5.5 counterpart: 2 x 2 tables and McNemar tests")],
-            figures=[("grasping/paired/disagreements.png",
-                      "Figure 5.14 counterpart: scenes where the methods disagree")],
+            figures=[("grasping/paired/disagreements.png", "Figure 5.14 counterpart: where the methods disagree")],
             values=["Table 5.5"], check=check_trial),
     Section("time", "Where the time goes", "none: the run's own cost (stage_profile, pipeline.reporting.profile)",
             tables=[("profile/stages.md", "wall and CPU seconds per stage, from every job's benchmark file")],

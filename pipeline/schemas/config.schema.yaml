@@ -631,6 +631,17 @@ properties:
     properties:
       baseline: {type: boolean, default: true, description: "also generate and execute `random` candidates on the test scenes (results/grasping/baseline/), the comparison of evaluate_generative"}
       demo_backend: {type: string, enum: [ray, gl, auto], default: ray, description: "depth backend of the 7 demonstration views (ray casting needs no OpenGL; the noise draws do not depend on it)"}
+      demo_check:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the demonstrations re-executed under pose noise, as a user would check them (pipeline.grasping.evaluation.demo_check; docs/demonstration.md)"
+        properties:
+          trials: {type: integer, minimum: 1, default: 20, description: "noisy re-executions per demonstration (20: 90 % is 18 of them)"}
+          pos_noise_m: {type: number, minimum: 0, default: 0.005, description: "object moved by U(-x, x) along each table axis, m (a re-placement by hand)"}
+          yaw_noise_deg: {type: number, minimum: 0, default: 5.0, description: "object turned about the vertical by U(-x, x), deg"}
+          target: {type: number, minimum: 0, maximum: 1, default: 0.9, description: "the success share a demonstration should reach (marked in the table)"}
+          threads: {type: integer, minimum: 1, default: 2, description: "executor threads (mujoco.rollout)"}
       demonstrate:
         type: object
         additionalProperties: false

@@ -16,7 +16,9 @@ the full run gives them (the last two are decided by the end of the closing); li
 the object lies (it stays there); contacts_end 0 (the hand has left it); hold_contact_frac the hold's steps in contact
 so far over the hold's length (none follow); sim_s the simulated time up to the end; the palm-relative columns
 (lift_slip_m, hold_slip_m, hold_trans_m, hold_rot_rad), which would only measure the hand rising away from an object
-at rest, NaN.
+at rest, NaN; the closing's columns (`closing_columns`: contacts_close, approach_push_m, close_push_m) exactly as the
+full run gives them (a grasp ends after its closing); lift_end_gain_m the full run's, or where the object lies if
+it ended before the lift's end.
 """
 
 from __future__ import annotations
@@ -35,6 +37,22 @@ REST_SPEED = 0.01
 REST_SPIN = 0.1
 #: Joint speeds above this (rad/s or m/s) are a blow-up (as in `rollout.evaluate`).
 MAX_SPEED = 1e3
+
+
+def closing_columns(sens: np.ndarray, steps: dict[str, int]) -> dict[str, np.ndarray]:
+    """The closing's record, from sensordata rows (K, >= close_end + 1, nsensordata): hand-object contacts at the
+    end of the closing (`contacts_close`; 5.3.3's "fails to grasp" when 0), and how far the object's frame moved
+    during the approach (`approach_push_m`, waypoint 0 to the approach's end) and while the fingers closed
+    (`close_push_m`).  Read-only: it changes no outcome."""
+    last = sens.shape[1] - 1  # a rollout shorter than the phases (tests) reads its last row
+    i_app, i_close = min(steps["approach"], last), min(steps["close_end"], last)
+    pos = sens[:, [0, i_app, i_close], SN.OBJECT_POS]
+    with np.errstate(invalid="ignore"):
+        return {
+            "contacts_close": np.nan_to_num(sens[:, i_close, SN.HAND_OBJECT]).astype(np.int32),
+            "approach_push_m": np.linalg.norm(pos[:, 1] - pos[:, 0], axis=1),
+            "close_push_m": np.linalg.norm(pos[:, 2] - pos[:, 1], axis=1),
+        }
 
 
 def segment_unstable(state: np.ndarray, sens: np.ndarray, qvel: slice, t_prev: np.ndarray) -> np.ndarray:
@@ -118,5 +136,8 @@ def ended_columns(
             "object_min_z_m": np.where(unstable, np.nan, z_min),
             "sim_s": np.full(k, b * dt),
             "ended": np.where(unstable, "unstable", why).astype(object),
+            **closing_columns(sens, steps),
+            # the lift's end: the object lies where it stopped when the grasp ended before it
+            "lift_end_gain_m": np.where(gone, np.nan, (z[:, i_lift] if b > i_lift else last_z) - z0),
         }
     )

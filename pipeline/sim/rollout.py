@@ -173,6 +173,10 @@ OUTCOME_SCHEMA = pa.schema(
         ("object_min_z_m", pa.float64()),  # lowest height of the object's frame (a dropped object's floor)
         ("sim_s", pa.float64()),  # simulated time: the whole grasp, or up to where it ended early
         ("ended", pa.string()),  # why it ended before its full length (EXIT_REASONS); "" = it ran to the end
+        ("contacts_close", pa.int32()),  # hand-object contacts at the end of the closing
+        ("approach_push_m", pa.float64()),  # object translation (world) from waypoint 0 to the approach's end
+        ("close_push_m", pa.float64()),  # object translation (world) while the fingers close
+        ("lift_end_gain_m", pa.float64()),  # object height gain at the end of the lift (NaN: dropped, unstable)
     ]
 )
 
@@ -328,9 +332,9 @@ def mark_invalid(outcomes: pd.DataFrame, invalid: np.ndarray) -> None:
     outcomes.loc[invalid, "outcome"] = "invalid"
     outcomes.loc[invalid, ["success", "counted", "table_collision", "start_contact"]] = False
     motion = ["lift_gain_m", "lift_slip_m", "hold_slip_m", "hold_trans_m", "hold_rot_rad", "hold_contact_frac",
-              "object_min_z_m"]  # fmt: skip
+              "object_min_z_m", "approach_push_m", "close_push_m", "lift_end_gain_m"]  # fmt: skip
     outcomes.loc[invalid, motion] = np.nan
-    outcomes.loc[invalid, "contacts_end"] = 0
+    outcomes.loc[invalid, ["contacts_end", "contacts_close"]] = 0
 
 
 def settled_state(scene: Scene, timing: Timing | None = None) -> np.ndarray:
@@ -435,6 +439,8 @@ def evaluate(scene: Scene, init: np.ndarray, state: np.ndarray, sens: np.ndarray
             "object_min_z_m": np.where(unstable, np.nan, z_min),
             "sim_s": np.full(k, nstep * m.opt.timestep),
             "ended": np.full(k, "", dtype=object),
+            **EE.closing_columns(sens, n),
+            "lift_end_gain_m": motion(gain_lift),
         }
     )
 

@@ -55,6 +55,13 @@ def test_early_exit_keeps_every_outcome_and_flag(can_runs):
     assert e.object_min_z_m.to_numpy() == pytest.approx(f.object_min_z_m.to_numpy(), abs=2e-3)
     assert e.hold_contact_frac.to_numpy() == pytest.approx(f.hold_contact_frac.to_numpy())
     assert list(e.contacts_end) == list(f.contacts_end) and list(e.contacts_end[1:3]) == [0, 0]
+    # the closing's record: the same in both runs; the held can is touched and barely moved, the miss untouched
+    assert list(e.contacts_close) == list(f.contacts_close) and f.contacts_close[0] > 0 == f.contacts_close[1]
+    for col in ("approach_push_m", "close_push_m"):
+        assert e[col].to_numpy() == pytest.approx(f[col].to_numpy(), abs=1e-6)
+    assert f.close_push_m[0] < 0.01 and f.close_push_m[1] == pytest.approx(0.0, abs=1e-4)
+    assert e.lift_end_gain_m.to_numpy() == pytest.approx(f.lift_end_gain_m.to_numpy(), abs=2e-3)
+    assert f.lift_end_gain_m[0] > 0.9 > f.lift_end_gain_m[1]
 
 
 def test_a_miss_ends_at_the_closing_and_a_held_can_runs_its_length(can_runs):
@@ -132,13 +139,14 @@ def test_at_rest_out_of_hand_known_answers():
 
 
 def test_reasons_and_ended_columns_known_answers():
-    steps = {"close_end": 10, "lift_end": 20, "hold": 10}
+    steps = {"approach": 5, "close_end": 10, "lift_end": 20, "hold": 10}
     nsens = SN.OBJECT_QUAT.stop
     sens = np.zeros((3, 30, nsens))
     sens[1, 10, SN.HAND_OBJECT] = 1  # in the hand at the closing, then lost
     sens[2, 5:25, SN.HAND_OBJECT] = 1  # held until 5 steps into the hold...
     sens[2, 20, SN.OBJECT_POS.start + 2] = 0.95  # ...lifted to the success height at the end of the lift
     sens[0, 3, SN.HAND_TABLE] = 1  # touched the table before the closing
+    sens[0, 10, SN.OBJECT_POS.start] = 0.02  # pushed 2 cm while the fingers closed
     z0 = np.zeros(3)
     assert list(EE.reason(sens, 15, steps, z0, 0.9)) == ["empty_hand", "not_lifted", "not_lifted"]
     why = EE.reason(sens, 28, steps, z0, 0.9)
@@ -151,6 +159,9 @@ def test_reasons_and_ended_columns_known_answers():
     assert cols.hold_contact_frac.to_numpy() == pytest.approx([0.0, 0.0, 0.5])  # 5 of the hold's 10 steps
     assert np.isnan(cols.lift_gain_m[1]) and cols.lift_gain_m[2] == pytest.approx(0.02)
     assert cols.sim_s.to_numpy() == pytest.approx([2.8] * 3) and not cols.success.any()
+    assert list(cols.contacts_close) == [0, 1, 1] and cols.close_push_m.to_numpy() == pytest.approx([0.02, 0, 0])
+    assert cols.approach_push_m.to_numpy() == pytest.approx([0, 0, 0])
+    assert np.isnan(cols.lift_end_gain_m[1]) and cols.lift_end_gain_m[2] == pytest.approx(0.95)
 
 
 def test_the_config_switch_turns_it_off():

@@ -25,6 +25,8 @@ RULES = SimpleNamespace(
     generate_baseline=rule(table="r/baseline/candidates/{split}/{shard}.parquet"),
     rollout_baseline=rule(table="r/baseline/rollouts/{split}/{shard}.parquet", mcap="r/baseline/{split}/{shard}.mcap"),
     evaluate_generative=rule(table="r/evaluation/generative.parquet"),
+    failure_table=rule(table="r/failures/failures.parquet"),
+    demo_check=rule(table="r/demo_check/demo_check.parquet"),
 )
 
 
@@ -54,6 +56,8 @@ def test_evaluation_reads_the_test_shards_of_both_sources():
     assert set(ins) == {"gm_candidates", "gm_rollouts", "random_candidates", "random_rollouts"}
     assert ins["random_rollouts"] == [f"r/baseline/rollouts/test/{s}.parquet" for s in range(n)]
     assert set(dag.evaluate_generative_inputs(config(baseline=False), RULES)) == {"gm_candidates", "gm_rollouts"}
+    fails = dag.failure_inputs(c, RULES)
+    assert set(fails) == {"gm_rollouts", "random_rollouts"} and fails["random_rollouts"] == ins["random_rollouts"]
 
 
 def test_grasping_targets():
@@ -62,12 +66,17 @@ def test_grasping_targets():
     assert "r/baseline/rollouts/test/0.parquet" in t and not any("train" in f for f in t)
     assert "r/evaluation/generative.parquet" not in dag.generative_targets(config("random"), RULES)
     assert not any("baseline" in f for f in dag.generative_targets(config(baseline=False), RULES))
+    assert "r/failures/failures.parquet" in t and "r/demo_check/demo_check.parquet" in t
+    rnd = dag.generative_targets(config("random"), RULES)
+    assert "r/failures/failures.parquet" not in rnd and "r/demo_check/demo_check.parquet" in rnd
 
 
 def test_grasping_params_are_the_keys_the_scripts_read():
     c = config()
     assert set(dag.grasping_params(c, "demonstrate")) == {"demonstrate", "demo_backend"}
     assert set(dag.grasping_sim_params(c, "demonstrate")) == {"physics", "executor", "camera", "noise"}
+    assert set(dag.grasping_params(c, "demo_check")) == {"demo_check"}
+    assert set(dag.grasping_sim_params(c, "demo_check")) == {"physics", "executor"}
 
 
 def gm_fields_read(module, functions=None):

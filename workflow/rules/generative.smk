@@ -1,8 +1,10 @@
 # The generative grasp model GM (thesis 5.2, 5.3.3, 5.5): demonstrate -> learn_generative -> generate_grasps[split,
 # shard] (the candidates of sim.candidate_source, gm or random, which rollout executes: sim.smk) ->
-# evaluate_generative, plus the random baseline on the test scenes (generate_baseline -> rollout_baseline).
+# evaluate_generative and failure_table, plus the random baseline on the test scenes (generate_baseline ->
+# rollout_baseline); demonstrate -> demo_check (the demonstrations under pose noise).
 # Science: pipeline/grasping/generative/ (demonstration, demo_views, model, hand_geometry, transfer, objective,
-# generation, sources, stages), pipeline/grasping/evaluation/generative.py; helpers: workflow/rules/dag/generative.py.
+# generation, sources, stages), pipeline/grasping/evaluation/ (generative, failures, demo_check); helpers:
+# workflow/rules/dag/generative.py.
 # Config: the `grasping` section (and `sim`). Docs: docs/generative.md, "Stages".
 
 GM = f"{RESULTS}/grasping"
@@ -38,6 +40,35 @@ rule demonstrate:
         "grasping: scripted demonstrations of the 10 grasp types and their 7 views (5.2.5, Figure 5.3)"
     script:
         "../scripts/demonstrate.py"
+
+
+# The demonstrations checked as a user would: each re-executed on its own object under small pose noise
+# (pipeline/grasping/evaluation/demo_check.py; docs/demonstration.md, "Checked under pose noise").
+rule demo_check:
+    input:
+        **SIM_OBJECTS,
+        demos=rules.demonstrate.output.demos,
+    output:
+        table=f"{GM}/demo_check/demo_check.parquet",
+        trials=f"{GM}/demo_check/trials.parquet",
+        markdown=f"{GM}/demo_check/demo_check.md",
+    log:
+        f"{LOGS}/demo_check.log",
+    benchmark:
+        f"{BENCH}/demo_check.tsv"
+    conda:
+        ENV
+    threads: cfg("grasping.demo_check.threads")
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    params:
+        sim=dag.grasping_sim_params(config, "demo_check"),
+        grasping=dag.grasping_params(config, "demo_check"),
+    message:
+        "grasping: the 10 demonstrations re-executed under pose noise (5.2.5)"
+    script:
+        "../scripts/demo_check.py"
 
 
 rule learn_generative:
@@ -159,6 +190,42 @@ rule evaluate_generative:
         "grasping: Table 5.2 counterpart, GM against the random source on the test scenes (5.5)"
     script:
         "../scripts/evaluate_generative.py"
+
+
+# Where the grasps fail, per class and type, GM beside random on the same test scenes
+# (pipeline/grasping/evaluation/failures.py; docs/generative.md, "Where the grasps fail").
+rule failure_table:
+    input:
+        unpack(lambda wc: dag.failure_inputs(config, rules)),
+    output:
+        table=f"{GM}/failures/failures.parquet",
+        markdown=report(
+            f"{GM}/failures/failures.md",
+            category="5.2 GM per class",
+            caption="../report/failures.rst",
+        ),
+        figure=report(
+            f"{GM}/failures/failures.png",
+            category="5.2 GM per class",
+            caption="../report/failures.rst",
+        ),
+    log:
+        f"{LOGS}/failure_table.log",
+    benchmark:
+        f"{BENCH}/failure_table.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    params:
+        success_fraction=cfg("sim.executor.success_fraction"),
+        lift_height=cfg("sim.executor.lift_height"),
+    message:
+        "grasping: the failure split per class and grasp type, GM and random on the test scenes (5.3.3, 5.5)"
+    script:
+        "../scripts/failure_table.py"
 
 
 TARGETS["generative"] = dag.generative_targets(config, rules)

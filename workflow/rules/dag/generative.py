@@ -27,6 +27,7 @@ __all__ = [
     "candidate_inputs",
     "baseline_enabled",
     "evaluate_generative_inputs",
+    "failure_inputs",
     "generative_targets",
 ]
 
@@ -48,6 +49,8 @@ EXECUTOR_TIMING_KEYS = (
 GRASPING_KEYS = {
     # the script: DemoConfig.from_config(demonstrate), the demo views' depth backend
     "demonstrate": ("demonstrate", "demo_backend"),
+    # demo_check.check_demonstrations: the trials and their pose noise
+    "demo_check": ("demo_check",),
 }
 GRASPING_SIM_KEYS = {
     # demonstration.demonstrate: physics_kwargs + HandSettings (physics), Timing (the executor's keys but chunk: the
@@ -59,6 +62,8 @@ GRASPING_SIM_KEYS = {
         *(f"camera.{k}" for k in ("width", "height", "fovy_deg", "normal_neighbours")),
         "noise",
     ),
+    # demo_check: the demonstrator's physics and timing (its rollouts re-run as it ran them)
+    "demo_check": ("physics", *(f"executor.{k}" for k in EXECUTOR_TIMING_KEYS)),
 }
 
 # The `grasping.gm` keys (fields of pipeline.grasping.generative.model.GMParams, in its order) each GM stage reads:
@@ -191,12 +196,17 @@ def evaluate_generative_inputs(config: Mapping[str, Any], rules: Any) -> dict[st
     return out
 
 
+def failure_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, list[str]]:
+    """The failure table's inputs: `evaluate_generative_inputs`' rollout tables (`<source>_rollouts`)."""
+    return {k: v for k, v in evaluate_generative_inputs(config, rules).items() if k.endswith("_rollouts")}
+
+
 def generative_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
-    """Demonstrations (tables, MCAP, Figure 5.3), the GM models and their summary, the baseline's rollouts and the
-    Table 5.2 counterpart (GM runs only)."""
-    out = [*rules.demonstrate.output, *rules.learn_generative.output]
+    """Demonstrations (tables, MCAP, Figure 5.3) and their re-execution under pose noise, the GM models and their
+    summary, the baseline's rollouts, the Table 5.2 counterpart and its failure table (GM runs only)."""
+    out = [*rules.demonstrate.output, *rules.learn_generative.output, *rules.demo_check.output]
     if get(config, "sim.candidate_source") == "gm":
-        out += list(rules.evaluate_generative.output)
+        out += [*rules.evaluate_generative.output, *rules.failure_table.output]
         if baseline_enabled(config):
             out += [
                 fmt(f, split="test", shard=s)
