@@ -162,7 +162,7 @@ def figure(table: pd.DataFrame):
                 bottom += v
             ax.scatter(xs, sub["oracle"], marker="v", c="k", s=14, label="oracle (any in scene)" if i == 0 else None)
         ax.set_xticks(x, names, rotation=45, ha="right", fontsize=8)
-        ax.set_ylim(0, 1.05)
+        ax.set_ylim(0, 1.22)  # room for the legend above the bars
         ax.set_ylabel("share of counted grasps")
         ax.set_title(f"per {key.replace('_', ' ')}: " + " | ".join(f"bar {i + 1}: {s}" for i, s in enumerate(sources)),
                      fontsize=9)  # fmt: skip
