@@ -28,6 +28,7 @@ sim:
   mcap: {grasps_per_shard: 2}
 grasping:                             # a tiny GM and a short demonstrator search: seconds per stage
   demonstrate: {max_tries: 16, views: 3}
+  demo_check: {trials: 2}             # the stage runs; 20 trials per demonstration are the default profile's
   gm: {n_seeds: 2000, query_kernels: 200, anneal_steps: [3, 10], config_kernels: 200}
 objects:                              # a handful of objects, coarse CoACD: well under a minute
   counts: {bottle: 2, bowl: 0, can: 1, box: 1, cup: 0, mug: 1, pan: 0, shaker: 0, plate: 0, fork: 1, spoon: 0,

@@ -94,3 +94,18 @@ def test_trial_verdicts(tmp_path, n, b, c, verdict):
     (finding,) = [f for f in check_trial(res) if f.claim.startswith("GEA1 beats GM")]
     assert finding.verdict == verdict, finding
     assert f"b = {b}, c = {c}" in finding.ours
+
+
+def test_gm_section_shows_the_failure_split_and_the_demo_check_beside_table_5_2(tmp_path):
+    from pipeline.reporting.report import SECTIONS, section_html
+
+    res = tmp_path / "results"
+    for rel, title in (("grasping/failures/failures.md", "Where the grasps fail"),
+                       ("grasping/demo_check/demo_check.md", "Demos under noise")):  # fmt: skip
+        (res / rel).parent.mkdir(parents=True, exist_ok=True)
+        (res / rel).write_text(f"### {title}\n\n| a | b |\n|---|---|\n| 1 | 2 |\n")
+    (res / "grasping/failures/failures.png").write_bytes(b"png")
+    gm = next(s for s in SECTIONS if s.sid == "5.2")
+    page, _ = section_html(gm, res, res / "report" / "index.html")
+    assert "Where the grasps fail" in page and "Demos under noise" in page and "failures/failures.png" in page
+    assert "Table 5.2" in page
