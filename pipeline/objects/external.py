@@ -13,6 +13,7 @@ import pandas as pd
 import trimesh
 
 from pipeline.objects.classes import CLASSES
+from pipeline.objects.contacts import boundary_openings, cap_openings, contact_groups, piece_gaps, weld_gap
 from pipeline.objects.meshes import MeshError, check_as_loaded, check_mesh, load_mesh, to_object_frame
 
 
@@ -42,7 +43,9 @@ def repair(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 # Robust repair: units, a voxel remesh through manifold3d, one body
 # ----------------------------------------------------------------------------------------------
 REMESH_RESOLUTION = 128  # voxels along the largest extent: 0.8-1.8 mm for 0.1-0.225 m objects
-MAX_VOLUME_CHANGE = 0.3  # a remesh that changes the volume more than this did not repair, it reshaped
+MAX_VOLUME_CHANGE = 0.3  # default of objects.external.max_volume_change: a remesh beyond it reshaped, not repaired
+CONTACT_TOLERANCE = 0.01  # default of objects.external.contact_tolerance: 1 mm on a 100 mm object
+REPAIR_KEYS = ("contact_tolerance", "max_volume_change")  # the objects.external keys `import_external` takes
 MAX_HOLE_FRACTION = 0.25  # a hole wider than this share of the largest extent is a missing side, not a hole
 DEBRIS_FRACTION = 0.02  # pieces under this share of the volume are scan debris, dropped
 
@@ -66,25 +69,6 @@ def guess_units(mesh: trimesh.Trimesh, max_extent: float, min_extent: float = 0.
         if min_extent <= ext * factor <= max_extent:
             return factor
     return 1.0
-
-
-def largest_hole(mesh: trimesh.Trimesh) -> float:
-    """Largest span (m) of a boundary loop: the widest hole of an open mesh (0 when closed)."""
-    edges = mesh.edges_sorted
-    uniq, counts = np.unique(edges, axis=0, return_counts=True)
-    boundary = uniq[counts == 1]
-    if len(boundary) == 0:
-        return 0.0
-    import networkx as nx
-
-    graph = nx.Graph([tuple(e) for e in boundary])
-    span = 0.0
-    for comp in nx.connected_components(graph):
-        if len(comp) < 3:  # a stray edge of a non-manifold fan, not a hole's rim
-            continue
-        pts = mesh.vertices[list(comp)]
-        span = max(span, float(np.max(pts.max(axis=0) - pts.min(axis=0))))
-    return span
 
 
 def surface_voxels(mesh: trimesh.Trimesh, origin: np.ndarray, pitch: float) -> np.ndarray:
@@ -147,12 +131,35 @@ def voxel_remesh(mesh: trimesh.Trimesh, resolution: int = REMESH_RESOLUTION, clo
     return result
 
 
-def one_body(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, list[str]]:
-    """Overlapping pieces joined (exact union), debris under `DEBRIS_FRACTION` of the volume dropped; MeshError
-    when pieces of comparable size stay apart (two objects, not one)."""
+def touching(pieces: list[trimesh.Trimesh], sizes: np.ndarray, tolerance: float, unit: str):
+    """(gaps between the pieces, which pieces form the object): the contact group (`contact_groups`) of the
+    largest total size; MeshError naming the gap when another group of at least `DEBRIS_FRACTION` of the size
+    stands apart beyond `tolerance` (smaller groups are debris)."""
+    gaps = piece_gaps(pieces, max(tolerance, 1e-4) / 2)
+    label = contact_groups(gaps, tolerance)
+    group = np.bincount(label, sizes)
+    main = int(np.argmax(group))
+    apart = [g for g in range(len(group)) if g != main and group[g] >= DEBRIS_FRACTION * sizes.sum()]
+    if apart:
+        gap = min(float(gaps[np.ix_(label == main, label == g)].min()) for g in apart)
+        scale = 1e6 if unit == "cm^3" else 1e4
+        raise MeshError(
+            f"{len(apart) + 1} separate bodies of comparable size "
+            f"({', '.join(f'{group[g] * scale:.1f}' for g in [main, *apart])} {unit}) at least {gap * 1000:.1f} mm "
+            f"apart (> the contact tolerance {tolerance * 1000:.1f} mm): not one object; give one object per file, or "
+            "raise objects.external.contact_tolerance if they are meant to touch"
+        )
+    return gaps, label == main
+
+
+def one_body(mesh: trimesh.Trimesh, tolerance: float = 0.0) -> tuple[trimesh.Trimesh, list[str], float]:
+    """The pieces as one object: overlapping pieces joined (exact union); pieces within `tolerance` of each other
+    (a convex decomposition's touching parts) kept together for a weld, returned with the widest gap the weld must
+    bridge (`weld_gap`; 0 when one body already); debris under `DEBRIS_FRACTION` of the volume apart from the rest
+    dropped. MeshError, naming the gap, when pieces of comparable size stand apart beyond `tolerance`."""
     notes: list[str] = []
     if mesh.body_count == 1:
-        return mesh, notes
+        return mesh, notes, 0.0
     pieces = mesh.split(only_watertight=False)
     if all(p.is_volume for p in pieces):
         joined = trimesh.boolean.union(pieces, engine="manifold")
@@ -160,17 +167,19 @@ def one_body(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, list[str]]:
             notes.append(f"joined {len(pieces)} overlapping pieces into {joined.body_count}")
         mesh = joined
         if mesh.body_count == 1:
-            return mesh, notes
+            return mesh, notes, 0.0
         pieces = mesh.split(only_watertight=False)
     vols = np.array([abs(p.volume) for p in pieces])
-    keep = vols >= DEBRIS_FRACTION * vols.sum()
-    if keep.sum() > 1:
-        raise MeshError(
-            f"{int(keep.sum())} separate bodies of comparable size ({', '.join(f'{v * 1e6:.1f}' for v in vols[keep])}"
-            " cm^3): not one object"
+    gaps, keep = touching(pieces, vols, tolerance, "cm^3")
+    dropped = ~keep
+    if dropped.any():
+        notes.append(
+            f"dropped {int(dropped.sum())} debris piece(s) ({vols[dropped].sum() / vols.sum():.1%} of the volume)"
         )
-    notes.append(f"dropped {int((~keep).sum())} debris piece(s) ({vols[~keep].sum() / vols.sum():.1%} of the volume)")
-    return pieces[int(np.argmax(vols))], notes
+    keep = np.flatnonzero(~dropped)
+    if len(keep) == 1:
+        return pieces[int(keep[0])], notes, 0.0
+    return trimesh.util.concatenate([pieces[k] for k in keep]), notes, weld_gap(gaps[np.ix_(keep, keep)])
 
 
 def _remesh_until_it_loads(mesh: trimesh.Trimesh, close: int, problem: str) -> trimesh.Trimesh:
@@ -180,6 +189,8 @@ def _remesh_until_it_loads(mesh: trimesh.Trimesh, close: int, problem: str) -> t
     for resolution in (REMESH_RESOLUTION, REMESH_RESOLUTION + 5, REMESH_RESOLUTION + 11):
         try:
             out = voxel_remesh(mesh, resolution, close)
+            if out.body_count > 1 and out.is_watertight:
+                return out  # pieces apart: `one_body` judges them (welds, drops debris or names the gap)
             check_as_loaded(out)
             return out
         except MeshError as err:
@@ -203,14 +214,18 @@ def _trimesh_repairs(before: trimesh.Trimesh, after: trimesh.Trimesh) -> list[st
     return notes
 
 
-def robust_repair(mesh: trimesh.Trimesh, max_extent: float, scale: float | None = None) -> tuple[trimesh.Trimesh, str]:
+def robust_repair(mesh: trimesh.Trimesh, max_extent: float, scale: float | None = None,
+                  contact_tolerance: float = CONTACT_TOLERANCE,
+                  max_volume_change: float = MAX_VOLUME_CHANGE) -> tuple[trimesh.Trimesh, str]:  # fmt: skip
     """Make a user mesh a valid object or raise MeshError with the reason; returns (mesh, what was repaired).
 
     Steps (docs/robustness.md): trimesh's own repairs (`repair`); units (`guess_units`, unless the CSV gives a
-    scale); when still open, non-manifold or inconsistently wound, a voxel remesh (`voxel_remesh`) that closes
-    holes up to `MAX_HOLE_FRACTION` of the object; one body (`one_body`). The note gives every change and the
-    volume before and after (before: the signed volume of the input after trimesh's repairs, approximate for
-    an open scan)."""
+    scale); when still open, non-manifold or inconsistently wound (a polygon soup, panels), a solid voxel remesh
+    (`voxel_remesh`) that closes holes up to `MAX_HOLE_FRACTION` of the object and seams within the contact
+    tolerance (`contact_tolerance` x the largest extent); one body (`one_body`): pieces within the tolerance welded
+    by the same remesh. A remesh that changes the volume by more than `max_volume_change` is a rejection. The note
+    gives every change, the voxel size and the volume before and after (before: the signed volume of the input
+    after trimesh's repairs, approximate for an open scan)."""
     before = mesh.copy()
     before.merge_vertices()
     mesh = repair(mesh)
@@ -221,28 +236,61 @@ def robust_repair(mesh: trimesh.Trimesh, max_extent: float, scale: float | None 
         if scale is None:
             notes.append(f"scaled x{factor:g} ({'millimetres' if factor == 0.001 else 'centimetres'} to metres)")
     vol_before = abs(float(mesh.volume))
+    ext = float(np.max(mesh.extents))
+    tol, pitch = contact_tolerance * ext, ext / REMESH_RESOLUTION
+
+    def remeshed(source: trimesh.Trimesh, gap: float, problem: str, reference: float) -> trimesh.Trimesh:
+        out = _remesh_until_it_loads(source, int(np.ceil(gap / (2 * pitch))) + 1 if gap else 0, problem)
+        change = float(out.volume) / reference - 1 if reference > 0 else 0.0
+        if abs(change) > max_volume_change:
+            raise MeshError(
+                f"{problem}; the remesh changed the volume by {change:+.0%} (> objects.external.max_volume_change "
+                f"{max_volume_change:.0%}; thin walls or wide holes): not a faithful repair"
+            )
+        return out
+
     problem = _is_valid(mesh, max_extent)
+    if problem and "too large" not in problem and "bodies" not in problem and mesh.body_count > 1:
+        # pieces apart are two objects whatever a remesh would make of them (sized by area: open pieces)
+        pieces = mesh.split(only_watertight=False)
+        touching(pieces, np.array([p.area for p in pieces]), tol, "cm^2")
     if problem and "too large" not in problem and "bodies" not in problem:
-        hole = largest_hole(mesh)
-        ext = float(np.max(mesh.extents))
-        if hole > MAX_HOLE_FRACTION * ext:
-            raise MeshError(
-                f"{problem}; not repairable: a hole {hole * 1000:.0f} mm wide (> {MAX_HOLE_FRACTION:.0%} of the "
-                f"object's {ext * 1000:.0f} mm)"
-            )
-        pitch = ext / REMESH_RESOLUTION
-        close = int(np.ceil(hole / (2 * pitch))) + 1 if hole else 0
-        mesh = _remesh_until_it_loads(mesh, close, problem)
-        change = float(mesh.volume) / vol_before - 1 if vol_before > 0 else 0.0
-        if abs(change) > MAX_VOLUME_CHANGE:
-            raise MeshError(
-                f"{problem}; the remesh changed the volume by {change:+.0%} (thin walls or wide holes): not a "
-                "faithful repair"
-            )
-        notes.append(f"remeshed ({problem}; {pitch * 1000:.1f} mm voxels, holes up to {hole * 1000:.0f} mm closed)")
+        openings = boundary_openings(mesh, tol)
+        hole = max((w for w, seam in openings if not seam), default=0.0)
+        if hole > MAX_HOLE_FRACTION * ext:  # a wide opening: closed by its cap where its rim is flat
+            capped, widths = cap_openings(mesh, tol)
+            openings = boundary_openings(capped, tol)
+            hole = max((w for w, seam in openings if not seam), default=0.0)
+            if hole > MAX_HOLE_FRACTION * ext:
+                raise MeshError(
+                    f"{problem}; not repairable: a hole {hole * 1000:.0f} mm wide (one boundary loop's best-fit "
+                    f"circle; > {MAX_HOLE_FRACTION:.0%} of the object's {ext * 1000:.0f} mm) whose rim is not flat "
+                    "enough to cap: close that side in the mesh"
+                )
+            mesh = capped
+            notes.append(f"capped {len(widths)} flat opening(s) ({', '.join(f'{w * 1000:.0f}' for w in widths)} mm)")
+            problem = _is_valid(mesh, max_extent)
+    if problem and "too large" not in problem and "bodies" not in problem:
+        seams = sum(seam for _, seam in openings)
+        gap = max(hole, tol if seams else 0.0)
+        mesh = remeshed(mesh, gap, problem, abs(float(mesh.volume)) if notes and "capped" in notes[-1] else vol_before)
+        what = f"holes up to {hole * 1000:.0f} mm" + (f", {seams} seams within {tol * 1000:.1f} mm" if seams else "")
+        notes.append(f"remeshed ({problem}; {pitch * 1000:.1f} mm voxels, {what} closed)")
     if mesh.body_count != 1:
-        mesh, more = one_body(mesh)
+        mesh, more, gap = one_body(mesh, tol)
         notes += more
+        if mesh.body_count != 1:
+            n = mesh.body_count
+            mesh = remeshed(mesh, gap, f"{n} touching pieces", float(mesh.volume))
+            notes.append(
+                f"welded {n} touching pieces (gaps up to {gap * 1000:.2f} mm, within the contact tolerance "
+                f"{tol * 1000:.1f} mm) by a solid remesh ({pitch * 1000:.1f} mm voxels)"
+            )
+    try:
+        check_as_loaded(mesh)
+    except MeshError as err:  # a union or cap whose file would load with edges of four faces
+        mesh = remeshed(mesh, 0.0, str(err), float(mesh.volume))
+        notes.append(f"remeshed ({err}; {pitch * 1000:.1f} mm voxels)")
     if notes:
         vol_after = float(mesh.volume)
         change = (vol_after - vol_before) / vol_before if vol_before > 0 else float("nan")
@@ -264,7 +312,8 @@ def external_id(file: str) -> str:
     return "ext_" + "".join(ch if ch.isalnum() else "_" for ch in stem)
 
 
-def import_external(folder: str | Path, csv: str | Path, max_extent: float = 0.225):
+def import_external(folder: str | Path, csv: str | Path, max_extent: float = 0.225,
+                    contact_tolerance: float = CONTACT_TOLERANCE, max_volume_change: float = MAX_VOLUME_CHANGE):  # fmt: skip
     """Import user meshes: yields (row, mesh or None, reason or ""). A bad row is a recorded rejection; a
     repaired mesh's row carries `repair` (what changed, with the volume before and after, `robust_repair`)."""
     table = read_external_csv(csv)
@@ -289,7 +338,7 @@ def import_external(folder: str | Path, csv: str | Path, max_extent: float = 0.2
             except Exception as err:  # trimesh raises many kinds on garbage input
                 raise MeshError(f"unreadable: {type(err).__name__}: {err}") from None
             scale = float(row["scale"]) if str(row.get("scale") or "").strip() else None
-            mesh, note = robust_repair(mesh, max_extent, scale)
+            mesh, note = robust_repair(mesh, max_extent, scale, contact_tolerance, max_volume_change)
             mesh = to_object_frame(mesh)
             check_mesh(mesh, max_extent)
             check_as_loaded(mesh)

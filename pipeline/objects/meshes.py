@@ -115,8 +115,11 @@ def mesh_from_text(text: str) -> trimesh.Trimesh:
 
 
 def load_mesh(path: str | Path) -> trimesh.Trimesh:
-    """Read an OBJ/STL as one mesh without trimesh's automatic processing (so problems stay visible)."""
-    return _one_mesh(trimesh.load(str(path), force="mesh", process=False))
+    """Read an OBJ/STL as one mesh without trimesh's automatic processing (so problems stay visible), geometry
+    only: an OBJ's texture coordinates and normals split a vertex at every UV seam, and a merge that respects them
+    leaves each seam open (a textured ball's panels read as holes); the object's surface is the positions alone."""
+    mesh = _one_mesh(trimesh.load(str(path), force="mesh", process=False))
+    return trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
 
 
 def _one_mesh(loaded: trimesh.Trimesh | trimesh.Scene) -> trimesh.Trimesh:

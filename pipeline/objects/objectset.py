@@ -27,7 +27,7 @@ import trimesh
 from pipeline.core.formats import read_parquet
 from pipeline.core.seeds import derive_seed
 from pipeline.objects.classes import CLASSES, WEIGHT_RANGES_G, placement_rule
-from pipeline.objects.external import import_external
+from pipeline.objects.external import REPAIR_KEYS, import_external
 from pipeline.objects.meshes import mesh_from_text, mesh_text, text_digest
 from pipeline.objects.recipes import generate
 
@@ -167,7 +167,9 @@ def make_objects(counts: Mapping[str, int], test_fraction: float, global_seed: i
         if log is not None and (k + 1) % 20 == 0:
             log.info("generated %d/%d objects", k + 1, len(specs))
     if external and external.get("csv"):
-        for row, mesh, reason in import_external(external["folder"], external["csv"], max_extent):
+        for row, mesh, reason in import_external(
+            external["folder"], external["csv"], max_extent, **{k: external[k] for k in REPAIR_KEYS if k in external}
+        ):
             if mesh is None:
                 rejected.append({"file": str(row.get("file", "")), "class_name": str(row.get("class", "")),
                                  "split": str(row.get("split", "")), "reason": reason})  # fmt: skip

@@ -443,6 +443,8 @@ properties:
         properties:
           folder: {type: [string, "null"], default: null, description: folder of the mesh files}
           csv: {type: [string, "null"], default: null, description: "CSV with columns file, class, split (optional scale)"}
+          contact_tolerance: {type: number, minimum: 0, maximum: 0.1, default: 0.01, description: "pieces of a mesh whose surfaces lie within this share of its largest extent (1 mm on 100 mm) are one object, welded by a solid remesh; farther apart they are a rejection naming the gap (docs/robustness.md)"}
+          max_volume_change: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.3, description: "a remesh that changes the volume by more than this share is a rejection with the change (docs/robustness.md)"}
       coacd:
         type: object
         additionalProperties: false

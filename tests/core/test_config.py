@@ -63,3 +63,11 @@ def test_cli_rejects_bad_key_before_any_job(tmp_path):
     assert proc.returncode != 0
     assert "unknown key shapes.sizes.mnist.tset" in proc.stdout + proc.stderr
     assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.parametrize("key, value", [("contact_tolerance", -0.001), ("max_volume_change", 0)])
+def test_external_repair_bound_out_of_range_is_named(key, value):
+    cfg = copy.deepcopy(default_config())
+    cfg["objects"]["external"][key] = value
+    with pytest.raises(ConfigError, match=rf"objects\.external\.{key}"):
+        validate_config(cfg)

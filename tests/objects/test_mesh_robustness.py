@@ -2,12 +2,15 @@
 body after a default `trimesh.load`, and broken user meshes are repaired (recorded, with the volume change) or
 rejected with the reason."""
 
+import re
+
 import numpy as np
 import pytest
 import trimesh
 
 from pipeline.objects import external as EXT
 from pipeline.objects.classes import CLASSES
+from pipeline.objects.contacts import boundary_openings
 from pipeline.objects.meshes import MeshError, check_as_loaded, to_object_frame, write_mesh
 from pipeline.objects.primitives import SECTIONS, lip_ring, vessel
 from pipeline.objects.recipes import generate
@@ -62,8 +65,20 @@ def test_open_scan_with_a_small_hole_is_remeshed_and_recorded():
 
 
 def test_missing_side_is_rejected_with_the_reason():
-    with pytest.raises(MeshError, match=r"not repairable: a hole \d+ mm wide"):
-        EXT.robust_repair(_open(0.02), MAX)
+    """A wide opening whose rim is not flat (here a rim waving 20 mm up and down) is a missing side, not a lid."""
+    c = SPHERE.triangles_center
+    wavy = c[:, 2] < 0.02 * np.cos(3 * np.arctan2(c[:, 1], c[:, 0]))
+    with pytest.raises(MeshError, match=r"not repairable: a hole \d+ mm wide .* not flat enough to cap"):
+        EXT.robust_repair(trimesh.Trimesh(SPHERE.vertices, SPHERE.faces[wavy], process=False), MAX)
+
+
+def test_flat_opening_is_capped_and_recorded():
+    """A sphere cut flat at z = 20 mm (a 69 mm opening, a kettle's open top): closed by its cap, the truncated
+    sphere's volume (pi h^2 (3r - h) / 3 off, h = 20 mm) within the rim's facets."""
+    mesh, note = _ok(_open(0.02))
+    assert re.search(r"capped 1 flat opening\(s\) \(6\d mm\)", note) and "volume" in note
+    r, h = 0.04, 0.02
+    assert mesh.volume == pytest.approx(SPHERE.volume - np.pi * h**2 * (3 * r - h) / 3, rel=0.03)
 
 
 def test_inverted_and_duplicated_faces_are_fixed():
@@ -129,3 +144,64 @@ def test_a_remesh_that_reshapes_is_rejected(monkeypatch):
     monkeypatch.setattr(EXT, "voxel_remesh", lambda mesh, resolution, close: trimesh.creation.icosphere(3, 0.05))
     with pytest.raises(MeshError, match=r"the remesh changed the volume by \+\d+%"):
         EXT.robust_repair(_open(0.0395), MAX)
+
+
+# ----------------------------------------------------------------------------------------------
+# Compound meshes and panelled surfaces (contact tolerance), honest hole widths
+# ----------------------------------------------------------------------------------------------
+def _side_by_side(gap: float) -> trimesh.Trimesh:
+    b2 = BOX.copy()
+    b2.apply_translation([0.05 + gap, 0.0, 0.0])
+    return trimesh.util.concatenate([BOX, b2])
+
+
+def test_touching_pieces_are_one_object_pieces_apart_name_the_gap():
+    """Two boxes 0.02 mm apart (a convex decomposition's parts) weld into one; 5 mm apart they are two objects,
+    and the reason says how far apart against the tolerance (1 % of the 105 mm extent)."""
+    mesh, note = _ok(_side_by_side(2e-5))
+    assert "welded 2 touching pieces" in note and mesh.volume == pytest.approx(2 * 0.05**3, rel=0.05)
+    with pytest.raises(MeshError, match=r"at least 5\.0 mm apart \(> the contact tolerance 1\.\d mm\)"):
+        EXT.robust_repair(_side_by_side(0.005), MAX)
+    _ok(_side_by_side(0.005), contact_tolerance=0.06)  # the config key decides what touches
+
+
+def _panelled_sphere(gap: float) -> trimesh.Trimesh:
+    """An 80 mm ball of 12 panels (faces grouped by the nearest icosahedron vertex), each with its own vertices
+    pulled `gap` / 2 towards its panel's centre: a ball whose panels do not share vertices."""
+    ball = trimesh.creation.icosphere(3, 0.04)
+    centres = trimesh.creation.icosphere(0, 0.04).vertices
+    panel = np.argmin(np.linalg.norm(ball.triangles_center[:, None] - centres[None], axis=2), axis=1)
+    pieces = []
+    for k, c in enumerate(centres):
+        part = trimesh.Trimesh(ball.vertices, ball.faces[panel == k], process=False)
+        part.remove_unreferenced_vertices()
+        v = part.vertices + gap / 2 * trimesh.unitize(c - part.vertices)
+        pieces.append(trimesh.Trimesh(0.04 * trimesh.unitize(v), part.faces, process=False))
+    return trimesh.util.concatenate(pieces)
+
+
+def test_panelled_sphere_seams_are_not_holes():
+    balls = _panelled_sphere(4e-4)
+    openings = boundary_openings(balls, 0.01 * 0.08)
+    assert len(openings) == 12 and all(seam for _, seam in openings)
+    mesh, note = _ok(balls)
+    assert "12 seams within 0.8 mm closed" in note and mesh.volume == pytest.approx(SPHERE.volume, rel=0.05)
+
+
+def test_hole_width_is_one_loops_circle():
+    """A 20 mm hole drilled through a cup's side: each rim (outside and inside of the wall) is 20 mm across."""
+    cup, _ = generate("cup", 0, 1234)
+    c = cup.triangles_center
+    z = cup.bounds[:, 2].mean()
+    r = np.hypot(c[:, 0], c[:, 1])
+    drill = np.linalg.norm(c - [r[np.abs(c[:, 2] - z) < 0.01].max(), 0, z], axis=1) < 0.01
+    openings = boundary_openings(trimesh.Trimesh(cup.vertices, cup.faces[~drill], process=False), 1e-3)
+    assert len(openings) == 2 and not any(seam for _, seam in openings)
+    assert [w for w, _ in openings] == pytest.approx([0.02, 0.02], rel=0.1)
+
+
+def test_the_volume_bound_is_the_config_value(monkeypatch):
+    monkeypatch.setattr(EXT, "voxel_remesh", lambda mesh, resolution, close: trimesh.creation.icosphere(3, 0.041))
+    _ok(_open(0.0395))  # +8 %: within the default 30 %
+    with pytest.raises(MeshError, match=r"\+\d+% \(> objects\.external\.max_volume_change 5%"):
+        EXT.robust_repair(_open(0.0395), MAX, max_volume_change=0.05)

@@ -82,6 +82,10 @@ FUNCTIONS = {
     (SRC.generate_candidates, "source"): "sim.candidate_source",
     (REC.generate, "max_extent"): "objects.max_extent",
     (EXT.import_external, "max_extent"): "objects.max_extent",
+    (EXT.import_external, "contact_tolerance"): "objects.external.contact_tolerance",
+    (EXT.import_external, "max_volume_change"): "objects.external.max_volume_change",
+    (EXT.robust_repair, "contact_tolerance"): "objects.external.contact_tolerance",
+    (EXT.robust_repair, "max_volume_change"): "objects.external.max_volume_change",
     (OS.make_objects, "max_extent"): "objects.max_extent",
 }
 
