@@ -346,3 +346,21 @@ def import_external(folder: str | Path, csv: str | Path, max_extent: float = 0.2
             yield {**row, "object_id": oid, "repair": note}, mesh, ""
         except MeshError as err:
             yield row, None, str(err)
+
+
+def original_meshes(folder: str | Path, csv: str | Path, object_ids: list[str], max_extent: float = 0.225):
+    """The imported files as the user gave them, for the gallery: object_id -> mesh with the import's scale (the
+    CSV's, else `guess_units`) and in the object frame, unrepaired; ids whose file no longer loads are left out."""
+    out = {}
+    for row in read_external_csv(csv).to_dict("records"):
+        oid = external_id(row["file"])
+        if oid not in object_ids:
+            continue
+        try:
+            mesh = load_mesh(Path(folder) / row["file"])
+        except Exception:  # noqa: BLE001 (a picture, not a check: the import recorded what happened)
+            continue
+        scale = str(row.get("scale") or "").strip()
+        mesh.apply_scale(float(scale) if scale else guess_units(mesh, max_extent))
+        out[oid] = to_object_frame(mesh)
+    return out

@@ -53,3 +53,30 @@ def gallery(items: list[tuple[str, trimesh.Trimesh | list[trimesh.Trimesh]]], ti
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def import_gallery(items: list[tuple[str, trimesh.Trimesh, trimesh.Trimesh, str]], title: str, per_row: int = 3):
+    """Imported meshes as the user gave them (grey-blue) beside what the object set holds (sand), with the recorded
+    repair written under each pair (`external.robust_repair`); items are (label, original, repaired, repair)."""
+    import textwrap
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = max(1, math.ceil(len(items) / per_row))
+    fig = plt.figure(figsize=(per_row * 4.4, rows * 3.4))
+    if not items:
+        fig.text(0.5, 0.5, "no imported objects (objects.external)", ha="center", va="center")
+    for k, (label, original, repaired, repair) in enumerate(items):
+        for j, (mesh, color, what) in enumerate(((original, (0.55, 0.62, 0.75), "as given"),
+                                                 (repaired, (0.75, 0.72, 0.65), "imported"))):  # fmt: skip
+            ax = fig.add_subplot(rows, 2 * per_row, 2 * k + j + 1, projection="3d")
+            _shade(ax, mesh, color)
+            ax.set_title(f"{label}: {what}", fontsize=7)
+        col, row = k % per_row, k // per_row
+        note = textwrap.fill(repair or "no repair needed", 70)
+        fig.text((col + 0.5) / per_row, 1 - (row + 0.97) / rows, note, ha="center", va="bottom", fontsize=5.5)
+    fig.suptitle(title, fontsize=10)
+    return fig

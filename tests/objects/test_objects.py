@@ -361,3 +361,15 @@ def test_only_changed_or_new_objects_are_decomposed_again(tmp_path):
     cat = OS.load_catalog(objects / "objects.parquet").set_index("object_id")
     assert cat.loc["ext_block", "dim_z"] == pytest.approx(0.096)
     assert "Nothing to be done" in run_snakemake(*args, "-n", cwd=tmp_path).stdout
+
+
+def test_import_gallery_shows_the_mesh_as_given_beside_the_object_and_the_repair(tmp_path):
+    (tmp_path / "mm.stl").write_bytes(trimesh.exchange.stl.export_stl(trimesh.creation.box([60.0, 50.0, 120.0])))
+    (tmp_path / "m.csv").write_text("file,class,split\nmm.stl,box,test\n")
+    ((row, mesh, _),) = EXT.import_external(tmp_path, tmp_path / "m.csv")
+    original = EXT.original_meshes(tmp_path, tmp_path / "m.csv", ["ext_mm"])["ext_mm"]
+    assert sorted(original.extents) == pytest.approx([0.05, 0.06, 0.12])  # as given, in the import's units
+    from pipeline.objects.gallery import import_gallery
+
+    fig = import_gallery([("ext_mm", original, mesh, row["repair"])], "imported")
+    assert len(fig.axes) == 2 and any("millimetres" in t.get_text() for t in fig.texts)

@@ -53,7 +53,7 @@ RULES = Rules(
     ),
     make_objects=rule(table="r/objects/objects.parquet"),
     collect_decompositions=rule(table="r/objects/decomposition.parquet"),
-    gallery_objects=rule(png="r/objects/gallery.png"),
+    gallery_objects=rule(png="r/objects/gallery.png", imported="r/objects/gallery_imported.png"),
     gallery_decompositions=rule(png="r/objects/decompositions.png"),
     rollout=rule(table="r/rollouts/{split}/{shard}.parquet", mcap="r/rollouts/{split}/{shard}.mcap"),
     render_views=rule(colourised="r/views/{split}/{shard}_c.png", cameras="r/views/{split}/{shard}_k.png"),

@@ -10,7 +10,7 @@ GM = f"{RESULTS}/grasping"
 
 rule demonstrate:
     input:
-        **SIM_OBJECTS,
+        **(dag.split_object_inputs(rules, checkpoints, "train") or SIM_OBJECTS),
     output:
         demos=f"{GM}/demos.parquet",
         attempts=f"{GM}/demo_attempts.parquet",
@@ -34,6 +34,7 @@ rule demonstrate:
     params:
         sim=dag.grasping_sim_params(config, "demonstrate"),
         grasping=dag.grasping_params(config, "demonstrate"),
+        objects=dag.split_objects_param(rules, checkpoints, "train"),
     message:
         "grasping: scripted demonstrations of the 10 grasp types and their 7 views (5.2.5, Figure 5.3)"
     script:

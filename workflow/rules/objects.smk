@@ -91,8 +91,10 @@ rule gallery_objects:
     input:
         catalog=rules.make_objects.output.table,
         meshes=rules.make_objects.output.meshes,
+        external=dag.external_inputs(config),
     output:
         png=f"{OBJ}/gallery.png",
+        imported=f"{OBJ}/gallery_imported.png",
     log:
         f"{LOGS}/objects/gallery_objects.log",
     benchmark:
@@ -103,8 +105,11 @@ rule gallery_objects:
     resources:
         mem_mb=2000,
         runtime=10,
+    params:
+        external=cfg("objects.external"),
+        max_extent=cfg("objects.max_extent"),
     message:
-        "objects: gallery of every class (Figure 5.7)"
+        "objects: gallery of every class (Figure 5.7) and of the imported meshes, as given and as imported"
     script:
         "../scripts/gallery_objects.py"
 

@@ -9,9 +9,10 @@ SIM_SHARD = "{split}/{shard}"
 # A shard's candidate grasps (the format of pipeline/sim/candidates.py), which rollout executes: a candidate source
 # of the grasping floor writes them (generate_grasps, generative.smk, included after this file).
 SIM_CANDIDATES = f"{SIM}/candidates/{SIM_SHARD}.parquet"
-SIM_OBJECTS = dag.sim_object_inputs(rules)
-# the model.xml and convex/ of every object, which the simulation reads by the catalogue's paths
-SIM_OBJECTS |= dag.object_model_inputs(rules, checkpoints)
+# the catalogue (ancient) and the model.xml and convex/ of every object of the job's split, which the simulation
+# reads by the catalogue's paths; SIM_OBJECTS_DIGEST (a param) reruns a stage when its split's objects change
+SIM_OBJECTS = dag.split_object_inputs(rules, checkpoints)
+SIM_OBJECTS_DIGEST = dag.split_objects_param(rules, checkpoints)
 
 
 if not SIM_OBJECTS:
@@ -57,6 +58,7 @@ rule sample_scenes:
         runtime=dag.sim_runtime(config, "sample_scenes"),
     params:
         sim=dag.sim_params(config, "sample_scenes"),
+        objects=SIM_OBJECTS_DIGEST,
     message:
         "sim: sampling scenes of {wildcards.split} shard {wildcards.shard} (5.3.3, 5.4)"
     script:
@@ -83,6 +85,7 @@ rule render_views:
         runtime=dag.sim_runtime(config, "render_views"),
     params:
         sim=dag.sim_params(config, "render_views"),
+        objects=SIM_OBJECTS_DIGEST,
     message:
         "sim: rendering depth views of {wildcards.split} shard {wildcards.shard} (5.3, Figures 5.4, 5.8, 5.9)"
     script:
@@ -109,6 +112,7 @@ rule rollout:
         runtime=dag.sim_runtime(config, "rollout"),
     params:
         sim=dag.sim_params(config, "rollout"),
+        objects=SIM_OBJECTS_DIGEST,
     message:
         "sim: executing the candidate grasps of {wildcards.split} shard {wildcards.shard} (5.3.3)"
     script:

@@ -73,7 +73,12 @@ def dataset_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[st
         )
     }
     objects = sim_object_inputs(rules)
-    out["catalog"] = objects["catalog"] if objects else rules.sim_primitive_objects.output.catalog
+    if objects:  # ancient: the rule's `objects` param (the split's catalogue rows) reruns it (dag.split_digest)
+        from snakemake.io import ancient
+
+        out["catalog"] = ancient(objects["catalog"])
+    else:
+        out["catalog"] = rules.sim_primitive_objects.output.catalog
     return out
 
 

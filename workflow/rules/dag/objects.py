@@ -13,7 +13,15 @@ from pipeline.core.config import get
 
 from .common import fmt
 
-__all__ = ["external_inputs", "object_ids", "catalog_value", "per_object", "objects_targets"]
+__all__ = [
+    "external_inputs",
+    "object_ids",
+    "catalog_value",
+    "per_object",
+    "per_split_object",
+    "split_digest",
+    "objects_targets",
+]
 
 
 # `make_objects` is a checkpoint: which objects exist (external meshes may be rejected) is known once it ran, so the
@@ -84,12 +92,47 @@ def per_object(checkpoints: Any, pattern: str) -> Callable[[Any], list[str]]:
     return inputs
 
 
+def _split_rows(checkpoints: Any, split: str) -> Any:
+    cat = _catalog(checkpoints.make_objects.get().output.table)
+    return cat[cat["split"] == split].sort_values("object_id")
+
+
+def per_split_object(checkpoints: Any, pattern: str, split: str | None = None) -> Callable[[Any], list[str]]:
+    """An input function: `pattern` (with {object_id}) for every object of one split (`split`, else the job's
+    {split} wildcard): a scene stage declares only the models it can place."""
+
+    def inputs(wildcards: Any) -> list[str]:
+        rows = _split_rows(checkpoints, split or wildcards.split)
+        return [fmt(pattern, object_id=oid) for oid in rows["object_id"]]
+
+    return inputs
+
+
+def split_digest(checkpoints: Any, split: str | None = None) -> Callable[[Any], str]:
+    """A params function: SHA-256 of the catalogue rows of one split (`split`, else the job's {split} wildcard),
+    "" while the catalogue does not exist. With the catalogue an ancient input, a scene stage reruns when its own
+    split's objects change (added, removed, edited), never for the other split's (docs/objects.md, "Reruns")."""
+    import hashlib
+
+    from snakemake.exceptions import IncompleteCheckpointException
+
+    def value(wildcards: Any) -> str:
+        try:
+            rows = _split_rows(checkpoints, split or wildcards.split)
+        except IncompleteCheckpointException:  # planned again once make_objects ran
+            return ""
+        return hashlib.sha256(rows.to_csv(index=False).encode()).hexdigest()
+
+    return value
+
+
 def objects_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
     """The catalogue, the decompositions, both galleries and the `objects` silhouette dataset."""
     return [
         rules.make_objects.output.table,
         rules.collect_decompositions.output.table,
         rules.gallery_objects.output.png,
+        rules.gallery_objects.output.imported,
         rules.gallery_decompositions.output.png,
         rules.object_silhouettes.output.table,
         rules.object_silhouettes.output.large,

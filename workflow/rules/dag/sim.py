@@ -9,7 +9,7 @@ from typing import Any
 from pipeline.core.config import get
 
 from .common import fmt, pick
-from .objects import per_object
+from .objects import per_object, per_split_object, split_digest
 
 __all__ = [
     "SIM_SPLITS",
@@ -17,6 +17,8 @@ __all__ = [
     "sim_params",
     "sim_object_inputs",
     "object_model_inputs",
+    "split_object_inputs",
+    "split_objects_param",
     "sim_shards",
     "sim_targets",
 ]
@@ -84,6 +86,29 @@ def object_model_inputs(rules: Any, checkpoints: Any) -> dict[str, Callable[[Any
         "model_files": per_object(checkpoints, rules.decompose_mesh.output.model),
         "convex_parts": per_object(checkpoints, rules.decompose_mesh.output.convex),
     }
+
+
+def split_object_inputs(rules: Any, checkpoints: Any, split: str | None = None) -> dict[str, Any]:
+    """A scene stage's object inputs scoped to one split (`split`, else the job's {split} wildcard): the catalogue
+    and the decomposition table ancient (rewritten whenever any object changes), the split's own models and convex
+    parts declared; `split_objects_param` reruns the stage when its split's catalogue rows change. Adding a test
+    object thus reruns no training-side stage. Empty without the objects rules."""
+    base = sim_object_inputs(rules)
+    if not base:
+        return {}
+    from snakemake.io import ancient
+
+    return {
+        "catalog": ancient(base["catalog"]),
+        "models": ancient(base["models"]),
+        "model_files": per_split_object(checkpoints, rules.decompose_mesh.output.model, split),
+        "convex_parts": per_split_object(checkpoints, rules.decompose_mesh.output.convex, split),
+    }
+
+
+def split_objects_param(rules: Any, checkpoints: Any, split: str | None = None) -> Callable[[Any], str] | str:
+    """The digest of the split's catalogue rows (`split_digest`), or "" without the objects rules."""
+    return split_digest(checkpoints, split) if sim_object_inputs(rules) else ""
 
 
 def sim_shards(config: Mapping[str, Any]) -> list[tuple[str, int]]:
