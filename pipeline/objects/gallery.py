@@ -65,6 +65,7 @@ def import_gallery(items: list[tuple[str, trimesh.Trimesh, trimesh.Trimesh, str]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    per_row = max(1, min(per_row, len(items)))
     rows = max(1, math.ceil(len(items) / per_row))
     fig = plt.figure(figsize=(per_row * 4.4, rows * 3.4))
     if not items:
