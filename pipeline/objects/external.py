@@ -47,6 +47,7 @@ MAX_VOLUME_CHANGE = 0.3  # default of objects.external.max_volume_change: a reme
 CONTACT_TOLERANCE = 0.01  # default of objects.external.contact_tolerance: 1 mm on a 100 mm object
 REPAIR_KEYS = ("contact_tolerance", "max_volume_change")  # the objects.external keys `import_external` takes
 MAX_HOLE_FRACTION = 0.25  # a hole wider than this share of the largest extent is a missing side, not a hole
+MAX_PIECES = 256  # beyond this many pieces, no pairwise gaps: all are welded by the remesh, which keeps apart what is
 DEBRIS_FRACTION = 0.02  # pieces under this share of the volume are scan debris, dropped
 
 
@@ -135,6 +136,8 @@ def touching(pieces: list[trimesh.Trimesh], sizes: np.ndarray, tolerance: float,
     """(gaps between the pieces, which pieces form the object): the contact group (`contact_groups`) of the
     largest total size; MeshError naming the gap when another group of at least `DEBRIS_FRACTION` of the size
     stands apart beyond `tolerance` (smaller groups are debris)."""
+    if len(pieces) > MAX_PIECES:  # a soup of loose triangles: the pairwise gaps would cost n^2; the remesh decides
+        return np.zeros((len(pieces), len(pieces))), np.ones(len(pieces), bool)
     gaps = piece_gaps(pieces, max(tolerance, 1e-4) / 2)
     label = contact_groups(gaps, tolerance)
     group = np.bincount(label, sizes)

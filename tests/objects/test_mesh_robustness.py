@@ -205,3 +205,13 @@ def test_the_volume_bound_is_the_config_value(monkeypatch):
     _ok(_open(0.0395))  # +8 %: within the default 30 %
     with pytest.raises(MeshError, match=r"\+\d+% \(> objects\.external\.max_volume_change 5%"):
         EXT.robust_repair(_open(0.0395), MAX, max_volume_change=0.05)
+
+
+def test_a_soup_of_many_pieces_skips_the_pairwise_gaps(monkeypatch):
+    """Past `MAX_PIECES` no n^2 gap matrix: every piece is kept for the remesh, which alone decides what touches."""
+    pieces = _side_by_side(0.005).split(only_watertight=False)
+    with pytest.raises(MeshError, match="apart"):
+        EXT.touching(pieces, np.ones(2), 1e-3, "cm^3")
+    monkeypatch.setattr(EXT, "MAX_PIECES", 1)
+    gaps, keep = EXT.touching(pieces, np.ones(2), 1e-3, "cm^3")
+    assert keep.all() and not gaps.any()
