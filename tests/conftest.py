@@ -1,5 +1,5 @@
 """Shared fixtures: the repository root, a helper that runs the Snakemake CLI, the workflow's `dag` module with
-stand-ins for Snakemake's `rules`, and a one-torch-thread fixture."""
+stand-ins for Snakemake's `rules`, a one-torch-thread fixture and one simulation executor per test module."""
 
 from __future__ import annotations
 
@@ -66,3 +66,12 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="module")
+def executor():
+    """A two-thread rollout executor (pipeline.sim.rollout), shared by a module's tests: its worker pool starts once."""
+    from pipeline.sim import rollout as R
+
+    with R.Executor(nthread=2) as ex:
+        yield ex

@@ -25,12 +25,6 @@ DECIDED = ["outcome", "success", "counted", "table_collision", "start_contact"]
 
 
 @pytest.fixture(scope="module")
-def executor():
-    with R.Executor(nthread=2) as ex:
-        yield ex
-
-
-@pytest.fixture(scope="module")
 def can_runs(executor):
     """A held can, two misses (20 cm beside it, and through the table), a grasp placed inside it: full and early."""
     sc = primitive_scene("can", CAN)

@@ -30,12 +30,6 @@ def scene(kind="can", size=CAN, mass=0.3, friction=0.8, pos_x=0.0):
     return primitive_scene(kind, size, mass=mass, friction=friction, pos=(pos_x, 0.0))
 
 
-@pytest.fixture(scope="module")
-def executor():
-    with R.Executor(nthread=2) as ex:
-        yield ex
-
-
 def test_control_sequence_phases():
     w, c = K.side_power_grasp((0, 0), CAN[0], 0.095)
     t = R.Timing()

@@ -19,19 +19,12 @@ from pipeline.grasping.generative import transfer as XFER  # noqa: E402
 from pipeline.grasping.generative.surface import SurfaceCloud  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
-from pipeline.sim import rollout as R  # noqa: E402
 from tests.helpers import gm as GMH  # noqa: E402
 
 CAN = (0.033, 0.06)
 BIG = (0.033 * 1.1, 0.06 * 1.1)  # 10 % larger in every dimension
 DEMO_EYE = (0.55, 0.25, 0.45)
 FAST = G.GMParams(n_seeds=3000, anneal_steps=(4, 8), query_kernels=1000)
-
-
-@pytest.fixture(scope="module")
-def executor():
-    with R.Executor(nthread=2) as ex:
-        yield ex
 
 
 @pytest.fixture(scope="module")

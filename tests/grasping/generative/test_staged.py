@@ -20,7 +20,6 @@ from pipeline.grasping.generative import staged as ST  # noqa: E402
 from pipeline.grasping.generative import transfer as XFER  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
-from pipeline.sim import rollout as R  # noqa: E402
 from tests.helpers import gm as GMH  # noqa: E402
 
 CAN = (0.033, 0.06)
@@ -28,11 +27,10 @@ FAST = G.GMParams(n_seeds=3000, anneal_steps=(4, 12), query_kernels=1000, neighb
 
 
 @pytest.fixture(scope="module")
-def setup():
+def setup(executor):
     """Two models (a side power grasp of a can from two views) and a 10 % larger can's cloud."""
-    with R.Executor(nthread=2) as ex:
-        w, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
-        d, ok = GMH.record_demonstration(GMH.primitive_scene("can", CAN), w, c, ex, "power_wrap")
+    w, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
+    d, ok = GMH.record_demonstration(GMH.primitive_scene("can", CAN), w, c, executor, "power_wrap")
     assert ok
     scene = GMH.primitive_scene("can", CAN, with_hand=False)
     models = [
