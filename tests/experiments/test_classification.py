@@ -85,10 +85,13 @@ def test_every_method_separates_bars(methods):
         hog=HOG,
         cnn=CNN,
     )
-    res = compare("bars", Inputs(imgs, labels, split, feats), params, seed=3)
+    # The median over three seeds: one seed's draw of the training rows (and the CNN's trajectory) can sit at the
+    # bound (measured, seeds 0-4: chop 1, 1, 1, 1, 0.875; cnn 0.975, 0.975, 1, 1, 0.9; HOG and pixels 1.0 each).
+    runs = [compare("bars", Inputs(imgs, labels, split, feats), params, seed=s) for s in (3, 0, 1)]
+    res = runs[0]
     assert len(res) == 2 * len(methods)
     assert (res.groupby("method").n_test.first() == 20).all()
-    acc = res.groupby("method").accuracy.mean()
+    acc = pd.concat([r.groupby("method").accuracy.mean() for r in runs], axis=1).median(axis=1)
     assert (acc >= 0.9).all(), acc
     summary = summarise(res)
     assert set(summary.method) == set(methods) and (summary.repeats == 2).all()

@@ -46,7 +46,7 @@ def test_pick_images_is_stratified_seeded_and_inside_each_split():
 def test_run_learns_with_and_without_or_grouping():
     meta, images = silhouettes(48)
     picks = or_ablation.pick_images(meta, 24, 24, np.random.default_rng(1))
-    base = Params(beam=10, max_size=3, num_best=10, max_layers=3, or_threshold=10.0, seed=3)  # groups every part
+    base = Params(beam=20, max_size=3, num_best=20, max_layers=3, or_threshold=10.0, seed=3)  # groups every part
     logged = []
     df = or_ablation.run(meta, images, picks, base, [1, 3], "toy", logged.append)
     assert df.columns.tolist() == [
@@ -59,15 +59,17 @@ def test_run_learns_with_and_without_or_grouping():
     assert (on.labels < on.parts).all()  # a loose threshold puts parts together
     for acc in (off.accuracy.to_numpy(), on.accuracy.to_numpy()):
         assert 0 <= acc[0] <= 1 and acc[1] == 1.0  # top-3 of three classes always holds the true one
-    assert off.accuracy.iloc[0] > 1 / 3  # better than chance on three easy classes
+    # A beam and selection of 20 learn the three classes by a wide margin on every seed measured (top-1 without OR
+    # nodes, seeds 0-4: 0.96, 1, 1, 1, 1; a beam of 10 gave 0.33-0.67, at chance for seed 0)
+    assert off.accuracy.iloc[0] >= 0.8, off.accuracy.tolist()
     pd.testing.assert_frame_equal(df, or_ablation.run(meta, images, picks, base, [1, 3], "toy"))
     # the score comes from what was learned: trained with every training label moved to the next class, the run
-    # without OR nodes (the one above chance) names the wrong class
+    # without OR nodes names the wrong class
     rotated = meta.copy()
     tr = picks["train"]
     rotated.loc[tr, "label"] = (rotated.loc[tr, "label"] + 1) % 3
     wrong = or_ablation.run(rotated, images, picks, base, [1], "toy")
-    assert wrong.accuracy.iloc[0] < 1 / 3 < off.accuracy.iloc[0], wrong.accuracy.tolist()
+    assert wrong.accuracy.iloc[0] < 1 / 3, wrong.accuracy.tolist()  # measured, seeds 0-4: 0.04 at most
     assert "Section 3.4.4" in or_ablation.title("toy")
 
 
