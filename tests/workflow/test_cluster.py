@@ -120,32 +120,74 @@ def test_an_undeclared_input_or_output_fails_the_job(tmp_path):
 GPU_RULES = {"pretrain_backbone", "train", "predict"}  # the evaluative networks (5.3) run on GPUs at scale
 GPU_KEYS = {
     "slurm": {"gres": "gpu:1", "slurm_partition": "gpu"},
-    "kubernetes": {"gpu": 1, "gpu_manufacturer": "nvidia"},
+    "kubernetes": {"gpu": "1", "gpu_manufacturer": "nvidia"},
 }
-
-
-@pytest.mark.parametrize(
-    "profile,plugin",
-    [("slurm", "slurm"), ("kubernetes", "kubernetes")],
+# The rules carry `message:`, so a dry run prints one line per job and no resources; this runs the same CLI with
+# Snakemake's own job block (rule name, ..., `resources:`) printed for every job instead.
+JOB_BLOCKS = (
+    "import snakemake.logging as L; "
+    "L.DefaultFormatter.format_job_info = lambda self, msg: chr(10).join(self._format_job_info(msg)); "
+    "from snakemake.cli import main; main()"
 )
-def test_cluster_profiles_dry_run_the_thesis_dag(tmp_path, profile, plugin):
-    """The pinned plugins are installed (scripts/setup.sh), so a missing one fails here; the profile's per-rule
-    resources name real rules and give the networks' rules their GPU; the thesis DAG dry-runs through it."""
-    import importlib
 
+
+def dry_run_jobs(*args: str, cwd: Path) -> str:
+    """The dry run's output with every job's block."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-c", JOB_BLOCKS, "-s", str(ROOT / "Snakefile"), "-d", str(cwd), "-n", *args]
+    proc = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=1800)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-6000:]
+    return out
+
+
+def job_resources(out: str) -> list[tuple[str, dict[str, str]]]:
+    """(rule, resources) of every job block in a dry run's output: what the executor would receive."""
+    jobs = []
+    for block in re.split(r"^(?=(?:local)?(?:rule|checkpoint) \w+:$)", out, flags=re.M)[1:]:
+        rule = re.match(r"(?:local)?(?:rule|checkpoint) (\w+):", block).group(1)
+        res = re.search(r"^    resources: (.*)$", block, re.M)
+        items = res.group(1).split(", ") if res else []
+        jobs.append((rule, dict(kv.split("=", 1) for kv in items)))
+    return jobs
+
+
+def assert_gpu_reaches_the_networks_only(jobs: list[tuple[str, dict[str, str]]], gpu: dict[str, str]) -> None:
+    for rule, res in jobs:
+        if rule in GPU_RULES:
+            assert gpu.items() <= res.items(), (rule, res)
+        else:
+            assert not any(res.get(k) == v for k, v in gpu.items()), (rule, res)
+
+
+def test_every_profiles_set_resources_name_real_rules(tmp_path):
+    """A misspelt rule in a profile's set-resources would silently give no job its resources."""
     import yaml
 
-    importlib.import_module(f"snakemake_executor_plugin_{plugin}")
-    settings = yaml.safe_load((ROOT / "profiles" / profile / "config.yaml").read_text())
     rules = set(run_snakemake("--list-rules", cwd=tmp_path).stdout.split())
-    assert set(settings["set-resources"]) <= rules, set(settings["set-resources"]) - rules
-    for rule in GPU_RULES:
-        assert GPU_KEYS[profile].items() <= settings["set-resources"][rule].items(), (rule, settings["set-resources"])
+    assert GPU_RULES | {"rollout", "generate_grasps"} <= rules
+    profiles = sorted((ROOT / "profiles").glob("*/config.yaml"))
+    assert {p.parent.name for p in profiles} >= {"slurm", "kubernetes", "cluster-generic-local", "laptop"}
+    for path in profiles:
+        named = set(yaml.safe_load(path.read_text()).get("set-resources", {}))
+        assert named <= rules, (path.parent.name, named - rules)
+
+
+@pytest.mark.parametrize("profile,plugin", [("slurm", "slurm"), ("kubernetes", "kubernetes")])
+def test_cluster_profiles_dry_run_the_thesis_dag(tmp_path, profile, plugin):
+    """The pinned plugins are installed (scripts/setup.sh), so a missing one fails here, never skips; the thesis DAG
+    dry-runs through the profile, and every job of the networks' rules, and no other, gets the profile's GPU."""
+    import importlib
+
+    importlib.import_module(f"snakemake_executor_plugin_{plugin}")
     thesis = str(ROOT / "profiles" / "thesis.yaml")
-    proc = run_snakemake(
-        "-n", "all", "--profile", str(ROOT / "profiles" / profile), "--configfile", thesis, cwd=tmp_path
-    )
-    out = proc.stdout + proc.stderr
+    out = dry_run_jobs("all", "--profile", str(ROOT / "profiles" / profile), "--configfile", thesis, cwd=tmp_path)
     counts = dict(re.findall(r"^(\w+)\s+(\d+)$", out, re.M))
     assert GPU_RULES | {"rollout", "generate_grasps"} <= counts.keys(), counts
     assert int(counts["rollout"]) == int(counts["generate_grasps"]) >= 900  # the thesis's shards
+    jobs = job_resources(out)
+    listed = {}
+    for rule, _ in jobs:
+        listed[rule] = listed.get(rule, 0) + 1
+    assert listed == {r: int(n) for r, n in counts.items() if r != "total"}, "one job block per job"
+    assert_gpu_reaches_the_networks_only(jobs, GPU_KEYS[profile])
