@@ -11,6 +11,8 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -19,6 +21,8 @@ from snakemake.utils import update_config
 from pipeline import __version__
 from pipeline.config import validate_config
 from pipeline.core.formats import read_metadata
+from pipeline.sim import rollout as R
+from pipeline.sim import stages as SS
 from tests.conftest import ROOT, run_snakemake, workflow_dag
 from tests.helpers.tables import assert_same_table
 
@@ -149,6 +153,62 @@ def test_smoke_dag_writes_every_artifact(smoke_runs):
             bad.append(f"{rel}: pipeline metadata {meta}")
     assert not bad, "\n".join(bad)
     assert len(hashes) == 1, f"one run, one config: config hashes {hashes}"
+
+
+def assert_grasps_succeed_and_every_outcome_is_counted(two: Path) -> None:
+    """Across every grasp the smoke DAG executes (GM's training and test rollouts, the random source's, the trial's
+    picks) at least one succeeds, and every outcome reaches the tables counted from it: the dataset keeps exactly
+    the counted, not dropped ones with their labels, Table 5.2's counts are the rollouts'. The demonstrator (the
+    same executor, scripted grasps) lifts something too. Measured here: 1 success of 24 executed (GM training),
+    32 of the demonstrator's 64 attempts."""
+    res = two / "results" / "grasping"
+
+    def cat(pattern: str) -> pd.DataFrame:
+        return pd.concat([pd.read_parquet(p) for p in sorted(res.glob(pattern))], ignore_index=True)
+
+    rollouts = {"gm_train": cat("rollouts/train/*.parquet"), "gm_test": cat("rollouts/test/*.parquet"),
+                "random_test": cat("baseline/rollouts/test/*.parquet"), "trial": cat("paired/shards/*[0-9].parquet")}  # fmt: skip
+    for name, r in rollouts.items():
+        assert len(r) and set(r["outcome"]) <= set(R.OUTCOMES), (name, set(r["outcome"]))
+        assert (r["success"] == (r["outcome"] == "success")).all(), name
+        flagged = r["table_collision"] | r["start_contact"] | r["outcome"].isin(["unstable", "invalid"])
+        assert (r["counted"] == ~flagged).all(), name
+    assert sum(int(r["success"].sum()) for r in rollouts.values()) >= 1, "no executed grasp succeeds"
+    demos = pd.read_parquet(res / "demo_attempts.parquet")
+    assert demos["success"].sum() >= len(demos) // 4, demos["outcome"].value_counts()
+    for split in ("train", "test"):
+        r = rollouts[f"gm_{split}"]
+        kept = r[r["counted"] & (r["outcome"] != "dropped")]
+        g = pd.read_parquet(res / "dataset" / f"{split}.parquet", columns=["scene_id", "candidate_id", "label"])
+        j = g.merge(kept, on=["scene_id", "candidate_id"], how="outer", validate="one_to_one", indicator=True)
+        assert (j["_merge"] == "both").all(), f"{split}: dataset rows are not exactly the kept rollouts"
+        assert (j["label"] == j["success"].astype(int)).all(), split
+        counts = json.loads(read_metadata(res / "dataset" / f"{split}.parquet")["counts"])
+        assert (counts["executed"], counts["kept"]) == (len(r), len(kept)), (split, counts)
+    total = pd.read_parquet(res / "evaluation" / "generative.parquet").set_index("class_name").loc["Total"]
+    for method, r in (("gm", rollouts["gm_test"]), ("random", rollouts["random_test"])):
+        got = [int(total[f"{method}_{k}"]) for k in ("executed", "counted", "successes")]
+        assert got == [len(r), int(r["counted"].sum()), int((r["counted"] & r["success"]).sum())], (method, got)
+
+
+def test_smoke_grasps_succeed_and_every_outcome_is_counted(smoke_runs):
+    assert_grasps_succeed_and_every_outcome_is_counted(smoke_runs[0])
+
+
+def test_smoke_demonstrations_replayed_by_the_rollout_stage_lift_their_objects(smoke_runs, tmp_path):
+    """The rollout stage's body (`stages.run_rollouts`: the scene built from its row and mesh, the candidate
+    unpacked, the executor with the profile's timing and early exit) on the smoke run's own demonstrations: grasps
+    that lifted their objects in the demonstrator lift them again. The smoke rollouts alone succeed too rarely to
+    tell a broken stage (1 of 24); these succeed by construction (measured: 4 of 4, 3.5 s under load)."""
+    two = smoke_runs[0]
+    demos = pd.read_parquet(two / "results" / "grasping" / "demos.parquet")
+    found = demos[demos["found"].astype(bool)].reset_index(drop=True)
+    assert len(found) >= 2, demos["found"].tolist()
+    cands = pd.DataFrame({"scene_id": found["scene_id"], "candidate_id": np.arange(len(found), dtype=np.int32),
+                          "waypoints": found["waypoints"], "close_ctrl": found["close_ctrl"],
+                          "grasp_type": found["grasp_type"], "source": "demo", "view": np.zeros(len(found), np.int32)})  # fmt: skip
+    out = SS.run_rollouts(found, cands, smoke_config()["sim"], tmp_path / "replay.mcap", root=two)
+    assert out["counted"].all() and (out["outcome"] == "success").mean() >= 0.75, out[["scene_id", "outcome"]]
 
 
 def test_second_run_has_nothing_to_do(smoke_runs):
