@@ -10,6 +10,7 @@ group, SIGKILL: no Python cleanup) and then runs `snakemake --rerun-incomplete` 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -226,6 +227,10 @@ def killed_and_whole(tmp_path_factory):
     rollout_mcap = killed / MCAP
     _kill_midway(killed, ROLL, lambda: bool(partial_files(rollout_mcap)))
     assert partial_files(rollout_mcap), "the killed rollout left its temp file"
+    left = {p.name for p in rollout_mcap.parent.iterdir()}
+    # What a rerun would do for the killed shard and the training side beside it (the dataset needs the
+    # training shard's rollouts, which are whole): the killed rollout alone.
+    plan = run_snakemake("-n", "--cores", "2", "--rerun-incomplete", ROLL, UPSTREAM[1], *_args(killed), cwd=killed)
     _kill_midway(killed, WEIGHTS, lambda: _epochs_logged(killed) >= 3)
     after = load_torch(killed / CKPT)["epoch"]
     assert 1 <= after < EPOCHS, after
@@ -233,7 +238,7 @@ def killed_and_whole(tmp_path_factory):
     resumed_log = (killed / "logs" / "train" / "em1.log").read_text()
 
     run_snakemake("--cores", "2", ROLL, WEIGHTS, *_args(whole), cwd=whole)
-    return killed, whole, after, resumed_log
+    return killed, whole, after, resumed_log, left, plan.stdout
 
 
 def _same_table(a: Path, b: Path) -> None:
@@ -243,11 +248,21 @@ def _same_table(a: Path, b: Path) -> None:
 
 @pytest.mark.dag
 def test_killed_rollout_rerun_equals_an_uninterrupted_run(killed_and_whole):
-    killed, whole, _, _ = killed_and_whole
+    killed, whole, _, _, _, _ = killed_and_whole
     _same_table(killed / ROLL, whole / ROLL)
     assert len(read_parquet(whole / ROLL)) == 16  # two test scenes, eight candidates each
     assert list(read_mcap(killed / MCAP)) == list(read_mcap(whole / MCAP))
     assert not [p for p in (killed / "results").rglob("*") if ".partial-" in p.name], "temp files removed"
+
+
+@pytest.mark.dag
+def test_a_killed_rollout_leaves_only_temp_files_and_the_rerun_plans_it_alone(killed_and_whole):
+    _, _, _, _, left, plan = killed_and_whole
+    assert not left & {"0.parquet", "0.mcap"}, f"a killed job leaves no final name: {left}"
+    assert left and all(".partial-" in name for name in left), left
+    stats = plan.split("Job stats:")[1] if "Job stats:" in plan else ""
+    jobs = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\w+)\s+(\d+)$", stats, re.M)}
+    assert jobs == {"rollout": 1, "total": 1}, plan
 
 
 @pytest.mark.dag
@@ -256,7 +271,7 @@ def test_killed_training_resumes_from_its_checkpoint_and_equals_an_uninterrupted
     from pipeline.grasping.evaluative import model_files as MF
     from pipeline.grasping.evaluative import training as TRN
 
-    killed, whole, after, resumed_log = killed_and_whole
+    killed, whole, after, resumed_log, _, _ = killed_and_whole
     assert f"em1: resuming from {CKPT} after epoch {after}" in resumed_log, resumed_log[-2000:]
     assert f"em1 epoch {after}/{EPOCHS}" not in resumed_log and f"em1 epoch {after + 1}/{EPOCHS}" in resumed_log
     _same_table(killed / TRAIN_LOG, whole / TRAIN_LOG)
