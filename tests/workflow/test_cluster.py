@@ -173,18 +173,22 @@ def test_every_profiles_set_resources_name_real_rules(tmp_path):
         assert named <= rules, (path.parent.name, named - rules)
 
 
-@pytest.mark.parametrize("profile,plugin", [("slurm", "slurm"), ("kubernetes", "kubernetes")])
-def test_cluster_profiles_dry_run_the_thesis_dag(tmp_path, profile, plugin):
-    """The pinned plugins are installed (scripts/setup.sh), so a missing one fails here, never skips; the thesis DAG
+# The thesis's DAG (900 rollout shards) through one profile; the default DAG through the other, which proves the same
+# mapping of resources to jobs at a third of the dry run's cost (the thesis DAG's dry run alone: tests/reporting).
+@pytest.mark.parametrize(
+    "profile,plugin,config,min_shards", [("slurm", "slurm", "thesis.yaml", 900), ("kubernetes", "kubernetes", None, 6)]
+)
+def test_cluster_profiles_dry_run_the_dag(tmp_path, profile, plugin, config, min_shards):
+    """The pinned plugins are installed (scripts/setup.sh), so a missing one fails here, never skips; the DAG
     dry-runs through the profile, and every job of the networks' rules, and no other, gets the profile's GPU."""
     import importlib
 
     importlib.import_module(f"snakemake_executor_plugin_{plugin}")
-    thesis = str(ROOT / "profiles" / "thesis.yaml")
-    out = dry_run_jobs("all", "--profile", str(ROOT / "profiles" / profile), "--configfile", thesis, cwd=tmp_path)
+    configs = ["--configfile", str(ROOT / "profiles" / config)] if config else []
+    out = dry_run_jobs("all", "--profile", str(ROOT / "profiles" / profile), *configs, cwd=tmp_path)
     counts = dict(re.findall(r"^(\w+)\s+(\d+)$", out, re.M))
     assert GPU_RULES | {"rollout", "generate_grasps"} <= counts.keys(), counts
-    assert int(counts["rollout"]) == int(counts["generate_grasps"]) >= 900  # the thesis's shards
+    assert int(counts["rollout"]) == int(counts["generate_grasps"]) >= min_shards  # one job per shard
     jobs = job_resources(out)
     listed = {}
     for rule, _ in jobs:

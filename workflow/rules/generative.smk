@@ -47,7 +47,7 @@ rule demonstrate:
 # (pipeline/grasping/evaluation/demo_check.py; docs/demonstration.md, "Checked under pose noise").
 rule demo_check:
     input:
-        **SIM_OBJECTS,
+        **(dag.split_object_inputs(rules, checkpoints, "train") or SIM_OBJECTS),
         demos=rules.demonstrate.output.demos,
     output:
         table=f"{GM}/demo_check/demo_check.parquet",
@@ -66,6 +66,7 @@ rule demo_check:
     params:
         sim=dag.grasping_sim_params(config, "demo_check"),
         grasping=dag.grasping_params(config, "demo_check"),
+        objects=dag.split_objects_param(rules, checkpoints, "train"),
     message:
         "grasping: the 10 demonstrations re-executed under pose noise (5.2.5)"
     script:
