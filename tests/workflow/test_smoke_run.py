@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ from snakemake.utils import update_config
 from pipeline import __version__
 from pipeline.config import validate_config
 from pipeline.core.formats import read_metadata
+from pipeline.core.mcap import mcap_summary
 from pipeline.sim import rollout as R
 from pipeline.sim import stages as SS
 from tests.conftest import ROOT, run_snakemake, workflow_dag
@@ -113,14 +115,29 @@ def test_dry_run_builds_the_dag(tmp_path, profile):
     assert "prepare_shapes" in proc.stdout
 
 
+def threaded_rules() -> list[str]:
+    """The rules whose `threads:` is a config value (capped by --cores), `use rule` copies included: the only jobs
+    whose work --cores can reach. Every other rule runs one thread whatever --cores is."""
+    text = "".join(p.read_text() for p in sorted((ROOT / "workflow" / "rules").glob("*.smk")))
+    blocks = re.split(r"^(?=(?:use )?rule \w+)", text, flags=re.M)
+    found = {
+        m.group(1) for b in blocks if (m := re.match(r"rule (\w+):", b)) and re.search(r"^    threads: (?!1$)", b, re.M)
+    }
+    found |= {m.group(2) for b in blocks if (m := re.match(r"use rule (\w+) as (\w+)", b)) and m.group(1) in found}
+    return sorted(found)
+
+
 @pytest.fixture(scope="module")
 def smoke_runs(tmp_path_factory):
     two = tmp_path_factory.mktemp("cores2")
-    one = tmp_path_factory.mktemp("cores1")
     first = run_snakemake("--cores", "2", "all", "--configfile", SMOKE, cwd=two)
     again = run_snakemake("--cores", "2", "all", "--configfile", SMOKE, cwd=two)
-    run_snakemake("--cores", "1", "all", "--configfile", SMOKE, cwd=one)
-    return two, one, first, again
+    # The --cores 1 run: a copy of the run whose threaded jobs, and everything downstream of them, run again with
+    # one thread (Part I and the objects, single-threaded either way, are not redone: that halves its cost).
+    one = tmp_path_factory.mktemp("cores1") / "run"
+    shutil.copytree(two, one, symlinks=True)
+    redo = run_snakemake("--cores", "1", "all", "--configfile", SMOKE, "--forcerun", *threaded_rules(), cwd=one)
+    return two, one, first, again, redo
 
 
 def tables(folder: Path) -> dict[str, Path]:
@@ -128,7 +145,7 @@ def tables(folder: Path) -> dict[str, Path]:
 
 
 def test_smoke_dag_writes_every_artifact(smoke_runs):
-    two, _, _, _ = smoke_runs
+    two = smoke_runs[0]
     config, results = smoke_config(), two / "results"
     for name in config["shapes"]["datasets"]:
         assert (results / "shapes" / name / "contact_sheet.png").stat().st_size > 1000, name
@@ -153,6 +170,10 @@ def test_smoke_dag_writes_every_artifact(smoke_runs):
             bad.append(f"{rel}: pipeline metadata {meta}")
     assert not bad, "\n".join(bad)
     assert len(hashes) == 1, f"one run, one config: config hashes {hashes}"
+    for split, shard in dag.sim_shards(config):  # every rollout shard: its statistics and a non-empty MCAP log
+        rel = f"grasping/rollouts/{split}/{shard}"
+        assert read_metadata(results / f"{rel}.parquet")["summary"], rel
+        assert sum(mcap_summary(results / f"{rel}.mcap").values()) > 0, rel
 
 
 def assert_grasps_succeed_and_every_outcome_is_counted(two: Path) -> None:
@@ -212,12 +233,14 @@ def test_smoke_demonstrations_replayed_by_the_rollout_stage_lift_their_objects(s
 
 
 def test_second_run_has_nothing_to_do(smoke_runs):
-    _, _, _, again = smoke_runs
+    _, _, _, again, _ = smoke_runs
     assert "Nothing to be done" in again.stdout + again.stderr
 
 
 def test_tables_do_not_depend_on_cores(smoke_runs):
-    two, one, _, _ = smoke_runs
+    two, one, _, _, redo = smoke_runs
+    ran = set(re.findall(r"Rule: (\w+)", redo.stdout + redo.stderr))
+    assert {"rollout", "demonstrate", "train", "paired_trial"} <= ran and "mine_layer" not in ran, sorted(ran)
     t2, t1 = tables(two), tables(one)
     assert t2.keys() == t1.keys()
     for name in t2:
