@@ -744,6 +744,14 @@ properties:
         default: scene_auc
         description: "the training epoch whose weights are kept, and what early stopping follows: `scene_auc`, the validation part's mean within-scene AUC (Mann-Whitney, scenes with both outcomes; what GEA's re-ranking inside a scene and top-1 depend on, 5.5), or `loss`, the weighted validation cross-entropy (Eq. 5.9). The loss trained on is Eq. 5.9's either way; A/B in docs/evaluative.md"
       standardise_grasp: {type: boolean, default: false, description: "train: standardise the grasp vector's 270 waypoint numbers with the training rows' per-feature mean and std (one-hot type left 0/1), stored in the model file and applied on load (prediction, simulated evaluation, trial); false: the raw vector (camera-frame metres, quaternion, radians). Default false: in the paired A/B (3 seeds) it raised EM1's within-scene AUC but lowered EM2's AUC and top-1 (docs/evaluative.md, 'Grasp vector standardisation')"}
+      crop:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "the square of each stored view the networks see (build_dataset and the trial through one function, dataset.network_inputs; pipeline/grasping/evaluative/inputs.py): `centre`, the whole stored image (the render's middle `sim.camera.crop`, 5.3's 460 px), or `object`, `size_m` metres at the object's depth centred on the object's image centroid, the grasp vector's positions then taken about the point the crop's centre sees (docs/evaluative.md, 'The crop')"
+        properties:
+          mode: {type: string, enum: [centre, object], default: centre, description: "centre: the thesis's middle crop; object: a metric square centred on the object"}
+          size_m: {type: number, exclusiveMinimum: 0, default: 0.2, description: "mode object: the crop's side in metres at the object's median depth"}
       val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "share of the training SCENES held out for validation (seeded; no scene on both sides)"}
       balance:
         type: string

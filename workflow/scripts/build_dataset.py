@@ -7,12 +7,14 @@ from pipeline.core.formats import read_parquet
 from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.grasping.evaluative import dataset as DS
+from pipeline.grasping.evaluative import inputs as INP
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split = smk.wildcards.split
 stage = Stage(smk, "build_dataset", split)
 params = smk.params.evaluative
-view_cols = ["scene_id", "view", "reference", "eye", "quat", "image_size", "image"]  # not the clouds: none needed
+# not the clouds: none needed; the camera columns place the object crop
+view_cols = ["scene_id", "view", "reference", "eye", "quat", *INP.CAMERA_COLUMNS, "image_size", "image"]
 read = lambda key, cols=None: pd.concat([read_parquet(p, cols) for p in smk.input[key]], ignore_index=True)  # noqa: E731
 built = DS.build_split(split, read("scenes"), read("views", view_cols), read("candidates"), read("rollouts"),
                       read_parquet(smk.input.catalog), params, stage.rng())  # fmt: skip
@@ -25,7 +27,8 @@ for _, r in built.summary.iterrows():
                    100 * r.success_rate)  # fmt: skip
 meta = dict(counts=c, balance=params["balance"], val_fraction=params["val_fraction"])
 stage.write_parquet(built.grasps, smk.output.grasps, DS.DATASET_SCHEMA, **meta)
-stage.write_parquet(built.views, smk.output.views, DS.DATASET_VIEW_SCHEMA, image_size=params["image_size"])
+crop = INP.crop_params(params["crop"])  # read back by train (into the model file, for the trial)
+stage.write_parquet(built.views, smk.output.views, DS.DATASET_VIEW_SCHEMA, image_size=params["image_size"], crop=crop)
 stage.write_parquet(built.summary, smk.output.summary, DS.SUMMARY_SCHEMA, **meta)
 counts = pd.DataFrame([{"count": k, "grasps": v} for k, v in c.items()])
 notes = [f"Kept: counted by the rollout (no table collision, no contact at waypoint 0, not unstable) and not dropped "

@@ -4,9 +4,10 @@ weights of the epoch with the best validation metric (`evaluative.select_on`: me
 the loss), the per-epoch metrics, the learning curve, and those weights' predictions on the validation part
 (predictions/{model}/val.parquet, with the labels)."""
 
+import json
 from pathlib import Path
 
-from pipeline.core.formats import save_figure
+from pipeline.core.formats import read_metadata, save_figure
 from pipeline.core.stage import Stage
 from pipeline.core.stats import mean_scene_auc
 from pipeline.grasping.evaluation import simulated as SE
@@ -27,8 +28,9 @@ config = TRN.TrainConfig(epochs=p["epochs"], batch_size=p["batch_size"], lr=p["l
                         patience=p["patience"], seed=stage.seed, threads=p["threads"],
                         standardise_grasp=p["standardise_grasp"], select_on=p["select_on"])  # fmt: skip
 state, metrics = TRN.train(model, train, val, config, checkpoint=smk.params.checkpoint, logger=stage.log)
+crop = json.loads(read_metadata(smk.input.views).get("crop", "null"))  # build_dataset's; the trial crops with it
 MF.save_model(model, smk.output.weights, train_grasps=len(train), val_grasps=len(val), init=p["init"],
-              standardise_grasp=p["standardise_grasp"])  # fmt: skip
+              standardise_grasp=p["standardise_grasp"], crop=crop)  # fmt: skip
 stage.write_parquet(metrics, smk.output.table, model=model_name, spec=spec.to_dict(), train_grasps=len(train),
                     train_successes=int(train.label.sum()), val_grasps=len(val), val_successes=int(val.label.sum()))  # fmt: skip
 save_figure(SE.learning_curve_figure(metrics, f"{model_name} ({p['init']}, width {p['width']}, {p['image_size']} px)"),

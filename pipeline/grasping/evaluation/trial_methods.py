@@ -60,22 +60,24 @@ def network_ranker(predict: Callable[[Any, Any], np.ndarray], model: Any, to_dat
 RANKERS: dict[str, Ranker] = {"gm": rank_gm, "random": rank_random}
 
 
-def trial_data(cands: pd.DataFrame, view: Mapping[str, Any], image_size: int) -> Any:
-    """The evaluative networks' input for one scene's candidates: a `GraspData` (pipeline.grasping.evaluative.dataset) whose
-    one image is the reference view's colourised image (resized to the network's input as the dataset resizes) and
-    whose grasp vectors are the candidates in that camera's frame with their one-hot type (5.3); labels unknown."""
+def trial_data(
+    cands: pd.DataFrame, view: Mapping[str, Any], image_size: int, crop: Mapping[str, Any] | None = None
+) -> Any:
+    """The evaluative networks' input for one scene's candidates: a `GraspData` (pipeline.grasping.evaluative.dataset)
+    of the reference view's colourised image and the candidates' grasp vectors in that view, made by the dataset's
+    own `network_inputs` (the same crop, resize and camera frame as build_dataset; `crop`: the model file's, None:
+    the middle crop); labels unknown."""
     from pipeline.grasping.evaluative import dataset as DS
+    from pipeline.grasping.evaluative import inputs as INP
 
     w, _ = K.unpack(cands)
     n = len(cands)
-    image = DS.resize_images(SV.decode_image(view)[None], int(image_size))
     eye = np.broadcast_to(np.asarray(view["eye"], float), (n, 3))
     quat = np.broadcast_to(np.asarray(view["quat"], float), (n, 4))
-    grasp = (
-        DS.grasp_vectors(w.reshape(n, -1), eye, quat, DS.grasp_type_indices(cands))
-        if n
-        else np.zeros((0, DS.GRASP_DIM), np.float32)
-    )
+    crop, cams = INP.crop_params(crop), INP.camera_columns(view)
+    wps = w.reshape(n, -1) if n else np.zeros((0, DS.GRASP_DIM - DS.NTYPES))
+    types, index = DS.grasp_type_indices(cands), np.zeros(n, np.int64)
+    image, grasp = DS.network_inputs(SV.decode_image(view)[None], cams, wps, eye, quat, types, index, image_size, crop)
     cls = {c: i for i, c in enumerate(getattr(DS, "CLASSES", ()))}
     return DS.GraspData(
         images=image,
@@ -100,7 +102,9 @@ def network_rankers(weights: Mapping[str, str | Path], log: logging.Logger = LOG
     out = {}
     for method, path in weights.items():
         model = MF.load_model(path)
-        size = int(model.spec.image_size)
-        out[method] = network_ranker(TRN.predict, model, lambda c, v, size=size: trial_data(c, v, size))
+        size, crop = int(model.spec.image_size), getattr(model, "crop", None)
+        out[method] = network_ranker(
+            TRN.predict, model, lambda c, v, size=size, crop=crop: trial_data(c, v, size, crop)
+        )
         log.info("%s ranks with %s (%s, %d px input)", method, model.spec.name, path, size)
     return out

@@ -36,6 +36,7 @@ import pyarrow as pa
 
 from pipeline.core import transforms as T
 from pipeline.core.formats import read_parquet
+from pipeline.grasping.evaluative import inputs as INP
 from pipeline.grasping.generative.grasp_types import GRASP_TYPE_NAMES
 from pipeline.objects.classes import CLASSES
 from pipeline.sim import candidates as K
@@ -173,7 +174,21 @@ def grasp_vectors(waypoints: np.ndarray, eye: np.ndarray, cam_quat: np.ndarray, 
     thesis's, moved to each grasp's camera frame (eye, cam_quat (N, 3/4)), flattened, then the one-hot type."""
     w = H.to_thesis_order(np.asarray(waypoints, float).reshape(-1, NWAYPOINTS, WAYPOINT_DIM))
     cam = to_camera_frame(w, np.asarray(eye, float)[:, None], np.asarray(cam_quat, float)[:, None])
-    return np.concatenate([cam.reshape(len(w), -1), one_hot(type_index)], axis=1).astype(np.float32)
+    return np.concatenate([cam.reshape(len(w), NWAYPOINTS * WAYPOINT_DIM), one_hot(type_index)], axis=1).astype(
+        np.float32
+    )
+
+
+def network_inputs(images, cams, waypoints, eye, quat, type_index, view_index, size: int, crop: Mapping[str, Any]):
+    """The networks' inputs, one function for the dataset and the trial: uint8 (V, size, size, 3) views cropped by
+    `crop` (pipeline.grasping.evaluative.inputs; `cams`: the views' camera columns) and the (N, 280) `grasp_vectors`
+    of grasp i seen in view `view_index[i]` (pose eye[i], quat[i]), positions about the crop's camera-frame point."""
+    top, left, side, origin = INP.crop_boxes(images, cams, crop)
+    vec = grasp_vectors(waypoints, eye, quat, type_index)
+    if len(vec):
+        cols = (np.arange(NWAYPOINTS)[:, None] * WAYPOINT_DIM + np.arange(3)).ravel()  # every waypoint's position
+        vec[:, cols] -= np.tile(origin[np.asarray(view_index, np.int64)], NWAYPOINTS).astype(np.float32)
+    return INP.crop_images(images, top, left, side, int(size)), vec
 
 
 # ----------------------------------------------------------------------------------------------
@@ -250,45 +265,29 @@ def balance(label: np.ndarray, method: str, rng: np.random.Generator) -> tuple[n
 # ----------------------------------------------------------------------------------------------
 # Building a split
 # ----------------------------------------------------------------------------------------------
-def resize_images(images: np.ndarray, size: int) -> np.ndarray:
-    """uint8 (V, S, S, 3) to (V, size, size, 3): block means when S is a multiple of size (the downsampling of 5.3
-    again), PIL's antialiased bilinear otherwise."""
-    v, s = images.shape[:2]
-    if s == size:
-        return images
-    if s % size == 0:
-        f = s // size
-        blocks = images.reshape(v, size, f, size, f, 3).astype(np.float32).mean(axis=(2, 4))
-        return np.clip(np.rint(blocks), 0, 255).astype(np.uint8)
-    from PIL import Image
-
-    return np.stack([np.asarray(Image.fromarray(im).resize((size, size), Image.BILINEAR)) for im in images])
-
-
 def _class_index(names: pd.Series) -> np.ndarray:
     lookup = {c: i for i, c in enumerate(CLASSES)}
     return names.map(lambda c: lookup.get(str(c), -1)).to_numpy(np.int64)
 
 
-def build_views(views: pd.DataFrame, scenes: pd.DataFrame, image_size: int) -> pd.DataFrame:
-    """DATASET_VIEW_SCHEMA rows: every scene view (view >= 0; the fixed robot camera is not a training view) once,
-    its image resized to `image_size`, with its object's class."""
+def build_views(views: pd.DataFrame, scenes: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray]:
+    """DATASET_VIEW_SCHEMA rows but the image: every scene view (view >= 0; the fixed robot camera is not a training
+    view) once, with its object's class and camera columns, and their stored images (V, S, S, 3)."""
     v = views[views["view"] >= 0].merge(
         scenes[["scene_id", "object_id", "class_name"]], on="scene_id", how="inner", validate="many_to_one"
     )
     v = v.sort_values(["scene_id", "view"], kind="stable").reset_index(drop=True)
     sizes = v["image_size"].astype(int).unique()
-    out = v[["scene_id", "view", "object_id", "class_name"]].copy()
+    if len(sizes) > 1:
+        raise ValueError(f"views stored at several sizes: {sorted(sizes)}")
+    s = int(sizes[0]) if len(sizes) else 0
+    stack = np.empty((len(v), s, s, 3), np.uint8)
+    for i, b in enumerate(v["image"]):
+        stack[i] = np.frombuffer(b, np.uint8).reshape(s, s, 3)
+    cams = [c for c in INP.CAMERA_COLUMNS if c in v]  # the object crop needs them; the middle crop does not
+    out = v[["scene_id", "view", "object_id", "class_name", *cams]].copy()
     out["class_index"] = _class_index(v["class_name"])
-    out["image_size"] = int(image_size)
-    images = []
-    for s in sizes:  # one stack per stored size (one in practice)
-        sel = np.flatnonzero(v["image_size"].to_numpy() == s)
-        stack = np.stack([np.frombuffer(b, np.uint8).reshape(s, s, 3) for b in v["image"].iloc[sel]])
-        images += list(zip(sel, resize_images(stack, int(image_size)), strict=True))
-    images.sort(key=lambda t: t[0])
-    out["image"] = [np.ascontiguousarray(im).tobytes() for _, im in images]
-    return out
+    return out, stack
 
 
 @dataclass
@@ -320,8 +319,8 @@ def build_split(
     rng: np.random.Generator,
 ) -> BuiltSplit:
     """One split of the dataset (module docstring). `params`: the `evaluative` keys image_size, val_fraction,
-    balance, score_view. The training split is divided by scene into train / val, and both parts are balanced by
-    `params["balance"]` (val too, so early stopping sees the loss being trained); test is left as collected, each
+    balance, score_view, and crop (inputs.crop_params; images and grasp vectors from `network_inputs`). The
+    training split is divided by scene into train / val, and both parts are balanced by `params["balance"]` (val too, so early stopping sees the loss being trained); test is left as collected, each
     grasp in its scene's reference view (`score_view: reference`) or in the view it was assigned (`assigned`).
     Training grasps keep their assigned views: one grasp seen from many sides across the set (5.3.3 step 4)."""
     objects_split = dict(zip(catalog["object_id"].astype(str), catalog["split"].astype(str), strict=False))
@@ -337,6 +336,7 @@ def build_split(
     ex = ex[flags["keep"].to_numpy()].reset_index(drop=True)
     if split == "test" and params["score_view"] == "reference":
         ex["view"] = reference_views(views, ex["scene_id"])
+    table, stack = build_views(views, scenes)
     cams = views[["scene_id", "view", "eye", "quat"]]
     ex = ex.merge(cams, on=["scene_id", "view"], how="inner", validate="many_to_one")
     if len(ex) != counts["kept"]:
@@ -346,7 +346,14 @@ def build_split(
     eye = np.stack(ex["eye"].to_numpy()) if len(ex) else np.zeros((0, 3))
     quat = np.stack(ex["quat"].to_numpy()) if len(ex) else np.zeros((0, 4))
     wps = np.stack(ex["waypoints"].to_numpy()) if len(ex) else np.zeros((0, NWAYPOINTS * WAYPOINT_DIM))
-    vec = grasp_vectors(wps, eye, quat, types)
+    key = pd.MultiIndex.from_frame(table[["scene_id", "view"]].astype({"view": np.int64}))
+    vi = key.get_indexer(pd.MultiIndex.from_frame(ex[["scene_id", "view"]].astype({"view": np.int64})))
+    if (vi < 0).any():
+        raise ValueError(f"{int((vi < 0).sum())} kept grasps' views are not scene views")
+    size = int(params["image_size"])
+    images, vec = network_inputs(
+        stack, INP.camera_columns(table), wps, eye, quat, types, vi, size, INP.crop_params(params.get("crop"))
+    )
     label = (ex["outcome"] == "success").to_numpy(np.int8)
     part = np.full(len(ex), "test" if split == "test" else "train", dtype=object)
     weight = np.ones(len(ex), np.float32)
@@ -380,7 +387,8 @@ def build_split(
             "grasp": list(vec),
         }
     )[keep].reset_index(drop=True)
-    out_views = build_views(views, scenes, int(params["image_size"]))
+    out_views = table[["scene_id", "view", "object_id", "class_name", "class_index"]].assign(image_size=size)
+    out_views["image"] = [np.ascontiguousarray(im).tobytes() for im in images]
     return BuiltSplit(grasps, out_views, summarise(grasps), counts)
 
 

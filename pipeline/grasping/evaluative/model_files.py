@@ -7,7 +7,9 @@ standardised grasp vector (`TrainConfig.standardise_grasp`) also carries the tra
 std (meta["grasp_mean"], meta["grasp_std"]; `networks.grasp_statistics`), which `load_model` sets on the rebuilt
 network, so prediction, the simulated evaluation and the trial all standardise with the training set's numbers.
 A file without them (written before this, or trained on the raw vector) loads with the identity: exactly how it
-was trained.  Checkpoints of the epoch loop
+was trained. meta["crop"] (written by the train stage from the dataset's views file) is the crop the network was
+trained on (`pipeline.grasping.evaluative.inputs`), set as `model.crop` on load, so the trial crops its reference
+view the same way; none in the file: the middle crop. Checkpoints of the epoch loop
 (`pipeline.grasping.evaluative.training`) are sealed the same way.
 """
 
@@ -67,4 +69,5 @@ def load_model(path: str | os.PathLike, device: torch.device | str | None = None
             model.set_grasp_scaling(meta["grasp_mean"], meta["grasp_std"])
         except ValueError as err:
             raise ValueError(f"{path}: bad grasp standardisation in the metadata: {err}") from None
+    model.crop = meta.get("crop")  # the trial's crop (inputs.crop_params; None: the middle crop)
     return model.to(device or "cpu").eval()

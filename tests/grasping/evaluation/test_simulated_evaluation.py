@@ -130,4 +130,6 @@ def test_dag_inputs_follow_the_init_and_the_models():
         "val_fraction": 0.1,
         "balance": "weight",
         "score_view": "reference",
+        # the object crop reads the render's crop and depth range beside the `evaluative.crop` keys
+        "crop": {"mode": "centre", "size_m": 0.2, "render_crop": 460, "depth_range": [0.3, 1.2]},
     }

@@ -115,7 +115,9 @@ def test_trial_scoring_and_prediction_give_the_same_inputs_from_one_file(tmp_pat
     path = MF.save_model(net, tmp_path / "em1.pt")
     data = synthetic_grasp_data(n_views=1, grasps_per_view=6, size=32, seed=6)
     data = dataclasses.replace(data, rows=pd.DataFrame({"scene_id": ["s"] * 6, "candidate_id": range(6)}))
-    monkeypatch.setattr(TM, "trial_data", lambda cands, view, size: data)  # the (candidate, view) -> GraspData step
+    monkeypatch.setattr(
+        TM, "trial_data", lambda cands, view, size, crop: data
+    )  # the (candidate, view) -> GraspData step
     ranker = TM.network_rankers({"gea1": path})["gea1"]
     want = TRN.predict(net, data)
     np.testing.assert_array_equal(ranker(data.rows, None, np.random.default_rng(0)), want)

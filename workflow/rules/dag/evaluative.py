@@ -28,8 +28,9 @@ __all__ = [
 # build_dataset[split] -> pretrain_backbone[model] (init pretrain) -> train[model] -> predict[model, split] ->
 # evaluate_simulation. The `evaluative` keys each script reads:
 EVALUATIVE_KEYS = {
-    # dataset.build_split: params image_size, val_fraction, balance, score_view
-    "build_dataset": ("image_size", "val_fraction", "balance", "score_view"),
+    # dataset.build_split: params image_size, val_fraction, balance, score_view, crop (with the render's camera
+    # crop and depth range: `dataset_camera_params`)
+    "build_dataset": ("image_size", "val_fraction", "balance", "score_view", "crop"),
     # pretraining.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
     "pretrain_backbone": ("width", "image_size", "threads", "pretrain"),
     # evaluative.ModelSpec(width, image_size, init) and training.TrainConfig
@@ -55,8 +56,13 @@ EVALUATIVE_MODELS = ("em1", "em2")
 
 
 def evaluative_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
-    """The `evaluative` keys of EVALUATIVE_KEYS[rule], passed as the rule's `evaluative` param."""
-    return pick(config, "evaluative", EVALUATIVE_KEYS[rule])
+    """The `evaluative` keys of EVALUATIVE_KEYS[rule], passed as the rule's `evaluative` param; build_dataset's
+    `crop` also carries the render's crop and depth range (sim.camera), which the object crop reads."""
+    out = pick(config, "evaluative", EVALUATIVE_KEYS[rule])
+    if "crop" in out:
+        cam = {"render_crop": get(config, "sim.camera.crop"), "depth_range": get(config, "sim.camera.depth_range")}
+        out["crop"] = {**out["crop"], **cam}
+    return out
 
 
 def dataset_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[str, Any]:
