@@ -56,6 +56,8 @@ evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in pipel
   width: 0.125
   image_size: 64
   pretrain: {epochs: 8, max_views: 2000}
+  # crop: the schema's `centre` (the thesis's middle crop); `{mode: object}` centres a 0.18 m square on the object
+  # (the median object 44 instead of 20 of 64 px): paired A/B in docs/evaluative.md, "The crop" (not better on test)
 
 # The paired trial (5.6): the schema's defaults are this profile's (4 shards x 24 = 96 scenes; the thesis's effect,
 # b = 15, c = 5 of 49, needs 82 for 80 % power; 50 GM candidates per scene); docs/trial.md

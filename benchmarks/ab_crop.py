@@ -8,7 +8,8 @@ does (its stage seed), then EM1 / EM2 trained as the train stage trains them (se
 derive_seed(seed, "train", model, "ab", k)) and scored on the validation and test parts: mean within-scene AUC and
 top-1 success (pipeline.grasping.evaluation.diagnostics).
 
-    nice -n 10 python benchmarks/ab_crop.py /work/final [--seeds 3] [--size-m 0.2] [--csv out.csv] [--measure-only]
+    nice -n 10 python benchmarks/ab_crop.py /work/final [--seeds 3] [--first-seed 0] [--size-m 0.18] [--csv out.csv]
+        [--measure-only]
 """
 
 from __future__ import annotations
@@ -101,8 +102,9 @@ def main(argv=None) -> int:
     ap.add_argument("run", type=Path)
     ap.add_argument("--config", type=Path, default=Path(__file__).resolve().parents[1] / "config.yaml")
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-seed", type=int, default=0, help="seed indices first-seed .. first-seed + seeds - 1")
     ap.add_argument("--models", nargs="+", default=["em1", "em2"])
-    ap.add_argument("--size-m", type=float, default=0.2)
+    ap.add_argument("--size-m", type=float, default=0.18)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--csv", type=Path, default=None)
     ap.add_argument("--measure-only", action="store_true")
@@ -145,7 +147,7 @@ def main(argv=None) -> int:
                 )
                 backbones[arm, model] = str(MF.save_state(Path(tmp) / f"{arm}-{model}-bb.pt", state, {}))
                 print(f"pretrained {model} on crop {arm} in {time.monotonic() - t1:.0f} s", flush=True)
-                for k in range(a.seeds):
+                for k in range(a.first_seed, a.first_seed + a.seeds):
                     seed = derive_seed(base, "train", model) if k == 0 else derive_seed(base, "train", model, "ab", k)
                     t1 = time.monotonic()
                     spec = EV.ModelSpec(name=model, width=p["width"], image_size=p["image_size"], init=p["init"])

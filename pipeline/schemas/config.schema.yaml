@@ -748,10 +748,10 @@ properties:
         type: object
         default: {}
         additionalProperties: false
-        description: "the square of each stored view the networks see (build_dataset and the trial through one function, dataset.network_inputs; pipeline/grasping/evaluative/inputs.py): `centre`, the whole stored image (the render's middle `sim.camera.crop`, 5.3's 460 px), or `object`, `size_m` metres at the object's depth centred on the object's image centroid, the grasp vector's positions then taken about the point the crop's centre sees (docs/evaluative.md, 'The crop')"
+        description: "the square of each stored view the networks see (build_dataset and the trial through one function, dataset.network_inputs; pipeline/grasping/evaluative/inputs.py): `centre`, the whole stored image (the render's middle `sim.camera.crop`, 5.3's 460 px), or `object`, `size_m` metres at the object's depth centred on the object's image centroid, the grasp vector's positions then taken about the point the crop's centre sees. Default centre: in the paired A/B (3 seeds) the object crop raised validation AUC but not test AUC or top-1 (docs/evaluative.md, 'The crop')"
         properties:
           mode: {type: string, enum: [centre, object], default: centre, description: "centre: the thesis's middle crop; object: a metric square centred on the object"}
-          size_m: {type: number, exclusiveMinimum: 0, default: 0.2, description: "mode object: the crop's side in metres at the object's median depth"}
+          size_m: {type: number, exclusiveMinimum: 0, default: 0.18, description: "mode object: the crop side in metres at the object median depth (0.18: the median object spans 44 of 64 px, docs/evaluative.md)"}
       val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "share of the training SCENES held out for validation (seeded; no scene on both sides)"}
       balance:
         type: string

@@ -73,7 +73,7 @@ def test_object_extent_is_the_mask_box_sides():
 
 
 def test_crop_config_key_is_validated():
-    assert validate_config({})["evaluative"]["crop"] == {"mode": "centre", "size_m": 0.2}
+    assert validate_config({})["evaluative"]["crop"] == {"mode": "centre", "size_m": 0.18}
     with pytest.raises(ConfigError, match=r"evaluative\.crop\.mode"):
         validate_config({"evaluative": {"crop": {"mode": "tight"}}})
     with pytest.raises(ValueError, match="lacks"):
