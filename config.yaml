@@ -38,7 +38,7 @@ sim:                                  # Sections 5.3.3, 5.4; every key in pipeli
   shards: {train: 4, test: 2}         # 240 scenes: 160 training, 80 test
   scenes_per_shard: 40
   views_per_scene: 20                 # 5.3.3 step 4
-  candidates_per_scene: 20            # test scenes (the thesis's test set: 55 per scene)
+  candidates_per_scene: 55            # test scenes: the thesis's test set stores 54 per scene (5.5); was 20
   training_candidates_per_scene: 100  # 5.3.3 step 3: 10 per grasp type, as the thesis; 16,000 training grasps
                                       # (was 30: 4,800), paid for by early exit and GM's speed (docs/simulation.md)
   candidate_source: gm                # the generative model (5.2); `random` is the baseline (grasping.baseline)
