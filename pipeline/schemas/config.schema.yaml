@@ -719,6 +719,8 @@ properties:
           sweep_inflation: {type: number, default: 0.005, description: "hand spheres grow by this x fraction further out"}
           sweep_weight_gain: {type: number, default: 1.0, description: "and weigh 1 + gain x fraction as much"}
           table_drop: {type: number, default: 0.02, description: "candidates whose hand dips this far below the table are dropped"}
+          table_check: {type: string, enum: [grip, path], default: path, description: "path: also leave out of the selection every survivor whose hand (all collision spheres) comes below table_clearance at any waypoint or with the closing targets (5.5 ignores grasps that touch the table); grip: the objective's table term and table_drop only"}
+          table_clearance: {type: number, default: 0.0, description: "m above the table top the whole hand path must keep (table_check: path)"}
           n_types: {type: integer, default: 10, description: "grasp types of the two-stage selection (5.2.5)"}
           global_fraction: {type: number, default: 0.5, description: "half globally from the top, half spread evenly over the grasp types"}
 

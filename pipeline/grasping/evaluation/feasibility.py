@@ -20,9 +20,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.core import transforms as T
+from pipeline.grasping.generative import support as SP
 from pipeline.sim import candidates as K
-from pipeline.sim import hand as H
 
 
 @dataclass(frozen=True)
@@ -45,22 +44,6 @@ class Feasibility:
         )
 
 
-def approach_poses(waypoints: np.ndarray, close_ctrl: np.ndarray, substeps: int) -> tuple[np.ndarray, ...]:
-    """(K, P, 3) wrist positions, (K, P, 4) quaternions, (K, P, 20) actuator targets along the approach: each
-    waypoint, `substeps` poses between consecutive ones (linear; nlerp), and the closing configuration."""
-    w = np.asarray(waypoints, float)
-    a = (np.arange(substeps + 1) / (substeps + 1))[None, None, :, None]
-    w0, w1 = w[:, :-1, None], w[:, 1:, None]
-    pos = ((1 - a) * w0[..., H.POS] + a * w1[..., H.POS]).reshape(len(w), -1, 3)
-    quat = T.nlerp(w0[..., H.QUAT], w1[..., H.QUAT], a).reshape(len(w), -1, 4)
-    ctrl = ((1 - a) * w0[..., H.CTRL] + a * w1[..., H.CTRL]).reshape(len(w), -1, H.NCTRL)
-    last = w[:, -1:]
-    pos = np.concatenate([pos, last[..., H.POS], last[..., H.POS]], axis=1)
-    quat = np.concatenate([quat, last[..., H.QUAT], last[..., H.QUAT]], axis=1)
-    ctrl = np.concatenate([ctrl, last[..., H.CTRL], np.asarray(close_ctrl, float)[:, None]], axis=1)
-    return pos, quat, ctrl
-
-
 def feasible(cands: pd.DataFrame, params: Feasibility = Feasibility(), geometry: Any = None) -> pd.DataFrame:
     """Per candidate: `feasible`, `table_margin_m` (lowest hand sphere above the table along the approach and at
     closing), `in_workspace`; vectorised over candidates and poses."""
@@ -71,14 +54,8 @@ def feasible(cands: pd.DataFrame, params: Feasibility = Feasibility(), geometry:
     w, c = K.unpack(cands)
     if len(w) == 0:
         return pd.DataFrame({"feasible": [], "table_margin_m": [], "in_workspace": []})
-    pos, quat, ctrl = approach_poses(w, c, params.substeps)
-    k, p = pos.shape[:2]
-    xpos, xmat = geometry.fk(
-        pos.reshape(-1, 3), T.normalise(quat.reshape(-1, 4)), H.ctrl_to_joints(ctrl.reshape(-1, H.NCTRL))
-    )
-    body, centre, radius = geometry.sphere_body, geometry.sphere_centre, geometry.sphere_radius
-    z = xpos[:, body, 2] + np.einsum("nsj,sj->ns", xmat[:, body, 2, :], centre)  # sphere centres' heights
-    margin = (z - radius[None]).min(axis=1).reshape(k, p).min(axis=1)
+    margin = SP.support_clearance(geometry, w, c, substeps=params.substeps)
+    pos = SP.path_poses(w, c, params.substeps)[0]
     lo, hi = np.asarray(params.workspace_lo), np.asarray(params.workspace_hi)
     inside = ((pos >= lo) & (pos <= hi)).all(axis=(1, 2))
     return pd.DataFrame(

@@ -12,6 +12,9 @@ What a stage calls, for a scene's reference cloud (world frame, the table top at
 `generate` returns every candidate that survives both prunings (about 1 % of the seeds), ranked by log-likelihood,
 with the 10 x 27 waypoints of `pipeline.sim.candidates` and the closing targets; `selection_stage` says which
 were chosen by the 5.2.5 selection ("global" or "type"; "" = not chosen, kept for analysis).
+The selection skips candidates whose hand dips `table_drop` below the table (the objective's check) and, with
+`table_check` "path", those whose hand comes below `table_clearance` anywhere along the executed path, fingers
+and closing included (`pipeline.grasping.generative.support`; 5.5 ignores grasps that touch the table).
 
 During annealing each candidate keeps its `neighbour_list` nearest query kernels per link (Eq. 5.7's look-ups,
 `transfer.QueryDensities`) and refreshes them every `neighbour_refresh` steps (a Verlet list): moves are small, so the
@@ -43,6 +46,7 @@ import pyarrow as pa
 from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
 from pipeline.grasping.generative import staged
+from pipeline.grasping.generative import support as SP
 from pipeline.grasping.generative.hand_geometry import HandGeometry, hand_geometry
 from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GRASP_TYPES, GMParams, GraspModel
 from pipeline.grasping.generative.objective import CollisionField, Objective
@@ -280,6 +284,22 @@ def waypoints_for(models: Sequence[GraspModel], s: State, params: GMParams) -> t
     return w, close
 
 
+def path_clearance(geometry: HandGeometry, waypoints: np.ndarray, close: np.ndarray, params: GMParams) -> np.ndarray:
+    """(n,) the hand's lowest height above the table along each candidate's path (`support`) when `table_check` is
+    "path" (candidates below `table_clearance` leave the selection); inf when it is "grip"."""
+    if params.table_check not in SP.TABLE_CHECKS:
+        raise ValueError(f"grasping.gm.table_check {params.table_check!r}: one of {SP.TABLE_CHECKS}")
+    if params.table_check == "grip":
+        return np.full(len(waypoints), np.inf)
+    return SP.support_clearance(geometry, waypoints, close)
+
+
+def selectable(below_table: np.ndarray, clearance: np.ndarray, params: GMParams) -> np.ndarray:
+    """(n,) which candidates the 5.2.5 selection may choose: not `table_drop` below the table, and the whole path
+    at least `table_clearance` above it (`path_clearance`)."""
+    return ~np.asarray(below_table, bool) & (np.asarray(clearance) >= params.table_clearance)
+
+
 @dataclass
 class Generated:
     """Ranked candidates (rank 0 = most likely) and what produced them."""
@@ -296,6 +316,7 @@ class Generated:
     ll_collision: np.ndarray
     selection_stage: np.ndarray  # (n,) "global" | "type" | ""
     below_table: np.ndarray  # (n,) dropped from the selection: the hand dips below the table
+    path_clearance: np.ndarray  # (n,) m, the hand's lowest height over its whole path (inf: not checked)
     timings: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -352,9 +373,11 @@ def generate(
         s = s.take(order)
         w, close = waypoints_for(models, s, params)
         types = np.array([models[m].grasp_type_index for m in s.model])
+        clearance = path_clearance(geometry, w, close, params)
         stage = select_two_stage(
-            s.ll, types, n_select or len(s.model), params.n_types, params.global_fraction, eligible=~s.low
-        )
+            s.ll, types, n_select or len(s.model), params.n_types, params.global_fraction,
+            eligible=selectable(s.low, clearance, params),
+        )  # fmt: skip
     timer.s["total"] = time.perf_counter() - t0
     return Generated(
         waypoints=w,
@@ -369,6 +392,7 @@ def generate(
         ll_collision=s.parts[:, 2],
         selection_stage=stage,
         below_table=s.low,
+        path_clearance=clearance,
         timings=timer.s,
     )
 
@@ -403,6 +427,8 @@ __all__ = [
     "GRASP_TYPES",
     "Generated",
     "candidates_table",
+    "path_clearance",
+    "selectable",
     "generate",
     "select_two_stage",
 ]

@@ -124,6 +124,11 @@ class GMParams:
     sweep_inflation: float = 0.005  # hand spheres grow by this x fraction further out
     sweep_weight_gain: float = 1.0  # and weigh 1 + gain x fraction as much
     table_drop: float = 0.02  # candidates whose hand dips this far below the table are dropped
+    # The table over the whole executed path (`support`): "path" also leaves out of the selection every survivor
+    # whose collision spheres come below `table_clearance` above the table at any waypoint (fingers included) or
+    # with the closing targets; "grip" only the objective's table term and `table_drop` (grip, swept palm).
+    table_check: str = "path"
+    table_clearance: float = 0.0  # m above the table top
     # Selection (5.2.5)
     n_types: int = 10
     global_fraction: float = 0.5  # half globally from the top, half spread evenly over the grasp types
