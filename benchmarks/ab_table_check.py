@@ -10,7 +10,7 @@ selections once).  Per class and arm: table-contact share, success over all exec
 over counted, top-1 (the arm's highest-ranked selected candidate; a table contact is a failure); paired over scenes
 with bootstrap intervals.  Rows are saved after every scene (`--out`), so a cut-off run keeps what it did.
 
-    .venv/bin/python benchmarks/ab_table_check.py --run /work/final [--scenes 80] [--out /tmp/ab_table_check]
+    .venv/bin/python benchmarks/ab_table_check.py --run /work/final [--scenes 80] [--out /tmp/ab_table_check] [--clearance M]
 """
 
 from __future__ import annotations
@@ -50,7 +50,10 @@ def run(args) -> pd.DataFrame:
     scenes = pd.concat([read_parquet(p) for p in sorted((res / "scenes" / "test").glob("*.parquet"))])
     views = pd.concat([read_parquet(p) for p in sorted((res / "views" / "test").glob("*.parquet"))])
     models = gm_stages.load_models(res / "gm" / "models")
-    params = G.GMParams.from_config({**cfg["grasping"]["gm"], "table_check": "path"})
+    gm = {**cfg["grasping"]["gm"], "table_check": "path"}
+    if args.clearance is not None:
+        gm["table_clearance"] = args.clearance
+    params = G.GMParams.from_config(gm)
     sim = {**cfg["sim"], "mcap": {**cfg["sim"]["mcap"], "grasps_per_shard": 0}}
     n_select = int(sim["candidates_per_scene"])
     refs = views[views["reference"]].set_index("scene_id")
@@ -132,6 +135,7 @@ def main() -> None:
     ap.add_argument("--run", default="/work/final")
     ap.add_argument("--scenes", type=int, default=80)
     ap.add_argument("--out", default="/tmp/ab_table_check")
+    ap.add_argument("--clearance", type=float, default=None, help="the path arm's table_clearance, m (default: GM's)")
     ap.add_argument("--summarise-only", action="store_true")
     args = ap.parse_args()
     rows = pd.read_parquet(Path(args.out) / "rows.parquet") if args.summarise_only else run(args)

@@ -129,6 +129,8 @@ GM_GENERATE_KEYS = (
     "sweep_inflation",
     "sweep_weight_gain",
     "table_drop",
+    "table_check",
+    "table_clearance",
     "n_types",
     "global_fraction",
 )
