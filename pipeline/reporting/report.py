@@ -11,9 +11,8 @@ so instead of failing. Each check (`Finding`) compares one claim: a rate within 
 the thesis's (or a direction, "A above B", where the claim is one) is `reproduced`; a claim whose data differ from the
 thesis's by design (other datasets) is `different data`, the numbers side by side.
 
-Figures are linked, not copied (they sit beside the report under `results/`); in the appendix each Parquet table
-is shown as its schema, its provenance metadata and its first rows; tables a stage also renders as Markdown (`*.md`
-beside the Parquet) are shown in that form.
+Figures are linked, not copied (they sit beside the report under `results/`); in the appendix each Parquet table is
+its schema, provenance metadata and first rows, or its Markdown (`*.md` beside the Parquet) where a stage wrote one.
 """
 
 from __future__ import annotations
@@ -278,6 +277,7 @@ SECTIONS: list[Section] = [
             values=["Table 5.2"], check=check_gm),
     Section("5.4", "5.3-5.4 Simulated data", "Figures 5.4, 5.7, 5.8, 5.10",
             figures=[("objects/gallery.png", "Figure 5.7 counterpart: the object set"),
+                     ("objects/gallery_imported.png", "imported meshes as given and as imported, each repair under it"),
                      ("objects/gallery_imported.png", "imported meshes as given and as imported, each repair under it"),
                      ("objects/decompositions.png", "Figure 5.10 counterpart: convex decompositions"),
                      ("grasping/views/test/0_colourised.png", "Figure 5.4 counterpart: colourised depth images"),
