@@ -1,9 +1,10 @@
-# Thesis-scale M-R protocol (Section 3.5.1, Table 3.3) on a 2-core machine: 12,000 training and 50,000 test images
-# of mnist_rot (mnist_rbi and convex at 12,000 / 8,000 and 50,000 when asked for), CHOP learning, inference of all
-# 62,000 images, classification and the baselines on one split that uses all of each (the thesis's protocol).
+# Table 3.3 at the thesis's sizes (Section 3.5.1) on a 2-core machine: CS (convex, 8,000 / 50,000), M-R (mnist_rot,
+# 12,000 / 50,000) and M-RBI (mnist_rbi, 12,000 / 50,000); CHOP learning, inference of every image, and CHOP with
+# the same baselines (HOG + linear SVM, the small CNN with early stopping, pixel kNN) on one split that uses all of
+# each (the thesis's protocol). results/chop/table_3_3.md sets them beside Table 3.3's five published rows.
 # An overlay on config.yaml; run it in its own working directory so it does not replace the default results:
 #   snakemake -s /path/to/Snakefile -d /elsewhere --cores 2 --configfile profiles/mnist_rot_thesis.yaml \
-#     results/chop/mnist_rot/classification.md
+#     results/chop/table_3_3.md          (or results/chop/mnist_rot/classification.md for M-R alone)
 profile: mnist_rot_thesis
 shapes:
   datasets: [mnist_rot, mnist_rbi, convex]
@@ -18,6 +19,8 @@ chop_eval:
   retrieve_datasets: [mnist_rot]
   classify_datasets: [mnist_rot, mnist_rbi, convex]
   retrieve: {max_queries: 2000}    # a 50,000 x 50,000 distance matrix would not fit in memory
-  # cross-validation of every method's settings on 3,000 of the 12,000 training images; the final fit uses all
-  classify: {repeats: 1, train_fraction: 1.0, test_fraction: 1.0, cv_max_train: 3000}
+  # cross-validation of every method's settings on 3,000 of the training images; the final fit uses all of them.
+  # HOG's SVM by SGD (hinge loss): LinearSVC took 58 min of the M-R run (docs/chop-eval.md, "HOG's solver")
+  classify: {repeats: 1, train_fraction: 1.0, test_fraction: 1.0, cv_max_train: 3000, hog_solver: sgd,
+             methods: [chop, pixels_knn, hog_svm, cnn]}
   growth: {experiments: []}

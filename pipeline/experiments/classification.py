@@ -145,14 +145,32 @@ def knn_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, k:
 # ----------------------------------------------------------------------------------------------
 # Cross-validation inside the training split
 # ----------------------------------------------------------------------------------------------
-def linear_svm(C: float, seed: int, scale: bool):
+HOG_SOLVERS = ("liblinear", "sgd")
+
+
+def linear_svm(C: float, seed: int, scale: bool, solver: str = "liblinear", n_train: int = 1):
     """The linear SVM of the `chop` (pyramid) and `hog_svm` methods, standardised first when `scale` (HOG; the
-    pyramid's blocks are normalised already); `cv_select` scores it on the folds, `compare` fits the chosen one."""
+    pyramid's blocks are normalised already); `cv_select` scores it on the folds, `compare` fits the chosen one.
+
+    `solver` (`chop_eval.classify.hog_solver`): `liblinear` is LinearSVC (squared hinge, solved to convergence: a
+    fit on standardised HOG of thousands of images takes minutes); `sgd` is SGDClassifier with the hinge loss and
+    averaged iterates, whose cost grows linearly with the rows, its regularisation alpha = 1 / (C n_train) the same
+    trade-off as LinearSVC's C over `n_train` rows (0.5 |w|^2 + C sum of losses, divided by C n_train).
+    """
     from sklearn.pipeline import Pipeline
     from sklearn.preprocessing import StandardScaler
-    from sklearn.svm import LinearSVC
 
-    clf = LinearSVC(C=float(C), dual="auto", max_iter=20000, random_state=seed)
+    if solver == "sgd":
+        from sklearn.linear_model import SGDClassifier
+
+        alpha = 1.0 / (float(C) * max(int(n_train), 1))
+        clf = SGDClassifier(loss="hinge", alpha=alpha, average=True, max_iter=50, tol=1e-4, random_state=seed)
+    elif solver == "liblinear":
+        from sklearn.svm import LinearSVC
+
+        clf = LinearSVC(C=float(C), dual="auto", max_iter=20000, random_state=seed)
+    else:
+        raise ValueError(f"unknown chop_eval.classify.hog_solver {solver!r} (one of {', '.join(HOG_SOLVERS)})")
     return Pipeline([("scale", StandardScaler()), ("clf", clf)]) if scale else clf
 
 
@@ -163,6 +181,7 @@ def cv_select(
     seed: int,
     scale: bool = False,
     folds: int = 3,
+    solver: str = "liblinear",
 ) -> tuple[int, float, float]:
     """(candidate index, C, mean fold accuracy) of the best linear SVM over candidate feature matrices x C.
 
@@ -181,7 +200,10 @@ def cv_select(
     for i, x in enumerate(candidates):
         for c in grid:
             acc = np.mean(
-                [np.mean(linear_svm(c, seed, scale).fit(x[f], y[f]).predict(x[v]) == y[v]) for f, v in splits]
+                [
+                    np.mean(linear_svm(c, seed, scale, solver, len(f)).fit(x[f], y[f]).predict(x[v]) == y[v])
+                    for f, v in splits
+                ]
             )
             if acc > best[0] + 1e-12:
                 best = (float(acc), i, c)
@@ -303,11 +325,12 @@ def compare(
                     cached(("hog", c), lambda c=c: hog_features(data.images, hog_params(params["hog"], c)))
                     for c in cells
                 ]
-                i, C, score = cv_select([x[cv] for x in xs], y[cv], params["C"], rseed, scale=True)
+                solver = params.get("hog_solver", "liblinear")
+                i, C, score = cv_select([x[cv] for x in xs], y[cv], params["C"], rseed, scale=True, solver=solver)
                 x = xs[i]
                 n_feat = x.shape[1]
-                setting = json.dumps({"cell_size": cells[i], "C": C, "cv": round(score, 4)})
-                model = linear_svm(C, rseed, True).fit(x[tr], y[tr])
+                setting = json.dumps({"cell_size": cells[i], "C": C, "cv": round(score, 4), "solver": solver})
+                model = linear_svm(C, rseed, True, solver, len(tr)).fit(x[tr], y[tr])
                 t1 = time.perf_counter()
                 pred = model.predict(x[te])
                 t2 = time.perf_counter()

@@ -143,8 +143,7 @@ def check_retrieval(results: Path) -> list[Finding]:
     return out
 
 
-CLASSIFY = {"convex": "chop_convex", "mnist_rot": "chop_mnist_rot", "mnist_rbi": "chop_mnist_rbi",
-            "animals": "chop_animals"}  # fmt: skip
+CLASSIFY = {d: f"chop_{d}" for d in ("convex", "mnist_rot", "mnist_rbi", "animals")}  # dataset -> thesis value
 
 
 def check_classification(results: Path) -> list[Finding]:
@@ -265,7 +264,8 @@ SECTIONS: list[Section] = [
             figures=[("chop/*/inspection.png", "inferred realisations on test images (Figure 3.3 counterpart)")],
             values=["Table 3.1", "Table 3.2"], check=check_retrieval),
     Section("3.5", "3.5 Shape classification", "Tables 3.3, 3.4, 3.5",
-            tables=[("chop/classification_summary.md", "accuracy, mean +- std over the repeats (Tables 3.3, 3.5)")],
+            tables=[("chop/classification_summary.md", "accuracy, mean +- std over the repeats (Tables 3.3, 3.5)"),
+                    ("chop/table_3_3.md", "Table 3.3 layout: its five published rows beside this run's methods")],
             figures=[("shapes/*/contact_sheet.png", "the shape datasets of 3.5.1 and 3.5.3")],
             values=["Table 3.3", "Table 3.4", "Table 3.5"], check=check_classification),
     Section("5.2", "5.2 The generative model GM, per class", "Table 5.2 (printed in 5.5), Figure 5.3",

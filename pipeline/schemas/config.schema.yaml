@@ -278,6 +278,14 @@ properties:
             items: {type: integer, minimum: 2}
             default: [4, 7]
             description: HOG cell sizes tried by cross-validation on each training split (blocks 2 x 2 cells, stride 1 cell)
+          hog_solver:
+            type: string
+            enum: [liblinear, sgd]
+            default: liblinear
+            description: >-
+              the HOG baseline's linear SVM: liblinear = LinearSVC (squared hinge, to convergence; the default
+              profile's), sgd = SGDClassifier (hinge loss, averaged, alpha = 1 / (C n_train)), linear in the
+              training rows, for thesis-size splits (docs/chop-eval.md)
           cv_max_train:
             type: [integer, "null"]
             minimum: 30

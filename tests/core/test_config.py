@@ -9,7 +9,7 @@ from pipeline.config import validate_config
 from pipeline.core.config import ConfigError, get
 from tests.conftest import ROOT, run_snakemake
 
-PROFILES = [None, "profiles/smoke.yaml", "profiles/thesis.yaml"]
+PROFILES = [None, "profiles/smoke.yaml", "profiles/thesis.yaml", "profiles/mnist_rot_thesis.yaml"]
 
 
 def default_config():

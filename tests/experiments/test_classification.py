@@ -322,3 +322,42 @@ def test_report_verdict_above_the_thesis_is_not_a_failure(tmp_path):
     assert REPORT._rate_finding("5.2", "x", 45.8, 0.30).verdict == "not reproduced"
     assert REPORT._rate_finding("3.5", "x", 84.15, 0.965, above_ok=True).verdict == REPORT.ABOVE
     assert "class=reproduced" in REPORT._findings_html([REPORT._rate_finding("3.5", "x", 84.15, 0.965, above_ok=True)])
+
+
+# ----------------------------------------------------------------------------------------------
+# The HOG baseline's solver (chop_eval.classify.hog_solver)
+# ----------------------------------------------------------------------------------------------
+def test_hog_solver_is_a_config_key_whose_error_names_it():
+    import copy
+
+    import yaml
+
+    from pipeline.config import validate_config
+    from pipeline.core.config import ConfigError
+    from pipeline.experiments import classification as cl
+    from tests.conftest import ROOT
+
+    config = yaml.safe_load((ROOT / "config.yaml").read_text())
+    assert validate_config(copy.deepcopy(config))["chop_eval"]["classify"]["hog_solver"] == "liblinear"
+    thesis = yaml.safe_load((ROOT / "profiles" / "mnist_rot_thesis.yaml").read_text())
+    assert thesis["chop_eval"]["classify"]["hog_solver"] == "sgd"
+    config["chop_eval"]["classify"]["hog_solver"] = "newton"
+    with pytest.raises(ConfigError, match=r"chop_eval\.classify\.hog_solver"):
+        validate_config(config)
+    with pytest.raises(ValueError, match=r"chop_eval\.classify\.hog_solver"):
+        cl.linear_svm(1.0, 0, True, "newton")
+
+
+def test_sgd_solver_has_linearsvc_trade_off_and_classifies():
+    """alpha = 1 / (C n_train): the same balance of |w|^2 against the summed losses as LinearSVC's C."""
+    from pipeline.experiments import classification as cl
+
+    svm = cl.linear_svm(0.5, 3, True, "sgd", 200)
+    assert svm.named_steps["clf"].alpha == pytest.approx(1 / 100) and svm.named_steps["clf"].loss == "hinge"
+    assert type(cl.linear_svm(0.5, 3, True, "liblinear", 200).named_steps["clf"]).__name__ == "LinearSVC"
+    imgs, labels = bars(20)
+    split = np.where(np.arange(40) % 4 == 0, "test", "train")
+    params = dict(methods=["hog_svm"], repeats=1, train_fraction=1.0, test_fraction=1.0, classifier="linear_svm",
+                  C=[0.1, 1.0], knn_k=[1], hog=HOG, hog_cell_sizes=[7], cnn=CNN, hog_solver="sgd")  # fmt: skip
+    res = cl.compare("bars", cl.Inputs(imgs, labels, split), params, seed=0)
+    assert '"solver": "sgd"' in res.setting.iloc[0] and (res.accuracy >= 0.9).all()

@@ -108,6 +108,7 @@ rule classification_tables:
             category="3.5 Classification",
             caption="../report/classification.rst",
         ),
+        table_3_3=f"{RESULTS}/chop/table_3_3.md",
     log:
         f"{LOGS}/classification_tables.log",
     benchmark:

@@ -6,6 +6,7 @@ from pipeline.core.formats import read_parquet
 from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.experiments import classification as cl
+from pipeline.reporting import table_3_3 as T33
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "classification_tables")
@@ -18,4 +19,15 @@ notes = [
 ]
 write_markdown(
     to_markdown(cl.table_view(summary), "Classification accuracy % (mean ± std)", notes=notes), smk.output.view
+)
+write_markdown(
+    to_markdown(
+        T33.table_3_3(summary),
+        "Table 3.3 layout: accuracy % (the thesis's five rows, then this run's methods on the same splits)",
+        notes=[
+            "this run: mean over the repeats; the split row gives each column's training / test images "
+            "(the thesis: CS 8000 / 50000, M-R and M-RBI 12000 / 50000; profiles/mnist_rot_thesis.yaml)"
+        ],
+    ),
+    smk.output.table_3_3,
 )
