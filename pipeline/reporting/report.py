@@ -150,8 +150,7 @@ def check_classification(results: Path) -> list[Finding]:
     out = []
     for ds, key in CLASSIFY.items():
         t = _read(results, f"chop/{ds}/classification_summary.parquet")
-        tab = "Table 3.5" if ds == "animals" else "Table 3.3"
-        claim = f"CHOP classification accuracy on {ds} ({tab})"
+        claim = f"CHOP classification accuracy on {ds} ({'Table 3.5' if ds == 'animals' else 'Table 3.3'})"
         if t is None:
             out.append(Finding("3.5", claim, f"{TV.value(key):.1f} %", "-", "absent"))
             continue
