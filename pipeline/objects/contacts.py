@@ -10,7 +10,9 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import cKDTree
 
-MAX_SAMPLES = 20000  # surface samples per piece: the gap is measured to within the sample spacing
+# Surface samples per piece: a gap is measured to within the sample spacing, which this cap coarsens beyond about
+# 0.1 m^2 of surface (3 mm for a 225 mm object's 2.25 mm tolerance); the remesh then decides (docs/robustness.md).
+MAX_SAMPLES = 20000
 
 
 def surface_samples(mesh: trimesh.Trimesh, spacing: float, seed: int = 0) -> np.ndarray:
@@ -91,7 +93,8 @@ def circle_diameter(points: np.ndarray) -> float:
 
 def boundary_openings(mesh: trimesh.Trimesh, tolerance: float, seam_share: float = 0.9) -> list[tuple[float, bool]]:
     """(width m, is a seam) per boundary loop. A loop whose rim runs, for at least `seam_share` of its length,
-    within `tolerance` of another loop's rim is a seam (panels that do not share vertices): its width is that gap.
+    within `tolerance` of another loop's rim is a seam (panels that do not share vertices), reported as `tolerance`
+    wide (the bound its gap is under).
     Any other loop is a hole, as wide as its best-fit circle: one opening's width, never a seam network's extent."""
     boundary, loops = boundary_loops(mesh)
     if not loops:

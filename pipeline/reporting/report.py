@@ -277,7 +277,6 @@ SECTIONS: list[Section] = [
     Section("5.4", "5.3-5.4 Simulated data", "Figures 5.4, 5.7, 5.8, 5.10",
             figures=[("objects/gallery.png", "Figure 5.7 counterpart: the object set"),
                      ("objects/gallery_imported.png", "imported meshes as given and as imported, each repair under it"),
-                     ("objects/gallery_imported.png", "imported meshes as given and as imported, each repair under it"),
                      ("objects/decompositions.png", "Figure 5.10 counterpart: convex decompositions"),
                      ("grasping/views/test/0_colourised.png", "Figure 5.4 counterpart: colourised depth images"),
                      ("grasping/views/test/0_cameras.png", "Figure 5.8 counterpart: camera poses")]),

@@ -26,3 +26,9 @@ set-resources:
   predict:
     gpu: 1
     gpu_manufacturer: "nvidia"
+  train_seed:  # `use rule train as train_seed`: set-resources go by rule name, so each copy is named
+    gpu: 1
+    gpu_manufacturer: "nvidia"
+  predict_seed:
+    gpu: 1
+    gpu_manufacturer: "nvidia"

@@ -27,3 +27,9 @@ set-resources:
   predict:
     slurm_partition: "gpu"
     gres: "gpu:1"
+  train_seed:  # `use rule train as train_seed`: set-resources go by rule name, so each copy is named
+    slurm_partition: "gpu"
+    gres: "gpu:1"
+  predict_seed:
+    slurm_partition: "gpu"
+    gres: "gpu:1"

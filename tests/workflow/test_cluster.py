@@ -117,7 +117,8 @@ def test_an_undeclared_input_or_output_fails_the_job(tmp_path):
     assert undeclared("c") == [["extra.txt"]], "undeclared files stay in the job's copy and fail the job"
 
 
-GPU_RULES = {"pretrain_backbone", "train", "predict"}  # the evaluative networks (5.3) run on GPUs at scale
+# The evaluative networks (5.3) run on GPUs at scale; the other seeds' copies (`use rule`) are named too.
+GPU_RULES = {"pretrain_backbone", "train", "predict", "train_seed", "predict_seed"}
 GPU_KEYS = {
     "slurm": {"gres": "gpu:1", "slurm_partition": "gpu"},
     "kubernetes": {"gpu": "1", "gpu_manufacturer": "nvidia"},
@@ -187,7 +188,9 @@ def test_cluster_profiles_dry_run_the_dag(tmp_path, profile, plugin, config, min
     configs = ["--configfile", str(ROOT / "profiles" / config)] if config else []
     out = dry_run_jobs("all", "--profile", str(ROOT / "profiles" / profile), *configs, cwd=tmp_path)
     counts = dict(re.findall(r"^(\w+)\s+(\d+)$", out, re.M))
-    assert GPU_RULES | {"rollout", "generate_grasps"} <= counts.keys(), counts
+    assert {"pretrain_backbone", "train", "predict", "rollout", "generate_grasps"} <= counts.keys(), counts
+    if min_shards < 900:  # the default config trains 3 seeds: the copies' jobs are listed too
+        assert {"train_seed", "predict_seed"} <= counts.keys(), counts
     assert int(counts["rollout"]) == int(counts["generate_grasps"]) >= min_shards  # one job per shard
     jobs = job_resources(out)
     listed = {}

@@ -15,7 +15,7 @@ sim, cfg = smk.params.sim, smk.params.grasping["demo_check"]
 timing = R.Timing.from_config(sim["executor"])
 trials = DC.check_demonstrations(read_parquet(smk.input.demos), cfg, stage.seed, physics=CAT.physics_kwargs(sim),
                                  hand_settings=H.HandSettings.from_config(sim["physics"]), timing=timing,
-                                 threads=int(cfg["threads"]))  # fmt: skip
+                                 threads=stage.threads)  # fmt: skip
 table = DC.check_table(trials, timing.success_fraction * timing.lift_height)
 for _, r in table.iterrows():
     stage.log.info("%s on %s: %d/%d (nominal %s)", r["grasp_type"], r["object_id"], r["successes"], r["trials"],
@@ -27,7 +27,7 @@ stage.write_parquet(table, smk.output.table, below_target=short, **{k: cfg[k] fo
                     "yaw_noise_deg", "target")})  # fmt: skip
 notes = [f"Each demonstration re-run in its own settled scene with the object moved by U(+-{1000 * cfg['pos_noise_m']:.0f}"
          f" mm) per table axis and turned by U(+-{cfg['yaw_noise_deg']:g} deg) about the vertical, {cfg['trials']} "
-         f"seeded trials; success = the executor's (lifted 1 m, held 2 s, 5.3.3); clean = also no table contact and "
+         f"seeded trials; success = the executor's (lifted {timing.lift_height:g} m, held {timing.hold_s:g} s, 5.3.3); clean = also no table contact and "
          f"no contact at waypoint 0; nominal = the unperturbed replay."]  # fmt: skip
 write_markdown(to_markdown(DC.markdown_view(table, float(cfg["target"])), title="The demonstrations under pose noise",
                            notes=notes), smk.output.markdown)  # fmt: skip

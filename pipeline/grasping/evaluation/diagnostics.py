@@ -178,12 +178,15 @@ def seed_metrics(
 
 def seed_spread(per_seed: pd.DataFrame, by: tuple = ("method",), metrics: tuple = SEED_METRICS) -> pd.DataFrame:
     """Per group of `by`: the number of seeds and, per metric, the mean, sample sd (ddof 1; NaN for one seed),
-    min and max over the seeds (columns <metric>_mean, _sd, _min, _max)."""
+    min and max over the seeds (columns <metric>_mean, _sd, _min, _max). A seed without a value (an AUC where no
+    scene has both outcomes) makes the group's statistics NaN: a mean over fewer seeds than `seeds` says is none."""
     g = per_seed.groupby(list(by), sort=False)
     out = g.size().rename("seeds").to_frame()
     for m in metrics:
         v = g[m]
-        out[f"{m}_mean"], out[f"{m}_sd"], out[f"{m}_min"], out[f"{m}_max"] = v.mean(), v.std(ddof=1), v.min(), v.max()
+        complete = v.count() == out["seeds"]
+        for stat, value in {"mean": v.mean(), "sd": v.std(ddof=1), "min": v.min(), "max": v.max()}.items():
+            out[f"{m}_{stat}"] = value.where(complete)
     return out.reset_index()
 
 

@@ -96,6 +96,8 @@ def test_seed_metrics_and_spread_known_answers():
     assert one["split"] == "val" and one["seeds"] == 1 and np.isnan(one["auc_sd"]) and one["auc_min"] == 1.0
     md = D.seed_markdown(D.seed_spread(per))
     assert md.iloc[0, 0] == "EM1 (GEA1)" and md.iloc[0, 2].startswith("0.667 (0.000-1.000), sd 0.577")
+    gap = D.seed_spread(per.assign(auc=[1.0, np.nan, 1.0])).iloc[0]  # a seed without an AUC: no mean of the others
+    assert gap["seeds"] == 3 and np.isnan(gap["auc_mean"]) and np.isnan(gap["auc_max"]) and gap["top1_max"] > 0
 
 
 def test_the_first_seed_row_is_the_diagnostics_row():

@@ -33,7 +33,7 @@ __all__ = [
 # evaluate_simulation. The `evaluative` keys each script reads:
 EVALUATIVE_KEYS = {
     # dataset.build_split: params image_size, val_fraction, balance, score_view, crop (with the render's camera
-    # crop and depth range: `dataset_camera_params`)
+    # crop and depth range: `evaluative_params`)
     "build_dataset": ("image_size", "val_fraction", "balance", "score_view", "crop"),
     # pretraining.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
     "pretrain_backbone": ("width", "image_size", "threads", "pretrain"),
