@@ -28,7 +28,6 @@ rule build_dataset:
         runtime=120,
     params:
         evaluative=dag.evaluative_params(config, "build_dataset"),
-        objects=dag.split_objects_param(rules, checkpoints),
     message:
         "evaluative: the {wildcards.split} grasp dataset, grasps in their view's camera frame (5.3, 5.5)"
     script:

@@ -108,7 +108,10 @@ def dataset_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[st
         )
     }
     objects = sim_object_inputs(rules)
-    if objects:  # ancient: the rule's `objects` param (the split's catalogue rows) reruns it (dag.split_digest)
+    # Ancient: a change to the split's objects reaches the dataset through its scenes, views and rollouts (their
+    # stages rerun on the split's catalogue digest). No digest param here: its inputs do not wait for the
+    # make_objects checkpoint, so Snakemake would plan it with the digest unknown and rerun what follows it.
+    if objects:
         from snakemake.io import ancient
 
         out["catalog"] = ancient(objects["catalog"])
