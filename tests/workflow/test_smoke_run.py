@@ -243,7 +243,9 @@ def test_tables_do_not_depend_on_cores(smoke_runs):
     assert {"rollout", "demonstrate", "train", "paired_trial"} <= ran and "mine_layer" not in ran, sorted(ran)
     t2, t1 = tables(two), tables(one)
     assert t2.keys() == t1.keys()
-    for name in t2:
+    # The stage profile is the folder's cost history, not a result: the copy also holds the first run's report
+    # benchmark, which the profile of the first run could not see (it runs before the report).
+    for name in sorted(set(t2) - {"results/profile/stages.parquet"}):
         assert_same_table(t2[name], t1[name])
 
 
