@@ -30,9 +30,9 @@ objects:                              # Section 5.4; every key in pipeline/schem
   counts: {bottle: 9, bowl: 7, can: 7, box: 8, cup: 6, mug: 10, pan: 5, shaker: 5, plate: 6, fork: 5, spoon: 6,
            spatula: 4, knife: 5, teapot: 4, teacup: 5, ball: 4, dustpan: 1, scissors: 3, funnel: 3, jug: 5}
   coacd: {threshold: 0.08, mcts_iterations: 60, mcts_max_depth: 2, mcts_nodes: 12, resolution: 1000}
-  # user meshes (docs/robustness.md): pieces within 1 % of the extent are one object; a remesh may change the
-  # volume by at most 30 %
-  external: {folder: null, csv: null, contact_tolerance: 0.01, max_volume_change: 0.3}
+  # user meshes (docs/robustness.md); the schema's defaults: pieces within 1 % of the extent are one object
+  # (contact_tolerance), a remesh may change the volume by at most 30 % (max_volume_change)
+  external: {folder: null, csv: null}
 
 sim:                                  # Sections 5.3.3, 5.4; every key in pipeline/schemas/config.schema.yaml
   shards: {train: 4, test: 2}         # 240 scenes: 160 training, 80 test

@@ -76,6 +76,19 @@ def validate_config(
     return config
 
 
+def schema_default(dotted: str, schema_path: str | Path = SCHEMA_PATH) -> Any:
+    """The schema's `default` for one dotted key (`schema_default("chop.rad")`): for code that takes a setting as
+    an argument outside the workflow (tests, scripts), so its default has one source; KeyError naming the key."""
+    node: Any = yaml.safe_load(Path(schema_path).read_text())
+    for part in dotted.split("."):
+        node = (node.get("properties") or {}).get(part) if isinstance(node, dict) else None
+        if node is None:
+            raise KeyError(f"config key {dotted!r} is not in the schema")
+    if "default" not in node:
+        raise KeyError(f"config key {dotted!r} has no default in the schema")
+    return _copy(node["default"])
+
+
 def section(config: Mapping[str, Any], dotted: str) -> Any:
     """One dotted key, or None when it is absent: what a cross-key check reads."""
     try:

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import trimesh
 
+from pipeline.core.config import schema_default
 from pipeline.objects.classes import CLASSES
 from pipeline.objects.contacts import boundary_openings, cap_openings, contact_groups, piece_gaps, weld_gap
 from pipeline.objects.meshes import MeshError, check_as_loaded, check_mesh, load_mesh, to_object_frame
@@ -43,8 +44,8 @@ def repair(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
 # Robust repair: units, a voxel remesh through manifold3d, one body
 # ----------------------------------------------------------------------------------------------
 REMESH_RESOLUTION = 128  # voxels along the largest extent: 0.8-1.8 mm for 0.1-0.225 m objects
-MAX_VOLUME_CHANGE = 0.3  # default of objects.external.max_volume_change: a remesh beyond it reshaped, not repaired
-CONTACT_TOLERANCE = 0.01  # default of objects.external.contact_tolerance: 1 mm on a 100 mm object
+MAX_VOLUME_CHANGE = schema_default("objects.external.max_volume_change")  # a remesh beyond it reshaped, not repaired
+CONTACT_TOLERANCE = schema_default("objects.external.contact_tolerance")  # 1 mm on a 100 mm object
 REPAIR_KEYS = ("contact_tolerance", "max_volume_change")  # the objects.external keys `import_external` takes
 MAX_HOLE_FRACTION = 0.25  # a hole wider than this share of the largest extent is a missing side, not a hole
 MAX_PIECES = 256  # beyond this many pieces, no pairwise gaps: all are welded by the remesh, which keeps apart what is

@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from pipeline.config import validate_config
-from pipeline.core.config import ConfigError, get
+from pipeline.core.config import ConfigError, get, schema_default
 from tests.conftest import ROOT, run_snakemake
 
 PROFILES = [None, "profiles/smoke.yaml", "profiles/thesis.yaml", "profiles/mnist_rot_thesis.yaml"]
@@ -50,6 +50,18 @@ def test_wrong_type_is_named():
 def test_get_names_missing_key():
     with pytest.raises(KeyError, match="a.b"):
         get({"a": {}}, "a.b")
+
+
+def test_schema_default_is_what_validation_fills(tmp_path):
+    filled = validate_config({})
+    for key in ("objects.external.contact_tolerance", "objects.external.max_volume_change", "chop.rad"):
+        assert schema_default(key) == get(filled, key)
+    with pytest.raises(KeyError, match="chop.nope"):
+        schema_default("chop.nope")
+    schema = tmp_path / "schema.yaml"
+    schema.write_text("properties: {a: {type: object, properties: {b: {type: integer}}}}")
+    with pytest.raises(KeyError, match="a.b' has no default"):
+        schema_default("a.b", schema)
 
 
 @pytest.mark.dag

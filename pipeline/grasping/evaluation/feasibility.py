@@ -22,6 +22,7 @@ import pandas as pd
 
 from pipeline.grasping.generative import support as SP
 from pipeline.sim import candidates as K
+from pipeline.sim import hand as H
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,7 @@ def feasible(cands: pd.DataFrame, params: Feasibility = Feasibility(), geometry:
     if len(w) == 0:
         return pd.DataFrame({"feasible": [], "table_margin_m": [], "in_workspace": []})
     margin = SP.support_clearance(geometry, w, c, substeps=params.substeps)
-    pos = SP.path_poses(w, c, params.substeps)[0]
+    pos = np.asarray(w, float)[..., H.POS]  # the waypoints alone: the box is convex and the path linear between them
     lo, hi = np.asarray(params.workspace_lo), np.asarray(params.workspace_hi)
     inside = ((pos >= lo) & (pos <= hi)).all(axis=(1, 2))
     return pd.DataFrame(
