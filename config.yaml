@@ -17,6 +17,7 @@ shapes:
 
 chop:                          # CHOP learning (defaults: Section 3.4; keys in the schema)
   datasets: [animals, mnist, mnist_rot, mnist_rbi, convex]
+  selection: mdl               # Algorithm 4; `frequency`: the no-MDL ablation (docs/chop-eval.md, "Background parts on M-RBI")
 
 chop_eval:                     # Algorithm 2, retrieval (3.4.5), classification (3.5), growth (3.4.1-3.4.3)
   infer_datasets: [animals, mnist_rot, mnist_rbi, convex]

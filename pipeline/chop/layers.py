@@ -43,6 +43,7 @@ class Params:
     min_support: int = 2
     coverage: float = 0.95
     selection_stop: str = "value"
+    selection: str = "mdl"  # "frequency": the no-MDL ablation (selection.select_by_frequency)
     or_grouping: bool = False
     or_threshold: float = 0.15
     max_layers: int = 10
@@ -290,9 +291,12 @@ def learn_layer(
         say(status["reason"])
         return LayerResult(modes, part_rows(layer + 1, [], [], params.c0, [], [], [], []), None, {}, status)
     inst = [mining.instances(g, c.centre, c.pairs) for c in cands]
-    chosen, sel_vals, covered = selection.select_parts(
-        g, cands, inst, r.support, params.coverage, params.selection_stop
-    )
+    if params.selection == "frequency":
+        chosen, sel_vals, covered = selection.select_by_frequency(cands, inst, r.support, params.coverage)
+    else:
+        chosen, sel_vals, covered = selection.select_parts(
+            g, cands, inst, r.support, params.coverage, params.selection_stop
+        )
     t3 = time.perf_counter()
     parts = [(cands[j].centre, cands[j].pairs) for j in chosen]
     scale = (1.0 / params.downsampling) ** (layer - 1)

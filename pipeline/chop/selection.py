@@ -80,3 +80,26 @@ def select_parts(
         if covered.sum() >= coverage * n1:
             break
     return chosen, values, float(covered.mean())
+
+
+def select_by_frequency(candidates, inst_nodes: list[np.ndarray], support: sparse.csr_matrix, coverage: float = 0.95):
+    """The no-MDL ablation of Algorithm 4: candidates taken most frequent first (matching centres, ties by the
+    beam's order), each kept when it covers some still uncovered layer-1 realisation, until the coverage target.
+    Returns what `select_parts` returns; the values are the candidates' Eq. 3.4 values on the whole graph."""
+    if not candidates:
+        return [], [], 0.0
+    isup = instance_supports(inst_nodes, support)
+    owner = np.repeat(np.arange(len(candidates)), [len(a) for a in inst_nodes])
+    covered = np.zeros(support.shape[1], bool)
+    chosen, values = [], []
+    order = np.argsort([-c.support for c in candidates], kind="stable")
+    for j in order:  # sequential by definition: each step depends on what the last one covered
+        cols = isup[owner == j].indices
+        if cols.size == 0 or covered[cols].all():
+            continue
+        chosen.append(int(j))
+        values.append(float(candidates[j].value))
+        covered[cols] = True
+        if covered.sum() >= coverage * support.shape[1]:
+            break
+    return chosen, values, float(covered.mean())

@@ -48,17 +48,23 @@ def top_node_scores(
     test_real: pd.DataFrame,
     test_ids: Sequence[int],
     n_classes: int,
+    node: str = "part",
+    layers: str = "top",
 ) -> np.ndarray:
     """Section 3.4.4's classifier: an image takes the class of its top-level nodes.
 
-    Each (layer, part) gets P(class | part) from the training images it was realised in (Laplace-smoothed); a test
-    image's class scores are the summed P(class | part) of its realisations at the highest layer it reaches (an image
+    Each (layer, node) gets P(class | node) from the training images it was realised in (Laplace-smoothed); a test
+    image's class scores are the summed P(class | node) of its realisations at the highest layer it reaches (an image
     that reaches no layer above 1 scores with layer 1), plus the class prior as a tie-break. Returns
-    (len(test_ids), n_classes); rank columns for top-k.
+    (len(test_ids), n_classes); rank columns for top-k. node: "part" (each AND part) or "label" (its OR node, the
+    label the next layer sees; the same as part without grouping); layers: "top" or "all" (every layer above 1,
+    and layer 1 for an image that reaches no higher).
     """
+    if node not in ("part", "label") or layers not in ("top", "all"):
+        raise ValueError(f"node must be 'part' or 'label' and layers 'top' or 'all', not {node!r}, {layers!r}")
     tr = train_real.assign(cls=train_real.image.map(train_labels))
     tr = tr.dropna(subset=["cls"])
-    counts = tr.groupby(["layer", "part", "cls"]).size().unstack("cls", fill_value=0)
+    counts = tr.groupby(["layer", node, "cls"]).size().unstack("cls", fill_value=0)
     counts = counts.reindex(columns=range(n_classes), fill_value=0)
     p = (counts + 1.0).div(counts.sum(axis=1) + n_classes, axis=0)
     prior = np.bincount(np.fromiter(train_labels.values(), int), minlength=n_classes) / max(len(train_labels), 1)
@@ -66,8 +72,8 @@ def top_node_scores(
     row_of = pd.Series(np.arange(len(test_ids)), index=test_ids)
     te = test_real[test_real.image.isin(test_ids)]
     top = te.groupby("image").layer.transform("max")
-    te = te[te.layer == top]
-    keys = pd.MultiIndex.from_arrays([te.layer, te.part])
+    te = te[(te.layer == top) | ((te.layer > 1) & (layers == "all"))]
+    keys = pd.MultiIndex.from_arrays([te.layer, te[node]])
     probs = p.reindex(keys).fillna(1.0 / n_classes).to_numpy()
     scores = np.zeros((len(test_ids), n_classes))
     np.add.at(scores, row_of[te.image.to_numpy()].to_numpy(), probs)

@@ -94,6 +94,7 @@ properties:
       min_support: {type: integer, minimum: 1, default: 2, description: fewest instances of a candidate}
       coverage: {type: number, minimum: 0, maximum: 1, default: 0.95, description: "Algorithm 4 stops at this covered fraction of layer-1 realisations"}
       selection_stop: {type: string, enum: [value, coverage], default: value, description: "value: Algorithm 4 also stops when no candidate compresses the pruned graph (value >= 1); coverage: only at the coverage target (step 5, 'until all training data is covered')"}
+      selection: {type: string, enum: [mdl, frequency], default: mdl, description: "mdl: Algorithm 4's argmin of Eq. 3.5; frequency: the no-MDL ablation, the beam's candidates most frequent first until the coverage target (docs/chop-eval.md, 'Background parts on M-RBI')"}
       or_grouping: {type: boolean, default: false, description: "OR-node grouping (3.3.5); off as in 3.4"}
       or_threshold: {type: number, exclusiveMinimum: 0, default: 0.15, description: shape-context distance cutting the agglomerative tree}
       max_layers: {type: integer, minimum: 2, default: 10, description: safety cap on layers (the data normally stops earlier)}

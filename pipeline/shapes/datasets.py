@@ -223,6 +223,14 @@ def mnist_rbi(resources, n_train: int, n_test: int, rng: np.random.Generator, si
 
     The digit's ink is an alpha matte over the patch, so strokes stay white and the background is textured.
     """
+    return mnist_rbi_with_mattes(resources, n_train, n_test, rng, size)[0]
+
+
+def mnist_rbi_with_mattes(
+    resources, n_train: int, n_test: int, rng: np.random.Generator, size: int = 28
+) -> tuple[Shapes, np.ndarray]:
+    """`mnist_rbi` and each image's digit matte (float32 (N, size, size) in [0, 1]: the foreground), drawn with the
+    same random numbers, so the same seed gives the stage's images and their digit masks."""
     images, labels, split = _pooled_mnist(resources, n_train, n_test, rng)
     rotated = rotate(images, rng.uniform(0.0, 2 * np.pi, len(images))).astype(np.float32) / 255.0
     photos = background_photos()
@@ -236,7 +244,8 @@ def mnist_rbi(resources, n_train: int, n_test: int, rng: np.random.Generator, si
         out[i] = np.clip(digit * 255.0 + (1.0 - digit) * patch, 0, 255).astype(np.uint8)
     table = metadata_rows(split, labels, DIGITS)
     table["background"] = [BACKGROUND_PHOTOS[p] for p in which]
-    return Shapes(table, _resize(out, size))
+    matte = _resize(np.round(rotated * 255.0).astype(np.uint8), size).astype(np.float32) / 255.0
+    return Shapes(table, _resize(out, size)), matte
 
 
 def solidity(mask: np.ndarray) -> float:

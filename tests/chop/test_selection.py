@@ -1,6 +1,7 @@
 """Algorithm 4's greedy selection to a coverage target (pipeline/chop/selection.py, Section 3.3.4)."""
 
 import numpy as np
+import pytest
 from scipy import sparse
 
 from pipeline.chop import mining, selection
@@ -53,3 +54,22 @@ def test_value_stop_falls_short_coverage_stop_reaches_the_target():
 def test_coverage_target_below_one_stops_early():
     (chosen, _, covered), _ = _select("coverage", 0, 0.5)
     assert covered >= 0.5 and len(chosen) == 1
+
+
+def test_frequency_selection_takes_the_most_frequent_first_and_skips_what_adds_nothing():
+    g, n = two_motifs()
+    cands = mining.beam_search(g, beam=20, max_size=5, num_best=0, max_value=np.inf)
+    inst = [mining.instances(g, c.centre, c.pairs) for c in cands]
+    support = sparse.identity(n, format="csr", dtype=np.float32)
+    chosen, values, covered = selection.select_by_frequency(cands, inst, support, coverage=1.0)
+    sup = [cands[j].support for j in chosen]
+    assert sup == sorted(sup, reverse=True), "most frequent first"
+    assert sup[0] == max(c.support for c in cands)
+    assert covered == pytest.approx(1.0), "the rare motif is taken too: frequency, not compression"
+    assert len(set(chosen)) == len(chosen)
+    # a candidate whose instances add no uncovered realisation is skipped: every chosen one adds coverage
+    seen = np.zeros(n, bool)
+    for j in chosen:
+        cols = np.unique(inst[j].ravel())
+        assert not seen[cols].all()
+        seen[cols] = True

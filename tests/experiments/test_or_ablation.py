@@ -84,3 +84,21 @@ def test_top_node_scores_and_top_k():
     assert s[2].argmax() == 0  # only layer 1 reached: part 5 seen twice in class 0, once in class 1
     assert or_ablation.top_k_accuracy(s, [1, 0, 1], 1) == pytest.approx(2 / 3)
     assert or_ablation.top_k_accuracy(s, [1, 0, 1], 3) == 1.0
+
+
+def test_top_node_scores_by_or_label_and_over_all_layers():
+    cols = ["image", "layer", "part", "label"]
+    # training: parts 0 and 1 share OR label 0; only part 0 is seen, in class-1 images; layer 3 part 5 in both
+    train = pd.DataFrame([[0, 2, 0, 0], [1, 2, 0, 0], [2, 2, 7, 7], [0, 3, 5, 5], [2, 3, 5, 5]], columns=cols)
+    labels = {0: 1, 1: 1, 2: 0}
+    test = pd.DataFrame([[10, 2, 1, 0], [11, 2, 0, 0], [11, 3, 5, 5]], columns=cols)
+    by_part = or_ablation.top_node_scores(train, labels, test, [10, 11], 2)
+    by_label = or_ablation.top_node_scores(train, labels, test, [10, 11], 2, node="label")
+    assert by_part[0, 1] - by_part[0, 0] < 1e-3, "an unseen part scores uniformly: only the prior separates"
+    assert by_label[0, 1] > by_label[0, 0] + 0.1, "its OR node was seen in class 1"
+    top = or_ablation.top_node_scores(train, labels, test, [10, 11], 2)
+    every = or_ablation.top_node_scores(train, labels, test, [10, 11], 2, layers="all")
+    assert abs(top[1, 1] - top[1, 0]) < 1e-3, "image 11's top layer (part 5) is in both classes"
+    assert every[1, 1] > every[1, 0] + 0.1, "its layer-2 part 0 says class 1"
+    with pytest.raises(ValueError, match="node"):
+        or_ablation.top_node_scores(train, labels, test, [10], 2, node="group")
