@@ -34,6 +34,7 @@ def main() -> None:
     ap.add_argument("--images", default=str(ROOT / "results" / "shapes" / "objects" / "images.parquet"))
     ap.add_argument("--thresholds", nargs="+", type=float, default=[0.15])
     ap.add_argument("--json", default=None)
+    ap.add_argument("--bootstrap", type=int, default=2000, help="resamples of the test objects (paired, on - off)")
     args = ap.parse_args()
 
     import yaml
@@ -62,6 +63,7 @@ def main() -> None:
     vocabs = [("off", dataclasses.replace(base, or_grouping=False))] + [
         (f"on@{t}", dataclasses.replace(base, or_grouping=True, or_threshold=t)) for t in args.thresholds
     ]
+    hits = {}  # (vocabulary, node, layers, k) -> per-test-image hit
     for name, params in vocabs:
         t0 = time.perf_counter()
         parts, vocab, _ = vocabulary.learn_vocabulary(images[picks["train"]], params)
@@ -74,6 +76,9 @@ def main() -> None:
                 s = ORA.top_node_scores(real["train"], train_labels, real["test"], picks["test"], n_classes,
                                         node=node, layers=which)  # fmt: skip
                 srt = np.sort(s, axis=1)
+                for k in (1, 5):
+                    order = np.argsort(-s, axis=1, kind="stable")[:, :k]
+                    hits[(name, node, which, k)] = (order == y_test[:, None]).any(axis=1)
                 row = {
                     "vocabulary": name,
                     "node": node,
@@ -90,6 +95,27 @@ def main() -> None:
                 if args.json:
                     with open(args.json, "a") as f:
                         f.write(json.dumps(row) + "\n")
+    # paired cluster bootstrap over the test objects: the views of one object are not independent draws
+    obj = meta.object_id.to_numpy()[picks["test"]]
+    names, inv = np.unique(obj, return_inverse=True)
+    rng = np.random.default_rng(0)
+    draws = rng.integers(len(names), size=(args.bootstrap, len(names)))
+    weight = np.stack([np.bincount(d, minlength=len(names)) for d in draws])[:, inv]  # (B, test images)
+    for (name, node, which, k), h in hits.items():
+        if name == "off":
+            continue
+        d = h.astype(float) - hits[("off", node, which, k)]
+        boot = (weight * d).sum(1) / weight.sum(1)
+        per_obj = np.bincount(inv, weights=h) / np.bincount(inv)
+        row = {"vocabulary": name, "node": node, "layers": which, "k": k, "on_minus_off": float(d.mean()),
+               "ci95": np.percentile(boot, [2.5, 97.5]).round(4).tolist(), "test_objects": len(names),
+               "objects_mostly_hit_on": int((per_obj > 0.5).sum()),
+               "objects_mostly_hit_off": int((np.bincount(inv, weights=hits[("off", node, which, k)])
+                                              / np.bincount(inv) > 0.5).sum())}  # fmt: skip
+        print(json.dumps(row), flush=True)
+        if args.json:
+            with open(args.json, "a") as f:
+                f.write(json.dumps(row) + "\n")
 
 
 if __name__ == "__main__":
