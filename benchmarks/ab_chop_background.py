@@ -39,10 +39,11 @@ VARIANTS = {
     "t0.10": {"threshold": 0.10},
     "t0.25": {"threshold": 0.25},
     "t0.35": {"threshold": 0.35},
+    "limit_200": {"num_best": 200},
 }
 
 
-def run_variant(name, over, config, data, mattes, classify, seeds, log):
+def run_variant(name, over, config, data, mattes, classify, seeds, log, score=True):
     from pipeline.chop import features, inference, layers
     from pipeline.chop.vocabulary import Vocabulary
     from pipeline.experiments import background as BG
@@ -62,6 +63,9 @@ def run_variant(name, over, config, data, mattes, classify, seeds, log):
     masks = BG.foreground_masks(mattes)
     n_parts = parts.groupby("layer").size().reindex(range(1, len(reals) + 1), fill_value=0).tolist()
     bg = BG.layer_fractions(reals, row_of[reals[0].image].to_numpy(), masks, n_parts=n_parts)
+    if not score:  # the background measure alone
+        log(f"{name}: parts {n_parts}; learn {t1 - t0:.0f} s\n{bg.round(3).to_string(index=False)}")
+        return {"variant": name, "chop": over, "parts": n_parts, "background": bg.to_dict(orient="list")}
     real = inference.infer(l1, Vocabulary(parts, modes, params), image_ids=ids)
     t2 = time.perf_counter()
     ppl = parts.groupby("layer").size().to_dict()
@@ -89,6 +93,7 @@ def main() -> None:
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--repeats", type=int, default=None, help="seeded splits (default: the config's)")
     ap.add_argument("--json", default=None, help="append each variant's row to this JSON-lines file")
+    ap.add_argument("--no-classify", action="store_true", help="the background measure alone (no accuracy)")
     args = ap.parse_args()
 
     import yaml
@@ -112,7 +117,7 @@ def main() -> None:
         print(msg, file=sys.stderr, flush=True)
 
     for name in args.variants:
-        row = run_variant(name, VARIANTS[name], config, data, mattes, classify, seeds, log)
+        row = run_variant(name, VARIANTS[name], config, data, mattes, classify, seeds, log, not args.no_classify)
         if args.json:
             with open(args.json, "a") as f:
                 f.write(json.dumps(row) + "\n")
