@@ -23,10 +23,21 @@ if "random_rollouts" in smk.input.keys():
     random = (cat("random_rollouts"), cat("random_candidates"))
 thesis = TV.simulated_evaluation()
 threshold = smk.params.evaluative["threshold"]
-tables = SE.evaluate(test, preds, random, threshold=threshold, thesis=thesis)
 seeds = [int(k) for k in smk.params.seeds]
 by_seed = {seeds[0]: preds} | {k: {m: read_parquet(smk.input[f"seed{k}_test_{m}"]) for m in preds} for k in seeds[1:]}
-spread = D.seed_spread(D.seed_metrics(test, by_seed, threshold))
+# the thresholds beside 0.5 come from the training split and each seed's validation predictions only (5.5's
+# balanced training puts 0.5 at a 50 % prior): simulated.accuracy_thresholds
+train = read_parquet(smk.input.train, columns=["part", "label", "weight"])
+val_key = lambda k, m: f"val_{m}" if k == seeds[0] else f"seed{k}_val_{m}"  # noqa: E731
+by_seed_thr = {k: SE.accuracy_thresholds(train, {m: read_parquet(smk.input[val_key(k, m)]) for m in preds})
+               for k in seeds}  # fmt: skip
+thresholds = {n: {k: t[n] for k, t in by_seed_thr.items()} for n in by_seed_thr[seeds[0]]}
+tables = SE.evaluate(test, preds, random, threshold=threshold, thesis=thesis, thresholds=by_seed_thr[seeds[0]])
+spread = D.seed_spread(D.seed_metrics(test, by_seed, threshold, thresholds))
+for _, r in tables["confusion"].iterrows():
+    stage.log.info("%s: accuracy %.1f %% at %.2f, prior-shifted %.1f %% at %.3f, val threshold %.1f %% at %.3f; "
+                   "majority %.1f %%", r.model, 100 * r.accuracy, threshold, 100 * r.accuracy_prior, r.threshold_prior,
+                   100 * r.accuracy_val, r.threshold_val, 100 * r.majority)  # fmt: skip
 for _, r in tables["top_grasp"].iterrows():
     stage.log.info("%s: top grasp %d/%d = %.1f %% (%.1f-%.1f)", r.method, r.top_successes, r.top_scenes,
                    100 * r.top_rate, 100 * r.top_lo, 100 * r.top_hi)  # fmt: skip
@@ -40,7 +51,10 @@ md = [to_markdown(SE.top_markdown(tables["top_grasp"]), title="Top-ranked grasp 
       "## Grasp success predictions (Tables 5.3-5.4)", "", *SE.confusion_markdown(tables["confusion"], thesis["confusion"], thesis["source"]),
       to_markdown(D.seed_markdown(spread), title=f"Over the {len(seeds)} training seeds {seeds} (test scenes)",
                   notes=[f"The rows above are seed {seeds[0]}'s. Per network: mean (min-max) and sample sd over the "
-                         f"seeds; accuracy at p_success >= {threshold}."])]  # fmt: skip
+                         f"seeds; accuracy at p_success >= {threshold} (the thesis's), prior-shifted (the training "
+                         "split's success odds over the balanced loss's, Saerens et al. 2002) and at the threshold "
+                         "that maximises the seed's validation accuracy; majority: predicting the more frequent "
+                         "class everywhere."])]  # fmt: skip
 write_markdown(md, smk.output.markdown)
 save_figure(SE.rank_figure(tables["rank_curve"]), smk.output.figure)
 save_figure(SE.per_class_figure(tables["per_class"]), smk.output.per_class_figure)

@@ -159,27 +159,45 @@ SEED_METRICS = ("auc", "top1", "top5", "accuracy")
 
 
 def seed_metrics(
-    test: pd.DataFrame, predictions_by_seed: Mapping[int, Mapping[str, pd.DataFrame]], threshold: float = 0.5
+    test: pd.DataFrame,
+    predictions_by_seed: Mapping[int, Mapping[str, pd.DataFrame]],
+    threshold: float = 0.5,
+    thresholds: Mapping[str, Mapping[int, Mapping[str, float]]] | None = None,
 ) -> pd.DataFrame:
     """One row per (training seed, network): mean within-scene AUC, top-1 and top-5 success (as `diagnostics`)
-    and the accuracy of p_success >= threshold (as Tables 5.3-5.4). Columns: seed, method, *SEED_METRICS."""
+    and the accuracy of p_success >= threshold (as Tables 5.3-5.4). Columns: seed, method, *SEED_METRICS; with
+    `thresholds` (name -> seed -> model -> threshold, simulated.confusions' `prior` / `val`) also the majority-class
+    rate of the rows and `accuracy_<name>` per entry."""
     label = test["label"].to_numpy().astype(bool)
+    extra = list(thresholds or {})
     rows = []
     for seed, preds in predictions_by_seed.items():
         for model, pred in preds.items():
             s = predicted(test, pred, model)
             r = ranked_by(test, s)
-            rows.append({"seed": int(seed), "method": SE.ARCHITECTURE.get(model, model),
-                         "auc": mean_scene_auc(test["scene_id"].to_numpy(), label, s),
-                         "top1": float(top_k(r, 1).mean()), "top5": float(top_k(r, 5).mean()),
-                         "accuracy": float(((s >= threshold) == label).mean()) if len(s) else np.nan})  # fmt: skip
-    return pd.DataFrame(rows, columns=["seed", "method", *SEED_METRICS])
+            acc = lambda t, s=s: float(((s >= t) == label).mean()) if len(s) else np.nan  # noqa: E731
+            row = {"seed": int(seed), "method": SE.ARCHITECTURE.get(model, model),
+                   "auc": mean_scene_auc(test["scene_id"].to_numpy(), label, s),
+                   "top1": float(top_k(r, 1).mean()), "top5": float(top_k(r, 5).mean()), "accuracy": acc(threshold)}  # fmt: skip
+            if extra:
+                row["majority"] = SE.majority_rate(label)
+                row |= {f"accuracy_{n}": acc(float(thresholds[n][seed][model])) for n in extra}
+            rows.append(row)
+    more = ["majority", *(f"accuracy_{n}" for n in extra)] if extra else []
+    return pd.DataFrame(rows, columns=["seed", "method", *SEED_METRICS, *more])
 
 
-def seed_spread(per_seed: pd.DataFrame, by: tuple = ("method",), metrics: tuple = SEED_METRICS) -> pd.DataFrame:
+def accuracy_metrics(per_seed: pd.DataFrame) -> tuple[str, ...]:
+    """SEED_METRICS and the extra accuracy columns `seed_metrics` wrote (majority, accuracy_<name>)."""
+    extra = [c for c in per_seed.columns if c == "majority" or c.startswith("accuracy_")]
+    return (*SEED_METRICS, *extra)
+
+
+def seed_spread(per_seed: pd.DataFrame, by: tuple = ("method",), metrics: tuple | None = None) -> pd.DataFrame:
     """Per group of `by`: the number of seeds and, per metric, the mean, sample sd (ddof 1; NaN for one seed),
     min and max over the seeds (columns <metric>_mean, _sd, _min, _max). A seed without a value (an AUC where no
     scene has both outcomes) makes the group's statistics NaN: a mean over fewer seeds than `seeds` says is none."""
+    metrics = accuracy_metrics(per_seed) if metrics is None else metrics
     g = per_seed.groupby(list(by), sort=False)
     out = g.size().rename("seeds").to_frame()
     for m in metrics:
@@ -224,11 +242,14 @@ def seed_markdown(spread: pd.DataFrame) -> pd.DataFrame:
         sd = "-" if pd.isna(r[f"{m}_sd"]) else f(r[f"{m}_sd"])
         return f"{f(r[f'{m}_mean'])} ({f(r[f'{m}_min'])}-{f(r[f'{m}_max'])}), sd {sd}"
 
-    names = {"auc": "mean within-scene AUC", "top1": "top-1 %", "top5": "top-5 %", "accuracy": "accuracy %"}
+    names = {"auc": "mean within-scene AUC", "top1": "top-1 %", "top5": "top-5 %", "accuracy": "accuracy %",
+             "majority": "majority-class %", "accuracy_prior": "prior-shifted accuracy %",
+             "accuracy_val": "accuracy % at the val threshold"}  # fmt: skip
+    metrics = [m for m in names if f"{m}_mean" in spread]
     return pd.DataFrame([{
         **({"split": r["split"]} if "split" in spread else {}),
         "network": METHODS.get(r["method"], r["method"]), "seeds": int(r["seeds"]),
-        **{f"{names[m]}: mean (min-max), sd": cell(r, m) for m in SEED_METRICS if f"{m}_mean" in spread},
+        **{f"{names[m]}: mean (min-max), sd": cell(r, m) for m in metrics},
     } for _, r in spread.iterrows()])  # fmt: skip
 
 

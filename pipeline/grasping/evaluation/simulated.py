@@ -7,6 +7,12 @@ contact at waypoint 0, unstable and dropped grasps are ignored as in 5.5), each 
 
 - Confusion (Tables 5.3-5.4): rows GTS / GTF (ground truth), columns PS / PF (predicted: p_success >= threshold,
   0.5 for the 2-way softmax); recall of a ground-truth class = its correctly predicted share; accuracy over all.
+  Beside it (not in the thesis): the majority-class rate of the test grasps, and the accuracy at two thresholds
+  fixed before the test split is read. The networks are trained balanced (5.5: equal weight to successes and
+  failures), so 0.5 is the Bayes threshold for a 50 % prior, not the data's: `prior`, the logit shifted by the
+  training rows' success odds over the loss-weighted odds they were trained at (Saerens et al. 2002; p' >= 0.5 is
+  p >= `prior_threshold`), and `val`, the threshold that maximises accuracy on the validation scenes
+  (`val_threshold`). The 0.5 row stays the thesis-comparable one.
 - Rankings: GM orders a scene's grasps by its likelihood rank (`rank`, lower first; the candidate id where a source
   has no rank), GEA1 / GEA2 by predicted success probability (higher first; ties by the GM order), the random
   source by its candidate id (its draw order). Top-grasp success = the share of scenes whose first grasp in the
@@ -27,6 +33,8 @@ from pipeline.core.stats import wilson
 from pipeline.grasping.evaluation.generative import counted
 
 KEY = ["scene_id", "candidate_id"]
+#: how the accuracy thresholds beside 0.5 are named in the tables
+ACCURACY_NAMES = {"prior": "prior-shifted accuracy", "val": "accuracy at the validation-chosen threshold"}
 #: evaluative model -> the generative-evaluative architecture it belongs to (5.5)
 ARCHITECTURE = {"em1": "gea1", "em2": "gea2"}
 
@@ -49,6 +57,58 @@ def confusion(label: np.ndarray, p: np.ndarray, threshold: float = 0.5) -> dict[
         "recall_failure": c["gtf_pf"] / gtf if gtf else np.nan,
         "accuracy": (c["gts_ps"] + c["gtf_pf"]) / len(y) if len(y) else np.nan,
     }
+
+
+def prior_threshold(label: np.ndarray, weight: np.ndarray | None = None) -> float:
+    """The Bayes threshold on p_success of a network trained on rows `label` with loss weights `weight`, for a
+    deployment prior equal to those rows' success rate (Saerens et al. 2002): the network's posterior carries the
+    loss-weighted prior (balanced: 0.5); shifting its odds by the data's over the weighted prior's and asking
+    p' >= 0.5 is p >= 1 / (1 + shift). Unweighted training: shift 1, threshold 0.5."""
+    y = np.asarray(label, float)
+    w = np.ones_like(y) if weight is None else np.asarray(weight, float)
+    rate, trained = y.mean(), (w * y).sum() / w.sum()
+    if not (0 < rate < 1 and 0 < trained < 1):
+        return 0.5  # one class only: no prior to shift
+    return float(1.0 / (1.0 + (rate / (1 - rate)) / (trained / (1 - trained))))
+
+
+def val_threshold(label: np.ndarray, p: np.ndarray) -> float:
+    """The threshold on p_success that maximises accuracy on (validation) grasps: a cut between consecutive
+    distinct scores (their midpoint; above the highest = predict failure everywhere); ties in accuracy: the first
+    cut from the top, i.e. the highest threshold."""
+    y, p = np.asarray(label).astype(bool), np.asarray(p, float)
+    if len(y) == 0:
+        return 0.5
+    order = np.argsort(-p, kind="stable")
+    ps, ys = p[order], y[order]
+    # predicted success = the k highest scores; only cuts where the score changes (k = 0 and k = n included)
+    k = np.r_[0, np.flatnonzero(np.diff(ps) != 0) + 1, len(ps)]
+    tp = np.r_[0, np.cumsum(ys)][k]
+    acc = (tp + (~ys).sum() - (k - tp)) / len(ys)
+    best = k[int(np.argmax(acc))]
+    if best == 0:
+        return float(np.nextafter(ps[0], np.inf))
+    if best == len(ps):
+        return float(ps[-1])
+    return float(0.5 * (ps[best - 1] + ps[best]))
+
+
+def majority_rate(label: np.ndarray) -> float:
+    """The accuracy of predicting the more frequent class everywhere."""
+    y = np.asarray(label, float)
+    return float(max(y.mean(), 1 - y.mean())) if len(y) else np.nan
+
+
+def accuracy_thresholds(
+    train: pd.DataFrame, val_predictions: Mapping[str, pd.DataFrame]
+) -> dict[str, dict[str, float]]:
+    """The thresholds beside 0.5, per model: `prior`, `prior_threshold` of the training split's `train` part
+    (label, weight: the rows the networks were fitted on), and `val`, `val_threshold` of the model's predictions
+    on the validation scenes (label, p_success)."""
+    fit = train[train["part"] == "train"] if "part" in train else train
+    prior = prior_threshold(fit["label"].to_numpy(), fit["weight"].to_numpy() if "weight" in fit else None)
+    return {"prior": {m: prior for m in val_predictions},
+            "val": {m: val_threshold(v["label"].to_numpy(), v["p_success"].to_numpy()) for m, v in val_predictions.items()}}  # fmt: skip
 
 
 def source_order(df: pd.DataFrame) -> np.ndarray:
@@ -152,15 +212,23 @@ def confusions(
     predictions: Mapping[str, pd.DataFrame],
     threshold: float = 0.5,
     thesis: pd.DataFrame | None = None,
+    thresholds: Mapping[str, Mapping[str, float]] | None = None,
 ) -> pd.DataFrame:
     """Per model: Tables 5.3-5.4 counts, recalls and accuracy on the test grasps, the thesis's (`thesis`: one row
-    per method with recall_success, recall_failure, accuracy) beside them."""
+    per method with recall_success, recall_failure, accuracy) beside them; the test grasps' majority-class rate
+    (`majority`), and per entry of `thresholds` (name -> model -> threshold, e.g. `prior`, `val`) the accuracy
+    there (`accuracy_<name>`, `threshold_<name>`)."""
     thesis = _by_method(thesis)
     rows = []
     for model, pred in predictions.items():
         m = test[[*KEY, "label"]].merge(pred[[*KEY, "p_success"]], on=KEY, how="left", validate="one_to_one")
         method = ARCHITECTURE.get(model, model)
-        row = {"model": model, "method": method, **confusion(m["label"], m["p_success"].fillna(0.0), threshold)}
+        p = m["p_success"].fillna(0.0)
+        row = {"model": model, "method": method, **confusion(m["label"], p, threshold)}
+        row["majority"] = majority_rate(m["label"])
+        for name, by_model in (thresholds or {}).items():
+            t = float(by_model[model])
+            row |= {f"threshold_{name}": t, f"accuracy_{name}": confusion(m["label"], p, t)["accuracy"]}
         for k in ("recall_success", "recall_failure", "accuracy"):
             row[f"thesis_{k}"] = float(thesis.loc[method, k]) if method in thesis.index else np.nan
         rows.append(row)
@@ -173,13 +241,15 @@ def evaluate(
     random: tuple[pd.DataFrame, pd.DataFrame] | None = None,
     threshold: float = 0.5,
     thesis: Mapping[str, Any] | None = None,
+    thresholds: Mapping[str, Mapping[str, float]] | None = None,
 ) -> dict[str, pd.DataFrame]:
     """All of the module docstring's tables: confusion, top_grasp, rank_curve, per_class; and `simulation`, one
     headline row per method (top-grasp columns, and for the networks the confusion columns). `thesis`: the
-    published values set beside them, {"top_grasp": ..., "confusion": ...} as `top_grasp` and `confusions` take."""
+    published values set beside them, {"top_grasp": ..., "confusion": ...} as `top_grasp` and `confusions` take;
+    `thresholds`: the extra accuracy thresholds per model, as `confusions` takes them."""
     thesis = thesis or {}
     ranks = rankings(test, predictions, random)
-    conf = confusions(test, predictions, threshold, thesis.get("confusion"))
+    conf = confusions(test, predictions, threshold, thesis.get("confusion"), thresholds)
     top = top_grasp(ranks, thesis.get("top_grasp"))
     sim = top.merge(conf.drop(columns=["model"]), on="method", how="left")
     return {
@@ -215,6 +285,10 @@ def confusion_markdown(conf: pd.DataFrame, thesis: pd.DataFrame | None = None, s
                  f"| GTS | {r['gts_ps']} | {r['gts_pf']} | {pct(r['gts_ps'], gts)} | {pct(r['gts_pf'], gts)} |",
                  f"| GTF | {r['gtf_ps']} | {r['gtf_pf']} | {pct(r['gtf_ps'], gtf)} | {pct(r['gtf_pf'], gtf)} |",
                  "", f"Accuracy {_pct(r['accuracy'])} % over {r['grasps']} test grasps."]  # fmt: skip
+        if "majority" in r:
+            extra = [f"{ACCURACY_NAMES.get(c[9:], c[9:])} (threshold {r['threshold_' + c[9:]]:.3f}) "
+                     f"{_pct(r[c])} %" for c in conf.columns if c.startswith("accuracy_")]  # fmt: skip
+            lines.append(f"Majority-class rate {_pct(r['majority'])} %" + "".join(f"; {e}" for e in extra) + ".")
         if r["method"] in thesis.index:
             t = thesis.loc[r["method"]]
             lines.append(f"Thesis: recalls {_pct(t['recall_success'])} % / {_pct(t['recall_failure'])} %, "

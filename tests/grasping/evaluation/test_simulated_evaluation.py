@@ -99,7 +99,11 @@ def _dag_and_rules():
         rollout_baseline=rule(table="r/baseline/rollouts/{split}/{shard}.parquet"),
         build_dataset=rule(grasps="r/dataset/{split}.parquet", views="r/dataset/{split}_views.parquet"),
         pretrain_backbone=rule(weights="r/models/{model}_backbone.pt"),
-        train=rule(weights="r/models/{model}.pt", table="r/models/{model}_log.parquet"),
+        train=rule(
+            weights="r/models/{model}.pt",
+            table="r/models/{model}_log.parquet",
+            val_predictions="r/predictions/{model}/val.parquet",
+        ),
         predict=rule(table="r/predictions/{model}/{split}.parquet"),
         evaluate_simulation=rule(table="r/evaluation/simulation.parquet"),
         ranking_diagnostics=rule(table="r/evaluation/ranking_diagnostics.parquet"),
@@ -121,7 +125,7 @@ def test_dag_inputs_follow_the_init_and_the_models():
     given = validate_config({"evaluative": {"init": "imagenet", "imagenet_weights": {"em1": "vgg16.pth"}}})
     assert dag.train_inputs(given, rules, "em1")["backbone"] == "vgg16.pth"
     ev = dag.evaluate_simulation_inputs(c, rules)
-    assert set(ev) == {"grasps", "pred_em2", "random_rollouts", "random_candidates"}
+    assert set(ev) == {"grasps", "pred_em2", "random_rollouts", "random_candidates", "train", "val_em2"}
     targets = dag.evaluative_targets(c, rules)
     assert "r/models/em2.pt" in targets and "r/models/em1.pt" not in targets
     assert "r/evaluation/ranking_diagnostics.parquet" in targets

@@ -60,9 +60,11 @@ def test_the_first_seed_is_the_single_seed_run():
     assert dag.network_seed(three, SimpleNamespace(model="em1", seed="3")) == 3
     ev1, ev3 = dag.evaluate_simulation_inputs(one, RULES), dag.evaluate_simulation_inputs(three, RULES)
     assert ev1 == {"grasps": "r/dataset/test.parquet", "pred_em1": "r/predictions/em1/test.parquet",
-                   "pred_em2": "r/predictions/em2/test.parquet"}  # fmt: skip
+                   "pred_em2": "r/predictions/em2/test.parquet", "train": "r/dataset/train.parquet",
+                   "val_em1": "r/predictions/em1/val.parquet", "val_em2": "r/predictions/em2/val.parquet"}  # fmt: skip
     assert {k: ev3[k] for k in ev1} == ev1
-    assert ev3["seed4_test_em2"] == "r/predictions/seeds/4/em2/test.parquet" and len(ev3) == len(ev1) + 4
+    assert ev3["seed4_test_em2"] == "r/predictions/seeds/4/em2/test.parquet" and len(ev3) == len(ev1) + 8
+    assert ev3["seed4_val_em2"] == "r/predictions/seeds/4/em2/val.parquet"  # the seed's own accuracy thresholds
     rd = dag.ranking_diagnostics_inputs(three, RULES)
     assert rd["val_em1"] == "r/predictions/em1/val.parquet"
     assert rd["seed3_val_em1"] == "r/predictions/seeds/3/em1/val.parquet" and "seed3_test_em1" in rd

@@ -146,12 +146,15 @@ def evaluative_models(config: Mapping[str, Any]) -> list[str]:
 
 
 def evaluate_simulation_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, Any]:
-    """The test split's grasps, each model's predictions on it (`pred_<model>`) and, with the random baseline, its
-    test rollouts and candidates."""
+    """The test split's grasps, each model's predictions on it (`pred_<model>`), the training split's grasps and
+    every seed's validation predictions (`val_<model>`: the first seed's; they fix the accuracy thresholds beside
+    0.5) and, with the random baseline, its test rollouts and candidates."""
     out: dict[str, Any] = {"grasps": fmt(rules.build_dataset.output.grasps, split="test")}
     for m in evaluative_models(config):
         out[f"pred_{m}"] = fmt(rules.predict.output.table, model=m, split="test")
-    out |= seed_inputs(config, rules, "test")
+        out[f"val_{m}"] = fmt(rules.train.output.val_predictions, model=m)
+    out |= seed_inputs(config, rules, "test") | seed_inputs(config, rules, "val")
+    out["train"] = fmt(rules.build_dataset.output.grasps, split="train")
     if baseline_enabled(config):
         shards = [s for split, s in sim_shards(config) if split == "test"]
         out["random_rollouts"] = [fmt(rules.rollout_baseline.output.table, split="test", shard=s) for s in shards]
