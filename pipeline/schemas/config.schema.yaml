@@ -808,6 +808,7 @@ properties:
           batch_size: {type: integer, minimum: 1, default: 64, description: "views per batch"}
           lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "Adam learning rate"}
           max_views: {type: integer, minimum: 0, default: 0, description: "a seeded draw of at most this many training views (0: all), so the CPU profiles pretrain in minutes"}
+          task: {type: string, enum: [class, class_map], default: class, description: "what the backbone learns (pipeline.grasping.evaluative.pretraining): `class`, the object class through global pooling (features need not keep where the object is or how it lies); `class_map`, the class and, read from the whole feature map, the view's own depth / curvature image averaged over 8 x 8 cells (position and coarse shape). Paired A/B (3 seeds each for EM1 and EM2): docs/evaluative.md, 'The pretraining task'"}
 
   trial:
     type: object
