@@ -534,7 +534,7 @@ properties:
         properties:
           azimuth: {type: number, default: 3.14159265, description: rad}
           elevation_deg: {type: number, default: 50.0, description: degrees}
-          distance: {type: number, exclusiveMinimum: 0, default: 0.9, description: m from the table centre}
+          distance: {type: number, exclusiveMinimum: 0, default: 0.6, description: "m from the table centre; inside the training views' 0.45-0.75 m (5.3.3 step 2; Figure 5.8 draws the robot's camera among the sampled ones, which cover 'a much larger space'), at their middle, so the networks score the trial's candidates in a view like their training views (5.6; docs/trial.md, 'The robot camera'). Was 0.9 m, outside them"}
       camera:
         type: object
         additionalProperties: false
