@@ -201,6 +201,9 @@ def check_simulated(results: Path) -> list[Finding]:
                 note = f"{100 * (1 - base):.1f} % of the test grasps succeed (thesis: 49 %)"
                 if ours is not None and ours <= base + 0.01:
                     note += f"; why: no better than predicting failure everywhere ({100 * base:.1f} %)"
+                if "accuracy_prior" in hit.columns and pd.notna(r["accuracy_prior"]):
+                    # the balanced training's Bayes threshold for the training prior (evaluation.simulated)
+                    note += f"; prior-shifted threshold {r['threshold_prior']:.2f}: {100 * r['accuracy_prior']:.1f} %"
         out.append(_rate_finding("5.5", claim, TV.value(f"{m}_accuracy"), ours, note))
     return out
 
