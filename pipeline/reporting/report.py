@@ -28,6 +28,7 @@ import pyarrow.parquet as pq
 
 from pipeline.core.atomic import atomic_path
 from pipeline.core.formats import read_metadata, read_parquet
+from pipeline.grasping.evaluation import simulated as SE
 from pipeline.reporting import thesis_values as TV
 
 STYLE = """
@@ -198,12 +199,9 @@ def check_simulated(results: Path) -> list[Finding]:
                 r = hit.iloc[0]
                 n = r["gts_ps"] + r["gts_pf"] + r["gtf_ps"] + r["gtf_pf"]
                 base = (r["gtf_ps"] + r["gtf_pf"]) / n if n else float("nan")
-                note = f"{100 * (1 - base):.1f} % of the test grasps succeed (thesis: 49 %)"
+                note = f"{100 * (1 - base):.1f} % of the test grasps succeed (thesis: 49 %)" + SE.prior_note(r)
                 if ours is not None and ours <= base + 0.01:
                     note += f"; why: no better than predicting failure everywhere ({100 * base:.1f} %)"
-                if "accuracy_prior" in hit.columns and pd.notna(r["accuracy_prior"]):
-                    # the balanced training's Bayes threshold for the training prior (evaluation.simulated)
-                    note += f"; prior-shifted threshold {r['threshold_prior']:.2f}: {100 * r['accuracy_prior']:.1f} %"
         out.append(_rate_finding("5.5", claim, TV.value(f"{m}_accuracy"), ours, note))
     return out
 

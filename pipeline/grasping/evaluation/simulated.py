@@ -111,6 +111,13 @@ def accuracy_thresholds(
             "val": {m: val_threshold(v["label"].to_numpy(), v["p_success"].to_numpy()) for m, v in val_predictions.items()}}  # fmt: skip
 
 
+def prior_note(row: Mapping[str, Any]) -> str:
+    """The report's words for a `confusions` row's prior-shifted accuracy ("" where it was not measured)."""
+    if pd.isna(row.get("accuracy_prior", np.nan)):
+        return ""
+    return f"; prior-shifted threshold {row['threshold_prior']:.2f}: {100 * row['accuracy_prior']:.1f} %"
+
+
 def source_order(df: pd.DataFrame) -> np.ndarray:
     """The source's own order: GM's likelihood rank where it has one (>= 0), else the candidate id."""
     cid = df["candidate_id"].to_numpy(float)

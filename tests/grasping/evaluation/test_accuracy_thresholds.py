@@ -64,13 +64,13 @@ def test_thresholds_come_from_the_training_part_and_validation():
 
 
 def test_the_report_notes_the_prior_shifted_accuracy(tmp_path):
-    from pipeline.reporting import report as RP
+    from pipeline.reporting import report as REPORT
 
     test = pd.DataFrame({"scene_id": ["a"] * 4, "candidate_id": range(4), "label": [1, 0, 0, 0]})
     pred = {"em1": test[["scene_id", "candidate_id"]].assign(p_success=[0.9, 0.6, 0.55, 0.1])}
     conf = SE.confusions(test, pred, 0.5, thresholds={"prior": {"em1": 0.75}})
     (tmp_path / "grasping/evaluation").mkdir(parents=True)
     conf.to_parquet(tmp_path / "grasping/evaluation/confusion.parquet")
-    note = next(f.note for f in RP.check_simulated(tmp_path) if f.claim.startswith("GEA1 success-prediction"))
+    note = next(f.note for f in REPORT.check_simulated(tmp_path) if f.claim.startswith("GEA1 success-prediction"))
     assert "no better than predicting failure everywhere (75.0 %)" in note  # 50 % at 0.5
     assert "prior-shifted threshold 0.75: 100.0 %" in note
