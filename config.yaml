@@ -58,7 +58,9 @@ evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in pipel
   # 224 x 224): profiles/thesis.yaml
   width: 0.125
   image_size: 64
-  pretrain: {epochs: 8, max_views: 2000}
+  # task class: the paired A/B against class_map (class + the view's coarse depth / curvature map, 3 seeds) did not
+  # raise validation AUC for both networks (docs/evaluative.md, "The pretraining task")
+  pretrain: {epochs: 8, max_views: 2000, task: class}
   # 3 training seeds: the first is the main run (Tables 5.3-5.4, the trial), the diagnostics show the spread;
   # about 45 s of training and 5 s of prediction per extra model-seed (docs/evaluative.md, "Seeds")
   seeds: [0, 1, 2]
