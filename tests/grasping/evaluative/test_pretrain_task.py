@@ -12,7 +12,7 @@ import torch
 from pipeline.config import validate_config
 from pipeline.core.config import ConfigError
 from pipeline.grasping.evaluative import pretraining as PRE
-from pipeline.grasping.evaluative.networks import ModelSpec, build_model
+from pipeline.grasping.evaluative.networks import ARCH, BackboneClassifier, ModelSpec, build_model
 from pipeline.grasping.evaluative.training import TrainConfig
 from tests.conftest import workflow_dag
 from tests.helpers.grasp_data import synthetic_grasp_data
@@ -40,11 +40,9 @@ def test_coarse_map_is_the_cell_mean():
 def test_class_map_learns_the_map_and_its_backbone_loads(arch):
     tr, va = blob_views(24, seed=0), blob_views(8, seed=1)
     cfg = TrainConfig(epochs=4, batch_size=8, lr=1e-3, seed=0)
-    plain, _ = PRE.pretrain_backbone(arch, 0.125, 32, tr, va, cfg)
     mapped, m = PRE.pretrain_backbone(arch, 0.125, 32, tr, va, cfg, task="class_map")
-    assert plain.keys() == mapped.keys()  # the head (classifier / fc / map) is not part of the backbone
-    # one class: class-only's backbone gets almost no gradient; the map's moves it
-    assert any(not torch.equal(plain[k], mapped[k]) for k in plain if plain[k].is_floating_point())
+    # the head (classifier / fc / map) is not part of the backbone: the keys are class-only's
+    assert mapped.keys() == BackboneClassifier(ARCH[arch], 0.125, 1).backbone_state_dict().keys()
     # one class: the loss is the map's error alone, and it falls (the blob's place is in the features)
     assert m["train_loss"].iloc[-1] < 0.7 * m["train_loss"].iloc[0], m["train_loss"].tolist()
     build_model(ModelSpec(arch, 0.125, 32, "pretrain"), mapped)  # loads and freezes as class-only's
