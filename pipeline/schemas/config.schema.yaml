@@ -535,7 +535,7 @@ properties:
         properties:
           azimuth: {type: number, default: 3.14159265, description: rad}
           elevation_deg: {type: number, default: 50.0, description: degrees}
-          distance: {type: number, exclusiveMinimum: 0, default: 0.9, description: m from the table centre}
+          distance: {type: number, exclusiveMinimum: 0, default: 0.6, description: "m from the table centre; inside the training views' 0.45-0.75 m (5.3.3 step 2; Figure 5.8 draws the robot's camera among the sampled ones, which cover 'a much larger space'), at their middle, so the networks score the trial's candidates in a view like their training views (5.6; docs/trial.md, 'The robot camera'). Was 0.9 m, outside them"}
       camera:
         type: object
         additionalProperties: false
@@ -809,6 +809,7 @@ properties:
           batch_size: {type: integer, minimum: 1, default: 64, description: "views per batch"}
           lr: {type: number, exclusiveMinimum: 0, default: 0.001, description: "Adam learning rate"}
           max_views: {type: integer, minimum: 0, default: 0, description: "a seeded draw of at most this many training views (0: all), so the CPU profiles pretrain in minutes"}
+          task: {type: string, enum: [class, class_map], default: class, description: "what the backbone learns (pipeline.grasping.evaluative.pretraining): `class`, the object class through global pooling (features need not keep where the object is or how it lies); `class_map`, the class and, read from the whole feature map, the view's own depth / curvature image averaged over 8 x 8 cells (position and coarse shape). Paired A/B (3 seeds each for EM1 and EM2): docs/evaluative.md, 'The pretraining task'"}
 
   trial:
     type: object
