@@ -320,6 +320,7 @@ class HandFK:
                 k = skew(axis)
                 row.append((col, anchor if np.any(anchor) else None, k, k @ k))
             self._hinges.append(row)
+        self.hinges = self._hinges  # per body: (joint column, anchor or None, K, K^2), for compiled kinematics
         geoms = [g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in self._local and m.geom_contype[g]]
         self.geom_ids = np.array(geoms, dtype=int)
         self.geoms = [m.geom(int(g)).name for g in self.geom_ids]

@@ -111,6 +111,9 @@ class GMParams:
     step_joints: float = 0.0157  # x temperature (the configuration bandwidth)
     neighbour_refresh: int = 10  # steps between k-d tree look-ups of each candidate's nearest kernels
     neighbour_list: int = 8  # kernels kept per candidate and link between look-ups
+    # The objective's kernels: "jit" (compiled per candidate, `pipeline.grasping.generative.jit`) or "numpy" (the
+    # reference; the same terms to the last bits of float order)
+    kernels: str = "jit"
     threads: int = 1  # objective evaluation threads (chunks); 1 in the DAG, whose jobs already fill the cores
     # Collision term
     collision_exponent: float = 100.0  # each penetration costs exp(100 depth) - 1 ...

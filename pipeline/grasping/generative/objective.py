@@ -20,11 +20,16 @@ from scipy.spatial import cKDTree
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import rot_to_quat
+from pipeline.grasping.generative import jit as JT
 from pipeline.grasping.generative.hand_geometry import HandGeometry
 from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GMParams
 from pipeline.grasping.generative.surface import SurfaceCloud
 from pipeline.grasping.generative.transfer import QueryDensities
 from pipeline.sim import hand as H
+
+
+#: `kernels` values: the compiled per-candidate kernels or the numpy reference.
+KERNELS = ("jit", "numpy")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -77,6 +82,7 @@ class CollisionField:
         self._origin = self.lo - 1.5 * v  # floor((x - origin) / v) = nearest voxel + 1 (the border)
         self._top = (self.shape + 1).astype(float)
         self._stride = np.array([grid.shape[1] * grid.shape[2], grid.shape[2], 1], np.int64)
+        self.origin, self.top, self.stride = self._origin, self._top, self._stride  # for the compiled look-up
 
     def sdf(self, x: np.ndarray) -> np.ndarray:
         """Nearest-voxel signed distance at points (..., 3); outside the grid: far (free)."""
@@ -122,9 +128,14 @@ class Objective:
             raise ValueError("HandGeometry spheres must be grouped by body")
         self.sphere_slices = [(int(b), slice(int(np.searchsorted(body, b)), int(np.searchsorted(body, b, "right"))))
                               for b in np.unique(body)]  # fmt: skip
+        if params.kernels not in KERNELS:
+            raise ValueError(f"grasping.gm.kernels {params.kernels!r}: one of {KERNELS}")
+        self.jit = JT.Kernels(self) if params.kernels == "jit" else None
 
     def config_ll(self, model, ctrl, near):
         """log C(h) over a window of the model's kernels around index `near` (the kernels lie on a curve)."""
+        if self.jit is not None:
+            return self.jit.config_ll(model, ctrl, near)
         win = 12
         kc = self.cfg_kern.shape[1]
         lo = np.clip(near - win, 0, max(kc - 2 * win - 1, 0))
@@ -147,11 +158,12 @@ class Objective:
         with t("config"):
             config, near = self.config_ll(model, ctrl, near)
         with t("collision"):
-            cost, low, c = self.collision_grip(pos, xpos, xmat)
-            cost, low = self.collision_sweep(model, pos, quat, c[:, self.swept], cost, low)
+            cost, low = self.collision(model, pos, quat, xpos, xmat)
         return np.column_stack([contact, config, -cost]), near, new_lists, low < -p.table_drop
 
     def kinematics(self, pos, quat, ctrl):
+        if self.jit is not None:
+            return self.jit.fk(pos, quat, ctrl)
         return self.fk(pos, quat, H.ctrl_to_joints(ctrl))
 
     def contact(self, model, xpos, xmat, lists=None, k=None, link_body=None, kern=None):
@@ -247,6 +259,9 @@ class Objective:
             self._pool = None
 
     def collision(self, model, pos, quat, xpos, xmat):
+        """(cost, lowest point) at the grip and along the approach (`collision_grip`, `collision_sweep`)."""
+        if self.jit is not None:
+            return self.jit.collision(model, pos, quat, xpos, xmat)
         cost, low, c = self.collision_grip(pos, xpos, xmat)
         return self.collision_sweep(model, pos, quat, c[:, self.swept], cost, low)
 
@@ -268,6 +283,8 @@ class Objective:
     def collision_floor(self, xpos, xmat, stride: int = 3):
         """A lower bound on `collision_grip`'s cost: the same terms over every `stride`-th sphere only (the
         costs are >= 0), scaled down by 1e-9 against rounding."""
+        if self.jit is not None:
+            return self.jit.collision_floor(xpos, xmat, stride)
         p, geo = self.p, self.geo
         idx = np.arange(0, len(geo.sphere_radius), stride)
         body, r = geo.sphere_body[idx], geo.sphere_radius[idx]

@@ -40,6 +40,11 @@ def anneal_step(obj: Objective, model, pos, quat, ctrl, near, kern, ll_old, u, t
     below-the-table flags of proposals (`Objective.__call__` with the candidates' neighbour lists, whose kernels
     `kern` holds: `QueryDensities.gather`)."""
 
+    def run_jit(sl):
+        with obj.timer("fused"):
+            k = None if kern is None else tuple(x[sl] for x in kern)
+            return obj.jit.anneal_step(model[sl], pos[sl], quat[sl], ctrl[sl], near[sl], k, ll_old[sl], u[sl], temp)
+
     def run(sl):
         t = obj.timer
         m, p_, q_, lo, us = model[sl], pos[sl], quat[sl], ll_old[sl], u[sl]
@@ -62,7 +67,7 @@ def anneal_step(obj: Objective, model, pos, quat, ctrl, near, kern, ll_old, u, t
         low_[i2] = low
         return parts, nr, low_
 
-    out = obj.map(run, len(model))
+    out = obj.map(run if obj.jit is None or kern is None else run_jit, len(model))
     parts = np.concatenate([o[0] for o in out])
     return parts, np.concatenate([o[1] for o in out]), np.concatenate([o[2] for o in out]) < -obj.p.table_drop
 
@@ -102,8 +107,7 @@ def evaluate_seeds(obj: Objective, model, pos, quat, ctrl, near, keep: int, k: i
             with t("fk"):
                 xpos, xmat = obj.kinematics(pos[i], quat[i], ctrl[i])
             with t("collision"):
-                c_, l_, c = obj.collision_grip(pos[i], xpos, xmat)
-                c_, l_ = obj.collision_sweep(model[i], pos[i], quat[i], c[:, obj.swept], c_, l_)
+                c_, l_ = obj.collision(model[i], pos[i], quat[i], xpos, xmat)
             with t("density"):
                 ct, ls = obj.contact(model[i], xpos, xmat, None, k)
             return c_, l_, ct, ls
