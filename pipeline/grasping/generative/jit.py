@@ -63,7 +63,9 @@ def _fk_one(pos, quat, joints, parent, bpos, brot, h_start, h_col, h_anchor, h_k
                 else:
                     pb2 += pb_i
                 for j in range(3):
-                    rb[i, j] = xmat[p, i, 0] * brot[b, 0, j] + xmat[p, i, 1] * brot[b, 1, j] + xmat[p, i, 2] * brot[b, 2, j]
+                    rb[i, j] = (
+                        xmat[p, i, 0] * brot[b, 0, j] + xmat[p, i, 1] * brot[b, 1, j] + xmat[p, i, 2] * brot[b, 2, j]
+                    )
         for h in range(h_start[b], h_start[b + 1]):
             q = joints[h_col[h]]
             s, c1 = np.sin(q), 1.0 - np.cos(q)

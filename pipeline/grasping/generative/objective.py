@@ -27,7 +27,6 @@ from pipeline.grasping.generative.surface import SurfaceCloud
 from pipeline.grasping.generative.transfer import QueryDensities
 from pipeline.sim import hand as H
 
-
 #: `kernels` values: the compiled per-candidate kernels or the numpy reference.
 KERNELS = ("jit", "numpy")
 
