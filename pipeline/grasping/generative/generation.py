@@ -45,6 +45,7 @@ import pyarrow as pa
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
+from pipeline.grasping.generative import jit as JT
 from pipeline.grasping.generative import staged
 from pipeline.grasping.generative import support as SP
 from pipeline.grasping.generative.hand_geometry import HandGeometry, hand_geometry
@@ -166,7 +167,10 @@ def seed(
     body = np.array([dens.links[i].body for i in range(len(dens.links))])[li]
     fpos, fquat = np.empty((len(model), 3)), np.empty((len(model), 4))
     for sl in _chunks(len(model), 4096):
-        xp, xm = geometry.fk(np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]), H.ctrl_to_joints(ctrl[sl]))
+        if params.kernels == "jit":
+            xp, xm = JT.hand_fk(geometry, np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]), ctrl[sl])
+        else:
+            xp, xm = geometry.fk(np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]]), H.ctrl_to_joints(ctrl[sl]))
         r = np.arange(sl.stop - sl.start)
         fpos[sl], fquat[sl] = xp[r, body[sl]], rot_to_quat(xm[r, body[sl]])
     quat = normalise(T.quat_mul(lquat, T.quat_conj(fquat)))
@@ -185,7 +189,7 @@ def _anneal(obj: Objective, s: State, temps: np.ndarray, rng: np.random.Generato
             _evaluate(obj, s, lists=True, k=params.neighbour_list)
         if s.kern is None:
             with timer("density"):
-                s.kern = obj.dens.gather(s.lists)
+                s.kern = obj.gather(s.lists)
         with timer("anneal_moves"):
             dq = rotvec_to_quat(rng.normal(0, 2 * temp / np.sqrt(params.step_rotation_concentration), (n, 3)))
             centre = s.pos + quat_rotate(s.quat, palm)
@@ -291,7 +295,7 @@ def path_clearance(geometry: HandGeometry, waypoints: np.ndarray, close: np.ndar
         raise ValueError(f"grasping.gm.table_check {params.table_check!r}: one of {SP.TABLE_CHECKS}")
     if params.table_check == "grip":
         return np.full(len(waypoints), np.inf)
-    return SP.support_clearance(geometry, waypoints, close)
+    return SP.support_clearance(geometry, waypoints, close, jit=params.kernels == "jit")
 
 
 def selectable(below_table: np.ndarray, clearance: np.ndarray, params: GMParams) -> np.ndarray:

@@ -116,11 +116,11 @@ def _cost(pen, ce):
 
 
 @numba.njit(**_JIT)
-def _grip(xpos, xmat, sph, fc, cp, stride, centres):
+def _grip(xpos, xmat, sph, fc, cp, stride, centres, cap=np.inf):
     """Grip collision of one candidate over every `stride`-th sphere: (object sum, table sum, lowest point); the
-    sphere centres (world) go into `centres` (S, 3)."""
+    sphere centres (world) go into `centres` (S, 3).  Stops (object sum inf) once the cost passes `cap`."""
     s_body, s_centre, s_radius = sph
-    ce = cp[1]
+    ce, cw, tw = cp[1], cp[0], cp[2]
     so, st, low = 0.0, 0.0, np.inf
     for s in range(0, s_body.shape[0], stride):
         b = s_body[s]
@@ -133,12 +133,15 @@ def _grip(xpos, xmat, sph, fc, cp, stride, centres):
         so += _cost(r - _sdf(x0, x1, x2, fc), ce)
         st += _cost(r - x2, ce)
         low = min(low, x2 - r)
+        if cw * so + tw * st > cap:
+            return np.inf, st, low
     return so, st, low
 
 
 @numba.njit(**_JIT)
-def _sweep(model, pos, quat, centres, swc, fc, cp):
-    """The swept palm, wrist and forearm (`Objective.collision_sweep`) of one candidate: (added cost, lowest)."""
+def _sweep(model, pos, quat, centres, swc, fc, cp, cap=np.inf):
+    """The swept palm, wrist and forearm (`Objective.collision_sweep`) of one candidate: (added cost, lowest);
+    stops (cost inf) once the cost passes `cap`."""
     swept, sw_radius, sweep_pos, sweep_rot, sweep_frac = swc
     cw, ce, tw, infl, gain_k = cp[0], cp[1], cp[2], cp[3], cp[4]
     rw = np.empty((3, 3))
@@ -173,6 +176,8 @@ def _sweep(model, pos, quat, centres, swc, fc, cp):
             low = min(low, x2 - rad)
         gain = 1.0 + gain_k * frac
         cost += gain * cw * so + gain * tw * st
+        if cost > cap:
+            return np.inf, low
     return cost, low
 
 
@@ -236,8 +241,9 @@ def config_ll(model, ctrl, near, cc):
 
 
 @numba.njit(**_JIT)
-def _contact_one(m, xmat, k_pos, k_quat, k_w, xpos, dc):
-    """The contact term (Eq. 5.7, `Objective.contact` with given kernels) of one candidate."""
+def _contact_one(m, xmat, xpos, g, t_pos, t_quat, t_w, dc):
+    """The contact term (Eq. 5.7, `Objective.contact`) of one candidate over its listed kernels `g` (L, k): rows of
+    every link's tree points (`QueryDensities.all_pos` etc.)."""
     has, link_body, ref_conj, log_penalty, n_links, dp = dc
     pc2, inv2b2, kappa, cos_cut, missing, mode = dp[0], dp[1], dp[2], dp[3], dp[4], dp[5]
     floor = np.exp(missing)
@@ -274,12 +280,13 @@ def _contact_one(m, xmat, k_pos, k_quat, k_w, xpos, dc):
             c0, c1, c2, c3 = -c0, -c1, -c2, -c3
         p0, p1, p2 = xpos[b, 0], xpos[b, 1], xpos[b, 2]
         dens = 0.0
-        for j in range(k_w.shape[1]):
-            d0, d1, d2 = p0 - k_pos[li, j, 0], p1 - k_pos[li, j, 1], p2 - k_pos[li, j, 2]
+        for j in range(g.shape[1]):
+            r_ = g[li, j]
+            d0, d1, d2 = p0 - t_pos[r_, 0], p1 - t_pos[r_, 1], p2 - t_pos[r_, 2]
             dd = d0 * d0 + d1 * d1 + d2 * d2
-            dot = c0 * k_quat[li, j, 0] + c1 * k_quat[li, j, 1] + c2 * k_quat[li, j, 2] + c3 * k_quat[li, j, 3]
+            dot = c0 * t_quat[r_, 0] + c1 * t_quat[r_, 1] + c2 * t_quat[r_, 2] + c3 * t_quat[r_, 3]
             if dd < pc2 and dot > cos_cut:
-                dens += k_w[li, j] * np.exp(min(-dd * inv2b2 + kappa * (dot - 1.0), 0.0))
+                dens += t_w[r_] * np.exp(min(-dd * inv2b2 + kappa * (dot - 1.0), 0.0))
         total += (np.log(max(dens, 1e-300)) if dens > floor else missing) + log_penalty[li, m]
     if mode == 1.0:  # mean
         return total / n_links[m]
@@ -295,7 +302,7 @@ def _possible(bound, ll_old, u, temp):
 
 
 @numba.njit(**_JIT)
-def anneal_step(model, pos, quat, ctrl, near, k_pos, k_quat, k_w, ll_old, u, temp, fkc, cc, dc, sph, swc, fc, cp):
+def anneal_step(model, pos, quat, ctrl, near, g, tab, ll_old, u, temp, fkc, cc, dc, sph, swc, fc, cp):
     """`staged.anneal_step` fused per candidate: parts (n, 3) (NaN where rejected on its bound), nearest config
     kernels, lowest point (0 where rejected)."""
     n = model.shape[0]
@@ -312,30 +319,122 @@ def anneal_step(model, pos, quat, ctrl, near, k_pos, k_quat, k_w, ll_old, u, tem
         _joints(ctrl[i], fkc[8], fkc[9], fkc[10], fkc[11], jt)
         _fk_one(pos[i], quat[i], jt, parent, fkc[1], fkc[2], fkc[3], fkc[4], fkc[5], fkc[6], fkc[7], xpos, xmat)
         config, nr[i] = _config_one(m, ctrl[i], near[i], cc)
-        contact = _contact_one(m, xmat, k_pos[i], k_quat[i], k_w[i], xpos, dc)
+        contact = _contact_one(m, xmat, xpos, g[i], tab[0], tab[1], tab[2], dc)
         if not _possible(contact + config, ll_old[i], u[i], temp):
             continue
-        so, st, lo = _grip(xpos, xmat, sph, fc, cp, 1, centres)
+        # Metropolis accepts only if contact + config - cost >= ll_old + temp log u: a larger cost (it only
+        # grows, sphere by sphere) is a rejection, so the sums stop there (a margin against rounding)
+        lim = ll_old[i] + temp * np.log(u[i])
+        cap = contact + config - lim + 1e-9 * (1.0 + abs(contact) + abs(config) + abs(lim))
+        so, st, lo = _grip(xpos, xmat, sph, fc, cp, 1, centres, cap)
         cost = cp[0] * so + cp[2] * st
         if not _possible(contact + config - cost, ll_old[i], u[i], temp):
             continue
-        c2, l2 = _sweep(m, pos[i], quat[i], centres, swc, fc, cp)
+        c2, l2 = _sweep(m, pos[i], quat[i], centres, swc, fc, cp, cap - cost)
+        if c2 == np.inf:
+            continue
         parts[i, 0], parts[i, 1], parts[i, 2] = contact, config, -(cost + c2)
         low[i] = min(lo, l2)
     return parts, nr, low
 
 
 @numba.njit(**_JIT)
-def contact(model, xpos, xmat, k_pos, k_quat, k_w, dc):
-    """The contact term per candidate over given kernels (n, L, k, .)."""
+def contact(model, xpos, xmat, g, tab, dc):
+    """The contact term per candidate over its listed kernels `g` (n, L, k) (rows of the tables `tab`)."""
     n = model.shape[0]
     out = np.empty(n)
     for i in range(n):
-        out[i] = _contact_one(model[i], xmat[i], k_pos[i], k_quat[i], k_w[i], xpos[i], dc)
+        out[i] = _contact_one(model[i], xmat[i], xpos[i], g[i], tab[0], tab[1], tab[2], dc)
     return out
 
 
+@numba.njit(**_JIT)
+def _pairwise(a):
+    """numpy's pairwise sum of a short row (`np.add.reduce` for up to 128 elements), in its order."""
+    n = a.shape[0]
+    if n < 8:
+        s = 0.0
+        for i in range(n):
+            s += a[i]
+        return s
+    r = a[:8].copy()
+    i = 8
+    while i < n - n % 8:
+        for j in range(8):
+            r[j] += a[i + j]
+        i += 8
+    s = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        s += a[i]
+        i += 1
+    return s
+
+
+@numba.njit(**_JIT)
+def match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, cutoff2):
+    """`transfer`'s feature match of proposed kernels (sampling-importance-resampling) from its two uniform draws
+    `r1` (n, proposals) and `r2` (n,): the kept kernel and the estimated summed match weight per (member, point)."""
+    n, nr = r1.shape
+    kept, wsum = np.empty(n, np.int64), np.empty(n)
+    g = np.empty(nr)
+    kk = np.empty(nr, np.int64)
+    for i in range(n):
+        m = mem[i]
+        s0 = 1.0 / (bw[m, 0] * 2.0 ** doublings[m])
+        s1 = 1.0 / (bw[m, 1] * 2.0 ** doublings[m])
+        f0, f1 = feats[pts[i], 0], feats[pts[i], 1]
+        for j in range(nr):
+            k = seg[m] + np.int64(r1[i, j] * sizes[m])
+            kk[j] = k
+            z0 = (f0 - kf[k, 0]) * s0
+            z1 = (f1 - kf[k, 1]) * s1
+            d2 = z0 * z0 + z1 * z1
+            g[j] = (np.exp(-0.5 * d2) if d2 < cutoff2 else 0.0) * kw[k]
+        gs = _pairwise(g)
+        target = r2[i] * gs
+        pick, c = 0, 0.0
+        for j in range(nr):
+            c += g[j]
+            if c < target:
+                pick += 1
+        kept[i] = kk[min(pick, nr - 1)]
+        wsum[i] = gs / nr * sizes[m]
+    return kept, wsum
+
+
 NORMALISE = {"sum": 0.0, "mean": 1.0, "gain": 2.0}
+_TABLES: dict[int, tuple] = {}
+
+
+def fk_tables(geometry) -> tuple:
+    """The hand's kinematic tree (`hand.HandFK`) and `hand.ctrl_to_joints`'s map as the arrays `fk` takes."""
+    key = id(geometry.fk)
+    if key in _TABLES:
+        return _TABLES[key]
+    hf = geometry.fk
+    h_start, h_col, h_anchor, h_k1, h_k2 = [0], [], [], [], []
+    for b in range(len(hf.body_ids)):
+        for col, anchor, k1, k2 in hf.hinges[b]:
+            h_col.append(col)
+            h_anchor.append(np.zeros(3) if anchor is None else anchor)
+            h_k1.append(k1)
+            h_k2.append(k2)
+        h_start.append(len(h_col))
+    fingers = ("FF", "MF", "RF", "LF")
+    f64 = np.ascontiguousarray
+    _TABLES[key] = (hf.parent.astype(np.int64), f64(hf.pos, float), f64(hf.rot, float), np.array(h_start, np.int64),
+                    np.array(h_col, np.int64), f64(np.array(h_anchor, float)), f64(np.array(h_k1, float)),
+                    f64(np.array(h_k2, float)), np.array([H.JOINTS.index(a) for a in H.ACTUATORS], np.int64),
+                    np.array([H.JOINTS.index(f + "J0") for f in fingers], np.int64),
+                    np.array([H.ACTUATORS.index(f + "J1") for f in fingers], np.int64), float(H.TENDON_RATIO))  # fmt: skip
+    return _TABLES[key]
+
+
+def hand_fk(geometry, pos, quat, ctrl):
+    """`geometry.fk(pos, quat, hand.ctrl_to_joints(ctrl))` compiled: body poses (n, B, 3), (n, B, 3, 3)."""
+    n = max(len(pos), len(quat), len(ctrl))
+    b = lambda x, k: np.ascontiguousarray(np.broadcast_to(np.asarray(x, float), (n, k)))  # noqa: E731
+    return fk(b(pos, 3), b(quat, 4), b(ctrl, H.NCTRL), fk_tables(geometry))
 
 
 class Kernels:
@@ -343,25 +442,8 @@ class Kernels:
 
     def __init__(self, obj):
         p, geo = obj.p, obj.geo
-        hf = geo.fk
-        nb = len(hf.body_ids)
-        h_start, h_col, h_anchor, h_k1, h_k2 = [0], [], [], [], []
-        for b in range(nb):
-            for col, anchor, k1, k2 in hf.hinges[b]:
-                h_col.append(col)
-                h_anchor.append(np.zeros(3) if anchor is None else anchor)
-                h_k1.append(k1)
-                h_k2.append(k2)
-            h_start.append(len(h_col))
-        act_joint = np.array([H.JOINTS.index(a) for a in H.ACTUATORS], np.int64)
-        fingers = ("FF", "MF", "RF", "LF")
-        pas_joint = np.array([H.JOINTS.index(f + "J0") for f in fingers], np.int64)
-        pas_src = np.array([H.ACTUATORS.index(f + "J1") for f in fingers], np.int64)
         f64 = np.ascontiguousarray
-        self.fkc = (hf.parent.astype(np.int64), f64(hf.pos, float), f64(hf.rot, float),
-                    np.array(h_start, np.int64), np.array(h_col, np.int64), f64(np.array(h_anchor, float)),
-                    f64(np.array(h_k1, float)), f64(np.array(h_k2, float)), act_joint, pas_joint, pas_src,
-                    float(H.TENDON_RATIO))  # fmt: skip
+        self.fkc = fk_tables(geo)
         self.cc = (np.flatnonzero(FINGER_CTRL).astype(np.int64), f64(obj.cfg_fingers, float),
                    f64(obj.cfg_logw, float), 1.0 / p.config_bandwidth)  # fmt: skip
         self.sph = (geo.sphere_body.astype(np.int64), f64(geo.sphere_centre, float), f64(geo.sphere_radius, float))
@@ -378,6 +460,8 @@ class Kernels:
                        f64(dens.log_penalty, float), obj.n_links.astype(float),
                        np.array([p.position_cutoff**2, 0.5 / p.position_bandwidth**2, p.orientation_concentration,
                                  dens.cos_cut, p.missing_contact_log, NORMALISE[p.contact_normalise]]))  # fmt: skip
+            self.tab = (f64(dens.all_pos, float), f64(dens.all_quat, float), f64(dens.all_wscale, float))
+            self.offset = dens.offset.astype(np.int64)
 
     def fk(self, pos, quat, ctrl):
         return fk(np.ascontiguousarray(pos, float), np.ascontiguousarray(quat, float),
@@ -393,9 +477,15 @@ class Kernels:
     def collision_floor(self, xpos, xmat, stride: int = 3):
         return collision_floor(xpos, xmat, self.sph, self.fc, self.cp, stride)
 
-    def anneal_step(self, model, pos, quat, ctrl, near, kern, ll_old, u, temp):
-        k_pos, k_quat, k_w = (np.ascontiguousarray(x) for x in kern)
+    def rows(self, lists) -> np.ndarray:
+        """(n, L, k) rows of the listed kernels in the tables (`QueryDensities.gather`'s indices)."""
+        return np.ascontiguousarray(np.stack(lists, axis=1) + self.offset[None, :, None])
+
+    def contact(self, model, xpos, xmat, g):
+        return contact(model.astype(np.int64), xpos, xmat, g, self.tab, self.dc)
+
+    def anneal_step(self, model, pos, quat, ctrl, near, g, ll_old, u, temp):
         return anneal_step(model.astype(np.int64), np.ascontiguousarray(pos, float), np.ascontiguousarray(quat, float),
-                           np.ascontiguousarray(ctrl, float), near.astype(np.int64), k_pos, k_quat, k_w,
+                           np.ascontiguousarray(ctrl, float), near.astype(np.int64), np.ascontiguousarray(g), self.tab,
                            np.ascontiguousarray(ll_old, float), np.ascontiguousarray(u, float), float(temp),
                            self.fkc, self.cc, self.dc, self.sph, self.swc, self.fc, self.cp)  # fmt: skip

@@ -184,6 +184,8 @@ class Objective:
                 sel = np.flatnonzero(li == j)
                 if len(sel):
                     lists[j][cand[sel]] = dens.neighbours(j, model[cand[sel]], lp[sel], lq[sel], kk)
+        if self.jit is not None and kern is None:  # the compiled term reads the listed rows in place
+            return self.jit.contact(model, xpos, xmat, self.jit.rows(lists)), lists
         if kern is None:
             g = np.stack(lists, axis=1)[cand, li] + dens.offset[li][:, None]
             kern = dens.all_pos[g], dens.all_quat[g], dens.all_wscale[g]
@@ -198,6 +200,13 @@ class Objective:
             contact += per_link[:, j]
         new_lists = lists
         return self._normalise(contact, model), new_lists
+
+    def gather(self, lists):
+        """The listed kernels for the annealing steps between refreshes: `QueryDensities.gather`'s arrays, or for
+        the compiled kernels their rows (1-tuple)."""
+        if self.jit is not None and self.dens.links:
+            return (self.jit.rows(lists),)
+        return self.dens.gather(lists)
 
     def _normalise(self, contact, model):
         p = self.p

@@ -42,8 +42,8 @@ def anneal_step(obj: Objective, model, pos, quat, ctrl, near, kern, ll_old, u, t
 
     def run_jit(sl):
         with obj.timer("fused"):
-            k = None if kern is None else tuple(x[sl] for x in kern)
-            return obj.jit.anneal_step(model[sl], pos[sl], quat[sl], ctrl[sl], near[sl], k, ll_old[sl], u[sl], temp)
+            g = kern[0][sl]  # the listed kernels' rows (`Objective.gather`)
+            return obj.jit.anneal_step(model[sl], pos[sl], quat[sl], ctrl[sl], near[sl], g, ll_old[sl], u[sl], temp)
 
     def run(sl):
         t = obj.timer

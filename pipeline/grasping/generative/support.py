@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.core import transforms as T
+from pipeline.grasping.generative import jit as JT
 from pipeline.grasping.generative.hand_geometry import HandGeometry
 from pipeline.sim import hand as H
 
@@ -44,21 +45,31 @@ def path_poses(waypoints: np.ndarray, close_ctrl: np.ndarray, substeps: int) -> 
     return pos, quat, ctrl
 
 
-def lowest_sphere(geometry: HandGeometry, pos: np.ndarray, quat: np.ndarray, ctrl: np.ndarray, chunk: int = 4096):
+def lowest_sphere(
+    geometry: HandGeometry, pos: np.ndarray, quat: np.ndarray, ctrl: np.ndarray, chunk: int = 4096, jit: bool = False
+):
     """(n,) the lowest sphere bottom (z - radius, world) of the hand at n poses (wrist pos, quat, actuator targets),
-    in memory-bounded chunks."""
+    in memory-bounded chunks; `jit`: the compiled forward kinematics (`pipeline.grasping.generative.jit`)."""
     body, centre, radius = geometry.sphere_body, geometry.sphere_centre, geometry.sphere_radius
     out = np.empty(len(pos))
     for a in range(0, len(pos), chunk):
         sl = slice(a, a + chunk)
-        xpos, xmat = geometry.fk(pos[sl], T.normalise(quat[sl]), H.ctrl_to_joints(ctrl[sl]))
+        if jit:
+            xpos, xmat = JT.hand_fk(geometry, pos[sl], T.normalise(quat[sl]), ctrl[sl])
+        else:
+            xpos, xmat = geometry.fk(pos[sl], T.normalise(quat[sl]), H.ctrl_to_joints(ctrl[sl]))
         z = xpos[:, body, 2] + np.einsum("nsj,sj->ns", xmat[:, body, 2, :], centre)  # sphere centres' heights
         out[sl] = np.min(z - radius[None], axis=1)
     return out
 
 
 def support_clearance(
-    geometry: HandGeometry, waypoints: np.ndarray, close_ctrl: np.ndarray, plane_z: float = 0.0, substeps: int = 3
+    geometry: HandGeometry,
+    waypoints: np.ndarray,
+    close_ctrl: np.ndarray,
+    plane_z: float = 0.0,
+    substeps: int = 3,
+    jit: bool = False,
 ) -> np.ndarray:
     """(n,) the smallest height of the hand above the support plane z = `plane_z` along the whole path
     (`path_poses`; negative: the hand penetrates the plane somewhere)."""
@@ -66,7 +77,7 @@ def support_clearance(
         return np.zeros(0)
     pos, quat, ctrl = path_poses(waypoints, close_ctrl, substeps)
     k, p = pos.shape[:2]
-    low = lowest_sphere(geometry, pos.reshape(-1, 3), quat.reshape(-1, 4), ctrl.reshape(-1, H.NCTRL))
+    low = lowest_sphere(geometry, pos.reshape(-1, 3), quat.reshape(-1, 4), ctrl.reshape(-1, H.NCTRL), jit=jit)
     return low.reshape(k, p).min(axis=1) - plane_z
 
 

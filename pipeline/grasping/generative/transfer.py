@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
+from pipeline.grasping.generative import jit as JT
 from pipeline.grasping.generative.hand_geometry import CONTACT_LINKS, HandGeometry, hand_geometry
 from pipeline.grasping.generative.model import DEFAULT_PARAMS, GMParams, GraspModel
 from pipeline.grasping.generative.surface import SurfaceCloud
@@ -111,6 +112,10 @@ def _link_density(link, body, members, n_models, cloud, frames_q, spin, rng, par
     def propose(mem: np.ndarray, pts: np.ndarray):
         """(n,) members and points -> kept kernel (n,) and estimated summed match weight (n,).  Proposals are
         uniform over the member's kernels and carry w_k as an importance weight (the same target, no search)."""
+        if params.kernels == "jit":  # the same draws, matched per element (`jit.match`)
+            r1 = rng.random((len(mem), nr))
+            r2 = rng.random(len(mem))
+            return JT.match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, params.match_cutoff**2)
         k = seg[mem, None] + (rng.random((len(mem), nr)) * sizes[mem, None]).astype(np.int64)
         scale = 1.0 / (bw[mem] * 2.0 ** doublings[mem, None])
         z0 = (feats[pts, None, 0] - kf[k, 0]) * scale[:, None, 0]
