@@ -40,8 +40,9 @@ import numpy as np  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
 
-#: The code before the staged evaluation (docs/generative.md, "Speed").
-BASELINE_REV = "13e3419"
+#: The code before the compiled objective (`grasping.gm.kernels`: "jit"; docs/generative.md, "Speed").  The
+#: numpy path stays in this tree as `grasping.gm.kernels: numpy` (the tests' reference).
+BASELINE_REV = "b352b42"
 SETTINGS = {
     "notes": {"n_seeds": 100_000, "query_kernels": 5000, "anneal_steps": (30, 470)},
     "default": {"n_seeds": 30_000, "query_kernels": 500, "anneal_steps": (10, 90), "config_beta": 0.3},
@@ -128,6 +129,12 @@ def worker(spec_path: Path) -> None:
     models = [G.load_model(f) for f in sorted(Path(spec["models"]).glob("*.npz"))]
     params = G.GMParams(**{**spec["params"], "anneal_steps": tuple(spec["params"]["anneal_steps"])})
     walls, cpus, ns, lls, timings = [], [], [], [], {}
+    with np.load(spec["clouds"][0]) as z:  # untimed warm-up: the compiled kernels' cache load (once per job)
+        cloud = SurfaceCloud(**{k: z[k] for k in z.files})
+    cpu = time.process_time()
+    warm = G.GMParams(**{**params.__dict__, "n_seeds": 2000, "anneal_steps": (1, 1), "query_kernels": 100})
+    GN.generate(models, cloud, np.random.default_rng(0), warm, n_select=spec["select"])
+    warm_cpu = time.process_time() - cpu
     for path in spec["clouds"]:  # means over the clouds (scenes)
         with np.load(path) as z:
             cloud = SurfaceCloud(**{k: z[k] for k in z.files})
@@ -140,7 +147,7 @@ def worker(spec_path: Path) -> None:
         for k, v in g.timings.items():
             timings[k] = timings.get(k, 0.0) + v / len(spec["clouds"])
     print(json.dumps({"wall": float(np.mean(walls)), "cpu": float(np.mean(cpus)), "n": float(np.mean(ns)),
-                      "timings": timings, "ll": lls, "scenes": len(walls)}))  # fmt: skip
+                      "timings": timings, "ll": lls, "scenes": len(walls), "warm_cpu": warm_cpu}))  # fmt: skip
 
 
 def run_worker(root: Path, spec: dict, folder: Path) -> dict:
@@ -166,7 +173,8 @@ def report(label: str, name: str, r: dict) -> None:
     per_k = r["wall"] * 1000 / max(r["n"], 1)
     print(
         f"  {label}: {r['n']:.0f} ranked candidates, {r['wall']:.2f} s wall ({per_k:.2f} s per 1,000), "
-        f"{r['cpu']:.2f} s CPU (means over {r['scenes']} cloud(s)); top log-likelihoods {np.round(r['ll'][:3], 2)}"
+        f"{r['cpu']:.2f} s CPU (means over {r['scenes']} cloud(s)); top log-likelihoods {np.round(r['ll'][:3], 2)}; "
+        f"warm-up {r.get('warm_cpu', 0):.2f} CPU s"
     )
     if label == "new":
         for text, key in PHASES:
@@ -240,11 +248,12 @@ def main() -> None:
                     print(f" repeat {r}, load average before {load:.1f}")
                     report(label, name, res[label][-1])
             key = (lambda x: x["wall"] * 1000 / max(x["n"], 1)) if name == "notes" else (lambda x: x["cpu"])
-            best = {k: min(key(x) for x in v) for k, v in res.items()}
-            line = ", ".join(f"{k} {v:.2f} s" for k, v in best.items())
-            if "old" in best:
-                line += f"; old / new = {best['old'] / best['new']:.2f}x"
-            print(f" {name}: {what} (best of {args.repeats}): {line}")
+            med = {k: float(np.median([key(x) for x in v])) for k, v in res.items()}
+            line = ", ".join(f"{k} {v:.2f} s" for k, v in med.items())
+            if "old" in med:
+                ratios = [key(a) / key(b) for a, b in zip(res["old"], res["new"])]
+                line += f"; old / new = {med['old'] / med['new']:.2f}x (per repeat: {np.round(ratios, 2).tolist()})"
+            print(f" {name}: {what} (median of {args.repeats}, old and new interleaved): {line}")
     print(f"load average after: {os.getloadavg()[0]:.1f} (2 cores; other engineers' jobs share them)")
 
 

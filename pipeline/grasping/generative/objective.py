@@ -98,6 +98,8 @@ class Objective:
     """log Q (every modelled link) + log C + collision for batches of candidates (model, wrist, ctrl)."""
 
     def __init__(self, models, dens: QueryDensities, cfield: CollisionField, geometry: HandGeometry, params, timer):
+        if params.kernels not in KERNELS:
+            raise ValueError(f"grasping.gm.kernels {params.kernels!r}: one of {KERNELS}")
         self.models, self.dens, self.field, self.geo, self.p, self.timer = models, dens, cfield, geometry, params, timer
         self.fk = geometry.fk
         self._pool: ThreadPoolExecutor | None = None
@@ -127,8 +129,6 @@ class Objective:
             raise ValueError("HandGeometry spheres must be grouped by body")
         self.sphere_slices = [(int(b), slice(int(np.searchsorted(body, b)), int(np.searchsorted(body, b, "right"))))
                               for b in np.unique(body)]  # fmt: skip
-        if params.kernels not in KERNELS:
-            raise ValueError(f"grasping.gm.kernels {params.kernels!r}: one of {KERNELS}")
         self.jit = JT.Kernels(self) if params.kernels == "jit" else None
 
     def config_ll(self, model, ctrl, near):

@@ -138,8 +138,8 @@ def test_anneal_step_agrees_with_the_full_evaluation(setup):
     ctrl[:, G.FINGER_CTRL] += rng.normal(0, 0.02, (n, int(G.FINGER_CTRL.sum())))
     full, near, _, low = obj.batch(s.model, pos, s.quat, ctrl, s.near, s.lists)
     u, temp = rng.random(n), 0.5
+    parts, near2, low2 = ST.anneal_step(obj, s.model, pos, s.quat, ctrl, s.near, obj.gather(s.lists), s.ll, u, temp)
     kern = dens.gather(s.lists)
-    parts, near2, low2 = ST.anneal_step(obj, s.model, pos, s.quat, ctrl, s.near, kern, s.ll, u, temp)
     done = ~np.isnan(parts[:, 0])
     assert 0 < done.sum() < n
     assert np.array_equal(parts[done], full[done]) and np.array_equal(low2[done], low[done])
