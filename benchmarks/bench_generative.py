@@ -5,15 +5,17 @@ against a baseline revision of the code timed in the same run on the same models
 Two settings: the notes' (100,000 seeds, 5,000 query kernels, 30 + 470 annealing steps, `--threads` threads): wall
 seconds per 1,000 ranked candidates; the DAG's defaults (config.yaml grasping.gm: 30,000 seeds, 500 query kernels,
 10 + 90 steps, one thread): CPU seconds per scene (one generation).  The baseline (`--baseline-rev`, default the
-commit before the staged evaluation) is `git archive`d into a temporary folder and run in a subprocess; each
-timing runs in its own subprocess, old and new alternating, so both see the same machine load.
+commit before the compiled kernels) is `git archive`d into a temporary folder and run in a subprocess; each
+timing runs in its own subprocess, old and new alternating, so both see the same machine load; each prints the
+median over `--repeats` and the ratio per repeat.  Each worker first runs one small untimed generation (the compiled
+kernels' cache load, once per job in the DAG).
 
 The 70 models (10 grasps x 7 views, 5.2.5) are learned here from scripted demonstrations on primitives (a side power
 grasp of a can and a top pinch of a small box, alternating over the 10 grasp-type indices), each from its own 7
 noisy views; the reference cloud is one noisy view of a 10 % larger can.  Setup (simulation, rendering, learning) is
 not timed.
 
-    .venv/bin/python benchmarks/bench_generative.py [--baseline-rev 13e3419 | --no-baseline] [--repeats 1]
+    .venv/bin/python benchmarks/bench_generative.py [--baseline-rev b352b42 | --no-baseline] [--repeats 1]
                                 [--settings notes default] [--views 7] [--grasps 10] [--cache DIR] [--threads 2]
 """
 
