@@ -102,6 +102,7 @@ PHASES = [
     ("annealing: collision", "anneal_collision"),
     ("annealing: FK", "anneal_fk"),
     ("annealing: configuration", "anneal_config"),
+    ("annealing: fused step (compiled kernels)", "anneal_fused"),
     ("annealing: moves + Metropolis", "anneal_anneal_moves"),
     ("selection + waypoints", "selection"),
 ]
