@@ -117,6 +117,7 @@ GM_GENERATE_KEYS = (
     "step_joints",
     "neighbour_refresh",
     "neighbour_list",
+    "kernels",
     "threads",
     "collision_exponent",
     "collision_weight",
