@@ -20,11 +20,15 @@ from scipy.spatial import cKDTree
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import rot_to_quat
+from pipeline.grasping.generative import jit as JT
 from pipeline.grasping.generative.hand_geometry import HandGeometry
 from pipeline.grasping.generative.model import DEFAULT_PARAMS, FINGER_CTRL, GMParams
 from pipeline.grasping.generative.surface import SurfaceCloud
 from pipeline.grasping.generative.transfer import QueryDensities
 from pipeline.sim import hand as H
+
+#: `kernels` values: the compiled per-candidate kernels or the numpy reference.
+KERNELS = ("jit", "numpy")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -77,6 +81,7 @@ class CollisionField:
         self._origin = self.lo - 1.5 * v  # floor((x - origin) / v) = nearest voxel + 1 (the border)
         self._top = (self.shape + 1).astype(float)
         self._stride = np.array([grid.shape[1] * grid.shape[2], grid.shape[2], 1], np.int64)
+        self.origin, self.top, self.stride = self._origin, self._top, self._stride  # for the compiled look-up
 
     def sdf(self, x: np.ndarray) -> np.ndarray:
         """Nearest-voxel signed distance at points (..., 3); outside the grid: far (free)."""
@@ -93,6 +98,8 @@ class Objective:
     """log Q (every modelled link) + log C + collision for batches of candidates (model, wrist, ctrl)."""
 
     def __init__(self, models, dens: QueryDensities, cfield: CollisionField, geometry: HandGeometry, params, timer):
+        if params.kernels not in KERNELS:
+            raise ValueError(f"grasping.gm.kernels {params.kernels!r}: one of {KERNELS}")
         self.models, self.dens, self.field, self.geo, self.p, self.timer = models, dens, cfield, geometry, params, timer
         self.fk = geometry.fk
         self._pool: ThreadPoolExecutor | None = None
@@ -122,9 +129,12 @@ class Objective:
             raise ValueError("HandGeometry spheres must be grouped by body")
         self.sphere_slices = [(int(b), slice(int(np.searchsorted(body, b)), int(np.searchsorted(body, b, "right"))))
                               for b in np.unique(body)]  # fmt: skip
+        self.jit = JT.Kernels(self) if params.kernels == "jit" else None
 
     def config_ll(self, model, ctrl, near):
         """log C(h) over a window of the model's kernels around index `near` (the kernels lie on a curve)."""
+        if self.jit is not None:
+            return self.jit.config_ll(model, ctrl, near)
         win = 12
         kc = self.cfg_kern.shape[1]
         lo = np.clip(near - win, 0, max(kc - 2 * win - 1, 0))
@@ -147,11 +157,12 @@ class Objective:
         with t("config"):
             config, near = self.config_ll(model, ctrl, near)
         with t("collision"):
-            cost, low, c = self.collision_grip(pos, xpos, xmat)
-            cost, low = self.collision_sweep(model, pos, quat, c[:, self.swept], cost, low)
+            cost, low = self.collision(model, pos, quat, xpos, xmat)
         return np.column_stack([contact, config, -cost]), near, new_lists, low < -p.table_drop
 
     def kinematics(self, pos, quat, ctrl):
+        if self.jit is not None:
+            return self.jit.fk(pos, quat, ctrl)
         return self.fk(pos, quat, H.ctrl_to_joints(ctrl))
 
     def contact(self, model, xpos, xmat, lists=None, k=None, link_body=None, kern=None):
@@ -173,6 +184,8 @@ class Objective:
                 sel = np.flatnonzero(li == j)
                 if len(sel):
                     lists[j][cand[sel]] = dens.neighbours(j, model[cand[sel]], lp[sel], lq[sel], kk)
+        if self.jit is not None and kern is None:  # the compiled term reads the listed rows in place
+            return self.jit.contact(model, xpos, xmat, self.jit.rows(lists)), lists
         if kern is None:
             g = np.stack(lists, axis=1)[cand, li] + dens.offset[li][:, None]
             kern = dens.all_pos[g], dens.all_quat[g], dens.all_wscale[g]
@@ -187,6 +200,13 @@ class Objective:
             contact += per_link[:, j]
         new_lists = lists
         return self._normalise(contact, model), new_lists
+
+    def gather(self, lists):
+        """The listed kernels for the annealing steps between refreshes: `QueryDensities.gather`'s arrays, or for
+        the compiled kernels their rows (1-tuple)."""
+        if self.jit is not None and self.dens.links:
+            return (self.jit.rows(lists),)
+        return self.dens.gather(lists)
 
     def _normalise(self, contact, model):
         p = self.p
@@ -247,6 +267,9 @@ class Objective:
             self._pool = None
 
     def collision(self, model, pos, quat, xpos, xmat):
+        """(cost, lowest point) at the grip and along the approach (`collision_grip`, `collision_sweep`)."""
+        if self.jit is not None:
+            return self.jit.collision(model, pos, quat, xpos, xmat)
         cost, low, c = self.collision_grip(pos, xpos, xmat)
         return self.collision_sweep(model, pos, quat, c[:, self.swept], cost, low)
 
@@ -268,6 +291,8 @@ class Objective:
     def collision_floor(self, xpos, xmat, stride: int = 3):
         """A lower bound on `collision_grip`'s cost: the same terms over every `stride`-th sphere only (the
         costs are >= 0), scaled down by 1e-9 against rounding."""
+        if self.jit is not None:
+            return self.jit.collision_floor(xpos, xmat, stride)
         p, geo = self.p, self.geo
         idx = np.arange(0, len(geo.sphere_radius), stride)
         body, r = geo.sphere_body[idx], geo.sphere_radius[idx]
