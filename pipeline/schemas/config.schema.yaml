@@ -673,6 +673,11 @@ properties:
           views: {type: integer, default: 7, description: "views per demonstration (5.2.5: 7)"}
           view_distance: {type: number, default: 0.6, description: "m from the table centre (Section 5.3.3's camera distances are 0.45-0.75 m)"}
           view_elevations_deg: {type: array, items: {type: number}, default: [30.0, 43.5, 57.0], description: "cycled over the views (5.3.3: 30-57 deg)"}
+          robust_trials: {type: integer, minimum: 0, default: 24, description: "re-placement trials of each tested grasp (pipeline.grasping.generative.demo_robustness; 0: the score alone picks)"}
+          robust_need: {type: number, minimum: 0, maximum: 1, default: 1.0, description: "a grasp succeeding in this share of its re-placement trials is robust enough (preferred to any less robust one)"}
+          robust_candidates: {type: integer, minimum: 1, default: 4, description: "the most stable qualifying grasps of a batch tested under re-placement"}
+          robust_pos_noise_m: {type: number, minimum: 0, default: 0.005, description: "re-placement: the object moved by U(-x, x) along each table axis, m (as grasping.demo_check)"}
+          robust_yaw_noise_deg: {type: number, minimum: 0, default: 5.0, description: "re-placement: the object turned about the vertical by U(-x, x), deg"}
           threads: {type: integer, default: 2, description: "executor threads of the demonstrator's rollouts (mujoco.rollout)"}
       gm:
         type: object

@@ -13,10 +13,12 @@ smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "demo_check")
 sim, cfg = smk.params.sim, smk.params.grasping["demo_check"]
 timing = R.Timing.from_config(sim["executor"])
-trials = DC.check_demonstrations(read_parquet(smk.input.demos), cfg, stage.seed, physics=CAT.physics_kwargs(sim),
+demos = read_parquet(smk.input.demos)
+trials = DC.check_demonstrations(demos, cfg, stage.seed, physics=CAT.physics_kwargs(sim),
                                  hand_settings=H.HandSettings.from_config(sim["physics"]), timing=timing,
                                  threads=stage.threads)  # fmt: skip
 table = DC.check_table(trials, timing.success_fraction * timing.lift_height)
+table = table.merge(DC.recorded_facts(demos), on=["grasp_type", "object_id"], how="left")
 for _, r in table.iterrows():
     stage.log.info("%s on %s: %d/%d (nominal %s)", r["grasp_type"], r["object_id"], r["successes"], r["trials"],
                    r["nominal_success"])  # fmt: skip
@@ -28,6 +30,7 @@ stage.write_parquet(table, smk.output.table, below_target=short, **{k: cfg[k] fo
 notes = [f"Each demonstration re-run in its own settled scene with the object moved by U(+-{1000 * cfg['pos_noise_m']:.0f}"
          f" mm) per table axis and turned by U(+-{cfg['yaw_noise_deg']:g} deg) about the vertical, {cfg['trials']} "
          f"seeded trials; success = the executor's (lifted {timing.lift_height:g} m, held {timing.hold_s:g} s, 5.3.3); clean = also no table contact and "
-         f"no contact at waypoint 0; nominal = the unperturbed replay."]  # fmt: skip
+         f"no contact at waypoint 0; nominal = the unperturbed replay; type's contacts = the grip's contacts make the type's "
+         f"grasp; search share = the demonstrator's own re-placement trials (another draw) it succeeded in."]  # fmt: skip
 write_markdown(to_markdown(DC.markdown_view(table, float(cfg["target"])), title="The demonstrations under pose noise",
                            notes=notes), smk.output.markdown)  # fmt: skip

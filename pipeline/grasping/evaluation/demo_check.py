@@ -5,7 +5,8 @@ re-executed on its own object, in its own settled scene, under small pose noise,
 A trial moves the object by (dx, dy) ~ U(-`pos_noise_m`, +`pos_noise_m`) and turns it about the vertical through
 its settled position by dyaw ~ U(-`yaw_noise_deg`, +`yaw_noise_deg`): how far a person re-placing the object by hand
 lands from the demonstrated pose. It is run as the equivalent hand motion: the demonstration's waypoints moved by
-the inverse transform (`perturb_waypoints`). The table, gravity and the vertical lift are unchanged by a horizontal
+the inverse transform (`pipeline.grasping.generative.demo_robustness.perturb_waypoints`, which the demonstrator's
+search uses too, with its own draw). The table, gravity and the vertical lift are unchanged by a horizontal
 translation and a turn about the vertical, so the hand-object motion is the same as moving the object (and a
 utensil's cup with it), and one settled scene runs all of a demonstration's trials in one batch.
 
@@ -17,7 +18,6 @@ no_contact, off_table, slipped_in_lift, lost_in_hold; a table-contact trial coun
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -25,39 +25,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.core import transforms as T
 from pipeline.core.stats import wilson
 from pipeline.grasping.evaluation import failures as FL
 from pipeline.grasping.generative import demonstration as DEMO
+from pipeline.grasping.generative import grasp_types as GT
+from pipeline.grasping.generative.demo_robustness import draw_noise, perturb_waypoints
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
 from pipeline.sim.catalog import object_source
-
-
-def perturb_waypoints(waypoints: np.ndarray, centre: np.ndarray, dxy: np.ndarray, dyaw: np.ndarray) -> np.ndarray:
-    """(10, 27) waypoints -> (N, 10, 27): the hand motion relative to an object moved by `dxy` (N, 2) and turned by
-    `dyaw` (N,) rad about the vertical through `centre` (3,): the inverse transform applied to the wrist,
-    p' = Rz(-dyaw) (p - dxy - c) + c, q' = qz(-dyaw) q; finger targets unchanged."""
-    w = np.asarray(waypoints, float).reshape(R.NWAYPOINTS, H.NWAYPOINT)
-    n = len(dyaw)
-    out = np.repeat(w[None], n, axis=0)
-    c, s = np.cos(-dyaw), np.sin(-dyaw)
-    p = out[..., H.POS] - np.asarray(centre, float)
-    p[..., :2] -= np.asarray(dxy, float)[:, None, :]
-    x, y = p[..., 0], p[..., 1]
-    out[..., H.POS] = np.stack([c[:, None] * x - s[:, None] * y, s[:, None] * x + c[:, None] * y, p[..., 2]], -1)
-    out[..., H.POS] += np.asarray(centre, float)
-    qz = np.stack([T.yaw_quat(-a) for a in dyaw])
-    out[..., H.QUAT] = T.quat_mul(np.repeat(qz[:, None], R.NWAYPOINTS, axis=1), w[None, :, H.QUAT])
-    return out
-
-
-def draw_noise(rng: np.random.Generator, trials: int, pos_noise_m: float, yaw_noise_deg: float):
-    """(trials, 2) translations and (trials,) turns, uniform in the module docstring's ranges."""
-    dxy = rng.uniform(-pos_noise_m, pos_noise_m, (trials, 2))
-    dyaw = rng.uniform(-1.0, 1.0, trials) * math.radians(yaw_noise_deg)
-    return dxy, dyaw
 
 
 def run_demo(
@@ -134,6 +110,19 @@ def check_demonstrations(
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
 
+def recorded_facts(demos: pd.DataFrame) -> pd.DataFrame:
+    """Per found demonstration, what it recorded: the links touching the object at the grip, whether they make its
+    type's grasp (`GraspType.grip_matches`: the demonstration is the type it is stored as, 5.2.5's descriptions),
+    and the share of the demonstrator's own re-placement trials it succeeded in (NaN for a table without it)."""
+    found = demos[demos["found"].astype(bool)]
+    share = found["robust_success"] if "robust_success" in found else pd.Series(np.nan, index=found.index)
+    return pd.DataFrame({"grasp_type": found["grasp_type"].astype(str), "object_id": found["object_id"].astype(str),
+                         "grip_links": [" ".join(sorted(set(c))) for c in found["contact_links"]],
+                         "type_contacts": [GT.grasp_type(t).grip_matches(list(c)) for t, c in
+                                           zip(found["grasp_type"], found["contact_links"])],
+                         "search_robust": share.astype(float).to_numpy()})  # fmt: skip
+
+
 def markdown_view(table: pd.DataFrame, target: float) -> pd.DataFrame:
     """Percentages and the target verdict per demonstration."""
     rows = []
@@ -145,6 +134,8 @@ def markdown_view(table: pd.DataFrame, target: float) -> pd.DataFrame:
                      "success % (95 % CI)": f"{100 * r['success']:.0f} ({100 * r['success_lo']:.0f}-"
                                             f"{100 * r['success_hi']:.0f})",
                      "clean n": f"{r['clean_successes']}/{r['trials']}", "table contact": r["table_contact"],
+                     **({"type's contacts": "yes" if r["type_contacts"] else "NO",
+                         "search share": f"{100 * r['search_robust']:.0f} %"} if "type_contacts" in r else {}),
                      "failures": fails or "-", "median push while closing, mm": f"{r['median_close_push_mm']:.1f}",
                      f">= {100 * target:.0f} %": "yes" if r["success"] >= target else "NO"})  # fmt: skip
     return pd.DataFrame(rows)

@@ -22,6 +22,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import pandas as pd
 
 from pipeline.core import transforms as T
 from pipeline.grasping.generative.grasp_strategy import ObjectGeometry
@@ -30,6 +31,7 @@ from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
 from pipeline.sim.rollout import state_layout
+from pipeline.sim.sensors import HAND_OBJECT
 
 NWAYPOINTS = R.NWAYPOINTS
 
@@ -198,3 +200,49 @@ def settled_grip(demo: Mapping[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         @ pose_mat(demo["grip_wrist_pos"], demo["grip_wrist_quat"])
     )
     return t[:3, 3].copy(), T.mat_to_quat(t[:3, :3])
+
+
+def score_attempts(
+    gt: GraspType, scene: S.Scene, res: R.RolloutResult, timing: R.Timing, cfg, base: np.ndarray
+) -> pd.DataFrame:
+    """Per executed grasp: first-waypoint contact, how far closing pushed the object from its settled pose
+    (`push_m`, `push_rad`: the demonstration's views show the settled pose, so the grip must match it), in-hand
+    slip from the grip to the end of the hold (`slip_m`, `slip_rad`), whether it qualifies as a demonstration,
+    the links touching the object at the grip and whether they make the type's grasp (`GraspType.grip_matches`),
+    and its stability score (push + slip, scaled; lower is better)."""
+    o = res.outcomes
+    steps = phase_steps(timing, res.timestep)
+    slip, turn = in_hand_motion(scene, res.state, steps["grip"], res.state.shape[1] - 1)
+    push, push_rot = object_motion(scene, np.broadcast_to(base, res.state[:, 0].shape), res.state[:, steps["grip"]])
+    first_contact = res.sensordata[:, 0, HAND_OBJECT] > 0  # hand-object contact after the first step
+    links = [""] * len(o)
+    intended = np.zeros(len(o), bool)
+    for i in np.flatnonzero(o["success"].to_numpy()):  # contacts only where they can matter
+        got = grip_contacts(scene, res.state[i, steps["grip"]])[0]
+        links[i] = " ".join(sorted(set(got)))
+        intended[i] = gt.grip_matches(got)
+    qualified = (
+        o["success"].to_numpy()
+        & intended
+        & ~o["table_collision"].to_numpy()
+        & ~first_contact
+        & (o["contacts_end"].to_numpy() > 0)
+        & (slip <= cfg.max_slip_m)
+        & (turn <= cfg.max_slip_rad)
+        & (push <= cfg.max_slip_m)
+        & (push_rot <= cfg.max_slip_rad)
+    )
+    score = (slip + push) / cfg.slip_scale_m + (turn + push_rot) / cfg.slip_scale_rad
+    return pd.DataFrame(
+        {
+            "first_contact": first_contact,
+            "grip_links": links,
+            "intended": intended,
+            "push_m": push,
+            "push_rad": push_rot,
+            "slip_m": slip,
+            "slip_rad": turn,
+            "qualified": qualified,
+            "score": score,
+        }
+    )

@@ -40,12 +40,11 @@ import pandas as pd
 import pyarrow as pa
 
 from pipeline.core import transforms as T
+from pipeline.core.seeds import rng_for
+from pipeline.grasping.generative import demo_robustness as RP
 from pipeline.grasping.generative.demo_recording import (
-    grip_contacts,
-    in_hand_motion,
-    object_motion,
-    phase_steps,
     record,
+    score_attempts,
     settled_grip,
 )
 from pipeline.grasping.generative.grasp_strategy import object_geometry, propose, sample_params
@@ -53,7 +52,6 @@ from pipeline.grasping.generative.grasp_types import GRASP_TYPE_NAMES, PARAMS, G
 from pipeline.sim import hand as H
 from pipeline.sim import rollout as R
 from pipeline.sim import scenes as S
-from pipeline.sim.sensors import HAND_OBJECT
 
 NWAYPOINTS = R.NWAYPOINTS
 NJOINTS = len(H.JOINTS)
@@ -84,6 +82,15 @@ class DemoConfig:
     views: int = 7  # Section 5.2.5
     view_distance: float = 0.6  # m from the table centre (Section 5.3.3's camera distances are 0.45-0.75 m)
     view_elevations_deg: tuple[float, ...] = (30.0, 43.5, 57.0)  # cycled over the views (5.3.3: 30-57 deg)
+    # a demonstration a user can repeat (5.2.5; `demo_robustness`): the `robust_candidates` most stable qualifying
+    # grasps of a batch re-run `robust_trials` times with the object re-placed by U(+-pos) per table axis and
+    # U(+-yaw) about the vertical; one succeeding in at least `robust_need` of them is preferred, and the search
+    # goes on (next batch, next object) until one is found or the budget is spent (0 trials: score only)
+    robust_trials: int = 24
+    robust_need: float = 1.0
+    robust_candidates: int = 4
+    robust_pos_noise_m: float = 0.005
+    robust_yaw_noise_deg: float = 5.0
     threads: int = 2
 
     @classmethod
@@ -193,8 +200,12 @@ def search(
     (`propose`), execute the rest in one `Executor.run`, and score them.  A grasp qualifies when it succeeds
     (5.3.3), touches the table at no time before the lift, does not touch the object at the first waypoint, still
     touches it at the end, and the object moves less than `cfg.max_slip_m` / `cfg.max_slip_rad` in the hand from
-    the grip (after closing) to the end of the hold; the most stable (smallest slip / slip_scale_m + turn /
-    slip_scale_rad) wins.  The search ends when a batch yields a score <= `cfg.good_score`, or the budget is spent.
+    the grip (after closing) to the end of the hold.  The `cfg.robust_candidates` most stable qualifying grasps of
+    a batch are re-run under re-placement noise (`cfg.robust_trials`, one draw from (seed, type name) for the whole
+    search, so the shares are paired); the best is robust enough (share >= `cfg.robust_need`; else the largest
+    share), then the most stable (smallest slip / slip_scale_m + turn / slip_scale_rad).  The search ends when a
+    robust enough best has a score <= `cfg.good_score`, moves to the next object while none is robust enough, and
+    otherwise ends when the budget is spent.
     """
     from pipeline.sim.candidates import Clearance
     from pipeline.sim.catalog import object_source
@@ -205,11 +216,13 @@ def search(
     ex = executor or R.Executor(cfg.threads)
     clearance = Clearance()
     rows, best, tries, successes, tried = [], None, 0, 0, []
+    noise = RP.draw_noise(rng_for(seed, "demonstrate_noise", gt.name), cfg.robust_trials, cfg.robust_pos_noise_m,
+                          cfg.robust_yaw_noise_deg)  # fmt: skip
     per_object = max(1, int(cfg.max_tries) // max(1, int(cfg.objects_per_type)))
     try:
         searched = 0  # objects on which grasps were executed; one the strategy cannot be placed on does not count
         for obj in list(objects)[: 3 * max(1, int(cfg.objects_per_type))]:
-            if best is not None or tries >= cfg.max_tries or searched >= max(1, int(cfg.objects_per_type)):
+            if robust_enough(best, cfg) or tries >= cfg.max_tries or searched >= max(1, int(cfg.objects_per_type)):
                 break
             row = demo_scene_row(obj, gt, rng, seed, cfg)
             scene = S.build_scene(row, object_source(row, root), physics=physics, hand_settings=hand_settings)
@@ -225,7 +238,7 @@ def search(
                 if used == 0:
                     searched += 1
                 res = ex.run(scene, wps, close, timing, keep=len(wps), base_state=base)
-                stats = _score(gt, scene, res, timing, cfg, base)
+                stats = score_attempts(gt, scene, res, timing, cfg, base)
                 att = pd.concat([res.outcomes.drop(columns=["candidate_id"]), stats], axis=1)
                 att.insert(0, "try", np.arange(tries, tries + len(wps), dtype=np.int32))
                 att.insert(0, "object_id", str(obj["object_id"]))
@@ -238,20 +251,40 @@ def search(
                 used += len(wps)
                 successes += int(att["qualified"].sum())
                 ok = np.flatnonzero(att["qualified"].to_numpy())
-                if len(ok):
-                    i = int(ok[np.argmin(att["score"].to_numpy()[ok])])
-                    if best is None or att["score"].iloc[i] < best["score"]:
+                att["robust_success"] = np.nan
+                # the most stable qualifying grasps, tested under re-placement noise (`demo_robustness`)
+                test = ok[np.argsort(att["score"].to_numpy()[ok], kind="stable")]
+                if robust_enough(best, cfg):  # only a more stable grasp can beat a robust one: test no other
+                    test = test[att["score"].to_numpy()[test] < best["score"]]
+                test = test[: max(1, cfg.robust_candidates)]
+                if len(test):
+                    share = RP.noise_success(ex, scene, base, geo.pos, wps[test], close[test], timing, *noise)
+                    att.loc[test, "robust_success"] = share
+                    keys = [preference(s, att["score"].iloc[i], cfg) for s, i in zip(share, test)]
+                    i = int(test[max(range(len(keys)), key=keys.__getitem__)])
+                    if best is None or max(keys) > preference(best["robust_success"], best["score"], cfg):
                         best = record(gt, row, scene, geo, base, wps[i], close[i], params[i], res, i, timing)
-                        best.update(
-                            {k: float(att[k].iloc[i]) for k in ("score", "push_m", "push_rad", "slip_m", "slip_rad")}
-                        )
-                    if best["score"] <= cfg.good_score:
+                        best.update({k: float(att[k].iloc[i]) for k in STABILITY})
+                    if robust_enough(best, cfg) and best["score"] <= cfg.good_score:
                         break
     finally:
         if own:
             ex.close()
     attempts = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()
     return Trial(attempts, best, tries, successes, tried, time.perf_counter() - t0)
+
+
+STABILITY = ("score", "push_m", "push_rad", "slip_m", "slip_rad", "robust_success")
+
+
+def preference(share: float, score: float, cfg: DemoConfig) -> tuple[float, float]:
+    """Which demonstration is better: robust enough (any share >= `robust_need` ties), else the larger share; then
+    the more stable (lower score). Without noise trials every share is 1 and only the score counts."""
+    return (min(float(share), cfg.robust_need), -float(score))
+
+
+def robust_enough(best: dict | None, cfg: DemoConfig) -> bool:
+    return best is not None and best["robust_success"] >= cfg.robust_need
 
 
 def _draw_valid(gt, geo, rng, n, cfg, clearance):
@@ -268,52 +301,6 @@ def _draw_valid(gt, geo, rng, n, cfg, clearance):
         if got >= n:
             break
     return np.concatenate(ps)[:n], np.concatenate(ws)[:n], np.concatenate(cs)[:n]
-
-
-def _score(
-    gt: GraspType, scene: S.Scene, res: R.RolloutResult, timing: R.Timing, cfg: DemoConfig, base: np.ndarray
-) -> pd.DataFrame:
-    """Per executed grasp: first-waypoint contact, how far closing pushed the object from its settled pose
-    (`push_m`, `push_rad`: the demonstration's views show the settled pose, so the grip must match it), in-hand
-    slip from the grip to the end of the hold (`slip_m`, `slip_rad`), whether it qualifies as a demonstration,
-    the links touching the object at the grip and whether they make the type's grasp (`GraspType.grip_matches`),
-    and its stability score (push + slip, scaled; lower is better)."""
-    o = res.outcomes
-    steps = phase_steps(timing, res.timestep)
-    slip, turn = in_hand_motion(scene, res.state, steps["grip"], res.state.shape[1] - 1)
-    push, push_rot = object_motion(scene, np.broadcast_to(base, res.state[:, 0].shape), res.state[:, steps["grip"]])
-    first_contact = res.sensordata[:, 0, HAND_OBJECT] > 0  # hand-object contact after the first step
-    links = [""] * len(o)
-    intended = np.zeros(len(o), bool)
-    for i in np.flatnonzero(o["success"].to_numpy()):  # contacts only where they can matter
-        got = grip_contacts(scene, res.state[i, steps["grip"]])[0]
-        links[i] = " ".join(sorted(set(got)))
-        intended[i] = gt.grip_matches(got)
-    qualified = (
-        o["success"].to_numpy()
-        & intended
-        & ~o["table_collision"].to_numpy()
-        & ~first_contact
-        & (o["contacts_end"].to_numpy() > 0)
-        & (slip <= cfg.max_slip_m)
-        & (turn <= cfg.max_slip_rad)
-        & (push <= cfg.max_slip_m)
-        & (push_rot <= cfg.max_slip_rad)
-    )
-    score = (slip + push) / cfg.slip_scale_m + (turn + push_rot) / cfg.slip_scale_rad
-    return pd.DataFrame(
-        {
-            "first_contact": first_contact,
-            "grip_links": links,
-            "intended": intended,
-            "push_m": push,
-            "push_rad": push_rot,
-            "slip_m": slip,
-            "slip_rad": turn,
-            "qualified": qualified,
-            "score": score,
-        }
-    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -358,6 +345,7 @@ DEMO_SCHEMA = pa.schema(
         ("slip_m", pa.float64()),  # object motion in the hand (palm frame) from the grip to the end of the hold
         ("slip_rad", pa.float64()),
         ("score", pa.float64()),  # stability score (lower = more stable)
+        ("robust_success", pa.float64()),  # share of the search's re-placement trials it succeeded in (1: none run)
         ("tries", pa.int32()),  # executed grasps of the search
         ("qualified", pa.int32()),  # ... that qualified as demonstrations
         ("successes", pa.int32()),  # ... that lifted the object (5.3.3)
@@ -368,7 +356,8 @@ DEMO_SCHEMA = pa.schema(
 
 ATTEMPT_COLUMNS = (
     "grasp_type_index grasp_type object_id try outcome success table_collision lift_gain_m hold_trans_m "
-    "hold_rot_rad contacts_end first_contact grip_links intended push_m push_rad slip_m slip_rad qualified score"
+    "hold_rot_rad contacts_end first_contact grip_links intended push_m push_rad slip_m slip_rad qualified score "
+    "robust_success"
 ).split() + list(PARAMS)
 
 
@@ -403,7 +392,7 @@ def _row(gt: GraspType, trial: Trial, cfg: DemoConfig) -> dict:
     for key in ("waypoints", "approach_wrist_pos", "approach_wrist_quat", "approach_joints", "contact_pos"):
         row[key] = np.asarray(b[key], float).reshape(-1).tolist()  # flattened (DEMO_SCHEMA's fixed-size lists)
     row["contact_links"] = list(b["contact_links"])
-    for key in ("lift_gain_m", "hold_trans_m", "hold_rot_rad", "push_m", "push_rad", "slip_m", "slip_rad", "score"):
+    for key in ("lift_gain_m", "hold_trans_m", "hold_rot_rad", *STABILITY):
         row[key] = float(b[key])
     row["contacts_end"] = int(b["contacts_end"])
     pos, quat = settled_grip(b)
@@ -426,8 +415,6 @@ def demonstrate(
     """The ten demonstrations (Section 5.2.5): for each grasp type, choose training objects
     (`choose_objects`) and `search` them, with a generator derived from (seed, type name) so each type's result
     depends on nothing else.  The demonstration scenes' cameras look at the settled object (`view_cameras`)."""
-    from pipeline.core.seeds import rng_for
-
     timing = timing or R.Timing()
     rows, attempts, traj = [], [], {}
     with R.Executor(cfg.threads) as ex:

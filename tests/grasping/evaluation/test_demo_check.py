@@ -11,6 +11,7 @@ from pipeline.config import validate_config
 from pipeline.core import transforms as T
 from pipeline.core.config import ConfigError
 from pipeline.grasping.evaluation import demo_check as DC
+from pipeline.grasping.evaluation import failures as FL
 from pipeline.sim import hand as H
 
 
@@ -68,3 +69,20 @@ def test_config_errors_name_the_key():
         validate_config({"grasping": {"demo_check": {"pos_noise_m": -0.001}}})
     with pytest.raises(ConfigError, match=r"grasping\.demo_check"):
         validate_config({"grasping": {"demo_check": {"trails": 20}}})
+
+
+def test_recorded_facts_check_the_type_of_each_demonstration():
+    demos = pd.DataFrame({"found": [True, True, False], "grasp_type": ["pinch", "pinch", "rim"],
+                          "object_id": ["box_05", "box_06", None],
+                          "contact_links": [["thdistal", "ffdistal", "ffdistal"], ["palm", "ffdistal"], None],
+                          "robust_success": [1.0, 0.5, None]})  # fmt: skip
+    f = DC.recorded_facts(demos)
+    assert f.type_contacts.tolist() == [True, False]  # the second pinch has no thumb: not a pinch
+    assert f.grip_links.tolist() == ["ffdistal thdistal", "ffdistal palm"] and f.search_robust.tolist() == [1.0, 0.5]
+    assert DC.recorded_facts(demos.drop(columns="robust_success")).search_robust.isna().all()  # older tables
+    row = pd.Series({"grasp_type": "pinch", "object_id": "box_05", "nominal_success": True, "successes": 19,
+                     "trials": 20, "success": 0.95, "success_lo": 0.76, "success_hi": 0.99, "clean_successes": 19,
+                     "table_contact": 0, "median_close_push_mm": 1.0, "type_contacts": False, "search_robust": 1.0,
+                     **{k: 0 for k in FL.FAILURES}})  # fmt: skip
+    md = DC.markdown_view(pd.DataFrame([row]), 0.9).iloc[0]
+    assert md["type's contacts"] == "NO" and md["search share"] == "100 %"

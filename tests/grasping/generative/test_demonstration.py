@@ -30,7 +30,7 @@ from pipeline.sim import scenes as S  # noqa: E402
 
 SEED = 7
 FOUND = ("power_wrap", "palm_down_cylindrical", "spherical")  # on the primitive can, box and ball
-CFG = DEMO.DemoConfig(max_tries=32, batch=16, objects_per_type=1)
+CFG = DEMO.DemoConfig(max_tries=32, batch=16, objects_per_type=1, robust_trials=0)  # re-placement: test_demo_robustness
 
 
 @pytest.fixture(scope="module")
@@ -176,7 +176,7 @@ def test_demo_table_round_trips(demos, tmp_path):
 
 
 def test_not_found_is_recorded_not_faked(catalog):
-    cfg = DEMO.DemoConfig(max_tries=8, batch=8, objects_per_type=1)
+    cfg = DEMO.DemoConfig(max_tries=8, batch=8, objects_per_type=1, robust_trials=0)
     res = DEMO.demonstrate(catalog, SEED, cfg, types=["precision"])  # five fingertips on a 6 x 8 cm box: too big
     row = res.demos.iloc[0]
     assert not row.found and row.tries == 8 and row.qualified == 0 and row.waypoints is None
@@ -186,7 +186,7 @@ def test_not_found_is_recorded_not_faked(catalog):
 
 def test_same_seed_same_search(catalog):
     gt = GT.grasp_type("power_wrap")
-    cfg = DEMO.DemoConfig(max_tries=8, batch=8, objects_per_type=1)
+    cfg = DEMO.DemoConfig(max_tries=8, batch=8, objects_per_type=1, robust_trials=0)
     runs = []
     for _ in range(2):
         rng = np.random.default_rng(11)
