@@ -27,7 +27,7 @@ sim:
   training_candidates_per_scene: 8
   mcap: {grasps_per_shard: 2}
 grasping:                             # a tiny GM and a short demonstrator search: seconds per stage
-  demonstrate: {max_tries: 16, views: 3}
+  demonstrate: {max_tries: 16, objects_per_type: 2, views: 3, robust_trials: 0}  # score only: the re-placement trials cost minutes
   demo_check: {trials: 2}             # the stage runs; 20 trials per demonstration are the default profile's
   gm: {n_seeds: 2000, query_kernels: 200, anneal_steps: [3, 10], config_kernels: 200}
 objects:                              # a handful of objects, coarse CoACD: well under a minute

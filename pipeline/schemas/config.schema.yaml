@@ -658,9 +658,9 @@ properties:
         default: {}
         description: "the scripted demonstrator (pipeline.grasping.generative.demonstration.DemoConfig; 5.2.5: one demonstration per grasp type, 7 views each)"
         properties:
-          max_tries: {type: integer, default: 64, description: "executed grasps per type, over all its objects"}
+          max_tries: {type: integer, default: 96, description: "executed grasps per type, over all its objects"}
           batch: {type: integer, default: 16, description: "grasps sampled and executed together (one `mujoco.rollout` call)"}
-          objects_per_type: {type: integer, default: 2, description: "objects of suitable classes tried in turn (each gets max_tries / objects_per_type)"}
+          objects_per_type: {type: integer, default: 3, description: "objects of suitable classes tried in turn (each gets max_tries / objects_per_type; a third for types with no robust grasp on two)"}
           max_draws: {type: integer, default: 8, description: "batches of draws per executed batch before giving up on an object (invalid proposals)"}
           max_slip_m: {type: number, default: 0.04, description: "a demonstration moves at most this far in the hand from the grip to the end of the hold, m"}
           max_slip_rad: {type: number, default: 0.8, description: "... and turns at most this much, rad"}

@@ -64,9 +64,11 @@ NJOINTS = len(H.JOINTS)
 class DemoConfig:
     """Settings of the demonstrator (a `grasping.demonstrate` config mapping; every key optional)."""
 
-    max_tries: int = 64  # executed grasps per type, over all its objects
+    max_tries: int = 96  # executed grasps per type, over all its objects
     batch: int = 16  # grasps sampled and executed together (one `mujoco.rollout` call)
-    objects_per_type: int = 2  # objects of suitable classes tried in turn (each gets max_tries / objects_per_type)
+    # objects of suitable classes tried in turn (each gets max_tries / objects_per_type = 32): a third one for the
+    # types that find no robust grasp on the first two (handle_hook: mug, jug, then a teacup)
+    objects_per_type: int = 3
     max_draws: int = 8  # batches of draws per executed batch before giving up on an object (invalid proposals)
     # a demonstration: success (5.3.3) without table contact, no contact at waypoint 0, in hand at the end, and
     # in-hand motion from the grip to the end of the hold within these limits
