@@ -80,15 +80,24 @@ def test_robust_config_keys_are_validated_by_name():
         validate_config({"grasping": {"demonstrate": {"robust_trials": -1}}})
 
 
-def test_search_keeps_the_preferred_tested_grasp(tmp_path):
-    """On the primitive can: the recorded demonstration is the tested grasp the preference ranks first, with its
-    share; no more than `robust_candidates` grasps of a batch are tested, only qualifying ones."""
+def test_search_keeps_the_preferred_tested_grasp(tmp_path, monkeypatch):
+    """On the primitive can (real search, the re-placement shares stubbed so that the most stable tested grasp is
+    the less robust one): the recorded demonstration is the robust one, with its share; at most
+    `robust_candidates` grasps of a batch are tested, only qualifying ones."""
     catalog = CAT.write_primitive_objects(tmp_path)
-    cfg = DEMO.DemoConfig(max_tries=8, batch=8, objects_per_type=1, robust_trials=3, robust_candidates=2)
-    res = DEMO.demonstrate(catalog, 7, cfg, types=["power_wrap"])
-    d, att = res.demos.iloc[0], res.attempts
-    tested = att[att.robust_success.notna()]
-    assert d.found and 1 <= len(tested) <= 2 and tested.qualified.all()
-    best = max(tested.itertuples(), key=lambda r: DEMO.preference(r.robust_success, r.score, cfg))
-    assert (d.robust_success, d.score) == (best.robust_success, best.score)
-    assert np.allclose(d.params, [getattr(best, k) for k in DEMO.PARAMS])
+    asked = []
+
+    def shares(ex, scene, base, centre, w, c, timing, dxy, dyaw):
+        asked.append(len(w))
+        return np.linspace(0.5, 1.0, len(w))  # the most stable first: the least robust
+
+    monkeypatch.setattr(DEMO.RP, "noise_success", shares)
+    for k in (2, 1):
+        asked.clear()
+        cfg = DEMO.DemoConfig(max_tries=8, batch=8, objects_per_type=1, robust_trials=3, robust_candidates=k)
+        res = DEMO.demonstrate(catalog, 7, cfg, types=["power_wrap"])
+        d, att = res.demos.iloc[0], res.attempts
+        tested = att[att.robust_success.notna()].sort_values("score")
+        assert d.found and asked == [k] and len(tested) == k and tested.qualified.all()
+        assert (d.robust_success, d.score) == (tested.robust_success.iloc[-1], tested.score.iloc[-1])
+        assert np.allclose(d.params, tested[list(DEMO.PARAMS)].iloc[-1].to_numpy(float))
