@@ -193,6 +193,11 @@ def main() -> None:
                 continue
             print(f"\n### {label} per scene\n")
             print(summarise(ta, tb, names=args.summarise).round(3).to_markdown(index=False))
+            by_type = {arm: 100 * t.groupby("grasp_type").apply(lambda g: (g.success & g.counted).mean())
+                       for arm, t in zip(args.summarise, (ta, tb))}  # fmt: skip
+            counts = {f"{arm} n": t.grasp_type.value_counts() for arm, t in zip(args.summarise, (ta, tb))}
+            print("\nsuccess % by grasp type\n")
+            print(pd.DataFrame({**by_type, **counts}).round(1).to_markdown())
         for arm, r in zip(args.summarise, (a, b)):
             print(
                 f"{arm}: {r['scene_id'].nunique()} scenes, {len(r)} rollouts, types {r['grasp_type'].value_counts().to_dict()}"
