@@ -64,10 +64,14 @@ evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in pipel
   seeds: [0, 1, 2]
   # the paired A/B (3 seeds): standardising raised EM1's within-scene AUC by 0.035 and lowered EM2's AUC and top-1
   # (docs/evaluative.md, "Grasp vector standardisation")
-  standardise_grasp: {em1: true, em2: false}
+  standardise_grasp: {em1: true, em2: false, eml: true}
+  # beside the thesis's two, EM-L (beyond the thesis): a grasp-centred patch (evaluative.patch, the schema's 0.18 m
+  # at 32 px) and the standardised grasp vector, random init; its rows EM-L / GEA-L (docs/evaluative.md, "EM-L")
+  models: [em1, em2, eml]
   # crop: the schema's `centre` (the thesis's middle crop); `{mode: object}` centres a 0.18 m square on the object
   # (the median object 44 instead of 20 of 64 px): paired A/B in docs/evaluative.md, "The crop" (not better on test)
 
 # The paired trial (5.6): the schema's defaults are this profile's (4 shards x 24 = 96 scenes; the thesis's effect,
 # b = 15, c = 5 of 49, needs 82 for 80 % power; 50 GM candidates per scene); docs/trial.md
-trial: {}
+trial:
+  methods: [gm, gea1, gea2, geal, random]  # the schema's, with GEA-L (EM-L) beside the thesis's

@@ -740,7 +740,7 @@ properties:
     additionalProperties: false
     description: "the evaluative networks EM1 and EM2 (thesis 5.3, 5.5): the grasp dataset, backbone pretraining, training, prediction and the simulated evaluation (Tables 5.3-5.4, Figure 5.12; docs/evaluative.md). Defaults are the thesis's networks; config.yaml scales them down"
     properties:
-      models: {type: array, items: {type: string, enum: [em1, em2]}, default: [em1, em2], description: "networks to train: em1 (VGG-16 based, 5.3.1, GEA1), em2 (ResNet-50 based, 5.3.2, GEA2)"}
+      models: {type: array, items: {type: string, enum: [em1, em2, eml]}, default: [em1, em2], description: "networks to train: em1 (VGG-16 based, 5.3.1, GEA1), em2 (ResNet-50 based, 5.3.2, GEA2), eml (beyond the thesis: the grasp-centred patch network EM-L, GEA-L; `patch`)"}
       seeds: {type: array, items: {type: integer, minimum: 0}, minItems: 1, uniqueItems: true, default: [0], description: "training seeds of each network (train and predict run per network and seed; pretraining once per network). The FIRST is the main run: its files are models/{model}.pt and predictions/{model}/, and Tables 5.3-5.4, top-grasp success, the trial and the report use it; the others (models/seeds/{seed}/, predictions/seeds/{seed}/) give the ranking diagnostics' and the simulated evaluation's mean and spread over seeds. Seed k draws from the stream (seed, train, model) for k = 0 (the stage's own stream, as before seeds were a list) and (seed, train, model, seed, k) otherwise"}
       init:
         type: string
@@ -777,6 +777,7 @@ properties:
             properties:
               em1: {type: boolean}
               em2: {type: boolean}
+              eml: {type: boolean}
       crop:
         type: object
         default: {}
@@ -785,6 +786,14 @@ properties:
         properties:
           mode: {type: string, enum: [centre, object], default: centre, description: "centre: the thesis's middle crop; object: a metric square centred on the object"}
           size_m: {type: number, exclusiveMinimum: 0, default: 0.18, description: "mode object: the crop side in metres at the object median depth (0.18: the median object spans 44 of 64 px, docs/evaluative.md)"}
+      patch:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: "EM-L's input (beyond the thesis, after Dex-Net 2.0's GQ-CNN): per grasp, the square of its stored view centred on the image of its contact centre (the grasp frame's origin, the palm centre, at the last waypoint), turned so the approach's image direction points along +column, `size_m` metres across at that point's depth, resampled to `size` px (build_dataset and the trial through one function, dataset.network_inputs; pipeline/grasping/evaluative/patches.py). EM-L trains from random weights (init scratch) on it and the grasp vector; docs/evaluative.md, 'EM-L'"
+        properties:
+          size_m: {type: number, exclusiveMinimum: 0, default: 0.18, description: "the patch side in metres at the contact centre's depth (chosen on validation; docs/evaluative.md, 'EM-L')"}
+          size: {type: integer, minimum: 32, maximum: 128, default: 32, description: "the patch side in pixels, EM-L's input (3 poolings; chosen on validation)"}
       val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "share of the training SCENES held out for validation (seeded; no scene on both sides)"}
       balance:
         type: string
@@ -823,9 +832,9 @@ properties:
           - {type: array, items: {type: string}, minItems: 1}
       methods:
         type: array
-        items: {type: string, enum: [gm, gea1, gea2, random]}
+        items: {type: string, enum: [gm, gea1, gea2, geal, random]}
         default: [gm, gea1, gea2, random]
-        description: "ranking methods (gm: likelihood; gea1/gea2: EM1/EM2 predicted success, used only when the evaluative rules (train) are in the workflow; random: a seeded shuffle)"
+        description: "ranking methods (gm: likelihood; gea1/gea2/geal: EM1/EM2/EM-L predicted success, used only when the evaluative rules (train) are in the workflow and the network is in evaluative.models; random: a seeded shuffle)"
       shards: {type: integer, minimum: 1, default: 4, description: "trial shards (jobs; each samples its own scenes from seed stream paired_trial/<shard>)"}
       scenes_per_shard: {type: integer, minimum: 1, default: 24, description: "scenes per shard (default 4 x 24 = 96 > the 82 the thesis's effect needs for 80 % power, docs/trial.md)"}
       candidates_per_scene: {type: integer, minimum: 1, default: 50, description: "GM candidates each method ranks (5.3.3 step 3 for the robot: top 100 of each type = 1,000, profiles/thesis.yaml)"}

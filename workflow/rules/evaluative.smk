@@ -78,7 +78,7 @@ rule train:
     benchmark:
         f"{BENCH}/train/{{model}}.tsv"
     wildcard_constraints:
-        model="em1|em2",
+        model="em1|em2|eml",
     conda:
         ENV
     threads: cfg("evaluative.threads")
@@ -110,7 +110,7 @@ use rule train as train_seed with:
     benchmark:
         f"{BENCH}/train/seeds/{{seed}}/{{model}}.tsv"
     wildcard_constraints:
-        model="em1|em2",
+        model="em1|em2|eml",
         seed="[0-9]+",
     message:
         "evaluative: training {wildcards.model} with seed {wildcards.seed} (the spread over seeds)"
@@ -128,7 +128,7 @@ rule predict:
     benchmark:
         f"{BENCH}/predict/{{model}}_{{split}}.tsv"
     wildcard_constraints:
-        model="em1|em2",
+        model="em1|em2|eml",
         split="train|test",  # predictions/{model}/val.parquet is train's
     conda:
         ENV
@@ -156,7 +156,7 @@ use rule predict as predict_seed with:
     benchmark:
         f"{BENCH}/predict/seeds/{{seed}}/{{model}}_{{split}}.tsv"
     wildcard_constraints:
-        model="em1|em2",
+        model="em1|em2|eml",
         split="test",
         seed="[0-9]+",
     message:

@@ -8,6 +8,7 @@ from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.grasping.evaluative import dataset as DS
 from pipeline.grasping.evaluative import inputs as INP
+from pipeline.grasping.evaluative import patches as PT
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 split = smk.wildcards.split
@@ -27,8 +28,10 @@ for _, r in built.summary.iterrows():
                    100 * r.success_rate)  # fmt: skip
 meta = dict(counts=c, balance=params["balance"], val_fraction=params["val_fraction"])
 stage.write_parquet(built.grasps, smk.output.grasps, DS.DATASET_SCHEMA, **meta)
-crop = INP.crop_params(params["crop"])  # read back by train (into the model file, for the trial)
-stage.write_parquet(built.views, smk.output.views, DS.DATASET_VIEW_SCHEMA, image_size=params["image_size"], crop=crop)
+crop = INP.crop_params(params["crop"])  # read back by train (into the model file, for the trial), as is the patch
+patch = PT.patch_params(params.get("patch"))
+stage.write_parquet(built.views, smk.output.views, DS.DATASET_VIEW_SCHEMA, image_size=params["image_size"], crop=crop,
+                    patch=patch)  # fmt: skip
 stage.write_parquet(built.summary, smk.output.summary, DS.SUMMARY_SCHEMA, **meta)
 counts = pd.DataFrame([{"count": k, "grasps": v} for k, v in c.items()])
 notes = [f"Kept: counted by the rollout (no table collision, no contact at waypoint 0, not unstable) and not dropped "

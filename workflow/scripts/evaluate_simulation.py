@@ -15,7 +15,7 @@ from pipeline.reporting import thesis_values as TV
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "evaluate_simulation")
-test = read_parquet(smk.input.grasps).drop(columns=["grasp"])
+test = read_parquet(smk.input.grasps).drop(columns=["grasp", "patch"], errors="ignore")
 preds = {k[len("pred_") :]: read_parquet(v) for k, v in smk.input.items() if k.startswith("pred_")}
 random = None
 if "random_rollouts" in smk.input.keys():

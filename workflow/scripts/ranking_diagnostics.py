@@ -13,13 +13,13 @@ from pipeline.grasping.evaluation import diagnostics as D
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "ranking_diagnostics")
 seeds = [int(k) for k in smk.params.seeds]
-train_file = read_parquet(smk.input.train).drop(columns=["grasp"])
+train_file = read_parquet(smk.input.train).drop(columns=["grasp", "patch"], errors="ignore")
 models = [k[len("pred_") :] for k in smk.input.keys() if k.startswith("pred_")]
 # split -> (its kept grasps, the rows the grasp-type regression is fitted on, the first seed's predictions): the
 # validation scenes' regression sees the training part only; the test scenes' the whole training file, as before
 splits = {
     "val": (train_file[train_file["part"] == "val"], train_file[train_file["part"] == "train"], "val_{}"),
-    "test": (read_parquet(smk.input.grasps).drop(columns=["grasp"]), train_file, "pred_{}"),
+    "test": (read_parquet(smk.input.grasps).drop(columns=["grasp", "patch"], errors="ignore"), train_file, "pred_{}"),
 }
 n_boot, threshold = int(smk.params.n_boot), float(smk.params.evaluative["threshold"])
 tables, breakdowns, curves, per_seed = [], [], [], []

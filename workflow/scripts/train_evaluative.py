@@ -13,6 +13,7 @@ from pipeline.core.stage import Stage
 from pipeline.core.stats import mean_scene_auc
 from pipeline.grasping.evaluation import simulated as SE
 from pipeline.grasping.evaluative import dataset as DS
+from pipeline.grasping.evaluative import local_net as LN
 from pipeline.grasping.evaluative import model_files as MF
 from pipeline.grasping.evaluative import networks as EV
 from pipeline.grasping.evaluative import training as TRN
@@ -24,15 +25,22 @@ stage = Stage(smk, "train", model_name, *(("seed", network_seed) if network_seed
 p = smk.params.evaluative
 train = DS.load_grasp_data(smk.input.grasps, smk.input.views, "train")
 val = DS.load_grasp_data(smk.input.grasps, smk.input.views, "val")
+if model_name == "eml":  # EM-L sees each grasp's patch as its view (local_net.patch_data)
+    train, val = LN.patch_data(train), LN.patch_data(val)
 spec = EV.ModelSpec(name=model_name, width=p["width"], image_size=p["image_size"], init=p["init"])
-model = EV.build_model(spec, backbone=smk.input.get("backbone"), seed=stage.seed)
+if model_name == "eml":  # random init, no backbone
+    model = LN.build_eml(spec, seed=stage.seed)
+else:
+    model = EV.build_model(spec, backbone=smk.input.get("backbone"), seed=stage.seed)
 config = TRN.TrainConfig(epochs=p["epochs"], batch_size=p["batch_size"], lr=p["lr"], weight_decay=p["weight_decay"],
                         patience=p["patience"], seed=stage.seed, threads=p["threads"],
                         standardise_grasp=p["standardise_grasp"], select_on=p["select_on"])  # fmt: skip
 state, metrics = TRN.train(model, train, val, config, checkpoint=smk.params.checkpoint, logger=stage.log)
-crop = json.loads(read_metadata(smk.input.views).get("crop", "null"))  # build_dataset's; the trial crops with it
+views_meta = read_metadata(smk.input.views)  # build_dataset's crop and patch: the trial makes its inputs with them
+crop, patch = json.loads(views_meta.get("crop", "null")), json.loads(views_meta.get("patch", "null"))
 MF.save_model(model, smk.output.weights, train_grasps=len(train), val_grasps=len(val), init=p["init"],
-              standardise_grasp=p["standardise_grasp"], crop=crop, **({"network_seed": network_seed} if network_seed else {}))  # fmt: skip
+              standardise_grasp=p["standardise_grasp"], crop=crop, **({"patch": patch} if model_name == "eml" else {}),
+              **({"network_seed": network_seed} if network_seed else {}))  # fmt: skip
 stage.write_parquet(metrics, smk.output.table, model=model_name, spec=spec.to_dict(), train_grasps=len(train),
                     train_successes=int(train.label.sum()), val_grasps=len(val), val_successes=int(val.label.sum()))  # fmt: skip
 save_figure(SE.learning_curve_figure(metrics, f"{model_name} ({p['init']}, width {p['width']}, {p['image_size']} px)"),

@@ -34,7 +34,7 @@ from pipeline.core.stats import mean_scene_auc, scene_auc, wilson  # scene_auc: 
 from pipeline.grasping.evaluation import simulated as SE
 
 #: how the rankings are named in the tables (5.5's GM, GEA1, GEA2, then the two references)
-METHODS = {"gm": "GM log-likelihood", "gea1": "EM1 (GEA1)", "gea2": "EM2 (GEA2)",
+METHODS = {"gm": "GM log-likelihood", "gea1": "EM1 (GEA1)", "gea2": "EM2 (GEA2)", "geal": "EM-L (GEA-L)",
            "grasp_type": "grasp type (logistic)", "random": "random (seeded)"}  # fmt: skip
 
 

@@ -27,8 +27,9 @@ from pipeline.core.stats import wilson
 from pipeline.grasping.evaluation.generative import counted
 
 KEY = ["scene_id", "candidate_id"]
+TABLE_FORM = {"gea1": "5.3", "gea2": "5.4"}  # the thesis's table of each network's confusion
 #: evaluative model -> the generative-evaluative architecture it belongs to (5.5)
-ARCHITECTURE = {"em1": "gea1", "em2": "gea2"}
+ARCHITECTURE = {"em1": "gea1", "em2": "gea2", "eml": "geal"}  # geal: EM-L's, beyond the thesis
 
 
 def confusion(label: np.ndarray, p: np.ndarray, threshold: float = 0.5) -> dict[str, float]:
@@ -210,7 +211,7 @@ def confusion_markdown(conf: pd.DataFrame, thesis: pd.DataFrame | None = None, s
     for _, r in conf.iterrows():
         gts, gtf = r["gts_ps"] + r["gts_pf"], r["gtf_ps"] + r["gtf_pf"]
         pct = lambda a, b: "-" if b == 0 else f"{100 * a / b:.0f}%"  # noqa: E731
-        lines = [f"### {r['method'].upper()} ({r['model']}): Table {'5.3' if r['method'] == 'gea1' else '5.4'} form",
+        lines = [f"### {r['method'].upper()} ({r['model']}): Table {TABLE_FORM.get(r['method'], '5.3-5.4')} form",
                  "", "| | # PS | # PF | % PS | % PF |", "| --- | --- | --- | --- | --- |",
                  f"| GTS | {r['gts_ps']} | {r['gts_pf']} | {pct(r['gts_ps'], gts)} | {pct(r['gts_pf'], gts)} |",
                  f"| GTF | {r['gtf_ps']} | {r['gtf_pf']} | {pct(r['gtf_ps'], gtf)} | {pct(r['gtf_pf'], gtf)} |",

@@ -8,11 +8,10 @@ On disk (`build_dataset[split]`, results/grasping/dataset/):
 - `{split}.parquet` (DATASET_SCHEMA): one row per kept executed grasp: the 280-number grasp vector of 5.3 (10
   waypoints x 27 in the thesis's order -- wrist position 3, wrist quaternion 4, 20 actuator targets -- expressed in
   the frame of the grasp's associated view's camera, then the 10-way one-hot grasp type), the label (success), its
-  loss weight and its `part` (train / val for the training scenes, test).
+  loss weight, its `part` (train / val for the training scenes, test) and EM-L's patch (patches.py).
 - `{split}_views.parquet` (DATASET_VIEW_SCHEMA): every view of the split's scenes once, the colourised image
   (depth, mean curvature, Gaussian curvature) resized to `evaluative.image_size`, with the object's class index
-  (the backbone pretraining target).
-`load_grasp_data(grasps, views)` joins them by (scene_id, view).
+  (the backbone pretraining target). `load_grasp_data(grasps, views)` joins them by (scene_id, view).
 
 Exclusions (5.5: "The grasps which result in collisions with the table are ignored"): a grasp is kept when the
 rollout `counted` it (no table collision, no hand-object contact at waypoint 0, not unstable) and the object was not
@@ -37,6 +36,7 @@ import pyarrow as pa
 from pipeline.core import transforms as T
 from pipeline.core.formats import read_parquet
 from pipeline.grasping.evaluative import inputs as INP
+from pipeline.grasping.evaluative import patches as PT
 from pipeline.grasping.generative.grasp_types import GRASP_TYPE_NAMES
 from pipeline.objects.classes import CLASSES
 from pipeline.sim import candidates as K
@@ -62,14 +62,16 @@ class GraspData:
     label: np.ndarray  # int64 (N,): 1 success, 0 failure
     weight: np.ndarray  # float32 (N,): loss weight per grasp (class balancing; all 1 when balanced by subsampling)
     rows: pd.DataFrame  # scene_id, candidate_id, view, object_id, class_name, grasp_type_index, ...
+    patches: np.ndarray | None = None  # uint8 (N, P, P, 3): EM-L's grasp-centred patches (patches.py), if built
 
     def __len__(self) -> int:
         return len(self.label)
 
     def __post_init__(self) -> None:
         n, v = len(self.label), len(self.images)
-        if not (len(self.view_index) == len(self.grasp) == len(self.weight) == len(self.rows) == n):
-            raise ValueError("GraspData: per-grasp arrays and rows differ in length")
+        m = n if self.patches is None else len(self.patches)
+        if not (len(self.view_index) == len(self.grasp) == len(self.weight) == len(self.rows) == m == n):
+            raise ValueError("GraspData: per-grasp arrays (patches too) and rows differ in length")
         if len(self.view_class) != v:
             raise ValueError("GraspData: view_class and images differ in length")
         if n and (self.view_index.min() < 0 or self.view_index.max() >= v):
@@ -96,6 +98,7 @@ DATASET_SCHEMA = pa.schema(
         ("label", pa.int8()),  # 1 success, 0 failure
         ("weight", pa.float32()),  # loss weight (class balancing, `balance`)
         ("grasp", pa.list_(pa.float32(), GRASP_DIM)),
+        ("patch", pa.binary()),  # uint8 (P, P, 3): EM-L's patch in the grasp's view (null without evaluative.patch)
     ]
 )
 
@@ -179,16 +182,18 @@ def grasp_vectors(waypoints: np.ndarray, eye: np.ndarray, cam_quat: np.ndarray, 
     )
 
 
-def network_inputs(images, cams, waypoints, eye, quat, type_index, view_index, size: int, crop: Mapping[str, Any]):
+def network_inputs(images, cams, waypoints, eye, quat, type_index, view_index, size: int, crop, patch=None):
     """The networks' inputs, one function for the dataset and the trial: uint8 (V, size, size, 3) views cropped by
-    `crop` (pipeline.grasping.evaluative.inputs; `cams`: the views' camera columns) and the (N, 280) `grasp_vectors`
-    of grasp i seen in view `view_index[i]` (pose eye[i], quat[i]), positions about the crop's camera-frame point."""
+    `crop` (pipeline.grasping.evaluative.inputs; `cams`: the views' camera columns), the (N, 280) `grasp_vectors`
+    of grasp i seen in view `view_index[i]` (pose eye[i], quat[i]), positions about the crop's camera-frame point,
+    and EM-L's (N, P, P, 3) patches of the uncropped views (pipeline.grasping.evaluative.patches; None: no patch)."""
     top, left, side, origin = INP.crop_boxes(images, cams, crop)
     vec = grasp_vectors(waypoints, eye, quat, type_index)
+    patches = None if patch is None else PT.vector_patches(images, cams, view_index, vec, patch)  # camera frame
     if len(vec):
         cols = (np.arange(NWAYPOINTS)[:, None] * WAYPOINT_DIM + np.arange(3)).ravel()  # every waypoint's position
         vec[:, cols] -= np.tile(origin[np.asarray(view_index, np.int64)], NWAYPOINTS).astype(np.float32)
-    return INP.crop_images(images, top, left, side, int(size)), vec
+    return INP.crop_images(images, top, left, side, int(size)), vec, patches
 
 
 # ----------------------------------------------------------------------------------------------
@@ -319,8 +324,9 @@ def build_split(
     rng: np.random.Generator,
 ) -> BuiltSplit:
     """One split of the dataset (module docstring). `params`: the `evaluative` keys image_size, val_fraction,
-    balance, score_view, and crop (inputs.crop_params; images and grasp vectors from `network_inputs`). The
-    training split is divided by scene into train / val, and both parts are balanced by `params["balance"]` (val too, so early stopping sees the loss being trained); test is left as collected, each
+    balance, score_view, crop (inputs.crop_params) and patch (patches.patch_params; images, grasp vectors and
+    EM-L's patches from `network_inputs`). The training split is divided by scene into train / val, and both parts
+    are balanced by `params["balance"]` (val too, so early stopping sees the loss being trained); test is left as collected, each
     grasp in its scene's reference view (`score_view: reference`) or in the view it was assigned (`assigned`).
     Training grasps keep their assigned views: one grasp seen from many sides across the set (5.3.3 step 4)."""
     objects_split = dict(zip(catalog["object_id"].astype(str), catalog["split"].astype(str), strict=False))
@@ -351,8 +357,9 @@ def build_split(
     if (vi < 0).any():
         raise ValueError(f"{int((vi < 0).sum())} kept grasps' views are not scene views")
     size = int(params["image_size"])
-    images, vec = network_inputs(
-        stack, INP.camera_columns(table), wps, eye, quat, types, vi, size, INP.crop_params(params.get("crop"))
+    crop, patch = INP.crop_params(params.get("crop")), PT.patch_params(params.get("patch"))
+    images, vec, patches = network_inputs(
+        stack, INP.camera_columns(table), wps, eye, quat, types, vi, size, crop, patch
     )
     label = (ex["outcome"] == "success").to_numpy(np.int8)
     part = np.full(len(ex), "test" if split == "test" else "train", dtype=object)
@@ -385,6 +392,7 @@ def build_split(
             "label": label,
             "weight": weight,
             "grasp": list(vec),
+            "patch": [None] * len(ex) if patches is None else [x.tobytes() for x in patches],
         }
     )[keep].reset_index(drop=True)
     out_views = table[["scene_id", "view", "object_id", "class_name", "class_index"]].assign(image_size=size)
@@ -455,7 +463,8 @@ def grasp_data(grasps: pd.DataFrame, views: pd.DataFrame, image_size: int = 0) -
         grasp=grasp.astype(np.float32),
         label=np.array(grasps["label"], np.int64),  # copies: arrow-backed arrays are read-only
         weight=np.array(grasps["weight"], np.float32),
-        rows=grasps.drop(columns=["grasp"]).reset_index(drop=True),
+        rows=grasps.drop(columns=["grasp", "patch"], errors="ignore").reset_index(drop=True),
+        patches=PT.decode_patches(grasps["patch"]) if "patch" in grasps else None,
     )
 
 

@@ -9,7 +9,7 @@ network, so prediction, the simulated evaluation and the trial all standardise w
 A file without them (written before this, or trained on the raw vector) loads with the identity: exactly how it
 was trained. meta["crop"] (written by the train stage from the dataset's views file) is the crop the network was
 trained on (`pipeline.grasping.evaluative.inputs`), set as `model.crop` on load, so the trial crops its reference
-view the same way; none in the file: the middle crop. Checkpoints of the epoch loop
+view the same way; none in the file: the middle crop. EM-L's file carries meta["patch"] (`model.patch`) likewise. Checkpoints of the epoch loop
 (`pipeline.grasping.evaluative.training`) are sealed the same way.
 """
 
@@ -23,6 +23,7 @@ from pathlib import Path
 import torch
 
 from pipeline.core.formats import load_torch, save_torch
+from pipeline.grasping.evaluative import local_net as LN
 from pipeline.grasping.evaluative.networks import EvaluativeNet, ModelSpec, network
 
 
@@ -60,7 +61,8 @@ def load_model(path: str | os.PathLike, device: torch.device | str | None = None
     state, meta = load_state(path)
     if "spec" not in meta:
         raise ValueError(f"{path}: no model spec in the file's metadata (write it with save_model)")
-    model = network(ModelSpec(**meta["spec"]))
+    spec = ModelSpec(**meta["spec"])
+    model = LN.EML(spec) if spec.name == "eml" else network(spec)
     model.load_state_dict(state)
     if ("grasp_mean" in meta) != ("grasp_std" in meta):
         raise ValueError(f"{path}: the metadata has only one of grasp_mean / grasp_std")
@@ -70,4 +72,5 @@ def load_model(path: str | os.PathLike, device: torch.device | str | None = None
         except ValueError as err:
             raise ValueError(f"{path}: bad grasp standardisation in the metadata: {err}") from None
     model.crop = meta.get("crop")  # the trial's crop (inputs.crop_params; None: the middle crop)
+    model.patch = meta.get("patch")  # EM-L's patch (patches.patch_params; None: EM1 / EM2)
     return model.to(device or "cpu").eval()

@@ -42,7 +42,7 @@ from torch import nn
 
 from pipeline.grasping.evaluative.dataset import GRASP_DIM, NTYPES
 
-NAMES = ("em1", "em2")
+NAMES = ("em1", "em2", "eml")  # eml: the grasp-centred evaluator, local_net.py
 INITS = ("imagenet", "pretrain", "scratch")
 ARCH = {"em1": "vgg16", "em2": "resnet50"}
 IMAGENET_MEAN = (0.485, 0.456, 0.406)  # fixed input normalisation: torchvision's ImageNet statistics
@@ -206,12 +206,6 @@ class _ResNetStem(nn.Module):
         return self.layer3(self.layer2(self.layer1(x)))
 
 
-def _conv_out(size: int, n_halvings: int) -> int:
-    for _ in range(n_halvings):
-        size = size // 2
-    return size
-
-
 # ----------------------------------------------------------------------------------------------
 # The evaluative networks
 # ----------------------------------------------------------------------------------------------
@@ -313,7 +307,7 @@ class EM1(EvaluativeNet):
         w = spec.width
         self.features = vgg16_features(w)
         c5 = scaled(512, w)
-        side = _conv_out(spec.image_size, 5)
+        side = spec.image_size // 2**5  # after the 5 poolings
         if side < 1:
             raise ValueError(f"EM1: image_size {spec.image_size} is too small for VGG-16's 5 poolings")
         f = scaled(1024, w)
@@ -429,6 +423,8 @@ class BackboneClassifier(nn.Module):
 
 def network(spec: ModelSpec) -> EvaluativeNet:
     """An EM1/EM2 for `spec` with fresh (random) weights and its stem frozen per `spec.init`; nothing loaded."""
+    if spec.name not in ARCH:  # eml: local_net.EML (it builds on this module)
+        raise ValueError(f"networks.network builds em1 / em2, not {spec.name!r} (local_net.build_eml)")
     return (EM1 if spec.name == "em1" else EM2)(spec)
 
 

@@ -246,13 +246,17 @@ def test_scene_mcap_entities_cloud_and_images(tmp_path, cfg):
 
 
 OBJECT_CROP = {"mode": "object", "size_m": 0.2, "render_crop": 96, "depth_range": [0.3, 1.2]}
+PATCH = {"size_m": 0.3, "size": 32, "render_crop": 96}  # EM-L's grasp-centred patch
 
 
-@pytest.mark.parametrize("crop", [None, OBJECT_CROP], ids=["centre", "object"])
-def test_trial_network_inputs_equal_the_datasets_for_the_same_candidate_and_view(tmp_path, crop):
+@pytest.mark.parametrize(
+    "crop,patch", [(None, None), (OBJECT_CROP, None), (None, PATCH)], ids=["centre", "object", "patch"]
+)
+def test_trial_network_inputs_equal_the_datasets_for_the_same_candidate_and_view(tmp_path, crop, patch):
     """A candidate scored by the trial (`trial_data`, in its reference view, with the model file's crop) and the same
     candidate as a dataset row associated with that view (`build_split`, written and read back as prediction reads
-    it) give the network identical inputs: image and grasp vector, for the middle crop and the object crop."""
+    it) give the network identical inputs: image and grasp vector, for the middle crop and the object crop, and
+    EM-L's grasp-centred patch (each candidate's own, not all one)."""
     from pipeline.core.formats import write_parquet
     from pipeline.grasping.evaluative import dataset as DS
 
@@ -261,22 +265,34 @@ def test_trial_network_inputs_equal_the_datasets_for_the_same_candidate_and_view
     quat = T.yaw_quat(0.4) * np.array([1, 0.2, -0.1, 0.3])
     img = np.zeros((size, size, 3), np.uint8)  # an off-centre object on an empty background
     img[6:20, 25:41] = rng.integers(1, 255, (14, 16, 3), dtype=np.uint8)
+    if patch is not None:  # texture everywhere, so that every candidate's patch shows something of its own
+        img[:] = rng.integers(1, 255, img.shape, dtype=np.uint8)
     view = {"scene_id": "s", "view": 0, "eye": [0.4, -0.3, 0.45], "quat": (quat / np.linalg.norm(quat)).tolist(),
             "image_size": size, "image": img.tobytes(), "reference": True, "fx": 90.0, "fy": 90.0, "cx": 63.5,
             "cy": 47.5, "width": 128, "height": 96}  # fmt: skip
     cands = _table([_candidate([0.01 * i, -0.02, 0.25 + 0.01 * i], T.yaw_quat(0.3 * i)) for i in range(n)])
+    if patch is not None:  # hands upside down below the camera, so that each palm centre is in its view
+        flip = [T.quat_mul(T.yaw_quat(0.3 * i), np.array([0.0, 1, 0, 0])) for i in range(n)]
+        cands = _table([_candidate([0.4 + 0.01 * i, -0.32, 0.25 + 0.01 * i], flip[i]) for i in range(n)])
     cands = cands.assign(view=0, grasp_type_index=[0, 3, 5, 7, 9], source="gm", grasp_type="pinch")
     scenes = pd.DataFrame({"scene_id": ["s"], "object_id": ["can_0"], "class_name": ["can"]})
     rolls = pd.DataFrame({"scene_id": "s", "candidate_id": cands.candidate_id, "outcome": "failure", "success": False,
                           "counted": True, "table_collision": False, "start_contact": False})  # fmt: skip
     catalog = pd.DataFrame({"object_id": ["can_0"], "split": ["test"]})
-    params = {"image_size": 16, "val_fraction": 0.0, "balance": "none", "score_view": "reference", "crop": crop}
+    params = {"image_size": 16, "val_fraction": 0.0, "balance": "none", "score_view": "reference", "crop": crop,
+              "patch": patch}  # fmt: skip
     built = DS.build_split("test", scenes, pd.DataFrame([view]), cands, rolls, catalog, params, rng)
     g_path = write_parquet(built.grasps, tmp_path / "test.parquet", DS.DATASET_SCHEMA)
     v_path = write_parquet(built.views, tmp_path / "test_views.parquet", DS.DATASET_VIEW_SCHEMA)
     loaded = DS.load_grasp_data(str(g_path), str(v_path))  # predict_evaluative's input
-    data = TM.trial_data(cands, view, 16, crop)
+    data = TM.trial_data(cands, view, 16, crop, patch)
     order = loaded.rows.set_index("candidate_id").index.get_indexer(cands.candidate_id)
+    if patch is None:
+        assert data.patches is None and loaded.patches is None
+    else:
+        np.testing.assert_array_equal(data.patches, loaded.patches[order])
+        assert data.patches.shape == (n, 32, 32, 3) and data.patches.any(axis=(1, 2, 3)).all()
+        assert len({p.tobytes() for p in data.patches}) == n  # one per candidate
     np.testing.assert_array_equal(data.grasp, loaded.grasp[order])
     np.testing.assert_array_equal(data.images[0], loaded.images[loaded.view_index[order[0]]])
     plain = DS.grasp_vectors(np.stack(cands["waypoints"]), np.tile(view["eye"], (n, 1)), np.tile(view["quat"], (n, 1)),

@@ -39,7 +39,7 @@ def test_object_crop_is_centred_on_the_object_and_its_origin_is_what_the_centre_
     u, v = 79.5 + 100 * x / -z, 59.5 - 100 * y / -z
     col, row = (u + 0.5 - (160 - 96) // 2) * 48 / 96, (v + 0.5 - (120 - 96) // 2) * 48 / 96
     assert col == pytest.approx(left[0] + side[0] / 2) and row == pytest.approx(top[0] + side[0] / 2)
-    crops, _ = DS.network_inputs(img, CAMS, np.zeros((0, 270)), np.zeros((0, 3)), np.zeros((0, 4)),
+    crops, _, _ = DS.network_inputs(img, CAMS, np.zeros((0, 270)), np.zeros((0, 3)), np.zeros((0, 4)),
                                  np.zeros(0, int), np.zeros(0, int), 16, CROP)  # fmt: skip
     mask = crops[0].any(-1)
     assert mask.mean() > 0.7  # the object fills the input (it was 80 of 2304 px of the stored view)
@@ -59,7 +59,7 @@ def test_grasp_positions_are_taken_about_the_crop_origin():
     rng = np.random.default_rng(0)
     wps, eye, quat = rng.normal(size=(3, 270)), rng.normal(size=(3, 3)), rng.normal(size=(3, 4))
     plain = DS.grasp_vectors(wps, eye, quat, np.array([0, 1, 2]))
-    _, vec = DS.network_inputs(img, CAMS, wps, eye, quat, np.array([0, 1, 2]), np.zeros(3, int), 16, CROP)
+    _, vec, _ = DS.network_inputs(img, CAMS, wps, eye, quat, np.array([0, 1, 2]), np.zeros(3, int), 16, CROP)
     diff = (plain - vec)[:, :270].reshape(3, 10, 27)
     np.testing.assert_allclose(diff[..., :3], np.broadcast_to(origin, (3, 10, 3)), atol=1e-6)
     assert not diff[..., 3:].any() and np.array_equal(plain[:, 270:], vec[:, 270:])

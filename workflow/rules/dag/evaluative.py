@@ -34,7 +34,8 @@ __all__ = [
 EVALUATIVE_KEYS = {
     # dataset.build_split: params image_size, val_fraction, balance, score_view, crop (with the render's camera
     # crop and depth range: `evaluative_params`)
-    "build_dataset": ("image_size", "val_fraction", "balance", "score_view", "crop"),
+    # and patch (EM-L's, with the render's camera crop)
+    "build_dataset": ("image_size", "val_fraction", "balance", "score_view", "crop", "patch"),
     # pretraining.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
     "pretrain_backbone": ("width", "image_size", "threads", "pretrain"),
     # evaluative.ModelSpec(width, image_size, init) and training.TrainConfig
@@ -56,7 +57,7 @@ EVALUATIVE_KEYS = {
     # evaluation.simulated.evaluate(threshold)
     "evaluate_simulation": ("threshold",),
 }
-EVALUATIVE_MODELS = ("em1", "em2")
+EVALUATIVE_MODELS = ("em1", "em2", "eml")  # eml: EM-L, the grasp-centred network (beyond the thesis)
 
 
 def evaluative_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
@@ -66,6 +67,8 @@ def evaluative_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
     if "crop" in out:
         cam = {"render_crop": get(config, "sim.camera.crop"), "depth_range": get(config, "sim.camera.depth_range")}
         out["crop"] = {**out["crop"], **cam}
+    if "patch" in out:
+        out["patch"] = {**out["patch"], "render_crop": get(config, "sim.camera.crop")}
     return out
 
 
@@ -90,8 +93,12 @@ def standardise_for(config: Mapping[str, Any], model: str) -> bool:
 
 def train_params(config: Mapping[str, Any], model: str) -> dict[str, Any]:
     """train[model]'s `evaluative` param: EVALUATIVE_KEYS["train"] with standardise_grasp resolved for this network
-    (so a change to the other network's setting does not rerun this one)."""
-    return evaluative_params(config, "train") | {"standardise_grasp": standardise_for(config, model)}
+    (so a change to the other network's setting does not rerun this one); EM-L trains from random weights on its
+    patches, so its init is `scratch` and its input side the patch's."""
+    out = evaluative_params(config, "train") | {"standardise_grasp": standardise_for(config, model)}
+    if model == "eml":
+        out |= {"init": "scratch", "image_size": int(get(config, "evaluative.patch.size"))}
+    return out
 
 
 def dataset_inputs(config: Mapping[str, Any], rules: Any, split: str) -> dict[str, Any]:
@@ -125,7 +132,7 @@ def train_inputs(config: Mapping[str, Any], rules: Any, model: str) -> dict[str,
     pretraining's for `pretrain`, the user's file (evaluative.imagenet_weights.<model>) for `imagenet`."""
     out = {"grasps": fmt(rules.build_dataset.output.grasps, split="train"),
            "views": fmt(rules.build_dataset.output.views, split="train")}  # fmt: skip
-    init = get(config, "evaluative.init")
+    init = get(config, "evaluative.init") if model != "eml" else "scratch"
     if init == "pretrain":
         out["backbone"] = fmt(rules.pretrain_backbone.output.weights, model=model)
     elif init == "imagenet":

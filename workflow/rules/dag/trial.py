@@ -27,7 +27,7 @@ __all__ = [
 
 # The trial's evaluative methods need the networks' weights: gea1 / gea2 rank only when the evaluative rules
 # (`train`, workflow/rules/evaluative.smk) are in the workflow, so the trial runs with gm and random without them.
-TRIAL_NETWORKS = {"gea1": "em1", "gea2": "em2"}
+TRIAL_NETWORKS = {"gea1": "em1", "gea2": "em2", "geal": "eml"}  # geal: EM-L, only when evaluative.models has it
 # The `trial` keys the shard script reads (not `shards` or `methods`, which decide which jobs and inputs exist).
 TRIAL_KEYS = (
     "objects",
@@ -55,8 +55,11 @@ TRIAL_SIM_KEYS = (
 
 
 def trial_methods(config: Mapping[str, Any], rules: Any) -> list[str]:
-    """`trial.methods` that can run: the networks' only when their training rule exists."""
-    return [m for m in get(config, "trial.methods") if m not in TRIAL_NETWORKS or rules.has("train")]
+    """`trial.methods` that can run: the networks' only when their training rule exists (and GEA-L's only when
+    evaluative.models has eml: the thesis's networks are trained for the trial either way)."""
+    eml = "eml" in get(config, "evaluative.models")
+    return [m for m in get(config, "trial.methods")
+            if m not in TRIAL_NETWORKS or (rules.has("train") and (m != "geal" or eml))]  # fmt: skip
 
 
 def trial_params(config: Mapping[str, Any]) -> dict[str, Any]:
