@@ -88,14 +88,42 @@ def test_em_l_trains_and_predicts_through_the_shared_loop():
     from pipeline.grasping.evaluative import training as TRN
     from tests.helpers.grasp_data import synthetic_grasp_data
 
-    data = synthetic_grasp_data(n_views=4, grasps_per_view=6, size=32, seed=0)
+    data = synthetic_grasp_data(n_views=2, grasps_per_view=4, size=32, seed=0)
     rng = np.random.default_rng(0)
     data.patches = rng.integers(0, 255, (len(data), 32, 32, 3), dtype=np.uint8)
     local = LN.patch_data(data)
     assert len(local.images) == len(data) and (local.view_index == np.arange(len(data))).all()
     model = LN.build_eml(EV.ModelSpec(name="eml", width=1.0, image_size=32, init="scratch"), seed=0)
-    _, metrics = TRN.train(model, local, local, TRN.TrainConfig(epochs=2, standardise_grasp=True, threads=1))
+    _, metrics = TRN.train(model, local, local, TRN.TrainConfig(epochs=2, batch_size=4, standardise_grasp=True, threads=1))
     p = TRN.predict(model, local)
     assert len(metrics) == 2 and p.shape == (len(data),) and ((p >= 0) & (p <= 1)).all()
     with pytest.raises(ValueError, match="patches"):
         LN.patch_data(synthetic_grasp_data(n_views=2, grasps_per_view=2, size=32, seed=0))
+
+
+def test_em_l_trains_from_scratch_on_its_patch_and_the_trial_ranks_with_it_only_when_trained():
+    """train[eml]: init scratch and the patch's side whatever evaluative.init / image_size say, no backbone input;
+    build_dataset gets the patch with the render's crop; GEA-L is a trial method only when eml is a model."""
+    from types import SimpleNamespace
+
+    from tests.conftest import rule, workflow_dag
+
+    dag = workflow_dag()
+    c = validate_config(
+        {"evaluative": {"models": ["em1", "eml"], "init": "pretrain"}, "trial": {"methods": ["gm", "geal"]}}
+    )
+    p = dag.train_params(c, "eml")
+    assert (p["init"], p["image_size"]) == ("scratch", c["evaluative"]["patch"]["size"])
+    assert dag.train_params(c, "em1")["init"] == "pretrain"
+    rules = SimpleNamespace(
+        build_dataset=rule(grasps="r/{split}.parquet", views="r/{split}_views.parquet"),
+        pretrain_backbone=rule(weights="r/{model}_backbone.pt"),
+        train=rule(weights="r/{model}.pt"),
+        has=lambda name: True,
+    )
+    assert "backbone" not in dag.train_inputs(c, rules, "eml") and "backbone" in dag.train_inputs(c, rules, "em1")
+    patch = dag.evaluative_params(c, "build_dataset")["patch"]
+    assert PT.patch_params(patch) == {**c["evaluative"]["patch"], "render_crop": c["sim"]["camera"]["crop"]}
+    assert dag.trial_methods(c, rules) == ["gm", "geal"]
+    c["evaluative"]["models"] = ["em1"]
+    assert dag.trial_methods(c, rules) == ["gm"]
