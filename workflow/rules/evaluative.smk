@@ -1,4 +1,5 @@
-# The evaluative networks EM1 and EM2 (thesis 5.3, 5.5): build_dataset[split] -> pretrain_backbone[model] (init
+# The evaluative networks EM1 and EM2 (thesis 5.3, 5.5), and beyond the thesis EM-L (`eml`, the grasp-centred patch
+# network, init scratch: no pretraining): build_dataset[split] -> pretrain_backbone[model] (init
 # pretrain) -> train[model] (and train_seed[seed, model] for evaluative.seeds after the first) -> predict[model,
 # split] (predict_seed) -> evaluate_simulation (Tables 5.3-5.4, Figure 5.12, top-grasp
 # success of GM, GEA1, GEA2 and the random source). Science: pipeline/grasping/evaluative/ (dataset, networks,
