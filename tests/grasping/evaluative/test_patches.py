@@ -94,7 +94,9 @@ def test_em_l_trains_and_predicts_through_the_shared_loop():
     local = LN.patch_data(data)
     assert len(local.images) == len(data) and (local.view_index == np.arange(len(data))).all()
     model = LN.build_eml(EV.ModelSpec(name="eml", width=1.0, image_size=32, init="scratch"), seed=0)
-    _, metrics = TRN.train(model, local, local, TRN.TrainConfig(epochs=2, batch_size=4, standardise_grasp=True, threads=1))
+    _, metrics = TRN.train(
+        model, local, local, TRN.TrainConfig(epochs=2, batch_size=4, standardise_grasp=True, threads=1)
+    )
     p = TRN.predict(model, local)
     assert len(metrics) == 2 and p.shape == (len(data),) and ((p >= 0) & (p <= 1)).all()
     with pytest.raises(ValueError, match="patches"):
