@@ -792,8 +792,8 @@ properties:
         additionalProperties: false
         description: "EM-L's input (beyond the thesis, after Dex-Net 2.0's GQ-CNN): per grasp, the square of its stored view centred on the image of its contact centre (the grasp frame's origin, the palm centre, at the last waypoint), turned so the approach's image direction points along +column, `size_m` metres across at that point's depth, resampled to `size` px (build_dataset and the trial through one function, dataset.network_inputs; pipeline/grasping/evaluative/patches.py). EM-L trains from random weights (init scratch) on it and the grasp vector; docs/evaluative.md, 'EM-L'"
         properties:
-          size_m: {type: number, exclusiveMinimum: 0, default: 0.18, description: "the patch side in metres at the contact centre's depth (chosen on validation; docs/evaluative.md, 'EM-L')"}
-          size: {type: integer, minimum: 32, maximum: 128, default: 32, description: "the patch side in pixels, EM-L's input (3 poolings; chosen on validation)"}
+          size_m: {type: number, exclusiveMinimum: 0, default: 0.18, description: "the patch side in metres at the contact centre's depth (0.18: tied with 0.12 on validation AUC over 3 seeds, fewer empty patches; docs/results/2026-12-eml.md)"}
+          size: {type: integer, minimum: 32, maximum: 128, default: 32, description: "the patch side in pixels, EM-L's input (3 poolings; 32: 48 was 0.010 higher on validation AUC with one seed, at 2.25 x the training cost)"}
       val_fraction: {type: number, minimum: 0, maximum: 0.5, default: 0.1, description: "share of the training SCENES held out for validation (seeded; no scene on both sides)"}
       balance:
         type: string
