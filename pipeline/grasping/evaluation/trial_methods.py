@@ -2,8 +2,8 @@
 
 A method is a `Ranker`: a function (candidates of one scene, its reference view row, rng) -> scores, higher first.
 `gm` ranks by GM's likelihood rank (5.2.4), `random` by a seeded shuffle, and an evaluative method (`gea1` = EM1,
-`gea2` = EM2; 5.3.1, 5.3.2; beyond the thesis `geal` = EM-L, on grasp-centred patches) by the network's predicted success on the candidates seen in the reference view
-(`network_rankers`, `trial_data`).  `pipeline.grasping.evaluation.trial` executes each method's top feasible pick.
+`gea2` = EM2; 5.3.1, 5.3.2; beyond the thesis `geal` = EM-L, on grasp-centred patches) by the network's predicted
+success on the candidates seen in the reference view (`network_rankers`, `trial_data`).  `pipeline.grasping.evaluation.trial` executes each method's top feasible pick.
 """
 
 from __future__ import annotations
