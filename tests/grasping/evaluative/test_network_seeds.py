@@ -77,10 +77,12 @@ def test_the_seeds_reach_the_job_list(tmp_path):
     network and extra seed, the main run's jobs and the pretraining once per network, the ranking diagnostics."""
     import yaml
 
-    seeds = yaml.safe_load((ROOT / "config.yaml").read_text())["evaluative"]["seeds"]
+    evaluative = yaml.safe_load((ROOT / "config.yaml").read_text())["evaluative"]
+    seeds, networks = evaluative["seeds"], evaluative.get("models", BASE["evaluative"]["models"])
     out = run_snakemake("-n", "--quiet", "rules", "all", cwd=tmp_path).stdout
     counts = {p[0]: int(p[1]) for p in (line.split() for line in out.splitlines()) if len(p) == 2 and p[1].isdigit()}
-    models = len(BASE["evaluative"]["models"])
+    models = len(networks)
     assert len(seeds) > 1 and counts["train_seed"] == counts["predict_seed"] == models * (len(seeds) - 1)
-    assert counts["train"] == counts["predict"] == counts["pretrain_backbone"] == models
+    assert counts["train"] == counts["predict"] == models
+    assert counts["pretrain_backbone"] == len(set(networks) - {"eml"})  # EM-L trains from random weights
     assert counts["ranking_diagnostics"] == counts["evaluate_simulation"] == 1
