@@ -30,11 +30,11 @@ def build_eml(spec: ModelSpec, seed: int | None = 0) -> EML:
 
 def patch_data(data: GraspData) -> GraspData:
     """EM-L's view of a split: images = the grasps' patches, view_index = 0..N-1 (each grasp its own view)."""
-    if data.patches is None:
-        raise ValueError("EM-L needs the grasps' patches: build the dataset with evaluative.patch")
     n = len(data)
+    if data.patches is None and n:
+        raise ValueError("EM-L needs the grasps' patches: build the dataset with evaluative.patch")
     return GraspData(
-        images=data.patches,
+        images=data.patches if data.patches is not None else np.zeros((0, 1, 1, 3), np.uint8),  # no grasps: none
         view_class=data.view_class[data.view_index] if n else np.zeros(0, np.int64),
         view_index=np.arange(n, dtype=np.int64),
         grasp=data.grasp,

@@ -3,10 +3,12 @@ the approach's image direction points along +column whatever it is, the side is 
 through the shared epoch loop on `patch_data`."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from pipeline.config import validate_config
 from pipeline.core.config import ConfigError
+from pipeline.grasping.evaluative import dataset as DS
 from pipeline.grasping.evaluative import local_net as LN
 from pipeline.grasping.evaluative import networks as EV
 from pipeline.grasping.evaluative import patches as PT
@@ -101,6 +103,10 @@ def test_em_l_trains_and_predicts_through_the_shared_loop():
     assert len(metrics) == 2 and p.shape == (len(data),) and ((p >= 0) & (p <= 1)).all()
     with pytest.raises(ValueError, match="patches"):
         LN.patch_data(synthetic_grasp_data(n_views=2, grasps_per_view=2, size=32, seed=0))
+    # a part with no grasps (a profile without validation scenes) has no patches to decode: an empty set
+    none = DS.GraspData(np.zeros((0, 32, 32, 3), np.uint8), np.zeros(0, np.int64), np.zeros(0, np.int64),
+                        np.zeros((0, DS.GRASP_DIM), np.float32), np.zeros(0, np.int64), np.zeros(0, np.float32), pd.DataFrame())  # fmt: skip
+    assert len(LN.patch_data(none)) == 0
 
 
 def test_em_l_trains_from_scratch_on_its_patch_and_the_trial_ranks_with_it_only_when_trained():
