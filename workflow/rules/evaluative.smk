@@ -1,4 +1,5 @@
-# The evaluative networks EM1 and EM2 (thesis 5.3, 5.5): build_dataset[split] -> pretrain_backbone[model] (init
+# The evaluative networks EM1 and EM2 (thesis 5.3, 5.5), and beyond the thesis EM-L (`eml`, the grasp-centred patch
+# network, init scratch: no pretraining): build_dataset[split] -> pretrain_backbone[model] (init
 # pretrain) -> train[model] (and train_seed[seed, model] for evaluative.seeds after the first) -> predict[model,
 # split] (predict_seed) -> evaluate_simulation (Tables 5.3-5.4, Figure 5.12, top-grasp
 # success of GM, GEA1, GEA2 and the random source). Science: pipeline/grasping/evaluative/ (dataset, networks,
@@ -78,7 +79,7 @@ rule train:
     benchmark:
         f"{BENCH}/train/{{model}}.tsv"
     wildcard_constraints:
-        model="em1|em2",
+        model="em1|em2|eml",
     conda:
         ENV
     threads: cfg("evaluative.threads")
@@ -110,7 +111,7 @@ use rule train as train_seed with:
     benchmark:
         f"{BENCH}/train/seeds/{{seed}}/{{model}}.tsv"
     wildcard_constraints:
-        model="em1|em2",
+        model="em1|em2|eml",
         seed="[0-9]+",
     message:
         "evaluative: training {wildcards.model} with seed {wildcards.seed} (the spread over seeds)"
@@ -128,7 +129,7 @@ rule predict:
     benchmark:
         f"{BENCH}/predict/{{model}}_{{split}}.tsv"
     wildcard_constraints:
-        model="em1|em2",
+        model="em1|em2|eml",
         split="train|test",  # predictions/{model}/val.parquet is train's
     conda:
         ENV
@@ -156,7 +157,7 @@ use rule predict as predict_seed with:
     benchmark:
         f"{BENCH}/predict/seeds/{{seed}}/{{model}}_{{split}}.tsv"
     wildcard_constraints:
-        model="em1|em2",
+        model="em1|em2|eml",
         split="test",
         seed="[0-9]+",
     message:
