@@ -24,6 +24,8 @@ chop_eval:                     # Algorithm 2, retrieval (3.4.5), classification 
   classify_datasets: [animals, mnist_rot, mnist_rbi, convex]
   classify: {repeats: 5}       # the thesis used 10 (profiles/thesis.yaml)
   growth: {units: [1, 2, 3, 5, 8, 10]}
+  # Section 6.3's hybrid, CHOP-initialised vs random CNN: 3 seeds x 2 starts x 20 epochs on mnist_rot and animals
+  hybrid: {datasets: [mnist_rot, animals], seeds: [0, 1, 2]}
 
 objects:                              # Section 5.4; every key in pipeline/schemas/config.schema.yaml (docs/objects.md)
   # 108 objects (89 train over 20 classes, 19 test over 19), about a third of Section 5.4's 294

@@ -24,3 +24,5 @@ chop_eval:
   classify: {repeats: 1, train_fraction: 1.0, test_fraction: 1.0, cv_max_train: 3000, hog_solver: sgd,
              methods: [chop, pixels_knn, hog_svm, cnn]}
   growth: {experiments: []}
+  # the 6.3 hybrid at the thesis's M-R size (12,000 training images; animals is not in this profile)
+  hybrid: {datasets: [mnist_rot]}

@@ -386,6 +386,38 @@ properties:
             default: 500
             description: training images (stratified) each vocabulary learns from
           test_images: {type: integer, minimum: 1, default: 500, description: test images scored}
+      hybrid:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: >-
+          the hybrid of Section 6.3 (pipeline.experiments.hybrid): a CNN whose conv1 holds CHOP's layer-1 filters and
+          conv2 its layer-2 parts rendered as kernels, against the same CNN from a random start (docs/chop-eval.md)
+        properties:
+          datasets:
+            type: array
+            items: {type: string, pattern: "^[a-z][a-z0-9_]*$"}
+            default: [mnist_rot, animals]
+            description: datasets with a learned vocabulary to run it on (others are skipped)
+          seeds: {type: array, minItems: 1, items: {type: integer, minimum: 0}, default: [0, 1, 2], description: "training seeds; each trains both starts (same random weights elsewhere, same batches)"}
+          epochs: {type: integer, minimum: 1, default: 20, description: epochs of every run (no early stop; the whole validation curve is the measurement)}
+          target_accuracy:
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1
+            default: 0.6
+            description: >-
+              validation accuracy whose first epoch is reported as the convergence time; fixed before the 3-seed runs
+              as a level the random start reached within the epochs on both datasets in a one-seed trial (0.58 by
+              epoch 4 on mnist_rot, 0.61 by epoch 7 on animals), so both starts have an epoch to report
+          channels: {type: integer, minimum: 1, default: 32, description: "conv2 width; the best min(channels, layer-2 parts) parts fill it, the rest start random"}
+          kernel: {type: integer, enum: [3, 5, 7, 9, 11], default: 7, description: "conv2 kernel side (odd); layer-2 offsets (rad 7 pixels) halved by the pool fit in 7"}
+          bump_sigma: {type: number, exclusiveMinimum: 0, default: 0.5, description: "added to each sub-part Gaussian's (halved) mode deviation, in conv2 cells"}
+          hidden: {type: integer, minimum: 1, default: 64, description: fully connected width}
+          batch_size: {type: integer, minimum: 1, default: 64, description: minibatch size}
+          lr: {type: number, exclusiveMinimum: 0, default: 0.002, description: Adam learning rate (the small CNN's)}
+          weight_decay: {type: number, minimum: 0, default: 0.0001, description: Adam weight decay}
+          val_fraction: {type: number, exclusiveMinimum: 0, maximum: 0.5, default: 0.2, description: stratified validation share of the train split (per seed)}
       inspect:
         type: object
         additionalProperties: false

@@ -37,7 +37,9 @@ RULES = Rules(
         projections="r/chop/{dataset}/layer{layer}/projections.parquet",
         status="r/chop/{dataset}/layer{layer}/status.json",
     ),
-    vocabulary=rule(parts="r/chop/{dataset}/vocabulary/parts.parquet"),
+    vocabulary=rule(
+        parts="r/chop/{dataset}/vocabulary/parts.parquet", modes="r/chop/{dataset}/vocabulary/modes.parquet"
+    ),
     vocabulary_pictures=rule(index="r/chop/{dataset}/vocabulary/pictures.md"),
     infer=rule(table="r/{dataset}/inference.parquet"),
     retrieve=rule(table="r/{dataset}/retrieval.parquet"),
@@ -46,6 +48,7 @@ RULES = Rules(
     growth=rule(table="r/growth/{experiment}.parquet"),
     or_ablation=rule(table="r/or_ablation.parquet"),
     inspect_realisations=rule(figure="r/{dataset}/inspection.png"),
+    hybrid=rule(view="r/chop/hybrid/hybrid.md", figure="r/chop/hybrid/curves.png"),
     object_silhouettes=rule(
         table="r/shapes/objects/images.parquet",
         large="r/shapes/objects/images_large.parquet",
@@ -86,6 +89,15 @@ def test_chop_eval_targets_expand_per_dataset_and_experiment():
     assert "r/classification_summary.parquet" in t and "r/or_ablation.parquet" in t
     assert {f"r/growth/{e}.parquet" for e in ("classes", "objects", "views")} <= set(t)
     assert not any("convex" in f for f in t)
+
+
+def test_hybrid_runs_on_its_datasets_with_a_vocabulary_and_is_a_target():
+    c = config(hybrid={"datasets": ["mnist_rot", "animals", "nosuch"]})
+    assert dag.hybrid_datasets(c) == ["mnist_rot", "animals"]
+    assert dag.hybrid_inputs(c, RULES)["animals_modes"] == "r/chop/animals/vocabulary/modes.parquet"
+    assert len(dag.hybrid_inputs(c, RULES)) == 6 and "r/chop/hybrid/curves.png" in dag.chop_eval_targets(c, RULES)
+    c["chop"]["datasets"] = ["convex"]
+    assert dag.hybrid_datasets(c) == [] and "r/chop/hybrid/hybrid.md" not in dag.chop_eval_targets(c, RULES)
 
 
 def test_every_family_has_targets_of_one_signature():

@@ -211,4 +211,38 @@ rule inspect_realisations:
         "../scripts/inspect_realisations.py"
 
 
+# Section 6.3's hybrid: a CNN started from CHOP's layer-1 filters and layer-2 parts vs the same CNN from a random
+# start (pipeline.experiments.hybrid); every configured dataset in one job (about 2 CPU-minutes at the default size).
+rule hybrid:
+    input:
+        unpack(lambda wc: dag.hybrid_inputs(config, rules)),
+    output:
+        curves=f"{RESULTS}/chop/hybrid/curves.parquet",
+        runs=f"{RESULTS}/chop/hybrid/runs.parquet",
+        summary=f"{RESULTS}/chop/hybrid/summary.parquet",
+        view=report(
+            f"{RESULTS}/chop/hybrid/hybrid.md",
+            category="6.3 CHOP-initialised CNN",
+            caption="../report/hybrid.rst",
+        ),
+        figure=f"{RESULTS}/chop/hybrid/curves.png",
+    log:
+        f"{LOGS}/hybrid.log",
+    benchmark:
+        f"{BENCH}/hybrid.tsv"
+    conda:
+        ENV
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=60,
+    params:
+        hybrid=cfg("chop_eval.hybrid"),
+        datasets=dag.hybrid_datasets(config),
+    message:
+        "chop_eval: the 6.3 hybrid, CHOP-initialised vs random CNN on {params.datasets}"
+    script:
+        "../scripts/hybrid.py"
+
+
 TARGETS["chop_eval"] = dag.chop_eval_targets(config, rules)

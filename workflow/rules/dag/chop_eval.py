@@ -11,7 +11,16 @@ from pipeline.core.config import get
 from .chop import chop_datasets
 from .common import expand, fmt, pick
 
-__all__ = ["GROWTH_KEYS", "growth_params", "use_objects", "chop_eval_datasets", "growth_inputs", "chop_eval_targets"]
+__all__ = [
+    "GROWTH_KEYS",
+    "growth_params",
+    "use_objects",
+    "chop_eval_datasets",
+    "growth_inputs",
+    "hybrid_datasets",
+    "hybrid_inputs",
+    "chop_eval_targets",
+]
 
 
 GROWTH_KEYS = ("units", "images_per_class", "test_images", "top_parts", "object_class", "animal_class")
@@ -42,9 +51,27 @@ def growth_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, str]:
     return out
 
 
+def hybrid_datasets(config: Mapping[str, Any]) -> list[str]:
+    """`chop_eval.hybrid.datasets` that have a learned vocabulary (order kept)."""
+    learned = set(chop_datasets(config))
+    return [d for d in get(config, "chop_eval.hybrid.datasets") if d in learned]
+
+
+def hybrid_inputs(config: Mapping[str, Any], rules: Any) -> dict[str, str]:
+    """The Section 6.3 hybrid's inputs: each dataset's images and its vocabulary's parts and modes, keyed
+    `{dataset}_images`, `{dataset}_parts`, `{dataset}_modes`."""
+    out = {}
+    for ds in hybrid_datasets(config):
+        out[f"{ds}_images"] = fmt(rules.prepare_shapes.output.table, dataset=ds)
+        out[f"{ds}_parts"] = fmt(rules.vocabulary.output.parts, dataset=ds)
+        out[f"{ds}_modes"] = fmt(rules.vocabulary.output.modes, dataset=ds)
+    return out
+
+
 def chop_eval_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
     """Inference, retrieval and classification per configured dataset, the cross-dataset classification tables,
-    the inspection picture, and the growth and OR experiments (which learn their own vocabularies from animals)."""
+    the inspection picture, the growth and OR experiments (which learn their own vocabularies from animals) and the
+    Section 6.3 hybrid."""
     out: list[str] = []
     for rule, key in (
         (rules.infer, "infer_datasets"),
@@ -62,4 +89,6 @@ def chop_eval_targets(config: Mapping[str, Any], rules: Any) -> list[str]:
         for f in rules.growth.output:
             out += expand(f, experiment=get(config, "chop_eval.growth.experiments"))
         out += list(rules.or_ablation.output)
+    if hybrid_datasets(config):
+        out += list(rules.hybrid.output)
     return out
