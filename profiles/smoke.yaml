@@ -19,6 +19,7 @@ chop_eval:
   growth: {units: [1, 2], images_per_class: 3, test_images: 5}
   or_ablation: {train_images: 40, test_images: 40}
   inspect: {images: 2}
+  hybrid: {seeds: [0], epochs: 2}   # the 6.3 hybrid: one seed, two epochs
 sim:
   shards: {train: 1, test: 1}
   scenes_per_shard: 1

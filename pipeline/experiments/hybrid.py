@@ -148,7 +148,7 @@ def layer2_kernels(
 def normalise(kernels: np.ndarray, zero_mean: bool = True) -> np.ndarray:
     """Each output channel's kernel zero-mean (optional) and of L2 norm `DEFAULT_NORM`."""
     k = np.asarray(kernels, np.float64)
-    flat = k.reshape(len(k), -1)
+    flat = k.reshape(len(k), int(np.prod(k.shape[1:])))  # a vocabulary without layer-2 parts gives 0 rows
     if zero_mean:
         flat = flat - flat.mean(1, keepdims=True)
     norm = np.linalg.norm(flat, axis=1, keepdims=True)
@@ -379,6 +379,7 @@ def figure(curves: pd.DataFrame, runs: pd.DataFrame):
             ax.plot(m.index, 100 * m.values, color=colour, lw=2, label=f"{init} init")
         ax.axhline(100 * runs[runs.dataset == ds].target.iloc[0], color="k", ls="--", lw=0.8, label="target")
         ax.set(title=ds, xlabel="epoch (0 = start)", ylabel="validation accuracy %")
+        ax.xaxis.get_major_locator().set_params(integer=True)
         ax.legend(fontsize=8)
     fig.suptitle("Section 6.3 hybrid: CHOP-initialised vs random CNN", fontsize=10)
     fig.tight_layout()

@@ -5,7 +5,8 @@ and, as an appendix, the browseable dump of every artifact of the run.
 
 Sections (`SECTIONS`): 3.4 growth and OR ablation, 3.4.5 retrieval, 3.5 classification, 5.2 GM per class (the Table
 5.2 counterpart, printed in 5.5; its failure split; the demonstrations under pose noise), 5.3-5.4 simulated data
-(figures), 5.5 simulated evaluation, 5.6 paired trial, and the run's cost, "Where the time goes"
+(figures), 5.5 simulated evaluation, 5.6 paired trial, 6.3 the CNN initialised from CHOP's parts
+(`pipeline.reporting.pretraining`), and the run's cost, "Where the time goes"
 (`pipeline.reporting.profile`, the stage_profile rule's table and figure). A section whose artifacts are absent says
 so instead of failing. Each check (`Finding`) compares one claim: a rate within `TOLERANCE_PTS` percentage points of
 the thesis's (or a direction, "A above B", where the claim is one) is `reproduced`; a claim whose data differ from the
@@ -29,6 +30,8 @@ import pyarrow.parquet as pq
 from pipeline.core.atomic import atomic_path
 from pipeline.core.formats import read_metadata, read_parquet
 from pipeline.reporting import thesis_values as TV
+from pipeline.reporting.finding import Finding, read_optional
+from pipeline.reporting.pretraining import check_hybrid
 
 STYLE = """
 body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
@@ -41,16 +44,6 @@ figcaption{font-size:12px;color:#555} nav a{margin-right:1em} .absent{color:#a60
 .side{display:flex;gap:24px;flex-wrap:wrap} .side>div{flex:1;min-width:320px}
 """
 TOLERANCE_PTS = 5.0  # a rate within 5 percentage points of the thesis's counts as reproduced
-
-
-@dataclass
-class Finding:
-    section: str
-    claim: str
-    thesis: str
-    ours: str
-    verdict: str  # reproduced | ABOVE | not reproduced | inconclusive (underpowered) | different data | absent
-    note: str = ""
 
 
 @dataclass
@@ -87,18 +80,13 @@ def _rate_finding(
     return Finding(sec, claim, f"{thesis_pct:.1f} %", f"{100 * ours:.1f} % ({diff:+.1f} pts)", verdict, note)
 
 
-def _read(results: Path, rel: str) -> pd.DataFrame | None:
-    p = results / rel
-    return read_parquet(p) if p.exists() else None
-
-
 # ----------------------------------------------------------------------------------------------
 # Checks, one per section
 # ----------------------------------------------------------------------------------------------
 def check_growth(results: Path) -> list[Finding]:
     out = []
     for exp, fig in (("classes", "3.10"), ("objects", "3.11"), ("views", "3.12")):
-        t = _read(results, f"chop/growth/{exp}.parquet")
+        t = read_optional(results, f"chop/growth/{exp}.parquet")
         claim = f"vocabulary grows sub-linearly with the number of {exp} (Figure {fig}.a)"
         if t is None:
             out.append(Finding("3.4", claim, "sub-linear", "-", "absent"))
@@ -110,7 +98,7 @@ def check_growth(results: Path) -> list[Finding]:
                            f"{int(last['n_parts'])} parts at {int(last['unit'])} {exp} vs linear "
                            f"{int(last['n_parts_baseline'])} ({ratio:.2f} x)",
                            "reproduced" if ratio < 1 else "not reproduced"))  # fmt: skip
-    t = _read(results, "chop/or_ablation.parquet")
+    t = read_optional(results, "chop/or_ablation.parquet")
     for k, key in ((1, "top1"), (5, "top5")):
         before, after = TV.value(f"or_{key}_without"), TV.value(f"or_{key}_with")
         claim = f"OR grouping improves top-{k} object classification (3.4.4)"
@@ -148,7 +136,7 @@ CLASSIFY = {d: f"chop_{d}" for d in ("convex", "mnist_rot", "mnist_rbi", "animal
 def check_classification(results: Path) -> list[Finding]:
     out = []
     for ds, key in CLASSIFY.items():
-        t = _read(results, f"chop/{ds}/classification_summary.parquet")
+        t = read_optional(results, f"chop/{ds}/classification_summary.parquet")
         claim = f"CHOP classification accuracy on {ds} ({'Table 3.5' if ds == 'animals' else 'Table 3.3'})"
         if t is None:
             out.append(Finding("3.5", claim, f"{TV.value(key):.1f} %", "-", "absent"))
@@ -165,7 +153,7 @@ def check_classification(results: Path) -> list[Finding]:
 
 
 def check_gm(results: Path) -> list[Finding]:
-    t = _read(results, "grasping/evaluation/generative.parquet")
+    t = read_optional(results, "grasping/evaluation/generative.parquet")
     if t is None:
         return [Finding("5.2", "GM per class (Table 5.2)", "45.8 / 63.2 %", "-", "absent")]
     tot = t[t["class_name"] == "Total"].iloc[0]
@@ -179,7 +167,7 @@ def check_gm(results: Path) -> list[Finding]:
 def check_simulated(results: Path) -> list[Finding]:
     """5.5: the evaluative networks' simulated evaluation (absent until the networks have run)."""
     out = []
-    top = _read(results, "grasping/evaluation/top_grasp.parquet")
+    top = read_optional(results, "grasping/evaluation/top_grasp.parquet")
     for m in ("gm", "gea1", "gea2"):
         claim = f"{m.upper()} top grasp success in simulation (5.5)"
         ours = None
@@ -187,7 +175,7 @@ def check_simulated(results: Path) -> list[Finding]:
             hit = top.loc[top["method"] == m, "top_rate"]
             ours = float(hit.iloc[0]) if len(hit) else None
         out.append(_rate_finding("5.5", claim, TV.value(f"{m}_top"), ours))
-    conf = _read(results, "grasping/evaluation/confusion.parquet")
+    conf = read_optional(results, "grasping/evaluation/confusion.parquet")
     for m in ("gea1", "gea2"):
         claim = f"{m.upper()} success-prediction accuracy (5.5, Tables 5.3-5.4)"
         ours, note = None, ""
@@ -206,7 +194,7 @@ def check_simulated(results: Path) -> list[Finding]:
 
 
 def check_trial(results: Path) -> list[Finding]:
-    t = _read(results, "grasping/paired/mcnemar.parquet")
+    t = read_optional(results, "grasping/paired/mcnemar.parquet")
     out = []
     if t is None or t.empty:
         return [Finding("5.6", "paired trial (Table 5.5)", "GM 57.1 %, GEA1 77.6 %, GEA2 75.5 %", "-", "absent")]
@@ -216,7 +204,7 @@ def check_trial(results: Path) -> list[Finding]:
         rates.setdefault(r["second"], (r["second_rate"], int(r["scenes"])))
     why = ""
     gm_rate = rates.get("gm", (None, 0))[0]
-    gen = _read(results, "grasping/evaluation/generative.parquet")
+    gen = read_optional(results, "grasping/evaluation/generative.parquet")
     if gm_rate is not None and gm_rate < 0.2 and gen is not None:
         avg = float(gen.loc[gen["class_name"] == "Total", "gm_average"].iloc[0])
         why = (f"; why: GM's grasps succeed {100 * avg:.1f} % in this run's simulation (5.2 row), so most pairs "
@@ -293,6 +281,10 @@ SECTIONS: list[Section] = [
             tables=[("grasping/paired/mcnemar.md", "Table 5.5 counterpart: 2 x 2 tables and McNemar tests")],
             figures=[("grasping/paired/disagreements.png", "Figure 5.14 counterpart: where the methods disagree")],
             values=["Table 5.5"], check=check_trial),
+    Section("6.3", "6.3 A CNN initialised from CHOP's parts (the hybrid, beyond the thesis)", "Section 6.3 (a proposal)",
+            tables=[("chop/hybrid/hybrid.md", "epochs to the validation target and test accuracy, CHOP vs random start")],
+            figures=[("chop/hybrid/curves.png", "validation accuracy per epoch, each seed and the mean")],
+            check=check_hybrid),
     Section("time", "Where the time goes", "none: the run's own cost (stage_profile, pipeline.reporting.profile)",
             tables=[("profile/stages.md", "wall and CPU seconds per stage, from every job's benchmark file")],
             figures=[("profile/stages.png", "wall and CPU seconds per stage (the report itself is not in it)")]),

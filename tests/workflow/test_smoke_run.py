@@ -113,6 +113,8 @@ def test_dry_run_builds_the_dag(tmp_path, profile):
         args += ["--configfile", str(ROOT / "profiles" / profile)]
     proc = run_snakemake(*args, cwd=tmp_path)
     assert "prepare_shapes" in proc.stdout
+    # the Section 6.3 hybrid is part of `all`: one job over mnist_rot and animals
+    assert re.search(r"^hybrid\s+1$", proc.stdout, re.M) and "random CNN on mnist_rot animals" in proc.stdout
 
 
 def threaded_rules() -> list[str]:

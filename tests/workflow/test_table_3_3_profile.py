@@ -1,6 +1,6 @@
 """profiles/mnist_rot_thesis.yaml, Table 3.3 at the thesis's sizes (Section 3.5.1): it validates, sets the thesis's
 split sizes and every method, and its CHOP targets dry-run: learning, inference and classification of CS, M-R and
-M-RBI, and the Table 3.3 table."""
+M-RBI, the Table 3.3 table, and the Section 6.3 hybrid on M-R."""
 
 import re
 
@@ -29,8 +29,11 @@ def test_profile_validates_at_the_thesis_sizes_with_every_method():
 
 @pytest.mark.dag
 def test_profile_chop_targets_dry_run(tmp_path):
-    out = run_snakemake("-n", "results/chop/table_3_3.md", "--configfile", str(PROFILE), cwd=tmp_path).stdout
+    hybrid = "results/chop/hybrid/hybrid.md"
+    out = run_snakemake("-n", "results/chop/table_3_3.md", hybrid, "--configfile", str(PROFILE), cwd=tmp_path).stdout
     counts = dict(re.findall(r"^(\w+)\s+(\d+)$", out, flags=re.M))
+    # the Section 6.3 hybrid at the thesis's M-R size: one job, M-R only (animals is not in this profile)
+    assert counts.get("hybrid") == "1" and "random CNN on mnist_rot\n" in out and "chop/animals" not in out
     for rule in ("prepare_shapes", "extract_features", "vocabulary", "infer", "classify"):
         assert counts.get(rule) == "3", (rule, counts)
     assert counts.get("classification_tables") == "1"
