@@ -36,7 +36,8 @@ import pyarrow as pa
 from pipeline.chop import features
 from pipeline.experiments.splits import stratified_subset
 
-INITS = ("chop", "random")
+INITS = ("chop", "chop_layer1", "random")  # chop_layer1: conv1 from CHOP, conv2 random (which layer helps)
+COLOURS = {"chop": "tab:red", "chop_layer1": "tab:orange", "random": "tab:blue"}
 DEFAULT_NORM = 1.0 / np.sqrt(3.0)  # E|w| of a kernel under PyTorch's default conv init (kaiming_uniform, a=sqrt(5))
 
 CURVES_SCHEMA = pa.schema(
@@ -203,7 +204,7 @@ def load_chop(net, w1: np.ndarray, w2: np.ndarray) -> int:
 
 def make_net(init: str, n_classes: int, chop_params: Mapping[str, Any], params: Mapping[str, Any], w1, w2, seed: int):
     """The network of one run: seeded random weights, then, for `init` "chop", the CHOP kernels loaded over conv1
-    and conv2's first channels; returns (network, CHOP-initialised conv2 channels)."""
+    and conv2's first channels ("chop_layer1": conv1 only); returns (network, CHOP-initialised conv2 channels)."""
     import torch
 
     if init not in INITS:
@@ -211,7 +212,9 @@ def make_net(init: str, n_classes: int, chop_params: Mapping[str, Any], params: 
     torch.manual_seed(int(seed))  # the same random weights for both starts
     net = hybrid_cnn(n_classes, int(chop_params["theta"]), int(chop_params["filter_size"]), int(params["channels"]),
                      int(params["kernel"]), int(params["hidden"]))  # fmt: skip
-    return net, (load_chop(net, w1, w2) if init == "chop" else 0)
+    if init == "random":
+        return net, 0
+    return net, load_chop(net, w1, w2 if init == "chop" else w2[:0])
 
 
 def train_curve(
@@ -299,7 +302,7 @@ def run_dataset(
         rng = np.random.default_rng([int(base_seed), int(seed)])
         val = stratified_subset(tr, y, float(params["val_fraction"]), rng)
         fit = np.setdiff1d(tr, val)
-        for init in INITS:
+        for init in params["starts"]:
             net, n_chop = make_net(init, len(classes), chop_params, params, w1, w2, int(base_seed) + int(seed))
             t0 = time.perf_counter()
             rows, state = train_curve(net, x[fit], y[fit], x[val], y[val], params, int(base_seed) + int(seed))
@@ -371,8 +374,8 @@ def figure(curves: pd.DataFrame, runs: pd.DataFrame):
     datasets = list(dict.fromkeys(curves["dataset"]))
     fig, axes = plt.subplots(1, max(1, len(datasets)), figsize=(5 * max(1, len(datasets)), 3.6), squeeze=False)
     for ax, ds in zip(axes[0], datasets):
-        for init, colour in zip(INITS, ("tab:red", "tab:blue")):
-            sub = curves[(curves.dataset == ds) & (curves.init == init)]
+        for init in [i for i in INITS if i in set(curves.init)]:
+            sub, colour = curves[(curves.dataset == ds) & (curves.init == init)], COLOURS[init]
             for _, s in sub.groupby("seed"):
                 ax.plot(s.epoch, 100 * s.val_accuracy, color=colour, alpha=0.3, lw=0.8)
             m = sub.groupby("epoch").val_accuracy.mean()

@@ -399,6 +399,12 @@ properties:
             items: {type: string, pattern: "^[a-z][a-z0-9_]*$"}
             default: [mnist_rot, animals]
             description: datasets with a learned vocabulary to run it on (others are skipped)
+          starts:
+            type: array
+            minItems: 1
+            items: {type: string, enum: [chop, chop_layer1, random]}
+            default: [chop, random]
+            description: "the starts trained per seed: chop (conv1 and conv2 from CHOP), random, chop_layer1 (conv1 from CHOP, conv2 random: the ablation of which layer helps)"
           seeds: {type: array, minItems: 1, items: {type: integer, minimum: 0}, default: [0, 1, 2], description: "training seeds; each trains both starts (same random weights elsewhere, same batches)"}
           epochs: {type: integer, minimum: 1, default: 20, description: epochs of every run (no early stop; the whole validation curve is the measurement)}
           target_accuracy:

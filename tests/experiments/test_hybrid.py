@@ -97,6 +97,9 @@ def test_chop_start_is_loaded_into_the_weights_and_conv1_reproduces_layer1():
     want = features.responses(img, THETA, 7, 1.0)[0]
     scale = got.max((1, 2), keepdims=True) / want.max((1, 2), keepdims=True)
     assert want.max() > 0.1 and np.allclose(got, want * scale, atol=1e-4 * got.max())
+    # the ablation's start: conv1 from CHOP, conv2 as the random start's
+    l1, n1 = hybrid.make_net("chop_layer1", 3, CHOP, NET, w1, w2, seed=5)
+    assert n1 == 0 and torch.equal(l1[0].weight, chop[0].weight) and torch.equal(l1[3].weight, rand[3].weight)
     # a vocabulary that stopped at layer 1: conv1 from CHOP, all of conv2 random
     w1b, w2b = hybrid.chop_kernels(parts[parts.layer == 1], modes, CHOP, NET["channels"], NET["kernel"], 0.5)
     assert w2b.shape == (0, 2 * THETA, 7, 7) and hybrid.make_net("chop", 3, CHOP, NET, w1b, w2b, seed=5)[1] == 0
