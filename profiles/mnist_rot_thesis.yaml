@@ -24,5 +24,7 @@ chop_eval:
   classify: {repeats: 1, train_fraction: 1.0, test_fraction: 1.0, cv_max_train: 3000, hog_solver: sgd,
              methods: [chop, pixels_knn, hog_svm, cnn]}
   growth: {experiments: []}
-  # the 6.3 hybrid at the thesis's M-R size (12,000 training images; animals is not in this profile)
-  hybrid: {datasets: [mnist_rot]}
+  # the 6.3 hybrid at the thesis's M-R size (12,000 training images; animals is not in this profile). Target 0.85:
+  # 0.6 is passed in the first epoch at this size (seed 0's CHOP start: 93.4 % test); 0.85 sits below the small
+  # CNN's 88.9 % here (docs/results/2026-12-25-chop-hybrid.md)
+  hybrid: {datasets: [mnist_rot], target_accuracy: 0.85}

@@ -225,6 +225,7 @@ def train_curve(
     y_val: np.ndarray,
     params: Mapping[str, Any],
     seed: int,
+    log=None,
 ) -> tuple[list[tuple[int, float, float, float]], dict]:
     """Adam for `epochs` epochs (no early stop: the whole curve is the measurement); returns per-epoch rows
     (epoch, validation accuracy, mean training loss, seconds) from epoch 0 (the start) and the best epoch's state."""
@@ -260,6 +261,8 @@ def train_curve(
             losses.append(float(loss.detach()))
         acc = val_acc()
         rows.append((epoch, acc, float(np.mean(losses)), time.perf_counter() - t0))
+        if log:  # a long run's curve survives in the log if it is stopped
+            log(f"epoch {epoch}: validation {acc:.4f}, loss {rows[-1][2]:.4f}, {rows[-1][3]:.1f} s")
         if acc > best:
             best, state = acc, {k: v.detach().clone() for k, v in net.state_dict().items()}
     return rows, state
@@ -305,7 +308,7 @@ def run_dataset(
         for init in params["starts"]:
             net, n_chop = make_net(init, len(classes), chop_params, params, w1, w2, int(base_seed) + int(seed))
             t0 = time.perf_counter()
-            rows, state = train_curve(net, x[fit], y[fit], x[val], y[val], params, int(base_seed) + int(seed))
+            rows, state = train_curve(net, x[fit], y[fit], x[val], y[val], params, int(base_seed) + int(seed), log)
             train_s = time.perf_counter() - t0
             net.load_state_dict(state)
             net.eval()
