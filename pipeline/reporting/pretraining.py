@@ -28,6 +28,8 @@ def check_hybrid(results: Path) -> list[Finding]:
         ec = c.epochs_to_target_mean if c.reached else np.inf
         er = r.epochs_to_target_mean if r.reached else np.inf
         verdict = "reproduced" if ec < er else "not reproduced"
+        if not (c.reached or r.reached):  # a budget too short for the target (the smoke profile) decides nothing
+            verdict = "inconclusive"
         out.append(Finding("6.3", f"{CLAIM}: {ds}", "hypothesised, not measured",
                            f"{ec:.1f} vs {er:.1f} epochs to {100 * c.target:.0f} % (reached {c.reached}/{c.seeds}, "
                            f"{r.reached}/{r.seeds}); test {100 * c.test_accuracy_mean:.1f} vs "

@@ -30,3 +30,6 @@ def test_section_shows_the_hybrid_and_checks_the_convergence_hypothesis(tmp_path
     for epochs, reached in ((8.0, 3), (3.0, 0)):
         write_parquet(summary(epochs, reached), res / "chop" / "hybrid" / "summary.parquet")
         assert check_hybrid(res)[0].verdict == "not reproduced"
+    # neither start reached the target: nothing decided
+    write_parquet(summary(3.0, 0).assign(reached=0), res / "chop" / "hybrid" / "summary.parquet")
+    assert check_hybrid(res)[0].verdict == "inconclusive"
