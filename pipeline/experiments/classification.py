@@ -27,7 +27,6 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from pipeline.core.config import schema_default
 from pipeline.experiments.cnn import cnn_fit_predict
 from pipeline.experiments.splits import seeded_splits
 
@@ -326,7 +325,7 @@ def compare(
                     cached(("hog", c), lambda c=c: hog_features(data.images, hog_params(params["hog"], c)))
                     for c in cells
                 ]
-                solver = params.get("hog_solver", schema_default("chop_eval.classify.hog_solver"))
+                solver = params["hog_solver"]
                 i, C, score = cv_select([x[cv] for x in xs], y[cv], params["C"], rseed, scale=True, solver=solver)
                 x = xs[i]
                 n_feat = x.shape[1]

@@ -336,7 +336,7 @@ def summarise(runs: pd.DataFrame) -> pd.DataFrame:
     def sd(a) -> float:
         a = np.asarray(a, np.float64)
         a = a[np.isfinite(a)]
-        return float(np.std(a, ddof=1)) if len(a) > 1 else 0.0
+        return float(np.std(a, ddof=1)) if len(a) > 1 else np.nan  # one seed: no spread
 
     g = runs.groupby(["dataset", "init"], sort=False)
     return g.agg(

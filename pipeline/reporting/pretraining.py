@@ -28,7 +28,11 @@ def check_hybrid(results: Path) -> list[Finding]:
         ec = c.epochs_to_target_mean if c.reached else np.inf
         er = r.epochs_to_target_mean if r.reached else np.inf
         verdict = "reproduced" if ec < er else "not reproduced"
-        if not (c.reached or r.reached):  # a budget too short for the target (the smoke profile) decides nothing
+        # the means are over the seeds that reached the target: they compare only when every seed of both did, or
+        # when one start reached it on every seed and the other on none; a budget too short for the target (the
+        # smoke profile) decides nothing
+        all_c, all_r, none_c, none_r = c.reached == c.seeds, r.reached == r.seeds, c.reached == 0, r.reached == 0
+        if not ((all_c and all_r) or (all_c and none_r) or (none_c and all_r)):
             verdict = "inconclusive"
         out.append(Finding("6.3", f"{CLAIM}: {ds}", "hypothesised, not measured",
                            f"{ec:.1f} vs {er:.1f} epochs to {100 * c.target:.0f} % (reached {c.reached}/{c.seeds}, "

@@ -415,8 +415,8 @@ properties:
             default: 0.6
             description: >-
               validation accuracy whose first epoch is reported as the convergence time; fixed before the 3-seed runs
-              as a level the random start reached within the epochs on both datasets in a one-seed trial (0.58 by
-              epoch 4 on mnist_rot, 0.61 by epoch 7 on animals), so both starts have an epoch to report
+              near what the random start reached within the epochs on both datasets in a one-seed trial (0.58 by
+              epoch 4 on mnist_rot, 0.61 by epoch 7 on animals), so both starts are likely to have an epoch to report
           channels: {type: integer, minimum: 1, default: 32, description: "conv2 width; the best min(channels, layer-2 parts) parts fill it, the rest start random"}
           kernel: {type: integer, enum: [3, 5, 7, 9, 11], default: 7, description: "conv2 kernel side (odd); layer-2 offsets (rad 7 pixels) halved by the pool fit in 7"}
           bump_sigma: {type: number, exclusiveMinimum: 0, default: 0.5, description: "added to each sub-part Gaussian's (halved) mode deviation, in conv2 cells"}
@@ -761,7 +761,7 @@ properties:
           step_joints: {type: number, default: 0.0157, description: "x temperature (the configuration bandwidth)"}
           neighbour_refresh: {type: integer, default: 10, description: "steps between k-d tree look-ups of each candidate's nearest kernels"}
           neighbour_list: {type: integer, default: 8, description: "kernels kept per candidate and link between look-ups"}
-          kernels: {type: string, enum: [jit, numpy], default: jit, description: "the objective's kernels: jit (compiled per candidate, pipeline.grasping.generative.jit) or numpy (the reference path; equal to the last bits of float order)"}
+          kernels: {type: string, enum: [jit, numpy], default: jit, description: "the objective's kernels: jit (compiled per candidate, pipeline.grasping.generative.jit) or numpy (the reference path; equal up to the last bits of float order)"}
           threads: {type: integer, default: 1, description: "objective evaluation threads of one generation; 1 in the DAG, whose jobs already fill the cores"}
           collision_exponent: {type: number, default: 100.0, description: "each penetration of depth d costs exp(exponent d) - 1 ..."}
           collision_weight: {type: number, default: 10.0, description: "... times this per hand sphere (about the cloud points a sphere cap covers)"}

@@ -83,6 +83,7 @@ def test_every_method_separates_bars(methods):
         C=1.0,
         knn_k=1,
         hog=HOG,
+        hog_solver="liblinear",
         cnn=CNN,
     )
     # The median over three seeds: one seed's draw of the training rows (and the CNN's trajectory) can sit at the
@@ -231,6 +232,7 @@ def test_chop_pyramid_settings_hog_cells_and_knn_k_are_chosen_inside_the_trainin
         knn_k=[1, 3],
         hog=HOG,
         hog_cell_sizes=[4, 7],
+        hog_solver="liblinear",
         cnn=CNN,
         pyramid={"frame_sets": [["raw"], ["scale"]], "grids": [[1, 2]], "upper_weights": [0.5]},
     )
@@ -279,7 +281,8 @@ def test_cv_max_train_cross_validates_on_a_stratified_subsample_and_fits_on_all(
 
     monkeypatch.setattr(cl, "cv_select", spy)
     params = dict(methods=["hog_svm"], repeats=1, train_fraction=1.0, test_fraction=1.0, classifier="linear_svm",
-                  C=[0.1, 1.0], knn_k=[1], hog=HOG, hog_cell_sizes=[4, 7], cnn=CNN, cv_max_train=12)  # fmt: skip
+                  C=[0.1, 1.0], knn_k=[1], hog=HOG, hog_cell_sizes=[4, 7], cnn=CNN, cv_max_train=12,
+                  hog_solver="liblinear")  # fmt: skip
     res = compare("bars", Inputs(imgs, labels, split), params, seed=0)
     assert seen == [12]  # cross-validation on 12 of the 30 training rows
     monkeypatch.setattr(cl, "linear_svm", lambda *a: Spy(*a))

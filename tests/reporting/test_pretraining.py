@@ -33,3 +33,6 @@ def test_section_shows_the_hybrid_and_checks_the_convergence_hypothesis(tmp_path
     # neither start reached the target: nothing decided
     write_parquet(summary(3.0, 0).assign(reached=0), res / "chop" / "hybrid" / "summary.parquet")
     assert check_hybrid(res)[0].verdict == "inconclusive"
+    # the CHOP start faster on the one seed that reached it, the other two never: the means do not compare
+    write_parquet(summary(2.0, 1), res / "chop" / "hybrid" / "summary.parquet")
+    assert check_hybrid(res)[0].verdict == "inconclusive"

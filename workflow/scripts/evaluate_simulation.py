@@ -29,15 +29,17 @@ by_seed = {seeds[0]: preds} | {k: {m: read_parquet(smk.input[f"seed{k}_test_{m}"
 # balanced training puts 0.5 at a 50 % prior): simulated.accuracy_thresholds
 train = read_parquet(smk.input.train, columns=["part", "label", "weight"])
 val_key = lambda k, m: f"val_{m}" if k == seeds[0] else f"seed{k}_val_{m}"  # noqa: E731
-by_seed_thr = {k: SE.accuracy_thresholds(train, {m: read_parquet(smk.input[val_key(k, m)]) for m in preds})
+balance = smk.params.evaluative["balance"]
+by_seed_thr = {k: SE.accuracy_thresholds(train, {m: read_parquet(smk.input[val_key(k, m)]) for m in preds}, balance)
                for k in seeds}  # fmt: skip
 thresholds = {n: {k: t[n] for k, t in by_seed_thr.items()} for n in by_seed_thr[seeds[0]]}
 tables = SE.evaluate(test, preds, random, threshold=threshold, thesis=thesis, thresholds=by_seed_thr[seeds[0]])
 spread = D.seed_spread(D.seed_metrics(test, by_seed, threshold, thresholds))
 for _, r in tables["confusion"].iterrows():
-    stage.log.info("%s: accuracy %.1f %% at %.2f, prior-shifted %.1f %% at %.3f, val threshold %.1f %% at %.3f; "
-                   "majority %.1f %%", r.model, 100 * r.accuracy, threshold, 100 * r.accuracy_prior, r.threshold_prior,
-                   100 * r.accuracy_val, r.threshold_val, 100 * r.majority)  # fmt: skip
+    extra = "".join(f", {SE.ACCURACY_NAMES[n]} {100 * r[f'accuracy_{n}']:.1f} % at {r[f'threshold_{n}']:.3f}"
+                    for n in SE.ACCURACY_NAMES if f"accuracy_{n}" in r)  # fmt: skip
+    stage.log.info("%s: accuracy %.1f %% at %.2f%s; majority %.1f %%", r.model, 100 * r.accuracy, threshold, extra,
+                   100 * r.majority)  # fmt: skip
 for _, r in tables["top_grasp"].iterrows():
     stage.log.info("%s: top grasp %d/%d = %.1f %% (%.1f-%.1f)", r.method, r.top_successes, r.top_scenes,
                    100 * r.top_rate, 100 * r.top_lo, 100 * r.top_hi)  # fmt: skip

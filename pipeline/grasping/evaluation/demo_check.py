@@ -134,8 +134,8 @@ def markdown_view(table: pd.DataFrame, target: float) -> pd.DataFrame:
                      "success % (95 % CI)": f"{100 * r['success']:.0f} ({100 * r['success_lo']:.0f}-"
                                             f"{100 * r['success_hi']:.0f})",
                      "clean n": f"{r['clean_successes']}/{r['trials']}", "table contact": r["table_contact"],
-                     **({"type's contacts": "yes" if r["type_contacts"] else "NO",
-                         "search share": f"{100 * r['search_robust']:.0f} %"} if "type_contacts" in r else {}),
+                     **({"type's contacts": {True: "yes", False: "NO"}.get(r["type_contacts"], "-"),
+                         "search share": "-" if pd.isna(r["search_robust"]) else f"{100 * r['search_robust']:.0f} %"} if "type_contacts" in r else {}),
                      "failures": fails or "-", "median push while closing, mm": f"{r['median_close_push_mm']:.1f}",
                      f">= {100 * target:.0f} %": "yes" if r["success"] >= target else "NO"})  # fmt: skip
     return pd.DataFrame(rows)

@@ -101,11 +101,14 @@ def majority_rate(label: np.ndarray) -> float:
 
 
 def accuracy_thresholds(
-    train: pd.DataFrame, val_predictions: Mapping[str, pd.DataFrame]
+    train: pd.DataFrame, val_predictions: Mapping[str, pd.DataFrame], balance: str = "weight"
 ) -> dict[str, dict[str, float]]:
     """The thresholds beside 0.5, per model: `prior`, `prior_threshold` of the training split's `train` part
     (label, weight: the rows the networks were fitted on), and `val`, `val_threshold` of the model's predictions
-    on the validation scenes (label, p_success)."""
+    on the validation scenes (label, p_success). None (empty) for `balance: subsample`: its kept train and val
+    rows are drawn to 50 % successes, so neither shows the data's prior."""
+    if balance == "subsample":
+        return {}
     fit = train[train["part"] == "train"] if "part" in train else train
     prior = prior_threshold(fit["label"].to_numpy(), fit["weight"].to_numpy() if "weight" in fit else None)
     return {"prior": {m: prior for m in val_predictions},

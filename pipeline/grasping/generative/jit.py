@@ -403,15 +403,15 @@ def match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, cutoff2):
 
 
 NORMALISE = {"sum": 0.0, "mean": 1.0, "gain": 2.0}
-_TABLES: dict[int, tuple] = {}
+_TABLES: dict[int, tuple] = {}  # id(HandFK) -> (the HandFK, its tables): the object kept, so its id is not reused
 
 
 def fk_tables(geometry) -> tuple:
     """The hand's kinematic tree (`hand.HandFK`) and `hand.ctrl_to_joints`'s map as the arrays `fk` takes."""
-    key = id(geometry.fk)
-    if key in _TABLES:
-        return _TABLES[key]
     hf = geometry.fk
+    key = id(hf)
+    if key in _TABLES and _TABLES[key][0] is hf:
+        return _TABLES[key][1]
     h_start, h_col, h_anchor, h_k1, h_k2 = [0], [], [], [], []
     for b in range(len(hf.body_ids)):
         for col, anchor, k1, k2 in hf.hinges[b]:
@@ -422,12 +422,13 @@ def fk_tables(geometry) -> tuple:
         h_start.append(len(h_col))
     fingers = ("FF", "MF", "RF", "LF")
     f64 = np.ascontiguousarray
-    _TABLES[key] = (hf.parent.astype(np.int64), f64(hf.pos, float), f64(hf.rot, float), np.array(h_start, np.int64),
+    tables = (hf.parent.astype(np.int64), f64(hf.pos, float), f64(hf.rot, float), np.array(h_start, np.int64),
                     np.array(h_col, np.int64), f64(np.array(h_anchor, float)), f64(np.array(h_k1, float)),
                     f64(np.array(h_k2, float)), np.array([H.JOINTS.index(a) for a in H.ACTUATORS], np.int64),
                     np.array([H.JOINTS.index(f + "J0") for f in fingers], np.int64),
                     np.array([H.ACTUATORS.index(f + "J1") for f in fingers], np.int64), float(H.TENDON_RATIO))  # fmt: skip
-    return _TABLES[key]
+    _TABLES[key] = (hf, tables)
+    return tables
 
 
 def hand_fk(geometry, pos, quat, ctrl):

@@ -61,6 +61,8 @@ def test_thresholds_come_from_the_training_part_and_validation():
     t = SE.accuracy_thresholds(train, {"em1": val})
     assert t["prior"]["em1"] == pytest.approx(0.75)  # the `train` rows only: 1 of 4
     assert t["val"]["em1"] == pytest.approx(0.55)
+    # subsampled to 50 % successes, neither part shows the data's prior: no thresholds beside 0.5
+    assert SE.accuracy_thresholds(train, {"em1": val}, "subsample") == {}
 
 
 def test_the_report_notes_the_prior_shifted_accuracy(tmp_path):

@@ -136,5 +136,5 @@ def test_dag_inputs_follow_the_init_and_the_models():
         "score_view": "reference",
         # the object crop reads the render's crop and depth range beside the `evaluative.crop` keys
         "crop": {"mode": "centre", "size_m": 0.18, "render_crop": 460, "depth_range": [0.3, 1.2]},
-        "patch": {"size_m": 0.18, "size": 32, "render_crop": 460},  # EM-L's, with the render's crop
+        "patch": None,  # EM-L's alone: these models have no eml
     }

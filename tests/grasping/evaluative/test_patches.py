@@ -135,3 +135,4 @@ def test_em_l_trains_from_scratch_on_its_patch_and_the_trial_ranks_with_it_only_
     assert dag.trial_methods(c, rules) == ["gm", "geal"]
     c["evaluative"]["models"] = ["em1"]
     assert dag.trial_methods(c, rules) == ["gm"]
+    assert dag.evaluative_params(c, "build_dataset")["patch"] is None  # no EM-L, no patches: its keys rerun nothing

@@ -56,3 +56,12 @@ def test_the_task_is_a_config_key_that_reaches_the_stage():
     c = validate_config({"evaluative": {"pretrain": {"task": "class_map"}}})
     assert workflow_dag().evaluative_params(c, "pretrain_backbone")["pretrain"]["task"] == "class_map"
     assert validate_config({})["evaluative"]["pretrain"]["task"] == "class"
+
+
+def test_the_function_default_task_is_the_schema_default():
+    import inspect
+
+    from pipeline.core.config import schema_default
+
+    default = inspect.signature(PRE.pretrain_backbone).parameters["task"].default
+    assert default == schema_default("evaluative.pretrain.task") and default in PRE.PRETRAIN_TASKS

@@ -55,7 +55,7 @@ EVALUATIVE_KEYS = {
     # training.predict (the network's spec is in its file)
     "predict": ("threads",),
     # evaluation.simulated.evaluate(threshold)
-    "evaluate_simulation": ("threshold",),
+    "evaluate_simulation": ("threshold", "balance"),
 }
 EVALUATIVE_MODELS = ("em1", "em2", "eml")  # eml: EM-L, the grasp-centred network (beyond the thesis)
 
@@ -67,8 +67,9 @@ def evaluative_params(config: Mapping[str, Any], rule: str) -> dict[str, Any]:
     if "crop" in out:
         cam = {"render_crop": get(config, "sim.camera.crop"), "depth_range": get(config, "sim.camera.depth_range")}
         out["crop"] = {**out["crop"], **cam}
-    if "patch" in out:
-        out["patch"] = {**out["patch"], "render_crop": get(config, "sim.camera.crop")}
+    if "patch" in out:  # EM-L's alone: without eml, no patches built, so editing them reruns nothing
+        eml = "eml" in get(config, "evaluative.models")
+        out["patch"] = {**out["patch"], "render_crop": get(config, "sim.camera.crop")} if eml else None
     return out
 
 
