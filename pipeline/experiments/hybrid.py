@@ -360,10 +360,14 @@ def markdown(summary: pd.DataFrame, epochs: int) -> str:
         "| dataset | start | seeds | target val. acc. | reached | epochs to target | test accuracy % |",
         "|:---|:---|---:|---:|---:|:---|:---|",
     ]
+
+    def pm(sd: float, scale: float, digits: int) -> str:  # one seed: no spread
+        return "" if np.isnan(sd) else f" ± {scale * sd:.{digits}f}"
+
     for r in summary.itertuples(index=False):
-        ep = "-" if not r.reached else f"{r.epochs_to_target_mean:.1f} ± {r.epochs_to_target_std:.1f}"
+        ep = "-" if not r.reached else f"{r.epochs_to_target_mean:.1f}{pm(r.epochs_to_target_std, 1, 1)}"
         lines.append(f"| {r.dataset} | {r.init} | {r.seeds} | {100 * r.target:.0f} % | {r.reached}/{r.seeds} | {ep} | "
-                     f"{100 * r.test_accuracy_mean:.2f} ± {100 * r.test_accuracy_std:.2f} |")  # fmt: skip
+                     f"{100 * r.test_accuracy_mean:.2f}{pm(r.test_accuracy_std, 100, 2)} |")  # fmt: skip
     return "\n".join(lines) + "\n"
 
 
