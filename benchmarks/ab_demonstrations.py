@@ -40,9 +40,7 @@ from pipeline.grasping.evaluation import mcnemar as MC  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
 from pipeline.grasping.generative import stages as gm_stages  # noqa: E402
-from pipeline.grasping.generative import surface as SF  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
-from pipeline.sim.views import decode_cloud  # noqa: E402
 
 
 def run(args) -> pd.DataFrame:
@@ -60,11 +58,10 @@ def run(args) -> pd.DataFrame:
     rows = []
     for _, row in scenes.head(args.scenes).iterrows():
         sid = str(row["scene_id"])
-        pts, _ = decode_cloud(refs.loc[sid])
-        if len(pts) < gm_stages.MIN_CLOUD_POINTS:
-            continue
         t0 = time.perf_counter()
-        cloud = SF.surface_features(pts, eye=np.asarray(refs.loc[sid]["eye"]), radius=params.feature_radius)
+        _, cloud = gm_stages.view_cloud(refs.loc[sid], params.feature_radius)
+        if cloud is None:
+            continue
         g = GN.generate(
             models, cloud, rng_for(int(cfg["seed"]), "ab_demonstrations", sid), params, n_select=args.select
         )

@@ -36,9 +36,7 @@ from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
 from pipeline.grasping.generative import stages as gm_stages  # noqa: E402
-from pipeline.grasping.generative import surface as SF  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
-from pipeline.sim.views import decode_cloud  # noqa: E402
 
 ARMS = ("grip", "path")
 
@@ -62,11 +60,10 @@ def run(args) -> pd.DataFrame:
     rows = []
     for _, row in scenes.head(args.scenes).iterrows():
         sid = str(row["scene_id"])
-        pts, _ = decode_cloud(refs.loc[sid])
-        if len(pts) < gm_stages.MIN_CLOUD_POINTS:
-            continue
         t0 = time.perf_counter()
-        cloud = SF.surface_features(pts, eye=np.asarray(refs.loc[sid]["eye"]), radius=params.feature_radius)
+        _, cloud = gm_stages.view_cloud(refs.loc[sid], params.feature_radius)
+        if cloud is None:
+            continue
         g = GN.generate(models, cloud, rng_for(int(cfg["seed"]), "ab_table_check", sid), params, n_select=n_select)
         t_gen = time.perf_counter() - t0
         picked = {}

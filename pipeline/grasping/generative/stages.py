@@ -27,6 +27,15 @@ LOG = logging.getLogger(__name__)
 MIN_CLOUD_POINTS = 30
 
 
+def view_cloud(view: Mapping[str, Any], radius: float) -> tuple[int, SF.SurfaceCloud | None]:
+    """A view row's cloud with its surface features (Eq. 5.1-5.2, normals towards the camera), and its point
+    count; None under MIN_CLOUD_POINTS (too little seen to learn from or generate on)."""
+    pts, _ = decode_cloud(view)
+    if len(pts) < MIN_CLOUD_POINTS:
+        return len(pts), None
+    return len(pts), SF.surface_features(pts, eye=np.asarray(view["eye"]), radius=radius)
+
+
 def learn_models(
     demos: pd.DataFrame, views: pd.DataFrame, params: G.GMParams, log: logging.Logger = LOG
 ) -> list[G.GraspModel]:
@@ -38,11 +47,10 @@ def learn_models(
         demo = G.Demonstration.from_record(d.to_dict())
         rows = views[views["grasp_type_index"] == d["grasp_type_index"]].sort_values("view")
         for _, v in rows.iterrows():
-            pts, _ = decode_cloud(v)
-            if len(pts) < MIN_CLOUD_POINTS:
-                log.warning("%s view %d: %d points, no model", d["grasp_type"], v["view"], len(pts))
+            n, cloud = view_cloud(v, params.feature_radius)
+            if cloud is None:
+                log.warning("%s view %d: %d points, no model", d["grasp_type"], v["view"], n)
                 continue
-            cloud = SF.surface_features(pts, eye=np.asarray(v["eye"]), radius=params.feature_radius)
             m = G.learn_model(demo, cloud, view=int(v["view"]), model_id=model_id(d["grasp_type"], v["view"]),
                               params=params)  # fmt: skip
             models.append(m)
@@ -93,21 +101,19 @@ def generate_gm(
     tables, times, cpus, blind = [], [], [], []
     for _, row in scenes.iterrows():
         sid = str(row["scene_id"])
-        ref = refs.loc[sid]
-        pts, _ = decode_cloud(ref)
-        if len(pts) < MIN_CLOUD_POINTS:
-            log.warning("scene %s: %d points in the reference view, no GM candidates", sid, len(pts))
+        t0, c0 = time.perf_counter(), time.process_time()
+        n, cloud = view_cloud(refs.loc[sid], params.feature_radius)
+        if cloud is None:
+            log.warning("scene %s: %d points in the reference view, no GM candidates", sid, n)
             blind.append(sid)
             continue
-        t0, c0 = time.perf_counter(), time.process_time()
-        cloud = SF.surface_features(pts, eye=np.asarray(ref["eye"]), radius=params.feature_radius)
         g = GN.generate(models, cloud, rng, params, n_select=n_select)
         view = rng.integers(0, n_views, len(g)).astype(np.int32)
         tables.append(GN.candidates_table(sid, g, view=view, selected_only=True))
         times.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
         log.info("scene %s: %d points, %d survivors, %d selected, best log-likelihood %.1f, %.1f s wall, %.1f s CPU",
-                 sid, len(pts), len(g), len(tables[-1]), float(g.log_likelihood[0]) if len(g) else np.nan, times[-1],
+                 sid, n, len(g), len(tables[-1]), float(g.log_likelihood[0]) if len(g) else np.nan, times[-1],
                  cpus[-1])  # fmt: skip
     if times:
         log.info("GM generation per scene (mean over %d): %.2f s wall, %.2f s CPU; %.1f s wall in all", len(times),
