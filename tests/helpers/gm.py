@@ -66,3 +66,26 @@ def view_cloud(
         depth = cam.noisy(frame, rng, model)
         cloud = C.object_cloud(cam, frame, depth, rng, model)
     return surface_features(cloud["points"].astype(float), eye=np.asarray(eye, float))
+
+
+#: the can of the GM unit tests (radius, half-height, m) and the views its models are learned from
+CAN = (0.033, 0.06)
+CAN_VIEWS = ((0.55, 0.25, 0.45), (0.4, -0.5, 0.5))
+
+
+def can_models_and_larger_cloud(executor, n_views: int = 2):
+    """GM models of a side power grasp of the can (one per view of CAN_VIEWS[:n_views]) and the cloud of a 10 %
+    larger can from another side: the transfer setting of the staged and compiled-kernel tests."""
+    from pipeline.grasping.generative.model import learn_model
+    from pipeline.sim import candidates as K
+
+    w, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
+    d, ok = record_demonstration(primitive_scene("can", CAN), w, c, executor, "power_wrap")
+    assert ok
+    scene = primitive_scene("can", CAN, with_hand=False)
+    models = [
+        learn_model(d, view_cloud(scene, eye, rng=np.random.default_rng(i)), view=i, model_id=f"pw-v{i}")
+        for i, eye in enumerate(CAN_VIEWS[:n_views])
+    ]
+    big = primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False)
+    return models, view_cloud(big, (0.45, -0.35, 0.5), rng=np.random.default_rng(5))

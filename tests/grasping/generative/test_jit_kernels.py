@@ -18,23 +18,15 @@ from pipeline.grasping.generative import objective as OBJ  # noqa: E402
 from pipeline.grasping.generative import staged as ST  # noqa: E402
 from pipeline.grasping.generative import support as SP  # noqa: E402
 from pipeline.grasping.generative import transfer as XFER  # noqa: E402
-from pipeline.sim import candidates as K  # noqa: E402
 from tests.helpers import gm as GMH  # noqa: E402
 
-CAN = (0.033, 0.06)
 SMALL = G.GMParams(n_seeds=1500, anneal_steps=(3, 6), query_kernels=500, neighbour_refresh=3)
 
 
 @pytest.fixture(scope="module")
 def can(executor):
     """One model (a side power grasp of a can, one view) and a 10 % larger can's cloud."""
-    w, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
-    d, ok = GMH.record_demonstration(GMH.primitive_scene("can", CAN), w, c, executor, "power_wrap")
-    assert ok
-    scene = GMH.primitive_scene("can", CAN, with_hand=False)
-    models = [G.learn_model(d, GMH.view_cloud(scene, (0.55, 0.25, 0.45), rng=np.random.default_rng(0)), view=0)]
-    big = GMH.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False)
-    return models, GMH.view_cloud(big, (0.45, -0.35, 0.5), rng=np.random.default_rng(5))
+    return GMH.can_models_and_larger_cloud(executor, n_views=1)
 
 
 def params(kernels: str) -> G.GMParams:

@@ -18,28 +18,16 @@ from pipeline.grasping.generative import model as G  # noqa: E402
 from pipeline.grasping.generative import objective as OBJ  # noqa: E402
 from pipeline.grasping.generative import staged as ST  # noqa: E402
 from pipeline.grasping.generative import transfer as XFER  # noqa: E402
-from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from tests.helpers import gm as GMH  # noqa: E402
 
-CAN = (0.033, 0.06)
 FAST = G.GMParams(n_seeds=3000, anneal_steps=(4, 12), query_kernels=1000, neighbour_refresh=5)
 
 
 @pytest.fixture(scope="module")
 def setup(executor):
     """Two models (a side power grasp of a can from two views) and a 10 % larger can's cloud."""
-    w, c = K.side_power_grasp((0.0, 0.0), CAN[0], 0.095)
-    d, ok = GMH.record_demonstration(GMH.primitive_scene("can", CAN), w, c, executor, "power_wrap")
-    assert ok
-    scene = GMH.primitive_scene("can", CAN, with_hand=False)
-    models = [
-        G.learn_model(d, GMH.view_cloud(scene, eye, rng=np.random.default_rng(i)), view=i, model_id=f"pw-v{i}")
-        for i, eye in enumerate([(0.55, 0.25, 0.45), (0.4, -0.5, 0.5)])
-    ]
-    big = GMH.primitive_scene("can", (CAN[0] * 1.1, CAN[1] * 1.1), with_hand=False)
-    cloud = GMH.view_cloud(big, (0.45, -0.35, 0.5), rng=np.random.default_rng(5))
-    return models, cloud
+    return GMH.can_models_and_larger_cloud(executor, n_views=2)
 
 
 def objective(models, cloud, params, rng):
