@@ -38,7 +38,9 @@ objects:                              # Section 5.4; every key in pipeline/schem
   external: {folder: null, csv: null}
 
 sim:                                  # Sections 5.3.3, 5.4; every key in pipeline/schemas/config.schema.yaml
-  shards: {train: 4, test: 2}         # 240 scenes: 160 training, 80 test
+  # 320 scenes: 160 training, 160 test (was 80: a paired top-1 difference of 10 points on 80 scenes has a 95 %
+  # interval of about +-13, on 160 about +-9; docs/evaluative.md, "Test scenes")
+  shards: {train: 4, test: 4}
   scenes_per_shard: 40
   views_per_scene: 20                 # 5.3.3 step 4
   candidates_per_scene: 55            # test scenes: the thesis's test set stores 54 per scene (5.5); was 20
@@ -76,7 +78,9 @@ evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in pipel
   # crop: the schema's `centre` (the thesis's middle crop); `{mode: object}` centres a 0.18 m square on the object
   # (the median object 44 instead of 20 of 64 px): paired A/B in docs/evaluative.md, "The crop" (not better on test)
 
-# The paired trial (5.6): the schema's defaults are this profile's (4 shards x 24 = 96 scenes; the thesis's effect,
-# b = 15, c = 5 of 49, needs 82 for 80 % power; 50 GM candidates per scene); docs/trial.md
+# The paired trial (5.6): 8 shards x 24 = 192 scenes, 50 GM candidates per scene. The thesis's effect (b = 15, c = 5
+# of 49) needs 82 scenes for 80 % power (the schema's 4 x 24 = 96); the GEA1-GM effects measured here need more:
+# b 19, c 8 of 80 test scenes 149, the last trial's b 20, c 9 of 96 191 (exact power of the corrected test, docs/trial.md)
 trial:
+  shards: 8
   methods: [gm, gea1, gea2, geal, random]  # the schema's, with GEA-L (EM-L) beside the thesis's

@@ -552,7 +552,7 @@ properties:
         enum: [gm, random]
         default: gm
         description: "where generate_grasps gets candidates: `gm` = the generative model of 5.2 (grasping.gm, the models of learn_generative), `random` = approach directions around the reference cloud (the random baseline)"
-      threads: {type: integer, minimum: 1, default: 2, description: threads of the rollout and render jobs (mujoco.rollout thread pool)}
+      threads: {type: integer, minimum: 1, default: 1, description: "threads of a rollout job (mujoco.rollout thread pool). 1: on 2 cores two 1-thread shards side by side executed 1.2 x the grasps per second of one 2-thread shard (the pool idles between scenes, docs/simulation.md)"}
       robot_view: {type: boolean, default: false, description: "render_views also renders the fixed robot camera (view -1)"}
       scenes:
         type: object

@@ -45,5 +45,9 @@ wildcard_constraints:
 # TARGETS["<family>"] = dag.<family>_targets(config, rules).
 TARGETS = {}
 
+# The grasping chain's single-job steps (demonstrate, learn_generative, build_dataset): every later Part II stage
+# waits on them, so they start before any other ready job (Snakemake schedules a higher `priority:` first).
+CRITICAL_PATH = 10
+
 # cfg("chop.rad"): one validated config value, for `params:`
 cfg = partial(get, config)

@@ -21,6 +21,7 @@ rule build_dataset:
         f"{LOGS}/build_dataset/{{split}}.log",
     benchmark:
         f"{BENCH}/build_dataset/{{split}}.tsv"
+    priority: CRITICAL_PATH
     conda:
         ENV
     threads: 1

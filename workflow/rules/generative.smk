@@ -27,6 +27,7 @@ rule demonstrate:
         f"{LOGS}/demonstrate.log",
     benchmark:
         f"{BENCH}/demonstrate.tsv"
+    priority: CRITICAL_PATH
     conda:
         ENV
     threads: cfg("grasping.demonstrate.threads")
@@ -85,6 +86,7 @@ rule learn_generative:
         f"{LOGS}/learn_generative.log",
     benchmark:
         f"{BENCH}/learn_generative.tsv"
+    priority: CRITICAL_PATH
     conda:
         ENV
     threads: 1
