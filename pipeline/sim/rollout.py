@@ -194,7 +194,7 @@ class RolloutResult:
 class Executor:
     """Runs candidate grasps in one scene with `mujoco.rollout` on `nthread` threads (a reusable thread pool)."""
 
-    def __init__(self, nthread: int = 2, chunk: int = 16):
+    def __init__(self, nthread: int = 1, chunk: int = 16):
         self.nthread = max(1, int(nthread))
         self.chunk = chunk
         self._pool = mujoco.rollout.Rollout(nthread=self.nthread)
