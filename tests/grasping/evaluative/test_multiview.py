@@ -1,0 +1,89 @@
+"""Multi-view training pairs (multiview.pair_views): the extra rows' grasp vectors, weights, views, determinism."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline.core import transforms as T
+from pipeline.grasping.evaluative import dataset as DS
+from pipeline.grasping.evaluative import multiview as MV
+from pipeline.sim import hand as H
+
+NVIEWS = 5
+
+
+def _quat(rng, n):
+    q = rng.normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def _tables(seed=0, scenes=("a", "b"), per_scene=4):
+    """Synthetic DATASET_SCHEMA rows (train and val), their candidates and NVIEWS cameras per scene."""
+    rng = np.random.default_rng(seed)
+    cams = pd.DataFrame([{"scene_id": s, "view": v, "eye": rng.normal(size=3), "quat": _quat(rng, 1)[0]}
+                         for s in scenes for v in range(NVIEWS)])  # fmt: skip
+    cands, rows = [], []
+    for i, s in enumerate(scenes):
+        for c in range(per_scene):
+            pos, quat, ctrl = rng.normal(size=(10, 3)), _quat(rng, 10), rng.normal(size=(10, 20))
+            cands.append({"scene_id": s, "candidate_id": c, "waypoints": H.waypoint(pos, quat, ctrl).ravel()})
+            rows.append({"scene_id": s, "candidate_id": c, "part": "val" if i == len(scenes) - 1 else "train",
+                         "view": int(rng.integers(NVIEWS)), "grasp_type_index": c % 10, "label": c % 2,
+                         "weight": np.float32(0.5 + c), "grasp": np.zeros(DS.GRASP_DIM, np.float32),
+                         "patch": b"p"})  # fmt: skip
+    return pd.DataFrame(rows), pd.DataFrame(cands), cams
+
+
+def test_extra_rows_are_the_candidate_in_the_other_views_camera_frame():
+    grasps, cands, cams = _tables()
+    out = MV.pair_views(grasps, cands, cams, 3, np.random.default_rng(0))
+    extra = out[out[MV.EXTRA]]
+    assert len(extra) == 2 * (grasps["part"] == "train").sum()
+    for r in extra.itertuples():
+        cam = cams[(cams["scene_id"] == r.scene_id) & (cams["view"] == r.view)].iloc[0]
+        w = cands[(cands["scene_id"] == r.scene_id) & (cands["candidate_id"] == r.candidate_id)].iloc[0]
+        want = DS.to_camera_frame(H.to_thesis_order(w["waypoints"].reshape(10, 27)), cam["eye"], cam["quat"])
+        np.testing.assert_allclose(r.grasp[:270].reshape(10, 27), want, atol=1e-5)
+        np.testing.assert_array_equal(r.grasp[270:], np.eye(10)[r.grasp_type_index])
+        # the known answer: the wrist position is R^T (p - eye) of that camera
+        p = H.to_thesis_order(w["waypoints"].reshape(10, 27))[0, :3]
+        np.testing.assert_allclose(r.grasp[:3], T.quat_to_mat(cam["quat"]).T @ (p - cam["eye"]), atol=1e-5)
+    assert extra["patch"].isna().all()  # EM-L keeps its one-view rows
+
+
+def test_weights_per_grasp_unchanged_views_distinct_val_untouched():
+    grasps, cands, cams = _tables()
+    out = MV.pair_views(grasps, cands, cams, 4, np.random.default_rng(1))
+    key = ["scene_id", "candidate_id"]
+    before = grasps.set_index(key)["weight"]
+    after = out.groupby(key)["weight"].sum()
+    np.testing.assert_allclose(after.loc[before.index], before, rtol=1e-6)
+    per = out.groupby(key)["view"].agg(["size", "nunique"])
+    assert (per["size"] == per["nunique"]).all()  # no view twice for one grasp
+    train = out[out["part"] == "train"].groupby(key).size()
+    assert (train == 4).all()
+    val = out[out["part"] == "val"]
+    pd.testing.assert_frame_equal(val.drop(columns=MV.EXTRA).reset_index(drop=True),
+                                  grasps[grasps["part"] == "val"].reset_index(drop=True))  # fmt: skip
+    assert (out.groupby(key)["label"].nunique() == 1).all()
+
+
+def test_all_other_views_when_k_exceeds_them():
+    grasps, cands, cams = _tables()
+    out = MV.pair_views(grasps, cands, cams, NVIEWS + 3, np.random.default_rng(2))
+    train = out[out["part"] == "train"].groupby(["scene_id", "candidate_id"])["view"].nunique()
+    assert (train == NVIEWS).all()
+
+
+def test_deterministic_for_a_seed_and_k1_is_todays_table():
+    grasps, cands, cams = _tables()
+    a = MV.pair_views(grasps, cands, cams, 3, np.random.default_rng(5))
+    b = MV.pair_views(grasps, cands, cams, 3, np.random.default_rng(5))
+    pd.testing.assert_frame_equal(a, b)
+    c = MV.pair_views(grasps, cands, cams, 3, np.random.default_rng(6))
+    assert not a["view"].equals(c["view"])
+    one = MV.pair_views(grasps, cands, cams, 1, np.random.default_rng(5))
+    pd.testing.assert_frame_equal(one.drop(columns=MV.EXTRA), grasps)
+    assert not one[MV.EXTRA].any()
+    with pytest.raises(ValueError, match="train_views"):
+        MV.pair_views(grasps, cands, cams, 0, np.random.default_rng(5))
