@@ -70,6 +70,10 @@ evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in pipel
   # the paired A/B (3 seeds): standardising raised EM1's within-scene AUC by 0.035 and lowered EM2's AUC and top-1
   # (docs/evaluative.md, "Grasp vector standardisation")
   standardise_grasp: {em1: true, em2: false, eml: true}
+  # beyond the thesis (one view per grasp, 5.3.3 step 5): each train-part grasp also in 3 other views of its scene;
+  # the paired A/B (3 seeds, K = 4 against 1) raised validation AUC (EM2 +0.025, EM1 +0.000) and test top-1 for
+  # both; ~2.5-4 x the training time (docs/evaluative.md, "Multi-view training pairs")
+  train_views: 4
   # beside the thesis's two, EM-L (beyond the thesis): a grasp-centred patch (evaluative.patch, the schema's 0.18 m
   # at 32 px) and the standardised grasp vector, random init; its rows EM-L / GEA-L (docs/evaluative.md, "EM-L")
   models: [em1, em2, eml]

@@ -42,6 +42,7 @@ evaluative:                           # 5.3, 5.5: full VGG-16 / ResNet-50 networ
   patience: 5
   pretrain: {epochs: 10, max_views: 0}
   seeds: [0]                          # the thesis trained each network once; add seeds for the spread
+  train_views: 1                      # the thesis pairs each training grasp with its one view (5.3.3 step 5)
   threads: 8                          # a GPU box: CUDA is picked automatically, the threads feed the CPU side
 
 trial:                                # the paired trial (5.6) at the size a cluster affords (docs/trial.md)

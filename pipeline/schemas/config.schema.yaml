@@ -850,6 +850,7 @@ properties:
         enum: [reference, assigned]
         default: reference
         description: "the view a test grasp is scored in: `reference`, its scene's reference view for every candidate (the paired trial's protocol, 5.6; inside a scene only the grasps then differ), or `assigned`, the view generate_grasps drew at random for it (the earlier protocol; docs/evaluative.md, the A/B)"
+      train_views: {type: integer, minimum: 1, maximum: 20, default: 1, description: "views each training grasp of the train part is paired with (beyond the thesis, which pairs a grasp with its one assigned view, 5.3.3 step 5): its own and train_views - 1 other views of its scene, drawn without replacement (seeded), the grasp vector in that view's camera frame, the same label, each row 1 / train_views of the grasp's weight; val and test unchanged; EM-L keeps one view; needs the centre crop (pipeline/grasping/evaluative/multiview.py; docs/evaluative.md, 'Multi-view training pairs')"}
       threshold: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "predicted success when p_success >= threshold (the 2-way softmax's argmax at 0.5; Tables 5.3-5.4)"}
       threads: {type: integer, minimum: 1, default: 1, description: "torch threads of the pretraining, training and prediction jobs (1 on a shared 2-core machine: two threads ran 2-10 x slower under load, docs/evaluative.md; Snakemake then runs EM1 and EM2 side by side)"}
       pretrain:

@@ -8,6 +8,7 @@ from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.grasping.evaluative import dataset as DS
 from pipeline.grasping.evaluative import inputs as INP
+from pipeline.grasping.evaluative import multiview as MV
 from pipeline.grasping.evaluative import patches as PT
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
@@ -27,7 +28,15 @@ for _, r in built.summary.iterrows():
     stage.log.info("  %s: %d scenes, %d grasps, %d successes (%.1f %%)", r.part, r.scenes, r.grasps, r.successes,
                    100 * r.success_rate)  # fmt: skip
 meta = dict(counts=c, balance=params["balance"], val_fraction=params["val_fraction"])
-stage.write_parquet(built.grasps, smk.output.grasps, DS.DATASET_SCHEMA, **meta)
+grasps, k = built.grasps, int(params.get("train_views", 1))
+if split == "train" and k > 1:  # multi-view pairs of the train part (beyond the thesis; multiview.py)
+    cams = read("views", ["scene_id", "view", "eye", "quat"])
+    grasps = MV.pair_views(grasps, read("candidates", ["scene_id", "candidate_id", "waypoints"]),
+                           cams[cams["view"] >= 0], k, stage.rng("train_views"),
+                           crop_mode=INP.crop_params(params["crop"])["mode"])  # fmt: skip
+    stage.log.info("train part: each grasp in %d views, %d rows", k, int((grasps["part"] == "train").sum()))
+    meta["train_views"] = k
+stage.write_parquet(grasps, smk.output.grasps, MV.schema_of(grasps), **meta)
 crop = INP.crop_params(params["crop"])  # read back by train (into the model file, for the trial), as is the patch
 patch = PT.patch_params(params.get("patch"))
 stage.write_parquet(built.views, smk.output.views, DS.DATASET_VIEW_SCHEMA, image_size=params["image_size"], crop=crop,

@@ -11,6 +11,7 @@ from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.grasping.evaluation import diagnostics as D
 from pipeline.grasping.evaluation import simulated as SE
+from pipeline.grasping.evaluative import multiview as MV
 from pipeline.reporting import thesis_values as TV
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
@@ -26,8 +27,8 @@ threshold = smk.params.evaluative["threshold"]
 seeds = [int(k) for k in smk.params.seeds]
 by_seed = {seeds[0]: preds} | {k: {m: read_parquet(smk.input[f"seed{k}_test_{m}"]) for m in preds} for k in seeds[1:]}
 # the thresholds beside 0.5 come from the training split and each seed's validation predictions only (5.5's
-# balanced training puts 0.5 at a 50 % prior): simulated.accuracy_thresholds
-train = read_parquet(smk.input.train, columns=["part", "label", "weight"])
+# balanced training puts 0.5 at a 50 % prior): simulated.accuracy_thresholds; one row per grasp (its own view)
+train = MV.own_views(read_parquet(smk.input.train).drop(columns=["grasp", "patch"]))[["part", "label", "weight"]]
 val_key = lambda k, m: f"val_{m}" if k == seeds[0] else f"seed{k}_val_{m}"  # noqa: E731
 balance = smk.params.evaluative["balance"]
 by_seed_thr = {k: SE.accuracy_thresholds(train, {m: read_parquet(smk.input[val_key(k, m)]) for m in preds}, balance)

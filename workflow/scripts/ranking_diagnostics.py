@@ -9,11 +9,13 @@ from pipeline.core.formats import read_parquet, save_figure
 from pipeline.core.stage import Stage
 from pipeline.core.tables import to_markdown, write_markdown
 from pipeline.grasping.evaluation import diagnostics as D
+from pipeline.grasping.evaluative import multiview as MV
 
 smk = snakemake  # noqa: F821 (injected by Snakemake)
 stage = Stage(smk, "ranking_diagnostics")
 seeds = [int(k) for k in smk.params.seeds]
-train_file = read_parquet(smk.input.train).drop(columns=["grasp", "patch"], errors="ignore")
+# one row per grasp (its own view): evaluative.train_views' extra rows are EM1 / EM2's training input only
+train_file = MV.own_views(read_parquet(smk.input.train).drop(columns=["grasp", "patch"], errors="ignore"))
 models = [k[len("pred_") :] for k in smk.input.keys() if k.startswith("pred_")]
 # split -> (its kept grasps, the rows the grasp-type regression is fitted on, the first seed's predictions): the
 # validation scenes' regression sees the training part only; the test scenes' the whole training file, as before

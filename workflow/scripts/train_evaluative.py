@@ -15,6 +15,7 @@ from pipeline.grasping.evaluation import simulated as SE
 from pipeline.grasping.evaluative import dataset as DS
 from pipeline.grasping.evaluative import local_net as LN
 from pipeline.grasping.evaluative import model_files as MF
+from pipeline.grasping.evaluative import multiview as MV
 from pipeline.grasping.evaluative import networks as EV
 from pipeline.grasping.evaluative import training as TRN
 
@@ -23,8 +24,9 @@ model_name = smk.wildcards.model
 network_seed = int(smk.params.network_seed)
 stage = Stage(smk, "train", model_name, *(("seed", network_seed) if network_seed else ()))
 p = smk.params.evaluative
-train = DS.load_grasp_data(smk.input.grasps, smk.input.views, "train")
-val = DS.load_grasp_data(smk.input.grasps, smk.input.views, "val")
+# EM-L: each grasp in its own view only (evaluative.train_views pairs EM1 / EM2's grasps with more; multiview.py)
+load = MV.load_own_views if model_name == "eml" else DS.load_grasp_data
+train, val = load(smk.input.grasps, smk.input.views, "train"), load(smk.input.grasps, smk.input.views, "val")
 if model_name == "eml":  # EM-L sees each grasp's patch as its view (local_net.patch_data)
     train, val = LN.patch_data(train), LN.patch_data(val)
 spec = EV.ModelSpec(name=model_name, width=p["width"], image_size=p["image_size"], init=p["init"])

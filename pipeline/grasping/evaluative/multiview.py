@@ -6,18 +6,50 @@ its weight, so each grasp's total loss weight is unchanged. K = 1 is the thesis'
 
 Only the `centre` crop (the thesis's middle crop): its camera frame is the view's, whereas the `object` crop's
 origin depends on the uncropped image. EM-L's patches are not recomputed: the extra rows carry none (`extra_rows`
-marks them) and EM-L trains on the one-view rows.
+marks them) and EM-L trains on the one-view rows (`load_own_views`); so do the consumers of the training
+split's rows other than EM1 / EM2's training (the diagnostics' grasp-type regression, the accuracy thresholds).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
+from pipeline.core.formats import read_parquet
 from pipeline.grasping.evaluative import dataset as DS
 
 #: The column marking the rows added by `pair_views` (True) beside each grasp's own-view row (False).
 EXTRA = "extra_view"
+#: train.parquet with multi-view pairs: DATASET_SCHEMA and EXTRA (build_dataset writes it when train_views > 1).
+PAIRED_SCHEMA = DS.DATASET_SCHEMA.append(pa.field(EXTRA, pa.bool_()))
+
+
+def schema_of(grasps: pd.DataFrame) -> pa.Schema:
+    """The schema a dataset table is written with: PAIRED_SCHEMA when it has the EXTRA column."""
+    return PAIRED_SCHEMA if EXTRA in grasps else DS.DATASET_SCHEMA
+
+
+def own_views(grasps: pd.DataFrame) -> pd.DataFrame:
+    """The rows of each grasp in its own (assigned) view: the table without `pair_views`' extra rows, with each
+    grasp's whole weight back (a table without EXTRA is returned as it is)."""
+    if EXTRA not in grasps:
+        return grasps
+    extra = grasps[EXTRA].to_numpy(bool)
+    key = ["scene_id", "candidate_id"]
+    weight = grasps.groupby(key, sort=False)["weight"].transform("sum").to_numpy(np.float32)
+    return grasps.assign(weight=weight)[~extra].drop(columns=EXTRA).reset_index(drop=True)
+
+
+def load_own_views(grasps_path: str, views_path: str, part: str | None = None) -> DS.GraspData:
+    """dataset.load_grasp_data of the `own_views` rows (EM-L: the extra rows carry no patch)."""
+    g = read_parquet(grasps_path)
+    g = own_views(g if part is None else g[g["part"] == part])
+    v = read_parquet(views_path)
+    size = int(v["image_size"].iloc[0]) if len(v) else 0
+    used = pd.MultiIndex.from_frame(g[["scene_id", "view"]].astype({"view": np.int64}))
+    v = v[pd.MultiIndex.from_frame(v[["scene_id", "view"]].astype({"view": np.int64})).isin(used)]
+    return DS.grasp_data(g.reset_index(drop=True), v.reset_index(drop=True), size)
 
 
 def draw_views(scene_id: np.ndarray, view: np.ndarray, scene_views: pd.DataFrame, k: int, rng) -> np.ndarray:
@@ -48,12 +80,15 @@ def pair_views(
     k: int,
     rng: np.random.Generator,
     part: str = "train",
+    crop_mode: str = "centre",
 ) -> pd.DataFrame:
     """DATASET_SCHEMA rows with each `part` grasp also in k-1 other views (module docstring), plus the bool column
     EXTRA. `candidates`: scene_id, candidate_id, waypoints (MuJoCo control order); `cams`: scene_id, view, eye, quat
     of the scenes' views. Other parts are left as they are; k = 1 returns the rows (with EXTRA all False)."""
     if int(k) < 1:
         raise ValueError(f"train_views must be >= 1, got {k}")
+    if int(k) > 1 and crop_mode != "centre":
+        raise ValueError(f"train_views > 1 needs the centre crop, not {crop_mode!r} (module docstring)")
     g = grasps.reset_index(drop=True).assign(**{EXTRA: False})
     sel = np.flatnonzero((g["part"] == part).to_numpy())
     picked = draw_views(g["scene_id"].to_numpy()[sel], g["view"].to_numpy()[sel], cams, int(k), rng)

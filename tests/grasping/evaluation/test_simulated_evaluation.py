@@ -137,4 +137,5 @@ def test_dag_inputs_follow_the_init_and_the_models():
         # the object crop reads the render's crop and depth range beside the `evaluative.crop` keys
         "crop": {"mode": "centre", "size_m": 0.18, "render_crop": 460, "depth_range": [0.3, 1.2]},
         "patch": None,  # EM-L's alone: these models have no eml
+        "train_views": 1,  # the schema's default: the thesis's one view per grasp
     }

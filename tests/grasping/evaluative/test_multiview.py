@@ -4,7 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pipeline.config import validate_config
 from pipeline.core import transforms as T
+from pipeline.core.config import ConfigError
 from pipeline.grasping.evaluative import dataset as DS
 from pipeline.grasping.evaluative import multiview as MV
 from pipeline.sim import hand as H
@@ -87,3 +89,19 @@ def test_deterministic_for_a_seed_and_k1_is_todays_table():
     assert not one[MV.EXTRA].any()
     with pytest.raises(ValueError, match="train_views"):
         MV.pair_views(grasps, cands, cams, 0, np.random.default_rng(5))
+
+
+def test_own_views_gives_back_todays_table_and_object_crop_is_refused():
+    grasps, cands, cams = _tables()
+    out = MV.pair_views(grasps, cands, cams, 4, np.random.default_rng(3))
+    assert MV.schema_of(out) == MV.PAIRED_SCHEMA and MV.schema_of(grasps) == DS.DATASET_SCHEMA
+    pd.testing.assert_frame_equal(MV.own_views(out), grasps, check_exact=False, rtol=1e-6)
+    with pytest.raises(ValueError, match="centre crop"):
+        MV.pair_views(grasps, cands, cams, 2, np.random.default_rng(3), crop_mode="object")
+
+
+def test_bad_train_views_names_the_key():
+    for value in (0, 1.5):
+        with pytest.raises(ConfigError, match=r"evaluative[.]train_views:"):
+            validate_config({"evaluative": {"train_views": value}})
+    assert validate_config({})["evaluative"]["train_views"] == 1  # the thesis's one view per grasp

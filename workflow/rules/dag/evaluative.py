@@ -35,7 +35,7 @@ EVALUATIVE_KEYS = {
     # dataset.build_split: params image_size, val_fraction, balance, score_view, crop (with the render's camera
     # crop and depth range: `evaluative_params`)
     # and patch (EM-L's, with the render's camera crop)
-    "build_dataset": ("image_size", "val_fraction", "balance", "score_view", "crop", "patch"),
+    "build_dataset": ("image_size", "val_fraction", "balance", "score_view", "crop", "patch", "train_views"),
     # pretraining.pretrain_backbone(arch, width, image_size, ...) with TrainConfig(pretrain.*, threads), max_views
     "pretrain_backbone": ("width", "image_size", "threads", "pretrain"),
     # evaluative.ModelSpec(width, image_size, init) and training.TrainConfig
