@@ -40,11 +40,14 @@ config = TRN.TrainConfig(epochs=p["epochs"], batch_size=p["batch_size"], lr=p["l
 state, metrics = TRN.train(model, train, val, config, checkpoint=smk.params.checkpoint, logger=stage.log)
 views_meta = read_metadata(smk.input.views)  # build_dataset's crop and patch: the trial makes its inputs with them
 crop, patch = json.loads(views_meta.get("crop", "null")), json.loads(views_meta.get("patch", "null"))
-MF.save_model(model, smk.output.weights, train_grasps=len(train), val_grasps=len(val), init=p["init"],
+own = ~train.rows[MV.EXTRA].to_numpy(bool) if MV.EXTRA in train.rows else slice(None)  # one row per grasp
+n_grasps, n_rows = len(train.rows[own]), len(train)  # grasps, and their (grasp, view) rows (evaluative.train_views)
+MF.save_model(model, smk.output.weights, train_grasps=n_grasps, train_rows=n_rows, val_grasps=len(val), init=p["init"],
               standardise_grasp=p["standardise_grasp"], crop=crop, **({"patch": patch} if model_name == "eml" else {}),
               **({"network_seed": network_seed} if network_seed else {}))  # fmt: skip
-stage.write_parquet(metrics, smk.output.table, model=model_name, spec=spec.to_dict(), train_grasps=len(train),
-                    train_successes=int(train.label.sum()), val_grasps=len(val), val_successes=int(val.label.sum()))  # fmt: skip
+stage.write_parquet(metrics, smk.output.table, model=model_name, spec=spec.to_dict(), train_grasps=n_grasps,
+                    train_rows=n_rows, train_successes=int(train.label[own].sum()), val_grasps=len(val),
+                    val_successes=int(val.label.sum()))  # fmt: skip
 save_figure(SE.learning_curve_figure(metrics, f"{model_name} ({p['init']}, width {p['width']}, {p['image_size']} px)"),
             smk.output.figure)  # fmt: skip
 val_pred = TRN.prediction_table(val, TRN.predict(model, val))  # the kept weights on the validation part
