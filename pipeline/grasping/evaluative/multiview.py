@@ -5,7 +5,7 @@ is re-expressed in the other view's camera frame (dataset.grasp_vectors), and ev
 its weight, so each grasp's total loss weight is unchanged. K = 1 is the thesis's table, unchanged.
 
 Only the `centre` crop (the thesis's middle crop): its camera frame is the view's, whereas the `object` crop's
-origin depends on the uncropped image. EM-L's patches are not recomputed: the extra rows carry none (`extra_rows`
+origin depends on the uncropped image. EM-L's patches are not recomputed: the extra rows carry none (the column EXTRA
 marks them) and EM-L trains on the one-view rows (`load_own_views`); so do the consumers of the training
 split's rows other than EM1 / EM2's training (the diagnostics' grasp-type regression, the accuracy thresholds).
 """
