@@ -56,6 +56,10 @@ grasping:                             # the generative model GM (5.2, 5.5); ever
   # open hand whose visible-side fingers push the object away); paired on the 80 test scenes: average 27.6 -> 35.7 %,
   # top-ranked 28 -> 36 of 80 (docs/generative.md, "The configuration model's range")
   gm: {n_seeds: 30000, query_kernels: 500, anneal_steps: [10, 90], config_beta: 0.3}
+  # 1 thread: on 2 cores a 2-thread job waits until both are free at once, and while 1-thread jobs keep arriving
+  # the demonstrations (the head of GM's chain) waited 19 min for them; the outcomes do not depend on the threads
+  demonstrate: {threads: 1}
+  demo_check: {threads: 1}
 
 evaluative:                           # EM1 / EM2 (5.3, 5.5); every key in pipeline/schemas/config.schema.yaml (docs/evaluative.md)
   # Scaled so the chain (2 pretrainings, 2 trainings, predictions, evaluation) stays well within 15 min on 2 cores:
