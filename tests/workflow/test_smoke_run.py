@@ -23,6 +23,7 @@ from pipeline import __version__
 from pipeline.config import validate_config
 from pipeline.core.formats import read_metadata
 from pipeline.core.mcap import mcap_summary
+from pipeline.grasping.evaluative import multiview as MV
 from pipeline.sim import rollout as R
 from pipeline.sim import stages as SS
 from tests.conftest import ROOT, run_snakemake, workflow_dag
@@ -202,7 +203,8 @@ def assert_grasps_succeed_and_every_outcome_is_counted(two: Path) -> None:
     for split in ("train", "test"):
         r = rollouts[f"gm_{split}"]
         kept = r[r["counted"] & (r["outcome"] != "dropped")]
-        g = pd.read_parquet(res / "dataset" / f"{split}.parquet", columns=["scene_id", "candidate_id", "label"])
+        g = pd.read_parquet(res / "dataset" / f"{split}.parquet")
+        g = MV.own_views(g)[["scene_id", "candidate_id", "label"]]  # evaluative.train_views' extra rows left out
         j = g.merge(kept, on=["scene_id", "candidate_id"], how="outer", validate="one_to_one", indicator=True)
         assert (j["_merge"] == "both").all(), f"{split}: dataset rows are not exactly the kept rollouts"
         assert (j["label"] == j["success"].astype(int)).all(), split
