@@ -4,9 +4,7 @@ checkpointed for a resume; and train[model]'s validation predictions (one row pe
 
 from __future__ import annotations
 
-import runpy
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -20,8 +18,8 @@ from pipeline.grasping.evaluative import training as TRN
 from pipeline.grasping.evaluative.networks import ModelSpec, build_model
 from tests.grasping.evaluative.test_dataset import synthetic_split
 from tests.helpers.grasp_data import synthetic_grasp_data
+from tests.helpers.train_script import run_train_script
 
-ROOT = Path(__file__).resolve().parents[3]
 pytestmark = pytest.mark.usefixtures("one_torch_thread")  # tests/conftest.py
 
 # per epoch: (val loss, val scene AUC); they disagree: loss is best at epoch 2, scene AUC at epoch 4
@@ -117,10 +115,6 @@ def test_mean_scene_auc_known_answer():
     assert np.isnan(mean_scene_auc(scene[-2:], label[-2:], score[-2:]))
 
 
-class _Named(dict):
-    __getattr__ = dict.__getitem__
-
-
 def test_train_script_writes_one_val_prediction_per_val_grasp_with_the_datasets_labels(tmp_path):
     scenes, views, cands, rolls, catalog = synthetic_split("train", n_scenes=12, n_cand=8, size=32)
     params = {"image_size": 32, "val_fraction": 0.34, "balance": "weight", "score_view": "assigned"}
@@ -128,16 +122,7 @@ def test_train_script_writes_one_val_prediction_per_val_grasp_with_the_datasets_
     gp, vp = tmp_path / "g.parquet", tmp_path / "v.parquet"
     write_parquet(b.grasps, gp, DS.DATASET_SCHEMA)
     write_parquet(b.views, vp, DS.DATASET_VIEW_SCHEMA)
-    out = {k: str(tmp_path / f) for k, f in [("weights", "em1.pt"), ("table", "log.parquet"), ("figure", "lc.png"),
-                                            ("val_predictions", "val.parquet")]}  # fmt: skip
-    smk = SimpleNamespace(
-        wildcards=SimpleNamespace(model="em1"), input=_Named(grasps=str(gp), views=str(vp)),
-        output=_Named(out), log=[str(tmp_path / "train.log")], threads=1, config={"seed": 0},
-        params=SimpleNamespace(checkpoint=str(tmp_path / "em1.pt.checkpoint"), network_seed=0, evaluative={
-            "init": "scratch", "width": 0.125, "image_size": 32, "epochs": 2, "batch_size": 16, "lr": 1e-3,
-            "weight_decay": 0.0, "patience": 1, "select_on": "scene_auc", "threads": 1, "standardise_grasp": False}),
-    )  # fmt: skip
-    runpy.run_path(str(ROOT / "workflow/scripts/train_evaluative.py"), init_globals={"snakemake": smk})
+    out = run_train_script(tmp_path, gp, vp)
     pred = read_parquet(out["val_predictions"])
     val = b.grasps[b.grasps["part"] == "val"]
     assert len(val) and list(pred.columns) == ["scene_id", "candidate_id", "p_success", "label"]
@@ -145,6 +130,6 @@ def test_train_script_writes_one_val_prediction_per_val_grasp_with_the_datasets_
     m = pred.merge(val[["scene_id", "candidate_id", "label"]], on=["scene_id", "candidate_id"], suffixes=("", "_ds"))
     assert len(m) == len(val) and (m["label"] == m["label_ds"]).all()
     assert pred["p_success"].between(0, 1).all()
-    assert not Path(smk.params.checkpoint).exists()
+    assert not Path(out["weights"] + ".checkpoint").exists()  # the train script removes it once done
     # network seed 0 (evaluative.seeds' default) trains from the stage's own stream, as before seeds were a list
     assert read_metadata(out["val_predictions"])["seed"] == str(derive_seed(0, "train", "em1"))

@@ -1,8 +1,5 @@
 """Multi-view training pairs (multiview.pair_views): the extra rows' grasp vectors, weights, views, determinism."""
 
-import runpy
-from types import SimpleNamespace
-
 import numpy as np
 import pandas as pd
 import pytest
@@ -14,8 +11,8 @@ from pipeline.core.formats import read_metadata, read_parquet, write_parquet
 from pipeline.grasping.evaluative import dataset as DS
 from pipeline.grasping.evaluative import multiview as MV
 from pipeline.sim import hand as H
-from tests.conftest import ROOT
 from tests.grasping.evaluative.test_dataset import synthetic_split
+from tests.helpers.train_script import run_train_script
 
 NVIEWS = 5
 
@@ -113,10 +110,6 @@ def test_bad_train_views_names_the_key():
     assert validate_config({})["evaluative"]["train_views"] == 1  # the thesis's one view per grasp
 
 
-class _Named(dict):
-    __getattr__ = dict.__getitem__
-
-
 def test_train_script_reads_the_pairs_and_counts_grasps_not_rows(tmp_path):
     scenes, views, cands, rolls, catalog = synthetic_split("train", n_scenes=6, n_cand=6, size=32)
     params = {"image_size": 32, "val_fraction": 0.34, "balance": "weight", "score_view": "assigned"}
@@ -125,16 +118,7 @@ def test_train_script_reads_the_pairs_and_counts_grasps_not_rows(tmp_path):
     gp, vp = tmp_path / "g.parquet", tmp_path / "v.parquet"
     write_parquet(g, gp, MV.schema_of(g))
     write_parquet(b.views, vp, DS.DATASET_VIEW_SCHEMA)
-    out = {k: str(tmp_path / f) for k, f in [("weights", "em1.pt"), ("table", "log.parquet"), ("figure", "lc.png"),
-                                            ("val_predictions", "val.parquet")]}  # fmt: skip
-    smk = SimpleNamespace(
-        wildcards=SimpleNamespace(model="em1"), input=_Named(grasps=str(gp), views=str(vp)),
-        output=_Named(out), log=[str(tmp_path / "train.log")], threads=1, config={"seed": 0},
-        params=SimpleNamespace(checkpoint=str(tmp_path / "em1.pt.checkpoint"), network_seed=0, evaluative={
-            "init": "scratch", "width": 0.0625, "image_size": 32, "epochs": 1, "batch_size": 16, "lr": 1e-3,
-            "weight_decay": 0.0, "patience": 0, "select_on": "scene_auc", "threads": 1, "standardise_grasp": False}),
-    )  # fmt: skip
-    runpy.run_path(str(ROOT / "workflow/scripts/train_evaluative.py"), init_globals={"snakemake": smk})
+    out = run_train_script(tmp_path, gp, vp, width=0.0625, epochs=1, patience=0)
     meta = read_metadata(out["table"])
     own = b.grasps[b.grasps["part"] == "train"]
     assert int(meta["train_grasps"]) == len(own) and int(meta["train_rows"]) == 3 * len(own) > 0
