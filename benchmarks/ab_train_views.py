@@ -31,13 +31,15 @@ import numpy as np
 import pandas as pd
 import torch
 import yaml
-from scipy import stats
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from ab_pretrain_task import mean_t, train_seed  # noqa: E402  (the train stage's seeds, mean ± 95 % t)
+from ab_pretrain_task import ranking as score  # noqa: E402  (ranking_diagnostics' AUC and top-1)
+
 from pipeline.config import validate_config  # noqa: E402
 from pipeline.core.formats import read_parquet  # noqa: E402
-from pipeline.core.seeds import derive_seed, rng_for  # noqa: E402
+from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.evaluation import diagnostics as D  # noqa: E402
 from pipeline.grasping.evaluative import dataset as DS  # noqa: E402
 from pipeline.grasping.evaluative import multiview as MV  # noqa: E402
@@ -57,18 +59,6 @@ def setup(run: Path, config_path: Path, threads: int):
                                                                                    str(ds / "test_views.parquet"))}  # fmt: skip
     grasps = read_parquet(tr)
     return config, ds, data, grasps[grasps["part"] == "train"].reset_index(drop=True)
-
-
-def train_seed(base: int, model: str, k: int, first: int) -> int:
-    """The train stage's seed for evaluative.seeds entry k (train_evaluative.py's Stage)."""
-    return derive_seed(base, "train", model) if k == first else derive_seed(base, "train", model, "seed", k)
-
-
-def score(rows: pd.DataFrame, p: np.ndarray, method: str = "m") -> dict:
-    """Mean within-scene AUC and top-1 of one ranking, as ranking_diagnostics computes them."""
-    pred = pd.DataFrame({"scene_id": rows["scene_id"], "candidate_id": rows["candidate_id"], "p_success": p})
-    d = D.diagnostics(rows, {method: D.scores(rows, {method: pred})[method]}, n_boot=10, ks=(1,)).iloc[0]
-    return {"auc": float(d["auc"]), "top1": float(d["top1"])}
 
 
 def gm_scores(data: dict) -> dict:
@@ -101,12 +91,6 @@ def train_and_score(config: dict, ds: Path, model: str, k: int, train: DS.GraspD
         s = score(data[part].rows, TRN.predict(net, data[part]))
         r |= {f"{part}_auc": s["auc"], f"{part}_top1": s["top1"]}
     return r
-
-
-def mean_t(v: pd.Series) -> str:
-    v = v.dropna().to_numpy(float)
-    h = stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else np.nan
-    return f"{v.mean():.3f} ± {h:.3f}"
 
 
 def views_data(grasps: pd.DataFrame, views_path: Path) -> DS.GraspData:
