@@ -18,8 +18,9 @@ params = smk.params.evaluative
 # not the clouds: none needed; the camera columns place the object crop
 view_cols = ["scene_id", "view", "reference", "eye", "quat", *INP.CAMERA_COLUMNS, "image_size", "image"]
 read = lambda key, cols=None: pd.concat([read_parquet(p, cols) for p in smk.input[key]], ignore_index=True)  # noqa: E731
-built = DS.build_split(split, read("scenes"), read("views", view_cols), read("candidates"), read("rollouts"),
-                      read_parquet(smk.input.catalog), params, stage.rng())  # fmt: skip
+views, candidates = read("views", view_cols), read("candidates")  # the multi-view pairs below reuse both
+built = DS.build_split(split, read("scenes"), views, candidates, read("rollouts"), read_parquet(smk.input.catalog),
+                      params, stage.rng())  # fmt: skip
 c = built.counts
 stage.log.info("%s: %d executed, %d kept, %d excluded (table %d, start contact %d, unstable %d, dropped %d)", split,
                c["executed"], c["kept"], c["excluded"], c["excluded_table_collision"], c["excluded_start_contact"],
@@ -30,8 +31,8 @@ for _, r in built.summary.iterrows():
 meta = dict(counts=c, balance=params["balance"], val_fraction=params["val_fraction"])
 grasps, k = built.grasps, int(params.get("train_views", 1))
 if split == "train" and k > 1:  # multi-view pairs of the train part (beyond the thesis; multiview.py)
-    cams = read("views", ["scene_id", "view", "eye", "quat"])
-    grasps = MV.pair_views(grasps, read("candidates", ["scene_id", "candidate_id", "waypoints"]),
+    cams = views[["scene_id", "view", "eye", "quat"]]
+    grasps = MV.pair_views(grasps, candidates[["scene_id", "candidate_id", "waypoints"]],
                            cams[cams["view"] >= 0], k, stage.rng("train_views"),
                            crop_mode=INP.crop_params(params["crop"])["mode"])  # fmt: skip
     stage.log.info("train part: each grasp in %d views, %d rows", k, int((grasps["part"] == "train").sum()))
