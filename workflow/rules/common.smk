@@ -12,6 +12,10 @@ sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "rules"))  # dag/
 import dag
 from pipeline.config import validate_config
 from pipeline.core.config import ConfigError, get
+from snakemake.scheduling.job_scheduler import JobScheduler
+
+# Snakemake's idle re-checks of the job selection, one chain instead of one per finished job (docs/architecture.md 4.1).
+dag.single_reevaluation(JobScheduler)
 
 # With a default storage provider rule outputs are storage-flagged: dag.plain strips the flag (it reads dag/common.py).
 if workflow.storage_settings.default_storage_provider:

@@ -16,6 +16,7 @@ and imports it as `dag`. One module per rule file, in the order the Snakefile in
     evaluative  evaluative.smk   EM1 / EM2 (5.3, 5.5)
     trial       trial.smk        the paired trial (5.6)
     resources   mem_mb and runtime of every family's jobs (docs/scale.md)
+    scheduling  one pending re-evaluation of Snakemake's job selection (docs/architecture.md 4.1)
 
 Rule files call every function as `dag.<name>` (each module's `__all__`, gathered here). The modules import nothing
 heavy at import time (no pandas, pyarrow, torch, mujoco, trimesh): Snakemake imports this package at every start,
@@ -37,6 +38,7 @@ from .evaluative import *  # noqa: F403
 from .generative import *  # noqa: F403
 from .objects import *  # noqa: F403
 from .resources import *  # noqa: F403
+from .scheduling import *  # noqa: F403
 from .shapes import *  # noqa: F403
 from .sim import *  # noqa: F403
 from .trial import *  # noqa: F403
