@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -48,7 +49,7 @@ ARMS = {"snakemake": 0, "one timer": 1}
 def run_once(folder: Path, arm: str) -> dict:
     """One run of the synthetic workflow from empty outputs: wall s, CPU s of the Snakemake process, peak threads."""
     for sub in ("out", "bench", ".snakemake"):
-        subprocess.run(["rm", "-rf", str(folder / sub)], check=True)
+        shutil.rmtree(folder / sub, ignore_errors=True)
     cmd = [*SNAKEMAKE, "all", "--cores", "2", "-q", "--config", f"single={ARMS[arm]}"]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=folder, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

@@ -31,6 +31,7 @@ import yaml  # noqa: E402
 from pipeline.config import validate_config  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
+from pipeline.sim import rollout as R  # noqa: E402
 from pipeline.sim import scenes as S  # noqa: E402
 from pipeline.sim.catalog import object_source, physics_kwargs  # noqa: E402
 
@@ -60,20 +61,16 @@ def part_geoms(m: mujoco.MjModel) -> tuple[list[int], dict[str, list[int]]]:
 
 
 def grip_distances(scene: S.Scene, grips: np.ndarray) -> pd.DataFrame:
-    """(n, 27) grip waypoints -> per grasp, each hand part's least distance to the object, m."""
+    """(n, 27) grip waypoints -> per grasp, each hand part's least distance to the object, m. The hand is posed as
+    the executor poses a grasp's first waypoint (`rollout.initial_states`), here at its grip."""
     m = scene.model
     d = mujoco.MjData(m)
-    base = S.settled_qpos(scene)
     obj, hand = part_geoms(m)
-    adr = int(m.jnt_qposadr[m.joint(H.ROOT_JOINT).id])
-    joints = [int(m.jnt_qposadr[m.joint(H.PREFIX + j).id]) for j in H.JOINTS]
+    states = R.initial_states(scene, R.settled_state(scene), grips)
     fromto = np.zeros(6)
     rows = []
-    for grip in grips:
-        d.qpos[:] = base
-        d.qpos[adr : adr + 3] = grip[H.POS]
-        d.qpos[adr + 3 : adr + 7] = grip[H.QUAT] / np.linalg.norm(grip[H.QUAT])
-        d.qpos[joints] = H.ctrl_to_joints(grip[H.CTRL])
+    for state in states:
+        mujoco.mj_setState(m, d, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         mujoco.mj_kinematics(m, d)
         rows.append({f"d_{p}": min(mujoco.mj_geomDistance(m, d, g, o, CAP_M, fromto) for g in gs for o in obj)
                      for p, gs in hand.items()})  # fmt: skip
