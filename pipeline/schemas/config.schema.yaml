@@ -762,6 +762,7 @@ properties:
           neighbour_refresh: {type: integer, default: 10, description: "steps between k-d tree look-ups of each candidate's nearest kernels"}
           neighbour_list: {type: integer, default: 8, description: "kernels kept per candidate and link between look-ups"}
           kernels: {type: string, enum: [jit, numpy], default: jit, description: "the objective's kernels: jit (compiled per candidate, pipeline.grasping.generative.jit) or numpy (the reference path; equal up to the last bits of float order)"}
+          query_sampler: {type: string, enum: [compiled, stream], default: compiled, description: "Eq. 5.7's Monte Carlo draw of the query kernels: compiled (one numba pass per link, its generator seeded from the scene's stream) or stream (the loop over numpy's stream); the same distribution, different samples"}
           threads: {type: integer, default: 1, description: "objective evaluation threads of one generation; 1 in the DAG, whose jobs already fill the cores"}
           collision_exponent: {type: number, default: 100.0, description: "each penetration of depth d costs exp(exponent d) - 1 ..."}
           collision_weight: {type: number, default: 10.0, description: "... times this per hand sphere (about the cloud points a sphere cap covers)"}

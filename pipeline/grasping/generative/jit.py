@@ -348,60 +348,6 @@ def contact(model, xpos, xmat, g, tab, dc):
     return out
 
 
-@numba.njit(**_JIT)
-def _pairwise(a):
-    """numpy's pairwise sum of a short row (`np.add.reduce` for up to 128 elements), in its order."""
-    n = a.shape[0]
-    if n < 8:
-        s = 0.0
-        for i in range(n):
-            s += a[i]
-        return s
-    r = a[:8].copy()
-    i = 8
-    while i < n - n % 8:
-        for j in range(8):
-            r[j] += a[i + j]
-        i += 8
-    s = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-    while i < n:
-        s += a[i]
-        i += 1
-    return s
-
-
-@numba.njit(**_JIT)
-def match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, cutoff2):
-    """`transfer`'s feature match of proposed kernels (sampling-importance-resampling) from its two uniform draws
-    `r1` (n, proposals) and `r2` (n,): the kept kernel and the estimated summed match weight per (member, point)."""
-    n, nr = r1.shape
-    kept, wsum = np.empty(n, np.int64), np.empty(n)
-    g = np.empty(nr)
-    kk = np.empty(nr, np.int64)
-    for i in range(n):
-        m = mem[i]
-        s0 = 1.0 / (bw[m, 0] * 2.0 ** doublings[m])
-        s1 = 1.0 / (bw[m, 1] * 2.0 ** doublings[m])
-        f0, f1 = feats[pts[i], 0], feats[pts[i], 1]
-        for j in range(nr):
-            k = seg[m] + np.int64(r1[i, j] * sizes[m])
-            kk[j] = k
-            z0 = (f0 - kf[k, 0]) * s0
-            z1 = (f1 - kf[k, 1]) * s1
-            d2 = z0 * z0 + z1 * z1
-            g[j] = (np.exp(-0.5 * d2) if d2 < cutoff2 else 0.0) * kw[k]
-        gs = _pairwise(g)
-        target = r2[i] * gs
-        pick, c = 0, 0.0
-        for j in range(nr):
-            c += g[j]
-            if c < target:
-                pick += 1
-        kept[i] = kk[min(pick, nr - 1)]
-        wsum[i] = gs / nr * sizes[m]
-    return kept, wsum
-
-
 NORMALISE = {"sum": 0.0, "mean": 1.0, "gain": 2.0}
 _TABLES: dict[int, tuple] = {}  # id(HandFK) -> (the HandFK, its tables): the object kept, so its id is not reused
 

@@ -114,6 +114,10 @@ class GMParams:
     # The objective's kernels: "jit" (compiled per candidate, `pipeline.grasping.generative.jit`) or "numpy" (the
     # reference; the same terms to the last bits of float order)
     kernels: str = "jit"
+    # Eq. 5.7's Monte Carlo draw of the query kernels: "compiled" (every member of a link in one compiled pass,
+    # numba's generator seeded from the scene's stream) or "stream" (a loop drawing from numpy's stream, the code
+    # before it); the same distribution, different samples (`jit_transfer`; docs/generative.md, "Speed")
+    query_sampler: str = "compiled"
     threads: int = 1  # objective evaluation threads (chunks); 1 in the DAG, whose jobs already fill the cores
     # Collision term
     collision_exponent: float = 100.0  # each penetration costs exp(100 depth) - 1 ...

@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from pipeline.core import transforms as T
 from pipeline.core.transforms import normalise, quat_rotate, rot_to_quat, rotvec_to_quat
-from pipeline.grasping.generative import jit as JT
+from pipeline.grasping.generative import jit_transfer as JX
 from pipeline.grasping.generative.hand_geometry import CONTACT_LINKS, HandGeometry, hand_geometry
 from pipeline.grasping.generative.model import DEFAULT_PARAMS, GMParams, GraspModel
 from pipeline.grasping.generative.surface import SurfaceCloud
@@ -104,6 +104,53 @@ def _link_density(link, body, members, n_models, cloud, frames_q, spin, rng, par
     kquat = np.concatenate([c.pose_quat for _, c in members])
     kw = np.concatenate([c.weights for _, c in members])
     bw = np.stack([c.bandwidth for _, c in members])
+    if params.query_sampler == "compiled":  # one compiled pass, numba's generator seeded from the stream
+        chosen_pt, chosen_k, chosen_w, doublings = JX.draw_link(
+            int(rng.integers(2**63)), np.ascontiguousarray(feats, float), np.ascontiguousarray(kf, float),
+            np.ascontiguousarray(kw, float), seg.astype(np.int64), sizes.astype(np.int64),
+            np.ascontiguousarray(bw, float), nq, nr, float(params.match_cutoff), int(params.match_retries),
+            int(params.bandwidth_doublings),
+        )  # fmt: skip
+    elif params.query_sampler == "stream":
+        chosen_pt, chosen_k, chosen_w, doublings = _draw_stream(feats, kf, kw, seg, sizes, bw, rng, params)
+    else:
+        raise ValueError(f"grasping.gm.query_sampler {params.query_sampler!r}: 'compiled' or 'stream'")
+    # Poses: point frame x spin about its normal x the kernel's link pose.
+    pts, kk = chosen_pt.ravel(), chosen_k.ravel()
+    s = spin[pts]
+    free = ~np.isfinite(s)
+    theta = np.where(rng.random(len(pts)) < 0.5, 0.0, np.pi) + rng.normal(0, 1, len(pts)) * np.where(free, 0, s)
+    theta = np.where(free, rng.uniform(0, 2 * np.pi, len(pts)), theta)
+    qspin = np.column_stack([np.cos(theta / 2), np.zeros_like(theta), np.zeros_like(theta), np.sin(theta / 2)])
+    qframe = T.quat_mul(frames_q[pts], qspin)
+    pos = cloud.points[pts] + quat_rotate(qframe, kpos[kk])
+    quat = normalise(T.quat_mul(qframe, kquat[kk]))
+    w = chosen_w.ravel()
+    model_local = np.repeat(np.arange(nmem), nq)
+    keep = w > 0
+    pos, quat, w, model_local = pos[keep], quat[keep], w[keep], model_local[keep]
+    totals = np.bincount(model_local, weights=w, minlength=nmem)
+    w = w / totals[model_local]
+    gmodel = np.array([m for m, _ in members])[model_local]
+    start, stop = np.full(n_models, -1), np.full(n_models, -1)
+    count, penalty = np.zeros(n_models, int), np.zeros(n_models)
+    lo = np.searchsorted(model_local, np.arange(nmem))  # model_local is sorted: each member's kernels in one run
+    hi = np.searchsorted(model_local, np.arange(nmem), side="right")
+    has = hi > lo
+    m_of = np.array([m for m, _ in members])[has]
+    start[m_of], stop[m_of], count[m_of] = lo[has], hi[has], (hi - lo)[has]
+    penalty[m_of] = -np.log(4.0) * doublings[has]
+    ld = LinkDensity(link, body, pos, quat, w, gmodel, start, stop, penalty, count)
+    _build_tree(ld, params)
+    return ld
+
+
+def _draw_stream(feats, kf, kw, seg, sizes, bw, rng, params):
+    """`jit_transfer.draw_link`'s procedure as a loop over the members drawing from numpy's stream (the
+    "stream" sampler, the reference): the chosen cloud point, contact kernel and estimated summed match weight
+    of each query kernel per member (weight 0: the member failed), and the members' bandwidth doublings."""
+    nq, nr = params.query_kernels, params.match_proposals
+    nmem = len(sizes)
     doublings = np.zeros(nmem, int)
     chosen_pt = np.zeros((nmem, nq), np.int64)
     chosen_k = np.zeros((nmem, nq), np.int64)
@@ -112,10 +159,10 @@ def _link_density(link, body, members, n_models, cloud, frames_q, spin, rng, par
     def propose(mem: np.ndarray, pts: np.ndarray):
         """(n,) members and points -> kept kernel (n,) and estimated summed match weight (n,).  Proposals are
         uniform over the member's kernels and carry w_k as an importance weight (the same target, no search)."""
-        if params.kernels == "jit":  # the same draws, matched per element (`jit.match`)
+        if params.kernels == "jit":  # the same draws, matched per element (`jit_transfer.match`)
             r1 = rng.random((len(mem), nr))
             r2 = rng.random(len(mem))
-            return JT.match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, params.match_cutoff**2)
+            return JX.match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, params.match_cutoff**2)
         k = seg[mem, None] + (rng.random((len(mem), nr)) * sizes[mem, None]).astype(np.int64)
         scale = 1.0 / (bw[mem] * 2.0 ** doublings[mem, None])
         z0 = (feats[pts, None, 0] - kf[k, 0]) * scale[:, None, 0]
@@ -159,33 +206,7 @@ def _link_density(link, body, members, n_models, cloud, frames_q, spin, rng, par
         failed = np.array(failed, int)
         todo = failed[doublings[failed] < params.bandwidth_doublings]
         doublings[todo] += 1  # members still failing after that keep zero weight: no query density
-    # Poses: point frame x spin about its normal x the kernel's link pose.
-    pts, kk = chosen_pt.ravel(), chosen_k.ravel()
-    s = spin[pts]
-    free = ~np.isfinite(s)
-    theta = np.where(rng.random(len(pts)) < 0.5, 0.0, np.pi) + rng.normal(0, 1, len(pts)) * np.where(free, 0, s)
-    theta = np.where(free, rng.uniform(0, 2 * np.pi, len(pts)), theta)
-    qspin = np.column_stack([np.cos(theta / 2), np.zeros_like(theta), np.zeros_like(theta), np.sin(theta / 2)])
-    qframe = T.quat_mul(frames_q[pts], qspin)
-    pos = cloud.points[pts] + quat_rotate(qframe, kpos[kk])
-    quat = normalise(T.quat_mul(qframe, kquat[kk]))
-    w = chosen_w.ravel()
-    model_local = np.repeat(np.arange(nmem), nq)
-    keep = w > 0
-    pos, quat, w, model_local = pos[keep], quat[keep], w[keep], model_local[keep]
-    totals = np.bincount(model_local, weights=w, minlength=nmem)
-    w = w / totals[model_local]
-    gmodel = np.array([m for m, _ in members])[model_local]
-    start, stop = np.full(n_models, -1), np.full(n_models, -1)
-    count, penalty = np.zeros(n_models, int), np.zeros(n_models)
-    for li, (m, _) in enumerate(members):
-        idx = np.flatnonzero(model_local == li)
-        if len(idx):
-            start[m], stop[m], count[m] = idx[0], idx[-1] + 1, len(idx)
-            penalty[m] = -np.log(4.0) * doublings[li]
-    ld = LinkDensity(link, body, pos, quat, w, gmodel, start, stop, penalty, count)
-    _build_tree(ld, params)
-    return ld
+    return chosen_pt, chosen_k, chosen_w, doublings
 
 
 def _embed(pos, quat, model, params):

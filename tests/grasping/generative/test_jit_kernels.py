@@ -20,7 +20,8 @@ from pipeline.grasping.generative import support as SP  # noqa: E402
 from pipeline.grasping.generative import transfer as XFER  # noqa: E402
 from tests.helpers import gm as GMH  # noqa: E402
 
-SMALL = G.GMParams(n_seeds=1500, anneal_steps=(3, 6), query_kernels=500, neighbour_refresh=3)
+# The stream sampler, so that the densities' feature match (`jit_transfer.match`) is compared on the same draws.
+SMALL = G.GMParams(n_seeds=1500, anneal_steps=(3, 6), query_kernels=500, neighbour_refresh=3, query_sampler="stream")
 
 
 @pytest.fixture(scope="module")
