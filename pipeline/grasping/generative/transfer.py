@@ -105,6 +105,7 @@ def _link_density(link, body, members, n_models, cloud, frames_q, spin, rng, par
     kw = np.concatenate([c.weights for _, c in members])
     bw = np.stack([c.bandwidth for _, c in members])
     if params.query_sampler == "compiled":  # one compiled pass, numba's generator seeded from the stream
+        # (numba's Mersenne Twister keeps the seed's low 32 bits: still one fixed seed per link and scene)
         chosen_pt, chosen_k, chosen_w, doublings = JX.draw_link(
             int(rng.integers(2**63)), np.ascontiguousarray(feats, float), np.ascontiguousarray(kf, float),
             np.ascontiguousarray(kw, float), seg.astype(np.int64), sizes.astype(np.int64),
