@@ -94,6 +94,7 @@ GM_GENERATE_KEYS = (
     "squeeze_min_travel",
     "grip_waypoint",
     "query_kernels",
+    "query_sampler",
     "match_proposals",
     "match_cutoff",
     "match_retries",
