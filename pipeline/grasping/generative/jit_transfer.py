@@ -55,24 +55,36 @@ def match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, cutoff2):
         m = mem[i]
         s0 = 1.0 / (bw[m, 0] * 2.0 ** doublings[m])
         s1 = 1.0 / (bw[m, 1] * 2.0 ** doublings[m])
-        f0, f1 = feats[pts[i], 0], feats[pts[i], 1]
         for j in range(nr):
-            k = seg[m] + np.int64(r1[i, j] * sizes[m])
-            kk[j] = k
-            z0 = (f0 - kf[k, 0]) * s0
-            z1 = (f1 - kf[k, 1]) * s1
-            d2 = z0 * z0 + z1 * z1
-            g[j] = (np.exp(-0.5 * d2) if d2 < cutoff2 else 0.0) * kw[k]
-        gs = _pairwise(g)
-        target = r2[i] * gs
-        pick, c = 0, 0.0
-        for j in range(nr):
-            c += g[j]
-            if c < target:
-                pick += 1
-        kept[i] = kk[min(pick, nr - 1)]
+            kk[j] = seg[m] + np.int64(r1[i, j] * sizes[m])
+        gs = _weigh(feats[pts[i], 0], feats[pts[i], 1], kk, s0, s1, kf, kw, cutoff2, g)
+        kept[i] = kk[_pick(g, r2[i] * gs)]
         wsum[i] = gs / nr * sizes[m]
     return kept, wsum
+
+
+@numba.njit(**_JIT)
+def _weigh(f0, f1, kk, s0, s1, kf, kw, cutoff2, g):
+    """The proposed kernels `kk`'s weights w_k x feature match at a point of features (f0, f1) into `g`, and their
+    sum (numpy's pairwise order)."""
+    for j in range(kk.shape[0]):
+        k = kk[j]
+        z0 = (f0 - kf[k, 0]) * s0
+        z1 = (f1 - kf[k, 1]) * s1
+        d2 = z0 * z0 + z1 * z1
+        g[j] = (np.exp(-0.5 * d2) if d2 < cutoff2 else 0.0) * kw[k]
+    return _pairwise(g)
+
+
+@numba.njit(**_JIT)
+def _pick(g, target):
+    """The proposal drawn by weight: how many running sums of `g` lie below `target` (= u x their total)."""
+    pick, c = 0, 0.0
+    for j in range(g.shape[0]):
+        c += g[j]
+        if c < target:
+            pick += 1
+    return min(pick, g.shape[0] - 1)
 
 
 @numba.njit(**_JIT)
@@ -111,21 +123,11 @@ def draw_link(seed, feats, kf, kw, seg, sizes, bw, nq, nr, cutoff, retries, max_
                 found = False
                 for _ in range(retries + 1):
                     p = cand[np.random.randint(0, nc)]
-                    f0, f1 = feats[p, 0], feats[p, 1]
                     for j in range(nr):
-                        k = seg[m] + np.int64(np.random.random() * sizes[m])
-                        kk[j] = k
-                        z0, z1 = (f0 - kf[k, 0]) * s0, (f1 - kf[k, 1]) * s1
-                        d2 = z0 * z0 + z1 * z1
-                        g[j] = (np.exp(-0.5 * d2) if d2 < cutoff2 else 0.0) * kw[k]
-                    gs = _pairwise(g)
+                        kk[j] = seg[m] + np.int64(np.random.random() * sizes[m])
+                    gs = _weigh(feats[p, 0], feats[p, 1], kk, s0, s1, kf, kw, cutoff2, g)
                     if gs > 0.0:
-                        target, pick, c = np.random.random() * gs, 0, 0.0
-                        for j in range(nr):
-                            c += g[j]
-                            if c < target:
-                                pick += 1
-                        chosen_pt[m, q], chosen_k[m, q] = p, kk[min(pick, nr - 1)]
+                        chosen_pt[m, q], chosen_k[m, q] = p, kk[_pick(g, np.random.random() * gs)]
                         chosen_w[m, q] = gs / nr * sizes[m]
                         found = True
                         break
