@@ -31,9 +31,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-import yaml  # noqa: E402
 
-from pipeline.core.config import validate_config  # noqa: E402
+from benchmarks.runs import read_stage, run_config  # noqa: E402
 from pipeline.core.formats import read_parquet  # noqa: E402
 from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.evaluation import mcnemar as MC  # noqa: E402
@@ -45,10 +44,8 @@ from pipeline.sim import stages as SS  # noqa: E402
 
 def run(args) -> pd.DataFrame:
     run_dir = Path(args.run)
-    cfg = validate_config(yaml.safe_load((run_dir / "config.yaml").read_text()))
-    res = run_dir / "results" / "grasping"
-    scenes = pd.concat([read_parquet(p) for p in sorted((res / "scenes" / "test").glob("*.parquet"))])
-    views = pd.concat([read_parquet(p) for p in sorted((res / "views" / "test").glob("*.parquet"))])
+    cfg = run_config(run_dir)
+    scenes, views = read_stage(run_dir, "scenes"), read_stage(run_dir, "views")
     models = gm_stages.load_models(args.models)
     params = G.GMParams.from_config(cfg["grasping"]["gm"])
     sim = {**cfg["sim"], "mcap": {**cfg["sim"]["mcap"], "grasps_per_shard": 0}}
@@ -84,7 +81,7 @@ def run_shard(args) -> None:
     gives the run's candidates, so the run's rollouts are the other arm. Executes the `--select` highest-ranked
     candidates of every scene first, then (`--rest`) the others."""
     run_dir = Path(args.run)
-    cfg = validate_config(yaml.safe_load((run_dir / "config.yaml").read_text()))
+    cfg = run_config(run_dir)
     res = run_dir / "results" / "grasping"
     scenes = read_parquet(res / "scenes" / "test" / f"{args.shard}.parquet")
     views = read_parquet(res / "views" / "test" / f"{args.shard}.parquet")
@@ -115,9 +112,7 @@ def run_shard(args) -> None:
 
 def run_rows(run_dir: Path) -> pd.DataFrame:
     """The finished run's test rollouts with each candidate's rank (the arm of its own models)."""
-    res = Path(run_dir) / "results" / "grasping"
-    r = pd.concat([read_parquet(p) for p in sorted((res / "rollouts" / "test").glob("*.parquet"))])
-    c = pd.concat([read_parquet(p) for p in sorted((res / "candidates" / "test").glob("*.parquet"))])
+    r, c = read_stage(run_dir, "rollouts"), read_stage(run_dir, "candidates")
     return r.merge(c[["scene_id", "candidate_id", "rank"]], on=["scene_id", "candidate_id"], how="left")
 
 

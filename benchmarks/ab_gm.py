@@ -28,11 +28,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-import yaml  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from pipeline.core.config import validate_config  # noqa: E402
-from pipeline.core.formats import read_parquet  # noqa: E402
+from benchmarks.runs import read_stage, run_config  # noqa: E402
 from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
@@ -44,11 +42,9 @@ ARMS = ("A", "B")
 
 def run(args) -> pd.DataFrame:
     run_dir = Path(args.run)
-    cfg = validate_config(yaml.safe_load((run_dir / "config.yaml").read_text()))
-    res = run_dir / "results" / "grasping"
-    scenes = pd.concat([read_parquet(p) for p in sorted((res / "scenes" / "test").glob("*.parquet"))])
-    views = pd.concat([read_parquet(p) for p in sorted((res / "views" / "test").glob("*.parquet"))])
-    models = gm_stages.load_models(res / "gm" / "models")
+    cfg = run_config(run_dir)
+    scenes, views = read_stage(run_dir, "scenes"), read_stage(run_dir, "views")
+    models = gm_stages.load_models(run_dir / "results" / "grasping" / "gm" / "models")
     params = {arm: G.GMParams.from_config({**cfg["grasping"]["gm"], **json.loads(over)})
               for arm, over in zip(ARMS, (args.a, args.b))}  # fmt: skip
     sim = {**cfg["sim"], "threads": args.threads, "mcap": {**cfg["sim"]["mcap"], "grasps_per_shard": 0}}
@@ -58,9 +54,11 @@ def run(args) -> pd.DataFrame:
     rows = []
     for _, row in scenes.head(args.scenes).iterrows():
         sid = str(row["scene_id"])
+        radii = {params[arm].feature_radius for arm in ARMS}  # the surface features once per radius, not per arm
+        clouds = {r: gm_stages.view_cloud(refs.loc[sid], r)[1] for r in radii}
         for arm in ARMS:
             p = params[arm]
-            _, cloud = gm_stages.view_cloud(refs.loc[sid], p.feature_radius)
+            cloud = clouds[p.feature_radius]
             if cloud is None:
                 break
             c0 = time.process_time()

@@ -28,10 +28,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-import yaml  # noqa: E402
 
-from pipeline.core.config import validate_config  # noqa: E402
-from pipeline.core.formats import read_parquet  # noqa: E402
+from benchmarks.runs import read_stage, run_config  # noqa: E402
 from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
@@ -43,10 +41,9 @@ ARMS = ("grip", "path")
 
 def run(args) -> pd.DataFrame:
     run_dir = Path(args.run)
-    cfg = validate_config(yaml.safe_load((run_dir / "config.yaml").read_text()))
+    cfg = run_config(run_dir)
     res = run_dir / "results" / "grasping"
-    scenes = pd.concat([read_parquet(p) for p in sorted((res / "scenes" / "test").glob("*.parquet"))])
-    views = pd.concat([read_parquet(p) for p in sorted((res / "views" / "test").glob("*.parquet"))])
+    scenes, views = read_stage(run_dir, "scenes"), read_stage(run_dir, "views")
     models = gm_stages.load_models(res / "gm" / "models")
     gm = {**cfg["grasping"]["gm"], "table_check": "path"}
     if args.clearance is not None:

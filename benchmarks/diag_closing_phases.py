@@ -41,7 +41,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
-from benchmarks.diag_grip_contacts import FINGERS, grip_distances, part_geoms, read  # noqa: E402
+from benchmarks.diag_grip_contacts import FINGERS, grip_distances, part_geoms  # noqa: E402
+from benchmarks.runs import read_stage  # noqa: E402
 from pipeline.config import validate_config  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
@@ -161,8 +162,8 @@ def main() -> None:
     sim = cfg["sim"]
     timing = R.Timing.from_config(sim["executor"])
     base = "" if args.source == "gm" else "baseline/"
-    scenes = read(args.run, "scenes").set_index("scene_id", drop=False)
-    cands, rolls = read(args.run, base + "candidates"), read(args.run, base + "rollouts")
+    scenes = read_stage(args.run, "scenes").set_index("scene_id", drop=False)
+    cands, rolls = read_stage(args.run, base + "candidates"), read_stage(args.run, base + "rollouts")
     rolls = rolls.loc[rolls["counted"] & (rolls["success"] == args.success)]
     cols = ["scene_id", "candidate_id", "outcome", "success", "contacts_close"]
     cands = cands[cands["source"] == args.source].merge(rolls[cols], on=["scene_id", "candidate_id"])

@@ -28,9 +28,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-import yaml  # noqa: E402
 
-from pipeline.core.config import validate_config  # noqa: E402
+from benchmarks.runs import run_config  # noqa: E402
 from pipeline.core.formats import read_parquet  # noqa: E402
 from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
@@ -47,7 +46,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     args = ap.parse_args()
     run_dir = Path(args.run)
-    cfg = validate_config(yaml.safe_load((run_dir / "config.yaml").read_text()))
+    cfg = run_config(run_dir)
     res = run_dir / "results" / "grasping"
     demos = read_parquet(res / "demos.parquet")
     views = read_parquet(res / "demo_views.parquet")

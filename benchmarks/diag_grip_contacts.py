@@ -17,7 +17,6 @@ the object at its grip closes on air.
 from __future__ import annotations
 
 import argparse
-import glob
 import sys
 from pathlib import Path
 
@@ -28,6 +27,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import yaml  # noqa: E402
 
+from benchmarks.runs import read_stage  # noqa: E402
 from pipeline.config import validate_config  # noqa: E402
 from pipeline.sim import candidates as K  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
@@ -37,13 +37,6 @@ from pipeline.sim.catalog import object_source, physics_kwargs  # noqa: E402
 
 FINGERS = ("ff", "mf", "rf", "lf")
 CAP_M = 0.05
-
-
-def read(run: Path, stage: str) -> pd.DataFrame:
-    files = sorted(glob.glob(str(run / "results" / "grasping" / stage / "test" / "*.parquet")))
-    if not files:
-        raise SystemExit(f"{run}: no results/grasping/{stage}/test/*.parquet (run the default DAG first)")
-    return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
 
 
 def part_geoms(m: mujoco.MjModel) -> tuple[list[int], dict[str, list[int]]]:
@@ -105,8 +98,8 @@ def main() -> None:
     cfg = yaml.safe_load((args.run / "config.yaml").read_text())
     validate_config(cfg)
     sim = cfg["sim"]
-    scenes, cands = read(args.run, "scenes"), read(args.run, "candidates")
-    rolls = read(args.run, "rollouts")
+    scenes, cands = read_stage(args.run, "scenes"), read_stage(args.run, "candidates")
+    rolls = read_stage(args.run, "rollouts")
     rolls = rolls.loc[rolls["counted"], ["scene_id", "candidate_id", "success", "contacts_close"]]
     cands = cands[cands["source"] == "gm"].merge(rolls, on=["scene_id", "candidate_id"])
     parts = []

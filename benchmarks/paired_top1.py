@@ -14,16 +14,17 @@ fails; c: the reverse).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from benchmarks.runs import read_stage  # noqa: E402
 
 NETWORKS = {"em1": "GEA1 (EM1)", "em2": "GEA2 (EM2)", "eml": "GEA-L (EM-L)"}
-
-
-def load(res: Path, stage: str) -> pd.DataFrame:
-    return pd.concat([pd.read_parquet(p) for p in sorted((res / stage / "test").glob("*.parquet"))], ignore_index=True)
 
 
 def top(df: pd.DataFrame, col: str, ascending: bool) -> pd.Series:
@@ -41,8 +42,8 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = ap.parse_args()
     res = Path(args.run) / "results" / "grasping"
-    cands = load(res, "candidates")[["scene_id", "candidate_id", "rank"]]
-    rolls = load(res, "rollouts")[["scene_id", "candidate_id", "success", "counted"]]
+    cands = read_stage(args.run, "candidates")[["scene_id", "candidate_id", "rank"]]
+    rolls = read_stage(args.run, "rollouts")[["scene_id", "candidate_id", "success", "counted"]]
     kept = cands.merge(rolls, on=["scene_id", "candidate_id"])
     rng = np.random.default_rng(0)
     print("| seed | " + " | ".join(NETWORKS.values()) + " |\n| --- |" + " --- |" * len(NETWORKS))

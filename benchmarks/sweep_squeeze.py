@@ -26,17 +26,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-import yaml  # noqa: E402
 
-from pipeline.core.config import validate_config  # noqa: E402
-from pipeline.core.formats import read_parquet  # noqa: E402
+from benchmarks.runs import read_stage, run_config  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
-
-
-def load(res: Path, stage: str, split: str) -> pd.DataFrame:
-    return pd.concat([read_parquet(p) for p in sorted((res / stage / split).glob("*.parquet"))], ignore_index=True)
-
 
 #: Joint sets for `joints=NAME`: the fingers' flexion (J2, and J1 = the coupled J1 + J0) with the thumb's joints
 #: but its rotation (THJ4), or with the thumb's two distal flexions only.  Finger abduction (J3, LFJ4) and the
@@ -78,10 +71,9 @@ def main() -> None:
     ap.add_argument("--out", default="/tmp/sweep_squeeze")
     args = ap.parse_args()
     run_dir = Path(args.run)
-    cfg = validate_config(yaml.safe_load((run_dir / "config.yaml").read_text()))
-    res = run_dir / "results" / "grasping"
-    scenes, cands = load(res, "scenes", args.split), load(res, "candidates", args.split)
-    rolls = load(res, "rollouts", args.split)[["scene_id", "candidate_id", "counted", "success"]]
+    cfg = run_config(run_dir)
+    scenes, cands = read_stage(run_dir, "scenes", args.split), read_stage(run_dir, "candidates", args.split)
+    rolls = read_stage(run_dir, "rollouts", args.split)[["scene_id", "candidate_id", "counted", "success"]]
     cands = cands.merge(rolls, on=["scene_id", "candidate_id"])
     cands = cands[cands["counted"]]
     rng = np.random.default_rng(0)
