@@ -1,7 +1,8 @@
 """Paired A/B of two GM settings (`grasping.gm` overrides) on the test scenes of a finished run: does a change to
 the generative model keep, lose or raise its success?
 
-Per scene, each arm generates on the scene's reference cloud with the run's models and `grasping.gm` plus its own
+Per scene, each arm generates on the scene's reference cloud with the run's models (learned afresh from the run's
+demonstrations when an arm changes a learning setting, `runs.run_models`) and `grasping.gm` plus its own
 overrides, from the same seed (`rng_for(seed, "ab_gm", scene_id)`), and selects `--per-scene` candidates by the
 two-stage selection of 5.2.5; the real executor (`pipeline.sim.stages.run_rollouts`, early exit as in the DAG)
 runs each arm's selection in the scene's settled state.  Per class and arm: success over all executed (table
@@ -30,7 +31,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from scipy import stats  # noqa: E402
 
-from benchmarks.runs import read_stage, run_config  # noqa: E402
+from benchmarks.runs import read_stage, run_config, run_models  # noqa: E402
 from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
@@ -44,9 +45,9 @@ def run(args) -> pd.DataFrame:
     run_dir = Path(args.run)
     cfg = run_config(run_dir)
     scenes, views = read_stage(run_dir, "scenes"), read_stage(run_dir, "views")
-    models = gm_stages.load_models(run_dir / "results" / "grasping" / "gm" / "models")
     params = {arm: G.GMParams.from_config({**cfg["grasping"]["gm"], **json.loads(over)})
               for arm, over in zip(ARMS, (args.a, args.b))}  # fmt: skip
+    models = {arm: run_models(run_dir, params[arm]) for arm in ARMS}  # learned afresh for a learning setting
     sim = {**cfg["sim"], "threads": args.threads, "mcap": {**cfg["sim"]["mcap"], "grasps_per_shard": 0}}
     refs = views[views["reference"]].set_index("scene_id")
     out_dir = Path(args.out)
@@ -62,7 +63,7 @@ def run(args) -> pd.DataFrame:
             if cloud is None:
                 break
             c0 = time.process_time()
-            g = GN.generate(models, cloud, rng_for(int(cfg["seed"]), "ab_gm", sid), p, n_select=args.per_scene)
+            g = GN.generate(models[arm], cloud, rng_for(int(cfg["seed"]), "ab_gm", sid), p, n_select=args.per_scene)
             cpu = time.process_time() - c0
             cands = GN.candidates_table(sid, g, selected_only=True)
             cands["candidate_id"] = cands["rank"].to_numpy(np.int32)

@@ -12,7 +12,8 @@ configuration model, the closing targets), not in the transfer to a new shape.  
 re-execution under pose noise (`demo_check`, when the run has it), own-type GM success, and the success of the best
 grasps of any type, with the types those were.
 
-    .venv/bin/python benchmarks/diag_gm_on_demos.py --run RUN [--per-type 5] [--threads 2]
+    .venv/bin/python benchmarks/diag_gm_on_demos.py --run RUN [--per-type 5] [--threads 2] [--types rim spherical]
+        [--gm KEY:VALUE ...]  (the run's `grasping.gm` with these keys changed, e.g. squeeze_joints:closing)
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from benchmarks.runs import run_config  # noqa: E402
+from benchmarks.runs import parse_value, run_config, run_models  # noqa: E402
 from pipeline.core.formats import read_parquet  # noqa: E402
 from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
@@ -44,20 +45,25 @@ def main() -> None:
     ap.add_argument("--run", required=True)
     ap.add_argument("--per-type", type=int, default=5)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--types", nargs="*", default=None, help="only these grasp types (default: all)")
+    ap.add_argument("--gm", nargs="*", default=[], help="KEY:VALUE changes to the run's grasping.gm")
     args = ap.parse_args()
     run_dir = Path(args.run)
     cfg = run_config(run_dir)
     res = run_dir / "results" / "grasping"
     demos = read_parquet(res / "demos.parquet")
     views = read_parquet(res / "demo_views.parquet")
-    models = gm_stages.load_models(res / "gm" / "models")
-    params = G.GMParams.from_config(cfg["grasping"]["gm"])
+    changes = {k: parse_value(v) for k, v in (kv.split(":", 1) for kv in args.gm)}
+    params = G.GMParams.from_config({**cfg["grasping"]["gm"], **changes})
+    models = run_models(run_dir, params)
     sim = {**cfg["sim"], "threads": args.threads, "mcap": {**cfg["sim"]["mcap"], "grasps_per_shard": 0}}
     check = res / "demo_check" / "demo_check.parquet"
     noisy = read_parquet(check).set_index("grasp_type") if check.exists() else None
     rows = []
     for _, demo in demos[demos["found"].astype(bool)].sort_values("grasp_type_index").iterrows():
         gtype = str(demo["grasp_type"])
+        if args.types and gtype not in args.types:
+            continue
         scene = pd.DataFrame([scene_of(demo.to_dict())])
         for _, v in views[views["grasp_type"] == gtype].sort_values("view").iterrows():
             _, cloud = gm_stages.view_cloud(v, params.feature_radius)

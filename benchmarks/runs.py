@@ -24,3 +24,35 @@ def read_stage(run: str | Path, stage: str, split: str = "test") -> pd.DataFrame
     if not files:
         raise SystemExit(f"{run}: no results/grasping/{stage}/{split}/*.parquet (run the default DAG first)")
     return pd.concat([read_parquet(f) for f in files], ignore_index=True)
+
+
+def parse_value(text: str) -> int | float | str:
+    """A command-line setting's value (`KEY:VALUE`): an int, else a float, else the text."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def run_models(run: str | Path, params, log=None) -> list:
+    """GM's models for `params` (a GMParams) on a finished run: the run's own when every learning setting
+    (`GM_LEARN_KEYS`) is the run's, else learned afresh from its demonstrations and their views, as the DAG's
+    learn stage would with those settings."""
+    from pipeline.core.formats import read_parquet
+    from pipeline.grasping.generative import model as G
+    from pipeline.grasping.generative import stages as gm_stages
+    from workflow.rules.dag.generative import GM_LEARN_KEYS
+
+    run = Path(run)
+    res = run / "results" / "grasping"
+    own = G.GMParams.from_config(run_config(run)["grasping"]["gm"])
+    if all(getattr(params, k) == getattr(own, k) for k in GM_LEARN_KEYS):
+        return gm_stages.load_models(res / "gm" / "models")
+    demos, views = read_parquet(res / "demos.parquet"), read_parquet(res / "demo_views.parquet")
+    return (
+        gm_stages.learn_models(demos, views, params)
+        if log is None
+        else gm_stages.learn_models(demos, views, params, log)
+    )

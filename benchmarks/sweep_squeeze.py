@@ -5,12 +5,16 @@ with another squeeze, or with only some joints squeezed, on the same grasps of a
 Per grasp type, `--per-type` counted GM grasps of the run's `--split` scenes (drawn with seed 0, whatever their
 outcome) are executed by the real executor (`pipeline.sim.stages.run_rollouts`) once per variant: `squeeze=X`
 (every squeezed joint X rad from the grip), `joints=NAME` (the run's targets on the joints of `JOINT_SETS[NAME]`,
-the grip's on the others), and `run` (the run's own targets, the paired reference, always included); everything
+the grip's on the others), `gm=KEY:VALUE[,KEY:VALUE]` (GM's own `generation.closing_targets` under the run's
+`grasping.gm` with those keys changed, e.g. `gm=squeeze_joints:closing`), `demo` (the grip plus the
+demonstration's own servo error at its grip, closing targets minus the measured grip configuration), and `run`
+(the run's own targets, the paired reference, always included); everything
 else (waypoints, scene, settled state) is the run's.  Prints per type and variant: successes, and the paired gain
 and loss against `run`.  Choose on the training split; check a choice on the test scenes with `ab_gm.py`.
 
     .venv/bin/python benchmarks/sweep_squeeze.py --run RUN [--split train] [--per-type 50]
-        [--variant squeeze=0.25 squeeze=0.5 squeeze=1.5 joints=no_abduction joints=flexion] [--out /tmp/sweep]
+        [--variant squeeze=0.25 squeeze=0.5 squeeze=1.5 joints=no_abduction joints=flexion gm=squeeze_joints:closing
+         demo] [--out /tmp/sweep]
 """
 
 from __future__ import annotations
@@ -27,7 +31,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from benchmarks.runs import read_stage, run_config  # noqa: E402
+from benchmarks.runs import parse_value, read_stage, run_config  # noqa: E402
+from pipeline.grasping.generative import generation as GN  # noqa: E402
+from pipeline.grasping.generative import model as G  # noqa: E402
+from pipeline.grasping.generative import stages as gm_stages  # noqa: E402
 from pipeline.sim import hand as H  # noqa: E402
 from pipeline.sim import stages as SS  # noqa: E402
 
@@ -41,8 +48,9 @@ JOINT_SETS = {
 }
 
 
-def rebuilt(cands: pd.DataFrame, variant: str) -> pd.DataFrame:
-    """The candidates with the closing targets of `variant` (module docstring)."""
+def rebuilt(cands: pd.DataFrame, variant: str, gm: dict | None = None, models: dict | None = None) -> pd.DataFrame:
+    """The candidates with the closing targets of `variant` (module docstring); `gm` the run's `grasping.gm`
+    settings and `models` its models by id (for `gm=` and `demo`)."""
     lo_hi = H.ctrl_range()
     grip = np.stack([np.asarray(w, float).reshape(-1, H.NWAYPOINT)[-1, H.CTRL] for w in cands["waypoints"]])
     close = np.stack([np.asarray(c, float) for c in cands["close_ctrl"]])
@@ -54,8 +62,19 @@ def rebuilt(cands: pd.DataFrame, variant: str) -> pd.DataFrame:
         new = np.clip(grip + float(value) * direction, lo_hi[:, 0], lo_hi[:, 1])
     elif kind == "joints" and value in JOINT_SETS:
         new = np.where(np.isin(np.array(H.ACTUATORS), JOINT_SETS[value])[None], close, grip)
+    elif kind in ("gm", "demo") and models is not None:
+        changes = dict(kv.split(":", 1) for kv in value.split(",")) if kind == "gm" else {}
+        params = G.GMParams.from_config({**(gm or {}), **{k: parse_value(v) for k, v in changes.items()}})
+        new = close.copy()
+        for mid in np.unique(cands["model_id"]):
+            sel = np.flatnonzero(cands["model_id"].to_numpy() == mid)
+            mod = models[mid]
+            if kind == "gm":
+                new[sel] = GN.closing_targets(mod, grip[sel], params)
+            else:
+                new[sel] = np.clip(grip[sel] + (mod.close_ctrl - mod.grip_ctrl)[None], lo_hi[:, 0], lo_hi[:, 1])
     else:
-        raise SystemExit(f"--variant {variant!r}: run, squeeze=X or joints={'|'.join(JOINT_SETS)}")
+        raise SystemExit(f"--variant {variant!r}: run, squeeze=X, joints={'|'.join(JOINT_SETS)}, gm=K:V or demo")
     out = cands.copy()
     out["close_ctrl"] = list(new)
     return out
@@ -83,8 +102,9 @@ def main() -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
     variants = ["run", *[v for v in args.variant if v != "run"]]
+    models = {m.model_id: m for m in gm_stages.load_models(run_dir / "results" / "grasping" / "gm" / "models")}
     for sq in variants:
-        c = rebuilt(picked.drop(columns=["counted", "success"]), sq)
+        c = rebuilt(picked.drop(columns=["counted", "success"]), sq, cfg["grasping"]["gm"], models)
         for sid, d in c.groupby("scene_id"):
             out = SS.run_rollouts(scenes[scenes["scene_id"] == sid], d, sim, out_dir / "none.mcap", root=run_dir)
             out["variant"] = sq

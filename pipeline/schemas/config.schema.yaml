@@ -726,6 +726,7 @@ properties:
         properties:
           feature_radius: {type: number, default: 0.015, description: "normals and curvatures over 15 mm"}
           contact_delta: {type: number, default: 0.01, description: "delta: points within 1 cm of the link surface"}
+          grip_relation: {type: string, enum: ["settled", "commanded"], default: "settled", description: "the wrist pose a demonstration's grip is learned at: settled = re-expressed on the object's settled pose, commanded = where the demonstrator put it (docs/generative.md)"}
           contact_lambda: {type: number, default: 50.0, description: "lambda: weight exp(-lambda d^2), d in m"}
           normal_filter_deg: {type: number, default: 90.0, description: "5.2.5: drop points whose normal does not face the link within this angle"}
           min_contact_points: {type: integer, default: 20, description: "a link's contact model needs this many points (notes 50; single views leave finger links 20-50, and 20 still gives a feature variance)"}
@@ -736,6 +737,7 @@ properties:
           config_bandwidth: {type: number, default: 0.0157, description: "rad, finger joints only (0.9 deg)"}
           squeeze_rad: {type: number, default: 1.0, description: "closing targets: the grip configuration moved this far (rad) along each flexed joint's demonstrated closing direction, so the servos press (docs/generative.md)"}
           squeeze_min_travel: {type: number, minimum: 0, default: 0.02, description: "joints the demonstration moved less than this (rad) are not squeezed"}
+          squeeze_joints: {type: string, enum: ["approach", "closing"], default: "approach", description: "which joints the closing squeezes: approach = every joint moved since the approach's start, closing = only those the demonstrator's closing moved (docs/generative.md)"}
           grip_waypoint: {type: string, default: "grip", description: "last waypoint's finger targets: grip = the grip configuration (the hand arrives shaped, then squeezes), approach = the demonstrated pre-grasp"}
           query_kernels: {type: integer, default: 5000, description: "query-density kernels per (model, link) drawn on the new cloud (Eq. 5.7; notes 5,000)"}
           match_proposals: {type: integer, default: 8, description: "kernels proposed per cloud point when matching features (see generation)"}

@@ -252,14 +252,12 @@ def select_two_stage(
 
 def waypoints_for(models: Sequence[GraspModel], s: State, params: GMParams) -> tuple[np.ndarray, np.ndarray]:
     """(n, 10, 27) waypoints: each model's demonstrated approach moved rigidly onto the new grip, with its finger
-    targets along the approach, and (n, 20) closing targets: the candidate's configuration moved `squeeze_rad`
-    further along the demonstrated closing direction of each joint the demonstrator flexed.  `grip_waypoint` = "grip" (default) puts the
+    targets along the approach, and (n, 20) closing targets (`closing_targets`).  `grip_waypoint` = "grip" (default) puts the
     configuration itself on the last waypoint (the notes' layout); "approach" keeps the demonstrated pre-grasp
     there, so the hand arrives as the demonstrator's did and the closing phase brings the fingers onto the object."""
     n = len(s.model)
     w = np.empty((n, NW, H.NWAYPOINT))
     close = np.empty((n, H.NCTRL))
-    lo_hi = H.ctrl_range()
     for m in np.unique(s.model):
         sel = np.flatnonzero(s.model == m)
         mod = models[m]
@@ -279,13 +277,29 @@ def waypoints_for(models: Sequence[GraspModel], s: State, params: GMParams) -> t
         w[sel, :, H.CTRL] = ctrl[None]
         if params.grip_waypoint == "grip":
             w[sel, -1, H.CTRL] = s.ctrl[sel]
-        # Each joint the demonstrator flexed moves `squeeze_rad` further in its closing direction: the position
-        # servos then press with their capped force wherever the fingers meet the new object (section 5.3.3's
-        # extra closing waypoint; the demonstration's own servo error would squeeze a new object barely at all).
-        travel = mod.close_ctrl - mod.approach[0, H.CTRL]
-        direction = np.where(np.abs(travel) > params.squeeze_min_travel, np.sign(travel), 0.0)
-        close[sel] = np.clip(s.ctrl[sel] + params.squeeze_rad * direction[None], lo_hi[:, 0], lo_hi[:, 1])
+        close[sel] = closing_targets(mod, s.ctrl[sel], params)
     return w, close
+
+
+#: `squeeze_joints` values: which joints the closing squeezes (`closing_targets`).
+SQUEEZE_JOINTS = ("approach", "closing")
+
+
+def closing_targets(mod: GraspModel, ctrl: np.ndarray, params: GMParams) -> np.ndarray:
+    """(n, 20) closing targets of configurations `ctrl` (n, 20) under model `mod`: each squeezed joint moves
+    `squeeze_rad` further in its demonstrated closing direction, so the position servos press with their capped
+    force wherever the fingers meet the new object (the notes' extra closing waypoint after the grip; the
+    demonstration's own servo error would squeeze a new object barely at all).  `squeeze_joints` = "closing"
+    squeezes the joints the demonstrator's closing moved (grip waypoint -> closing targets), so a finger it
+    pre-shaped on the approach and held while closing -- the hooked index of a rim or lateral pinch -- stays where
+    it is; "approach" every joint moved since the approach's start (wraps: the same joints)."""
+    if params.squeeze_joints not in SQUEEZE_JOINTS:
+        raise ValueError(f"grasping.gm.squeeze_joints {params.squeeze_joints!r}: one of {SQUEEZE_JOINTS}")
+    lo_hi = H.ctrl_range()
+    start = mod.approach[0 if params.squeeze_joints == "approach" else -1, H.CTRL]
+    travel = mod.close_ctrl - start
+    direction = np.where(np.abs(travel) > params.squeeze_min_travel, np.sign(travel), 0.0)
+    return np.clip(np.asarray(ctrl, float) + params.squeeze_rad * direction[None], lo_hi[:, 0], lo_hi[:, 1])
 
 
 def path_clearance(geometry: HandGeometry, waypoints: np.ndarray, close: np.ndarray, params: GMParams) -> np.ndarray:
@@ -431,6 +445,7 @@ __all__ = [
     "GRASP_TYPES",
     "Generated",
     "candidates_table",
+    "closing_targets",
     "path_clearance",
     "selectable",
     "generate",

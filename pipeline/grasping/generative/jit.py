@@ -17,13 +17,12 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from pipeline.grasping.generative.jit_transfer import JIT_OPTIONS
 from pipeline.grasping.generative.model import FINGER_CTRL
 from pipeline.sim import hand as H
 
-_JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
 
-
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _joints(ctrl, act_joint, pas_joint, pas_src, ratio, out):
     """`hand.ctrl_to_joints` of one candidate into `out` (24,)."""
     out[:] = 0.0
@@ -33,7 +32,7 @@ def _joints(ctrl, act_joint, pas_joint, pas_src, ratio, out):
         out[pas_joint[f]] = min(max(ratio * ctrl[pas_src[f]], 0.0), 1.571)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _quat_to_mat(q, r):
     n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
@@ -42,7 +41,7 @@ def _quat_to_mat(q, r):
     r[2, 0], r[2, 1], r[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _fk_one(pos, quat, joints, parent, bpos, brot, h_start, h_col, h_anchor, h_k1, h_k2, xpos, xmat):
     """`HandFK.__call__` for one candidate: xpos (B, 3), xmat (B, 3, 3) filled in place."""
     rb = np.empty((3, 3))
@@ -83,7 +82,7 @@ def _fk_one(pos, quat, joints, parent, bpos, brot, h_start, h_col, h_anchor, h_k
         xmat[b] = rb
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def fk(pos, quat, ctrl, fkc):
     """Forward kinematics (n, B, 3), (n, B, 3, 3) of wrist poses and actuator targets (n, 20)."""
     parent, bpos, brot, h_start, h_col, h_anchor, h_k1, h_k2, act_joint, pas_joint, pas_src, ratio = fkc
@@ -98,7 +97,7 @@ def fk(pos, quat, ctrl, fkc):
     return xpos, xmat
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _sdf(x0, x1, x2, fc):
     flat, origin, inv_voxel, top, stride = fc
     g0 = min(max((x0 - origin[0]) * inv_voxel, 0.0), top[0])
@@ -107,7 +106,7 @@ def _sdf(x0, x1, x2, fc):
     return np.float64(flat[np.int64(g0) * stride[0] + np.int64(g1) * stride[1] + np.int64(g2)])
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _cost(pen, ce):
     """exp(ce x penetration) - 1, the penetration clipped to [0, 0.2] (most spheres are free: no expm1)."""
     if pen <= 0.0:
@@ -115,7 +114,7 @@ def _cost(pen, ce):
     return np.expm1(ce * min(pen, 0.2))
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _grip(xpos, xmat, sph, fc, cp, stride, centres, cap=np.inf):
     """Grip collision of one candidate over every `stride`-th sphere: (object sum, table sum, lowest point); the
     sphere centres (world) go into `centres` (S, 3).  Stops (object sum inf) once the cost passes `cap`."""
@@ -138,7 +137,7 @@ def _grip(xpos, xmat, sph, fc, cp, stride, centres, cap=np.inf):
     return so, st, low
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _sweep(model, pos, quat, centres, swc, fc, cp, cap=np.inf):
     """The swept palm, wrist and forearm (`Objective.collision_sweep`) of one candidate: (added cost, lowest);
     stops (cost inf) once the cost passes `cap`."""
@@ -181,7 +180,7 @@ def _sweep(model, pos, quat, centres, swc, fc, cp, cap=np.inf):
     return cost, low
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def collision(model, pos, quat, xpos, xmat, sph, swc, fc, cp):
     """(cost, lowest point) of `Objective.collision` (grip and sweep) per candidate."""
     n = pos.shape[0]
@@ -195,7 +194,7 @@ def collision(model, pos, quat, xpos, xmat, sph, swc, fc, cp):
     return cost, low
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def collision_floor(xpos, xmat, sph, fc, cp, stride):
     """`Objective.collision_floor`: the grip's cost over every `stride`-th sphere, scaled down by 1e-9."""
     n = xpos.shape[0]
@@ -207,7 +206,7 @@ def collision_floor(xpos, xmat, sph, fc, cp, stride):
     return out
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _config_one(m, ctrl, near, cc):
     fingers, kern, logw, inv_bw = cc
     kc = kern.shape[1]
@@ -230,7 +229,7 @@ def _config_one(m, ctrl, near, cc):
     return top + np.log(t), lo + arg
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def config_ll(model, ctrl, near, cc):
     """`Objective.config_ll`: log C(h) over the window of kernels around `near`, and the nearest kernel."""
     n = model.shape[0]
@@ -240,7 +239,7 @@ def config_ll(model, ctrl, near, cc):
     return ll, nr
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _contact_one(m, xmat, xpos, g, t_pos, t_quat, t_w, dc):
     """The contact term (Eq. 5.7, `Objective.contact`) of one candidate over its listed kernels `g` (L, k): rows of
     every link's tree points (`QueryDensities.all_pos` etc.)."""
@@ -295,13 +294,13 @@ def _contact_one(m, xmat, xpos, g, t_pos, t_quat, t_w, dc):
     return total
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _possible(bound, ll_old, u, temp):
     d = bound - ll_old
     return d >= 0 or u < np.exp(min(d, 0.0) / temp)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def anneal_step(model, pos, quat, ctrl, near, g, tab, ll_old, u, temp, fkc, cc, dc, sph, swc, fc, cp):
     """`staged.anneal_step` fused per candidate: parts (n, 3) (NaN where rejected on its bound), nearest config
     kernels, lowest point (0 where rejected)."""
@@ -338,7 +337,7 @@ def anneal_step(model, pos, quat, ctrl, near, g, tab, ll_old, u, temp, fkc, cc, 
     return parts, nr, low
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def contact(model, xpos, xmat, g, tab, dc):
     """The contact term per candidate over its listed kernels `g` (n, L, k) (rows of the tables `tab`)."""
     n = model.shape[0]

@@ -18,10 +18,12 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-_JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
+#: numba options of every GM kernel (this module's and `jit`'s): the GIL released for the objective's threads,
+#: compiled once into the cache, numpy's float semantics (so the numpy references match to the last bits).
+JIT_OPTIONS = {"nogil": True, "cache": True, "error_model": "numpy"}
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _pairwise(a):
     """numpy's pairwise sum of a short row (`np.add.reduce` for up to 128 elements), in its order."""
     n = a.shape[0]
@@ -43,7 +45,7 @@ def _pairwise(a):
     return s
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, cutoff2):
     """`transfer`'s feature match of proposed kernels (sampling-importance-resampling) from its two uniform draws
     `r1` (n, proposals) and `r2` (n,): the kept kernel and the estimated summed match weight per (member, point)."""
@@ -63,7 +65,7 @@ def match(mem, pts, r1, r2, seg, sizes, bw, doublings, feats, kf, kw, cutoff2):
     return kept, wsum
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _weigh(f0, f1, kk, s0, s1, kf, kw, cutoff2, g):
     """The proposed kernels `kk`'s weights w_k x feature match at a point of features (f0, f1) into `g`, and their
     sum (numpy's pairwise order)."""
@@ -76,7 +78,7 @@ def _weigh(f0, f1, kk, s0, s1, kf, kw, cutoff2, g):
     return _pairwise(g)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def _pick(g, target):
     """The proposal drawn by weight: how many running sums of `g` lie below `target` (= u x their total)."""
     pick, c = 0, 0.0
@@ -87,7 +89,7 @@ def _pick(g, target):
     return min(pick, g.shape[0] - 1)
 
 
-@numba.njit(**_JIT)
+@numba.njit(**JIT_OPTIONS)
 def draw_link(seed, feats, kf, kw, seg, sizes, bw, nq, nr, cutoff, retries, max_doublings):
     """One link's query-kernel draw for all its members (module docstring): the cloud point, kept contact kernel
     and estimated summed match weight of each of the `nq` kernels per member (weight 0: the member failed), and

@@ -60,6 +60,9 @@ class GMParams:
     min_contact_points: int = 20
     feature_bandwidth_floor: float = 4.0  # 1/m; the prototype's floor so a single-shape model does not collapse
     feature_scott: bool = True  # bandwidth = std * n^(-1/6) (Scott, d = 2), floored
+    # The wrist pose a demonstration's grip is learned at (`Demonstration.from_record`): "settled" (re-expressed on
+    # the object's settled pose) or "commanded" (where the demonstrator put the wrist).  docs/generative.md
+    grip_relation: str = "settled"
     # Hand configuration model (Eq. 5.5-5.6)
     config_kernels: int = 1000  # kernels spread along t in [-beta, beta] (Eq. 5.5's gamma range)
     config_beta: float = 1.0  # Eq. 5.5: gamma in [-beta, beta]; t > 0 extrapolates past the grip, t < 0 goes back
@@ -70,6 +73,9 @@ class GMParams:
     # 3.2 % with the demonstration's own servo error, 10.6 % at 0.524 rad, 16.8 % at 1.0, 15.9 % at 2.0.
     squeeze_rad: float = 1.0
     squeeze_min_travel: float = 0.02  # rad: joints the demonstration moved less than this are not squeezed
+    # Which joints squeeze: "approach" (every joint moved since the approach's start) or "closing" (only those the
+    # demonstrator's closing moved; a finger pre-shaped on the approach stays put).  docs/generative.md
+    squeeze_joints: str = "approach"
     # Last waypoint's finger targets: "grip" = the grip configuration (the notes' layout: the hand arrives shaped,
     # then squeezes); "approach" = the demonstrated pre-grasp, the closing alone brings the fingers on.  On the
     # 10 % larger can, top-10 lifts: grip 29/30, approach 26/30 (3 views).
@@ -161,6 +167,9 @@ DEFAULT_PARAMS = GMParams()
 # ----------------------------------------------------------------------------------------------
 # Demonstrations and learned models
 # ----------------------------------------------------------------------------------------------
+GRIP_RELATIONS = ("settled", "commanded")  # `grip_relation` values (`Demonstration.from_record`)
+
+
 @dataclass
 class Demonstration:
     """One demonstrated grasp, as a human demonstration would be recorded (5.2.1): hand poses along the approach
@@ -182,19 +191,23 @@ class Demonstration:
             self.grasp_type_index = GRASP_TYPES.index(self.grasp_type)
 
     @classmethod
-    def from_record(cls, row: Mapping[str, Any]) -> Demonstration:
-        """From a `pipeline.grasping.generative.demonstration.DEMO_SCHEMA` row.  The demonstration's views show the object
-        on its settled pose, so the grip is the one re-expressed on that pose (`grip_wrist_*_settled`); the
-        approach is the commanded waypoints (run against the settled object)."""
+    def from_record(cls, row: Mapping[str, Any], relation: str = "settled") -> Demonstration:
+        """From a `pipeline.grasping.generative.demonstration.DEMO_SCHEMA` row; the approach is the commanded
+        waypoints (run against the settled object).  The grip (`relation`, GMParams.grip_relation): "settled", the
+        wrist re-expressed on the object's settled pose, which the views show (`grip_wrist_*_settled`); "commanded",
+        where the demonstrator put it (`grip_wrist_*`), which differs where its closing moved the object."""
         if "found" in row and not row["found"]:
             raise ValueError(f"grasp type {row.get('grasp_type')!r} has no demonstration (found = False)")
+        if relation not in GRIP_RELATIONS:
+            raise ValueError(f"grasping.gm.grip_relation {relation!r}: one of {GRIP_RELATIONS}")
+        suffix = "_settled" if relation == "settled" else ""
         return cls(
             grasp_type=str(row["grasp_type"]),
             grasp_type_index=int(row["grasp_type_index"]),
             approach=np.asarray(row["waypoints"], float).reshape(-1, H.NWAYPOINT),
             grip_joints=np.asarray(row["grip_joints"], float),
-            grip_pos=np.asarray(row["grip_wrist_pos_settled"], float),
-            grip_quat=np.asarray(row["grip_wrist_quat_settled"], float),
+            grip_pos=np.asarray(row["grip_wrist_pos" + suffix], float),
+            grip_quat=np.asarray(row["grip_wrist_quat" + suffix], float),
             close_ctrl=np.asarray(row["close_ctrl"], float),
             object_id=str(row.get("object_id", "")),
         )
@@ -476,19 +489,11 @@ def load_model(path: str | Path) -> GraspModel:
 
 def models_summary(models: Sequence[GraspModel]) -> pd.DataFrame:
     """One row per (model, link): grasp, view, link, number of contact points (0 = no model for that link)."""
+    cols = ["model_id", "grasp_type", "grasp_type_index", "view", "link", "n_points", "has_model"]
     rows = []
     for m in models:
-        counts = {c.link: len(c) for c in m.contacts}
-        for link in CONTACT_LINKS:
-            rows.append(
-                {
-                    "model_id": m.model_id,
-                    "grasp_type": m.grasp_type,
-                    "grasp_type_index": m.grasp_type_index,
-                    "view": m.view,
-                    "link": link,
-                    "n_points": int(counts.get(link, 0)),
-                    "has_model": link in counts,
-                }
-            )
-    return pd.DataFrame(rows)
+        n = {c.link: len(c) for c in m.contacts}
+        rows += [
+            (m.model_id, m.grasp_type, m.grasp_type_index, m.view, k, int(n.get(k, 0)), k in n) for k in CONTACT_LINKS
+        ]
+    return pd.DataFrame(rows, columns=cols)

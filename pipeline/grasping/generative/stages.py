@@ -41,10 +41,10 @@ def learn_models(
 ) -> list[G.GraspModel]:
     """One model per (found demonstration, view) (5.2.5: 10 grasps x 7 views = 70): the view's cloud with its
     surface features (Eq. 5.1-5.2, normals towards the camera) and the demonstration as recorded
-    (`Demonstration.from_record`: the grip on the settled object the views show)."""
+    (`Demonstration.from_record`, the grip at `params.grip_relation`)."""
     models = []
     for _, d in demos[demos["found"]].sort_values("grasp_type_index").iterrows():
-        demo = G.Demonstration.from_record(d.to_dict())
+        demo = G.Demonstration.from_record(d.to_dict(), params.grip_relation)
         rows = views[views["grasp_type_index"] == d["grasp_type_index"]].sort_values("view")
         for _, v in rows.iterrows():
             n, cloud = view_cloud(v, params.feature_radius)

@@ -70,6 +70,13 @@ def test_demonstration_from_a_demonstrator_record(demo):
         assert np.array_equal(getattr(back, k), getattr(d, k)), k
     with pytest.raises(ValueError):
         G.Demonstration.from_record({**row, "found": False})
+    # `grip_relation` "commanded": the wrist where the demonstrator put it, not re-expressed on the settled object
+    moved = {**row, "grip_wrist_pos": (d.grip_pos + 0.1).tolist(), "grip_wrist_quat": [0.0, 1.0, 0.0, 0.0]}
+    cmd = G.Demonstration.from_record(moved, "commanded")
+    assert np.allclose(cmd.grip_pos, d.grip_pos + 0.1) and np.allclose(cmd.grip_quat, [0, 1, 0, 0])
+    assert np.array_equal(G.Demonstration.from_record(moved).grip_pos, d.grip_pos)
+    with pytest.raises(ValueError, match="grasping.gm.grip_relation"):
+        G.Demonstration.from_record(row, "grip")
 
 
 def test_link_surface_distances_are_analytic():
@@ -270,6 +277,31 @@ def test_closing_targets_squeeze_along_the_demonstrated_closing(demo, model):
     expect = np.clip(grip + 0.3 * np.sign(travel) * moved, lo, hi)
     assert np.allclose(g.close_ctrl, expect)
     assert np.allclose(g.close_ctrl[:, ~moved], grip[:, ~moved])
+
+
+def test_closing_squeezes_only_what_the_demonstrated_closing_moved():
+    """Known answer (`squeeze_joints`): a demonstration that pre-shapes the index on the approach (FFJ2 0 -> 1.2)
+    and holds it while its closing moves the thumb (THJ3 0.3 -> 0.97).  "approach" squeezes both joints from the
+    approach's start; "closing" only the thumb, so the hooked index stays at the candidate's configuration."""
+    from types import SimpleNamespace
+
+    ff, th = H.ACTUATORS.index("FFJ2"), H.ACTUATORS.index("THJ3")
+    approach = np.zeros((3, H.NWAYPOINT))
+    approach[1:, ff] = 1.2
+    approach[:, th] = 0.3
+    close = approach[-1, H.CTRL].copy()
+    close[th] = 0.97
+    mod = SimpleNamespace(approach=approach, close_ctrl=close)
+    ctrl = close[None].copy()
+    ctrl[0, th] = 0.6  # the candidate's thumb stops short of the demonstration's target
+    lo, hi = H.ctrl_range().T
+    for joints, squeezed in (("approach", [ff, th]), ("closing", [th])):
+        p = G.GMParams(squeeze_rad=0.2, squeeze_joints=joints)
+        expect = ctrl[0].copy()
+        expect[squeezed] += 0.2
+        assert np.allclose(GN.closing_targets(mod, ctrl, p)[0], np.clip(expect, lo, hi)), joints
+    with pytest.raises(ValueError, match="grasping.gm.squeeze_joints"):
+        GN.closing_targets(mod, ctrl, G.GMParams(squeeze_joints="thumb"))
 
 
 def test_contact_gain_normalisation_shifts_a_model_by_its_links(demo, model):
