@@ -1,5 +1,6 @@
-"""Paired A/B of two GM settings (`grasping.gm` overrides) on the test scenes of a finished run: does a change to
-the generative model keep, lose or raise its success?
+"""Paired A/B of two GM settings (`grasping.gm` overrides) on the test scenes of a finished run (`--split train`
+to choose a setting on other scenes than those that confirm it): does a change to the generative model keep, lose
+or raise its success?
 
 Per scene, each arm generates on the scene's reference cloud with the run's models (learned afresh from the run's
 demonstrations when an arm changes a learning setting, `runs.run_models`) and `grasping.gm` plus its own
@@ -11,7 +12,7 @@ differences (B - A) with bootstrap 95 % intervals over scenes, and top-1's disco
 p.  Rows are saved after every scene (`--out`), so a cut-off run keeps what it did (`--summarise-only` reads them).
 
     .venv/bin/python benchmarks/ab_gm.py --run RUN --a '{"query_sampler": "stream"}' --b '{}' [--scenes 80]
-                                         [--per-scene 20] [--threads 2] [--out /tmp/ab_gm]
+                                         [--per-scene 20] [--threads 2] [--out /tmp/ab_gm] [--split test]
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ ARMS = ("A", "B")
 def run(args) -> pd.DataFrame:
     run_dir = Path(args.run)
     cfg = run_config(run_dir)
-    scenes, views = read_stage(run_dir, "scenes"), read_stage(run_dir, "views")
+    scenes, views = read_stage(run_dir, "scenes", args.split), read_stage(run_dir, "views", args.split)
     params = {arm: G.GMParams.from_config({**cfg["grasping"]["gm"], **json.loads(over)})
               for arm, over in zip(ARMS, (args.a, args.b))}  # fmt: skip
     models = {arm: run_models(run_dir, params[arm]) for arm in ARMS}  # learned afresh for a learning setting
@@ -122,6 +123,7 @@ def main() -> None:
     ap.add_argument("--a", default="{}", help="arm A's grasping.gm overrides (JSON)")
     ap.add_argument("--b", default="{}", help="arm B's grasping.gm overrides (JSON)")
     ap.add_argument("--scenes", type=int, default=80)
+    ap.add_argument("--split", default="test", help="the run's scenes to use: test, or train to choose a setting")
     ap.add_argument("--per-scene", type=int, default=20)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--out", default="/tmp/ab_gm")
