@@ -36,7 +36,7 @@ def parse_value(text: str) -> int | float | str:
     return text
 
 
-def run_models(run: str | Path, params, log=None) -> list:
+def run_models(run: str | Path, params) -> list:
     """GM's models for `params` (a GMParams) on a finished run: the run's own when every learning setting
     (`GM_LEARN_KEYS`) is the run's, else learned afresh from its demonstrations and their views, as the DAG's
     learn stage would with those settings."""
@@ -51,8 +51,4 @@ def run_models(run: str | Path, params, log=None) -> list:
     if all(getattr(params, k) == getattr(own, k) for k in GM_LEARN_KEYS):
         return gm_stages.load_models(res / "gm" / "models")
     demos, views = read_parquet(res / "demos.parquet"), read_parquet(res / "demo_views.parquet")
-    return (
-        gm_stages.learn_models(demos, views, params)
-        if log is None
-        else gm_stages.learn_models(demos, views, params, log)
-    )
+    return gm_stages.learn_models(demos, views, params)

@@ -252,9 +252,10 @@ def select_two_stage(
 
 def waypoints_for(models: Sequence[GraspModel], s: State, params: GMParams) -> tuple[np.ndarray, np.ndarray]:
     """(n, 10, 27) waypoints: each model's demonstrated approach moved rigidly onto the new grip, with its finger
-    targets along the approach, and (n, 20) closing targets (`closing_targets`).  `grip_waypoint` = "grip" (default) puts the
-    configuration itself on the last waypoint (the notes' layout); "approach" keeps the demonstrated pre-grasp
-    there, so the hand arrives as the demonstrator's did and the closing phase brings the fingers onto the object."""
+    targets along the approach, and (n, 20) closing targets (`closing_targets`).  `grip_waypoint` = "grip"
+    (default) puts the configuration itself on the last waypoint (the notes' layout); "approach" keeps the
+    demonstrated pre-grasp there, so the hand arrives as the demonstrator's did and the closing brings the fingers
+    onto the object."""
     n = len(s.model)
     w = np.empty((n, NW, H.NWAYPOINT))
     close = np.empty((n, H.NCTRL))
