@@ -12,7 +12,7 @@ differences (B - A) with bootstrap 95 % intervals over scenes, and top-1's disco
 p.  Rows are saved after every scene (`--out`), so a cut-off run keeps what it did (`--summarise-only` reads them).
 
     .venv/bin/python benchmarks/ab_gm.py --run RUN --a '{"query_sampler": "stream"}' --b '{}' [--scenes 80]
-                                         [--per-scene 20] [--threads 2] [--out /tmp/ab_gm] [--split test]
+                                         [--per-scene 20] [--threads 2] [--out /tmp/ab_gm] [--split test] [--first 0]
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ def run(args) -> pd.DataFrame:
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
-    for _, row in scenes.head(args.scenes).iterrows():
+    for _, row in scenes.iloc[args.first : args.first + args.scenes].iterrows():
         sid = str(row["scene_id"])
         radii = {params[arm].feature_radius for arm in ARMS}  # the surface features once per radius, not per arm
         clouds = {r: gm_stages.view_cloud(refs.loc[sid], r)[1] for r in radii}
@@ -123,6 +123,7 @@ def main() -> None:
     ap.add_argument("--a", default="{}", help="arm A's grasping.gm overrides (JSON)")
     ap.add_argument("--b", default="{}", help="arm B's grasping.gm overrides (JSON)")
     ap.add_argument("--scenes", type=int, default=80)
+    ap.add_argument("--first", type=int, default=0, help="skip this many scenes (a second, disjoint set)")
     ap.add_argument("--split", default="test", help="the run's scenes to use: test, or train to choose a setting")
     ap.add_argument("--per-scene", type=int, default=20)
     ap.add_argument("--threads", type=int, default=2)
