@@ -30,7 +30,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from benchmarks.runs import parse_value, run_config, run_models  # noqa: E402
+from benchmarks.runs import parse_settings, run_config, run_models  # noqa: E402
 from pipeline.core.formats import read_parquet  # noqa: E402
 from pipeline.core.seeds import rng_for  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
@@ -53,8 +53,7 @@ def main() -> None:
     res = run_dir / "results" / "grasping"
     demos = read_parquet(res / "demos.parquet")
     views = read_parquet(res / "demo_views.parquet")
-    changes = {k: parse_value(v) for k, v in (kv.split(":", 1) for kv in args.gm)}
-    params = G.GMParams.from_config({**cfg["grasping"]["gm"], **changes})
+    params = G.GMParams.from_config({**cfg["grasping"]["gm"], **parse_settings(args.gm)})
     models = run_models(run_dir, params)
     sim = {**cfg["sim"], "threads": args.threads, "mcap": {**cfg["sim"]["mcap"], "grasps_per_shard": 0}}
     check = res / "demo_check" / "demo_check.parquet"

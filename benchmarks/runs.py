@@ -26,21 +26,24 @@ def read_stage(run: str | Path, stage: str, split: str = "test") -> pd.DataFrame
     return pd.concat([read_parquet(f) for f in files], ignore_index=True)
 
 
-def parse_value(text: str) -> int | float | str:
-    """A command-line setting's value (`KEY:VALUE`): an int, else a float, else the text."""
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
+def parse_settings(pairs) -> dict[str, int | float | str]:
+    """Command-line settings `KEY:VALUE` as a mapping; each value an int, else a float, else the text."""
+
+    def value(text: str) -> int | float | str:
+        for kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return text
+
+    return {k: value(v) for k, v in (kv.split(":", 1) for kv in pairs)}
 
 
 def run_models(run: str | Path, params) -> list:
     """GM's models for `params` (a GMParams) on a finished run: the run's own when every learning setting
     (`GM_LEARN_KEYS`) is the run's, else learned afresh from its demonstrations and their views, as the DAG's
     learn stage would with those settings."""
-    from pipeline.core.formats import read_parquet
     from pipeline.grasping.generative import model as G
     from pipeline.grasping.generative import stages as gm_stages
     from workflow.rules.dag.generative import GM_LEARN_KEYS

@@ -31,7 +31,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from benchmarks.runs import parse_value, read_stage, run_config  # noqa: E402
+from benchmarks.runs import parse_settings, read_stage, run_config  # noqa: E402
 from pipeline.grasping.generative import generation as GN  # noqa: E402
 from pipeline.grasping.generative import model as G  # noqa: E402
 from pipeline.grasping.generative import stages as gm_stages  # noqa: E402
@@ -63,8 +63,7 @@ def rebuilt(cands: pd.DataFrame, variant: str, gm: dict | None = None, models: d
     elif kind == "joints" and value in JOINT_SETS:
         new = np.where(np.isin(np.array(H.ACTUATORS), JOINT_SETS[value])[None], close, grip)
     elif kind in ("gm", "demo") and models is not None:
-        changes = dict(kv.split(":", 1) for kv in value.split(",")) if kind == "gm" else {}
-        params = G.GMParams.from_config({**(gm or {}), **{k: parse_value(v) for k, v in changes.items()}})
+        params = G.GMParams.from_config({**(gm or {}), **parse_settings(value.split(","))}) if kind == "gm" else None
         new = close.copy()
         for mid in np.unique(cands["model_id"]):
             sel = np.flatnonzero(cands["model_id"].to_numpy() == mid)
